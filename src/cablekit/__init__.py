@@ -1,0 +1,61 @@
+"""cablekit: kinetostatics, workspace, motion and elastic simulation of cable-driven
+parallel robots, with the Cable-Driven Schoenflies-Motion Generator (CDSMG) built in.
+
+Data flows one way: robot file -> :class:`RobotSpec` -> compiled :class:`Robot` -> free
+functions over batched arrays -> result objects. SI units, radians, batch axes first.
+"""
+
+from .errors import (
+    CablekitError,
+    InputError,
+    MissingExtraError,
+    RobotDefinitionError,
+    ShapeError,
+)
+from .kinematics import (
+    ForwardKinematicsResult,
+    InverseKinematicsResult,
+    branch_lengths,
+    branch_vectors,
+    coordinate_jacobian,
+    forward_kinematics,
+    inverse_kinematics,
+    jacobian,
+    paper_jacobians,
+)
+from .model import Robot, RobotSpec, builtin_names, load_robot
+from .statics import (
+    TensionResult,
+    external_wrench,
+    motor_torques,
+    solve_tensions,
+    wrench_matrix,
+)
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CablekitError",
+    "ForwardKinematicsResult",
+    "InputError",
+    "InverseKinematicsResult",
+    "MissingExtraError",
+    "Robot",
+    "RobotDefinitionError",
+    "RobotSpec",
+    "ShapeError",
+    "TensionResult",
+    "branch_lengths",
+    "branch_vectors",
+    "builtin_names",
+    "coordinate_jacobian",
+    "external_wrench",
+    "forward_kinematics",
+    "inverse_kinematics",
+    "jacobian",
+    "load_robot",
+    "motor_torques",
+    "paper_jacobians",
+    "solve_tensions",
+    "wrench_matrix",
+]

@@ -1,0 +1,5 @@
+"""The ``cablekit`` command line."""
+
+
+def run():  # placeholder replaced below
+    raise SystemExit(0)

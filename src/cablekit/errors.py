@@ -1,0 +1,68 @@
+"""Exceptions raised by cablekit.
+
+Every exception subclasses :class:`CablekitError` and a matching builtin, so that
+callers can catch either. Expected outcomes of a computation (an infeasible pose, a
+solver that did not converge) are *not* exceptions: they are reported in result
+objects with a status.
+"""
+
+from __future__ import annotations
+
+
+class CablekitError(Exception):
+    """Base class of every error raised by cablekit."""
+
+
+class RobotDefinitionError(CablekitError, ValueError):
+    """A robot description is invalid.
+
+    Parameters
+    ----------
+    problems : list of (path, message)
+        Each problem with the dotted field path where it was found
+        (``cables[3].anchor``) and what was expected and given.
+    source : str, optional
+        The file or built-in name the description came from.
+    """
+
+    def __init__(self, problems: list[tuple[str, str]] | str, source: str | None = None):
+        if isinstance(problems, str):
+            problems = [("", problems)]
+        self.problems = list(problems)
+        self.source = source
+        super().__init__(self._format())
+
+    def _format(self) -> str:
+        where = f"{self.source}: " if self.source else ""
+        lines = [f"{p}: {m}" if p else m for p, m in self.problems]
+        if len(lines) == 1:
+            return where + lines[0]
+        return where + f"{len(lines)} problems\n" + "\n".join("  " + s for s in lines)
+
+
+class ShapeError(CablekitError, ValueError):
+    """An array argument has the wrong shape."""
+
+
+class InputError(CablekitError, ValueError):
+    """An argument or an input file is invalid (not a robot description)."""
+
+
+class MissingExtraError(CablekitError, ImportError):
+    """An optional dependency needed by a feature is not installed."""
+
+    def __init__(self, feature: str, extra: str, module: str):
+        super().__init__(
+            f"{feature} needs the optional dependency '{module}': "
+            f"install it with  pip install 'cablekit[{extra}]'"
+        )
+
+
+def require(module: str, *, feature: str, extra: str):
+    """Import an optional module or raise :class:`MissingExtraError` naming the extra."""
+    import importlib
+
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:  # pragma: no cover - exercised only without the extra
+        raise MissingExtraError(feature, extra, module.split(".")[0]) from exc

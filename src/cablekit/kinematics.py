@@ -1,0 +1,575 @@
+"""Inverse and forward kinematics, Jacobians (batched over poses).
+
+Conventions (design reference sections 2, 4, 5):
+
+- Branch vector ``l_i u_i = p + R b_i - a_i`` (from exit A_i to anchor B_i).
+- Paid-out length ``rho_i = l_i + e_i r_p alpha`` (e = loop signs; 0 off the loop).
+- Drum angle ``theta_i = (rho_i - rho_i(home)) / r_w``, positive when paying out.
+- Motor angles read from the drums through the transmission's left inverse; the
+  reachability residual is what the transmission cannot produce (m of cable).
+- Exact Jacobian ``rho_dot = J t`` with ``t = [p_dot; omega; alpha_dot]`` and rows
+  ``J_i = [u_i, (R b_i) x u_i, e_i r_p]``, shape (..., m, 7).
+
+Degenerate input policy: a branch shorter than :data:`MIN_LENGTH` has no direction; its unit
+vector is set to zero and the pose is flagged ``degenerate`` (never a NaN).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import InputError, ShapeError
+from .model.robot import Robot
+from .spatial import angular_velocity_matrix_rpy, as_vectors, rotation_from_rpy, rpy_from_rotation
+from .transmission import motor_angles_from_drum_angles
+
+__all__ = [
+    "MIN_LENGTH",
+    "REACHABILITY_TOLERANCE",
+    "InverseKinematicsResult",
+    "ForwardKinematicsResult",
+    "pose_rotation",
+    "branch_vectors",
+    "branch_lengths",
+    "paid_out_lengths",
+    "drum_angles_from_paid_out",
+    "paid_out_from_drum_angles",
+    "inverse_kinematics",
+    "jacobian",
+    "coordinate_jacobian",
+    "pose_from_coordinates",
+    "coordinates_from_pose",
+    "paper_jacobians",
+    "forward_kinematics",
+]
+
+MIN_LENGTH = 1e-9
+"""Branches shorter than this (m) are degenerate."""
+
+REACHABILITY_TOLERANCE = 1e-6
+"""Largest reachability residual (m of cable) for a pose to count as reachable."""
+
+
+def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.ndarray | None:
+    """The platform rotation for a pose, or None for the identity (fast path).
+
+    Parameters
+    ----------
+    rotation : array_like, shape (..., 3, 3), optional
+    rpy : array_like, shape (..., 3), optional
+        Roll, pitch, yaw (rad); exclusive with ``rotation``.
+    """
+    if rotation is not None and rpy is not None:
+        raise InputError("give either rotation or rpy, not both")
+    if rpy is not None:
+        rpy = as_vectors(rpy, "rpy")
+        if not np.any(rpy):
+            return None
+        if robot.motion == "planar" and np.any(rpy[..., :2]):
+            raise InputError("rpy: a planar robot turns about z only (roll = pitch = 0)")
+        return rotation_from_rpy(rpy)
+    if rotation is None:
+        return None
+    R = np.asarray(rotation, dtype=float)
+    if R.shape[-2:] != (3, 3):
+        raise ShapeError(f"rotation: expected shape (..., 3, 3), got {R.shape}")
+    return R
+
+
+def branch_vectors(robot: Robot, position, rotation=None) -> np.ndarray:
+    """Branch vectors ``l_i u_i = p + R b_i - a_i``.
+
+    Parameters
+    ----------
+    robot : Robot
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    rotation : array_like, shape (..., 3, 3), optional
+        Platform orientation; identity when omitted.
+
+    Returns
+    -------
+    ndarray, shape (..., m, 3) (m)
+    """
+    p = as_vectors(position, "position")
+    if rotation is None:
+        return p[..., None, :] + (robot.anchors - robot.exit_points)
+    R = np.asarray(rotation, dtype=float)
+    b = np.einsum("...ij,mj->...mi", R, robot.anchors)
+    return p[..., None, :] + b - robot.exit_points
+
+
+def _unit(v):
+    length = np.sqrt(np.einsum("...i,...i->...", v, v))
+    degenerate = length < MIN_LENGTH
+    safe = np.where(degenerate, 1.0, length)
+    u = v / safe[..., None]
+    if np.any(degenerate):
+        u = np.where(degenerate[..., None], 0.0, u)
+    return u, length, degenerate
+
+
+def branch_lengths(robot: Robot, position, rotation=None) -> np.ndarray:
+    """Branch lengths l_i, shape (..., m) (m)."""
+    v = branch_vectors(robot, position, rotation)
+    return np.sqrt(np.einsum("...i,...i->...", v, v))
+
+
+def paid_out_lengths(robot: Robot, lengths, alpha=0.0) -> np.ndarray:
+    """rho_i = l_i + e_i r_p alpha.
+
+    Parameters
+    ----------
+    lengths : array_like, shape (..., m) (m)
+    alpha : array_like, shape (...) (rad)
+
+    Returns
+    -------
+    ndarray, shape (..., m) (m)
+    """
+    lengths = np.asarray(lengths, dtype=float)
+    if not robot.has_loop:
+        return lengths
+    a = np.asarray(alpha, dtype=float)
+    return lengths + (robot.loop_sign * robot.pulley_radius) * a[..., None]
+
+
+def drum_angles_from_paid_out(robot: Robot, paid_out) -> np.ndarray:
+    """Drum angles theta = (rho - rho_home) / r_w, in drum order, shape (..., d) (rad)."""
+    rho = np.asarray(paid_out, dtype=float)
+    return (rho[..., robot.branch_of_drum] - robot.home_paid_out[robot.branch_of_drum]) / (
+        robot.drum_radius
+    )
+
+
+def paid_out_from_drum_angles(robot: Robot, drum_angles) -> np.ndarray:
+    """Paid-out lengths (branch order) from drum angles (drum order), shape (..., m) (m)."""
+    th = np.asarray(drum_angles, dtype=float)
+    return robot.home_paid_out + (th * robot.drum_radius)[..., robot.drum_of_branch]
+
+
+@dataclass(frozen=True)
+class InverseKinematicsResult:
+    """Inverse kinematics of a batch of poses (shapes with batch shape ``...``).
+
+    Attributes
+    ----------
+    branch_vectors : ndarray (..., m, 3)
+        l_i u_i (m).
+    unit_vectors : ndarray (..., m, 3)
+        u_i (zero for degenerate branches).
+    branch_lengths : ndarray (..., m)
+        l_i (m).
+    cable_lengths : ndarray (..., m)
+        Paid-out lengths rho_i (m).
+    drum_angles : ndarray (..., d)
+        rad, from the home pose, positive paying out.
+    motor_angles : ndarray (..., k)
+        rad, read from the directly driven drums.
+    reachability_residual : ndarray (..., d)
+        Cable length (m) each drum would have to slip for the transmission to reach the pose.
+    reachable : ndarray (...) of bool
+        Residual within :data:`REACHABILITY_TOLERANCE` and no degenerate branch.
+    degenerate : ndarray (...) of bool
+        Some branch has zero length.
+    """
+
+    branch_vectors: np.ndarray
+    unit_vectors: np.ndarray
+    branch_lengths: np.ndarray
+    cable_lengths: np.ndarray
+    drum_angles: np.ndarray
+    motor_angles: np.ndarray
+    reachability_residual: np.ndarray
+    reachable: np.ndarray
+    degenerate: np.ndarray
+
+
+def inverse_kinematics(
+    robot: Robot, position, *, alpha=0.0, rotation=None, rpy=None
+) -> InverseKinematicsResult:
+    """Branch, cable, drum and motor coordinates of poses.
+
+    Parameters
+    ----------
+    robot : Robot
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    alpha : array_like, shape (...), optional
+        Pulley angle (rad).
+    rotation : array_like, shape (..., 3, 3), optional
+    rpy : array_like, shape (..., 3), optional
+        Alternative to ``rotation``: roll, pitch, yaw (rad).
+
+    Returns
+    -------
+    InverseKinematicsResult
+
+    Examples
+    --------
+    >>> import cablekit as ck
+    >>> robot = ck.load_robot("cdsmg-b")
+    >>> ik = ck.inverse_kinematics(robot, [0.0, 0.0, 1.2])
+    >>> bool(ik.reachable), float(abs(ik.motor_angles).max())
+    (True, 0.0)
+    """
+    p = as_vectors(position, "position")
+    R = pose_rotation(robot, rotation, rpy)
+    v = branch_vectors(robot, p, R)
+    u, length, degenerate = _unit(v)
+    rho = paid_out_lengths(robot, length, alpha)
+    theta = drum_angles_from_paid_out(robot, rho)
+    motors = motor_angles_from_drum_angles(robot, theta)
+    residual = (theta - motors @ robot.drum_from_motor.T) * robot.drum_radius
+    bad = degenerate.any(axis=-1)
+    reachable = (np.abs(residual).max(axis=-1) <= REACHABILITY_TOLERANCE) & ~bad
+    return InverseKinematicsResult(
+        branch_vectors=v,
+        unit_vectors=u,
+        branch_lengths=length,
+        cable_lengths=rho,
+        drum_angles=theta,
+        motor_angles=motors,
+        reachability_residual=residual,
+        reachable=reachable,
+        degenerate=bad,
+    )
+
+
+def jacobian(robot: Robot, position, rotation=None, *, unit_vectors=None) -> np.ndarray:
+    """Exact Jacobian ``rho_dot = J [p_dot; omega; alpha_dot]``.
+
+    Rows ``J_i = [u_i, (R b_i) x u_i, e_i r_p]`` (design section 5; the paper's J_m
+    differs in the moment arm of the loop branches, erratum 5).
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 3)
+    rotation : array_like, shape (..., 3, 3), optional
+    unit_vectors : array_like, shape (..., m, 3), optional
+        Reuse u_i from :func:`inverse_kinematics`.
+
+    Returns
+    -------
+    ndarray, shape (..., m, 7) (m/m, m/rad)
+    """
+    p = as_vectors(position, "position")
+    if unit_vectors is None:
+        unit_vectors, _, _ = _unit(branch_vectors(robot, p, rotation))
+    u = np.asarray(unit_vectors, dtype=float)
+    if rotation is None:
+        b = np.broadcast_to(robot.anchors, u.shape)
+    else:
+        b = np.einsum("...ij,mj->...mi", np.asarray(rotation, dtype=float), robot.anchors)
+    out = np.empty(u.shape[:-1] + (7,))
+    out[..., 0:3] = u
+    out[..., 3:6] = np.cross(b, u)
+    out[..., 6] = robot.loop_sign * robot.pulley_radius
+    return out
+
+
+def pose_from_coordinates(robot: Robot, q) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:
+    """Position, rotation (None for identity) and alpha from generalised coordinates.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n_q)
+        In the order of ``robot.coordinates``.
+
+    Returns
+    -------
+    position : ndarray (..., 3)
+    rotation : ndarray (..., 3, 3) or None
+    alpha : ndarray (...)
+    """
+    q = np.asarray(q, dtype=float)
+    names = robot.coordinates
+    if q.shape[-1:] != (len(names),):
+        raise ShapeError(f"q: expected shape (..., {len(names)}), got {q.shape}")
+    col = {n: i for i, n in enumerate(names)}
+    p = np.zeros(q.shape[:-1] + (3,))
+    for axis, n in enumerate("xyz"):
+        if n in col:
+            p[..., axis] = q[..., col[n]]
+    rot = None
+    if robot.motion == "spatial":
+        rot = rotation_from_rpy(q[..., [col["roll"], col["pitch"], col["yaw"]]])
+    elif robot.motion == "planar":
+        z = np.zeros(q.shape[:-1])
+        rot = rotation_from_rpy(np.stack([z, z, q[..., col["yaw"]]], axis=-1))
+    alpha = q[..., col["alpha"]] if "alpha" in col else np.zeros(q.shape[:-1])
+    return p, rot, alpha
+
+
+def coordinates_from_pose(robot: Robot, position, alpha=0.0, rotation=None) -> np.ndarray:
+    """Generalised coordinates q (order ``robot.coordinates``) of poses, shape (..., n_q)."""
+    p = as_vectors(position, "position")
+    a = np.asarray(alpha, dtype=float)
+    shape = np.broadcast_shapes(p.shape[:-1], a.shape)
+    cols = []
+    rpy = None
+    if rotation is not None:
+        rpy = rpy_from_rotation(rotation)
+    for n in robot.coordinates:
+        if n in "xyz":
+            cols.append(np.broadcast_to(p[..., "xyz".index(n)], shape))
+        elif n == "alpha":
+            cols.append(np.broadcast_to(a, shape))
+        else:
+            k = ("roll", "pitch", "yaw").index(n)
+            cols.append(np.zeros(shape) if rpy is None else np.broadcast_to(rpy[..., k], shape))
+    return np.stack(cols, axis=-1)
+
+
+def coordinate_jacobian(robot: Robot, q, *, full_jacobian=None) -> np.ndarray:
+    """d rho / d q for generalised coordinates q.
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n_q)
+    full_jacobian : array_like, shape (..., m, 7), optional
+        J at that pose, if already computed.
+
+    Returns
+    -------
+    ndarray, shape (..., m, n_q)
+    """
+    q = np.asarray(q, dtype=float)
+    p, rot, _ = pose_from_coordinates(robot, q)
+    J = jacobian(robot, p, rot) if full_jacobian is None else full_jacobian
+    names = robot.coordinates
+    out = np.empty(J.shape[:-1] + (len(names),))
+    col = {n: i for i, n in enumerate(names)}
+    for axis, n in enumerate("xyz"):
+        if n in col:
+            out[..., col[n]] = J[..., axis]
+    if "alpha" in col:
+        out[..., col["alpha"]] = J[..., 6]
+    if robot.motion == "spatial":
+        rpy = q[..., [col["roll"], col["pitch"], col["yaw"]]]
+        E = angular_velocity_matrix_rpy(rpy)
+        out[..., [col["roll"], col["pitch"], col["yaw"]]] = np.einsum(
+            "...mi,...ij->...mj", J[..., 3:6], E
+        )
+    elif robot.motion == "planar":
+        out[..., col["yaw"]] = J[..., 5]
+    return out
+
+
+def paper_jacobians(robot: Robot, position) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The paper's A_g, B_g and J_m = B_g^-1 A_g (Eqs. 23-25), for comparison.
+
+    The loop's two branches are replaced by the virtual cable 12 (exit and anchor the means
+    of theirs); rows are: virtual cable 12, the other branches in order, the pulley. With
+    erratum 2 applied, the pulley row reads ``alpha_dot = sum_i e_i rho_dot_i / (2 r_p)``.
+    R = I, as in the paper.
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 3)
+
+    Returns
+    -------
+    A_g : ndarray (..., m, 7)
+    B_g : ndarray (m, m)
+    J_m : ndarray (..., m, 7)
+        Maps the twist [p_dot; omega; alpha_dot] to rho_dot (branch order).
+    """
+    if not robot.has_loop or not robot.is_rigid_body:
+        raise InputError(f"{robot.name}: the paper's Jacobians need a rigid platform with a loop")
+    p = as_vectors(position, "position")
+    loop = np.flatnonzero(robot.loop_sign)
+    others = np.flatnonzero(robot.loop_sign == 0)
+    m = robot.n_cables
+    a12 = robot.exit_points[loop].mean(axis=0)
+    b12 = robot.anchors[loop].mean(axis=0)
+    a = np.vstack([a12, robot.exit_points[others]])
+    b = np.vstack([b12, robot.anchors[others]])
+    u, _, _ = _unit(p[..., None, :] + b - a)
+    A = np.zeros(p.shape[:-1] + (m, 7))
+    A[..., : m - 1, 0:3] = u
+    A[..., : m - 1, 3:6] = np.cross(np.broadcast_to(b, u.shape), u)
+    A[..., m - 1, 6] = 1.0
+    B = np.zeros((m, m))
+    B[0, loop] = 0.5
+    for r, i in enumerate(others, start=1):
+        B[r, i] = 1.0
+    B[m - 1, loop] = robot.loop_sign[loop] / (2.0 * robot.pulley_radius)
+    Jm = np.linalg.solve(B, A)
+    return A, B, Jm
+
+
+@dataclass(frozen=True)
+class ForwardKinematicsResult:
+    """Forward kinematics of a batch (batch shape ``...``).
+
+    Attributes
+    ----------
+    coordinates : ndarray (..., n_q)
+        q in the order of ``robot.coordinates``.
+    position : ndarray (..., 3)
+    alpha : ndarray (...)
+    rotation : ndarray (..., 3, 3)
+    rpy : ndarray (..., 3)
+    success : ndarray (...) of bool
+        Converged with a residual within ``residual_tolerance``.
+    status : ndarray (...) of str
+        ``converged``, ``inconsistent`` (a least-squares solution whose residual is too large:
+        motor angles the transmission and geometry cannot produce together) or
+        ``max-iterations``.
+    iterations : ndarray (...) of int
+    residual : ndarray (...)
+        Largest |rho(q) - rho_target| (m).
+    """
+
+    coordinates: np.ndarray
+    position: np.ndarray
+    alpha: np.ndarray
+    rotation: np.ndarray
+    rpy: np.ndarray
+    success: np.ndarray
+    status: np.ndarray
+    iterations: np.ndarray
+    residual: np.ndarray
+
+    @property
+    def message(self) -> str:
+        n = self.success.size
+        ok = int(np.count_nonzero(self.success))
+        return f"{ok} of {n} solves converged; worst residual {float(np.max(self.residual)):.3g} m"
+
+
+def _initial_guess(robot: Robot, rho_target):
+    q_home = coordinates_from_pose(
+        robot,
+        robot.home_position,
+        robot.home_alpha,
+        robot.home_rotation if robot.motion in ("spatial", "planar") else None,
+    )
+    Jh = coordinate_jacobian(robot, q_home)
+    # One Gauss-Newton step from home: exact for pure translations to first order and
+    # typically within a few mm of the solution across the CDSMG workspace.
+    step = np.linalg.lstsq(
+        Jh, (rho_target - robot.home_paid_out).reshape(-1, robot.n_cables).T, rcond=None
+    )[0].T
+    return q_home + step.reshape(rho_target.shape[:-1] + (len(robot.coordinates),))
+
+
+def forward_kinematics(
+    robot: Robot,
+    motor_angles,
+    *,
+    initial_guess=None,
+    tolerance: float = 1e-24,
+    residual_tolerance: float = 1e-6,
+    max_iterations: int = 50,
+) -> ForwardKinematicsResult:
+    """Poses from motor angles, by batched Levenberg-Marquardt on the paid-out lengths.
+
+    Solves ``rho(q) = rho_target`` in the least-squares sense, where ``rho_target`` follows
+    from the motor angles through the transmission and the drums, and q are the robot's
+    generalised coordinates (x, y, z, alpha for the CDSMG; x, y, z, roll, pitch, yaw for a
+    spatial robot).
+
+    Parameters
+    ----------
+    motor_angles : array_like, shape (..., k) (rad, from the home pose)
+    initial_guess : array_like, shape (..., n_q), optional
+        Warm start (e.g. the previous sample of a log); default: one linearised step from
+        the home pose.
+    tolerance : float
+        Stop when the squared step norm falls below this (m^2 / rad^2).
+    residual_tolerance : float
+        Largest residual (m) that counts as success.
+    max_iterations : int
+
+    Returns
+    -------
+    ForwardKinematicsResult
+    """
+    th = np.asarray(motor_angles, dtype=float)
+    if th.ndim == 0 or th.shape[-1] != robot.n_motors:
+        raise ShapeError(
+            f"motor_angles: expected shape (..., {robot.n_motors}) (motors "
+            f"{', '.join(robot.motor_names)}), got {th.shape}"
+        )
+    if not np.all(np.isfinite(th)):
+        raise InputError("motor_angles: expected finite numbers, got NaN or inf")
+    batch = th.shape[:-1]
+    drum = th @ robot.drum_from_motor.T
+    target = paid_out_from_drum_angles(robot, drum).reshape(-1, robot.n_cables)
+    nq = len(robot.coordinates)
+    if initial_guess is None:
+        q = _initial_guess(robot, target)
+    else:
+        q = np.broadcast_to(np.asarray(initial_guess, dtype=float), batch + (nq,))
+        q = q.reshape(-1, nq).copy()
+    n = q.shape[0]
+
+    def evaluate(qs, tgt):
+        p, rot, alpha = pose_from_coordinates(robot, qs)
+        v = branch_vectors(robot, p, rot)
+        u, length, _ = _unit(v)
+        r = paid_out_lengths(robot, length, alpha) - tgt
+        return r, u, p, rot
+
+    r, u, p, rot = evaluate(q, target)
+    cost = np.einsum("ni,ni->n", r, r)
+    lam = np.full(n, 1e-3)
+    iterations = np.zeros(n, dtype=int)
+    active = np.ones(n, dtype=bool)
+    eye = np.eye(nq)
+    for _ in range(max_iterations):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        qa = q[idx]
+        pa, rota, _ = pose_from_coordinates(robot, qa)
+        Jfull = jacobian(robot, pa, rota, unit_vectors=u[idx])
+        Jq = coordinate_jacobian(robot, qa, full_jacobian=Jfull)
+        JtJ = np.einsum("nmi,nmj->nij", Jq, Jq)
+        g = np.einsum("nmi,nm->ni", Jq, r[idx])
+        diag = np.einsum("nii->ni", JtJ)
+        A = JtJ + lam[idx, None, None] * (diag[:, :, None] * eye + 1e-12 * eye)
+        step = -np.linalg.solve(A, g[..., None])[..., 0]
+        qn = qa + step
+        rn, un, _, _ = evaluate(qn, target[idx])
+        cn = np.einsum("ni,ni->n", rn, rn)
+        better = cn <= cost[idx]
+        acc = idx[better]
+        q[acc] = qn[better]
+        r[acc] = rn[better]
+        u[acc] = un[better]
+        cost[acc] = cn[better]
+        lam[acc] = np.maximum(lam[acc] / 3.0, 1e-9)
+        rej = idx[~better]
+        lam[rej] = lam[rej] * 4.0
+        iterations[idx] += 1
+        step2 = np.einsum("ni,ni->n", step, step)
+        done = (step2 < tolerance) | (np.abs(r[idx]).max(axis=1) < 1e-13) | (lam[idx] > 1e8)
+        active[idx[done]] = False
+
+    residual = np.abs(r).max(axis=1)
+    success = residual <= residual_tolerance
+    status = np.where(success, "converged", np.where(active, "max-iterations", "inconsistent"))
+    p, rot, alpha = pose_from_coordinates(robot, q)
+    if rot is None:
+        rot = np.broadcast_to(np.eye(3), q.shape[:-1] + (3, 3)).copy()
+    rpy = rpy_from_rotation(rot)
+
+    def shape(a, tail=()):
+        return a.reshape(batch + tail)
+
+    return ForwardKinematicsResult(
+        coordinates=shape(q, (nq,)),
+        position=shape(p, (3,)),
+        alpha=shape(alpha),
+        rotation=shape(rot, (3, 3)),
+        rpy=shape(rpy, (3,)),
+        success=shape(success),
+        status=shape(status),
+        iterations=shape(iterations),
+        residual=shape(residual),
+    )

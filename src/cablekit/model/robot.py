@@ -1,0 +1,359 @@
+"""The compiled robot: frozen, validated, stacked arrays built once from a :class:`RobotSpec`.
+
+Everything numerical in cablekit takes a :class:`Robot`. It is never mutated; variants (a
+perturbed geometry for an error study, another static model) are made with
+:meth:`Robot.replace`, which re-derives the dependent arrays.
+
+Index conventions
+-----------------
+- Branches ``0..m-1`` in file order (``cable_names``). A *branch* is one straight cable
+  segment from its exit point ``A_i`` to its anchor ``B_i``; the two ends of a cable loop are
+  two branches.
+- Drums ``0..d-1`` in file order (``drum_names``); every drum winds exactly one branch
+  (``branch_of_drum``), so ``d == m``.
+- Motors ``0..k-1`` in file order (``motor_names``).
+- Twist coordinates (the columns of the Jacobian, the rows of the full wrench):
+  ``TWIST = ("x", "y", "z", "rx", "ry", "rz", "alpha")``: linear velocity of P, angular
+  velocity of the platform (base frame) and pulley rate.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+TWIST = ("x", "y", "z", "rx", "ry", "rz", "alpha")
+"""Names of the 7 components of the full twist / full wrench."""
+
+MOTIONS = ("spatial", "translational", "planar", "planar-point", "point")
+"""Platform motion types.
+
+- ``spatial``: 6-DOF rigid body, coordinates x, y, z, roll, pitch, yaw.
+- ``translational``: rigid body whose orientation is held at the identity by the mechanism
+  (parallelograms), coordinates x, y, z (plus alpha with a loop). The CDSMG.
+- ``planar``: rigid body in the x-y plane, coordinates x, y, yaw.
+- ``planar-point``: point mass in the x-y plane, coordinates x, y.
+- ``point``: point mass in space, coordinates x, y, z.
+"""
+
+# Coordinates of each motion type (without the pulley angle).
+MOTION_COORDINATES = {
+    "spatial": ("x", "y", "z", "roll", "pitch", "yaw"),
+    "translational": ("x", "y", "z"),
+    "planar": ("x", "y", "yaw"),
+    "planar-point": ("x", "y"),
+    "point": ("x", "y", "z"),
+}
+
+# Rows of the full 7-wrench [f; m; pulley] kept by each static model, per motion type
+# (the pulley row is added when the robot has a loop).
+_FULL_ROWS = {
+    "spatial": (0, 1, 2, 3, 4, 5),
+    "translational": (0, 1, 2, 3, 4, 5),
+    "planar": (0, 1, 5),
+    "planar-point": (0, 1),
+    "point": (0, 1, 2),
+}
+_TRANSLATIONAL_ROWS = {
+    "spatial": (0, 1, 2),
+    "translational": (0, 1, 2),
+    "planar": (0, 1),
+    "planar-point": (0, 1),
+    "point": (0, 1, 2),
+}
+
+STATIC_MODELS = ("full", "translational")
+PULLEY_LOADS = ("platform", "environment")
+
+
+def _frozen(a, dtype=float) -> np.ndarray:
+    a = np.array(a, dtype=dtype)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class Pulley:
+    """The pulley embedded in the platform, turned by a cable loop.
+
+    Attributes
+    ----------
+    center : ndarray, shape (3,)
+        Centre in the platform frame F1 (m).
+    axis : ndarray, shape (3,)
+        Unit rotation axis in F1; alpha is positive counter-clockwise about it.
+    radius : float
+        r_p (m).
+    inertia : float
+        Moment of inertia about the axis (kg m^2).
+    friction : float
+        Viscous friction coefficient of the bearing (N m s / rad).
+    """
+
+    center: np.ndarray
+    axis: np.ndarray
+    radius: float
+    inertia: float
+    friction: float = 0.0
+
+
+@dataclass(frozen=True)
+class Parallelogram:
+    """A declared parallelogram: two sides, each the mean of one or more branches.
+
+    The design condition is ``a_j - a_i == b_j - b_i`` with side i, j exit and anchor points
+    averaged over the side's branches (cable 12 is the mean of branches 1 and 2).
+    """
+
+    name: str
+    side_a: tuple[int, ...]
+    side_b: tuple[int, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class Robot:
+    """A compiled cable robot. Build it with :func:`cablekit.load_robot` or
+    :meth:`Robot.from_spec`; never by hand.
+
+    Attributes (shapes: m branches, d = m drums, k motors)
+    -------------------------------------------------------
+    name, description : str
+    motion : str
+        One of :data:`MOTIONS`.
+    cable_names : tuple of str, length m
+    exit_points : ndarray (m, 3)
+        a_i in F0 (m).
+    anchors : ndarray (m, 3)
+        b_i in F1 (m).
+    tension_limits : ndarray (m, 2)
+        [tau_min, tau_max] (N).
+    stiffness : ndarray (m,)
+        Axial stiffness EA (N).
+    damping : ndarray (m,)
+        Kelvin-Voigt damping coefficient times length, c_i * L_i (N s); the branch damping
+        is ``damping / L``.
+    cable_diameter : ndarray (m,)
+        For interference checks (m).
+    linear_density : ndarray (m,)
+        Mass per length (kg/m), used only for reporting cable sag.
+    max_cable_speed : ndarray (m,)
+        Paid-out speed limit (m/s); inf when not given.
+    loop_sign : ndarray (m,)
+        e_i: paid-out length is ``rho_i = l_i + e_i r_p alpha``; 0 for ordinary branches.
+    pulley : Pulley or None
+    drum_names : tuple of str, length d
+    drum_radius : ndarray (d,)
+        r_w (m).
+    branch_of_drum : ndarray (d,) of int
+    drum_of_branch : ndarray (m,) of int
+    motor_names : tuple of str, length k
+    motor_torque_limit, motor_speed_limit : ndarray (k,)
+        inf when not given (N m, rad/s).
+    drum_from_motor : ndarray (d, k)
+        theta_drum = drum_from_motor @ theta_motor (the composed J_DD*).
+    motor_from_drum : ndarray (k, d)
+        A left inverse of ``drum_from_motor`` that reads each motor from a drum it drives
+        directly (the encoder reading), or the pseudo-inverse where no such drum exists.
+    parallelograms : tuple of Parallelogram
+    parallelogram_tolerance : float
+        Allowed residual of the design condition (m).
+    mass : float
+        Platform mass (kg).
+    center_of_mass : ndarray (3,)
+        c in F1 (m).
+    inertia : ndarray (3, 3)
+        Platform inertia about the centre of mass, in F1 (kg m^2).
+    box_size : ndarray (3,)
+        Platform box edges along x1, y1, z1 (m), centred on P.
+    gravity : ndarray (3,)
+        g in F0 (m/s^2).
+    static_model : str
+        The default static model, ``full`` or ``translational``.
+    static_models : tuple of str
+        The static models that are meaningful for this robot (``cdsmg-a``: translational).
+    pulley_load : str
+        ``platform`` or ``environment``.
+    home_position : ndarray (3,)
+    home_alpha : float
+    home_rpy : ndarray (3,)
+    frame_bounds : ndarray (3, 2) or None
+        The frame's box [min, max] per axis (m), for views and default grids.
+    workspace_bounds : ndarray (3, 2) or None
+        Default workspace grid bounds (m).
+    """
+
+    name: str
+    description: str
+    motion: str
+    cable_names: tuple[str, ...]
+    exit_points: np.ndarray
+    anchors: np.ndarray
+    tension_limits: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    cable_diameter: np.ndarray
+    linear_density: np.ndarray
+    max_cable_speed: np.ndarray
+    loop_sign: np.ndarray
+    pulley: Pulley | None
+    drum_names: tuple[str, ...]
+    drum_radius: np.ndarray
+    branch_of_drum: np.ndarray
+    motor_names: tuple[str, ...]
+    motor_torque_limit: np.ndarray
+    motor_speed_limit: np.ndarray
+    drum_from_motor: np.ndarray
+    parallelograms: tuple[Parallelogram, ...]
+    parallelogram_tolerance: float
+    mass: float
+    center_of_mass: np.ndarray
+    inertia: np.ndarray
+    box_size: np.ndarray
+    gravity: np.ndarray
+    static_model: str
+    pulley_load: str
+    static_models: tuple[str, ...]
+    home_position: np.ndarray
+    home_alpha: float
+    home_rpy: np.ndarray
+    frame_bounds: np.ndarray | None = None
+    workspace_bounds: np.ndarray | None = None
+    source: str | None = field(default=None, compare=False)
+
+    def __post_init__(self):
+        # Freeze every array so a compiled robot can be shared between threads and cached.
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray) and v.flags.writeable:
+                v = v.copy()
+                v.setflags(write=False)
+                object.__setattr__(self, f.name, v)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_spec(cls, spec, source: str | None = None) -> Robot:
+        """Compile a validated :class:`cablekit.model.spec.RobotSpec`."""
+        from .compile import compile_spec
+
+        return compile_spec(spec, source=source)
+
+    @classmethod
+    def from_file(cls, path) -> Robot:
+        """Load a YAML/JSON robot file (or a built-in robot name)."""
+        from .io import load_robot
+
+        return load_robot(path)
+
+    def replace(self, **changes) -> Robot:
+        """A copy with some attributes changed (derived arrays are re-derived)."""
+        return dataclasses.replace(self, **changes)
+
+    # ------------------------------------------------------------------ sizes
+    @property
+    def n_cables(self) -> int:
+        """Number of branches m."""
+        return len(self.cable_names)
+
+    @property
+    def n_drums(self) -> int:
+        return len(self.drum_names)
+
+    @property
+    def n_motors(self) -> int:
+        return len(self.motor_names)
+
+    @property
+    def has_loop(self) -> bool:
+        return self.pulley is not None
+
+    @property
+    def is_rigid_body(self) -> bool:
+        """True when the platform carries moments (not a point mass)."""
+        return self.motion in ("spatial", "translational", "planar")
+
+    @property
+    def is_planar(self) -> bool:
+        return self.motion in ("planar", "planar-point")
+
+    @property
+    def orientation_locked(self) -> bool:
+        """True when the kinematic model holds R = I (motion ``translational``)."""
+        return self.motion == "translational"
+
+    @property
+    def coordinates(self) -> tuple[str, ...]:
+        """Names of the generalised coordinates q used by forward kinematics."""
+        c = MOTION_COORDINATES[self.motion]
+        return c + ("alpha",) if self.has_loop else c
+
+    @property
+    def pulley_radius(self) -> float:
+        return 0.0 if self.pulley is None else float(self.pulley.radius)
+
+    @cached_property
+    def drum_of_branch(self) -> np.ndarray:
+        out = np.empty(self.n_cables, dtype=int)
+        out[self.branch_of_drum] = np.arange(self.n_drums)
+        return _frozen(out, int)
+
+    @cached_property
+    def motor_from_drum(self) -> np.ndarray:
+        from ..transmission import left_inverse
+
+        return _frozen(left_inverse(self.drum_from_motor))
+
+    @cached_property
+    def home_rotation(self) -> np.ndarray:
+        from ..spatial import rotation_from_rpy
+
+        return _frozen(rotation_from_rpy(self.home_rpy))
+
+    @cached_property
+    def home_branch_lengths(self) -> np.ndarray:
+        """l_i at the home pose, shape (m,) (m)."""
+        v = self.home_position + self.anchors @ self.home_rotation.T - self.exit_points
+        return _frozen(np.linalg.norm(v, axis=-1))
+
+    @cached_property
+    def home_paid_out(self) -> np.ndarray:
+        """rho_i at the home pose, shape (m,) (m)."""
+        return _frozen(
+            self.home_branch_lengths + self.loop_sign * self.pulley_radius * self.home_alpha
+        )
+
+    @cached_property
+    def branch_drum_radius(self) -> np.ndarray:
+        """Radius of the drum each branch winds on, shape (m,) (m)."""
+        return _frozen(self.drum_radius[self.drum_of_branch])
+
+    # ------------------------------------------------------------------ statics layout
+    def wrench_rows(self, model: str | None = None) -> tuple[int, ...]:
+        """Rows of the full 7-wrench kept by a static model.
+
+        Parameters
+        ----------
+        model : {'full', 'translational'}, optional
+            Defaults to the robot's ``static_model``.
+        """
+        model = self.static_model if model is None else model
+        if model not in self.static_models:
+            from ..errors import InputError
+
+            raise InputError(
+                f"model: expected one of {list(self.static_models)} for {self.name}, got {model!r}"
+            )
+        rows = (_FULL_ROWS if model == "full" else _TRANSLATIONAL_ROWS)[self.motion]
+        return rows + ((6,) if self.has_loop else ())
+
+    def wrench_row_names(self, model: str | None = None) -> tuple[str, ...]:
+        names = ("fx", "fy", "fz", "mx", "my", "mz", "pulley")
+        return tuple(names[i] for i in self.wrench_rows(model))
+
+    def __repr__(self) -> str:
+        return (
+            f"Robot(name={self.name!r}, motion={self.motion!r}, cables={self.n_cables}, "
+            f"motors={self.n_motors}, loop={self.has_loop}, static_model={self.static_model!r})"
+        )

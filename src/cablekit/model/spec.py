@@ -1,0 +1,352 @@
+"""The robot description format: what a robot file says, validated with pydantic.
+
+A robot file (YAML or JSON, SI units) is parsed into a :class:`RobotSpec`. Field-level
+checks (types, shapes, signs, finiteness, unknown keys) happen here; cross-field checks
+(names that refer to each other, the parallelogram geometry, the transmission's shape)
+happen when the spec is compiled into a :class:`cablekit.model.robot.Robot`.
+
+``cablekit schema`` prints the JSON Schema generated from these classes.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema
+
+__all__ = [
+    "RobotSpec",
+    "PlatformSpec",
+    "CableSpec",
+    "LoopSpec",
+    "PulleySpec",
+    "DrumSpec",
+    "MotorSpec",
+    "DirectPart",
+    "ShaftPart",
+    "DifferentialPart",
+    "ParallelogramSpec",
+    "StaticsSpec",
+    "HomeSpec",
+    "CableDefaults",
+]
+
+
+def _number(x: Any, what: str = "a number") -> float:
+    if isinstance(x, bool) or not isinstance(x, int | float):
+        raise ValueError(f"expected {what}, got {type(x).__name__} {x!r}")
+    v = float(x)
+    if not math.isfinite(v):
+        raise ValueError(f"expected a finite number, got {x!r}")
+    return v
+
+
+def _check_vector(x: Any, n: int) -> list[float]:
+    if not isinstance(x, list | tuple):
+        raise ValueError(f"expected {n} numbers, got {type(x).__name__} {x!r}")
+    if len(x) != n:
+        raise ValueError(f"expected {n} numbers, got {len(x)}")
+    return [_number(v) for v in x]
+
+
+def _vector(n: int):
+    return Annotated[
+        list[float],
+        BeforeValidator(lambda x: _check_vector(x, n)),
+        WithJsonSchema(
+            {"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n}
+        ),
+    ]
+
+
+def _finite(x: Any) -> float:
+    return _number(x)
+
+
+Vec3 = _vector(3)
+Vec2 = _vector(2)
+Finite = Annotated[float, BeforeValidator(_finite), WithJsonSchema({"type": "number"})]
+
+
+def _positive(x: Any) -> float:
+    v = _number(x)
+    if v <= 0:
+        raise ValueError(f"expected a positive number, got {x!r}")
+    return v
+
+
+def _non_negative(x: Any) -> float:
+    v = _number(x)
+    if v < 0:
+        raise ValueError(f"expected a number >= 0, got {x!r}")
+    return v
+
+
+Positive = Annotated[
+    float, BeforeValidator(_positive), WithJsonSchema({"type": "number", "exclusiveMinimum": 0})
+]
+NonNegative = Annotated[
+    float, BeforeValidator(_non_negative), WithJsonSchema({"type": "number", "minimum": 0})
+]
+
+
+def _limits(x: Any) -> list[float]:
+    v = _check_vector(x, 2)
+    if v[0] < 0:
+        raise ValueError(f"tau_min must be >= 0 (cables cannot push), got {v[0]}")
+    if v[0] > v[1]:
+        raise ValueError(f"expected [tau_min, tau_max] with tau_min <= tau_max, got {v}")
+    return v
+
+
+TensionLimits = Annotated[
+    list[float],
+    BeforeValidator(_limits),
+    WithJsonSchema(
+        {
+            "type": "array",
+            "items": {"type": "number", "minimum": 0},
+            "minItems": 2,
+            "maxItems": 2,
+            "description": "[tau_min, tau_max] in N",
+        }
+    ),
+]
+
+
+def _name(x: Any) -> str:
+    # Names may be written as numbers in YAML (cable 1); keep them as strings.
+    if isinstance(x, bool) or not isinstance(x, str | int):
+        raise ValueError(f"expected a name (string), got {type(x).__name__} {x!r}")
+    s = str(x)
+    if not s.strip():
+        raise ValueError("expected a non-empty name")
+    return s
+
+
+Name = Annotated[str, BeforeValidator(_name), WithJsonSchema({"type": ["string", "integer"]})]
+
+
+def _inertia(x: Any) -> list[list[float]]:
+    if isinstance(x, list | tuple) and len(x) == 3 and all(not isinstance(r, list) for r in x):
+        d = [_non_negative(v) for v in x]
+        return [[d[0], 0.0, 0.0], [0.0, d[1], 0.0], [0.0, 0.0, d[2]]]
+    if not isinstance(x, list | tuple) or len(x) != 3:
+        raise ValueError(f"expected 3 principal moments or a 3x3 matrix, got {x!r}")
+    rows = [_check_vector(r, 3) for r in x]
+    for i in range(3):
+        for j in range(3):
+            if abs(rows[i][j] - rows[j][i]) > 1e-12 * (1 + abs(rows[i][j])):
+                raise ValueError("expected a symmetric 3x3 inertia matrix")
+    return rows
+
+
+Inertia = Annotated[
+    list[list[float]],
+    BeforeValidator(_inertia),
+    WithJsonSchema(
+        {
+            "description": "kg m^2 about the centre of mass in F1: 3 principal moments "
+            "(diagonal) or a symmetric 3x3 matrix",
+            "oneOf": [
+                {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3},
+                {
+                    "type": "array",
+                    "minItems": 3,
+                    "maxItems": 3,
+                    "items": {
+                        "type": "array",
+                        "items": {"type": "number"},
+                        "minItems": 3,
+                        "maxItems": 3,
+                    },
+                },
+            ],
+        }
+    ),
+]
+
+
+class _Spec(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+
+
+class PlatformSpec(_Spec):
+    """The moving platform (MP)."""
+
+    motion: Literal["spatial", "translational", "planar", "planar-point", "point"] = Field(
+        description="spatial: 6 DOF; translational: orientation held at I by the mechanism "
+        "(CDSMG); planar: x, y, yaw in the x-y plane; planar-point / point: point masses."
+    )
+    mass: Positive = Field(description="kg")
+    center_of_mass: Vec3 = Field(default=[0.0, 0.0, 0.0], description="c in F1 (m)")
+    inertia: Inertia | None = Field(
+        default=None, description="kg m^2; default: uniform box of `size` and `mass`"
+    )
+    size: Vec3 = Field(default=[0.0, 0.0, 0.0], description="box edges along x1, y1, z1 (m)")
+
+
+class CableDefaults(_Spec):
+    """Values every cable inherits unless it gives its own."""
+
+    tension_limits: TensionLimits | None = None
+    stiffness: Positive | None = Field(default=None, description="axial stiffness EA (N)")
+    damping: NonNegative = Field(
+        default=0.0, description="Kelvin-Voigt damping c*L (N s); branch damping is this / L"
+    )
+    diameter: NonNegative = Field(default=0.0, description="m, for interference checks")
+    linear_density: NonNegative = Field(default=0.0, description="kg/m")
+    max_speed: Positive | None = Field(default=None, description="paid-out speed limit (m/s)")
+    drum_radius: Positive | None = Field(
+        default=None, description="radius of drums not listed under `drums` (m)"
+    )
+
+
+class CableSpec(_Spec):
+    """One cable branch from its exit point A_i to its anchor B_i."""
+
+    name: Name
+    exit: Vec3 = Field(description="a_i in F0 (m)")
+    anchor: Vec3 = Field(description="b_i in F1 (m)")
+    drum: Name | None = Field(default=None, description="drum it winds on; default: its name")
+    tension_limits: TensionLimits | None = None
+    stiffness: Positive | None = None
+    damping: NonNegative | None = None
+    diameter: NonNegative | None = None
+    linear_density: NonNegative | None = None
+    max_speed: Positive | None = None
+
+
+class PulleySpec(_Spec):
+    """The pulley embedded in the platform."""
+
+    center: Vec3 = Field(default=[0.0, 0.0, 0.0], description="in F1 (m)")
+    axis: Vec3 = Field(default=[0.0, 0.0, 1.0], description="rotation axis in F1")
+    radius: Positive = Field(description="r_p (m)")
+    inertia: NonNegative = Field(default=0.0, description="kg m^2 about the axis")
+    friction: NonNegative = Field(default=0.0, description="viscous, N m s/rad")
+
+
+class LoopSpec(_Spec):
+    """A cable loop: two branches of one cable wrapped around the embedded pulley."""
+
+    name: Name = "loop"
+    branches: Annotated[list[Name], Field(min_length=2, max_length=2)]
+    signs: Annotated[list[Literal[-1, 1]], Field(min_length=2, max_length=2)] = Field(
+        default=[-1, 1],
+        description="e_i: rho_i = l_i + e_i r_p alpha. [-1, 1]: a positive alpha reels the "
+        "first branch in and pays the second out.",
+    )
+    pulley: PulleySpec
+
+
+class DrumSpec(_Spec):
+    name: Name
+    radius: Positive = Field(description="r_w (m)")
+
+
+class MotorSpec(_Spec):
+    name: Name
+    torque_limit: Positive | None = Field(default=None, description="N m")
+    speed_limit: Positive | None = Field(default=None, description="rad/s")
+
+
+class DirectPart(_Spec):
+    """A drum driven directly (or through a belt of the given ratio) by a motor."""
+
+    type: Literal["direct"]
+    motor: Name
+    drum: Name
+    ratio: Finite = 1.0
+
+
+class ShaftPart(_Spec):
+    """Several drums on one motor's shaft (they turn together)."""
+
+    type: Literal["shaft"]
+    motor: Name
+    drums: Annotated[list[Name], Field(min_length=1)]
+    ratio: Finite = 1.0
+
+
+class DifferentialPart(_Spec):
+    """A differential: drum on one sun, carrier and other sun driven by motors.
+
+    omega_carrier = (omega_sun + omega_output) / 2, so output = 2 carrier - sun.
+    """
+
+    type: Literal["differential"]
+    carrier: Name
+    sun: Name
+    output: Name
+    ratio: Finite = 1.0
+
+
+TransmissionPart = Annotated[DirectPart | ShaftPart | DifferentialPart, Field(discriminator="type")]
+
+
+class ParallelogramSpec(_Spec):
+    """A declared parallelogram: two sides, each one branch or the mean of several."""
+
+    name: Name | None = None
+    sides: Annotated[
+        list[Annotated[list[Name], Field(min_length=1)]], Field(min_length=2, max_length=2)
+    ] = Field(description='e.g. [["1", "2"], ["3"]]: virtual cable 12 with cable 3')
+
+
+class StaticsSpec(_Spec):
+    model: Literal["full", "translational"] = Field(
+        default="full",
+        description="full: all platform rows + pulley; translational: force rows + pulley",
+    )
+    models: Annotated[list[Literal["full", "translational"]], Field(min_length=1)] = Field(
+        default=["full", "translational"],
+        description="the static models that are meaningful for this robot",
+    )
+    pulley_load: Literal["platform", "environment"] = Field(
+        default="platform",
+        description="platform: the paper's form (moment exchanged with the MP); "
+        "environment: the load also acts on the MP moment rows",
+    )
+
+
+class HomeSpec(_Spec):
+    position: Vec3
+    alpha: Finite = 0.0
+    rpy: Vec3 = [0.0, 0.0, 0.0]
+
+
+class BoundsSpec(_Spec):
+    x: Vec2
+    y: Vec2
+    z: Vec2
+
+
+class RobotSpec(_Spec):
+    """A complete robot description."""
+
+    name: Name
+    description: str = ""
+    gravity: Vec3 = Field(default=[0.0, 0.0, -9.81], description="m/s^2 in F0")
+    platform: PlatformSpec
+    home: HomeSpec
+    cable_defaults: CableDefaults = CableDefaults()
+    cables: Annotated[list[CableSpec], Field(min_length=1)]
+    loops: Annotated[list[LoopSpec], Field(max_length=1)] = []
+    drums: list[DrumSpec] = []
+    motors: list[MotorSpec] = []
+    transmission: list[TransmissionPart] = []
+    parallelograms: list[ParallelogramSpec] = []
+    parallelogram_tolerance: Positive = Field(default=1e-3, description="m")
+    statics: StaticsSpec = StaticsSpec()
+    frame: BoundsSpec | None = Field(default=None, description="frame box (m)")
+    workspace: BoundsSpec | None = Field(default=None, description="default grid bounds (m)")
+
+
+def json_schema() -> dict:
+    """The JSON Schema of the robot description format."""
+    schema = RobotSpec.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "cablekit robot description"
+    return schema

@@ -1,0 +1,144 @@
+"""Rotations, roll-pitch-yaw angles and skew matrices over batches.
+
+Conventions (see docs/conventions.md): ``R = Rz(yaw) @ Ry(pitch) @ Rx(roll)``, angles in
+radians, batch axes first: rotations ``(..., 3, 3)``, angle triples ``(..., 3)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ShapeError
+
+__all__ = [
+    "as_vectors",
+    "skew",
+    "rotation_from_rpy",
+    "rpy_from_rotation",
+    "rotation_about_z",
+    "angular_velocity_matrix_rpy",
+    "tilt_angle",
+]
+
+
+def as_vectors(x, name: str, dim: int = 3) -> np.ndarray:
+    """Return ``x`` as a float array of shape ``(..., dim)`` or raise ShapeError naming it."""
+    a = np.asarray(x, dtype=float)
+    if a.ndim == 0 or a.shape[-1] != dim:
+        raise ShapeError(f"{name}: expected shape (..., {dim}), got {a.shape}")
+    return a
+
+
+def skew(v) -> np.ndarray:
+    """Cross-product matrices: ``skew(v) @ w == cross(v, w)``.
+
+    Parameters
+    ----------
+    v : array_like, shape (..., 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+    """
+    v = as_vectors(v, "v")
+    out = np.zeros(v.shape + (3,))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
+
+
+def rotation_from_rpy(rpy) -> np.ndarray:
+    """Rotation matrices ``Rz(yaw) Ry(pitch) Rx(roll)``.
+
+    Parameters
+    ----------
+    rpy : array_like, shape (..., 3)
+        Roll, pitch, yaw in rad.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+    """
+    rpy = as_vectors(rpy, "rpy")
+    r, p, y = rpy[..., 0], rpy[..., 1], rpy[..., 2]
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    out = np.empty(rpy.shape[:-1] + (3, 3))
+    out[..., 0, 0] = cy * cp
+    out[..., 0, 1] = cy * sp * sr - sy * cr
+    out[..., 0, 2] = cy * sp * cr + sy * sr
+    out[..., 1, 0] = sy * cp
+    out[..., 1, 1] = sy * sp * sr + cy * cr
+    out[..., 1, 2] = sy * sp * cr - cy * sr
+    out[..., 2, 0] = -sp
+    out[..., 2, 1] = cp * sr
+    out[..., 2, 2] = cp * cr
+    return out
+
+
+def rpy_from_rotation(R) -> np.ndarray:
+    """Roll, pitch, yaw (rad) of rotation matrices, inverse of :func:`rotation_from_rpy`.
+
+    Parameters
+    ----------
+    R : array_like, shape (..., 3, 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        Pitch in [-pi/2, pi/2]; at the singularity |pitch| = pi/2 roll is set to 0.
+    """
+    R = np.asarray(R, dtype=float)
+    if R.shape[-2:] != (3, 3):
+        raise ShapeError(f"R: expected shape (..., 3, 3), got {R.shape}")
+    pitch = np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0))
+    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    return np.stack([roll, pitch, yaw], axis=-1)
+
+
+def rotation_about_z(angle) -> np.ndarray:
+    """Rotations about z by ``angle`` (rad), shape ``(..., 3, 3)``."""
+    a = np.asarray(angle, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    out = np.zeros(a.shape + (3, 3))
+    out[..., 0, 0] = c
+    out[..., 0, 1] = -s
+    out[..., 1, 0] = s
+    out[..., 1, 1] = c
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def angular_velocity_matrix_rpy(rpy) -> np.ndarray:
+    """Matrix E with ``omega = E(rpy) @ rpy_dot`` (omega in the base frame).
+
+    Parameters
+    ----------
+    rpy : array_like, shape (..., 3)
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+    """
+    rpy = as_vectors(rpy, "rpy")
+    p, y = rpy[..., 1], rpy[..., 2]
+    cp, sp, cy, sy = np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    out = np.zeros(rpy.shape[:-1] + (3, 3))
+    # omega = yaw_dot z + pitch_dot Rz(yaw) y + roll_dot Rz(yaw) Ry(pitch) x
+    out[..., 0, 0] = cy * cp
+    out[..., 1, 0] = sy * cp
+    out[..., 2, 0] = -sp
+    out[..., 0, 1] = -sy
+    out[..., 1, 1] = cy
+    out[..., 2, 2] = 1.0
+    return out
+
+
+def tilt_angle(R) -> np.ndarray:
+    """Angle (rad) between the platform axis z1 and the base axis z0, shape ``(...)``."""
+    R = np.asarray(R, dtype=float)
+    return np.arccos(np.clip(R[..., 2, 2], -1.0, 1.0))

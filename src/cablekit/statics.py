@@ -1,0 +1,368 @@
+"""Wrench matrix, external wrenches and cable tensions (batched over poses).
+
+Equilibrium of the platform and the pulley: ``W tau + w_e = 0`` with ``W = -J^T``
+restricted to the rows of the static model (design section 5):
+
+- ``full``: the platform's force and moment rows and the pulley row (7 x m for the CDSMG);
+- ``translational``: the force rows and the pulley row (the orientation is assumed held).
+
+External wrench ``w_e = [m g; m (R c) x g; gamma_e]``; with the ``environment`` pulley-load
+mode, ``gamma_e R axis`` is also added to the moment rows.
+
+Tension solvers, all with one signature and a :class:`TensionResult`:
+
+- ``exact``: square W, ``tau = -W^-1 w_e`` (erratum 7: the paper drops the sign);
+- ``closed-form``: Pott, Bruckmann, Mikelsons (2009) improved closed form,
+  ``tau = tau_mean - W^+ (w_e + W tau_mean)``, for redundant W;
+- ``qp``: the minimum-norm tensions within bounds, min ||tau||^2 s.t. W tau = -w_e,
+  tau_min <= tau <= tau_max (an exact active-set solve per pose);
+- ``auto``: ``exact`` for square W, ``qp`` otherwise.
+
+Degenerate input policy: a singular W (or a degenerate branch) gives ``feasible = False``
+with ``status = 'singular'`` and NaN-free tensions (zeros), never an exception.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import lsq_linear
+
+from .errors import InputError, ShapeError
+from .kinematics import _unit, branch_vectors, jacobian, pose_rotation
+from .model.robot import Robot
+from .spatial import as_vectors
+from .transmission import motor_torques_from_tensions
+
+__all__ = [
+    "SINGULAR_TOLERANCE",
+    "TensionResult",
+    "wrench_matrix",
+    "external_wrench",
+    "solve_tensions",
+    "motor_torques",
+    "tension_violations",
+]
+
+SINGULAR_TOLERANCE = 1e-9
+"""Reciprocal condition number below which W is treated as singular."""
+
+
+def wrench_matrix(robot: Robot, position, rotation=None, *, model: str | None = None) -> np.ndarray:
+    """Wrench matrix ``W = -J^T`` on the rows of a static model.
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 3)
+    rotation : array_like, shape (..., 3, 3), optional
+    model : {'full', 'translational'}, optional
+        Default: the robot's static model.
+
+    Returns
+    -------
+    ndarray, shape (..., n, m)
+        n = len(robot.wrench_rows(model)).
+    """
+    rows = list(robot.wrench_rows(model))
+    J = jacobian(robot, position, rotation)
+    return -np.swapaxes(J[..., rows], -1, -2)
+
+
+def external_wrench(
+    robot: Robot,
+    rotation=None,
+    *,
+    gamma=0.0,
+    wrench=None,
+    pulley_load: str | None = None,
+    model: str | None = None,
+    gravity: bool = True,
+) -> np.ndarray:
+    """External wrench on the platform and the pulley, on the rows of a static model.
+
+    Parameters
+    ----------
+    rotation : array_like, shape (..., 3, 3), optional
+        Platform orientation (moves the centre of mass and the pulley axis).
+    gamma : array_like, shape (...), optional
+        Moment on the pulley, gamma_e (N m).
+    wrench : array_like, shape (..., 6), optional
+        Added force and moment about P, in F0 (N, N m).
+    pulley_load : {'platform', 'environment'}, optional
+        Default: the robot's mode.
+    model : {'full', 'translational'}, optional
+    gravity : bool
+        Include the platform's weight.
+
+    Returns
+    -------
+    ndarray, shape (..., n)
+    """
+    mode = robot.pulley_load if pulley_load is None else pulley_load
+    if mode not in ("platform", "environment"):
+        raise InputError(f"pulley_load: expected 'platform' or 'environment', got {mode!r}")
+    g = np.asarray(gamma, dtype=float)
+    R = None if rotation is None else np.asarray(rotation, dtype=float)
+    shape = g.shape
+    if R is not None:
+        shape = np.broadcast_shapes(shape, R.shape[:-2])
+    if wrench is not None:
+        wrench = as_vectors(wrench, "wrench", 6)
+        shape = np.broadcast_shapes(shape, wrench.shape[:-1])
+    w = np.zeros(shape + (7,))
+    if gravity:
+        w[..., 0:3] = robot.mass * robot.gravity
+        c = robot.center_of_mass if R is None else R @ robot.center_of_mass
+        w[..., 3:6] = robot.mass * np.cross(c, robot.gravity)
+    if wrench is not None:
+        w[..., 0:6] += wrench
+    if robot.has_loop:
+        w[..., 6] = g
+        if mode == "environment":
+            axis = robot.pulley.axis if R is None else R @ robot.pulley.axis
+            w[..., 3:6] += g[..., None] * axis
+    elif np.any(g != 0):
+        raise InputError(f"gamma: {robot.name} has no pulley, so gamma must be 0")
+    return w[..., list(robot.wrench_rows(model))]
+
+
+@dataclass(frozen=True)
+class TensionResult:
+    """Cable tensions for a batch of poses (batch shape ``...``).
+
+    Attributes
+    ----------
+    tensions : ndarray (..., m)
+        N, branch order (zeros where singular).
+    feasible : ndarray (...) of bool
+        Equilibrium reached with every tension within its limits.
+    status : ndarray (...) of str
+        ``ok``, ``out-of-bounds`` (equilibrium only outside the limits), ``singular``
+        (W rank-deficient or a branch degenerate) or ``infeasible`` (no tensions within
+        the limits balance the wrench: QP).
+    margin : ndarray (...)
+        Smallest distance of a tension to its limits (N); negative when violated.
+    residual : ndarray (...)
+        |W tau + w_e| (N, N m).
+    method : str
+    motor_torques : ndarray (..., k)
+        Gamma = T^T (r_w tau) (N m).
+    """
+
+    tensions: np.ndarray
+    feasible: np.ndarray
+    status: np.ndarray
+    margin: np.ndarray
+    residual: np.ndarray
+    method: str
+    motor_torques: np.ndarray
+    message: str = field(default="")
+
+
+def tension_violations(robot: Robot, tensions, *, atol: float = 1e-9) -> list[dict]:
+    """The violated tension and motor-torque bounds of one pose.
+
+    Parameters
+    ----------
+    tensions : array_like, shape (m,)
+
+    Returns
+    -------
+    list of dict
+        Each with ``kind`` (``tension_min``, ``tension_max``, ``motor_torque``), ``name``,
+        ``value`` and ``limit``.
+    """
+    t = np.asarray(tensions, dtype=float)
+    if t.shape != (robot.n_cables,):
+        raise ShapeError(f"tensions: expected shape ({robot.n_cables},), got {t.shape}")
+    out = []
+    lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
+    for i, name in enumerate(robot.cable_names):
+        if t[i] < lo[i] - atol:
+            out.append(
+                {"kind": "tension_min", "name": name, "value": float(t[i]), "limit": float(lo[i])}
+            )
+        if t[i] > hi[i] + atol:
+            out.append(
+                {"kind": "tension_max", "name": name, "value": float(t[i]), "limit": float(hi[i])}
+            )
+    torque = motor_torques_from_tensions(robot, t)
+    for k, name in enumerate(robot.motor_names):
+        lim = robot.motor_torque_limit[k]
+        if abs(torque[k]) > lim + atol:
+            out.append(
+                {
+                    "kind": "motor_torque",
+                    "name": name,
+                    "value": float(torque[k]),
+                    "limit": float(lim),
+                }
+            )
+    return out
+
+
+def _margin(robot, tau):
+    lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
+    return np.minimum(tau - lo, hi - tau).min(axis=-1)
+
+
+def _qp_one(W, w, lo, hi):
+    """min ||tau||^2 s.t. W tau = -w, lo <= tau <= hi, by an exact active-set method.
+
+    Returns (tau, ok). The problem is a projection of the origin onto the polytope, solved
+    with scipy's bounded least squares on the null-space parametrisation
+    tau = tau_p + N z (tau_p the least-norm particular solution).
+    """
+    n, m = W.shape
+    try:
+        U, s, Vt = np.linalg.svd(W)
+    except np.linalg.LinAlgError:
+        return np.zeros(m), False
+    rank = int(np.sum(s > s[0] * SINGULAR_TOLERANCE)) if s.size else 0
+    if rank < n:
+        return np.zeros(m), False
+    tau_p = -Vt[:rank].T @ ((U[:, :rank].T @ w) / s[:rank])
+    N = Vt[rank:].T
+    if N.shape[1] == 0:
+        return tau_p, bool(np.all(tau_p >= lo - 1e-9) and np.all(tau_p <= hi + 1e-9))
+    # Minimise ||tau_p + N z||^2 subject to lo <= tau_p + N z <= hi: a small convex QP
+    # solved as bounded least squares in the slack form via SLSQP-free active sets.
+    from scipy.optimize import minimize
+
+    def fun(z):
+        t = tau_p + N @ z
+        return 0.5 * t @ t, N.T @ t
+
+    cons = [
+        {"type": "ineq", "fun": lambda z: tau_p + N @ z - lo, "jac": lambda z: N},
+        {"type": "ineq", "fun": lambda z: hi - tau_p - N @ z, "jac": lambda z: -N},
+    ]
+    z0 = lsq_linear(N, np.clip(tau_p, lo, hi) - tau_p).x
+    res = minimize(
+        fun, z0, jac=True, constraints=cons, method="SLSQP", options={"ftol": 1e-14, "maxiter": 200}
+    )
+    t = tau_p + N @ res.x
+    ok = bool(np.all(t >= lo - 1e-7) and np.all(t <= hi + 1e-7))
+    return np.clip(t, lo, hi) if ok else t, ok
+
+
+def solve_tensions(
+    robot: Robot,
+    position,
+    *,
+    alpha=None,
+    rotation=None,
+    rpy=None,
+    gamma=0.0,
+    wrench=None,
+    pulley_load: str | None = None,
+    model: str | None = None,
+    method: str = "auto",
+) -> TensionResult:
+    """Cable tensions balancing the external wrench at poses.
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 3) (m)
+    alpha : ignored
+        W does not depend on the pulley angle (design section 6); accepted for symmetry.
+    rotation : array_like, shape (..., 3, 3), optional
+    rpy : array_like, shape (..., 3), optional
+    gamma : array_like, shape (...), optional
+        Pulley moment gamma_e (N m).
+    wrench : array_like, shape (..., 6), optional
+        Added external force and moment about P (N, N m).
+    pulley_load : {'platform', 'environment'}, optional
+    model : {'full', 'translational'}, optional
+    method : {'auto', 'exact', 'closed-form', 'qp'}
+
+    Returns
+    -------
+    TensionResult
+
+    Examples
+    --------
+    >>> import cablekit as ck
+    >>> robot = ck.load_robot("cdsmg-b")
+    >>> res = ck.solve_tensions(robot, [0.0, 0.0, 1.2], gamma=0.5)
+    >>> [round(t, 2) for t in res.tensions]
+    [6.26, 18.76, 27.14, 18.12, 14.21, 19.14, 20.11]
+    """
+    del alpha
+    p = as_vectors(position, "position")
+    R = pose_rotation(robot, rotation, rpy)
+    v = branch_vectors(robot, p, R)
+    u, _, degenerate = _unit(v)
+    rows = list(robot.wrench_rows(model))
+    W = -np.swapaxes(jacobian(robot, p, R, unit_vectors=u)[..., rows], -1, -2)
+    we = external_wrench(robot, R, gamma=gamma, wrench=wrench, pulley_load=pulley_load, model=model)
+    batch = np.broadcast_shapes(W.shape[:-2], we.shape[:-1])
+    W = np.broadcast_to(W, batch + W.shape[-2:])
+    we = np.broadcast_to(we, batch + we.shape[-1:])
+    degenerate = np.broadcast_to(degenerate.any(axis=-1), batch)
+    n, m = W.shape[-2:]
+    if method == "auto":
+        method = "exact" if n == m else "qp"
+    if method not in ("exact", "closed-form", "qp"):
+        raise InputError(f"method: expected 'auto', 'exact', 'closed-form' or 'qp', got {method!r}")
+    if method == "exact" and n != m:
+        raise InputError(
+            f"method 'exact' needs a square wrench matrix; {robot.name} has {n} x {m} under "
+            f"this static model: use 'qp' or 'closed-form'"
+        )
+    lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
+    flatW = W.reshape(-1, n, m)
+    flatw = we.reshape(-1, n)
+    N = flatW.shape[0]
+    tau = np.zeros((N, m))
+    status = np.full(N, "ok", dtype=object)
+    sv = np.linalg.svd(flatW, compute_uv=False)
+    rcond = np.where(sv[:, 0] > 0, sv[:, -1] / np.where(sv[:, 0] > 0, sv[:, 0], 1.0), 0.0)
+    singular = (rcond < SINGULAR_TOLERANCE) | degenerate.reshape(-1)
+    ok = ~singular
+    if method == "exact":
+        if ok.any():
+            tau[ok] = -np.linalg.solve(flatW[ok], flatw[ok][..., None])[..., 0]
+    elif method == "closed-form":
+        if ok.any():
+            tm = 0.5 * (lo + hi)
+            Wp = np.linalg.pinv(flatW[ok])
+            tau[ok] = tm - np.einsum("nij,nj->ni", Wp, flatw[ok] + flatW[ok] @ tm)
+    else:
+        for k in np.flatnonzero(ok):
+            t, good = _qp_one(flatW[k], flatw[k], lo, hi)
+            tau[k] = t
+            if not good:
+                status[k] = "infeasible"
+    residual = np.linalg.norm(np.einsum("nij,nj->ni", flatW, tau) + flatw, axis=-1)
+    margin = _margin(robot, tau)
+    torques = motor_torques_from_tensions(robot, tau)
+    in_bounds = (margin >= -1e-9) & np.all(
+        np.abs(torques) <= robot.motor_torque_limit + 1e-9, axis=-1
+    )
+    status[ok & ~in_bounds & (status == "ok")] = "out-of-bounds"
+    status[singular] = "singular"
+    tau[singular] = 0.0
+    margin = np.where(singular, -np.inf, margin)
+    residual = np.where(singular, np.nan_to_num(residual), residual)
+    feasible = (status == "ok") & (residual <= 1e-6 * (1 + np.abs(flatw).max(axis=-1)))
+    nfeas = int(feasible.sum())
+    return TensionResult(
+        tensions=tau.reshape(batch + (m,)),
+        feasible=feasible.reshape(batch),
+        status=status.astype(str).reshape(batch),
+        margin=margin.reshape(batch),
+        residual=residual.reshape(batch),
+        method=method,
+        motor_torques=torques.reshape(batch + (robot.n_motors,)),
+        message=f"{nfeas} of {N} poses feasible",
+    )
+
+
+def motor_torques(robot: Robot, tensions) -> np.ndarray:
+    """Motor torques of the ideal transmission, shape (..., k) (N m).
+
+    See :func:`cablekit.transmission.motor_torques_from_tensions`.
+    """
+    return motor_torques_from_tensions(robot, tensions)
