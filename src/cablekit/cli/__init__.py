@@ -1,5 +1,151 @@
-"""The ``cablekit`` command line."""
+"""The ``cablekit`` command line: a thin shell (parse -> load -> call -> write -> exit code).
+
+Commands live in submodules of this package, each with a ``register(app)`` function; the
+modules listed in :data:`COMMAND_MODULES` that exist are registered. Heavy imports happen
+inside the commands, so ``cablekit --help`` stays fast.
+
+Exit codes: 0 success, 1 a user error or a failed check (a clear one-line message on
+stderr, no traceback unless ``--debug``), 2 a usage error.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+
+import typer
 
 
-def run():  # placeholder replaced below
-    raise SystemExit(0)
+def _exception_classes():
+    """Click's exception classes, wherever this typer version keeps them."""
+    exits, aborts, clicks = [], [], []
+    for mod in ("typer.exceptions", "typer._click.exceptions", "click.exceptions"):
+        try:
+            m = importlib.import_module(mod)
+        except ImportError:
+            continue
+        exits += [m.Exit] if hasattr(m, "Exit") else []
+        aborts += [m.Abort] if hasattr(m, "Abort") else []
+        clicks += [m.ClickException] if hasattr(m, "ClickException") else []
+    return tuple(exits), tuple(aborts), tuple(clicks)
+
+
+_EXIT, _ABORT, _CLICK = _exception_classes()
+
+VARIADIC_OPTIONS = ("--motor-angles",)
+"""Options that take a variable number of numbers (``--motor-angles A B C D``)."""
+
+COMMAND_MODULES = ("core", "workspace", "trajectory", "simulate", "view", "reproduce")
+
+app = typer.Typer(
+    name="cablekit",
+    help="Cable-driven parallel robots: kinematics, statics, workspace, motion, simulation.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+    context_settings={"help_option_names": ["-h", "--help"]},
+)
+
+
+@app.callback()
+def _root(
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks of errors."),
+) -> None:
+    """cablekit: kinetostatics, workspace, motion and elastic simulation of CDPRs."""
+
+
+_registered = False
+
+
+def _register_all() -> None:
+    global _registered
+    if _registered:
+        return
+    for name in COMMAND_MODULES:
+        full = f"{__name__}.{name}"
+        if importlib.util.find_spec(full) is None:
+            continue
+        importlib.import_module(full).register(app)
+    _registered = True
+
+
+def _is_number(token: str) -> bool:
+    try:
+        float(token)
+    except ValueError:
+        return False
+    return True
+
+
+def _join_variadic(argv: list[str]) -> list[str]:
+    """Turn ``--opt 1 -2 3`` into ``--opt=1,-2,3`` for :data:`VARIADIC_OPTIONS`.
+
+    The option parser cannot take a variable count of values (negative ones look like
+    options), so the values are joined before parsing and split by the command.
+    """
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok in VARIADIC_OPTIONS:
+            j = i + 1
+            vals = []
+            while j < len(argv) and _is_number(argv[j]):
+                vals.append(argv[j])
+                j += 1
+            out.append(f"{tok}={','.join(vals)}")
+            i = j
+        else:
+            out.append(tok)
+            i += 1
+    return out
+
+
+def parse_numbers(text: str, option: str) -> list[float]:
+    """Split a comma-separated list of numbers given to a variadic option."""
+    from ..errors import InputError
+
+    parts = [p for p in text.replace(" ", ",").split(",") if p]
+    try:
+        return [float(p) for p in parts]
+    except ValueError:
+        raise InputError(f"{option}: expected numbers, got {text!r}") from None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the CLI with ``argv`` (default ``sys.argv[1:]``); return the exit code.
+
+    User errors (:class:`cablekit.CablekitError`, bad files) print one line to stderr and
+    return 1; ``--debug`` re-raises them with their traceback.
+    """
+    from ..errors import CablekitError
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    debug = "--debug" in argv
+    argv = _join_variadic(argv)
+    _register_all()
+    try:
+        result = app(args=argv, prog_name="cablekit", standalone_mode=False)
+    except _EXIT as exc:
+        return int(getattr(exc, "exit_code", 0) or 0)
+    except _ABORT:
+        print("aborted", file=sys.stderr)
+        return 130
+    except _CLICK as exc:
+        exc.show(file=sys.stderr)
+        return 2
+    except (CablekitError, OSError) as exc:
+        if debug:
+            raise
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    return int(result or 0) if isinstance(result, int) else 0
+
+
+def run() -> None:
+    """Console-script entry point."""
+    sys.exit(main())

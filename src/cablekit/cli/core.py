@@ -1,0 +1,295 @@
+"""Core commands: robots, show, schema, validate, ik, fk, statics."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from ..errors import InputError
+from ._common import ROBOT_HELP, emit_csv, emit_json, load
+
+
+def _flatten(record: dict, robot) -> dict:
+    """Expand list-valued entries into one column per branch / drum / motor (for CSV)."""
+    names = {
+        "branch_lengths": robot.cable_names,
+        "cable_lengths": robot.cable_names,
+        "tensions": robot.cable_names,
+        "drum_angles": robot.drum_names,
+        "motor_angles": robot.motor_names,
+        "motor_torques": robot.motor_names,
+        "position": ("x", "y", "z"),
+        "rpy": ("roll", "pitch", "yaw"),
+    }
+    out = {}
+    for k, v in record.items():
+        if k in names and isinstance(v, list | tuple | np.ndarray):
+            for n, x in zip(names[k], v, strict=True):
+                out[f"{k}_{n}" if k not in ("position", "rpy") else n] = x
+        elif isinstance(v, list):
+            out[k] = json.dumps(v)
+        else:
+            out[k] = v
+    return out
+
+
+def _print(records, robot, *, as_json: bool, as_csv: bool, many: bool) -> None:
+    if as_csv:
+        emit_csv([_flatten(r, robot) for r in records])
+    elif as_json or many:
+        emit_json(records if many else records[0])
+    else:
+        for r in records:
+            for k, v in r.items():
+                typer.echo(f"{k:>22}: {v}")
+            if len(records) > 1:
+                typer.echo("")
+
+
+def _poses_from_file(path: Path, robot):
+    from ..fileio import read_csv_table
+
+    cols = read_csv_table(
+        path, required=("x", "y", "z"), optional=("alpha", "roll", "pitch", "yaw", "gamma")
+    )
+    n = len(cols["x"])
+    pos = np.stack([cols["x"], cols["y"], cols["z"]], axis=-1)
+    alpha = cols.get("alpha", np.zeros(n))
+    has_rpy = [c in cols for c in ("roll", "pitch", "yaw")]
+    if any(has_rpy) and not all(has_rpy):
+        raise InputError(f"{path}: give all of roll, pitch, yaw or none of them")
+    rpy = np.stack([cols["roll"], cols["pitch"], cols["yaw"]], axis=-1) if all(has_rpy) else None
+    gamma = cols.get("gamma", np.zeros(n))
+    return pos, alpha, rpy, gamma
+
+
+def _single_pose(position, alpha, rpy, gamma):
+    if position is None:
+        raise InputError("give --position X Y Z or --poses FILE.csv")
+    pos = np.asarray(position, dtype=float)[None]
+    rp = None if rpy is None else np.asarray(rpy, dtype=float)[None]
+    return pos, np.array([alpha]), rp, np.array([gamma])
+
+
+def _check_rpy(robot, rpy):
+    if rpy is not None and robot.motion not in ("spatial", "planar") and np.any(rpy):
+        raise InputError(
+            f"--rpy: {robot.name} has a fixed orientation (motion {robot.motion!r}); "
+            "rpy must be 0 (the tilt of a real platform is the simulation's business)"
+        )
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("robots")
+    def robots_cmd(
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    ) -> None:
+        """List the built-in robots."""
+        from ..model.io import builtin_names, load_robot
+
+        rows = []
+        for name in builtin_names():
+            r = load_robot(name)
+            rows.append(
+                {
+                    "name": name,
+                    "cables": r.n_cables,
+                    "motors": r.n_motors,
+                    "motion": r.motion,
+                    "description": r.description,
+                }
+            )
+        if as_json:
+            emit_json(rows)
+        else:
+            for r in rows:
+                typer.echo(
+                    f"{r['name']:<10} {r['cables']} branches, {r['motors']} motors  "
+                    f"{r['description']}"
+                )
+
+    @app.command("show")
+    def show_cmd(name: str = typer.Argument(..., help="A built-in robot name.")) -> None:
+        """Print a built-in robot as a robot file (YAML)."""
+        from ..model.io import builtin_text
+
+        sys.stdout.write(builtin_text(name))
+
+    @app.command("schema")
+    def schema_cmd() -> None:
+        """Print the JSON Schema of the robot file format."""
+        from ..model.spec import json_schema
+
+        emit_json(json_schema())
+
+    @app.command("validate")
+    def validate_cmd(
+        path: str = typer.Argument(..., help=ROBOT_HELP),
+    ) -> int:
+        """Check a robot file: print `ok`, or every problem with its field path (exit 1)."""
+        from ..errors import RobotDefinitionError
+        from ..model.io import load_robot
+
+        try:
+            robot = load_robot(path)
+        except RobotDefinitionError as exc:
+            where = f"{exc.source}: " if exc.source else ""
+            for p, m in exc.problems:
+                typer.echo(f"{where}{p + ': ' if p else ''}{m}", err=True)
+            raise typer.Exit(1) from None
+        typer.echo("ok")
+        for pg in robot.parallelograms:
+            from ..model.compile import parallelogram_residual
+
+            res = parallelogram_residual(robot.exit_points, robot.anchors, pg.side_a, pg.side_b)
+            typer.echo(f"  parallelogram {pg.name}: residual {res * 1e3:.3f} mm")
+        return 0
+
+    @app.command("ik")
+    def ik_cmd(
+        robot: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
+        position: tuple[float, float, float] | None = typer.Option(
+            None, "--position", help="X Y Z of P in F0 (m)."
+        ),
+        alpha: float = typer.Option(0.0, "--alpha", help="Pulley angle (rad)."),
+        rpy: tuple[float, float, float] | None = typer.Option(
+            None, "--rpy", help="Roll pitch yaw (rad); spatial/planar robots."
+        ),
+        poses: Path | None = typer.Option(
+            None, "--poses", help="CSV of poses (x,y,z[,alpha,...])."
+        ),
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+        as_csv: bool = typer.Option(False, "--csv", help="Print CSV."),
+    ) -> None:
+        """Inverse kinematics: branch, paid-out cable, drum and motor coordinates."""
+        from ..kinematics import inverse_kinematics
+
+        r = load(robot)
+        if poses is not None:
+            pos, al, rp, _ = _poses_from_file(poses, r)
+        else:
+            pos, al, rp, _ = _single_pose(position, alpha, rpy, 0.0)
+        _check_rpy(r, rp)
+        ik = inverse_kinematics(r, pos, alpha=al, rpy=rp)
+        records = [
+            {
+                "branch_lengths": ik.branch_lengths[i],
+                "cable_lengths": ik.cable_lengths[i],
+                "drum_angles": ik.drum_angles[i],
+                "motor_angles": ik.motor_angles[i],
+                "reachable": bool(ik.reachable[i]),
+                "reachability_residual": float(np.abs(ik.reachability_residual[i]).max()),
+                "degenerate": bool(ik.degenerate[i]),
+            }
+            for i in range(len(pos))
+        ]
+        _print(records, r, as_json=as_json, as_csv=as_csv, many=poses is not None)
+
+    @app.command("fk")
+    def fk_cmd(
+        robot: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
+        motor_angles: str | None = typer.Option(
+            None,
+            "--motor-angles",
+            help="One angle per motor, in the robot's order (rad).",
+        ),
+        poses: Path | None = typer.Option(
+            None, "--poses", help="CSV with one column per motor, named by motor."
+        ),
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+        as_csv: bool = typer.Option(False, "--csv", help="Print CSV."),
+    ) -> None:
+        """Forward kinematics: pose from motor angles (rad, from the home pose)."""
+        from ..fileio import read_csv_table
+        from ..kinematics import forward_kinematics
+
+        r = load(robot)
+        if poses is not None:
+            cols = read_csv_table(poses, required=r.motor_names)
+            th = np.stack([cols[n] for n in r.motor_names], axis=-1)
+        else:
+            from . import parse_numbers
+
+            motor_angles = parse_numbers(motor_angles or "", "--motor-angles")
+            if not motor_angles:
+                raise InputError(
+                    f"give --motor-angles with {r.n_motors} values ({', '.join(r.motor_names)}) "
+                    "or --poses FILE.csv"
+                )
+            if len(motor_angles) != r.n_motors:
+                raise InputError(
+                    f"--motor-angles: expected {r.n_motors} values ({', '.join(r.motor_names)}), "
+                    f"got {len(motor_angles)}"
+                )
+            th = np.asarray(motor_angles, dtype=float)[None]
+        fk = forward_kinematics(r, th)
+        records = []
+        for i in range(len(th)):
+            rec = {"position": fk.position[i]}
+            if r.has_loop:
+                rec["alpha"] = float(fk.alpha[i])
+            if r.motion in ("spatial", "planar"):
+                rec["rpy"] = fk.rpy[i]
+            rec.update(
+                success=bool(fk.success[i]),
+                status=str(fk.status[i]),
+                residual=float(fk.residual[i]),
+                iterations=int(fk.iterations[i]),
+            )
+            records.append(rec)
+        _print(records, r, as_json=as_json, as_csv=as_csv, many=poses is not None)
+
+    @app.command("statics")
+    def statics_cmd(
+        robot: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
+        position: tuple[float, float, float] | None = typer.Option(
+            None, "--position", help="X Y Z of P in F0 (m)."
+        ),
+        alpha: float = typer.Option(0.0, "--alpha", help="Pulley angle (rad)."),
+        rpy: tuple[float, float, float] | None = typer.Option(
+            None, "--rpy", help="Roll pitch yaw (rad); spatial/planar robots."
+        ),
+        gamma: float = typer.Option(0.0, "--gamma", help="Moment on the pulley (N m)."),
+        pulley_load: str | None = typer.Option(
+            None, "--pulley-load", help="platform (paper's form) or environment."
+        ),
+        model: str | None = typer.Option(None, "--model", help="full or translational."),
+        method: str = typer.Option("auto", "--method", help="auto, exact, closed-form or qp."),
+        poses: Path | None = typer.Option(
+            None, "--poses", help="CSV of poses (x,y,z[,gamma,...])."
+        ),
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+        as_csv: bool = typer.Option(False, "--csv", help="Print CSV."),
+    ) -> None:
+        """Cable tensions and motor torques balancing gravity and the pulley load."""
+        from ..statics import solve_tensions, tension_violations
+
+        r = load(robot)
+        if poses is not None:
+            pos, al, rp, gm = _poses_from_file(poses, r)
+        else:
+            pos, al, rp, gm = _single_pose(position, alpha, rpy, gamma)
+        _check_rpy(r, rp)
+        res = solve_tensions(
+            r, pos, rpy=rp, gamma=gm, pulley_load=pulley_load, model=model, method=method
+        )
+        records = []
+        for i in range(len(pos)):
+            viol = [] if res.status[i] == "singular" else tension_violations(r, res.tensions[i])
+            records.append(
+                {
+                    "tensions": res.tensions[i],
+                    "motor_torques": res.motor_torques[i],
+                    "feasible": bool(res.feasible[i]),
+                    "status": str(res.status[i]),
+                    "violations": viol,
+                    "margin": float(res.margin[i]),
+                    "residual": float(res.residual[i]),
+                    "method": res.method,
+                }
+            )
+        _print(records, r, as_json=as_json, as_csv=as_csv, many=poses is not None)

@@ -1,0 +1,138 @@
+"""Atomic file output and small table readers shared by the CLI and the result objects.
+
+Every file cablekit writes goes through :func:`atomic_write` (or :func:`atomic_path`): the
+content is written to a temporary file in the same folder and renamed over the target, so
+an interrupted run never leaves a half-written file that looks whole.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import csv
+import io
+import math
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from .errors import InputError
+
+__all__ = ["atomic_write", "atomic_path", "read_csv_table", "to_jsonable"]
+
+
+@contextlib.contextmanager
+def atomic_path(path, suffix: str | None = None):
+    """Yield a temporary path next to ``path``; rename it over ``path`` on success.
+
+    On an exception the temporary file is removed and the target is left untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(
+        prefix=f".{path.name}.", suffix=suffix if suffix is not None else ".part", dir=path.parent
+    )
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def atomic_write(path, data: str | bytes) -> Path:
+    """Write text or bytes to ``path`` atomically; return the path."""
+    with atomic_path(path) as tmp:
+        if isinstance(data, bytes):
+            tmp.write_bytes(data)
+        else:
+            tmp.write_text(data, encoding="utf-8")
+    return Path(path)
+
+
+def read_csv_table(path, *, required=(), optional=(), any_of=None) -> dict[str, np.ndarray]:
+    """Read a numeric CSV file with a header row into columns.
+
+    Parameters
+    ----------
+    path : path-like
+    required : sequence of str
+        Columns that must be present.
+    optional : sequence of str
+        Columns that may be present; any other column is an error.
+    any_of : sequence of str, optional
+        Accept any column name (for tables whose columns are robot names).
+
+    Returns
+    -------
+    dict of str -> ndarray (n,)
+
+    Raises
+    ------
+    InputError
+        Naming the file, the row and the column of the first problem.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read the file: {exc}") from None
+    rows = list(csv.reader(io.StringIO(text)))
+    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    if not rows:
+        raise InputError(f"{path}: empty file, expected a header row")
+    header = [h.strip() for h in rows[0]]
+    allowed = set(required) | set(optional)
+    for h in header:
+        if any_of is None and h not in allowed:
+            raise InputError(
+                f"{path}: unknown column {h!r}; expected {list(required)}"
+                + (f" and optionally {list(optional)}" if optional else "")
+            )
+    if len(set(header)) != len(header):
+        raise InputError(f"{path}: duplicate column names in the header {header}")
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise InputError(f"{path}: missing column(s) {missing}; the header is {header}")
+    if len(rows) < 2:
+        raise InputError(f"{path}: no data rows after the header")
+    cols: dict[str, list[float]] = {h: [] for h in header}
+    for n, r in enumerate(rows[1:], start=2):
+        if len(r) != len(header):
+            raise InputError(f"{path}: line {n} has {len(r)} fields, the header has {len(header)}")
+        for h, c in zip(header, r, strict=True):
+            try:
+                v = float(c)
+            except ValueError:
+                raise InputError(f"{path}: line {n}, column {h!r}: not a number: {c!r}") from None
+            if not math.isfinite(v):
+                raise InputError(
+                    f"{path}: line {n}, column {h!r}: expected a finite number, got {c!r}"
+                )
+            cols[h].append(v)
+    return {h: np.asarray(v) for h, v in cols.items()}
+
+
+def to_jsonable(obj):
+    """Convert numpy scalars/arrays (recursively) to JSON types; non-finite floats -> None."""
+    if isinstance(obj, dict):
+        return {str(k): to_jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [to_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return to_jsonable(obj.tolist())
+    if isinstance(obj, np.bool_ | bool):
+        return bool(obj)
+    if isinstance(obj, np.integer):
+        return int(obj)
+    if isinstance(obj, np.floating | float):
+        v = float(obj)
+        return v if math.isfinite(v) else None
+    if isinstance(obj, np.str_):
+        return str(obj)
+    if isinstance(obj, Path):
+        return str(obj)
+    return obj
