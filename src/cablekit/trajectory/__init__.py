@@ -1,0 +1,23 @@
+"""Motion: quintic trajectories, the paper's reference trajectory, joint-space profiles,
+limit checks, export for a controller, and reconstruction from measured motor angles.
+
+Submodules: :mod:`.polynomial` (segments, piecewise trajectories), :mod:`.reference`
+(design section 9), :mod:`.waypoints` (CSV/YAML waypoint files), :mod:`.joint_space`
+(cables, drums, motors, tensions, limits along a trajectory), :mod:`.export` (CSV, .mat,
+JSON), :mod:`.plot` (matplotlib figures) and :mod:`.reconstruct` (batched forward
+kinematics of a motor-angle log).
+"""
+
+from __future__ import annotations
+
+from .polynomial import COORDINATES, QuinticSegment, Trajectory, TrajectorySample
+from .reference import REFERENCE_POINTS, reference_trajectory
+
+__all__ = [
+    "COORDINATES",
+    "QuinticSegment",
+    "REFERENCE_POINTS",
+    "Trajectory",
+    "TrajectorySample",
+    "reference_trajectory",
+]

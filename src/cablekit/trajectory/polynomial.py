@@ -1,0 +1,476 @@
+"""Fifth-order polynomial segments in (x, y, z, alpha) and piecewise trajectories.
+
+A :class:`QuinticSegment` interpolates the four task coordinates ``q = (x, y, z, alpha)``
+between two instants with prescribed positions, velocities and accelerations at both ends
+(six conditions per coordinate, hence degree five). With zero boundary velocities and
+accelerations it is the rest-to-rest profile of the paper's experiments (Sec. 5.3)::
+
+    q(s) = q0 + (q1 - q0) (10 s^3 - 15 s^4 + 6 s^5),   s = (t - t0) / (t1 - t0).
+
+A :class:`Trajectory` is a contiguous sequence of segments. Evaluation is vectorised over
+time: the segment of every instant is found with one ``searchsorted`` and the polynomials
+are evaluated by Horner's rule on stacked coefficients.
+
+Units: m for x, y, z; rad for alpha; s for time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError, ShapeError
+
+__all__ = [
+    "COORDINATES",
+    "QuinticSegment",
+    "Trajectory",
+    "TrajectorySample",
+    "quintic_coefficients",
+]
+
+COORDINATES = ("x", "y", "z", "alpha")
+"""Task coordinates of a trajectory, in column order."""
+
+CONTINUITY_TOLERANCE = 1e-9
+"""Largest jump (m, rad) of position allowed between consecutive segments."""
+
+
+def _vec4(value, name: str) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.shape == (3,):
+        raise ShapeError(
+            f"{name}: expected shape (4,) = (x, y, z, alpha), got (3,); "
+            "give alpha too (use the *_position/*_alpha arguments to pass them apart)"
+        )
+    if a.shape != (4,):
+        raise ShapeError(f"{name}: expected shape (4,) = (x, y, z, alpha), got {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name}: expected finite numbers, got {a.tolist()}")
+    return a
+
+
+def quintic_coefficients(q0, q1, v0, v1, a0, a1, duration) -> np.ndarray:
+    """Coefficients of the quintic with given boundary values, in powers of ``tau = t - t0``.
+
+    Parameters
+    ----------
+    q0, q1, v0, v1, a0, a1 : array_like, shape (...)
+        Positions, velocities and accelerations at the start and the end.
+    duration : float
+        ``t1 - t0`` (s), > 0.
+
+    Returns
+    -------
+    ndarray, shape (6, ...)
+        ``c[k]`` multiplies ``tau**k``.
+    """
+    h = float(duration)
+    q0, q1, v0, v1, a0, a1 = np.broadcast_arrays(
+        *(np.asarray(x, dtype=float) for x in (q0, q1, v0, v1, a0, a1))
+    )
+    dq = q1 - q0
+    # Solution of the 3x3 system for c3, c4, c5 from q, q', q'' at tau = h.
+    c3 = (20 * dq - (8 * v1 + 12 * v0) * h - (3 * a0 - a1) * h**2) / (2 * h**3)
+    c4 = (-30 * dq + (14 * v1 + 16 * v0) * h + (3 * a0 - 2 * a1) * h**2) / (2 * h**4)
+    c5 = (12 * dq - 6 * (v1 + v0) * h + (a1 - a0) * h**2) / (2 * h**5)
+    return np.stack([q0, v0, 0.5 * a0, c3, c4, c5])
+
+
+@dataclass(frozen=True)
+class QuinticSegment:
+    """One fifth-order polynomial segment in (x, y, z, alpha).
+
+    Attributes
+    ----------
+    t0, t1 : float
+        Start and end time (s), ``t1 > t0``.
+    start, end : ndarray, shape (4,)
+        (x, y, z, alpha) at t0 and t1 (m, rad).
+    start_velocity, end_velocity : ndarray, shape (4,)
+        (m/s, rad/s); zero for rest-to-rest.
+    start_acceleration, end_acceleration : ndarray, shape (4,)
+        (m/s^2, rad/s^2); zero for rest-to-rest.
+    coefficients : ndarray, shape (6, 4)
+        ``q(t) = sum_k coefficients[k] (t - t0)**k``.
+    """
+
+    t0: float
+    t1: float
+    start: np.ndarray
+    end: np.ndarray
+    start_velocity: np.ndarray
+    end_velocity: np.ndarray
+    start_acceleration: np.ndarray
+    end_acceleration: np.ndarray
+    coefficients: np.ndarray = field(repr=False)
+
+    @classmethod
+    def from_boundary(
+        cls,
+        t0: float,
+        t1: float,
+        start,
+        end,
+        *,
+        start_velocity=None,
+        end_velocity=None,
+        start_acceleration=None,
+        end_acceleration=None,
+    ) -> QuinticSegment:
+        """A segment meeting positions, velocities and accelerations at both ends.
+
+        Parameters
+        ----------
+        t0, t1 : float
+            Start and end time (s), ``t1 > t0``.
+        start, end : array_like, shape (4,)
+            (x, y, z, alpha) (m, rad).
+        start_velocity, end_velocity : array_like, shape (4,), optional
+            Default zero (m/s, rad/s).
+        start_acceleration, end_acceleration : array_like, shape (4,), optional
+            Default zero (m/s^2, rad/s^2).
+        """
+        t0, t1 = float(t0), float(t1)
+        if not (np.isfinite(t0) and np.isfinite(t1)):
+            raise InputError(f"segment times: expected finite numbers, got t0={t0}, t1={t1}")
+        if not t1 > t0:
+            raise InputError(f"segment times: expected t1 > t0, got t0={t0}, t1={t1}")
+        zero = np.zeros(4)
+        s, e = _vec4(start, "start"), _vec4(end, "end")
+        v0 = zero if start_velocity is None else _vec4(start_velocity, "start_velocity")
+        v1 = zero if end_velocity is None else _vec4(end_velocity, "end_velocity")
+        a0 = zero if start_acceleration is None else _vec4(start_acceleration, "start_acceleration")
+        a1 = zero if end_acceleration is None else _vec4(end_acceleration, "end_acceleration")
+        coef = quintic_coefficients(s, e, v0, v1, a0, a1, t1 - t0)
+        for a in (s, e, v0, v1, a0, a1, coef):
+            a.setflags(write=False)
+        return cls(t0, t1, s, e, v0, v1, a0, a1, coef)
+
+    @classmethod
+    def rest_to_rest(
+        cls, t0: float, t1: float, start_position, end_position, start_alpha=0.0, end_alpha=None
+    ) -> QuinticSegment:
+        """A rest-to-rest segment (zero velocity and acceleration at both ends).
+
+        Parameters
+        ----------
+        t0, t1 : float
+            (s).
+        start_position, end_position : array_like, shape (3,)
+            (m).
+        start_alpha : float
+            (rad).
+        end_alpha : float, optional
+            (rad). Default: ``start_alpha`` (no rotation).
+        """
+        p0 = np.asarray(start_position, dtype=float)
+        p1 = np.asarray(end_position, dtype=float)
+        for name, p in (("start_position", p0), ("end_position", p1)):
+            if p.shape != (3,):
+                raise ShapeError(f"{name}: expected shape (3,), got {p.shape}")
+        a1 = start_alpha if end_alpha is None else end_alpha
+        return cls.from_boundary(t0, t1, np.append(p0, start_alpha), np.append(p1, a1))
+
+    @property
+    def duration(self) -> float:
+        """``t1 - t0`` (s)."""
+        return self.t1 - self.t0
+
+    @property
+    def start_position(self) -> np.ndarray:
+        """(x, y, z) at t0, shape (3,) (m)."""
+        return self.start[:3]
+
+    @property
+    def end_position(self) -> np.ndarray:
+        """(x, y, z) at t1, shape (3,) (m)."""
+        return self.end[:3]
+
+    @property
+    def start_alpha(self) -> float:
+        """alpha at t0 (rad)."""
+        return float(self.start[3])
+
+    @property
+    def end_alpha(self) -> float:
+        """alpha at t1 (rad)."""
+        return float(self.end[3])
+
+    def evaluate(self, t) -> TrajectorySample:
+        """Positions, velocities and accelerations at times within [t0, t1].
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            (s).
+
+        Returns
+        -------
+        TrajectorySample
+        """
+        return Trajectory((self,)).evaluate(t)
+
+
+@dataclass(frozen=True)
+class TrajectorySample:
+    """A trajectory evaluated at times (time axis first).
+
+    Attributes
+    ----------
+    t : ndarray (T,)
+        Time (s).
+    position, velocity, acceleration : ndarray (T, 3)
+        P in F0 and its derivatives (m, m/s, m/s^2).
+    alpha, alpha_rate, alpha_acceleration : ndarray (T,)
+        Pulley angle and its derivatives (rad, rad/s, rad/s^2).
+
+    For a scalar time every array loses its leading axis.
+    """
+
+    t: np.ndarray
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    alpha: np.ndarray
+    alpha_rate: np.ndarray
+    alpha_acceleration: np.ndarray
+
+    @property
+    def coordinates(self) -> np.ndarray:
+        """(x, y, z, alpha), shape (T, 4) (m, rad)."""
+        return np.concatenate([self.position, self.alpha[..., None]], axis=-1)
+
+    @property
+    def coordinate_rates(self) -> np.ndarray:
+        """Time derivative of (x, y, z, alpha), shape (T, 4)."""
+        return np.concatenate([self.velocity, self.alpha_rate[..., None]], axis=-1)
+
+    @property
+    def coordinate_accelerations(self) -> np.ndarray:
+        """Second time derivative of (x, y, z, alpha), shape (T, 4)."""
+        return np.concatenate([self.acceleration, self.alpha_acceleration[..., None]], axis=-1)
+
+    def __len__(self) -> int:
+        return int(np.size(self.t))
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """A contiguous sequence of quintic segments.
+
+    Parameters
+    ----------
+    segments : sequence of QuinticSegment
+        Each starting when and where the previous one ends (time exactly, position within
+        :data:`CONTINUITY_TOLERANCE`). Velocities and accelerations may jump between
+        segments (then the later segment's value is used at the junction).
+    name : str, optional
+
+    Examples
+    --------
+    >>> from cablekit.trajectory import QuinticSegment, Trajectory
+    >>> seg = QuinticSegment.rest_to_rest(0.0, 2.0, [0, 0, 1.0], [0, 0, 1.4])
+    >>> traj = Trajectory([seg])
+    >>> round(float(traj.evaluate(1.0).position[2]), 6)
+    1.2
+    """
+
+    segments: tuple[QuinticSegment, ...]
+    name: str = ""
+    _breaks: np.ndarray = field(init=False, repr=False, compare=False)
+    _coef: np.ndarray = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        segs = tuple(self.segments)
+        if not segs:
+            raise InputError("segments: expected at least one segment, got none")
+        for k, s in enumerate(segs):
+            if not isinstance(s, QuinticSegment):
+                raise InputError(
+                    f"segments[{k}]: expected a QuinticSegment, got {type(s).__name__}"
+                )
+        for k in range(1, len(segs)):
+            a, b = segs[k - 1], segs[k]
+            if b.t0 != a.t1:
+                raise InputError(
+                    f"segments[{k}].t0: expected {a.t1} (the end of segment {k - 1}), got {b.t0}"
+                )
+            jump = np.abs(b.start - a.end).max()
+            if jump > CONTINUITY_TOLERANCE:
+                raise InputError(
+                    f"segments[{k}].start: expected {a.end.tolist()} (the end of segment "
+                    f"{k - 1}), got {b.start.tolist()}"
+                )
+        object.__setattr__(self, "segments", segs)
+        breaks = np.array([s.t0 for s in segs] + [segs[-1].t1])
+        coef = np.stack([s.coefficients for s in segs])  # (S, 6, 4)
+        breaks.setflags(write=False)
+        coef.setflags(write=False)
+        object.__setattr__(self, "_breaks", breaks)
+        object.__setattr__(self, "_coef", coef)
+
+    @classmethod
+    def from_waypoints(
+        cls, times, coordinates, *, velocities=None, accelerations=None, name: str = ""
+    ) -> Trajectory:
+        """Quintic segments through waypoints.
+
+        Parameters
+        ----------
+        times : array_like, shape (N,)
+            Strictly increasing (s), N >= 2.
+        coordinates : array_like, shape (N, 4)
+            (x, y, z, alpha) at each waypoint (m, rad).
+        velocities, accelerations : array_like, shape (N, 4), optional
+            At each waypoint; default zero (the robot stops at every waypoint).
+        name : str, optional
+        """
+        t = np.asarray(times, dtype=float)
+        if t.ndim != 1 or t.size < 2:
+            raise ShapeError(f"times: expected shape (N,) with N >= 2, got {t.shape}")
+        q = np.asarray(coordinates, dtype=float)
+        if q.shape != (t.size, 4):
+            raise ShapeError(f"coordinates: expected shape ({t.size}, 4), got {q.shape}")
+        arrays = {"times": t, "coordinates": q}
+        for nm, a in (("velocities", velocities), ("accelerations", accelerations)):
+            if a is not None:
+                a = np.asarray(a, dtype=float)
+                if a.shape != (t.size, 4):
+                    raise ShapeError(f"{nm}: expected shape ({t.size}, 4), got {a.shape}")
+            arrays[nm] = a
+        for nm, a in arrays.items():
+            if a is not None and not np.all(np.isfinite(a)):
+                idx = np.argwhere(~np.isfinite(a))[0]
+                raise InputError(f"{nm}[{', '.join(map(str, idx))}]: expected a finite number")
+        steps = np.diff(t)
+        if np.any(steps <= 0):
+            k = int(np.argmax(steps <= 0)) + 1
+            raise InputError(
+                f"times[{k}]: expected times strictly increasing, got {t[k]} after {t[k - 1]}"
+            )
+        v = np.zeros_like(q) if arrays["velocities"] is None else arrays["velocities"]
+        a = np.zeros_like(q) if arrays["accelerations"] is None else arrays["accelerations"]
+        segs = [
+            QuinticSegment.from_boundary(
+                t[k],
+                t[k + 1],
+                q[k],
+                q[k + 1],
+                start_velocity=v[k],
+                end_velocity=v[k + 1],
+                start_acceleration=a[k],
+                end_acceleration=a[k + 1],
+            )
+            for k in range(t.size - 1)
+        ]
+        return cls(tuple(segs), name=name)
+
+    @property
+    def start_time(self) -> float:
+        """(s)."""
+        return float(self._breaks[0])
+
+    @property
+    def end_time(self) -> float:
+        """(s)."""
+        return float(self._breaks[-1])
+
+    @property
+    def duration(self) -> float:
+        """``end_time - start_time`` (s)."""
+        return self.end_time - self.start_time
+
+    @property
+    def breakpoints(self) -> np.ndarray:
+        """Segment boundaries, shape (S + 1,) (s)."""
+        return self._breaks
+
+    def then(self, *segments: QuinticSegment) -> Trajectory:
+        """This trajectory followed by more segments."""
+        return Trajectory(self.segments + tuple(segments), name=self.name)
+
+    def segment_index(self, t) -> np.ndarray:
+        """Index of the segment that holds each time (the later one at a junction)."""
+        t = np.asarray(t, dtype=float)
+        idx = np.searchsorted(self._breaks, t, side="right") - 1
+        return np.clip(idx, 0, len(self.segments) - 1)
+
+    def evaluate(self, t) -> TrajectorySample:
+        """Positions, velocities and accelerations at times.
+
+        Parameters
+        ----------
+        t : float or array_like, shape (T,)
+            Times within [start_time, end_time] (s).
+
+        Returns
+        -------
+        TrajectorySample
+            Arrays (T, 3) and (T,), or (3,) and () for a scalar time.
+
+        Raises
+        ------
+        InputError
+            A time outside the trajectory, or not finite.
+        """
+        t = np.asarray(t, dtype=float)
+        if t.ndim > 1:
+            raise ShapeError(f"t: expected a number or shape (T,), got {t.shape}")
+        if not np.all(np.isfinite(t)):
+            raise InputError("t: expected finite times, got NaN or infinity")
+        lo, hi = self._breaks[0], self._breaks[-1]
+        if t.size and (t.min() < lo or t.max() > hi):
+            bad = t[(t < lo) | (t > hi)].flat[0]
+            raise InputError(f"t: {bad} s is outside the trajectory's time span [{lo}, {hi}] s")
+        scalar = t.ndim == 0
+        tt = np.atleast_1d(t)
+        idx = self.segment_index(tt)
+        tau = (tt - self._breaks[idx])[:, None]
+        c = self._coef[idx]  # (T, 6, 4)
+        q = c[:, 5]
+        dq = 5 * c[:, 5]
+        ddq = 20 * c[:, 5]
+        for k in (4, 3, 2, 1, 0):
+            q = q * tau + c[:, k]
+        for k in (4, 3, 2, 1):
+            dq = dq * tau + k * c[:, k]
+        for k in (4, 3, 2):
+            ddq = ddq * tau + k * (k - 1) * c[:, k]
+        if scalar:
+            tt, q, dq, ddq = tt[0], q[0], dq[0], ddq[0]
+        return TrajectorySample(
+            t=tt,
+            position=q[..., :3],
+            velocity=dq[..., :3],
+            acceleration=ddq[..., :3],
+            alpha=q[..., 3],
+            alpha_rate=dq[..., 3],
+            alpha_acceleration=ddq[..., 3],
+        )
+
+    def sample_times(self, rate: float = 1000.0) -> np.ndarray:
+        """Uniform sample times ``start_time + k / rate`` up to ``end_time``, shape (T,).
+
+        When the duration is a whole number of periods the last time is exactly
+        ``end_time`` (70 s at 1 kHz: 70,001 samples).
+        """
+        try:
+            rate = float(rate)
+        except (TypeError, ValueError):
+            raise InputError(
+                f"rate: expected a number of samples per second, got {rate!r}"
+            ) from None
+        if not np.isfinite(rate) or rate <= 0:
+            raise InputError(f"rate: expected a positive sampling rate (Hz), got {rate}")
+        # The tolerance absorbs round-off in duration * rate (e.g. 70 * 1000.0000000001).
+        n = int(np.floor(self.duration * rate + 1e-6))
+        t = self.start_time + np.arange(n + 1) / rate
+        if abs(t[-1] - self.end_time) <= 1e-6 / rate:
+            t[-1] = self.end_time
+        return t
+
+    def sample(self, rate: float = 1000.0) -> TrajectorySample:
+        """Evaluate at a control rate (Hz), see :meth:`sample_times`."""
+        return self.evaluate(self.sample_times(rate))
