@@ -1,0 +1,57 @@
+"""``cablekit view``: an interactive 3-D view of a robot as one self-contained HTML file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import typer
+
+from ..errors import InputError
+from ._common import ROBOT_HELP, load
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("view")
+    def view_cmd(
+        robot: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
+        reference: bool = typer.Option(
+            False, "--reference", help="Play the paper's reference trajectory (70 s)."
+        ),
+        trajectory: Path | None = typer.Option(
+            None,
+            "--trajectory",
+            help="Play a trajectory file (CSV with t, x, y, z and optionally alpha).",
+        ),
+        workspace: Path | None = typer.Option(
+            None, "--workspace", help="Show a saved workspace as points coloured by margin."
+        ),
+        gamma: float = typer.Option(0.0, "--gamma", help="Pulley moment for the tensions (N m)."),
+        frames: int = typer.Option(
+            300, "--frames", help="Largest number of animation frames (motions are resampled)."
+        ),
+        out: Path = typer.Option(Path("view.html"), "--out", "-o", help="The HTML file."),
+    ) -> int:
+        """Write an interactive 3-D view (frame, cables coloured by tension, platform, pulley
+        and alpha, workspace, trajectory playback) that opens offline in a browser."""
+        from ..viewer import write_view
+        from ..viewer.inputs import read_trajectory, read_workspace
+
+        if reference and trajectory is not None:
+            raise InputError("give --reference or --trajectory FILE, not both")
+        if frames < 2:
+            raise InputError(f"--frames: expected an integer >= 2, got {frames}")
+        r = load(robot)
+        traj = None
+        if reference:
+            from ..trajectory import reference_trajectory
+
+            traj = reference_trajectory()
+        elif trajectory is not None:
+            traj = read_trajectory(trajectory)
+        ws = read_workspace(workspace) if workspace is not None else None
+        scene = write_view(r, out, trajectory=traj, workspace=ws, gamma=gamma, max_frames=frames)
+        what = f"{scene.n_frames} frames" if scene.animated else "still"
+        typer.echo(f"wrote {out} ({r.name}, {what})")
+        for note in scene.notes:
+            typer.echo(f"  {note}")
+        return 0

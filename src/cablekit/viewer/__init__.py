@@ -1,0 +1,95 @@
+"""3-D views of cable robots: a scene model (plain data) and its HTML rendering (plotly).
+
+>>> import cablekit as ck
+>>> from cablekit.viewer import build_scene
+>>> scene = build_scene(ck.load_robot("cdsmg-b"))
+>>> sorted(scene.names)[:3]
+['alpha_arc', 'alpha_pointer', 'anchors']
+
+:func:`write_html` needs the ``viewer`` extra (plotly); the scene model does not.
+"""
+
+from __future__ import annotations
+
+from .scene import (
+    DEFAULT_MAX_FRAMES,
+    Node,
+    Scene,
+    box_corners,
+    build_scene,
+    trajectory_samples,
+    workspace_samples,
+)
+
+__all__ = [
+    "DEFAULT_MAX_FRAMES",
+    "Node",
+    "Scene",
+    "box_corners",
+    "build_scene",
+    "scene_html",
+    "trajectory_samples",
+    "workspace_samples",
+    "write_html",
+    "write_view",
+]
+
+
+def scene_html(scene: Scene) -> str:
+    """One self-contained HTML page of the scene (see :mod:`cablekit.viewer.render`)."""
+    from .render import scene_html as _html
+
+    return _html(scene)
+
+
+def write_html(scene: Scene, path):
+    """Write the scene's HTML page atomically to ``path``; return the path."""
+    from .render import write_html as _write
+
+    return _write(scene, path)
+
+
+def write_view(
+    robot,
+    path,
+    *,
+    trajectory=None,
+    workspace=None,
+    gamma=0.0,
+    title: str | None = None,
+    max_frames: int = DEFAULT_MAX_FRAMES,
+):
+    """Build the scene of ``robot`` (home pose, or along ``trajectory``) and write it as HTML.
+
+    Parameters
+    ----------
+    robot : Robot
+    path : path-like
+    trajectory : object, optional
+        See :func:`trajectory_samples`.
+    workspace : object, optional
+        See :func:`workspace_samples`.
+    gamma : float
+        Pulley moment for the tensions (N m).
+
+    Returns
+    -------
+    Scene
+        The scene that was written.
+    """
+    if trajectory is not None:
+        t, p, a = trajectory_samples(trajectory, max_frames=max_frames)
+        scene = build_scene(
+            robot,
+            p,
+            alpha=a,
+            times=t,
+            gamma=gamma,
+            workspace=workspace,
+            title=title,
+            max_frames=max_frames,
+        )
+    else:
+        scene = build_scene(robot, gamma=gamma, workspace=workspace, title=title)
+    write_html(scene, path)
+    return scene

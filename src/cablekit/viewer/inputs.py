@@ -1,0 +1,94 @@
+"""Read what a view shows from files: trajectories (CSV or the motion module's files) and
+workspaces (the workspace module's files or a NumPy ``.npz`` with the grid arrays)."""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["read_trajectory", "read_workspace"]
+
+TIME_COLUMNS = ("t", "time")
+
+
+def read_trajectory(path) -> dict:
+    """Read a trajectory file into ``{'t', 'position', 'alpha'}`` arrays.
+
+    CSV files need a time column ``t`` (or ``time``, s) and ``x``, ``y``, ``z`` (m);
+    ``alpha`` (rad) is optional and other columns (velocities, motor angles...) are
+    ignored. Other formats are read by :mod:`cablekit.trajectory` when it offers a reader.
+
+    Returns
+    -------
+    dict with ``t`` (T,), ``position`` (T, 3), ``alpha`` (T,)
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"--trajectory: no such file: {path}")
+    if path.suffix.lower() != ".csv":
+        for mod, fn in (
+            ("cablekit.trajectory.waypoints", "load_waypoints"),
+            ("cablekit.trajectory", "load_trajectory"),
+        ):
+            try:
+                reader = getattr(importlib.import_module(mod), fn)
+            except (ImportError, AttributeError):
+                continue
+            return reader(path)
+        raise InputError(f"--trajectory: {path}: expected a CSV file with columns t, x, y, z")
+    from ..fileio import read_csv_table
+
+    cols = read_csv_table(path, any_of=True)
+    tcol = next((c for c in TIME_COLUMNS if c in cols), None)
+    missing = [c for c in ("x", "y", "z") if c not in cols] + ([] if tcol else ["t"])
+    if missing:
+        raise InputError(
+            f"{path}: missing column(s) {missing}; a trajectory needs t (or time), x, y, z "
+            f"and optionally alpha; the header is {list(cols)}"
+        )
+    t = cols[tcol]
+    if len(t) < 2 or np.any(np.diff(t) <= 0):
+        raise InputError(f"{path}: column {tcol!r}: expected at least 2 increasing times")
+    n = len(t)
+    return {
+        "t": t,
+        "position": np.stack([cols["x"], cols["y"], cols["z"]], axis=-1),
+        "alpha": cols.get("alpha", np.zeros(n)),
+    }
+
+
+def read_workspace(path):
+    """Read a saved workspace: whatever :mod:`cablekit.workspace` can load, or an ``.npz``
+    with arrays ``x``, ``y``, ``z`` (grid axes, m), ``mask`` and ``margin`` (nx, ny, nz)."""
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"--workspace: no such file: {path}")
+    if path.suffix.lower() == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                d = {k: data[k] for k in data.files}
+        except (OSError, ValueError) as exc:
+            raise InputError(f"--workspace: {path}: cannot read the file: {exc}") from None
+        missing = [k for k in ("x", "y", "z", "mask") if k not in d]
+        if missing:
+            raise InputError(
+                f"--workspace: {path}: missing array(s) {missing}; expected x, y, z, mask "
+                f"and margin; the file has {sorted(d)}"
+            )
+        return d
+    try:
+        ws = importlib.import_module("cablekit.workspace")
+    except ImportError:
+        ws = None
+    for name in ("load_workspace", "read_workspace"):
+        fn = getattr(ws, name, None)
+        if fn is not None:
+            return fn(path)
+    cls = getattr(ws, "WorkspaceResult", None)
+    if cls is not None and hasattr(cls, "load"):
+        return cls.load(path)
+    raise InputError(f"--workspace: {path}: expected a saved workspace or an .npz file")

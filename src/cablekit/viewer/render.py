@@ -1,0 +1,244 @@
+"""Render a :class:`~cablekit.viewer.scene.Scene` to one self-contained HTML file (plotly).
+
+The file embeds plotly.js (``include_plotlyjs=True``), so it opens offline in any browser.
+Animated scenes get plotly frames, a play/pause menu and a time slider. Each dynamic node is
+one trace whose coordinates (and colour values) the frames replace.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import require
+from ..fileio import atomic_write
+from .scene import Node, Scene
+
+__all__ = ["scene_figure", "scene_html", "write_html", "GRAPH_ID"]
+
+GRAPH_ID = "cablekit-view"
+"""The id of the plotly graph div in the generated page (scripts and tests look it up)."""
+
+FRAME_MS = 100
+"""Playback: milliseconds per animation frame (a 300-frame motion plays in 30 s)."""
+
+# plotly.js rejects the promise of an animation that another one interrupts (Pause, or a
+# slider step during playback) with no reason; unhandled, it shows as an error in the console.
+# Only those reason-less rejections are marked handled: every real error still shows.
+_POST_SCRIPT = """
+window.addEventListener('unhandledrejection', function (ev) {
+  if (ev.reason === undefined) { ev.preventDefault(); }
+});
+"""
+
+_COLORBAR_X = {"cables": 1.0, "workspace": 1.12}
+
+
+def _xyz(points: np.ndarray) -> dict:
+    # NaN rows separate polylines; plotly's JSON encoder writes them as null (a gap).
+    # Rounded to 10 um: far below what a view resolves, and it halves the file size.
+    p = np.round(points, 5)
+    return {"x": p[:, 0], "y": p[:, 1], "z": p[:, 2]}
+
+
+def _trace(go, node: Node, frame: int, *, full: bool):
+    """The plotly trace of ``node`` in animation frame ``frame``.
+
+    ``full`` gives every attribute (the first frame); otherwise only what changes.
+    """
+    pts = node.points_at(frame)
+    vals = node.values_at(frame)
+    if node.kind == "mesh":
+        kw = _xyz(pts)
+        if full:
+            kw.update(
+                i=node.faces[:, 0],
+                j=node.faces[:, 1],
+                k=node.faces[:, 2],
+                color=node.color,
+                opacity=node.opacity,
+                flatshading=True,
+                name=node.name,
+                legendgroup=node.group,
+                showlegend=True,
+                hoverinfo="name",
+            )
+        return go.Mesh3d(**kw)
+    kw = _xyz(pts)
+    mode = "lines" if node.kind == "lines" else "markers"
+    if vals is not None:
+        color = {"color": vals}
+        if full:
+            lo, hi = node.value_range
+            color.update(
+                colorscale=node.colorscale,
+                cmin=lo,
+                cmax=hi,
+                showscale=True,
+                colorbar={
+                    "title": {"text": node.value_label},
+                    "x": _COLORBAR_X.get(node.name, 1.0),
+                    "len": 0.6,
+                },
+            )
+    else:
+        color = {"color": node.color} if full else {}
+    if mode == "lines":
+        style = dict(color, width=node.size) if full else color
+        kw["line"] = style
+    else:
+        style = dict(color, size=node.size, opacity=node.opacity) if full else color
+        kw["marker"] = style
+    if full:
+        # A legend entry of a line with per-vertex colours makes plotly.js warn (it cannot
+        # draw an array colour as a swatch): the colour bar names those nodes instead.
+        legend = not (mode == "lines" and vals is not None)
+        kw.update(mode=mode, name=node.name, legendgroup=node.group, showlegend=legend)
+        if vals is None and node.labels is not None:
+            kw.update(text=list(node.labels), hoverinfo="text")
+        elif vals is not None and node.labels is None:
+            kw.update(text=[f"{node.value_label}: {v:.3g}" for v in vals], hoverinfo="text")
+    if vals is not None and node.labels is not None:
+        # Per-vertex hover text with the current value (a cable's name and tension).
+        kw.update(text=[f"{lab}: {v:.1f}" for lab, v in zip(node.labels, vals, strict=True)])
+        if full:
+            kw["hoverinfo"] = "text"
+    return go.Scatter3d(**kw)
+
+
+def _frame_title(scene: Scene, k: int) -> str:
+    parts = [scene.title]
+    if scene.animated:
+        parts.append(f"t = {scene.times[k]:.2f} s")
+    p = scene.position[k]
+    parts.append(f"P = ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m")
+    parts.append(f"alpha = {np.degrees(scene.alpha[k]):.1f} deg")
+    if scene.tension_status[k] not in ("ok", "given"):
+        parts.append(f"tensions: {scene.tension_status[k]}")
+    return "   ".join(parts)
+
+
+def scene_figure(scene: Scene):
+    """The plotly Figure of a scene (frames, play/pause and slider when animated)."""
+    go = require("plotly.graph_objects", feature="the 3-D viewer", extra="viewer")
+    traces = [_trace(go, n, 0, full=True) for n in scene.nodes]
+    b = scene.bounds
+    span = b[:, 1] - b[:, 0]
+    layout = {
+        "title": {"text": _frame_title(scene, 0), "x": 0.02, "font": {"size": 14}},
+        "scene": {
+            "xaxis": {"title": {"text": "x (m)"}, "range": list(b[0])},
+            "yaxis": {"title": {"text": "y (m)"}, "range": list(b[1])},
+            "zaxis": {"title": {"text": "z (m)"}, "range": list(b[2])},
+            "aspectmode": "manual",
+            "aspectratio": dict(zip("xyz", (span / span.max()).tolist(), strict=True)),
+            "camera": {"eye": {"x": 1.5, "y": -1.6, "z": 0.9}},
+        },
+        "legend": {"x": 0.0, "y": 0.0, "bgcolor": "rgba(255,255,255,0.6)"},
+        "margin": {"l": 0, "r": 0, "t": 40, "b": 0},
+        "paper_bgcolor": "white",
+        "uirevision": "keep",
+    }
+    frames = []
+    if scene.animated:
+        dyn = [i for i, n in enumerate(scene.nodes) if n.dynamic]
+        for k in range(scene.n_frames):
+            frames.append(
+                go.Frame(
+                    name=str(k),
+                    data=[_trace(go, scene.nodes[i], k, full=False) for i in dyn],
+                    traces=dyn,
+                    layout={"title": {"text": _frame_title(scene, k)}},
+                )
+            )
+        anim = {
+            "frame": {"duration": FRAME_MS, "redraw": True},
+            "transition": {"duration": 0},
+            "fromcurrent": True,
+            "mode": "immediate",
+        }
+        layout["updatemenus"] = [
+            {
+                "type": "buttons",
+                "direction": "left",
+                "x": 0.02,
+                "y": 0.06,
+                "xanchor": "left",
+                "yanchor": "top",
+                "pad": {"t": 40, "r": 10},
+                "showactive": False,
+                "buttons": [
+                    {"label": "Play", "method": "animate", "args": [None, anim]},
+                    {
+                        "label": "Pause",
+                        "method": "animate",
+                        "args": [
+                            [None],
+                            {"frame": {"duration": 0, "redraw": False}, "mode": "immediate"},
+                        ],
+                    },
+                ],
+            }
+        ]
+        layout["sliders"] = [
+            {
+                "active": 0,
+                "x": 0.15,
+                "len": 0.8,
+                "y": 0.06,
+                "yanchor": "top",
+                "currentvalue": {"prefix": "t = ", "suffix": " s"},
+                "pad": {"t": 30},
+                "steps": [
+                    {
+                        "label": f"{scene.times[k]:.1f}",
+                        "method": "animate",
+                        "args": [
+                            [str(k)],
+                            {
+                                "frame": {"duration": 0, "redraw": True},
+                                "mode": "immediate",
+                                "transition": {"duration": 0},
+                            },
+                        ],
+                    }
+                    for k in range(scene.n_frames)
+                ],
+            }
+        ]
+        layout["margin"]["b"] = 90
+    return go.Figure(data=traces, layout=layout, frames=frames or None)
+
+
+def scene_html(scene: Scene) -> str:
+    """The scene as one self-contained HTML page (plotly.js embedded)."""
+    pio = require("plotly.io", feature="the 3-D viewer", extra="viewer")
+    fig = scene_figure(scene)
+    body = pio.to_html(
+        fig,
+        include_plotlyjs=True,
+        full_html=True,
+        div_id=GRAPH_ID,
+        auto_play=False,
+        default_width="100%",
+        default_height="100vh",
+        config={"displaylogo": False, "responsive": True},
+        post_script=_POST_SCRIPT if scene.animated else None,
+    )
+    if scene.notes:
+        from html import escape
+
+        notes = "; ".join(escape(n) for n in scene.notes)
+        body = body.replace(
+            "<body>",
+            '<body><div id="cablekit-notes" style="font:12px sans-serif;position:absolute;'
+            f'right:8px;top:4px;z-index:10;color:#555">{notes}</div>',
+            1,
+        )
+    return body
+
+
+def write_html(scene: Scene, path) -> Path:
+    """Write :func:`scene_html` to ``path`` atomically; return the path."""
+    return atomic_write(path, scene_html(scene))

@@ -1,0 +1,791 @@
+"""The scene model: what a 3-D view of a cable robot shows, as plain data.
+
+A :class:`Scene` is a tuple of named :class:`Node` objects (the frame, the exit points, the
+cables, the platform box, the pulley and its alpha pointer, the workspace, the path) plus the
+time axis of its animation. Geometry is in F0 (m); a node whose ``points`` have shape
+``(T, n, 3)`` moves, one row per animation frame. Nothing here imports a plotting library:
+:mod:`cablekit.viewer.render` turns a scene into HTML, and the tests check scenes directly.
+
+Conventions: polylines are vertex arrays in which a row of NaN separates two pieces (so one
+node can hold all cables); scalar ``values`` per vertex are mapped to colour through
+``colorscale`` over ``value_range`` (cables: tension in N; workspace: capacity margin).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError, ShapeError
+from ..model.robot import Robot
+
+__all__ = [
+    "Node",
+    "Scene",
+    "build_scene",
+    "trajectory_samples",
+    "workspace_samples",
+    "box_corners",
+    "BOX_FACES",
+    "DEFAULT_MAX_FRAMES",
+    "MAX_WORKSPACE_POINTS",
+]
+
+DEFAULT_MAX_FRAMES = 300
+"""Largest number of animation frames; longer motions are resampled uniformly in time.
+
+A few hundred frames keep the HTML file small (a few MB with plotly.js) and playback smooth.
+"""
+
+MAX_WORKSPACE_POINTS = 20000
+"""Largest number of workspace points drawn; denser clouds are thinned by a regular stride."""
+
+ARC_POINTS = 49
+"""Vertices of the alpha arc (constant, so that every animation frame has the same shape)."""
+
+RIM_POINTS = 49
+
+KINDS = ("lines", "points", "mesh")
+
+# Corners of the unit box (+-1/2) in the order used by BOX_FACES and BOX_EDGES.
+_UNIT_CORNERS = 0.5 * np.array(
+    [
+        [-1, -1, -1],
+        [1, -1, -1],
+        [1, 1, -1],
+        [-1, 1, -1],
+        [-1, -1, 1],
+        [1, -1, 1],
+        [1, 1, 1],
+        [-1, 1, 1],
+    ],
+    dtype=float,
+)
+
+BOX_FACES = np.array(
+    [
+        [0, 1, 2],
+        [0, 2, 3],
+        [4, 5, 6],
+        [4, 6, 7],
+        [0, 1, 5],
+        [0, 5, 4],
+        [1, 2, 6],
+        [1, 6, 5],
+        [2, 3, 7],
+        [2, 7, 6],
+        [3, 0, 4],
+        [3, 4, 7],
+    ],
+    dtype=int,
+)
+"""Triangles (12, 3) of a box over the corners of :func:`box_corners` (outward order not
+guaranteed: the renderer draws both sides)."""
+
+BOX_EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4))
+BOX_EDGES += ((0, 4), (1, 5), (2, 6), (3, 7))
+
+COLORS = {
+    "frame": "#7f7f7f",
+    "exit_points": "#d62728",
+    "anchors": "#1f1f1f",
+    "platform": "#4c72b0",
+    "platform_edges": "#1f3b73",
+    "pulley": "#dd8452",
+    "alpha_pointer": "#c44e52",
+    "alpha_arc": "#c44e52",
+    "path": "#2ca02c",
+}
+
+
+@dataclass(frozen=True, eq=False)
+class Node:
+    """One named element of a scene.
+
+    Attributes
+    ----------
+    name : str
+        Unique within the scene (``cables``, ``platform``, ...).
+    kind : {'lines', 'points', 'mesh'}
+        Polylines (NaN rows separate pieces), markers, or a triangle mesh.
+    points : ndarray, shape (n, 3) or (T, n, 3)
+        Vertices in F0 (m); three axes when the node moves with the animation.
+    color : str
+        A '#rrggbb' colour, used when ``values`` is None.
+    faces : ndarray (f, 3) of int, optional
+        Triangles of a mesh.
+    values : ndarray, shape (n,) or (T, n), optional
+        A scalar per vertex, mapped to colour over ``value_range`` with ``colorscale``.
+    value_range : (float, float), optional
+    value_label : str
+        What the values are, with unit (shown on the colour bar).
+    colorscale : str
+        A colour scale name the renderer knows (plotly names).
+    labels : tuple of str, optional
+        Hover text per vertex.
+    size : float
+        Line width or marker size (px).
+    opacity : float
+    group : str
+        A legend group (``robot``, ``platform``, ``workspace``, ``motion``).
+    """
+
+    name: str
+    kind: str
+    points: np.ndarray
+    color: str = "#444444"
+    faces: np.ndarray | None = None
+    values: np.ndarray | None = None
+    value_range: tuple[float, float] | None = None
+    value_label: str = ""
+    colorscale: str = "Viridis"
+    labels: tuple[str, ...] | None = None
+    size: float = 4.0
+    opacity: float = 1.0
+    group: str = "robot"
+
+    def __post_init__(self):
+        if self.kind not in KINDS:
+            raise InputError(f"node {self.name}: kind must be one of {KINDS}, got {self.kind!r}")
+        p = np.asarray(self.points, dtype=float)
+        if p.ndim not in (2, 3) or p.shape[-1] != 3:
+            raise ShapeError(
+                f"node {self.name}: points: expected shape (n, 3) or (T, n, 3), got {p.shape}"
+            )
+        object.__setattr__(self, "points", p)
+        if self.values is not None:
+            v = np.asarray(self.values, dtype=float)
+            if v.shape != p.shape[:-1] and v.shape != p.shape[-2:-1]:
+                raise ShapeError(
+                    f"node {self.name}: values: expected shape {p.shape[:-1]}, got {v.shape}"
+                )
+            object.__setattr__(self, "values", v)
+
+    @property
+    def dynamic(self) -> bool:
+        """True when the node changes from one animation frame to the next."""
+        return self.points.ndim == 3 or (self.values is not None and self.values.ndim == 2)
+
+    def points_at(self, frame: int) -> np.ndarray:
+        """Vertices (n, 3) shown in animation frame ``frame``."""
+        return self.points[frame] if self.points.ndim == 3 else self.points
+
+    def values_at(self, frame: int) -> np.ndarray | None:
+        """Per-vertex values (n,) in frame ``frame`` (None when the node has none)."""
+        if self.values is None:
+            return None
+        return self.values[frame] if self.values.ndim == 2 else self.values
+
+    def to_dict(self) -> dict:
+        """Plain JSON-able data (NaN separators become None)."""
+        from ..fileio import to_jsonable
+
+        d = {
+            "name": self.name,
+            "kind": self.kind,
+            "color": self.color,
+            "points": self.points,
+            "size": self.size,
+            "opacity": self.opacity,
+            "group": self.group,
+        }
+        if self.faces is not None:
+            d["faces"] = self.faces
+        if self.values is not None:
+            d.update(
+                values=self.values,
+                value_range=self.value_range,
+                value_label=self.value_label,
+                colorscale=self.colorscale,
+            )
+        if self.labels is not None:
+            d["labels"] = list(self.labels)
+        return to_jsonable(d)
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A 3-D view of a robot, possibly animated.
+
+    Attributes
+    ----------
+    title : str
+    robot_name : str
+    nodes : tuple of Node
+    times : ndarray (T,)
+        Time of each animation frame (s); a single frame for a still view.
+    position : ndarray (T, 3)
+        Platform position P in each frame (m).
+    alpha : ndarray (T,)
+        Pulley angle (rad).
+    rotation : ndarray (T, 3, 3)
+    tensions : ndarray (T, m)
+        Cable tensions drawn (N).
+    tension_status : ndarray (T,) of str
+        ``ok`` or the solver's status (``out-of-bounds``, ``singular``, ``infeasible``).
+    bounds : ndarray (3, 2)
+        The box to show (m).
+    notes : tuple of str
+        Remarks shown beside the view (e.g. how the motion was resampled).
+    """
+
+    title: str
+    robot_name: str
+    nodes: tuple[Node, ...]
+    times: np.ndarray
+    position: np.ndarray
+    alpha: np.ndarray
+    rotation: np.ndarray
+    tensions: np.ndarray
+    tension_status: np.ndarray
+    bounds: np.ndarray
+    notes: tuple[str, ...] = field(default=())
+
+    def __post_init__(self):
+        names = [n.name for n in self.nodes]
+        dup = sorted({n for n in names if names.count(n) > 1})
+        if dup:
+            raise InputError(f"scene: node names must be unique, repeated: {dup}")
+        T = len(self.times)
+        for n in self.nodes:
+            if n.points.ndim == 3 and n.points.shape[0] != T:
+                raise ShapeError(
+                    f"node {n.name}: points have {n.points.shape[0]} frames, the scene has {T}"
+                )
+
+    @property
+    def n_frames(self) -> int:
+        return len(self.times)
+
+    @property
+    def animated(self) -> bool:
+        return self.n_frames > 1
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(n.name for n in self.nodes)
+
+    def node(self, name: str) -> Node:
+        """The node called ``name`` (InputError listing the names if there is none)."""
+        for n in self.nodes:
+            if n.name == name:
+                return n
+        raise InputError(f"scene has no node {name!r}; it has {list(self.names)}")
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.names
+
+    def to_dict(self) -> dict:
+        """The whole scene as plain JSON-able data."""
+        from ..fileio import to_jsonable
+
+        return to_jsonable(
+            {
+                "title": self.title,
+                "robot": self.robot_name,
+                "times": self.times,
+                "position": self.position,
+                "alpha": self.alpha,
+                "tensions": self.tensions,
+                "tension_status": self.tension_status.tolist(),
+                "bounds": self.bounds,
+                "notes": list(self.notes),
+                "nodes": [n.to_dict() for n in self.nodes],
+            }
+        )
+
+
+# ---------------------------------------------------------------------------- geometry
+def box_corners(size, position=None, rotation=None) -> np.ndarray:
+    """Corners of a box of edge lengths ``size`` centred on ``position``.
+
+    Parameters
+    ----------
+    size : array_like (3,)
+        Edge lengths along the box axes (m).
+    position : array_like (..., 3), optional
+    rotation : array_like (..., 3, 3), optional
+
+    Returns
+    -------
+    ndarray (..., 8, 3)
+        In the corner order of :data:`BOX_FACES`.
+    """
+    c = _UNIT_CORNERS * np.asarray(size, dtype=float)
+    if rotation is not None:
+        c = np.einsum("...ij,kj->...ki", np.asarray(rotation, dtype=float), c)
+    if position is not None:
+        c = np.asarray(position, dtype=float)[..., None, :] + c
+    return c
+
+
+def _polyline(pieces: np.ndarray) -> np.ndarray:
+    """Join pieces (..., k, v, 3) into one NaN-separated polyline (..., k*(v+1), 3)."""
+    pad = np.full(pieces.shape[:-2] + (1, 3), np.nan)
+    pad = np.broadcast_to(pad, pieces.shape[:-2] + (1, 3))
+    joined = np.concatenate([pieces, pad], axis=-2)
+    return joined.reshape(pieces.shape[:-3] + (-1, 3))
+
+
+def _box_edges(corners: np.ndarray) -> np.ndarray:
+    idx = np.array(BOX_EDGES)
+    return _polyline(corners[..., idx, :])
+
+
+def _pulley_basis(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Axis n and the in-plane directions e1 (alpha = 0) and e2 = n x e1, in F1."""
+    n = np.asarray(robot.pulley.axis, dtype=float)
+    n = n / np.linalg.norm(n)
+    # alpha = 0 points along x1 projected onto the pulley plane (y1 if x1 is the axis).
+    ref = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    e1 = ref - n * (ref @ n)
+    e1 /= np.linalg.norm(e1)
+    return n, e1, np.cross(n, e1)
+
+
+def pointer_length(robot: Robot) -> float:
+    """Length of the drawn alpha pointer (m).
+
+    The real pulley (r_p = 4 cm on the CDSMG) is hard to see in a 4 m frame, so the pointer is
+    drawn at 40 % of the platform's smaller half-width when that is longer than r_p.
+    """
+    half = 0.5 * float(np.min(robot.box_size[:2])) if np.all(robot.box_size[:2] > 0) else 0.0
+    return max(robot.pulley_radius, 0.4 * half)
+
+
+# ---------------------------------------------------------------------------- inputs
+def trajectory_samples(trajectory, *, max_frames: int = DEFAULT_MAX_FRAMES):
+    """Times, positions and pulley angles of a trajectory, resampled for animation.
+
+    Parameters
+    ----------
+    trajectory : object
+        Anything with ``duration`` (s) and ``evaluate(t)`` returning an object or mapping
+        with ``position`` (T, 3) and optionally ``alpha`` (T,), such as
+        :func:`cablekit.trajectory.reference_trajectory`; or a mapping / object with arrays
+        ``t`` (or ``time``), ``position`` and optionally ``alpha``.
+    max_frames : int
+
+    Returns
+    -------
+    t : ndarray (T,)
+    position : ndarray (T, 3)
+    alpha : ndarray (T,)
+    """
+    if max_frames < 2:
+        raise InputError(f"max_frames: expected an integer >= 2, got {max_frames}")
+
+    def get(obj, *names):
+        for n in names:
+            if isinstance(obj, dict) and n in obj:
+                return obj[n]
+            if not isinstance(obj, dict) and hasattr(obj, n):
+                return getattr(obj, n)
+        return None
+
+    if hasattr(trajectory, "evaluate") and get(trajectory, "duration") is not None:
+        duration = float(get(trajectory, "duration"))
+        t0 = float(get(trajectory, "start_time", "t0") or 0.0)
+        t = np.linspace(t0, t0 + duration, max_frames)
+        state = trajectory.evaluate(t)
+    else:
+        state = trajectory
+        t = get(state, "t", "time", "times")
+        if t is None:
+            raise InputError("trajectory: expected `t` (or `time`) and `position` arrays")
+        t = np.asarray(t, dtype=float)
+    pos = get(state, "position", "positions")
+    if pos is None:
+        raise InputError("trajectory: expected a `position` array of shape (T, 3)")
+    pos = np.asarray(pos, dtype=float)
+    alpha = get(state, "alpha")
+    alpha = np.zeros(len(t)) if alpha is None else np.asarray(alpha, dtype=float)
+    if pos.shape != (len(t), 3) or alpha.shape != (len(t),):
+        raise ShapeError(
+            f"trajectory: expected position ({len(t)}, 3) and alpha ({len(t)},) for "
+            f"{len(t)} times, got {pos.shape} and {alpha.shape}"
+        )
+    if len(t) > max_frames:
+        # Uniform in time, ends kept: linear interpolation of the samples.
+        tn = np.linspace(t[0], t[-1], max_frames)
+        pos = np.stack([np.interp(tn, t, pos[:, i]) for i in range(3)], axis=-1)
+        alpha = np.interp(tn, t, alpha)
+        t = tn
+    return t, pos, alpha
+
+
+def workspace_samples(workspace, *, max_points: int = MAX_WORKSPACE_POINTS):
+    """Feasible grid points of a workspace and their margins.
+
+    Parameters
+    ----------
+    workspace : object or mapping
+        With 1-D grid axes ``x``, ``y``, ``z`` (m), a boolean ``mask`` of shape
+        (nx, ny, nz) and a ``margin`` of the same shape (or ``points`` (n, 3) with
+        ``margin`` (n,) and optionally ``mask`` (n,)), such as a
+        :class:`cablekit.workspace.WorkspaceResult`.
+    max_points : int
+
+    Returns
+    -------
+    points : ndarray (n, 3)
+    margin : ndarray (n,)
+    """
+
+    def get(name):
+        if isinstance(workspace, dict):
+            return workspace.get(name)
+        return getattr(workspace, name, None)
+
+    margin = get("margin")
+    mask = get("mask")
+    if get("points") is not None:
+        pts = np.asarray(get("points"), dtype=float).reshape(-1, 3)
+        margin = np.asarray(margin, dtype=float).reshape(-1)
+        mask = np.ones(len(pts), bool) if mask is None else np.asarray(mask, bool).reshape(-1)
+    else:
+        axes = [get(a) for a in ("x", "y", "z")]
+        if any(a is None for a in axes) or mask is None:
+            raise InputError("workspace: expected grid axes x, y, z and a mask (nx, ny, nz)")
+        axes = [np.asarray(a, dtype=float).reshape(-1) for a in axes]
+        mask = np.asarray(mask, dtype=bool)
+        shape = tuple(len(a) for a in axes)
+        if mask.shape != shape:
+            raise ShapeError(f"workspace: mask: expected shape {shape}, got {mask.shape}")
+        margin = np.zeros(shape) if margin is None else np.asarray(margin, dtype=float)
+        if margin.shape != shape:
+            raise ShapeError(f"workspace: margin: expected shape {shape}, got {margin.shape}")
+        X, Y, Z = np.meshgrid(*axes, indexing="ij")
+        pts = np.stack([X, Y, Z], axis=-1).reshape(-1, 3)
+        mask = mask.reshape(-1)
+        margin = margin.reshape(-1)
+    if len(margin) != len(pts) or len(mask) != len(pts):
+        raise ShapeError(
+            f"workspace: points ({len(pts)}), margin ({len(margin)}) and mask ({len(mask)}) "
+            "must have the same length"
+        )
+    keep = mask & np.isfinite(margin)
+    pts, margin = pts[keep], margin[keep]
+    if len(pts) > max_points:
+        stride = int(np.ceil(len(pts) / max_points))
+        pts, margin = pts[::stride], margin[::stride]
+    return pts, margin
+
+
+# ---------------------------------------------------------------------------- builder
+def _as_frames(robot, position, alpha, rotation, times):
+    if position is None:
+        position = robot.home_position
+    p = np.asarray(position, dtype=float)
+    if p.shape == (3,):
+        p = p[None]
+    if p.ndim != 2 or p.shape[1] != 3:
+        raise ShapeError(f"position: expected shape (3,) or (T, 3), got {p.shape}")
+    T = p.shape[0]
+    a = np.broadcast_to(
+        np.asarray(robot.home_alpha if alpha is None else alpha, dtype=float), (T,)
+    ).copy()
+    if rotation is None:
+        R = np.broadcast_to(robot.home_rotation, (T, 3, 3)).copy()
+    else:
+        R = np.asarray(rotation, dtype=float)
+        if R.shape == (3, 3):
+            R = np.broadcast_to(R, (T, 3, 3)).copy()
+        if R.shape != (T, 3, 3):
+            raise ShapeError(f"rotation: expected shape (3, 3) or ({T}, 3, 3), got {R.shape}")
+    if times is None:
+        t = np.arange(T, dtype=float)
+    else:
+        t = np.asarray(times, dtype=float).reshape(-1)
+        if t.shape != (T,):
+            raise ShapeError(f"times: expected shape ({T},), got {t.shape}")
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(a)) and np.all(np.isfinite(R))):
+        raise InputError("position, alpha and rotation must be finite numbers")
+    return t, p, a, R
+
+
+def _tensions(robot, p, R, gamma, tensions):
+    T, m = p.shape[0], robot.n_cables
+    if tensions is not None:
+        tau = np.asarray(tensions, dtype=float)
+        if tau.shape == (m,):
+            tau = np.broadcast_to(tau, (T, m)).copy()
+        if tau.shape != (T, m):
+            raise ShapeError(f"tensions: expected shape ({m},) or ({T}, {m}), got {tau.shape}")
+        return tau, np.full(T, "given", dtype=object).astype(str)
+    from ..statics import solve_tensions
+
+    rot = None if np.allclose(R, np.eye(3)) else R
+    res = solve_tensions(robot, p, rotation=rot, gamma=gamma)
+    return np.asarray(res.tensions), np.asarray(res.status).astype(str)
+
+
+def build_scene(
+    robot: Robot,
+    position=None,
+    *,
+    alpha=None,
+    rotation=None,
+    times=None,
+    tensions=None,
+    gamma=0.0,
+    workspace=None,
+    path=None,
+    title: str | None = None,
+    max_frames: int = DEFAULT_MAX_FRAMES,
+    max_workspace_points: int = MAX_WORKSPACE_POINTS,
+) -> Scene:
+    """Build the scene of a robot in one pose or along a motion.
+
+    Parameters
+    ----------
+    robot : Robot
+    position : array_like, shape (3,) or (T, 3), optional
+        Platform position P per frame (m); the home pose when omitted.
+    alpha : array_like, shape () or (T,), optional
+        Pulley angle (rad).
+    rotation : array_like, shape (3, 3) or (T, 3, 3), optional
+        Platform orientation (the identity of the ideal model when omitted).
+    times : array_like (T,), optional
+        Time of each frame (s); 0, 1, 2, ... when omitted.
+    tensions : array_like, shape (m,) or (T, m), optional
+        Cable tensions to draw (N); by default solved with :func:`cablekit.solve_tensions`
+        for the platform's weight and ``gamma``.
+    gamma : float or array_like (T,)
+        Pulley moment for the tension solve (N m).
+    workspace : object, optional
+        A workspace to draw as a point cloud coloured by margin (see
+        :func:`workspace_samples`).
+    path : array_like (n, 3), optional
+        A path to draw as a line (default: the frames' positions when animated).
+    title : str, optional
+    max_frames : int
+        Motions with more frames are resampled uniformly (see :data:`DEFAULT_MAX_FRAMES`).
+    max_workspace_points : int
+
+    Returns
+    -------
+    Scene
+
+    Examples
+    --------
+    >>> import cablekit as ck
+    >>> from cablekit.viewer import build_scene
+    >>> scene = build_scene(ck.load_robot("cdsmg-b"))
+    >>> scene.node("cables").points.shape, scene.n_frames
+    ((21, 3), 1)
+    """
+    if not isinstance(robot, Robot):
+        raise InputError(f"robot: expected a cablekit Robot, got {type(robot).__name__}")
+    t, p, a, R = _as_frames(robot, position, alpha, rotation, times)
+    notes = []
+    if len(t) > max_frames:
+        keep = np.unique(np.linspace(0, len(t) - 1, max_frames).round().astype(int))
+        notes.append(f"{len(t)} poses shown as {len(keep)} animation frames")
+        t, p, a, R = t[keep], p[keep], a[keep], R[keep]
+        if tensions is not None and np.ndim(tensions) == 2:
+            tensions = np.asarray(tensions)[keep]
+        if np.ndim(gamma) == 1:
+            gamma = np.asarray(gamma)[keep]
+    T = len(t)
+    tau, status = _tensions(robot, p, R, gamma, tensions)
+    animated = T > 1
+
+    def frames(x):
+        """(T, n, 3) for a moving node, (n, 3) for a still view."""
+        return x if animated else x[0]
+
+    nodes: list[Node] = []
+    bounds = (
+        np.asarray(robot.frame_bounds, dtype=float)
+        if robot.frame_bounds is not None
+        else np.stack(
+            [
+                np.minimum(robot.exit_points.min(0), p.min(0)) - 0.2,
+                np.maximum(robot.exit_points.max(0), p.max(0)) + 0.2,
+            ],
+            axis=-1,
+        )
+    )
+    size = bounds[:, 1] - bounds[:, 0]
+    nodes.append(
+        Node(
+            "frame",
+            "lines",
+            _box_edges(box_corners(size, bounds.mean(axis=1))),
+            color=COLORS["frame"],
+            size=2.0,
+        )
+    )
+    names = tuple(f"cable {n}" for n in robot.cable_names)
+    nodes.append(
+        Node(
+            "exit_points",
+            "points",
+            robot.exit_points,
+            color=COLORS["exit_points"],
+            labels=tuple(f"A{n}" for n in robot.cable_names),
+            size=4.0,
+        )
+    )
+    # Anchors B_i in F0: p + R b_i, shape (T, m, 3).
+    B = p[:, None, :] + np.einsum("tij,mj->tmi", R, robot.anchors)
+    A = np.broadcast_to(robot.exit_points, B.shape)
+    cables = _polyline(np.stack([A, B], axis=-2))  # (T, 3m, 3)
+    tau_v = np.repeat(tau, 3, axis=-1)  # one value per vertex, separator included
+    lo = float(robot.tension_limits[:, 0].min())
+    hi = float(robot.tension_limits[:, 1].max())
+    # Colour range: from tau_min to the largest tension shown (rounded up to 10 N, at most
+    # tau_max), so that typical tensions (tens of N against a 150 N limit) are told apart.
+    finite = tau[np.isfinite(tau)]
+    top = float(np.ceil(max(finite.max(), lo + 1.0) / 10.0) * 10.0) if finite.size else hi
+    c_hi = min(hi, top) if top > lo else hi
+    nodes.append(
+        Node(
+            "cables",
+            "lines",
+            frames(cables),
+            values=frames(tau_v),
+            value_range=(lo, c_hi),
+            value_label="tension (N)",
+            colorscale="Plasma",
+            labels=tuple(np.repeat(names, 3)),
+            size=5.0,
+        )
+    )
+    nodes.append(
+        Node(
+            "anchors",
+            "points",
+            frames(B),
+            color=COLORS["anchors"],
+            labels=tuple(f"B{n}" for n in robot.cable_names),
+            size=3.0,
+            group="platform",
+        )
+    )
+    if np.all(robot.box_size > 0):
+        corners = box_corners(robot.box_size, p, R)  # (T, 8, 3)
+        nodes.append(
+            Node(
+                "platform",
+                "mesh",
+                frames(corners),
+                faces=BOX_FACES,
+                color=COLORS["platform"],
+                opacity=0.35,
+                group="platform",
+            )
+        )
+        nodes.append(
+            Node(
+                "platform_edges",
+                "lines",
+                frames(_box_edges(corners)),
+                color=COLORS["platform_edges"],
+                size=3.0,
+                group="platform",
+            )
+        )
+    if robot.pulley is not None:
+        n, e1, e2 = _pulley_basis(robot)
+        c = np.asarray(robot.pulley.center, dtype=float)
+        r = robot.pulley_radius
+        L = pointer_length(robot)
+        phi = np.linspace(0.0, 2 * np.pi, RIM_POINTS)
+        rim_f1 = c + r * (np.cos(phi)[:, None] * e1 + np.sin(phi)[:, None] * e2)
+        rim = p[:, None, :] + np.einsum("tij,kj->tki", R, rim_f1)
+        nodes.append(
+            Node(
+                "pulley",
+                "lines",
+                frames(rim),
+                color=COLORS["pulley"],
+                size=6.0,
+                labels=(f"pulley r_p = {r * 1e3:.0f} mm",) * RIM_POINTS,
+                group="platform",
+            )
+        )
+        # Pointer from the pulley centre along alpha (positive counter-clockwise about n).
+        d_f1 = np.cos(a)[:, None] * e1 + np.sin(a)[:, None] * e2  # (T, 3)
+        tip_f1 = c + L * d_f1
+        ptr_f1 = np.stack([np.broadcast_to(c, tip_f1.shape), tip_f1], axis=1)  # (T, 2, 3)
+        ptr = p[:, None, :] + np.einsum("tij,tkj->tki", R, ptr_f1)
+        deg = np.degrees(a)
+        nodes.append(
+            Node(
+                "alpha_pointer",
+                "lines",
+                frames(ptr),
+                color=COLORS["alpha_pointer"],
+                size=7.0,
+                labels=None,
+                group="platform",
+            )
+        )
+        # Arc swept from alpha = 0 to the current alpha (0.7 of the pointer length).
+        s = np.linspace(0.0, 1.0, ARC_POINTS)
+        ang = a[:, None] * s[None, :]  # (T, K)
+        arc_f1 = c + 0.7 * L * (np.cos(ang)[..., None] * e1 + np.sin(ang)[..., None] * e2)
+        arc = p[:, None, :] + np.einsum("tij,tkj->tki", R, arc_f1)
+        nodes.append(
+            Node(
+                "alpha_arc",
+                "lines",
+                frames(arc),
+                color=COLORS["alpha_arc"],
+                size=3.0,
+                labels=None,
+                group="platform",
+            )
+        )
+        if not animated:
+            notes.append(f"alpha = {deg[0]:.1f} deg")
+    if workspace is not None:
+        wp, wm = workspace_samples(workspace, max_points=max_workspace_points)
+        if len(wp):
+            finite = wm[np.isfinite(wm)]
+            rng = (float(finite.min()), float(finite.max())) if finite.size else (0.0, 1.0)
+            if rng[0] == rng[1]:
+                rng = (rng[0], rng[0] + 1.0)
+            nodes.append(
+                Node(
+                    "workspace",
+                    "points",
+                    wp,
+                    values=wm,
+                    value_range=rng,
+                    value_label="capacity margin",
+                    colorscale="Viridis",
+                    size=2.0,
+                    opacity=0.35,
+                    group="workspace",
+                )
+            )
+        else:
+            notes.append("the workspace has no feasible point")
+    if path is not None:
+        path = np.asarray(path, dtype=float)
+        if path.ndim != 2 or path.shape[1] != 3:
+            raise ShapeError(f"path: expected shape (n, 3), got {path.shape}")
+    elif animated:
+        path = p
+    if path is not None:
+        nodes.append(Node("path", "lines", path, color=COLORS["path"], size=3.0, group="motion"))
+    bad = int(np.count_nonzero((status != "ok") & (status != "given")))
+    if bad:
+        notes.append(f"{bad} of {T} frames have tensions outside the limits ({lo:g}-{hi:g} N)")
+    return Scene(
+        title=title or f"{robot.name}",
+        robot_name=robot.name,
+        nodes=tuple(nodes),
+        times=t,
+        position=p,
+        alpha=a,
+        rotation=R,
+        tensions=tau,
+        tension_status=np.asarray(status).astype(str),
+        bounds=bounds,
+        notes=tuple(notes),
+    )

@@ -1,0 +1,293 @@
+"""The scene model (no browser) and its plotly rendering."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import cablekit as ck
+from cablekit.cli import main
+from cablekit.errors import InputError, ShapeError
+from cablekit.spatial import rotation_from_rpy
+from cablekit.trajectory import reference_trajectory
+from cablekit.viewer import build_scene, trajectory_samples, workspace_samples, write_html
+from cablekit.viewer.inputs import read_trajectory, read_workspace
+from cablekit.viewer.scene import box_corners, pointer_length
+
+# Design page section 8: arrangement b, home pose, gamma_e = +0.5 N m.
+SELF_CHECK_TENSIONS = np.array([6.26, 18.76, 27.14, 18.12, 14.21, 19.14, 20.11])
+
+EXPECTED_NODES = {
+    "frame",
+    "exit_points",
+    "cables",
+    "anchors",
+    "platform",
+    "platform_edges",
+    "pulley",
+    "alpha_pointer",
+    "alpha_arc",
+}
+
+
+def _pieces(points):
+    """Split a NaN-separated polyline into its pieces."""
+    out, cur = [], []
+    for row in points:
+        if np.isnan(row).any():
+            out.append(np.array(cur))
+            cur = []
+        else:
+            cur.append(row)
+    if cur:
+        out.append(np.array(cur))
+    return out
+
+
+def test_home_scene_nodes_and_cables(cdsmg_b):
+    scene = build_scene(cdsmg_b, gamma=0.5)
+    assert set(scene.names) == EXPECTED_NODES
+    assert scene.n_frames == 1 and not scene.animated
+    cables = scene.node("cables")
+    assert cables.points.shape == (3 * 7, 3) and not cables.dynamic
+    pieces = _pieces(cables.points)
+    assert len(pieces) == 7
+    home = cdsmg_b.home_position
+    for i, seg in enumerate(pieces):
+        np.testing.assert_allclose(seg[0], cdsmg_b.exit_points[i])
+        np.testing.assert_allclose(seg[1], home + cdsmg_b.anchors[i])
+    # Colour values are the statically balancing tensions: the design's self-check.
+    np.testing.assert_allclose(scene.tensions[0], SELF_CHECK_TENSIONS, atol=0.01)
+    np.testing.assert_allclose(cables.values[0::3], SELF_CHECK_TENSIONS, atol=0.01)
+    lo, hi = cables.value_range
+    assert lo == 1.0 and SELF_CHECK_TENSIONS.max() <= hi <= 150.0
+    assert cables.value_label == "tension (N)"
+    np.testing.assert_allclose(scene.node("exit_points").points, cdsmg_b.exit_points)
+    assert scene.node("exit_points").labels[0] == "A1"
+    assert scene.tension_status.tolist() == ["ok"]
+
+
+def test_frame_box_matches_frame_bounds(cdsmg_b):
+    pts = scene_pts = build_scene(cdsmg_b).node("frame").points
+    finite = scene_pts[~np.isnan(pts).any(axis=1)]
+    np.testing.assert_allclose(finite.min(0), cdsmg_b.frame_bounds[:, 0])
+    np.testing.assert_allclose(finite.max(0), cdsmg_b.frame_bounds[:, 1])
+    assert len(_pieces(pts)) == 12  # twelve edges
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(
+    rpy=st.tuples(*[st.floats(-0.3, 0.3)] * 3),
+    pos=st.tuples(st.floats(-1, 1), st.floats(-1, 1), st.floats(0.5, 2.5)),
+)
+def test_platform_box_follows_pose(cdsmg_b, rpy, pos):
+    R = rotation_from_rpy(np.array(rpy))
+    p = np.array(pos)
+    scene = build_scene(cdsmg_b, p, rotation=R, tensions=np.full(7, 10.0))
+    corners = scene.node("platform").points
+    assert corners.shape == (8, 3)
+    np.testing.assert_allclose(corners.mean(axis=0), p, atol=1e-12)
+    # In the platform frame the corners are the box's +-size/2.
+    local = (corners - p) @ R
+    np.testing.assert_allclose(np.abs(local), np.broadcast_to(cdsmg_b.box_size / 2, (8, 3)))
+    np.testing.assert_allclose(scene.node("anchors").points, p + cdsmg_b.anchors @ R.T)
+    assert scene.tension_status.tolist() == ["given"]
+
+
+@settings(max_examples=40, deadline=None, derandomize=True)
+@given(alpha=st.floats(-7.0, 7.0))
+def test_alpha_pointer_and_arc_show_alpha(cdsmg_b, alpha):
+    p = np.array([0.3, -0.2, 1.4])
+    scene = build_scene(cdsmg_b, p, alpha=alpha, tensions=np.full(7, 10.0))
+    c = p + cdsmg_b.pulley.center
+    ptr = scene.node("alpha_pointer").points
+    np.testing.assert_allclose(ptr[0], c)
+    d = ptr[1] - c
+    assert np.isclose(np.linalg.norm(d), pointer_length(cdsmg_b))
+    assert abs(d[2]) < 1e-12  # in the pulley plane (axis z1)
+    # Counter-clockwise about z1 from x1 (design section 2).
+    np.testing.assert_allclose(
+        [d[0], d[1]], pointer_length(cdsmg_b) * np.array([np.cos(alpha), np.sin(alpha)]), atol=1e-12
+    )
+    arc = scene.node("alpha_arc").points
+    r = 0.7 * pointer_length(cdsmg_b)
+    np.testing.assert_allclose(arc[0] - c, [r, 0.0, 0.0], atol=1e-12)
+    np.testing.assert_allclose(arc[-1] - c, 0.7 * d, atol=1e-12)
+    # The arc sweeps the signed angle alpha: its unwrapped polar angle ends at alpha.
+    ang = np.unwrap(np.arctan2(arc[:, 1] - c[1], arc[:, 0] - c[0]))
+    assert np.isclose(ang[-1], alpha, atol=1e-9)
+    rim = scene.node("pulley").points
+    np.testing.assert_allclose(np.linalg.norm(rim - c, axis=1), cdsmg_b.pulley.radius)
+
+
+def test_animated_scene_resampled(cdsmg_b):
+    T = 1000
+    t = np.linspace(0.0, 20.0, T)
+    p = np.stack([0.5 * np.sin(t / 3), 0.4 * np.cos(t / 3), 1.2 + 0.1 * t / 20], axis=-1)
+    scene = build_scene(cdsmg_b, p, alpha=t / 3, times=t, max_frames=120)
+    assert scene.n_frames == 120
+    np.testing.assert_allclose(scene.times[[0, -1]], [0.0, 20.0])
+    assert np.all(np.diff(scene.times) > 0)
+    cables = scene.node("cables")
+    assert cables.dynamic and cables.points.shape == (120, 21, 3)
+    assert cables.values.shape == (120, 21)
+    assert not scene.node("frame").dynamic and not scene.node("exit_points").dynamic
+    assert "path" in scene and scene.node("path").points.shape == (120, 3)
+    # Each frame's platform is centred on that frame's position.
+    np.testing.assert_allclose(scene.node("platform").points.mean(axis=1), scene.position)
+    k = 57
+    np.testing.assert_allclose(
+        scene.tensions[k], ck.solve_tensions(cdsmg_b, scene.position[k]).tensions
+    )
+    assert scene.notes and "1000 poses" in scene.notes[0]
+
+
+def test_reference_trajectory_samples():
+    t, p, a = trajectory_samples(reference_trajectory(), max_frames=281)
+    assert len(t) == 281 and np.isclose(t[0], 0.0) and np.isclose(t[-1], 70.0)
+    # Design section 9: starts at P0, ends at P2; alpha reaches +2 pi at the end of segment 6.
+    np.testing.assert_allclose(p[0], [0.0, 0.0, 1.0], atol=1e-12)
+    np.testing.assert_allclose(p[-1], [0.4, 0.4, 1.4], atol=1e-12)
+    np.testing.assert_allclose(a[np.argmin(np.abs(t - 60.0))], 2 * np.pi, atol=1e-9)
+    # A dense sampled mapping is resampled to at most max_frames frames.
+    tt = np.linspace(0, 1, 5000)
+    t2, p2, a2 = trajectory_samples({"t": tt, "position": np.zeros((5000, 3))}, max_frames=50)
+    assert len(t2) == 50 and np.all(a2 == 0)
+
+
+def test_workspace_cloud_keeps_feasible_points_with_margins(cdsmg_b, rng):
+    x, y, z = np.linspace(-1, 1, 5), np.linspace(-1, 1, 4), np.linspace(0.5, 2, 3)
+    margin = rng.normal(size=(5, 4, 3))
+    mask = margin > 0
+    ws = {"x": x, "y": y, "z": z, "mask": mask, "margin": margin}
+    pts, m = workspace_samples(ws)
+    assert len(pts) == mask.sum()
+    i, j, k = np.nonzero(mask)
+    np.testing.assert_allclose(pts, np.stack([x[i], y[j], z[k]], axis=-1))
+    np.testing.assert_allclose(m, margin[mask])
+    scene = build_scene(cdsmg_b, workspace=ws)
+    node = scene.node("workspace")
+    np.testing.assert_allclose(node.values, margin[mask])
+    assert node.value_range == (margin[mask].min(), margin[mask].max())
+    thin, _ = workspace_samples(ws, max_points=10)
+    assert 5 <= len(thin) <= 10
+    empty = build_scene(cdsmg_b, workspace=dict(ws, mask=np.zeros_like(mask)))
+    assert "workspace" not in empty and any("no feasible" in n for n in empty.notes)
+
+
+def test_bad_inputs_name_the_argument(cdsmg_b):
+    with pytest.raises(ShapeError, match=r"position: expected shape \(3,\) or \(T, 3\)"):
+        build_scene(cdsmg_b, np.zeros((4, 2)))
+    with pytest.raises(ShapeError, match="tensions: expected shape"):
+        build_scene(cdsmg_b, tensions=np.zeros(3))
+    with pytest.raises(ShapeError, match="rotation"):
+        build_scene(cdsmg_b, np.zeros((2, 3)), rotation=np.eye(2))
+    with pytest.raises(InputError, match="finite"):
+        build_scene(cdsmg_b, [np.nan, 0, 1])
+    with pytest.raises(ShapeError, match="mask: expected shape"):
+        workspace_samples({"x": [0, 1], "y": [0], "z": [0], "mask": np.ones((3, 1, 1))})
+    with pytest.raises(InputError, match="max_frames"):
+        trajectory_samples(reference_trajectory(), max_frames=1)
+    with pytest.raises(InputError, match="robot: expected a cablekit Robot"):
+        build_scene("cdsmg-b")
+
+
+def test_scene_to_dict_is_json(cdsmg_a):
+    scene = build_scene(cdsmg_a, np.array([[0, 0, 1.0], [0.2, 0, 1.2]]), alpha=[0, 1])
+    d = scene.to_dict()
+    text = json.dumps(d, allow_nan=False)
+    assert '"cables"' in text and d["robot"] == "cdsmg-a"
+    assert len(d["nodes"][2]["points"]) == 2  # cables: two frames
+
+
+def test_box_corners_shape_and_extent():
+    c = box_corners([2.0, 4.0, 6.0], np.zeros((5, 3)), np.broadcast_to(np.eye(3), (5, 3, 3)))
+    assert c.shape == (5, 8, 3)
+    np.testing.assert_allclose(c[0].max(axis=0), [1, 2, 3])
+
+
+# ---------------------------------------------------------------------------- rendering
+def test_figure_has_frames_play_pause_and_slider(cdsmg_b):
+    from cablekit.viewer.render import scene_figure
+
+    t, p, a = trajectory_samples(reference_trajectory(), max_frames=40)
+    scene = build_scene(cdsmg_b, p, alpha=a, times=t)
+    fig = scene_figure(scene)
+    assert len(fig.data) == len(scene.nodes)
+    assert len(fig.frames) == 40
+    labels = [b.label for b in fig.layout.updatemenus[0].buttons]
+    assert labels == ["Play", "Pause"]
+    assert len(fig.layout.sliders[0].steps) == 40
+    dyn = [i for i, n in enumerate(scene.nodes) if n.dynamic]
+    assert list(fig.frames[5].traces) == dyn
+    ci = scene.names.index("cables")
+    k = dyn.index(ci)
+    np.testing.assert_allclose(
+        np.asarray(fig.frames[5].data[k].x, dtype=float),
+        np.round(scene.node("cables").points[5, :, 0], 5),
+    )
+
+
+def test_html_is_self_contained(cdsmg_b, tmp_path):
+    scene = build_scene(cdsmg_b)
+    out = write_html(scene, tmp_path / "v.html")
+    text = out.read_text()
+    assert text.lstrip().lower().startswith("<!doctype html>")
+    assert "alpha = 0.0 deg" in text  # the scene's notes are shown beside the view
+    assert 'id="cablekit-view"' in text
+    assert '<script src="http' not in text  # plotly.js embedded, no network
+    assert len(text) > 1_000_000
+    assert not list(tmp_path.glob(".*part"))
+
+
+# ---------------------------------------------------------------------------- inputs and CLI
+def test_read_trajectory_csv(tmp_path):
+    f = tmp_path / "traj.csv"
+    f.write_text("t,x,y,z,alpha,vx\n0,0,0,1,0,0\n1,0.1,0,1,0.5,0\n2,0.2,0,1,1.0,0\n")
+    d = read_trajectory(f)
+    np.testing.assert_allclose(d["position"][:, 0], [0, 0.1, 0.2])
+    np.testing.assert_allclose(d["alpha"], [0, 0.5, 1.0])
+    f.write_text("t,x,y\n0,0,0\n1,0,0\n")
+    with pytest.raises(InputError, match=r"missing column\(s\) \['z'\]"):
+        read_trajectory(f)
+    f.write_text("t,x,y,z\n0,0,0,1\n0,0,0,1\n")
+    with pytest.raises(InputError, match="increasing"):
+        read_trajectory(f)
+
+
+def test_read_workspace_npz(tmp_path):
+    f = tmp_path / "ws.npz"
+    np.savez(f, x=np.arange(2.0), y=np.arange(3.0), z=np.arange(4.0), mask=np.ones((2, 3, 4)))
+    assert set(read_workspace(f)) == {"x", "y", "z", "mask"}
+    np.savez(f, x=np.arange(2.0))
+    with pytest.raises(InputError, match="missing array"):
+        read_workspace(f)
+
+
+def test_cli_view(tmp_path, capsys):
+    out = tmp_path / "v.html"
+    assert main(["view", "cdsmg-b", "--out", str(out)]) == 0
+    assert out.exists() and "still" in capsys.readouterr().out
+    f = tmp_path / "traj.csv"
+    f.write_text("t,x,y,z,alpha\n0,0,0,1,0\n1,0.1,0,1.1,0.5\n2,0.2,0,1.2,1.0\n")
+    ws = tmp_path / "ws.npz"
+    np.savez(
+        ws,
+        x=np.linspace(-1, 1, 3),
+        y=np.linspace(-1, 1, 3),
+        z=np.linspace(0.5, 2, 3),
+        mask=np.ones((3, 3, 3), bool),
+        margin=np.ones((3, 3, 3)),
+    )
+    out2 = tmp_path / "t.html"
+    rc = main(["view", "cdsmg-a", "--trajectory", str(f), "--workspace", str(ws), "-o", str(out2)])
+    assert rc == 0 and "3 frames" in capsys.readouterr().out
+    assert main(["view", "cdsmg-b", "--reference", "--trajectory", str(f)]) == 1
+    assert "not both" in capsys.readouterr().err
+    assert main(["view", "cdsmg-b", "--trajectory", str(tmp_path / "nope.csv")]) == 1
+    assert "no such file" in capsys.readouterr().err
+    assert main(["view", "no-such-robot"]) == 1
