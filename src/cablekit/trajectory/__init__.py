@@ -10,14 +10,17 @@ kinematics of a motor-angle log).
 
 from __future__ import annotations
 
+from .joint_space import JointSpaceProfile, joint_space_profile
 from .polynomial import COORDINATES, QuinticSegment, Trajectory, TrajectorySample
 from .reference import REFERENCE_POINTS, reference_trajectory
 
 __all__ = [
     "COORDINATES",
+    "JointSpaceProfile",
     "QuinticSegment",
     "REFERENCE_POINTS",
     "Trajectory",
     "TrajectorySample",
+    "joint_space_profile",
     "reference_trajectory",
 ]

@@ -1,0 +1,520 @@
+"""Joint space along a trajectory: cables, drums, motors, tensions, torques and limits.
+
+For a platform whose orientation is held at R = I (the CDSMG's parallelograms), the twist
+is ``t = [p_dot; 0; alpha_dot]`` and (design section 5)
+
+- ``rho_dot = J t`` with ``J_i = [u_i, b_i x u_i, e_i r_p]``: ``rho_dot_i = u_i . p_dot +
+  e_i r_p alpha_dot``;
+- ``rho_ddot = J t_dot + J_dot t`` with ``J_dot t`` = ``(|p_dot|^2 - (u_i . p_dot)^2) / l_i``
+  (the exact second derivative of ``l_i = |p + b_i - a_i|``; ``u_i`` turns as the
+  platform moves);
+- drum rates ``theta_dot = rho_dot / r_w`` (drum order), motor rates through
+  ``robot.motor_from_drum`` (the encoder reading of each motor).
+
+Tensions solve ``W tau + w_e = 0`` on the rows of the robot's static model. With
+``dynamics='quasi-static'`` the d'Alembert loads of the accelerating platform and pulley are
+added to the external wrench (sign convention: a load is a force *on* the body, so the
+inertial load opposes the acceleration):
+
+- force rows: ``- m a`` (a = p_ddot; the orientation is locked, so there is no rotational
+  term of the platform itself);
+- moment rows (about P, F0): ``- m c x a`` (c the centre of mass) and ``- I_p alpha_ddot``
+  about the pulley axis, because the pulley rides on the platform and the whole assembly's
+  angular momentum changes by ``I_p alpha_ddot``;
+- pulley row: ``- I_p alpha_ddot - f alpha_dot`` (f the bearing's viscous friction, an
+  internal moment between pulley and platform, so it is on the pulley row only).
+
+With ``dynamics='static'`` only gravity and the given pulley moment ``gamma`` act.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError, ShapeError
+from ..kinematics import REACHABILITY_TOLERANCE
+from ..model.robot import Robot
+from ..statics import external_wrench
+from ..transmission import motor_torques_from_tensions
+from . import limits as _limits
+from .polynomial import Trajectory, TrajectorySample
+
+__all__ = ["DYNAMICS", "JointSpaceProfile", "joint_space_profile", "inertial_wrench"]
+
+DYNAMICS = ("quasi-static", "static")
+BACKENDS = ("numba", "numpy")
+_STATUS_NAMES = np.array(["ok", "singular", "infeasible", "out-of-bounds"])
+
+
+@dataclass(frozen=True, eq=False)
+class JointSpaceProfile:
+    """A trajectory mapped to every branch, drum and motor, with tensions and limit checks.
+
+    Shapes: T samples, m branches (``robot.cable_names``), d drums, k motors. Time first.
+
+    Attributes
+    ----------
+    robot : Robot
+    sample : TrajectorySample
+        t (T,) s; position, velocity, acceleration (T, 3); alpha and its rates (T,).
+    branch_lengths, branch_rates, branch_accelerations : ndarray (T, m)
+        l_i and its derivatives (m, m/s, m/s^2).
+    cable_lengths, cable_speeds, cable_accelerations : ndarray (T, m)
+        Paid-out lengths rho_i and derivatives (m, m/s, m/s^2), positive paying out.
+    drum_angles, drum_rates, drum_accelerations : ndarray (T, d)
+        From the home pose (rad, rad/s, rad/s^2).
+    motor_angles, motor_rates, motor_accelerations : ndarray (T, k)
+        (rad, rad/s, rad/s^2), from the home pose.
+    reachability_residual : ndarray (T, d)
+        Drum slip the transmission would need (m); zero on a reachable trajectory.
+    tensions : ndarray (T, m) or None
+        (N); None when tensions were not asked for.
+    tension_status : ndarray (T,) of str or None
+        ``ok``, ``out-of-bounds``, ``singular`` or ``infeasible``.
+    motor_torques : ndarray (T, k) or None
+        (N m), ideal lossless transmission.
+    external_wrench : ndarray (T, n) or None
+        w_e on the static model's rows, d'Alembert loads included when quasi-static.
+    violations : tuple of dict
+        See :mod:`cablekit.trajectory.limits`.
+    dynamics : str
+    static_model : str
+    """
+
+    robot: Robot
+    sample: TrajectorySample
+    branch_lengths: np.ndarray
+    branch_rates: np.ndarray
+    branch_accelerations: np.ndarray
+    cable_lengths: np.ndarray
+    cable_speeds: np.ndarray
+    cable_accelerations: np.ndarray
+    drum_angles: np.ndarray
+    drum_rates: np.ndarray
+    drum_accelerations: np.ndarray
+    motor_angles: np.ndarray
+    motor_rates: np.ndarray
+    motor_accelerations: np.ndarray
+    reachability_residual: np.ndarray
+    tensions: np.ndarray | None
+    tension_status: np.ndarray | None
+    motor_torques: np.ndarray | None
+    external_wrench: np.ndarray | None
+    violations: tuple[dict, ...]
+    dynamics: str
+    static_model: str
+    degenerate: np.ndarray = field(repr=False, default=None)
+
+    @property
+    def t(self) -> np.ndarray:
+        """Sample times (T,) (s)."""
+        return self.sample.t
+
+    @property
+    def feasible(self) -> bool:
+        """No limit is broken anywhere along the trajectory."""
+        return not self.violations
+
+    @property
+    def reachable(self) -> np.ndarray:
+        """Per sample: the transmission reaches the pose (T,) of bool."""
+        return np.abs(self.reachability_residual).max(axis=-1) <= REACHABILITY_TOLERANCE
+
+    def summary(self) -> dict:
+        """The headline figures (the ``cablekit trajectory --json`` output).
+
+        Keys: ``robot``, ``duration_s``, ``samples``, ``max_cable_speed`` (m/s, max |rho_dot|),
+        ``min_tension``, ``max_tension`` (N; None without tensions), ``max_motor_torque``
+        (N m, max |Gamma|), ``max_motor_speed`` (rad/s), ``max_reachability_residual`` (m),
+        ``dynamics``, ``static_model``, ``feasible`` and ``violations``.
+        """
+        t = self.sample.t
+        tens = self.tensions
+        return {
+            "robot": self.robot.name,
+            "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
+            "samples": int(len(t)),
+            "max_cable_speed": float(np.abs(self.cable_speeds).max()),
+            "min_tension": None if tens is None else float(tens.min()),
+            "max_tension": None if tens is None else float(tens.max()),
+            "max_motor_torque": None
+            if self.motor_torques is None
+            else float(np.abs(self.motor_torques).max()),
+            "max_motor_speed": float(np.abs(self.motor_rates).max()),
+            "max_reachability_residual": float(np.abs(self.reachability_residual).max()),
+            "dynamics": self.dynamics,
+            "static_model": self.static_model,
+            "feasible": self.feasible,
+            "violations": [dict(v) for v in self.violations],
+        }
+
+    def columns(self, *, rates: bool = False) -> dict[str, np.ndarray]:
+        """The export table, one (T,) column per entry (see :mod:`.export`)."""
+        from .export import profile_columns
+
+        return profile_columns(self, rates=rates)
+
+    def save(self, path, *, format: str | None = None, rates: bool = False):
+        """Write the table to ``path`` (CSV, .mat or JSON, from the suffix or ``format``)."""
+        from .export import save_profile
+
+        return save_profile(self, path, format=format, rates=rates)
+
+    def plot(self, *, directory=None):
+        """Matplotlib figures of the profile (see :func:`cablekit.trajectory.plot.plot_profile`)."""
+        from .plot import plot_profile
+
+        return plot_profile(self, directory=directory)
+
+
+def _as_sample(trajectory, rate, times) -> TrajectorySample:
+    if isinstance(trajectory, TrajectorySample):
+        if times is not None:
+            raise InputError("times: give times only with a Trajectory, not with a sample")
+        s = trajectory
+        if np.ndim(s.t) != 1:
+            raise ShapeError(f"sample.t: expected shape (T,), got {np.shape(s.t)}")
+        return s
+    if isinstance(trajectory, Trajectory):
+        return trajectory.evaluate(times) if times is not None else trajectory.sample(rate)
+    raise InputError(
+        f"trajectory: expected a Trajectory or a TrajectorySample, got {type(trajectory).__name__}"
+    )
+
+
+def inertial_wrench(robot: Robot, sample: TrajectorySample) -> np.ndarray:
+    """d'Alembert loads of the platform and the pulley on the full 7-wrench, shape (T, 7).
+
+    ``[-m a; -m c x a - I_p alpha_ddot axis; -I_p alpha_ddot - f alpha_dot]`` (N, N m),
+    with the orientation locked at R = I (see the module docstring for the signs).
+    """
+    a = np.asarray(sample.acceleration, dtype=float)
+    out = np.zeros(a.shape[:-1] + (7,))
+    out[..., 0:3] = -robot.mass * a
+    out[..., 3:6] = -robot.mass * np.cross(robot.center_of_mass, a)
+    if robot.has_loop:
+        ip = robot.pulley.inertia * np.asarray(sample.alpha_acceleration, dtype=float)
+        out[..., 3:6] -= ip[..., None] * robot.pulley.axis
+        out[..., 6] = -ip - robot.pulley.friction * np.asarray(sample.alpha_rate, dtype=float)
+    return out
+
+
+def joint_space_profile(
+    robot: Robot,
+    trajectory: Trajectory | TrajectorySample,
+    *,
+    rate: float = 1000.0,
+    times=None,
+    dynamics: str = "quasi-static",
+    gamma=0.0,
+    tensions: bool = True,
+    model: str | None = None,
+    method: str = "auto",
+    backend: str = "numba",
+) -> JointSpaceProfile:
+    """Map a trajectory to branches, drums and motors; tensions, torques, limit checks.
+
+    Parameters
+    ----------
+    robot : Robot
+        Its orientation is taken as locked (R = I) along the trajectory.
+    trajectory : Trajectory or TrajectorySample
+        A trajectory is sampled at ``rate`` (or at ``times``).
+    rate : float
+        Samples per second (Hz), > 0.
+    times : array_like, shape (T,), optional
+        Explicit sample times (s) instead of ``rate``.
+    dynamics : {'quasi-static', 'static'}
+        Add the platform's and the pulley's inertial loads (m a, I_p alpha_ddot) to the
+        external wrench, or not.
+    gamma : float or array_like, shape (T,)
+        Pulley moment gamma_e (N m), as in :func:`cablekit.statics.external_wrench`.
+    tensions : bool
+        Solve tensions (and motor torques); without them only kinematic limits are checked.
+    model : {'full', 'translational'}, optional
+        Static model; default the robot's (cdsmg-b: full 7 x 7, cdsmg-a: translational).
+    method : {'auto', 'exact', 'qp', 'closed-form'}
+        ``auto`` solves a square W exactly and a W with one redundant branch by the exact
+        minimum-norm solve within bounds (the problem of ``solve_tensions(method='qp')``),
+        both compiled; other methods, and more redundancy, go through
+        :func:`cablekit.statics.solve_tensions` (slower).
+    backend : {'numba', 'numpy'}
+        ``numpy`` uses the core functions throughout (the reference the kernel is tested
+        against).
+
+    Returns
+    -------
+    JointSpaceProfile
+
+    Examples
+    --------
+    >>> import cablekit as ck
+    >>> from cablekit.trajectory import reference_trajectory, joint_space_profile
+    >>> prof = joint_space_profile(ck.load_robot("cdsmg-b"), reference_trajectory(), rate=100)
+    >>> prof.feasible, prof.cable_speeds.shape
+    (True, (7001, 7))
+    """
+    if dynamics not in DYNAMICS:
+        raise InputError(f"dynamics: expected one of {list(DYNAMICS)}, got {dynamics!r}")
+    if backend not in BACKENDS:
+        raise InputError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
+    if method not in ("auto", "exact", "qp", "closed-form"):
+        raise InputError(f"method: expected 'auto', 'exact', 'qp' or 'closed-form', got {method!r}")
+    s = _as_sample(trajectory, rate, times)
+    T = len(s.t)
+    if T == 0:
+        raise InputError("trajectory: no samples to evaluate")
+    if not robot.has_loop and np.any(np.asarray(s.alpha) != 0):
+        raise InputError(
+            f"trajectory: {robot.name} has no pulley, so alpha must stay 0 along the trajectory"
+        )
+    model = robot.static_model if model is None else model
+    rows = np.array(robot.wrench_rows(model), dtype=np.int64)
+    g = np.asarray(gamma, dtype=float)
+    if g.shape not in ((), (T,)):
+        raise ShapeError(f"gamma: expected a number or shape ({T},), got {g.shape}")
+    if not np.all(np.isfinite(g)):
+        raise InputError("gamma: expected finite pulley moments (N m)")
+    we = None
+    inert = None
+    if tensions:
+        we = np.broadcast_to(external_wrench(robot, gamma=g, model=model), (T, rows.size)).copy()
+        if dynamics == "quasi-static":
+            inert = inertial_wrench(robot, s)
+            we += inert[:, rows]
+    n, m = rows.size, robot.n_cables
+    fast_solve = method == "auto" and m - n in (0, 1) or (method == "exact" and m == n)
+    if method == "exact" and m != n:
+        raise InputError(
+            f"method 'exact' needs a square wrench matrix; {robot.name} has {n} x {m} under "
+            f"this static model: use 'qp' or 'closed-form'"
+        )
+    if backend == "numba":
+        arrays = _profile_kernel(robot, s, rows, we, bool(tensions and fast_solve))
+    else:
+        arrays = _profile_numpy(robot, s)
+    if tensions and "tensions" not in arrays:
+        tau, status = _tensions_core(robot, s, g, inert, model, method)
+        arrays["tensions"], arrays["status"] = tau, status
+        arrays["motor_torques"] = motor_torques_from_tensions(robot, tau)
+    return _assemble(robot, s, arrays, we, dynamics, model)
+
+
+def _profile_kernel(robot, s, rows, we, solve):
+    """Everything in one compiled pass over the samples."""
+    from ._kernels import joint_space_kernel
+
+    f64 = np.ascontiguousarray
+    T = len(s.t)
+    out = joint_space_kernel(
+        f64(s.position, dtype=float),
+        f64(s.velocity, dtype=float),
+        f64(s.acceleration, dtype=float),
+        f64(s.alpha, dtype=float),
+        f64(s.alpha_rate, dtype=float),
+        f64(s.alpha_acceleration, dtype=float),
+        f64(robot.anchors),
+        f64(robot.exit_points),
+        f64(robot.loop_sign * robot.pulley_radius),
+        rows,
+        we if we is not None else np.zeros((T, rows.size)),
+        f64(robot.tension_limits[:, 0]),
+        f64(robot.tension_limits[:, 1]),
+        solve,
+        f64(robot.branch_of_drum, dtype=np.int64),
+        f64(robot.drum_radius),
+        f64(robot.home_paid_out),
+        f64(robot.motor_from_drum),
+        f64(robot.drum_from_motor),
+    )
+    keys = (
+        "branch_lengths",
+        "branch_rates",
+        "branch_accelerations",
+        "cable_lengths",
+        "cable_speeds",
+        "cable_accelerations",
+        "tensions",
+        "status",
+        "degenerate",
+        "drum_angles",
+        "drum_rates",
+        "drum_accelerations",
+        "reachability_residual",
+        "motor_angles",
+        "motor_rates",
+        "motor_accelerations",
+        "motor_torques",
+    )
+    arrays = dict(zip(keys, out, strict=True))
+    if not solve:
+        for k in ("tensions", "status", "motor_torques"):
+            del arrays[k]
+    return arrays
+
+
+def _profile_numpy(robot, s):
+    """Branch, drum and motor profiles through the core functions (the reference path)."""
+    from ..kinematics import inverse_kinematics, jacobian
+
+    ik = inverse_kinematics(robot, s.position, alpha=s.alpha)
+    J = jacobian(robot, s.position, unit_vectors=ik.unit_vectors)
+    T = len(s.t)
+    tw = np.zeros((T, 7))
+    tw[:, 0:3] = s.velocity
+    tw[:, 6] = s.alpha_rate
+    twd = np.zeros((T, 7))
+    twd[:, 0:3] = s.acceleration
+    twd[:, 6] = s.alpha_acceleration
+    rhod = np.einsum("tij,tj->ti", J, tw)
+    ud = np.einsum("tij,tj->ti", ik.unit_vectors, s.velocity)
+    vv = np.einsum("ti,ti->t", s.velocity, s.velocity)
+    safe = np.where(ik.branch_lengths > 0, ik.branch_lengths, 1.0)
+    jdot_t = np.where(ik.branch_lengths > 0, (vv[:, None] - ud**2) / safe, 0.0)
+    rhodd = np.einsum("tij,tj->ti", J, twd) + jdot_t
+    ua = np.einsum("tij,tj->ti", ik.unit_vectors, s.acceleration)
+    bod = robot.branch_of_drum
+    rw = robot.drum_radius
+    L = robot.motor_from_drum.T
+    drum_rate = rhod[:, bod] / rw
+    drum_acc = rhodd[:, bod] / rw
+    return {
+        "branch_lengths": ik.branch_lengths,
+        "branch_rates": ud,
+        "branch_accelerations": ua + jdot_t,
+        "cable_lengths": ik.cable_lengths,
+        "cable_speeds": rhod,
+        "cable_accelerations": rhodd,
+        "degenerate": ik.degenerate,
+        "drum_angles": ik.drum_angles,
+        "drum_rates": drum_rate,
+        "drum_accelerations": drum_acc,
+        "reachability_residual": ik.reachability_residual,
+        "motor_angles": ik.motor_angles,
+        "motor_rates": drum_rate @ L,
+        "motor_accelerations": drum_acc @ L,
+    }
+
+
+def _tensions_core(robot, s, gamma, inert, model, method):
+    """Tensions through :func:`cablekit.statics.solve_tensions` (reference and general path)."""
+    from ..statics import solve_tensions
+
+    T = len(s.t)
+    g = np.broadcast_to(gamma, (T,)).astype(float)
+    wrench = None
+    if inert is not None:
+        wrench = inert[:, 0:6].copy()
+        g = g + inert[:, 6]
+        if robot.pulley_load == "environment" and robot.has_loop:
+            # solve_tensions adds gamma along the pulley axis to the moment rows in this
+            # mode; the pulley-row inertial terms must stay on the pulley row only.
+            wrench[:, 3:6] -= inert[:, 6, None] * robot.pulley.axis
+    res = solve_tensions(
+        robot,
+        s.position,
+        gamma=g if robot.has_loop else 0.0,
+        wrench=wrench,
+        model=model,
+        method=method,
+    )
+    code = {"ok": 0, "singular": 1, "infeasible": 2, "out-of-bounds": 0}
+    status = np.array([code[x] for x in res.status.tolist()], dtype=np.int8)
+    return res.tensions, status
+
+
+def _assemble(robot, s, arrays, we, dynamics, model):
+    tau = arrays.get("tensions")
+    torques = arrays.get("motor_torques")
+    status_str = None
+    if tau is not None:
+        status = arrays["status"]
+        margin = np.minimum(tau - robot.tension_limits[:, 0], robot.tension_limits[:, 1] - tau)
+        oob = (margin.min(axis=-1) < -_limits.LIMIT_TOLERANCE) | np.any(
+            np.abs(torques) > robot.motor_torque_limit + _limits.LIMIT_TOLERANCE, axis=-1
+        )
+        code = np.where((status == 0) & oob, 3, status)
+        status_str = _STATUS_NAMES[code]
+    prof = JointSpaceProfile(
+        robot=robot,
+        sample=s,
+        branch_lengths=arrays["branch_lengths"],
+        branch_rates=arrays["branch_rates"],
+        branch_accelerations=arrays["branch_accelerations"],
+        cable_lengths=arrays["cable_lengths"],
+        cable_speeds=arrays["cable_speeds"],
+        cable_accelerations=arrays["cable_accelerations"],
+        drum_angles=arrays["drum_angles"],
+        drum_rates=arrays["drum_rates"],
+        drum_accelerations=arrays["drum_accelerations"],
+        motor_angles=arrays["motor_angles"],
+        motor_rates=arrays["motor_rates"],
+        motor_accelerations=arrays["motor_accelerations"],
+        reachability_residual=arrays["reachability_residual"],
+        tensions=tau,
+        tension_status=status_str,
+        motor_torques=torques,
+        external_wrench=we,
+        violations=(),
+        dynamics=dynamics,
+        static_model=model,
+        degenerate=np.asarray(arrays["degenerate"]),
+    )
+    object.__setattr__(prof, "violations", tuple(check_limits(prof)))
+    return prof
+
+
+def check_limits(profile: JointSpaceProfile) -> list[dict]:
+    """Every limit the profile breaks, as violation records (see :mod:`.limits`).
+
+    Checked: workspace bounds of the position, degenerate branches, cable speeds, the
+    transmission's reachability, motor speeds and, with tensions, equilibrium, tension
+    bounds and motor torques.
+    """
+    r = profile.robot
+    t = profile.sample.t
+    lim = _limits
+    out: list[dict] = []
+    if r.workspace_bounds is not None:
+        p = profile.sample.position
+        out += lim.violations_below("workspace", "xyz", t, p, r.workspace_bounds[:, 0])
+        out += lim.violations_above("workspace", "xyz", t, p, r.workspace_bounds[:, 1])
+    out += lim.flag("degenerate", "", t, profile.degenerate)
+    out += lim.violations_above(
+        "cable_speed", r.cable_names, t, profile.cable_speeds, r.max_cable_speed, absolute=True
+    )
+    out += lim.violations_above(
+        "reachability",
+        r.drum_names,
+        t,
+        profile.reachability_residual,
+        np.full(r.n_drums, REACHABILITY_TOLERANCE),
+        absolute=True,
+    )
+    out += lim.violations_above(
+        "motor_speed", r.motor_names, t, profile.motor_rates, r.motor_speed_limit, absolute=True
+    )
+    if profile.tensions is not None:
+        st = profile.tension_status
+        bad = (st == "singular") | (st == "infeasible")
+        out += lim.flag("equilibrium", "", t, bad)
+        ok = ~bad
+        tau = np.where(ok[:, None], profile.tensions, np.nan)
+        out += lim.violations_below(
+            "tension_min", r.cable_names, t[ok], tau[ok], r.tension_limits[:, 0]
+        )
+        out += lim.violations_above(
+            "tension_max", r.cable_names, t[ok], tau[ok], r.tension_limits[:, 1]
+        )
+        out += lim.violations_above(
+            "motor_torque",
+            r.motor_names,
+            t[ok],
+            profile.motor_torques[ok],
+            r.motor_torque_limit,
+            absolute=True,
+        )
+    out.sort(key=lambda v: (v["first_time"], v["quantity"], v["name"]))
+    return out
