@@ -1,0 +1,259 @@
+"""Set-up errors (seeded perturbations) and Monte Carlo over them on all cores.
+
+An :class:`ErrorModel` draws independent zero-mean Gaussian errors:
+
+- exit points a_i (frame assembly): each coordinate, standard deviation ``exit_sigma`` (m);
+- anchor points b_i (platform manufacturing): each coordinate, ``anchor_sigma`` (m);
+- drum radii r_w (cable winding): relative, ``drum_radius_sigma`` (-);
+- initial cable-length offsets (the paper's "initial malpositioning": cable lengths set at
+  homing), ``length_sigma`` (m), added to every paid-out length.
+
+Each sample gets its own generator spawned from one ``numpy.random.SeedSequence(seed)``,
+so a Monte Carlo is reproducible whatever the number of worker processes.
+"""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from ..model.robot import Robot
+
+__all__ = [
+    "ErrorModel",
+    "ErrorSample",
+    "perturb_robot",
+    "MonteCarloResult",
+    "monte_carlo",
+    "distribution",
+]
+
+
+@dataclass(frozen=True)
+class ErrorModel:
+    """Standard deviations of the set-up errors (SI units; see the module docstring)."""
+
+    exit_sigma: float = 0.0
+    anchor_sigma: float = 0.0
+    drum_radius_sigma: float = 0.0
+    length_sigma: float = 0.0
+
+    def __post_init__(self):
+        for name in ("exit_sigma", "anchor_sigma", "drum_radius_sigma", "length_sigma"):
+            v = getattr(self, name)
+            if not (np.isfinite(v) and v >= 0):
+                raise InputError(f"{name}: expected a non-negative standard deviation, got {v!r}")
+
+    @classmethod
+    def from_sigma_mm(cls, sigma_mm: float) -> ErrorModel:
+        """One knob for the CLI: ``sigma_mm`` millimetres on exit points, anchor points and
+        initial lengths, and ``0.1 % x sigma_mm`` on the drum radii (0.02 mm per mm on a
+        20 mm drum: winding errors are much smaller than assembly errors)."""
+        s = float(sigma_mm)
+        if not (np.isfinite(s) and s >= 0):
+            raise InputError(f"--errors: expected a non-negative number of mm, got {sigma_mm!r}")
+        return cls(s * 1e-3, s * 1e-3, s * 1e-3, s * 1e-3)
+
+    @property
+    def is_zero(self) -> bool:
+        return not any(
+            (self.exit_sigma, self.anchor_sigma, self.drum_radius_sigma, self.length_sigma)
+        )
+
+    def sample(self, robot: Robot, rng) -> ErrorSample:
+        """Draw one set of errors for ``robot``.
+
+        Parameters
+        ----------
+        robot : Robot
+            The nominal robot.
+        rng : int, SeedSequence or numpy.random.Generator
+        """
+        rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        m = robot.n_cables
+        da = rng.standard_normal((m, 3)) * self.exit_sigma
+        db = rng.standard_normal((m, 3)) * self.anchor_sigma
+        dr = rng.standard_normal(robot.n_drums) * self.drum_radius_sigma
+        dl = rng.standard_normal(m) * self.length_sigma
+        return ErrorSample(da, db, dr, dl)
+
+
+@dataclass(frozen=True)
+class ErrorSample:
+    """One draw of set-up errors.
+
+    Attributes
+    ----------
+    exit_offsets : ndarray (m, 3)
+        (m), added to a_i.
+    anchor_offsets : ndarray (m, 3)
+        (m), added to b_i.
+    drum_radius_scale : ndarray (d,)
+        Relative errors: r_w -> r_w (1 + scale).
+    length_offsets : ndarray (m,)
+        (m), added to the paid-out lengths.
+    """
+
+    exit_offsets: np.ndarray
+    anchor_offsets: np.ndarray
+    drum_radius_scale: np.ndarray
+    length_offsets: np.ndarray
+
+    def apply(self, robot: Robot) -> Robot:
+        """The actual robot (see :func:`perturb_robot`)."""
+        return perturb_robot(
+            robot,
+            exit_offsets=self.exit_offsets,
+            anchor_offsets=self.anchor_offsets,
+            drum_radius_scale=self.drum_radius_scale,
+        )
+
+
+def perturb_robot(
+    robot: Robot, *, exit_offsets=None, anchor_offsets=None, drum_radius_scale=None
+) -> Robot:
+    """A copy of ``robot`` with moved exit and anchor points and scaled drum radii.
+
+    Parameters
+    ----------
+    exit_offsets, anchor_offsets : array_like, shape (m, 3), optional
+        (m).
+    drum_radius_scale : array_like, shape (d,), optional
+        Relative radius errors (r_w (1 + scale)), each > -1.
+    """
+    changes = {}
+    m = robot.n_cables
+    for name, attr, value in (
+        ("exit_offsets", "exit_points", exit_offsets),
+        ("anchor_offsets", "anchors", anchor_offsets),
+    ):
+        if value is not None:
+            v = np.asarray(value, dtype=float)
+            if v.shape != (m, 3):
+                raise InputError(f"{name}: expected shape ({m}, 3), got {v.shape}")
+            changes[attr] = getattr(robot, attr) + v
+    if drum_radius_scale is not None:
+        s = np.asarray(drum_radius_scale, dtype=float)
+        if s.shape != (robot.n_drums,):
+            raise InputError(f"drum_radius_scale: expected shape ({robot.n_drums},), got {s.shape}")
+        if np.any(s <= -1):
+            raise InputError("drum_radius_scale: expected values > -1 (positive radii)")
+        changes["drum_radius"] = robot.drum_radius * (1.0 + s)
+    return robot.replace(**changes) if changes else robot
+
+
+def distribution(values) -> dict:
+    """``{mean, p95, max}`` of samples (NaN-free: non-finite samples are dropped)."""
+    v = np.asarray(values, dtype=float)
+    v = v[np.isfinite(v)]
+    if v.size == 0:
+        return {"mean": None, "p95": None, "max": None}
+    return {"mean": float(v.mean()), "p95": float(np.percentile(v, 95)), "max": float(v.max())}
+
+
+@dataclass(frozen=True)
+class MonteCarloResult:
+    """Summaries of N perturbed runs.
+
+    Attributes
+    ----------
+    summaries : list of dict
+        :meth:`SimulationResult.summary` of each sample, in sample order.
+    errors : ErrorModel
+    seed : int or None
+    wall_s : float
+        Wall-clock time of the whole Monte Carlo (s).
+    workers : int
+    """
+
+    summaries: list
+    errors: ErrorModel
+    seed: int | None
+    wall_s: float
+    workers: int
+
+    def values(self, key: str) -> np.ndarray:
+        return np.array(
+            [s[key] if s[key] is not None else np.nan for s in self.summaries], dtype=float
+        )
+
+    def summary(self, keys=None) -> dict:
+        """Each key as ``{mean, p95, max}``; ``samples``, ``failed`` and ``workers`` added."""
+        from .result import SUMMARY_KEYS
+
+        keys = SUMMARY_KEYS if keys is None else keys
+        out = {k: distribution(self.values(k)) for k in keys}
+        out["samples"] = len(self.summaries)
+        out["failed"] = int(sum(s["status"] != "ok" for s in self.summaries))
+        out["workers"] = self.workers
+        out["total_wall_s"] = self.wall_s
+        return out
+
+
+def _run_one(args):
+    nominal, trajectory, sample, options = args
+    from .simulator import simulate
+
+    actual = sample.apply(nominal)
+    res = simulate(
+        nominal, trajectory, actual=actual, length_offsets=sample.length_offsets, **options
+    )
+    return res.summary()
+
+
+def monte_carlo(
+    nominal: Robot,
+    trajectory,
+    errors: ErrorModel,
+    n_samples: int,
+    *,
+    seed: int | None = 0,
+    workers: int | None = None,
+    **options,
+) -> MonteCarloResult:
+    """Simulate ``n_samples`` perturbed set-ups in parallel processes.
+
+    Parameters
+    ----------
+    nominal : Robot
+    trajectory : Trajectory
+    errors : ErrorModel
+    n_samples : int
+        >= 1.
+    seed : int, optional
+        Seed of the SeedSequence the samples' generators are spawned from.
+    workers : int, optional
+        Worker processes; default ``os.cpu_count()``. 1 runs in this process.
+    **options
+        Passed to :func:`cablekit.simulation.simulate` (duration, dt, output_rate, ...).
+
+    Returns
+    -------
+    MonteCarloResult
+    """
+    import time
+
+    n = int(n_samples)
+    if n < 1:
+        raise InputError(f"n_samples: expected at least 1, got {n_samples!r}")
+    children = np.random.SeedSequence(seed).spawn(n)
+    samples = [errors.sample(nominal, np.random.default_rng(c)) for c in children]
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    workers = max(1, min(workers, n))
+    jobs = [(nominal, trajectory, s, options) for s in samples]
+    start = time.perf_counter()
+    if workers == 1:
+        summaries = [_run_one(j) for j in jobs]
+    else:
+        import multiprocessing
+
+        # 'spawn': forking a process that already runs OpenMP threads (Numba's or BLAS's
+        # thread pools) is unsafe. Workers load the compiled kernel from Numba's cache.
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+            summaries = list(pool.map(_run_one, jobs))
+    return MonteCarloResult(summaries, errors, seed, time.perf_counter() - start, workers)

@@ -1,0 +1,168 @@
+"""The paper's tilt experiment (Secs. 5-6, Fig. 12): the reference trajectory on the
+6-cable (``cdsmg-b``) and 4-cable (``cdsmg-a``) set-ups, ideal and with set-up errors.
+
+The default errors (:data:`DEFAULT_ERRORS`) are the size of a careful manual assembly:
+2 mm on every coordinate of the exit points (a frame of 4 x 3.5 x 3 m assembled from
+profiles), 1 mm on the anchors (a machined or 3D-printed platform), 0.2 % on the drum
+radii (cable winding) and 3 mm on the initial cable lengths (homing by hand: the paper's
+"initial malpositioning"). They are not fitted to the paper's measurements.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import require
+from ..fileio import atomic_path, atomic_write, to_jsonable
+from ..model.io import load_robot
+from .errors_model import ErrorModel
+from .result import SimulationResult
+from .simulator import simulate
+
+__all__ = ["DEFAULT_ERRORS", "PAPER_MAX_TILT_DEG", "TiltExperiment", "run_tilt_experiment"]
+
+DEFAULT_ERRORS = ErrorModel(
+    exit_sigma=2e-3, anchor_sigma=1e-3, drum_radius_sigma=2e-3, length_sigma=3e-3
+)
+
+PAPER_MAX_TILT_DEG = {"cdsmg-b": 3.0, "cdsmg-a": 10.0}
+"""The paper's measured bounds on the IMU angles (Sec. 6): 6 cables <= 3 deg, 4 cables ~10."""
+
+
+@dataclass(frozen=True, eq=False)
+class TiltExperiment:
+    """Runs of the tilt experiment, keyed ``(robot name, 'ideal' | 'errors')``.
+
+    Attributes
+    ----------
+    runs : dict
+        ``{(robot, case): SimulationResult}``.
+    errors : ErrorModel
+    seed : int
+    """
+
+    runs: dict = field(repr=False)
+    errors: ErrorModel
+    seed: int
+
+    def table(self) -> list[dict]:
+        """One row per run: robot, case, max |roll|, |pitch|, |yaw|, tilt (deg), status."""
+        rows = []
+        for (robot, case), res in self.runs.items():
+            s = res.summary()
+            rows.append(
+                {
+                    "robot": robot,
+                    "case": case,
+                    "max_roll_deg": s["max_roll_deg"],
+                    "max_pitch_deg": s["max_pitch_deg"],
+                    "max_yaw_deg": s["max_yaw_deg"],
+                    "max_tilt_deg": s["max_tilt_deg"],
+                    "paper_bound_deg": PAPER_MAX_TILT_DEG.get(robot),
+                    "slack_events": s["slack_events"],
+                    "status": s["status"],
+                    "real_time_factor": s["real_time_factor"],
+                }
+            )
+        return rows
+
+    def format_table(self) -> str:
+        head = f"{'robot':<9} {'case':<7} {'roll':>7} {'pitch':>7} {'yaw':>7} {'tilt':>7}  paper"
+        lines = [head, "-" * len(head)]
+        for r in self.table():
+            lines.append(
+                f"{r['robot']:<9} {r['case']:<7} {r['max_roll_deg']:7.3f} "
+                f"{r['max_pitch_deg']:7.3f} {r['max_yaw_deg']:7.3f} {r['max_tilt_deg']:7.3f}  "
+                f"<= {r['paper_bound_deg']}"
+            )
+        return "\n".join(lines) + "\n(max |angle| in degrees over the run)"
+
+    def plot(self):
+        """A Fig. 12-like figure: roll, pitch, yaw (deg) against time, one column per set-up,
+        ideal and with errors overlaid. Returns the matplotlib Figure."""
+        plt = require("matplotlib.pyplot", feature="TiltExperiment.plot", extra="plot")
+        robots = list(dict.fromkeys(r for r, _ in self.runs))
+        fig, axes = plt.subplots(
+            3,
+            len(robots),
+            sharex=True,
+            figsize=(5 * len(robots), 6),
+            squeeze=False,
+            constrained_layout=True,
+        )
+        for j, robot in enumerate(robots):
+            for (rb, case), res in self.runs.items():
+                if rb == robot:
+                    res.plot(axes[:, j], label=case)
+            axes[0, j].set_title(
+                f"{robot} ({'6' if robot == 'cdsmg-b' else '4'} cables)"
+                if robot in PAPER_MAX_TILT_DEG
+                else robot
+            )
+        return fig
+
+    def save(self, path) -> Path:
+        """Write ``table.json``, ``<robot>_<case>/`` time series and ``fig12.png`` (when
+        matplotlib is installed) into the folder ``path``."""
+        folder = Path(path)
+        folder.mkdir(parents=True, exist_ok=True)
+        for (robot, case), res in self.runs.items():
+            res.save(folder / f"{robot}_{case}")
+        atomic_write(
+            folder / "table.json",
+            __import__("json").dumps(to_jsonable(self.table()), indent=2) + "\n",
+        )
+        try:
+            fig = self.plot()
+        except ImportError:
+            return folder
+        with atomic_path(folder / "fig12.png", suffix=".png") as tmp:
+            fig.savefig(tmp, dpi=120)
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+        return folder
+
+
+def run_tilt_experiment(
+    robots=("cdsmg-b", "cdsmg-a"),
+    *,
+    errors: ErrorModel = DEFAULT_ERRORS,
+    seed: int = 0,
+    trajectory=None,
+    **options,
+) -> TiltExperiment:
+    """Simulate the reference trajectory on each robot, ideal and with one draw of errors.
+
+    Parameters
+    ----------
+    robots : sequence of str or Robot
+    errors : ErrorModel
+        The errors of the ``errors`` case (one draw per robot, seeded).
+    seed : int
+    trajectory : Trajectory, optional
+        Default the reference trajectory (design §9).
+    **options
+        Passed to :func:`simulate` (duration, dt, output_rate, ...).
+    """
+    from ..trajectory import reference_trajectory
+
+    traj = reference_trajectory() if trajectory is None else trajectory
+    runs: dict[tuple[str, str], SimulationResult] = {}
+    for k, r in enumerate(robots):
+        robot = load_robot(r) if isinstance(r, str) else r
+        runs[(robot.name, "ideal")] = simulate(robot, traj, **options)
+        if not errors.is_zero:
+            rng = np.random.default_rng(np.random.SeedSequence([seed, k]))
+            sample = errors.sample(robot, rng)
+            runs[(robot.name, "errors")] = simulate(
+                robot,
+                traj,
+                actual=sample.apply(robot),
+                length_offsets=sample.length_offsets,
+                **options,
+            )
+    return TiltExperiment(runs, errors, seed)

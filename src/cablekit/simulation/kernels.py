@@ -1,0 +1,497 @@
+"""Compiled (Numba) right-hand side and fixed-step integrator of the elastic dynamics.
+
+The right-hand side is the same model as :func:`cablekit.simulation.dynamics.rhs` (tested
+against it on random states), written as scalar loops for speed. The integrator is the
+classical fourth-order Runge-Kutta scheme with a fixed step ``h``; the quaternion is
+renormalised after every step. RK4 is stable for purely oscillatory modes with
+``omega h < 2.8``; the default step (see :func:`cablekit.simulation.simulate`) keeps
+``omega_max h <= 0.25`` so the fastest mode (the pulley, ~150 Hz) is resolved with about 25
+steps per period and an amplitude error per period below 1e-5.
+
+Blow-up checks after every step (status codes):
+
+- 1 ``non-finite``: a NaN or infinity in the state;
+- 2 ``constraint-drift``: the quaternion's norm drifted by more than 1e-6 within one step
+  (it stays within ~1e-12 for a resolved motion);
+- 3 ``energy``: a speed beyond :data:`SPEED_LIMIT` or a strain beyond
+  :data:`STRAIN_LIMIT`, which no cable robot survives (the integration is unstable);
+- 4 ``free-fall``: every branch slack for longer than the allowed free-fall time.
+
+Integration stops at the first of these; the caller turns the code into a status and advice.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["rhs_kernel", "integrate_kernel", "STATUS_NAMES", "SPEED_LIMIT", "STRAIN_LIMIT"]
+
+STATUS_NAMES = ("ok", "non-finite", "constraint-drift", "energy", "free-fall")
+SPEED_LIMIT = 50.0
+"""m/s of the centre of mass, or rad/s x 0.1 m of the platform or pulley, beyond which the
+integration is declared unstable."""
+STRAIN_LIMIT = 0.05
+"""Cable strain (5 %) beyond which the integration is declared unstable: real cables break
+at about 2-3 %."""
+
+
+@njit(cache=True)
+def _drive_at(t, t0, dts, rho_s, rate_s, rho, rate):
+    n, m = rho_s.shape
+    if n == 1:
+        for i in range(m):
+            rho[i] = rho_s[0, i]
+            rate[i] = 0.0
+        return
+    x = (t - t0) / dts
+    if x <= 0.0:
+        for i in range(m):
+            rho[i] = rho_s[0, i]
+            rate[i] = 0.0
+        return
+    if x >= n - 1:
+        for i in range(m):
+            rho[i] = rho_s[n - 1, i]
+            rate[i] = 0.0
+        return
+    k = int(np.floor(x))
+    if k > n - 2:
+        k = n - 2
+    u = x - k
+    u2 = u * u
+    u3 = u2 * u
+    h00 = 2 * u3 - 3 * u2 + 1
+    h10 = u3 - 2 * u2 + u
+    h01 = -2 * u3 + 3 * u2
+    h11 = u3 - u2
+    d00 = 6 * u2 - 6 * u
+    d10 = 3 * u2 - 4 * u + 1
+    d01 = 6 * u - 6 * u2
+    d11 = 3 * u2 - 2 * u
+    for i in range(m):
+        p0 = rho_s[k, i]
+        p1 = rho_s[k + 1, i]
+        m0 = rate_s[k, i] * dts
+        m1 = rate_s[k + 1, i] * dts
+        rho[i] = h00 * p0 + h10 * m0 + h01 * p1 + h11 * m1
+        rate[i] = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / dts
+
+
+@njit(cache=True)
+def _rotation(q, R):
+    nq = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    w = q[0] / nq
+    x = q[1] / nq
+    y = q[2] / nq
+    z = q[3] / nq
+    R[0, 0] = 1 - 2 * (y * y + z * z)
+    R[0, 1] = 2 * (x * y - w * z)
+    R[0, 2] = 2 * (x * z + w * y)
+    R[1, 0] = 2 * (x * y + w * z)
+    R[1, 1] = 1 - 2 * (x * x + z * z)
+    R[1, 2] = 2 * (y * z - w * x)
+    R[2, 0] = 2 * (x * z - w * y)
+    R[2, 1] = 2 * (y * z + w * x)
+    R[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@njit(cache=True)
+def rhs_kernel(
+    y,
+    rho,
+    rate,
+    a,
+    b,
+    ea,
+    cd,
+    e,
+    mass,
+    inertia,
+    inertia_inv,
+    ip,
+    friction,
+    n,
+    has_pulley,
+    g,
+    gamma,
+    env,
+    dy,
+    tau,
+    strain,
+):
+    """Right-hand side for one state; writes ``dy`` (15,), ``tau`` (m,) and ``strain`` (m,).
+
+    Returns the number of taut branches.
+    """
+    m = a.shape[0]
+    R = np.empty((3, 3))
+    _rotation(y[3:7], R)
+    wb0, wb1, wb2 = y[10], y[11], y[12]
+    ww0 = R[0, 0] * wb0 + R[0, 1] * wb1 + R[0, 2] * wb2
+    ww1 = R[1, 0] * wb0 + R[1, 1] * wb1 + R[1, 2] * wb2
+    ww2 = R[2, 0] * wb0 + R[2, 1] * wb1 + R[2, 2] * wb2
+    fx = mass * g[0]
+    fy = mass * g[1]
+    fz = mass * g[2]
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
+    qa = 0.0
+    taut = 0
+    for i in range(m):
+        r0 = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
+        r1 = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
+        r2 = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
+        d0 = y[0] + r0 - a[i, 0]
+        d1 = y[1] + r1 - a[i, 1]
+        d2 = y[2] + r2 - a[i, 2]
+        ln = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        u0 = d0 / ln
+        u1 = d1 / ln
+        u2 = d2 / ln
+        L = rho[i] - e[i] * y[13]
+        s = ln - L
+        strain[i] = s / L
+        t = 0.0
+        tr = 0.0
+        if s > 0.0:
+            vb0 = y[7] + ww1 * r2 - ww2 * r1
+            vb1 = y[8] + ww2 * r0 - ww0 * r2
+            vb2 = y[9] + ww0 * r1 - ww1 * r0
+            sdot = u0 * vb0 + u1 * vb1 + u2 * vb2 - (rate[i] - e[i] * y[14])
+            te = ea[i] * s / L
+            t = te + cd[i] * sdot / L
+            if t < 0.0:
+                t = 0.0
+            tr = 0.5 * te * s / L
+            taut += 1
+        tau[i] = t
+        f0 = -t * u0
+        f1 = -t * u1
+        f2 = -t * u2
+        fx += f0
+        fy += f1
+        fz += f2
+        mx += r1 * f2 - r2 * f1
+        my += r2 * f0 - r0 * f2
+        mz += r0 * f1 - r1 * f0
+        qa -= e[i] * (t + tr)
+    h = 0.0
+    if has_pulley:
+        qa += gamma - friction * y[14]
+        if env:
+            mx += gamma * (R[0, 0] * n[0] + R[0, 1] * n[1] + R[0, 2] * n[2])
+            my += gamma * (R[1, 0] * n[0] + R[1, 1] * n[1] + R[1, 2] * n[2])
+            mz += gamma * (R[2, 0] * n[0] + R[2, 1] * n[1] + R[2, 2] * n[2])
+        h = ip * (wb0 * n[0] + wb1 * n[1] + wb2 * n[2] + y[14])
+    else:
+        qa = 0.0
+    # moment in the body frame
+    mb0 = R[0, 0] * mx + R[1, 0] * my + R[2, 0] * mz
+    mb1 = R[0, 1] * mx + R[1, 1] * my + R[2, 1] * mz
+    mb2 = R[0, 2] * mx + R[1, 2] * my + R[2, 2] * mz
+    H0 = inertia[0, 0] * wb0 + inertia[0, 1] * wb1 + inertia[0, 2] * wb2 + h * n[0]
+    H1 = inertia[1, 0] * wb0 + inertia[1, 1] * wb1 + inertia[1, 2] * wb2 + h * n[1]
+    H2 = inertia[2, 0] * wb0 + inertia[2, 1] * wb1 + inertia[2, 2] * wb2 + h * n[2]
+    c0 = mb0 - qa * n[0] - (wb1 * H2 - wb2 * H1)
+    c1 = mb1 - qa * n[1] - (wb2 * H0 - wb0 * H2)
+    c2 = mb2 - qa * n[2] - (wb0 * H1 - wb1 * H0)
+    a0 = inertia_inv[0, 0] * c0 + inertia_inv[0, 1] * c1 + inertia_inv[0, 2] * c2
+    a1 = inertia_inv[1, 0] * c0 + inertia_inv[1, 1] * c1 + inertia_inv[1, 2] * c2
+    a2 = inertia_inv[2, 0] * c0 + inertia_inv[2, 1] * c1 + inertia_inv[2, 2] * c2
+    nq = np.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
+    qw = y[3] / nq
+    qx = y[4] / nq
+    qy = y[5] / nq
+    qz = y[6] / nq
+    dy[0] = y[7]
+    dy[1] = y[8]
+    dy[2] = y[9]
+    dy[3] = 0.5 * (-qx * wb0 - qy * wb1 - qz * wb2)
+    dy[4] = 0.5 * (qw * wb0 + qy * wb2 - qz * wb1)
+    dy[5] = 0.5 * (qw * wb1 + qz * wb0 - qx * wb2)
+    dy[6] = 0.5 * (qw * wb2 + qx * wb1 - qy * wb0)
+    dy[7] = fx / mass
+    dy[8] = fy / mass
+    dy[9] = fz / mass
+    dy[10] = a0
+    dy[11] = a1
+    dy[12] = a2
+    dy[13] = y[14]
+    if has_pulley:
+        dy[14] = qa / ip - (a0 * n[0] + a1 * n[1] + a2 * n[2])
+    else:
+        dy[14] = 0.0
+    return taut
+
+
+@njit(cache=True)
+def integrate_kernel(
+    y0,
+    t0,
+    h,
+    n_steps,
+    record_every,
+    t_drive,
+    dt_drive,
+    rho_s,
+    rate_s,
+    a,
+    b,
+    ea,
+    cd,
+    e,
+    mass,
+    inertia,
+    inertia_inv,
+    ip,
+    friction,
+    n,
+    has_pulley,
+    g,
+    gamma,
+    env,
+    free_fall_limit,
+    out_t,
+    out_y,
+    out_tau,
+    slack_events,
+):
+    """Integrate ``n_steps`` RK4 steps of size ``h`` from ``(t0, y0)``.
+
+    Records the state and the tensions every ``record_every`` steps (and at step 0) into
+    ``out_t``, ``out_y``, ``out_tau``; counts taut-to-slack transitions per branch in
+    ``slack_events``.
+
+    Returns
+    -------
+    status : int
+        See the module docstring.
+    n_recorded : int
+    steps_done : int
+    free_fall_time : float
+        Total time with every branch slack (s).
+    """
+    m = a.shape[0]
+    y = y0.copy()
+    k1 = np.empty(15)
+    k2 = np.empty(15)
+    k3 = np.empty(15)
+    k4 = np.empty(15)
+    tmp = np.empty(15)
+    tau = np.empty(m)
+    strain = np.empty(m)
+    rho = np.empty(m)
+    rate = np.empty(m)
+    was_slack = np.zeros(m, dtype=np.bool_)
+    _drive_at(t0, t_drive, dt_drive, rho_s, rate_s, rho, rate)
+    rhs_kernel(
+        y,
+        rho,
+        rate,
+        a,
+        b,
+        ea,
+        cd,
+        e,
+        mass,
+        inertia,
+        inertia_inv,
+        ip,
+        friction,
+        n,
+        has_pulley,
+        g,
+        gamma,
+        env,
+        k1,
+        tau,
+        strain,
+    )
+    for i in range(m):
+        was_slack[i] = tau[i] <= 0.0
+    out_t[0] = t0
+    out_y[0, :] = y
+    out_tau[0, :] = tau
+    rec = 1
+    status = 0
+    fall = 0.0
+    fall_run = 0.0
+    step = 0
+    t = t0
+    while step < n_steps:
+        _drive_at(t, t_drive, dt_drive, rho_s, rate_s, rho, rate)
+        rhs_kernel(
+            y,
+            rho,
+            rate,
+            a,
+            b,
+            ea,
+            cd,
+            e,
+            mass,
+            inertia,
+            inertia_inv,
+            ip,
+            friction,
+            n,
+            has_pulley,
+            g,
+            gamma,
+            env,
+            k1,
+            tau,
+            strain,
+        )
+        for j in range(15):
+            tmp[j] = y[j] + 0.5 * h * k1[j]
+        _drive_at(t + 0.5 * h, t_drive, dt_drive, rho_s, rate_s, rho, rate)
+        rhs_kernel(
+            tmp,
+            rho,
+            rate,
+            a,
+            b,
+            ea,
+            cd,
+            e,
+            mass,
+            inertia,
+            inertia_inv,
+            ip,
+            friction,
+            n,
+            has_pulley,
+            g,
+            gamma,
+            env,
+            k2,
+            tau,
+            strain,
+        )
+        for j in range(15):
+            tmp[j] = y[j] + 0.5 * h * k2[j]
+        rhs_kernel(
+            tmp,
+            rho,
+            rate,
+            a,
+            b,
+            ea,
+            cd,
+            e,
+            mass,
+            inertia,
+            inertia_inv,
+            ip,
+            friction,
+            n,
+            has_pulley,
+            g,
+            gamma,
+            env,
+            k3,
+            tau,
+            strain,
+        )
+        for j in range(15):
+            tmp[j] = y[j] + h * k3[j]
+        _drive_at(t + h, t_drive, dt_drive, rho_s, rate_s, rho, rate)
+        rhs_kernel(
+            tmp,
+            rho,
+            rate,
+            a,
+            b,
+            ea,
+            cd,
+            e,
+            mass,
+            inertia,
+            inertia_inv,
+            ip,
+            friction,
+            n,
+            has_pulley,
+            g,
+            gamma,
+            env,
+            k4,
+            tau,
+            strain,
+        )
+        for j in range(15):
+            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        step += 1
+        t = t0 + step * h
+        nq = np.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
+        finite = True
+        for j in range(15):
+            if not np.isfinite(y[j]):
+                finite = False
+        if not finite:
+            status = 1
+            break
+        if abs(nq - 1.0) > 1e-6:
+            status = 2
+            break
+        for j in range(4):
+            y[3 + j] /= nq
+        # tensions and strains at the new state
+        taut = rhs_kernel(
+            y,
+            rho,
+            rate,
+            a,
+            b,
+            ea,
+            cd,
+            e,
+            mass,
+            inertia,
+            inertia_inv,
+            ip,
+            friction,
+            n,
+            has_pulley,
+            g,
+            gamma,
+            env,
+            k1,
+            tau,
+            strain,
+        )
+        speed = np.sqrt(y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
+        spin = 0.1 * np.sqrt(y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
+        if speed > SPEED_LIMIT or spin > SPEED_LIMIT or 0.04 * abs(y[14]) > SPEED_LIMIT:
+            status = 3
+            break
+        over = False
+        for i in range(m):
+            if strain[i] > STRAIN_LIMIT:
+                over = True
+            sl = tau[i] <= 0.0
+            if sl and not was_slack[i]:
+                slack_events[i] += 1
+            was_slack[i] = sl
+        if over:
+            status = 3
+            break
+        if taut == 0:
+            fall += h
+            fall_run += h
+            if fall_run > free_fall_limit:
+                status = 4
+        else:
+            fall_run = 0.0
+        if step % record_every == 0 or status != 0:
+            if rec < out_t.shape[0]:
+                out_t[rec] = t
+                out_y[rec, :] = y
+                out_tau[rec, :] = tau
+                rec += 1
+        if status != 0:
+            break
+    return status, rec, step, fall

@@ -1,0 +1,351 @@
+"""Drive the elastic model with a trajectory: drums from motor angles, integration, result.
+
+The drums follow the motor angles the controller computes on the **nominal** robot:
+
+    motor angles = inverse kinematics of the trajectory on the nominal robot (R = I),
+    drum angles  = drum_from_motor @ motor angles            (the actual transmission),
+    rho_i(t)     = rho_home,i + delta_i + r_w,i theta_i(t)   (the actual drum radii),
+
+where ``rho_home`` are the actual robot's paid-out lengths at the home pose and ``delta_i``
+the initial cable-length offsets (the paper's "initial malpositioning"). Set-up errors enter
+here: an actual robot with perturbed exit and anchor points and drum radii, and the offsets.
+
+The run starts at rest at the static equilibrium for the drums' first position (the
+trajectory's first pose, not the robot's home), found by :func:`static_equilibrium`.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from ..errors import InputError, ShapeError
+from ..kinematics import inverse_kinematics, jacobian
+from ..model.robot import Robot
+from ..spatial import rpy_from_rotation
+from .dynamics import Drive, dynamics_model, pose_from_state, rhs, state_from_pose
+from .equilibrium import static_equilibrium
+from .result import SimulationResult
+from .stiffness import branch_forces, modal_analysis
+
+__all__ = ["drive_from_trajectory", "simulate", "default_step"]
+
+FREE_FALL_LIMIT = 0.2
+"""Seconds with every branch slack after which a run is stopped as a free fall."""
+
+STEP_FACTOR = 0.25
+"""Default step: ``h = STEP_FACTOR / omega_max`` (RK4 is stable up to about 2.8)."""
+
+
+def _as_sample(trajectory, rate: float):
+    """A uniformly sampled trajectory (t, position, velocity, alpha, alpha_rate)."""
+    if hasattr(trajectory, "sample") and callable(trajectory.sample):
+        return trajectory.sample(rate=rate)
+    for attr in ("t", "position", "velocity", "alpha", "alpha_rate"):
+        if not hasattr(trajectory, attr):
+            raise InputError(
+                f"trajectory: expected a Trajectory or a sample with t, position, velocity, "
+                f"alpha, alpha_rate; {type(trajectory).__name__} has no {attr!r}"
+            )
+    return trajectory
+
+
+def drive_from_trajectory(
+    nominal: Robot,
+    trajectory,
+    *,
+    actual: Robot | None = None,
+    length_offsets=None,
+    rate: float = 1000.0,
+):
+    """Drum commands (paid-out lengths of the actual robot) for a trajectory.
+
+    Parameters
+    ----------
+    nominal : Robot
+        The robot the controller believes in (its inverse kinematics give the motor angles).
+    trajectory : Trajectory or TrajectorySample
+        A :class:`cablekit.trajectory.Trajectory` (sampled at ``rate``) or a sample with
+        uniform times and attributes t, position, velocity, alpha, alpha_rate.
+    actual : Robot, optional
+        The robot that is driven (perturbed geometry, drum radii); default ``nominal``.
+    length_offsets : array_like, shape (m,), optional
+        Initial cable-length offsets (m), added to every paid-out length.
+    rate : float
+        Sampling rate of the drum commands (Hz).
+
+    Returns
+    -------
+    drive : Drive
+    sample : the trajectory sample used (nominal poses)
+    motor_angles : ndarray (T, k)
+    """
+    actual = nominal if actual is None else actual
+    if actual.n_cables != nominal.n_cables or actual.n_motors != nominal.n_motors:
+        raise InputError("actual: expected the same cables and motors as the nominal robot")
+    s = _as_sample(trajectory, rate)
+    t = np.asarray(s.t, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise ShapeError(f"trajectory times: expected shape (T,) with T >= 2, got {t.shape}")
+    steps = np.diff(t)
+    if np.any(steps <= 0) or np.ptp(steps) > 1e-6 * steps.mean():
+        raise InputError("trajectory times: expected uniform, increasing sample times")
+    pos = np.asarray(s.position, dtype=float)
+    ik = inverse_kinematics(nominal, pos, alpha=s.alpha)
+    if np.any(ik.degenerate):
+        raise InputError("trajectory: a pose puts an anchor on its exit point")
+    J = jacobian(nominal, pos, unit_vectors=ik.unit_vectors)
+    rho_dot = np.einsum("tmi,ti->tm", J[..., 0:3], np.asarray(s.velocity, dtype=float))
+    rho_dot = rho_dot + J[..., 6] * np.asarray(s.alpha_rate, dtype=float)[:, None]
+    drum_rate = rho_dot[:, nominal.branch_of_drum] / nominal.drum_radius
+    motors = ik.motor_angles
+    motor_rate = drum_rate @ nominal.motor_from_drum.T
+    theta = motors @ actual.drum_from_motor.T
+    theta_dot = motor_rate @ actual.drum_from_motor.T
+    offsets = (
+        np.zeros(actual.n_cables)
+        if length_offsets is None
+        else np.asarray(length_offsets, dtype=float)
+    )
+    if offsets.shape != (actual.n_cables,):
+        raise ShapeError(
+            f"length_offsets: expected shape ({actual.n_cables},), got {offsets.shape}"
+        )
+    rho = actual.home_paid_out + offsets + (theta * actual.drum_radius)[:, actual.drum_of_branch]
+    rho_rate = (theta_dot * actual.drum_radius)[:, actual.drum_of_branch]
+    drive = Drive(float(t[0]), float(steps.mean()), rho, rho_rate)
+    return drive, s, motors
+
+
+def default_step(highest_angular_frequency: float, stiffening: float = 1.0) -> float:
+    """The default RK4 step (s) for a highest natural frequency omega (rad/s).
+
+    ``stiffening`` is how much faster the fastest mode may get along the run (the cables
+    shorten: k = EA / L).
+    """
+    w = max(highest_angular_frequency * stiffening, 1.0)
+    return min(STEP_FACTOR / w, 1e-3)
+
+
+def _advice(status: str, t_stop: float, dt: float, f_max: float, stiffening: float) -> str:
+    safe = default_step(2 * np.pi * f_max, stiffening)
+    return (
+        f"integration unstable at t = {t_stop:.4g} s ({status}): the step dt = {dt:.3g} s is too "
+        f"large for the stiffest mode ({f_max:.4g} Hz at the start); use dt <= {safe:.3g} s "
+        f"(the default), or check the stiffness and damping of the robot file"
+    )
+
+
+def simulate(
+    nominal: Robot,
+    trajectory,
+    *,
+    actual: Robot | None = None,
+    length_offsets=None,
+    duration: float | None = None,
+    dt: float | None = None,
+    output_rate: float = 500.0,
+    drive_rate: float = 1000.0,
+    gamma: float = 0.0,
+    pulley_load: str | None = None,
+    engine: str = "numba",
+    rtol: float = 1e-9,
+) -> SimulationResult:
+    """Simulate the elastic robot along a trajectory.
+
+    Parameters
+    ----------
+    nominal : Robot
+        The robot the motor angles are computed for.
+    trajectory : Trajectory or TrajectorySample
+        The commanded motion (x, y, z, alpha), see :func:`drive_from_trajectory`.
+    actual : Robot, optional
+        The robot that is driven (default ``nominal``), e.g. from
+        :func:`cablekit.simulation.perturb_robot`.
+    length_offsets : array_like, shape (m,), optional
+        Initial cable-length offsets (m).
+    duration : float, optional
+        Simulate only the first ``duration`` seconds of the trajectory.
+    dt : float, optional
+        Integration step (s) of the ``numba`` engine; default from the highest natural
+        frequency (:func:`default_step`).
+    output_rate : float
+        Recording rate (Hz).
+    drive_rate : float
+        Sampling rate of the drum commands (Hz).
+    gamma : float
+        Constant pulley load (N m).
+    pulley_load : {'platform', 'environment'}, optional
+    engine : {'numba', 'scipy'}
+        Fixed-step compiled RK4, or SciPy's adaptive DOP853 on the NumPy right-hand side (the
+        reference; slow).
+    rtol : float
+        Relative tolerance of the ``scipy`` engine.
+
+    Returns
+    -------
+    SimulationResult
+        With ``status`` ``ok``, a blow-up status and advice, ``free-fall`` or
+        ``no-equilibrium``.
+    """
+    actual = nominal if actual is None else actual
+    if engine not in ("numba", "scipy"):
+        raise InputError(f"engine: expected 'numba' or 'scipy', got {engine!r}")
+    for name, v in (("output_rate", output_rate), ("drive_rate", drive_rate)):
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{name}: expected a positive rate (Hz), got {v!r}")
+    if dt is not None and not (np.isfinite(dt) and dt > 0):
+        raise InputError(f"dt: expected a positive step (s), got {dt!r}")
+    model = dynamics_model(actual, gamma=gamma, pulley_load=pulley_load)
+    drive, sample, _ = drive_from_trajectory(
+        nominal, trajectory, actual=actual, length_offsets=length_offsets, rate=drive_rate
+    )
+    t0 = drive.t0
+    t_end = drive.end_time
+    if duration is not None:
+        if not (np.isfinite(duration) and duration > 0):
+            raise InputError(f"duration: expected a positive time (s), got {duration!r}")
+        t_end = min(t_end, t0 + float(duration))
+    # Start at rest at the equilibrium for the drums' first position.
+    rho0 = drive.rho[0]
+    eq = static_equilibrium(
+        actual,
+        rho0,
+        initial_position=np.asarray(sample.position[0]),
+        initial_alpha=float(sample.alpha[0]),
+        gamma=gamma,
+        pulley_load=pulley_load,
+    )
+    y0 = state_from_pose(model, eq.position, eq.rotation, eq.alpha)
+    modes = modal_analysis(actual, eq.position, eq.rotation, eq.alpha, paid_out=rho0)
+    w_max = modes.highest_angular_frequency
+    f_max = w_max / (2 * np.pi)
+    k_end = int(round((t_end - t0) / drive.dt))
+    L = drive.rho[: k_end + 1] - 0.0
+    stiffening = float(np.sqrt(np.max(rho0 / np.clip(L.min(axis=0), 1e-6, None))))
+    h = default_step(w_max, stiffening) if dt is None else float(dt)
+    record_every = max(1, int(round(1.0 / (output_rate * h))))
+    if dt is None:
+        # make the output period a whole number of steps
+        h = 1.0 / (output_rate * record_every)
+        if h * w_max * stiffening > STEP_FACTOR * 1.0001:
+            record_every += 1
+            h = 1.0 / (output_rate * record_every)
+    n_steps = int(np.ceil((t_end - t0) / h - 1e-9))
+    status_name = "ok"
+    message = ""
+    fall = 0.0
+    slack_events = np.zeros(actual.n_cables, dtype=np.int64)
+    if not eq.success:
+        status_name = "no-equilibrium"
+        message = (
+            f"no static equilibrium found for the first drum position ({eq.status}); the run "
+            "starts from the best pose found"
+        )
+    start = time.perf_counter()
+    if engine == "numba":
+        from .kernels import STATUS_NAMES, integrate_kernel
+
+        n_out = n_steps // record_every + 2
+        out_t = np.zeros(n_out)
+        out_y = np.zeros((n_out, 15))
+        out_tau = np.zeros((n_out, actual.n_cables))
+        code, rec, done, fall = integrate_kernel(
+            y0,
+            t0,
+            h,
+            n_steps,
+            record_every,
+            drive.t0,
+            drive.dt,
+            drive.rho,
+            drive.rho_rate,
+            *model.kernel_arrays(),
+            FREE_FALL_LIMIT,
+            out_t,
+            out_y,
+            out_tau,
+            slack_events,
+        )
+        t_out, y_out, tau_out = out_t[:rec], out_y[:rec], out_tau[:rec]
+        steps = int(done)
+        code = int(code)
+        if code != 0:
+            status_name = STATUS_NAMES[code]
+            t_stop = t0 + done * h
+            if code == 4:
+                message = (
+                    f"free fall from t = {t_stop - FREE_FALL_LIMIT:.4g} s: every cable slack for "
+                    f"more than {FREE_FALL_LIMIT} s (the drums pay out more cable than the pose "
+                    "needs); the run was stopped"
+                )
+            else:
+                message = _advice(status_name, t_stop, h, f_max, stiffening)
+    else:
+        from scipy.integrate import solve_ivp
+
+        t_eval = t0 + np.arange(0, n_steps + 1, record_every) * h
+        t_eval = t_eval[t_eval <= t_end + 1e-12]
+        sol = solve_ivp(
+            lambda t, y: rhs(model, t, y, drive),
+            (t0, t_eval[-1]),
+            y0,
+            method="DOP853",
+            t_eval=t_eval,
+            rtol=rtol,
+            atol=rtol * 1e-3,
+            max_step=drive.dt,
+        )
+        t_out, y_out = sol.t, sol.y.T
+        y_out[:, 3:7] /= np.linalg.norm(y_out[:, 3:7], axis=-1, keepdims=True)
+        rho_o, rate_o = drive.evaluate(t_out)
+        from .dynamics import cable_state
+
+        tau_out = cable_state(model, y_out, rho_o, rate_o).tensions
+        steps = int(sol.nfev)
+        h = float("nan")
+        if not sol.success:
+            status_name, message = "non-finite", f"solve_ivp failed: {sol.message}"
+        sl = tau_out <= 0
+        slack_events = np.sum(sl[1:] & ~sl[:-1], axis=0)
+    wall = time.perf_counter() - start
+    p, R, alpha = pose_from_state(model, y_out)
+    ref = sample.position
+    t_s = np.asarray(sample.t, dtype=float)
+    ref_pos = np.stack([np.interp(t_out, t_s, ref[:, k]) for k in range(3)], axis=-1)
+    ref_alpha = np.interp(t_out, t_s, np.asarray(sample.alpha, dtype=float))
+    if status_name == "ok":
+        message = f"simulated {t_out[-1] - t0:.4g} s in {wall:.3g} s"
+        if eq.slack.any():
+            names = [actual.cable_names[i] for i in np.flatnonzero(eq.slack)]
+            message += f"; slack at the start: {names}"
+    return SimulationResult(
+        robot_name=actual.name,
+        cable_names=tuple(actual.cable_names),
+        t=t_out,
+        states=y_out,
+        position=p,
+        rotation=R,
+        rpy=rpy_from_rotation(R),
+        alpha=alpha,
+        tensions=tau_out,
+        slack=tau_out <= 0.0,
+        reference_position=ref_pos,
+        reference_alpha=ref_alpha,
+        status=status_name,
+        message=message,
+        slack_events=np.asarray(slack_events),
+        free_fall_time=float(fall),
+        dt=float(h),
+        steps=steps,
+        wall_s=wall,
+        highest_frequency_hz=float(f_max),
+        engine=engine,
+        initial_equilibrium=eq,
+    )
+
+
+def equilibrium_tensions(robot: Robot, position, rotation, alpha, paid_out) -> np.ndarray:
+    """Elastic tensions at rest for a pose and drum lengths, shape (m,) (N)."""
+    return branch_forces(robot, position, rotation, alpha, paid_out=paid_out).tensions
