@@ -188,7 +188,7 @@ class InverseKinematicsResult:
 
 
 def inverse_kinematics(
-    robot: Robot, position, *, alpha=0.0, rotation=None, rpy=None
+    robot: Robot, position, *, alpha=0.0, rotation=None, rpy=None, backend: str = "auto"
 ) -> InverseKinematicsResult:
     """Branch, cable, drum and motor coordinates of poses.
 
@@ -202,6 +202,10 @@ def inverse_kinematics(
     rotation : array_like, shape (..., 3, 3), optional
     rpy : array_like, shape (..., 3), optional
         Alternative to ``rotation``: roll, pitch, yaw (rad).
+    backend : {'auto', 'numba', 'numpy'}
+        ``numba``: the compiled kernel (:mod:`cablekit.kernels.ik`), parallel over poses;
+        ``numpy``: the vectorised reference; ``auto``: numba for batches of at least
+        :data:`NUMBA_MIN_BATCH` poses.
 
     Returns
     -------
@@ -215,8 +219,15 @@ def inverse_kinematics(
     >>> bool(ik.reachable), float(abs(ik.motor_angles).max())
     (True, 0.0)
     """
+    if backend not in ("auto", "numba", "numpy"):
+        raise InputError(f"backend: expected 'auto', 'numba' or 'numpy', got {backend!r}")
     p = as_vectors(position, "position")
     R = pose_rotation(robot, rotation, rpy)
+    a = np.asarray(alpha, dtype=float)
+    batch = np.broadcast_shapes(p.shape[:-1], a.shape, () if R is None else R.shape[:-2])
+    N = int(np.prod(batch))
+    if backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH):
+        return _inverse_kinematics_numba(robot, p, a, R, batch)
     v = branch_vectors(robot, p, R)
     u, length, degenerate = _unit(v)
     rho = paid_out_lengths(robot, length, alpha)
@@ -235,6 +246,74 @@ def inverse_kinematics(
         reachability_residual=residual,
         reachable=reachable,
         degenerate=bad,
+    )
+
+
+NUMBA_MIN_BATCH = 64
+"""Batches at least this large use the compiled kernels when ``backend='auto'``."""
+
+
+def _c(a, dtype=float) -> np.ndarray:
+    """A writable C-contiguous array (one array type per kernel argument: no recompiles)."""
+    return np.require(a, dtype=dtype, requirements=["C", "W"])
+
+
+def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinematicsResult:
+    from .kernels.ik import inverse_kinematics_kernel
+
+    N = int(np.prod(batch))
+    m, d, k = robot.n_cables, robot.n_drums, robot.n_motors
+    flatp = _c(np.broadcast_to(p, batch + (3,)).reshape(N, 3))
+    flata = _c(np.broadcast_to(alpha, batch).reshape(N))
+    flatR = (
+        np.zeros((1, 3, 3))
+        if R is None
+        else _c(np.broadcast_to(R, batch + (3, 3)).reshape(N, 3, 3))
+    )
+    v = np.empty((N, m, 3))
+    u = np.empty((N, m, 3))
+    length = np.empty((N, m))
+    rho = np.empty((N, m))
+    theta = np.empty((N, d))
+    motors = np.empty((N, k))
+    residual = np.empty((N, d))
+    reachable = np.empty(N, dtype=bool)
+    degenerate = np.empty(N, dtype=bool)
+    inverse_kinematics_kernel(
+        flatp,
+        flata,
+        flatR,
+        R is not None,
+        _c(robot.anchors),
+        _c(robot.exit_points),
+        _c(robot.loop_sign * robot.pulley_radius),
+        _c(robot.home_paid_out),
+        _c(robot.branch_of_drum, np.int64),
+        _c(robot.drum_radius),
+        _c(robot.motor_from_drum),
+        _c(robot.drum_from_motor),
+        MIN_LENGTH,
+        REACHABILITY_TOLERANCE,
+        v,
+        u,
+        length,
+        rho,
+        theta,
+        motors,
+        residual,
+        reachable,
+        degenerate,
+    )
+    return InverseKinematicsResult(
+        branch_vectors=v.reshape(batch + (m, 3)),
+        unit_vectors=u.reshape(batch + (m, 3)),
+        branch_lengths=length.reshape(batch + (m,)),
+        cable_lengths=rho.reshape(batch + (m,)),
+        drum_angles=theta.reshape(batch + (d,)),
+        motor_angles=motors.reshape(batch + (k,)),
+        reachability_residual=residual.reshape(batch + (d,)),
+        reachable=reachable.reshape(batch),
+        degenerate=degenerate.reshape(batch),
     )
 
 

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.optimize import lsq_linear
 
 from .errors import InputError, ShapeError
-from .kinematics import _unit, branch_vectors, jacobian, pose_rotation
+from .kinematics import MIN_LENGTH, _unit, branch_vectors, jacobian, pose_rotation
 from .model.robot import Robot
 from .spatial import as_vectors
 from .transmission import motor_torques_from_tensions
@@ -43,6 +43,7 @@ __all__ = [
     "solve_tensions",
     "motor_torques",
     "tension_violations",
+    "reciprocal_condition",
 ]
 
 SINGULAR_TOLERANCE = 1e-9
@@ -207,6 +208,33 @@ def _margin(robot, tau):
     return np.minimum(tau - lo, hi - tau).min(axis=-1)
 
 
+def reciprocal_condition(W) -> np.ndarray:
+    """Reciprocal condition number of wrench matrices, as the singularity test uses it.
+
+    1-norm based: ``1 / (|W|_1 |W^-1|_1)`` for square W; for a redundant W (n < m) the
+    square root of that of ``W W^T``. Within a factor n of the 2-norm value; 0 when
+    singular.
+
+    Parameters
+    ----------
+    W : array_like, shape (..., n, m)
+
+    Returns
+    -------
+    ndarray, shape (...)
+    """
+    W = np.asarray(W, dtype=float)
+    n, m = W.shape[-2:]
+    if n == m:
+        A, power = W, 1.0
+    else:
+        A, power = W @ np.swapaxes(W, -1, -2), 0.5
+    with np.errstate(all="ignore"):
+        c = np.linalg.cond(A, 1)
+    rc = np.where(np.isfinite(c) & (c > 0), 1.0 / np.where(c > 0, c, 1.0), 0.0)
+    return rc**power
+
+
 def _qp_one(W, w, lo, hi):
     """min ||tau||^2 s.t. W tau = -w, lo <= tau <= hi, by an exact active-set method.
 
@@ -247,6 +275,73 @@ def _qp_one(W, w, lo, hi):
     return np.clip(t, lo, hi) if ok else t, ok
 
 
+def _closed_form_one(W, w, lo, hi):
+    """Improved closed-form method (Pott, Bruckmann, Mikelsons 2009), one pose.
+
+    Returns (tau, in_bounds). NumPy reference of the compiled kernel.
+    """
+    n, m = W.shape
+    free = np.ones(m, dtype=bool)
+    tau = 0.5 * (lo + hi)
+    best = tau.copy()
+    w_eff = np.array(w, dtype=float)
+    while True:
+        Wf = W[:, free]
+        tm = 0.5 * (lo[free] + hi[free])
+        G = Wf @ Wf.T
+        ev = np.linalg.eigvalsh(G)
+        if ev[0] <= 1e-15 * max(ev[-1], 1e-300):
+            return best, False
+        rhs = w_eff + Wf @ tm
+        lam = np.linalg.solve(G, rhs)
+        # Same rank test as the kernel: the normal equations' residual.
+        if np.abs(G @ lam - rhs).max() > 1e-7 * max(1.0, np.abs(rhs).max()):
+            return best, False
+        tau[free] = tm - Wf.T @ lam
+        viol = np.where(free, np.maximum(lo - tau, tau - hi), -np.inf)
+        i = int(np.argmax(viol))
+        if viol[i] <= 1e-9:
+            return tau, True
+        if free.sum() == n:
+            return tau, False
+        best = tau.copy()
+        bound = lo[i] if tau[i] < lo[i] else hi[i]
+        free[i] = False
+        tau[i] = bound
+        w_eff = w_eff + W[:, i] * bound
+
+
+_BACKENDS = ("auto", "numba", "numpy")
+NUMBA_MIN_BATCH = 64
+"""Batches at least this large use the compiled kernels when ``backend='auto'``."""
+
+
+def _c(a, dtype=float) -> np.ndarray:
+    """A writable C-contiguous array (one array type per kernel argument: no recompiles)."""
+    return np.require(a, dtype=dtype, requirements=["C", "W"])
+
+
+def _numpy_tensions(flatW, flatw, lo, hi, method, ok):
+    N, n, m = flatW.shape
+    tau = np.zeros((N, m))
+    status = np.full(N, "ok", dtype=object)
+    if method == "exact":
+        if ok.any():
+            tau[ok] = -np.linalg.solve(flatW[ok], flatw[ok][..., None])[..., 0]
+    elif method == "closed-form":
+        for k in np.flatnonzero(ok):
+            tau[k], good = _closed_form_one(flatW[k], flatw[k], lo, hi)
+            if not good:
+                status[k] = "out-of-bounds"
+    else:
+        for k in np.flatnonzero(ok):
+            t, good = _qp_one(flatW[k], flatw[k], lo, hi)
+            tau[k] = t
+            if not good:
+                status[k] = "infeasible"
+    return tau, status
+
+
 def solve_tensions(
     robot: Robot,
     position,
@@ -259,6 +354,7 @@ def solve_tensions(
     pulley_load: str | None = None,
     model: str | None = None,
     method: str = "auto",
+    backend: str = "auto",
 ) -> TensionResult:
     """Cable tensions balancing the external wrench at poses.
 
@@ -276,10 +372,19 @@ def solve_tensions(
     pulley_load : {'platform', 'environment'}, optional
     model : {'full', 'translational'}, optional
     method : {'auto', 'exact', 'closed-form', 'qp'}
+        ``auto``: ``exact`` for a square W, ``qp`` otherwise.
+    backend : {'auto', 'numba', 'numpy'}
+        ``numba``: the compiled kernel (:mod:`cablekit.kernels.tensions`), parallel over
+        poses; ``numpy``: the reference implementation (SciPy SLSQP per pose for ``qp``);
+        ``auto``: numba for batches of at least :data:`NUMBA_MIN_BATCH` poses.
 
     Returns
     -------
     TensionResult
+        ``status`` is ``ok``, ``out-of-bounds`` (exact / closed-form: the equilibrium
+        tensions leave the limits, or a motor torque exceeds its limit), ``infeasible``
+        (qp: no tensions within the limits balance the wrench; the least-norm equilibrium
+        is returned) or ``singular`` (zero tensions).
 
     Examples
     --------
@@ -290,68 +395,102 @@ def solve_tensions(
     [6.26, 18.76, 27.14, 18.12, 14.21, 19.14, 20.11]
     """
     del alpha
+    if backend not in _BACKENDS:
+        raise InputError(f"backend: expected one of {list(_BACKENDS)}, got {backend!r}")
+    if method not in ("auto", "exact", "closed-form", "qp"):
+        raise InputError(f"method: expected 'auto', 'exact', 'closed-form' or 'qp', got {method!r}")
     p = as_vectors(position, "position")
     R = pose_rotation(robot, rotation, rpy)
-    v = branch_vectors(robot, p, R)
-    u, _, degenerate = _unit(v)
     rows = list(robot.wrench_rows(model))
-    W = -np.swapaxes(jacobian(robot, p, R, unit_vectors=u)[..., rows], -1, -2)
     we = external_wrench(robot, R, gamma=gamma, wrench=wrench, pulley_load=pulley_load, model=model)
-    batch = np.broadcast_shapes(W.shape[:-2], we.shape[:-1])
-    W = np.broadcast_to(W, batch + W.shape[-2:])
-    we = np.broadcast_to(we, batch + we.shape[-1:])
-    degenerate = np.broadcast_to(degenerate.any(axis=-1), batch)
-    n, m = W.shape[-2:]
+    n, m = len(rows), robot.n_cables
+    batch = np.broadcast_shapes(p.shape[:-1], we.shape[:-1], () if R is None else R.shape[:-2])
     if method == "auto":
         method = "exact" if n == m else "qp"
-    if method not in ("exact", "closed-form", "qp"):
-        raise InputError(f"method: expected 'auto', 'exact', 'closed-form' or 'qp', got {method!r}")
     if method == "exact" and n != m:
         raise InputError(
             f"method 'exact' needs a square wrench matrix; {robot.name} has {n} x {m} under "
             f"this static model: use 'qp' or 'closed-form'"
         )
     lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
-    flatW = W.reshape(-1, n, m)
-    flatw = we.reshape(-1, n)
-    N = flatW.shape[0]
-    tau = np.zeros((N, m))
-    status = np.full(N, "ok", dtype=object)
-    sv = np.linalg.svd(flatW, compute_uv=False)
-    rcond = np.where(sv[:, 0] > 0, sv[:, -1] / np.where(sv[:, 0] > 0, sv[:, 0], 1.0), 0.0)
-    singular = (rcond < SINGULAR_TOLERANCE) | degenerate.reshape(-1)
-    ok = ~singular
-    if method == "exact":
-        if ok.any():
-            tau[ok] = -np.linalg.solve(flatW[ok], flatw[ok][..., None])[..., 0]
-    elif method == "closed-form":
-        if ok.any():
-            tm = 0.5 * (lo + hi)
-            Wp = np.linalg.pinv(flatW[ok])
-            tau[ok] = tm - np.einsum("nij,nj->ni", Wp, flatw[ok] + flatW[ok] @ tm)
+    N = int(np.prod(batch))
+    flatw = np.ascontiguousarray(np.broadcast_to(we, batch + (n,))).reshape(N, n)
+    use_numba = backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH)
+    cand = None
+    if use_numba and method == "qp":
+        from .kernels.tensions import qp_candidates
+
+        cand = qp_candidates(m, m - n)
+        use_numba = cand is not None
+    if use_numba:
+        from .kernels.tensions import METHOD_CODES, STATUS_CODES, tensions_kernel
+
+        flatp = _c(np.broadcast_to(p, batch + (3,)).reshape(N, 3))
+        if R is None:
+            flatR = np.zeros((1, 3, 3))
+        else:
+            flatR = _c(np.broadcast_to(R, batch + (3, 3)).reshape(N, 3, 3))
+        tau = np.empty((N, m))
+        code = np.empty(N, dtype=np.int8)
+        residual = np.empty(N)
+        margin = np.empty(N)
+        torques = np.empty((N, robot.n_motors))
+        feasible = np.empty(N, dtype=bool)
+        tensions_kernel(
+            flatp,
+            flatR,
+            R is not None,
+            _c(robot.anchors),
+            _c(robot.exit_points),
+            _c(robot.loop_sign * robot.pulley_radius),
+            np.asarray(rows, dtype=np.int64),
+            _c(flatw),
+            _c(lo),
+            _c(hi),
+            METHOD_CODES[method],
+            cand if cand is not None else np.zeros((1, m), dtype=np.int8),
+            SINGULAR_TOLERANCE,
+            MIN_LENGTH,
+            max(1, min(4096, -(-N // 16))),
+            _c(robot.branch_of_drum, np.int64),
+            _c(robot.drum_radius),
+            _c(robot.drum_from_motor),
+            _c(robot.motor_torque_limit),
+            tau,
+            code,
+            residual,
+            margin,
+            torques,
+            feasible,
+        )
+        status = np.asarray(STATUS_CODES)[code]
     else:
-        for k in np.flatnonzero(ok):
-            t, good = _qp_one(flatW[k], flatw[k], lo, hi)
-            tau[k] = t
-            if not good:
-                status[k] = "infeasible"
-    residual = np.linalg.norm(np.einsum("nij,nj->ni", flatW, tau) + flatw, axis=-1)
-    margin = _margin(robot, tau)
-    torques = motor_torques_from_tensions(robot, tau)
-    in_bounds = (margin >= -1e-9) & np.all(
-        np.abs(torques) <= robot.motor_torque_limit + 1e-9, axis=-1
-    )
-    status[ok & ~in_bounds & (status == "ok")] = "out-of-bounds"
-    status[singular] = "singular"
-    tau[singular] = 0.0
-    margin = np.where(singular, -np.inf, margin)
-    residual = np.where(singular, np.nan_to_num(residual), residual)
-    feasible = (status == "ok") & (residual <= 1e-6 * (1 + np.abs(flatw).max(axis=-1)))
+        v = branch_vectors(robot, p, R)
+        u, _, degenerate = _unit(v)
+        W = -np.swapaxes(jacobian(robot, p, R, unit_vectors=u)[..., rows], -1, -2)
+        W = np.broadcast_to(W, batch + (n, m))
+        flatW = W.reshape(N, n, m)
+        degenerate = np.broadcast_to(degenerate.any(axis=-1), batch).reshape(-1)
+        singular = (reciprocal_condition(flatW) < SINGULAR_TOLERANCE) | degenerate
+        tau, status = _numpy_tensions(flatW, flatw, lo, hi, method, ~singular)
+        tau[singular] = 0.0
+        residual = np.linalg.norm(np.einsum("nij,nj->ni", flatW, tau) + flatw, axis=-1)
+        if method == "exact":
+            inb = np.all((tau >= lo - 1e-9) & (tau <= hi + 1e-9), axis=-1)
+            status[~singular & ~inb] = "out-of-bounds"
+        status[singular] = "singular"
+        margin = _margin(robot, tau)
+        torques = motor_torques_from_tensions(robot, tau)
+        torque_ok = np.all(np.abs(torques) <= robot.motor_torque_limit + 1e-9, axis=-1)
+        status[(status == "ok") & ~torque_ok] = "out-of-bounds"
+        margin = np.where(singular, -np.inf, margin)
+        feasible = (status == "ok") & (residual <= 1e-6 * (1 + np.abs(flatw).max(axis=-1)))
+        status = status.astype(str)
     nfeas = int(feasible.sum())
     return TensionResult(
         tensions=tau.reshape(batch + (m,)),
         feasible=feasible.reshape(batch),
-        status=status.astype(str).reshape(batch),
+        status=status.reshape(batch),
         margin=margin.reshape(batch),
         residual=residual.reshape(batch),
         method=method,

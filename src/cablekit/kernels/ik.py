@@ -1,0 +1,101 @@
+"""Inverse kinematics kernel: branch vectors to motor angles, parallel over poses.
+
+The NumPy reference is :func:`cablekit.kinematics.inverse_kinematics` with
+``backend='numpy'``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+
+@njit(cache=True, parallel=True, fastmath=False)
+def inverse_kinematics_kernel(
+    p,
+    alpha,
+    R,
+    use_rotation,
+    anchors,
+    exits,
+    eloop,
+    home_rho,
+    branch_of_drum,
+    drum_radius,
+    motor_from_drum,
+    drum_from_motor,
+    min_length,
+    tolerance,
+    v,
+    u,
+    length,
+    rho,
+    theta,
+    motors,
+    residual,
+    reachable,
+    degenerate,
+):
+    """Fill the output arrays for poses ``p`` (N, 3), ``alpha`` (N,), ``R`` (N, 3, 3).
+
+    Outputs (preallocated): v, u (N, m, 3); length, rho (N, m); theta, residual (N, d);
+    motors (N, k); reachable, degenerate (N,) bool. ``R`` is read only when
+    ``use_rotation`` is true (identity otherwise).
+    """
+    n = p.shape[0]
+    m = anchors.shape[0]
+    d = branch_of_drum.shape[0]
+    k = motor_from_drum.shape[0]
+    for s in prange(n):
+        bad = False
+        for i in range(m):
+            bx = anchors[i, 0]
+            by = anchors[i, 1]
+            bz = anchors[i, 2]
+            if use_rotation:
+                rx = R[s, 0, 0] * bx + R[s, 0, 1] * by + R[s, 0, 2] * bz
+                ry = R[s, 1, 0] * bx + R[s, 1, 1] * by + R[s, 1, 2] * bz
+                rz = R[s, 2, 0] * bx + R[s, 2, 1] * by + R[s, 2, 2] * bz
+            else:
+                rx = bx
+                ry = by
+                rz = bz
+            vx = p[s, 0] + rx - exits[i, 0]
+            vy = p[s, 1] + ry - exits[i, 1]
+            vz = p[s, 2] + rz - exits[i, 2]
+            v[s, i, 0] = vx
+            v[s, i, 1] = vy
+            v[s, i, 2] = vz
+            ln = np.sqrt(vx * vx + vy * vy + vz * vz)
+            length[s, i] = ln
+            if ln < min_length:
+                # Zero-length branch: no direction (design policy: u = 0, pose flagged).
+                bad = True
+                u[s, i, 0] = 0.0
+                u[s, i, 1] = 0.0
+                u[s, i, 2] = 0.0
+            else:
+                inv = 1.0 / ln
+                u[s, i, 0] = vx * inv
+                u[s, i, 1] = vy * inv
+                u[s, i, 2] = vz * inv
+            rho[s, i] = ln + eloop[i] * alpha[s]
+        for j in range(d):
+            b = branch_of_drum[j]
+            theta[s, j] = (rho[s, b] - home_rho[b]) / drum_radius[j]
+        for q in range(k):
+            acc = 0.0
+            for j in range(d):
+                acc += motor_from_drum[q, j] * theta[s, j]
+            motors[s, q] = acc
+        worst = 0.0
+        for j in range(d):
+            acc = 0.0
+            for q in range(k):
+                acc += drum_from_motor[j, q] * motors[s, q]
+            r = (theta[s, j] - acc) * drum_radius[j]
+            residual[s, j] = r
+            if abs(r) > worst:
+                worst = abs(r)
+        degenerate[s] = bad
+        reachable[s] = (worst <= tolerance) and not bad
