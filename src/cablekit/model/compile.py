@@ -19,6 +19,20 @@ def _duplicates(names):
     return dup
 
 
+def _duplicate_problems(names, where: str, what: str) -> list[tuple[str, str]]:
+    """One problem per repeated name, at the path of the repeat (``cables[1].name``)."""
+    first: dict = {}
+    out = []
+    for i, n in enumerate(names):
+        if n in first:
+            out.append(
+                (f"{where}[{i}].name", f"duplicate {what} name {n!r} (also {where}[{first[n]}])")
+            )
+        else:
+            first[n] = i
+    return out
+
+
 def box_inertia(mass: float, size) -> np.ndarray:
     """Inertia (kg m^2) of a uniform box of edges ``size`` (m) about its centre."""
     a, b, c = (float(s) for s in size)
@@ -53,8 +67,7 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
     d = spec.cable_defaults
     cables = spec.cables
     names = [c.name for c in cables]
-    for n in _duplicates(names):
-        problems.append(("cables", f"duplicate cable name {n!r}"))
+    problems.extend(_duplicate_problems(names, "cables", "cable"))
     index = {n: i for i, n in enumerate(names)}
     m = len(cables)
 
@@ -159,8 +172,7 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
         )
     if spec.drums:
         drum_names = [dr.name for dr in spec.drums]
-        for n in _duplicates(drum_names):
-            problems.append(("drums", f"duplicate drum name {n!r}"))
+        problems.extend(_duplicate_problems(drum_names, "drums", "drum"))
         radius = {dr.name: dr.radius for dr in spec.drums}
         for i, n in enumerate(drum_of_cable):
             if n not in radius:
@@ -191,8 +203,7 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
     # ---------------------------------------------------------------- motors, transmission
     if spec.motors:
         motor_names = [mo.name for mo in spec.motors]
-        for n in _duplicates(motor_names):
-            problems.append(("motors", f"duplicate motor name {n!r}"))
+        problems.extend(_duplicate_problems(motor_names, "motors", "motor"))
         torque = np.array([mo.torque_limit or np.inf for mo in spec.motors], dtype=float)
         mspeed = np.array([mo.speed_limit or np.inf for mo in spec.motors], dtype=float)
     else:

@@ -162,6 +162,16 @@ def _problems_from_validation(err: ValidationError) -> list[tuple[str, str]]:
                     msg += f"; expected one of {sorted(parent.model_fields)}"
         elif kind == "missing":
             msg = "missing required key"
+        elif kind == "union_tag_invalid":
+            ctx = e.get("ctx", {})
+            path = path + ".type" if path else "type"
+            msg = (
+                f"unknown part type {ctx.get('tag')!r}; expected one of "
+                f"{ctx.get('expected_tags')}"
+            )
+        elif kind == "union_tag_not_found":
+            path = path + ".type" if path else "type"
+            msg = "missing required key (one of 'direct', 'shaft', 'differential')"
         else:
             msg = e["msg"]
             if msg.startswith("Value error, "):
