@@ -1,0 +1,361 @@
+"""Workspace analysis: wrench-feasible, static and wrench-closure workspaces on grids.
+
+The main entry point is :func:`evaluate_workspace`; it returns a
+:class:`~cablekit.workspace.result.WorkspaceResult`. The conditions are evaluated by
+compiled kernels (:mod:`cablekit.workspace.kernels`) chunk by chunk, in this process or on
+a Dask cluster, optionally written to a resumable Zarr store.
+
+Examples
+--------
+>>> import cablekit as ck
+>>> from cablekit.workspace import evaluate_workspace
+>>> ws = evaluate_workspace(ck.load_robot("cdsmg-b"), step=0.2)
+>>> ws.home_feasible
+True
+"""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+
+from ..errors import InputError
+from ..model.robot import Robot
+from .backends import ChunkJob, evaluate_job, evaluate_positions, open_client, run_chunks
+from .conditions import CONDITIONS, WorkspaceProblem, build_problem
+from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP, Grid, make_grid
+from .hyperplane import facets, hyperplane_margins, lp_feasible, vertex_margins
+from .interference import InterferenceResult, interference
+from .kernels import REASONS
+from .metrics import condition_numbers, orientation_lock_rank
+from .result import BIT_FIELDS, FIELDS, WorkspaceResult
+
+__all__ = [
+    "CONDITIONS",
+    "REASONS",
+    "Grid",
+    "InterferenceResult",
+    "WorkspaceProblem",
+    "WorkspaceResult",
+    "build_problem",
+    "condition_numbers",
+    "ChunkJob",
+    "evaluate_job",
+    "evaluate_positions",
+    "evaluate_workspace",
+    "open_client",
+    "run_chunks",
+    "FIELDS",
+    "BIT_FIELDS",
+    "facets",
+    "hyperplane_margins",
+    "interference",
+    "lp_feasible",
+    "make_grid",
+    "orientation_lock_rank",
+    "vertex_margins",
+]
+
+
+def _default_bounds(robot: Robot):
+    if robot.workspace_bounds is not None:
+        return np.asarray(robot.workspace_bounds, dtype=float)
+    if robot.frame_bounds is not None:
+        return np.asarray(robot.frame_bounds, dtype=float)
+    raise InputError(
+        f"bounds: {robot.name} declares no workspace or frame box; give bounds explicitly"
+    )
+
+
+def _rotations(robot: Robot, rotation, rotations, rpy):
+    from ..spatial import rotation_from_rpy
+
+    given = [a is not None for a in (rotation, rotations, rpy)]
+    if sum(given) > 1:
+        raise InputError("give one of rotation, rotations or rpy")
+    if rpy is not None:
+        r = np.asarray(rpy, dtype=float)
+        if r.shape[-1:] != (3,) or r.ndim > 2:
+            raise InputError(f"rpy: expected shape (3,) or (r, 3), got {r.shape}")
+        if not np.all(np.isfinite(r)):
+            raise InputError("rpy: expected finite numbers, got NaN or inf")
+        rotations = rotation_from_rpy(r.reshape(-1, 3))
+    if rotation is not None:
+        rotations = np.asarray(rotation, dtype=float)[None]
+    if rotations is None:
+        return None
+    R = np.asarray(rotations, dtype=float)
+    if R.ndim != 3 or R.shape[1:] != (3, 3) or len(R) < 1:
+        raise InputError(f"rotations: expected shape (r, 3, 3), got {R.shape}")
+    return list(R)
+
+
+def evaluate_workspace(
+    robot: Robot,
+    *,
+    bounds=None,
+    step: float = DEFAULT_STEP,
+    grid: Grid | None = None,
+    condition: str = "feasible",
+    model: str | None = None,
+    gamma=None,
+    wrench_box=None,
+    wrench_vertices=None,
+    rotation=None,
+    rotations=None,
+    rpy=None,
+    pulley_load: str | None = None,
+    characteristic_length: float = 1.0,
+    margins: bool = True,
+    condition_number: bool = False,
+    check_interference: bool = False,
+    exclude_interference: bool = False,
+    store=None,
+    resume: bool = False,
+    scheduler: str | None = None,
+    client=None,
+    progress: bool | None = None,
+    keep: bool = True,
+    chunk_points: int = DEFAULT_CHUNK_POINTS,
+) -> WorkspaceResult:
+    """Evaluate a workspace condition on a regular grid of positions.
+
+    Parameters
+    ----------
+    robot : Robot
+    bounds : array_like, shape (6,) or (3, 2), optional
+        ``[xmin, xmax, ymin, ymax, zmin, zmax]`` (m); default ``robot.workspace_bounds``
+        (design section 8 for the CDSMG).
+    step : float
+        Grid step (m), default 0.1. Points at ``min + k * step``.
+    grid : Grid, optional
+        A prepared grid (instead of bounds and step).
+    condition : {'feasible', 'static', 'closure'}
+    model : {'full', 'translational'}, optional
+        Static model (default the robot's).
+    gamma : array_like, shape (2,), optional
+        Pulley moment interval (N m); default the paper's [-0.5, 0.5] with a loop.
+    wrench_box : array_like, shape (2, 6), optional
+        Bounds of an added wrench [fx, fy, fz, mx, my, mz] in F0 (N, N m).
+    wrench_vertices : array_like, shape (K, 6), optional
+        Vertices of an added wrench polytope.
+    rotation : array_like, shape (3, 3), optional
+        Fixed orientation (robots without an orientation lock).
+    rotations : array_like, shape (r, 3, 3), optional
+        A set of orientations: a position is inside when it is inside for all of them.
+    rpy : array_like, shape (3,) or (r, 3), optional
+        The same, as roll-pitch-yaw angles (rad).
+    pulley_load : {'platform', 'environment'}, optional
+    characteristic_length : float
+        L (m) of the capacity margin (default 1 m).
+    margins : bool
+        Compute the capacity margins (the tension margin is always computed).
+    condition_number : bool
+        Also compute the condition number of W.
+    check_interference : bool
+        Also check cable-cable and cable-platform interference.
+    exclude_interference : bool
+        Remove interfering positions from the mask (reason 4); implies the check.
+    store : path-like, optional
+        Write a Zarr store chunk by chunk (see :mod:`cablekit.workspace.store`).
+    resume : bool
+        Continue a partial store.
+    scheduler : str, optional
+        ``'local:N'`` or ``'tcp://HOST:PORT'`` to compute on Dask.
+    client : dask.distributed.Client, optional
+        An existing client (instead of ``scheduler``).
+    progress : bool, optional
+        Show a progress bar on stderr (default: when stderr is a terminal).
+    keep : bool
+        Keep the arrays in memory (False with ``store`` for grids too large for memory: the
+        result then holds the mask only).
+    chunk_points : int
+        Target points per chunk.
+
+    Returns
+    -------
+    WorkspaceResult
+
+    Raises
+    ------
+    InputError, ShapeError
+        Bad bounds, step, wrench set, orientation or options (the message names the
+        argument). Singular poses are not errors: they are outside with reason 1.
+    """
+    if not isinstance(robot, Robot):
+        raise InputError(f"robot: expected a Robot (see cablekit.load_robot), got {robot!r}")
+    if grid is None:
+        grid = make_grid(
+            _default_bounds(robot) if bounds is None else bounds, step, chunk_points=chunk_points
+        )
+    Rs = _rotations(robot, rotation, rotations, rpy)
+    kw = dict(
+        condition=condition,
+        model=model,
+        gamma=gamma,
+        wrench_box=wrench_box,
+        wrench_vertices=wrench_vertices,
+        pulley_load=pulley_load,
+        characteristic_length=characteristic_length,
+    )
+    problems = tuple(build_problem(robot, rotation=R, **kw) for R in (Rs or [None]))
+    exclude_interference = bool(exclude_interference)
+    job = ChunkJob(
+        problems=problems,
+        margins=bool(margins),
+        condition_number=bool(condition_number),
+        robot=robot,
+        rotations=None if Rs is None else tuple(Rs),
+        interference=bool(check_interference or exclude_interference),
+        exclude_interference=exclude_interference,
+    )
+    model_name = model or robot.static_model
+    settings = {
+        "gamma": None if condition != "feasible" else _gamma_setting(robot, gamma),
+        "wrench_box": None if wrench_box is None else np.asarray(wrench_box).tolist(),
+        "wrench_vertices": None
+        if wrench_vertices is None
+        else np.asarray(wrench_vertices).tolist(),
+        "rotations": None if Rs is None else [R.tolist() for R in Rs],
+        "pulley_load": pulley_load or robot.pulley_load,
+        "characteristic_length": float(characteristic_length),
+        "tension_limits": robot.tension_limits.tolist(),
+        "motor_torque_limit": robot.motor_torque_limit.tolist(),
+        "exclude_interference": exclude_interference,
+    }
+    if job.interference:
+        from .interference import interference as _itf
+
+        settings["pair_index"] = _itf(robot, robot.home_position[None]).pair_index.tolist()
+    meta = {
+        "robot": robot.name,
+        "condition": condition,
+        "model": model_name,
+        "method": problems[0].method,
+        "bounds": grid.bounds.tolist(),
+        "step": grid.step,
+        "settings": settings,
+        "home_position": np.asarray(robot.home_position).tolist(),
+    }
+    fields = job.fields
+    arrays = {}
+    if keep or store is None:
+        arrays["reason"] = np.empty(grid.shape, dtype=np.int8)
+        for f in fields:
+            arrays[f] = np.empty(grid.shape, dtype=np.uint64 if f in BIT_FIELDS else np.float32)
+    else:
+        arrays["reason"] = np.empty(grid.shape, dtype=np.int8)
+
+    def put(k, a):
+        sl = grid.chunk_slices(k)
+        for name, v in a.items():
+            if name in arrays:
+                arrays[name][sl] = v
+
+    chunk_store = None
+    todo = list(range(grid.n_chunks))
+    if store is not None:
+        from .store import ChunkStore, fingerprint
+
+        chunk_store = ChunkStore(
+            store, grid, fields, meta, fingerprint(problems[0], grid, meta), resume=resume
+        )
+        done = chunk_store.done_chunks()
+        for k in sorted(done):
+            put(k, chunk_store.read_chunk(k))
+        todo = [k for k in todo if k not in done]
+    elif resume:
+        raise InputError("resume: needs a store (--out) to resume from")
+
+    show = sys.stderr.isatty() if progress is None else bool(progress)
+    bar = _progress(show, todo, grid)
+
+    def on_chunk(k, a):
+        if chunk_store is not None:
+            chunk_store.write(k, a)
+        put(k, a)
+        bar.advance(len(a["reason"].reshape(-1)))
+
+    with bar:
+        if client is not None:
+            run_chunks(job, grid, todo, on_chunk, client=client)
+        else:
+            with open_client(scheduler) as cl:
+                run_chunks(job, grid, todo, on_chunk, client=cl)
+    reason = arrays["reason"]
+    result = WorkspaceResult(
+        robot=robot.name,
+        condition=condition,
+        model=model_name,
+        method=problems[0].method,
+        grid=grid,
+        mask=reason == 0,
+        reason=reason,
+        settings=settings,
+        home_position=np.asarray(robot.home_position, dtype=float),
+        **{f: arrays.get(f) for f in FIELDS + BIT_FIELDS},
+    )
+    if chunk_store is not None:
+        chunk_store.finish(result.summary())
+    return result
+
+
+def _gamma_setting(robot, gamma):
+    if gamma is None:
+        return [-0.5, 0.5] if robot.has_loop else [0.0, 0.0]
+    return np.asarray(gamma, dtype=float).ravel().tolist()
+
+
+class _NoBar:
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        return False
+
+    def advance(self, n):
+        pass
+
+
+class _Bar:
+    def __init__(self, total_points: int):
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeRemainingColumn,
+        )
+
+        self.progress = Progress(
+            TextColumn("workspace"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("points"),
+            TimeRemainingColumn(),
+            console=Console(stderr=True),
+            transient=True,
+        )
+        self.task = self.progress.add_task("workspace", total=total_points)
+
+    def __enter__(self):
+        self.progress.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        return self.progress.__exit__(*exc)
+
+    def advance(self, n):
+        self.progress.advance(self.task, n)
+
+
+def _progress(show: bool, todo, grid: Grid):
+    if not show or not todo:
+        return _NoBar()
+    total = 0
+    for k in todo:
+        sx, sy, _ = grid.chunk_slices(k)
+        total += (sx.stop - sx.start) * (sy.stop - sy.start) * len(grid.z)
+    return _Bar(total)

@@ -1,0 +1,313 @@
+"""Evaluation of positions and of grid chunks: in-process, or on a Dask cluster.
+
+:func:`evaluate_positions` runs the compiled kernel of a :class:`WorkspaceProblem` on an
+array of positions. :func:`run_chunks` evaluates the chunks of a grid and hands each result
+to a callback as soon as it is ready (the store writes it, the result object assembles it);
+with a Dask client the chunks run on the workers, at most ``2 x workers`` in flight so that
+memory stays bounded, and come back to the calling process, which alone writes.
+
+Scheduler strings: ``None`` or ``"local"`` (in this process, parallel over the cores by
+Numba), ``"local:N"`` (a ``dask.distributed.LocalCluster`` of N worker processes, one thread
+each, started and closed here), ``"tcp://HOST:PORT"`` (a running scheduler).
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, require
+from .conditions import WorkspaceProblem, reference_wrench_matrix
+from .grid import Grid
+from .kernels import TORQUE, hyperplane_kernel, square_kernel
+
+__all__ = [
+    "evaluate_positions",
+    "evaluate_job",
+    "ChunkJob",
+    "run_chunks",
+    "open_client",
+    "MARGIN_NAMES",
+    "INTERFERENCE",
+]
+
+MARGIN_NAMES = ("margin", "force_margin", "moment_margin", "tension_margin")
+INTERFERENCE = 4  # reason code: interference (when interfering poses are excluded)
+
+
+def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = True) -> dict:
+    """Evaluate a condition at positions.
+
+    Parameters
+    ----------
+    problem : WorkspaceProblem
+    positions : array_like, shape (N, 3) (m)
+    margins : bool
+        Compute the capacity margins (the tension margin is always computed).
+
+    Returns
+    -------
+    dict
+        ``reason`` (N,) int8 (0 inside, see :data:`cablekit.workspace.kernels.REASONS`),
+        ``mask`` (N,) bool, and ``margin``, ``force_margin``, ``moment_margin`` (when
+        ``margins``) and ``tension_margin``, each (N,) float64.
+    """
+    P = np.ascontiguousarray(positions, dtype=float)
+    N = P.shape[0]
+    reason = np.empty(N, dtype=np.int8)
+    out = np.empty((N, 4))
+    pr = problem
+    if pr.square:
+        square_kernel(
+            P,
+            pr.exit_points,
+            pr.anchors,
+            pr.loop_term,
+            pr.rows,
+            pr.moment_rows,
+            pr.lo,
+            pr.hi,
+            pr.required,
+            pr.torque_matrix,
+            pr.torque_limit,
+            pr.length,
+            margins,
+            reason,
+            out,
+        )
+    else:
+        hyperplane_kernel(
+            P,
+            pr.exit_points,
+            pr.anchors,
+            pr.loop_term,
+            pr.rows,
+            pr.moment_rows,
+            pr.lo,
+            pr.hi,
+            pr.required,
+            pr.is_box,
+            pr.box_center,
+            pr.box_radius,
+            pr.combos,
+            pr.length,
+            reason,
+            out,
+        )
+        if pr.torque_limited:
+            _torque_check_lp(pr, P, reason)
+    if pr.condition == "closure":
+        # Closure needs a strictly positive margin of the unit tension box.
+        from .conditions import CLOSURE_TOLERANCE
+
+        reason[(reason == 0) & (out[:, 3] <= CLOSURE_TOLERANCE)] = 2
+    res = {"reason": reason, "mask": reason == 0}
+    names = MARGIN_NAMES if margins else MARGIN_NAMES[3:]
+    for name in names:
+        res[name] = out[:, MARGIN_NAMES.index(name)]
+    return res
+
+
+def _torque_check_lp(pr: WorkspaceProblem, P, reason) -> None:
+    """Motor-torque limits for redundant W: an LP per pose that passed the tension test."""
+    from .hyperplane import lp_feasible
+
+    idx = np.flatnonzero(reason == 0)
+    for s in range(0, len(idx), 4096):
+        sel = idx[s : s + 4096]
+        Ws = reference_wrench_matrix(pr, P[sel])
+        for k, W in zip(sel, Ws, strict=True):
+            if not lp_feasible(
+                W,
+                pr.lo,
+                pr.hi,
+                pr.required,
+                torque_matrix=pr.torque_matrix,
+                torque_limit=pr.torque_limit,
+            ):
+                reason[k] = TORQUE
+
+
+@dataclass(frozen=True, eq=False)
+class ChunkJob:
+    """What to compute on every chunk (picklable: it travels to Dask workers).
+
+    Attributes
+    ----------
+    problems : tuple of WorkspaceProblem
+        One per platform orientation; a position is inside when it is inside for all.
+    margins : bool
+    condition_number : bool
+    robot : Robot or None
+        Needed for the interference check.
+    rotations : tuple of ndarray (3, 3) or None
+    interference : bool
+    exclude_interference : bool
+        Interfering positions leave the workspace (reason 4).
+    """
+
+    problems: tuple
+    margins: bool = True
+    condition_number: bool = False
+    robot: object = None
+    rotations: tuple | None = None
+    interference: bool = False
+    exclude_interference: bool = False
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        out = MARGIN_NAMES if self.margins else MARGIN_NAMES[3:]
+        if self.condition_number:
+            out = out + ("condition_number",)
+        if self.interference:
+            out = out + ("cable_pairs", "platform_branches")
+        return out
+
+
+def evaluate_job(job: ChunkJob, positions) -> dict:
+    """Evaluate a :class:`ChunkJob` at positions (N, 3): reason (N,) int8 and the fields."""
+    res = None
+    for pr in job.problems:
+        r = evaluate_positions(pr, positions, margins=job.margins)
+        if res is None:
+            res = r
+            continue
+        first = (res["reason"] == 0) & (r["reason"] != 0)
+        res["reason"] = np.where(first, r["reason"], res["reason"]).astype(np.int8)
+        for name in MARGIN_NAMES:
+            if name in r:
+                res[name] = np.minimum(res[name], r[name])
+    if job.condition_number:
+        from .metrics import condition_numbers
+
+        cn = condition_numbers(job.problems[0], positions)
+        for pr in job.problems[1:]:
+            cn = np.maximum(cn, condition_numbers(pr, positions))
+        res["condition_number"] = cn
+    if job.interference:
+        from .interference import interference
+
+        pairs = np.zeros(len(positions), dtype=np.uint64)
+        plat = np.zeros(len(positions), dtype=np.uint64)
+        for R in job.rotations or (None,):
+            it = interference(job.robot, positions, R)
+            pairs |= it.pairs
+            plat |= it.platform
+        res["cable_pairs"] = pairs
+        res["platform_branches"] = plat
+        if job.exclude_interference:
+            hit = (res["reason"] == 0) & ((pairs != 0) | (plat != 0))
+            res["reason"] = np.where(hit, np.int8(INTERFERENCE), res["reason"]).astype(np.int8)
+    res["mask"] = res["reason"] == 0
+    return res
+
+
+def _chunk_task(job: ChunkJob, grid: Grid, k: int):
+    res = evaluate_job(job, grid.chunk_positions(k))
+    sx, sy, sz = grid.chunk_slices(k)
+    shape = (sx.stop - sx.start, sy.stop - sy.start, sz.stop - sz.start)
+    out = {"reason": res["reason"].reshape(shape)}
+    for name in job.fields:
+        v = res[name]
+        out[name] = (v if v.dtype == np.uint64 else v.astype(np.float32)).reshape(shape)
+    return k, out
+
+
+def _parse_scheduler(scheduler: str | None):
+    if scheduler is None or scheduler == "local":
+        return None, None
+    if scheduler.startswith("local:"):
+        try:
+            n = int(scheduler.split(":", 1)[1])
+        except ValueError:
+            n = 0
+        if n < 1:
+            raise InputError(
+                f"scheduler: expected 'local:N' with N >= 1 worker processes, got {scheduler!r}"
+            )
+        return "local", n
+    if scheduler.startswith("tcp://"):
+        return "tcp", scheduler
+    raise InputError(
+        f"scheduler: expected 'local', 'local:N' or 'tcp://HOST:PORT', got {scheduler!r}"
+    )
+
+
+@contextlib.contextmanager
+def open_client(scheduler: str | None):
+    """A Dask client for a scheduler string (None: no client, in-process)."""
+    kind, arg = _parse_scheduler(scheduler)
+    if kind is None:
+        yield None
+        return
+    dd = require("dask.distributed", feature="--scheduler", extra="distributed")
+    if kind == "local":
+        cluster = dd.LocalCluster(
+            n_workers=arg,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            silence_logs=40,
+        )
+        try:
+            with dd.Client(cluster) as client:
+                yield client
+        finally:
+            cluster.close()
+    else:
+        try:
+            client = dd.Client(arg, timeout=10)
+        except OSError as exc:
+            raise InputError(f"scheduler: cannot connect to {arg}: {exc}") from None
+        try:
+            yield client
+        finally:
+            client.close()
+
+
+def run_chunks(
+    job: ChunkJob,
+    grid: Grid,
+    chunks: Iterable[int],
+    on_chunk: Callable[[int, dict], None],
+    *,
+    client=None,
+) -> None:
+    """Evaluate chunks of a grid and pass each ``(k, arrays)`` to ``on_chunk``.
+
+    Parameters
+    ----------
+    job : ChunkJob
+    grid : Grid
+    chunks : iterable of int
+        Chunk numbers to evaluate.
+    on_chunk : callable (k, dict of ndarray (cx, cy, nz)) -> None
+        Called in this process, in completion order.
+    client : dask.distributed.Client, optional
+    """
+    chunks = list(chunks)
+    if client is None:
+        for k in chunks:
+            on_chunk(*_chunk_task(job, grid, k))
+        return
+    dd = require("dask.distributed", feature="--scheduler", extra="distributed")
+    n_workers = max(1, len(client.scheduler_info().get("workers", {})))
+    limit = 2 * n_workers
+    jf, gf = client.scatter([job, grid], broadcast=True)
+    pending = iter(chunks)
+    futures = []
+    for k in pending:
+        futures.append(client.submit(_chunk_task, jf, gf, k, pure=False))
+        if len(futures) >= limit:
+            break
+    ac = dd.as_completed(futures)
+    for fut in ac:
+        k, arrays = fut.result()
+        fut.release()
+        on_chunk(k, arrays)
+        nxt = next(pending, None)
+        if nxt is not None:
+            ac.add(client.submit(_chunk_task, jf, gf, nxt, pure=False))

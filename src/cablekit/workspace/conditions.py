@@ -1,0 +1,315 @@
+"""Workspace conditions: what is tested at each grid position, as plain arrays.
+
+:func:`build_problem` turns a robot and the options of a condition into a
+:class:`WorkspaceProblem`: a small, picklable bundle of arrays that the compiled kernels
+(and Dask workers) evaluate on chunks of positions.
+
+Conditions (design section 6):
+
+- ``feasible``: wrench-feasible workspace (Eq. 34). The external wrench set is the platform's
+  weight plus a box of pulley moments ``gamma`` and, optionally, a box (or a list of
+  vertices) of added wrenches ``[f; m]`` in F0; tension limits; motor-torque limits through
+  the transmission when the robot declares them.
+- ``static``: gravity only (one wrench vertex).
+- ``closure``: wrench closure: the columns of W positively span the wrench space. It is
+  tested as a margin of the zonotope ``W [0, 1]^m`` at the origin: closure iff the largest
+  delta with ``W tau = 0`` for some ``tau`` in ``[delta, 1 - delta]^m`` is > 0.
+
+W does not depend on the pulley angle, so every condition is a set of positions.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError, ShapeError
+from ..model.robot import Robot
+
+__all__ = ["CONDITIONS", "WorkspaceProblem", "build_problem", "torque_matrix"]
+
+CONDITIONS = ("feasible", "static", "closure")
+
+CLOSURE_TOLERANCE = 1e-9
+"""Smallest tension margin of the unit box that counts as wrench closure."""
+
+
+@dataclass(frozen=True, eq=False)
+class WorkspaceProblem:
+    """Arrays evaluated by the kernels (all float64 / int64, C-contiguous).
+
+    Attributes
+    ----------
+    condition : str
+    exit_points : ndarray (m, 3)
+        a_i in F0 (m).
+    anchors : ndarray (m, 3)
+        R b_i in F0 axes (m), for the fixed orientation R.
+    loop_term : ndarray (m,)
+        e_i r_p, the pulley column of the Jacobian (m/rad).
+    rows : ndarray (n,) of int
+        Rows of the full 7-wrench kept by the static model.
+    moment_rows : ndarray (n,) of bool
+    lo, hi : ndarray (m,)
+        Tension box (N); [0, 1] for ``closure``.
+    required : ndarray (K, n)
+        Required wrenches ``-w_e^(k)`` (vertices).
+    is_box : bool
+        ``required`` is an axis-aligned box: the kernels then use its centre and radius.
+    box_center, box_radius : ndarray (n,)
+    torque_matrix : ndarray (k, m)
+        Motor torques ``Gamma = G tau`` (N m per N).
+    torque_limit : ndarray (k,)
+        inf where not limited.
+    length : float
+        Characteristic length of the capacity margin (m).
+    combos : ndarray (C, n - 1) of int
+        Column subsets for hyperplane shifting (empty for square W).
+    """
+
+    condition: str
+    exit_points: np.ndarray
+    anchors: np.ndarray
+    loop_term: np.ndarray
+    rows: np.ndarray
+    moment_rows: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    required: np.ndarray
+    is_box: bool
+    box_center: np.ndarray
+    box_radius: np.ndarray
+    torque_matrix: np.ndarray
+    torque_limit: np.ndarray
+    length: float
+    combos: np.ndarray
+
+    @property
+    def n_rows(self) -> int:
+        return len(self.rows)
+
+    @property
+    def n_cables(self) -> int:
+        return len(self.lo)
+
+    @property
+    def square(self) -> bool:
+        return self.n_rows == self.n_cables
+
+    @property
+    def torque_limited(self) -> bool:
+        return bool(np.any(np.isfinite(self.torque_limit)))
+
+    @property
+    def method(self) -> str:
+        return "vertex" if self.square else "hyperplane-shifting"
+
+
+def torque_matrix(robot: Robot) -> np.ndarray:
+    """G (k, m) with motor torques ``Gamma = G tau`` (ideal transmission, design section 5)."""
+    G = np.zeros((robot.n_motors, robot.n_cables))
+    for d in range(robot.n_drums):
+        G[:, robot.branch_of_drum[d]] += robot.drum_radius[d] * robot.drum_from_motor[d]
+    return G
+
+
+def _interval(value, name: str) -> np.ndarray:
+    a = np.asarray(value, dtype=float)
+    if a.ndim == 0:
+        a = np.array([float(a), float(a)])
+    if a.shape != (2,):
+        raise ShapeError(f"{name}: expected 2 numbers [min, max], got shape {a.shape}")
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name}: expected finite numbers, got {a.tolist()}")
+    if a[0] > a[1]:
+        raise InputError(f"{name}: expected min <= max, got [{a[0]:g}, {a[1]:g}]")
+    return a
+
+
+def _wrench_vertices(wrench_box, wrench_vertices) -> np.ndarray:
+    """Vertices (K, 6) of the added wrench set [f; m] (F0; N, N m)."""
+    if wrench_box is not None and wrench_vertices is not None:
+        raise InputError("give wrench_box or wrench_vertices, not both")
+    if wrench_vertices is not None:
+        v = np.asarray(wrench_vertices, dtype=float)
+        if v.ndim != 2 or v.shape[1] != 6 or v.shape[0] < 1:
+            raise ShapeError(
+                f"wrench_vertices: expected shape (K, 6) (fx fy fz mx my mz), got {v.shape}"
+            )
+        if not np.all(np.isfinite(v)):
+            raise InputError("wrench_vertices: expected finite numbers, got NaN or inf")
+        return v
+    if wrench_box is None:
+        return np.zeros((1, 6))
+    b = np.asarray(wrench_box, dtype=float)
+    if b.shape != (2, 6):
+        raise ShapeError(
+            f"wrench_box: expected shape (2, 6) ([lower, upper] of fx fy fz mx my mz), "
+            f"got {b.shape}"
+        )
+    if not np.all(np.isfinite(b)):
+        raise InputError("wrench_box: expected finite numbers, got NaN or inf")
+    if np.any(b[0] > b[1]):
+        raise InputError(f"wrench_box: expected lower <= upper, got {b.tolist()}")
+    wide = np.flatnonzero(b[1] > b[0])
+    corners = np.array(list(itertools.product((0, 1), repeat=len(wide))), dtype=int)
+    v = np.repeat(b[0][None], len(corners), axis=0)
+    for c, j in enumerate(wide):
+        v[:, j] = b[corners[:, c], j]
+    return v
+
+
+def _as_box(V: np.ndarray):
+    lo, hi = V.min(axis=0), V.max(axis=0)
+    wide = hi > lo
+    n_wide = int(wide.sum())
+    if len(V) != 2**n_wide or n_wide > 20:
+        return False, lo, hi
+    on_corner = np.all((V == lo) | (V == hi), axis=1)
+    unique = len(np.unique(V, axis=0)) == len(V)
+    return bool(on_corner.all() and unique), lo, hi
+
+
+def build_problem(
+    robot: Robot,
+    *,
+    condition: str = "feasible",
+    model: str | None = None,
+    gamma=None,
+    wrench_box=None,
+    wrench_vertices=None,
+    rotation=None,
+    pulley_load: str | None = None,
+    characteristic_length: float = 1.0,
+    torque_limits: bool = True,
+) -> WorkspaceProblem:
+    """The arrays of one workspace condition.
+
+    Parameters
+    ----------
+    robot : Robot
+    condition : {'feasible', 'static', 'closure'}
+    model : {'full', 'translational'}, optional
+        Static model; default the robot's.
+    gamma : array_like, shape (2,), optional
+        Interval of pulley moments [min, max] (N m); default [-0.5, 0.5] for robots with a
+        loop (the paper's load), 0 otherwise. Ignored by ``static`` and ``closure``.
+    wrench_box : array_like, shape (2, 6), optional
+        Lower and upper bounds of an added wrench [fx, fy, fz, mx, my, mz] in F0.
+    wrench_vertices : array_like, shape (K, 6), optional
+        Vertices of an added wrench polytope (instead of a box).
+    rotation : array_like, shape (3, 3), optional
+        Fixed platform orientation (robots without an orientation lock).
+    pulley_load : {'platform', 'environment'}, optional
+    characteristic_length : float
+        L (m) of the capacity margin's metric ``|f|^2 + (|m| / L)^2``.
+    torque_limits : bool
+        Apply the motor-torque limits the robot declares.
+
+    Returns
+    -------
+    WorkspaceProblem
+    """
+    from ..statics import external_wrench
+
+    if condition not in CONDITIONS:
+        raise InputError(f"condition: expected one of {list(CONDITIONS)}, got {condition!r}")
+    rows = np.asarray(robot.wrench_rows(model), dtype=np.int64)
+    L = float(characteristic_length)
+    if not np.isfinite(L) or L <= 0:
+        raise InputError(f"characteristic_length: expected a positive length (m), got {L!r}")
+    R = np.eye(3)
+    if rotation is not None:
+        R = np.asarray(rotation, dtype=float)
+        if R.shape != (3, 3):
+            raise ShapeError(f"rotation: expected shape (3, 3), got {R.shape}")
+        if not np.all(np.isfinite(R)):
+            raise InputError("rotation: expected finite numbers, got NaN or inf")
+        if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
+            raise InputError("rotation: expected a rotation matrix (orthonormal, det +1)")
+        if robot.motion not in ("spatial", "planar") and not np.allclose(R, np.eye(3)):
+            raise InputError(
+                f"rotation: {robot.name} has a fixed orientation (motion {robot.motion!r})"
+            )
+    m = robot.n_cables
+    if condition == "closure":
+        lo, hi = np.zeros(m), np.ones(m)
+        required = np.zeros((1, len(rows)))
+    else:
+        lo = np.ascontiguousarray(robot.tension_limits[:, 0], dtype=float)
+        hi = np.ascontiguousarray(robot.tension_limits[:, 1], dtype=float)
+        if condition == "static":
+            g = np.zeros(1)
+            added = np.zeros((1, 6))
+        else:
+            if gamma is None:
+                g = np.array([-0.5, 0.5]) if robot.has_loop else np.zeros(2)
+            else:
+                g = _interval(gamma, "gamma")
+            if not robot.has_loop and np.any(g != 0):
+                raise InputError(f"gamma: {robot.name} has no pulley, so gamma must be 0")
+            g = np.unique(g)
+            added = _wrench_vertices(wrench_box, wrench_vertices)
+        G, A = np.meshgrid(np.arange(len(g)), np.arange(len(added)), indexing="ij")
+        we = external_wrench(
+            robot,
+            R,
+            gamma=g[G.ravel()],
+            wrench=added[A.ravel()],
+            pulley_load=pulley_load,
+            model=model,
+        )
+        required = -np.unique(we, axis=0)
+    is_box, blo, bhi = _as_box(required)
+    moment_rows = rows >= 3
+    n = len(rows)
+    if n > m:
+        raise InputError(
+            f"{robot.name}: {m} cables cannot balance {n} wrench components "
+            f"(model {model or robot.static_model!r}): the robot is under-constrained"
+        )
+    combos = (
+        np.zeros((0, max(n - 1, 0)), dtype=np.int64)
+        if n == m
+        else np.array(list(itertools.combinations(range(m), n - 1)), dtype=np.int64)
+    )
+    lim = np.asarray(robot.motor_torque_limit, dtype=float) if torque_limits else None
+    if condition != "feasible" or lim is None:
+        lim = np.full(robot.n_motors, np.inf)
+
+    def c(a, dtype=float):
+        return np.ascontiguousarray(a, dtype=dtype)
+
+    return WorkspaceProblem(
+        condition=condition,
+        exit_points=c(robot.exit_points),
+        anchors=c(robot.anchors @ R.T),
+        loop_term=c(robot.loop_sign * robot.pulley_radius),
+        rows=c(rows, np.int64),
+        moment_rows=c(moment_rows, np.bool_),
+        lo=c(lo),
+        hi=c(hi),
+        required=c(required),
+        is_box=is_box,
+        box_center=c(0.5 * (blo + bhi)),
+        box_radius=c(0.5 * (bhi - blo)),
+        torque_matrix=c(torque_matrix(robot)),
+        torque_limit=c(lim),
+        length=L,
+        combos=c(combos, np.int64),
+    )
+
+
+def reference_wrench_matrix(problem: WorkspaceProblem, positions) -> np.ndarray:
+    """W for positions (N, 3) -> (N, n, m), by NumPy (``W = -J^T`` on the model's rows)."""
+    p = np.asarray(positions, dtype=float)
+    v = p[:, None, :] + problem.anchors[None] - problem.exit_points[None]
+    length = np.linalg.norm(v, axis=-1)
+    u = v / np.where(length > 0, length, 1.0)[..., None]
+    J = np.empty(u.shape[:-1] + (7,))
+    J[..., 0:3] = u
+    J[..., 3:6] = np.cross(problem.anchors[None], u)
+    J[..., 6] = problem.loop_term
+    return -np.swapaxes(J[..., problem.rows], -1, -2)

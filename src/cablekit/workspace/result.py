@@ -1,0 +1,286 @@
+"""The result of a workspace evaluation, with summary, plots and files."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, require
+from .grid import Grid
+from .kernels import REASONS
+from .metrics import bounding_box, home_component
+
+__all__ = ["WorkspaceResult", "FIELDS", "BIT_FIELDS"]
+
+FIELDS = ("margin", "force_margin", "moment_margin", "tension_margin", "condition_number")
+"""Optional per-point float32 fields, in this order when present."""
+
+BIT_FIELDS = ("cable_pairs", "platform_branches")
+"""Optional per-point uint64 bit masks of the interference check."""
+
+
+@dataclass(frozen=True, eq=False)
+class WorkspaceResult:
+    """A workspace on a regular grid of positions.
+
+    The fields below are a stable interface (the viewer reads them): arrays are indexed
+    ``[ix, iy, iz]`` over the grid coordinates ``x``, ``y``, ``z`` (all in metres, F0).
+
+    Attributes
+    ----------
+    robot : str
+        Robot name.
+    condition : str
+        ``feasible``, ``static`` or ``closure``.
+    model : str
+        Static model, ``full`` or ``translational``.
+    method : str
+        ``vertex`` (square W) or ``hyperplane-shifting``.
+    grid : Grid
+        ``grid.x``, ``grid.y``, ``grid.z`` (m), ``grid.step`` (m), ``grid.bounds`` (3, 2).
+    mask : ndarray (nx, ny, nz) of bool
+        True inside the workspace.
+    reason : ndarray (nx, ny, nz) of int8
+        0 inside; otherwise why not (:data:`cablekit.workspace.kernels.REASONS`: 1
+        singular W, 2 tension limits (or no wrench closure), 3 motor torque, 4 interference).
+    margin : ndarray (nx, ny, nz) of float32, or None
+        Capacity margin (N): signed distance of the wrench set to the boundary of the
+        available wrench set, in the metric ``|f|^2 + (|m| / L)^2``; > 0 inside, -inf where
+        singular. Its zero level set is the workspace boundary (the viewer's iso-surface).
+    force_margin, moment_margin : ndarray (nx, ny, nz) of float32, or None
+        The capacity margin in force alone (N) and moment alone (N m).
+    tension_margin : ndarray (nx, ny, nz) of float32, or None
+        Largest delta such that tensions in [tau_min + delta, tau_max - delta] balance every
+        wrench of the set (N).
+    condition_number : ndarray (nx, ny, nz) of float32, or None
+        2-norm condition number of W.
+    cable_pairs : ndarray (nx, ny, nz) of uint64, or None
+        Interference: bit p set when the branch pair ``settings['pair_index'][p]`` collides.
+    platform_branches : ndarray (nx, ny, nz) of uint64, or None
+        Interference: bit i set when branch i runs through the platform box.
+    settings : dict
+        The evaluation's options (gamma, wrench set, characteristic length, ...).
+    home_position : ndarray (3,)
+        The robot's home position (m).
+    """
+
+    robot: str
+    condition: str
+    model: str
+    method: str
+    grid: Grid
+    mask: np.ndarray
+    reason: np.ndarray
+    margin: np.ndarray | None = None
+    force_margin: np.ndarray | None = None
+    moment_margin: np.ndarray | None = None
+    tension_margin: np.ndarray | None = None
+    condition_number: np.ndarray | None = None
+    cable_pairs: np.ndarray | None = None
+    platform_branches: np.ndarray | None = None
+    settings: dict = field(default_factory=dict)
+    home_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    # ------------------------------------------------------------------ numbers
+    @property
+    def x(self) -> np.ndarray:
+        return self.grid.x
+
+    @property
+    def y(self) -> np.ndarray:
+        return self.grid.y
+
+    @property
+    def z(self) -> np.ndarray:
+        return self.grid.z
+
+    @cached_property
+    def feasible_count(self) -> int:
+        return int(np.count_nonzero(self.mask))
+
+    @property
+    def total_count(self) -> int:
+        return int(self.mask.size)
+
+    @property
+    def volume_m3(self) -> float:
+        """Number of points inside times ``step**3`` (m^3)."""
+        return self.feasible_count * self.grid.cell_volume
+
+    @property
+    def fraction(self) -> float:
+        """Share of the grid inside the workspace."""
+        return self.feasible_count / max(self.total_count, 1)
+
+    @cached_property
+    def bounding_box(self) -> np.ndarray | None:
+        """[min, max] per axis of the points inside, shape (3, 2) (m), or None if empty."""
+        return bounding_box(self.mask, self.x, self.y, self.z)
+
+    @cached_property
+    def home_index(self) -> tuple[int, int, int] | None:
+        return self.grid.nearest_index(self.home_position)
+
+    @property
+    def home_feasible(self) -> bool:
+        """The grid point nearest to the home position is inside."""
+        return self.home_index is not None and bool(self.mask[self.home_index])
+
+    @cached_property
+    def home_component(self) -> np.ndarray:
+        """The face-connected part of the mask that contains the home point, (nx, ny, nz)."""
+        return home_component(self.mask, self.home_index)
+
+    @property
+    def home_component_volume_m3(self) -> float:
+        return int(np.count_nonzero(self.home_component)) * self.grid.cell_volume
+
+    def reason_counts(self) -> dict[str, int]:
+        """Number of grid points per reason code name."""
+        codes, counts = np.unique(self.reason, return_counts=True)
+        names = {**REASONS, 4: "interference"}
+        return {names.get(int(c), str(int(c))): int(n) for c, n in zip(codes, counts, strict=True)}
+
+    def summary(self) -> dict:
+        """Numbers for reports and ``--json``: volume_m3, feasible_count, total_count,
+        bounds, step, and more."""
+        bb = self.bounding_box
+        return {
+            "robot": self.robot,
+            "condition": self.condition,
+            "model": self.model,
+            "method": self.method,
+            "volume_m3": self.volume_m3,
+            "feasible_count": self.feasible_count,
+            "total_count": self.total_count,
+            "fraction": self.fraction,
+            "bounds": self.grid.bounds.tolist(),
+            "step": self.grid.step,
+            "shape": list(self.grid.shape),
+            "extents": None if bb is None else bb.tolist(),
+            "home_feasible": self.home_feasible,
+            "home_component_volume_m3": self.home_component_volume_m3,
+            "reasons": self.reason_counts(),
+            "interference": self.interference_counts(),
+            "settings": self.settings,
+        }
+
+    def fields(self) -> dict[str, np.ndarray]:
+        """The per-point arrays present (mask, reason and the optional fields)."""
+        out = {"mask": self.mask, "reason": self.reason}
+        for name in FIELDS + BIT_FIELDS:
+            v = getattr(self, name)
+            if v is not None:
+                out[name] = v
+        return out
+
+    def interference_counts(self) -> dict | None:
+        """Grid points with cable-cable and cable-platform interference (None if unchecked)."""
+        if self.cable_pairs is None:
+            return None
+        return {
+            "cable_cable": int(np.count_nonzero(self.cable_pairs)),
+            "cable_platform": int(np.count_nonzero(self.platform_branches)),
+        }
+
+    # ------------------------------------------------------------------ files
+    def to_dataset(self):
+        """An ``xarray.Dataset`` with coordinates x, y, z and the per-point fields."""
+        xr = require("xarray", feature="WorkspaceResult.to_dataset", extra="store")
+        data = {k: (("x", "y", "z"), v) for k, v in self.fields().items()}
+        return xr.Dataset(data, coords={"x": self.x, "y": self.y, "z": self.z}, attrs=self._attrs())
+
+    def _attrs(self) -> dict:
+        import json
+
+        from ..fileio import to_jsonable
+
+        return {
+            "cablekit_workspace": json.dumps(
+                to_jsonable(
+                    {
+                        "robot": self.robot,
+                        "condition": self.condition,
+                        "model": self.model,
+                        "method": self.method,
+                        "bounds": self.grid.bounds.tolist(),
+                        "step": self.grid.step,
+                        "settings": self.settings,
+                        "home_position": np.asarray(self.home_position).tolist(),
+                    }
+                )
+            ),
+            "complete": 1,
+        }
+
+    def save(self, path) -> Path:
+        """Save to a Zarr store (``*.zarr``, a folder) or a NetCDF file (``*.nc``),
+        atomically."""
+        from .store import save_result
+
+        return save_result(self, path)
+
+    @classmethod
+    def load(cls, path) -> WorkspaceResult:
+        """Load a result saved by :meth:`save` or by ``cablekit workspace --out``."""
+        from .store import load_result
+
+        return load_result(path)
+
+    # ------------------------------------------------------------------ plots
+    def plot(self, *, field: str = "mask", z=None, y=None, ax=None):
+        """Slices of the workspace: x-y at height ``z`` and x-z at ``y`` (default: home).
+
+        Parameters
+        ----------
+        field : str
+            ``mask`` or one of the float fields (e.g. ``margin``).
+        z, y : float, optional
+            Slice positions (m).
+        ax : sequence of 2 matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        require("matplotlib", feature="WorkspaceResult.plot", extra="plot")
+        import matplotlib.pyplot as plt
+
+        data = self.fields().get(field)
+        if data is None:
+            raise InputError(f"field: expected one of {list(self.fields())}, got {field!r}")
+        z = float(self.home_position[2] if z is None else z)
+        y = float(self.home_position[1] if y is None else y)
+        iz = int(np.argmin(np.abs(self.z - z)))
+        iy = int(np.argmin(np.abs(self.y - y)))
+        if ax is None:
+            fig, ax = plt.subplots(1, 2, figsize=(11, 4.5), constrained_layout=True)
+        else:
+            fig = ax[0].figure
+        d = np.asarray(data, dtype=float)
+        if field != "mask":
+            d = np.where(np.isfinite(d), d, np.nan)
+        h = 0.5 * self.grid.step
+        for a, sl, (c1, c2), lab in (
+            (ax[0], d[:, :, iz], (self.x, self.y), ("x (m)", "y (m)", f"z = {self.z[iz]:.2f} m")),
+            (ax[1], d[:, iy, :], (self.x, self.z), ("x (m)", "z (m)", f"y = {self.y[iy]:.2f} m")),
+        ):
+            im = a.imshow(
+                sl.T,
+                origin="lower",
+                extent=(c1[0] - h, c1[-1] + h, c2[0] - h, c2[-1] + h),
+                cmap="Greens" if field == "mask" else "viridis",
+                vmin=0 if field == "mask" else None,
+                vmax=1 if field == "mask" else None,
+                interpolation="nearest",
+                aspect="equal",
+            )
+            a.set_xlabel(lab[0])
+            a.set_ylabel(lab[1])
+            a.set_title(f"{self.robot} ({self.model}): {field}, {lab[2]}")
+            if field != "mask":
+                fig.colorbar(im, ax=a, shrink=0.8)
+        return fig

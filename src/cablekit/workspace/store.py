@@ -1,0 +1,250 @@
+"""Workspace stores: Zarr, written chunk by chunk, resumable, renamed into place when whole.
+
+Layout (Zarr v3, readable with ``xarray.open_zarr(path)``): coordinates ``x``, ``y``, ``z``
+(m); per-point variables ``mask`` (bool), ``reason`` (int8) and the float32 fields of
+:class:`~cablekit.workspace.result.WorkspaceResult`, chunked like the grid's chunks;
+``chunk_done`` (chunk_x, chunk_y) uint8 marks the chunks written. Attributes:
+``cablekit_workspace`` (JSON: robot, condition, grid, settings), ``fingerprint`` (of the
+robot arrays, the grid and the settings) and ``complete`` (1 when whole).
+
+A store is built under ``<name>.partial`` next to the target; a chunk is marked done only
+after its data are written, so an interrupted run loses at most the chunks in flight.
+``resume=True`` reopens the partial store when its fingerprint matches and computes only the
+missing chunks. When every chunk is done the store gets ``complete = 1`` and is renamed to
+its name: a store under the target name is always whole.
+
+NetCDF (``*.nc``) output is written at the end in one piece (through a temporary file).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, require
+from ..fileio import atomic_path, to_jsonable
+from .grid import Grid, make_grid
+from .result import BIT_FIELDS, FIELDS, WorkspaceResult
+
+__all__ = ["ChunkStore", "fingerprint", "save_result", "load_result", "partial_path"]
+
+
+def partial_path(path) -> Path:
+    path = Path(path)
+    return path.with_name(path.name + ".partial")
+
+
+def fingerprint(problem, grid: Grid, meta: dict) -> str:
+    """A hash of everything that determines a store's content."""
+    h = hashlib.sha256()
+    for name in (
+        "exit_points",
+        "anchors",
+        "loop_term",
+        "rows",
+        "lo",
+        "hi",
+        "required",
+        "torque_matrix",
+        "torque_limit",
+    ):
+        h.update(np.ascontiguousarray(getattr(problem, name)).tobytes())
+    h.update(problem.condition.encode())
+    h.update(np.float64(problem.length).tobytes())
+    h.update(np.ascontiguousarray(grid.bounds).tobytes())
+    h.update(np.float64(grid.step).tobytes())
+    h.update(np.asarray(grid.chunk_shape, dtype=np.int64).tobytes())
+    h.update(json.dumps(to_jsonable(meta), sort_keys=True).encode())
+    return h.hexdigest()[:32]
+
+
+class ChunkStore:
+    """A Zarr store filled chunk by chunk (see the module docstring).
+
+    Parameters
+    ----------
+    path : path-like
+        Target store (a folder, conventionally ``*.zarr``).
+    grid : Grid
+    fields : sequence of str
+        Float fields to store (subset of :data:`FIELDS`).
+    meta : dict
+        JSON-able description (robot, condition, settings); stored as an attribute.
+    fp : str
+        Fingerprint (:func:`fingerprint`).
+    resume : bool
+        Continue a matching partial store.
+    """
+
+    def __init__(self, path, grid: Grid, fields, meta: dict, fp: str, *, resume: bool = False):
+        self.zarr = require("zarr", feature="workspace stores", extra="store")
+        self.path = Path(path)
+        self.tmp = partial_path(self.path)
+        self.grid = grid
+        self.fields = [f for f in FIELDS + BIT_FIELDS if f in fields]
+        self.meta = meta
+        self.fp = fp
+        self.resumed_chunks = 0
+        if self.path.suffix == ".nc":
+            raise InputError(f"{self.path}: chunked stores are Zarr folders; use a .zarr name")
+        if resume and self.tmp.exists():
+            g = self.zarr.open_group(str(self.tmp), mode="r+")
+            if g.attrs.get("fingerprint") != fp:
+                raise InputError(
+                    f"{self.tmp}: a partial store for other settings (robot, grid or loads); "
+                    "remove it, or run without --resume to start over"
+                )
+            missing = [f for f in self.fields if f not in g]
+            if missing:
+                raise InputError(f"{self.tmp}: the partial store lacks the fields {missing}")
+            self.group = g
+            done = np.asarray(g["chunk_done"][:]).astype(bool)
+            self.resumed_chunks = int(done.sum())
+        else:
+            if self.tmp.exists():
+                shutil.rmtree(self.tmp)
+            self.group = self._create()
+
+    def _create(self):
+        zarr = self.zarr
+        g = zarr.open_group(str(self.tmp), mode="w")
+        for name, c in (("x", self.grid.x), ("y", self.grid.y), ("z", self.grid.z)):
+            a = g.create_array(
+                name, shape=c.shape, dtype="f8", chunks=c.shape, dimension_names=[name]
+            )
+            a[:] = c
+        shape = self.grid.shape
+        chunks = self.grid.chunk_shape
+        dims = ["x", "y", "z"]
+        g.create_array(
+            "mask", shape=shape, dtype="bool", chunks=chunks, fill_value=False, dimension_names=dims
+        )
+        g.create_array(
+            "reason", shape=shape, dtype="i1", chunks=chunks, fill_value=-1, dimension_names=dims
+        )
+        for f in self.fields:
+            dtype, fill = ("u8", 0) if f in BIT_FIELDS else ("f4", np.nan)
+            g.create_array(
+                f, shape=shape, dtype=dtype, chunks=chunks, fill_value=fill, dimension_names=dims
+            )
+        g.create_array(
+            "chunk_done",
+            shape=self.grid.chunk_grid,
+            dtype="u1",
+            chunks=(1, 1),
+            fill_value=0,
+            dimension_names=["chunk_x", "chunk_y"],
+        )
+        g.attrs.update(
+            {
+                "cablekit_workspace": json.dumps(to_jsonable(self.meta)),
+                "fingerprint": self.fp,
+                "complete": 0,
+            }
+        )
+        return g
+
+    def done_chunks(self) -> set[int]:
+        done = np.asarray(self.group["chunk_done"][:]).astype(bool)
+        nyc = self.grid.chunk_grid[1]
+        return {int(ix * nyc + iy) for ix, iy in zip(*np.nonzero(done), strict=True)}
+
+    def write(self, k: int, arrays: dict) -> None:
+        sl = self.grid.chunk_slices(k)
+        reason = arrays["reason"]
+        self.group["mask"][sl] = reason == 0
+        self.group["reason"][sl] = reason
+        for f in self.fields:
+            self.group[f][sl] = arrays[f]
+        ix, iy = self.grid.chunk_index(k)
+        self.group["chunk_done"][ix, iy] = 1
+
+    def read_chunk(self, k: int) -> dict:
+        sl = self.grid.chunk_slices(k)
+        out = {"reason": np.asarray(self.group["reason"][sl])}
+        for f in self.fields:
+            out[f] = np.asarray(self.group[f][sl])
+        return out
+
+    def finish(self, summary: dict) -> Path:
+        """Mark complete and rename into place; return the final path."""
+        done = np.asarray(self.group["chunk_done"][:]).astype(bool)
+        if not done.all():
+            raise InputError(f"{self.tmp}: {int((~done).sum())} chunks missing; not finishing")
+        self.group.attrs.update({"summary": json.dumps(to_jsonable(summary)), "complete": 1})
+        if self.path.exists():
+            if self.path.is_dir():
+                shutil.rmtree(self.path)
+            else:
+                self.path.unlink()
+        os.replace(self.tmp, self.path)
+        return self.path
+
+
+def save_result(result: WorkspaceResult, path) -> Path:
+    """Write a result to ``*.zarr`` (folder) or ``*.nc`` atomically."""
+    path = Path(path)
+    ds = result.to_dataset()
+    if path.suffix == ".nc":
+        ds = ds.assign(mask=ds.mask.astype("i1"))
+        for f in FIELDS:
+            if f in ds:
+                ds[f] = ds[f].where(np.isfinite(ds[f]), -np.inf)
+        with atomic_path(path, suffix=".nc") as tmp:
+            ds.to_netcdf(tmp)
+        return path
+    tmp = partial_path(path)
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    ds.to_zarr(str(tmp), mode="w", consolidated=False, zarr_format=3)
+    if path.exists():
+        shutil.rmtree(path) if path.is_dir() else path.unlink()
+    os.replace(tmp, path)
+    return path
+
+
+def load_result(path) -> WorkspaceResult:
+    """Read a workspace store (``*.zarr``) or NetCDF file written by cablekit."""
+    xr = require("xarray", feature="WorkspaceResult.load", extra="store")
+    path = Path(path)
+    if not path.exists():
+        if partial_path(path).exists():
+            raise InputError(f"{path}: not complete (a partial store exists: resume the run)")
+        raise InputError(f"{path}: no such store")
+    if path.suffix == ".nc":
+        ds = xr.open_dataset(path)
+    else:
+        ds = xr.open_zarr(str(path), consolidated=False)
+    if int(ds.attrs.get("complete", 0)) != 1:
+        raise InputError(f"{path}: the store is not complete")
+    try:
+        meta = json.loads(ds.attrs["cablekit_workspace"])
+    except (KeyError, ValueError):
+        raise InputError(f"{path}: not a cablekit workspace store") from None
+    grid = make_grid(np.asarray(meta["bounds"]).ravel(), meta["step"])
+    if grid.shape != (ds.sizes["x"], ds.sizes["y"], ds.sizes["z"]):
+        raise InputError(f"{path}: the grid in the attributes does not match the data")
+    kw = {}
+    for f in FIELDS:
+        if f in ds:
+            kw[f] = np.asarray(ds[f].values, dtype=np.float32)
+    for f in BIT_FIELDS:
+        if f in ds:
+            kw[f] = np.asarray(ds[f].values, dtype=np.uint64)
+    return WorkspaceResult(
+        robot=meta["robot"],
+        condition=meta["condition"],
+        model=meta["model"],
+        method=meta["method"],
+        grid=grid,
+        mask=np.asarray(ds["mask"].values).astype(bool),
+        reason=np.asarray(ds["reason"].values, dtype=np.int8),
+        settings=meta.get("settings", {}),
+        home_position=np.asarray(meta.get("home_position", [0, 0, 0]), dtype=float),
+        **kw,
+    )
