@@ -219,3 +219,21 @@ def test_reference_options():
     assert fast.duration == 14.0 and fast.start_time == 5.0
     with pytest.raises(InputError, match="segment_duration"):
         reference_trajectory(segment_duration=0)
+
+
+def test_compiled_evaluation_matches_numpy(rng):
+    traj = Trajectory.from_waypoints(
+        np.cumsum(rng.uniform(0.5, 2.0, 6)) - 0.5,
+        rng.normal(size=(6, 4)),
+        velocities=rng.normal(size=(6, 4)),
+        accelerations=rng.normal(size=(6, 4)),
+    )
+    t = np.concatenate([traj.breakpoints, rng.uniform(traj.start_time, traj.end_time, 30_000)])
+    from cablekit.trajectory.polynomial import COMPILED_THRESHOLD
+
+    assert t.size >= COMPILED_THRESHOLD
+    fast = traj.evaluate(t)
+    q, dq, ddq = traj._evaluate_numpy(t)
+    np.testing.assert_allclose(fast.coordinates, q, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(fast.coordinate_rates, dq, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(fast.coordinate_accelerations, ddq, rtol=1e-12, atol=1e-12)

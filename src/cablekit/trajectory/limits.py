@@ -84,6 +84,9 @@ def violations_above(quantity, names, t, values, limit, *, absolute: bool = Fals
     if not np.isfinite(limit).any():
         return []
     mag = np.abs(values) if absolute else values
+    # Fast path: one reduction decides that nothing is violated (the common case).
+    if values.size == 0 or np.all(mag.max(axis=0) <= limit + LIMIT_TOLERANCE):
+        return []
     excess = np.where(np.isfinite(limit), mag - limit - LIMIT_TOLERANCE, -1.0)
     lim = np.broadcast_to(limit, values.shape)
     if absolute:
@@ -95,6 +98,8 @@ def violations_below(quantity, names, t, values, limit) -> list[dict]:
     """Records where ``values`` (T, c) fall below ``limit`` (c,)."""
     values = np.asarray(values, dtype=float)
     limit = np.broadcast_to(np.asarray(limit, dtype=float), values.shape[-1:])
+    if values.size == 0 or np.all(values.min(axis=0) >= limit - LIMIT_TOLERANCE):
+        return []
     excess = limit - values - LIMIT_TOLERANCE
     return _records(quantity, names, t, excess, values, np.broadcast_to(limit, values.shape))
 

@@ -33,6 +33,9 @@ __all__ = [
 COORDINATES = ("x", "y", "z", "alpha")
 """Task coordinates of a trajectory, in column order."""
 
+COMPILED_THRESHOLD = 20_000
+"""From this many times on, :meth:`Trajectory.evaluate` uses the compiled kernel."""
+
 CONTINUITY_TOLERANCE = 1e-9
 """Largest jump (m, rad) of position allowed between consecutive segments."""
 
@@ -426,6 +429,26 @@ class Trajectory:
             raise InputError(f"t: {bad} s is outside the trajectory's time span [{lo}, {hi}] s")
         scalar = t.ndim == 0
         tt = np.atleast_1d(t)
+        if tt.size >= COMPILED_THRESHOLD:
+            from ._kernels import quintic_kernel
+
+            q, dq, ddq = quintic_kernel(np.ascontiguousarray(tt), self._breaks, self._coef)
+        else:
+            q, dq, ddq = self._evaluate_numpy(tt)
+        if scalar:
+            tt, q, dq, ddq = tt[0], q[0], dq[0], ddq[0]
+        return TrajectorySample(
+            t=tt,
+            position=q[..., :3],
+            velocity=dq[..., :3],
+            acceleration=ddq[..., :3],
+            alpha=q[..., 3],
+            alpha_rate=dq[..., 3],
+            alpha_acceleration=ddq[..., 3],
+        )
+
+    def _evaluate_numpy(self, tt):
+        """Horner evaluation of q, q', q'' at times (T,) (the reference for the kernel)."""
         idx = self.segment_index(tt)
         tau = (tt - self._breaks[idx])[:, None]
         c = self._coef[idx]  # (T, 6, 4)
@@ -438,17 +461,7 @@ class Trajectory:
             dq = dq * tau + k * c[:, k]
         for k in (4, 3, 2):
             ddq = ddq * tau + k * (k - 1) * c[:, k]
-        if scalar:
-            tt, q, dq, ddq = tt[0], q[0], dq[0], ddq[0]
-        return TrajectorySample(
-            t=tt,
-            position=q[..., :3],
-            velocity=dq[..., :3],
-            acceleration=ddq[..., :3],
-            alpha=q[..., 3],
-            alpha_rate=dq[..., 3],
-            alpha_acceleration=ddq[..., 3],
-        )
+        return q, dq, ddq
 
     def sample_times(self, rate: float = 1000.0) -> np.ndarray:
         """Uniform sample times ``start_time + k / rate`` up to ``end_time``, shape (T,).

@@ -1,0 +1,239 @@
+"""Export of joint-space profiles for a real-time controller: CSV, MATLAB .mat, JSON.
+
+One row per sample. Columns, in order (names ``<motor>`` from ``robot.motor_names``,
+``<branch>`` from ``robot.cable_names``):
+
+==================  ======  =====================================================
+column              unit    meaning
+==================  ======  =====================================================
+t                   s       time
+x, y, z             m       position of P in F0
+alpha               rad     pulley angle (counter-clockwise about z1)
+motor_<motor>       rad     motor angle from the home pose
+rho_<branch>        m       paid-out cable length (positive paying out)
+tension_<branch>    N       cable tension (when tensions were solved)
+==================  ======  =====================================================
+
+With ``rates=True`` these follow:
+
+==========================  ========  ==========================================
+vx, vy, vz                  m/s       velocity of P
+ax, ay, az                  m/s^2     acceleration of P
+alpha_rate                  rad/s     pulley rate
+alpha_acceleration          rad/s^2   pulley acceleration
+motor_rate_<motor>          rad/s     motor rate
+motor_acceleration_<motor>  rad/s^2   motor acceleration
+rho_rate_<branch>           m/s       cable speed
+rho_acceleration_<branch>   m/s^2     cable acceleration
+torque_<motor>              N m       motor torque (ideal transmission)
+==========================  ========  ==========================================
+
+Formats:
+
+- CSV: a header row with the column names, then the numbers (``%.12g``).
+- MATLAB ``.mat`` (v5, loads in MATLAB and ``scipy.io.loadmat``): a struct ``trajectory``
+  with one column vector (T x 1) per column, a struct ``units`` (field -> unit string), a
+  cell ``columns`` of the original column names, and ``robot``, ``rate_hz``. Field names
+  are valid MATLAB identifiers: a prime in a branch name (``4'``) becomes ``p``
+  (``rho_4p``), other invalid characters ``_``.
+- JSON: ``{"robot", "columns": [names], "units": {name: unit}, "data": {name: [values]},
+  "summary": {...}}``.
+
+Every file is written atomically.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..fileio import atomic_path, atomic_write, to_jsonable
+
+__all__ = [
+    "FORMATS",
+    "profile_columns",
+    "column_units",
+    "matlab_name",
+    "save_profile",
+    "write_csv",
+    "write_mat",
+    "write_json",
+]
+
+FORMATS = ("csv", "mat", "json")
+
+_UNITS = {
+    "t": "s",
+    "x": "m",
+    "y": "m",
+    "z": "m",
+    "alpha": "rad",
+    "vx": "m/s",
+    "vy": "m/s",
+    "vz": "m/s",
+    "ax": "m/s^2",
+    "ay": "m/s^2",
+    "az": "m/s^2",
+    "alpha_rate": "rad/s",
+    "alpha_acceleration": "rad/s^2",
+}
+_PREFIX_UNITS = (
+    ("motor_rate_", "rad/s"),
+    ("motor_acceleration_", "rad/s^2"),
+    ("motor_", "rad"),
+    ("rho_rate_", "m/s"),
+    ("rho_acceleration_", "m/s^2"),
+    ("rho_", "m"),
+    ("tension_", "N"),
+    ("torque_", "N m"),
+)
+
+
+def column_units(names) -> dict[str, str]:
+    """The unit of each export column name."""
+    out = {}
+    for n in names:
+        if n in _UNITS:
+            out[n] = _UNITS[n]
+            continue
+        for prefix, unit in _PREFIX_UNITS:
+            if n.startswith(prefix):
+                out[n] = unit
+                break
+        else:
+            raise InputError(f"column {n!r}: not a documented export column")
+    return out
+
+
+def profile_columns(profile, *, rates: bool = False) -> dict[str, np.ndarray]:
+    """The export table of a :class:`~cablekit.trajectory.JointSpaceProfile`.
+
+    Returns
+    -------
+    dict of str -> ndarray (T,)
+        In the documented column order.
+    """
+    r = profile.robot
+    s = profile.sample
+    cols: dict[str, np.ndarray] = {"t": s.t}
+    for i, c in enumerate("xyz"):
+        cols[c] = s.position[:, i]
+    cols["alpha"] = s.alpha
+    for k, n in enumerate(r.motor_names):
+        cols[f"motor_{n}"] = profile.motor_angles[:, k]
+    for i, n in enumerate(r.cable_names):
+        cols[f"rho_{n}"] = profile.cable_lengths[:, i]
+    if profile.tensions is not None:
+        for i, n in enumerate(r.cable_names):
+            cols[f"tension_{n}"] = profile.tensions[:, i]
+    if rates:
+        for i, c in enumerate("xyz"):
+            cols[f"v{c}"] = s.velocity[:, i]
+        for i, c in enumerate("xyz"):
+            cols[f"a{c}"] = s.acceleration[:, i]
+        cols["alpha_rate"] = s.alpha_rate
+        cols["alpha_acceleration"] = s.alpha_acceleration
+        for k, n in enumerate(r.motor_names):
+            cols[f"motor_rate_{n}"] = profile.motor_rates[:, k]
+        for k, n in enumerate(r.motor_names):
+            cols[f"motor_acceleration_{n}"] = profile.motor_accelerations[:, k]
+        for i, n in enumerate(r.cable_names):
+            cols[f"rho_rate_{n}"] = profile.cable_speeds[:, i]
+        for i, n in enumerate(r.cable_names):
+            cols[f"rho_acceleration_{n}"] = profile.cable_accelerations[:, i]
+        if profile.motor_torques is not None:
+            for k, n in enumerate(r.motor_names):
+                cols[f"torque_{n}"] = profile.motor_torques[:, k]
+    return cols
+
+
+def matlab_name(name: str) -> str:
+    """A valid MATLAB identifier for a column name (``rho_4'`` -> ``rho_4p``)."""
+    out = re.sub(r"[^0-9A-Za-z_]", "_", name.replace("'", "p"))
+    if not out or not out[0].isalpha():
+        out = "c_" + out
+    return out[:63]
+
+
+def _table(cols: dict) -> np.ndarray:
+    return np.column_stack([np.asarray(v, dtype=float) for v in cols.values()])
+
+
+def write_csv(path, cols: dict) -> Path:
+    """Write columns as CSV (header row, ``%.12g``), atomically."""
+    buf = io.StringIO()
+    buf.write(",".join(cols) + "\n")
+    np.savetxt(buf, _table(cols), fmt="%.12g", delimiter=",")
+    return atomic_write(path, buf.getvalue())
+
+
+def write_mat(path, cols: dict, *, robot: str = "", rate_hz: float | None = None) -> Path:
+    """Write columns as a MATLAB struct of column vectors with units, atomically."""
+    from scipy.io import savemat
+
+    names = {c: matlab_name(c) for c in cols}
+    if len(set(names.values())) != len(names):
+        raise InputError(f"columns: names collide as MATLAB fields: {sorted(names.values())}")
+    units = column_units(cols)
+    struct = {names[c]: np.asarray(v, dtype=float).reshape(-1, 1) for c, v in cols.items()}
+    doc = {
+        "trajectory": struct,
+        "units": {names[c]: units[c] for c in cols},
+        "columns": np.array(list(cols), dtype=object).reshape(-1, 1),
+        "robot": robot,
+        "rate_hz": float("nan") if rate_hz is None else float(rate_hz),
+    }
+    with atomic_path(path) as tmp:
+        savemat(tmp, doc, appendmat=False, do_compression=True, oned_as="column")
+    return Path(path)
+
+
+def write_json(path, cols: dict, *, robot: str = "", summary: dict | None = None) -> Path:
+    """Write columns, units and an optional summary as JSON, atomically."""
+    doc = {
+        "robot": robot,
+        "columns": list(cols),
+        "units": column_units(cols),
+        "data": {c: np.asarray(v, dtype=float) for c, v in cols.items()},
+    }
+    if summary is not None:
+        doc["summary"] = summary
+    return atomic_write(path, json.dumps(to_jsonable(doc), allow_nan=False))
+
+
+def _rate(profile) -> float | None:
+    t = profile.sample.t
+    if len(t) < 2:
+        return None
+    dt = np.diff(t)
+    return float(1.0 / dt.mean()) if np.allclose(dt, dt[0], rtol=1e-6) else None
+
+
+def save_profile(profile, path, *, format: str | None = None, rates: bool = False) -> Path:
+    """Write a profile's export table to ``path``.
+
+    Parameters
+    ----------
+    profile : JointSpaceProfile
+    path : path-like
+    format : {'csv', 'mat', 'json'}, optional
+        Default: from the file suffix.
+    rates : bool
+        Add the rate, acceleration and torque columns.
+    """
+    path = Path(path)
+    fmt = format or path.suffix.lower().lstrip(".")
+    if fmt not in FORMATS:
+        raise InputError(f"format: expected one of {list(FORMATS)}, got {fmt!r}")
+    cols = profile_columns(profile, rates=rates)
+    name = profile.robot.name
+    if fmt == "csv":
+        return write_csv(path, cols)
+    if fmt == "mat":
+        return write_mat(path, cols, robot=name, rate_hz=_rate(profile))
+    return write_json(path, cols, robot=name, summary=profile.summary())
