@@ -536,6 +536,71 @@ def _initial_guess(robot: Robot, rho_target):
     return q_home + step.reshape(rho_target.shape[:-1] + (len(robot.coordinates),))
 
 
+_CONTINUATION_STEPS = 8
+"""Steps of the continuation retry of :func:`forward_kinematics`."""
+
+
+def _home_coordinates(robot: Robot) -> np.ndarray:
+    return coordinates_from_pose(
+        robot,
+        robot.home_position,
+        robot.home_alpha,
+        robot.home_rotation if robot.motion in ("spatial", "planar") else None,
+    )
+
+
+def _levenberg_marquardt(robot: Robot, q, target, tolerance, max_iterations):
+    """Batched LM on ``rho(q) = target``; q (n, n_q) is updated in place.
+
+    Returns (q, residual vectors (n, m), iterations (n,), still-active mask (n,)).
+    """
+    n, nq = q.shape
+
+    def evaluate(qs, tgt):
+        p, rot, alpha = pose_from_coordinates(robot, qs)
+        v = branch_vectors(robot, p, rot)
+        u, length, _ = _unit(v)
+        r = paid_out_lengths(robot, length, alpha) - tgt
+        return r, u
+
+    r, u = evaluate(q, target)
+    cost = np.einsum("ni,ni->n", r, r)
+    lam = np.full(n, 1e-3)
+    iterations = np.zeros(n, dtype=int)
+    active = np.ones(n, dtype=bool)
+    eye = np.eye(nq)
+    for _ in range(max_iterations):
+        idx = np.flatnonzero(active)
+        if idx.size == 0:
+            break
+        qa = q[idx]
+        pa, rota, _ = pose_from_coordinates(robot, qa)
+        Jfull = jacobian(robot, pa, rota, unit_vectors=u[idx])
+        Jq = coordinate_jacobian(robot, qa, full_jacobian=Jfull)
+        JtJ = np.einsum("nmi,nmj->nij", Jq, Jq)
+        g = np.einsum("nmi,nm->ni", Jq, r[idx])
+        diag = np.einsum("nii->ni", JtJ)
+        A = JtJ + lam[idx, None, None] * (diag[:, :, None] * eye + 1e-12 * eye)
+        step = -np.linalg.solve(A, g[..., None])[..., 0]
+        qn = qa + step
+        rn, un = evaluate(qn, target[idx])
+        cn = np.einsum("ni,ni->n", rn, rn)
+        better = cn <= cost[idx]
+        acc = idx[better]
+        q[acc] = qn[better]
+        r[acc] = rn[better]
+        u[acc] = un[better]
+        cost[acc] = cn[better]
+        lam[acc] = np.maximum(lam[acc] / 3.0, 1e-9)
+        rej = idx[~better]
+        lam[rej] = lam[rej] * 4.0
+        iterations[idx] += 1
+        step2 = np.einsum("ni,ni->n", step, step)
+        done = (step2 < tolerance) | (np.abs(r[idx]).max(axis=1) < 1e-13) | (lam[idx] > 1e8)
+        active[idx[done]] = False
+    return q, r, iterations, active
+
+
 def forward_kinematics(
     robot: Robot,
     motor_angles,
@@ -585,51 +650,26 @@ def forward_kinematics(
     else:
         q = np.broadcast_to(np.asarray(initial_guess, dtype=float), batch + (nq,))
         q = q.reshape(-1, nq).copy()
-    n = q.shape[0]
-
-    def evaluate(qs, tgt):
-        p, rot, alpha = pose_from_coordinates(robot, qs)
-        v = branch_vectors(robot, p, rot)
-        u, length, _ = _unit(v)
-        r = paid_out_lengths(robot, length, alpha) - tgt
-        return r, u, p, rot
-
-    r, u, p, rot = evaluate(q, target)
-    cost = np.einsum("ni,ni->n", r, r)
-    lam = np.full(n, 1e-3)
-    iterations = np.zeros(n, dtype=int)
-    active = np.ones(n, dtype=bool)
-    eye = np.eye(nq)
-    for _ in range(max_iterations):
-        idx = np.flatnonzero(active)
-        if idx.size == 0:
-            break
-        qa = q[idx]
-        pa, rota, _ = pose_from_coordinates(robot, qa)
-        Jfull = jacobian(robot, pa, rota, unit_vectors=u[idx])
-        Jq = coordinate_jacobian(robot, qa, full_jacobian=Jfull)
-        JtJ = np.einsum("nmi,nmj->nij", Jq, Jq)
-        g = np.einsum("nmi,nm->ni", Jq, r[idx])
-        diag = np.einsum("nii->ni", JtJ)
-        A = JtJ + lam[idx, None, None] * (diag[:, :, None] * eye + 1e-12 * eye)
-        step = -np.linalg.solve(A, g[..., None])[..., 0]
-        qn = qa + step
-        rn, un, _, _ = evaluate(qn, target[idx])
-        cn = np.einsum("ni,ni->n", rn, rn)
-        better = cn <= cost[idx]
-        acc = idx[better]
-        q[acc] = qn[better]
-        r[acc] = rn[better]
-        u[acc] = un[better]
-        cost[acc] = cn[better]
-        lam[acc] = np.maximum(lam[acc] / 3.0, 1e-9)
-        rej = idx[~better]
-        lam[rej] = lam[rej] * 4.0
-        iterations[idx] += 1
-        step2 = np.einsum("ni,ni->n", step, step)
-        done = (step2 < tolerance) | (np.abs(r[idx]).max(axis=1) < 1e-13) | (lam[idx] > 1e8)
-        active[idx[done]] = False
-
+    q, r, iterations, active = _levenberg_marquardt(robot, q, target, tolerance, max_iterations)
+    residual = np.abs(r).max(axis=1)
+    failed = np.flatnonzero(residual > residual_tolerance)
+    if failed.size:
+        # Far from home the one-step guess can lead LM to a local minimum: retry by
+        # continuation, moving the target from the home lengths to the goal in steps and
+        # warm-starting each step from the previous one.
+        qh = np.broadcast_to(_home_coordinates(robot), (failed.size, nq)).copy()
+        start = robot.home_paid_out
+        total = np.zeros(failed.size, dtype=int)
+        for s in np.linspace(0.0, 1.0, _CONTINUATION_STEPS + 1)[1:]:
+            tgt = start + s * (target[failed] - start)
+            qh, rh, it, act = _levenberg_marquardt(robot, qh, tgt, tolerance, max_iterations)
+            total += it
+        rh_max = np.abs(rh).max(axis=1)
+        better = rh_max < residual[failed]
+        idx = failed[better]
+        q[idx], r[idx], active[idx] = qh[better], rh[better], act[better]
+        iterations[failed] += total
+        residual = np.abs(r).max(axis=1)
     residual = np.abs(r).max(axis=1)
     success = residual <= residual_tolerance
     status = np.where(success, "converged", np.where(active, "max-iterations", "inconsistent"))
@@ -637,6 +677,13 @@ def forward_kinematics(
     if rot is None:
         rot = np.broadcast_to(np.eye(3), q.shape[:-1] + (3, 3)).copy()
     rpy = rpy_from_rotation(rot)
+    if robot.motion in ("spatial", "planar"):
+        # Report the canonical angles (pitch in [-pi/2, pi/2], the others in (-pi, pi]):
+        # LM may converge to the same orientation written with angles 2 pi apart.
+        col = {c: i for i, c in enumerate(robot.coordinates)}
+        for k, c in enumerate(("roll", "pitch", "yaw")):
+            if c in col:
+                q[:, col[c]] = rpy[:, k]
 
     def shape(a, tail=()):
         return a.reshape(batch + tail)

@@ -166,8 +166,7 @@ def _problems_from_validation(err: ValidationError) -> list[tuple[str, str]]:
             ctx = e.get("ctx", {})
             path = path + ".type" if path else "type"
             msg = (
-                f"unknown part type {ctx.get('tag')!r}; expected one of "
-                f"{ctx.get('expected_tags')}"
+                f"unknown part type {ctx.get('tag')!r}; expected one of {ctx.get('expected_tags')}"
             )
         elif kind == "union_tag_not_found":
             path = path + ".type" if path else "type"
