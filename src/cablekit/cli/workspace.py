@@ -1,0 +1,157 @@
+"""``cablekit workspace ROBOT ...`` and ``cablekit workspace compare ROBOT ...``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+
+from ..errors import InputError
+from ._common import ROBOT_HELP, emit_json, load
+
+HELP = (
+    "Workspace of a robot on a grid (wrench-feasible by default), or "
+    "`workspace compare ROBOT...` for the arrangement comparison (paper Sec. 4, Fig. 6)."
+)
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("workspace", help=HELP)
+    def workspace_cmd(
+        robots: list[str] = typer.Argument(
+            ..., metavar="ROBOT | compare ROBOT...", help=ROBOT_HELP
+        ),
+        step: float = typer.Option(0.1, "--step", help="Grid step (m)."),
+        bounds: tuple[float, float, float, float, float, float] | None = typer.Option(
+            None,
+            "--bounds",
+            help="XMIN XMAX YMIN YMAX ZMIN ZMAX (m); default: the robot's workspace box.",
+        ),
+        gamma: tuple[float, float] | None = typer.Option(
+            None, "--gamma", help="GMIN GMAX: pulley moment interval (N m); default -0.5 0.5."
+        ),
+        model: str | None = typer.Option(
+            None, "--model", help="full or translational (default: the robot's)."
+        ),
+        condition: str = typer.Option(
+            "feasible", "--condition", help="feasible, static or closure."
+        ),
+        pulley_load: str | None = typer.Option(
+            None, "--pulley-load", help="platform (paper's form) or environment."
+        ),
+        length: float = typer.Option(
+            1.0, "--length", help="Characteristic length of the capacity margin (m)."
+        ),
+        interference: bool = typer.Option(
+            False, "--interference", help="Also check cable-cable and cable-platform contact."
+        ),
+        exclude_interference: bool = typer.Option(
+            False, "--exclude-interference", help="Remove interfering points from the mask."
+        ),
+        out: Path | None = typer.Option(
+            None, "--out", help="Save grid, mask and margins: DIR.zarr (chunked) or FILE.nc."
+        ),
+        resume: bool = typer.Option(
+            False, "--resume", help="Continue an interrupted --out store from its chunks."
+        ),
+        scheduler: str | None = typer.Option(
+            None, "--scheduler", help="local:N (a LocalCluster of N processes) or tcp://HOST:PORT."
+        ),
+        figures: Path = typer.Option(
+            Path("workspace-compare"), "--figures", help="compare: folder for the PNG figures."
+        ),
+        quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    ) -> None:
+        progress = (not quiet) and sys.stderr.isatty()
+        options = dict(
+            step=step,
+            bounds=bounds,
+            gamma=gamma,
+            pulley_load=pulley_load,
+            characteristic_length=length,
+            check_interference=interference,
+            exclude_interference=exclude_interference,
+            scheduler=scheduler,
+            progress=progress,
+        )
+        if robots[0] == "compare":
+            if out is not None or resume:
+                raise InputError("compare: --out and --resume apply to a single robot")
+            if model is not None or condition != "feasible":
+                raise InputError("compare: evaluates the WFW under both static models")
+            _compare(robots[1:], figures, options, as_json)
+            return
+        if len(robots) != 1:
+            raise InputError(
+                f"expected one ROBOT (or `compare ROBOT...`), got {len(robots)}: {robots}"
+            )
+        from ..workspace import evaluate_workspace
+
+        robot = load(robots[0])
+        store = None
+        nc = None
+        if out is not None:
+            if out.suffix == ".nc":
+                if resume:
+                    raise InputError("--resume: needs a Zarr store (DIR.zarr), not a .nc file")
+                nc = out
+            else:
+                store = out
+        elif resume:
+            raise InputError("--resume: needs --out DIR.zarr")
+        res = evaluate_workspace(
+            robot, model=model, condition=condition, store=store, resume=resume, **options
+        )
+        if nc is not None:
+            res.save(nc)
+        s = res.summary()
+        if as_json:
+            if out is not None:
+                s["out"] = str(out)
+            emit_json(s)
+            return
+        ext = s["extents"]
+        typer.echo(f"{s['robot']}: {s['condition']} workspace, {s['model']} model ({s['method']})")
+        typer.echo(
+            f"  volume {s['volume_m3']:.3f} m^3: {s['feasible_count']} of {s['total_count']} "
+            f"points ({100 * s['fraction']:.1f} %), step {s['step']:g} m"
+        )
+        if ext is not None:
+            typer.echo(
+                "  extents  "
+                + "  ".join(
+                    f"{a} [{lo:+.2f}, {hi:+.2f}]" for a, (lo, hi) in zip("xyz", ext, strict=True)
+                )
+            )
+        typer.echo(f"  home pose inside: {'yes' if s['home_feasible'] else 'no'}")
+        typer.echo("  reasons: " + ", ".join(f"{k} {v}" for k, v in s["reasons"].items()))
+        if s["interference"] is not None:
+            i = s["interference"]
+            typer.echo(
+                f"  interference: cable-cable at {i['cable_cable']} points, "
+                f"cable-platform at {i['cable_platform']}"
+            )
+        if out is not None:
+            typer.echo(f"  saved {out}")
+
+
+def _compare(names, figures, options, as_json):
+    from ..workspace.compare import compare_workspaces
+
+    if not names:
+        raise InputError("compare: expected one or more ROBOTs, e.g. cdsmg-a cdsmg-b cdsmg-c")
+    robots = [load(n) for n in names]
+    cmp = compare_workspaces(robots, figures_dir=figures, **options)
+    if as_json:
+        emit_json({"rows": cmp.rows, "figures": [str(p) for p in cmp.figures]})
+        return
+    g = options.get("gamma") or (-0.5, 0.5)
+    typer.echo(
+        f"Wrench-feasible workspace, gamma in [{g[0]:g}, {g[1]:g}] N m, step "
+        f"{options['step']:g} m, the robots' tension limits and masses"
+    )
+    typer.echo(cmp.table())
+    for p in cmp.figures:
+        typer.echo(f"saved {p}")

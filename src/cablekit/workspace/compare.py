@@ -1,0 +1,218 @@
+"""The paper's comparison of cable arrangements (Sec. 4, Fig. 6): WFW under both static
+models, a table and figures (3-D boundary and slices)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import require
+from ..fileio import atomic_path
+from ..model.robot import Robot
+from .result import WorkspaceResult
+
+__all__ = ["ComparisonResult", "compare_workspaces", "boundary_mesh", "MODELS"]
+
+MODELS = ("full", "translational")
+
+
+@dataclass(frozen=True)
+class ComparisonResult:
+    """Workspaces of several robots under several static models.
+
+    Attributes
+    ----------
+    results : dict of (robot name, model) -> WorkspaceResult
+        Only the models a robot supports.
+    rows : list of dict
+        One per (robot, model): robot, model, available, volume_m3, feasible_count,
+        total_count, fraction, extents, home_feasible, home_component_volume_m3.
+    figures : list of Path
+        PNG files written.
+    """
+
+    results: dict
+    rows: list
+    figures: list
+
+    def table(self) -> str:
+        """A plain-text table of :attr:`rows`."""
+        head = (
+            f"{'robot':<10} {'model':<13} {'volume m^3':>10} {'points':>13} "
+            f"{'x extent (m)':>15} {'y extent (m)':>15} {'z extent (m)':>15} {'home':>5}"
+        )
+        lines = [head, "-" * len(head)]
+        for r in self.rows:
+            if not r["available"]:
+                lines.append(f"{r['robot']:<10} {r['model']:<13} {'(model not available)':>27}")
+                continue
+            ext = r["extents"]
+
+            def span(i, ext=ext):
+                return "empty" if ext is None else f"[{ext[i][0]:+.2f}, {ext[i][1]:+.2f}]"
+
+            lines.append(
+                f"{r['robot']:<10} {r['model']:<13} {r['volume_m3']:>10.3f} "
+                f"{r['feasible_count']:>6}/{r['total_count']:<6} {span(0):>15} {span(1):>15} "
+                f"{span(2):>15} {'yes' if r['home_feasible'] else 'no':>5}"
+            )
+        return "\n".join(lines)
+
+
+def boundary_mesh(result: WorkspaceResult, *, field: str = "margin", level: float = 0.0):
+    """Iso-surface of a margin field (marching cubes), in F0 coordinates.
+
+    The field is padded with an outside value so that the surface is closed at the grid's
+    faces; non-finite values (singular poses) count as outside.
+
+    Returns
+    -------
+    vertices : ndarray (V, 3) (m)
+    faces : ndarray (F, 3) of int
+    """
+    measure = require("skimage.measure", feature="the workspace boundary", extra="plot")
+    data = result.fields().get(field)
+    if data is None:
+        data = result.mask.astype(np.float32) - 0.5
+        level = 0.0
+    d = np.asarray(data, dtype=float)
+    finite = np.isfinite(d)
+    if not finite.any() or not (d[finite] > level).any():
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=int)
+    low = min(float(d[finite].min()), level) - 1.0
+    d = np.where(finite, d, low)
+    d = np.pad(d, 1, constant_values=low)
+    if d.shape[2] < 2 or min(d.shape) < 2:
+        return np.zeros((0, 3)), np.zeros((0, 3), dtype=int)
+    s = result.grid.step
+    verts, faces, _, _ = measure.marching_cubes(d, level=level, spacing=(s, s, s))
+    origin = np.array([result.x[0], result.y[0], result.z[0]]) - s
+    return verts + origin, faces
+
+
+def _plot_3d(results, robots, model, path):
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig = plt.figure(figsize=(5 * len(robots), 4.8), constrained_layout=True)
+    for i, name in enumerate(robots):
+        ax = fig.add_subplot(1, len(robots), i + 1, projection="3d")
+        res = results.get((name, model))
+        ax.set_title(f"{name}, {model} model")
+        if res is None:
+            ax.text2D(0.2, 0.5, "model not available", transform=ax.transAxes)
+        else:
+            v, f = boundary_mesh(res)
+            if len(f):
+                ax.plot_trisurf(
+                    v[:, 0], v[:, 1], v[:, 2], triangles=f, color="tab:green", alpha=0.6, lw=0
+                )
+            b = res.grid.bounds
+            ax.set_xlim(*b[0])
+            ax.set_ylim(*b[1])
+            ax.set_zlim(*b[2])
+            ax.set_box_aspect(tuple(np.ptp(b, axis=1)))
+            ax.text2D(0.02, 0.95, f"{res.volume_m3:.2f} m^3", transform=ax.transAxes)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("z (m)")
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    plt.close(fig)
+
+
+def _plot_slices(results, robots, model, path):
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(
+        len(robots), 2, figsize=(11, 4.2 * len(robots)), constrained_layout=True, squeeze=False
+    )
+    for i, name in enumerate(robots):
+        res = results.get((name, model))
+        if res is None:
+            for a in axes[i]:
+                a.set_axis_off()
+                a.text(0.3, 0.5, f"{name}: {model} model not available", transform=a.transAxes)
+            continue
+        res.plot(ax=axes[i])
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    plt.close(fig)
+
+
+def compare_workspaces(
+    robots: list[Robot],
+    *,
+    models=MODELS,
+    figures_dir=None,
+    **options,
+) -> ComparisonResult:
+    """Wrench-feasible workspaces of robots under several static models.
+
+    Parameters
+    ----------
+    robots : list of Robot
+    models : sequence of str
+        Static models to evaluate; a model a robot does not support gives a row with
+        ``available = False``.
+    figures_dir : path-like, optional
+        Write ``wfw-3d-<model>.png`` (the boundary, an iso-surface of the capacity margin)
+        and ``wfw-slices-<model>.png`` (x-y at the home height, x-z through the home y).
+    **options
+        Passed to :func:`cablekit.workspace.evaluate_workspace` (step, bounds, gamma,
+        scheduler, progress, ...).
+
+    Returns
+    -------
+    ComparisonResult
+    """
+    from . import evaluate_workspace
+
+    results, rows = {}, []
+    for robot in robots:
+        for model in models:
+            if model not in robot.static_models:
+                rows.append({"robot": robot.name, "model": model, "available": False})
+                continue
+            res = evaluate_workspace(robot, model=model, **options)
+            results[(robot.name, model)] = res
+            s = res.summary()
+            rows.append(
+                {
+                    "robot": robot.name,
+                    "model": model,
+                    "available": True,
+                    **{
+                        k: s[k]
+                        for k in (
+                            "volume_m3",
+                            "feasible_count",
+                            "total_count",
+                            "fraction",
+                            "extents",
+                            "home_feasible",
+                            "home_component_volume_m3",
+                        )
+                    },
+                }
+            )
+    figures = []
+    if figures_dir is not None:
+        require("matplotlib", feature="workspace figures", extra="plot")
+        out = Path(figures_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        names = [r.name for r in robots]
+        for model in models:
+            p3 = out / f"wfw-3d-{model}.png"
+            _plot_3d(results, names, model, p3)
+            ps = out / f"wfw-slices-{model}.png"
+            _plot_slices(results, names, model, ps)
+            figures += [p3, ps]
+    return ComparisonResult(results=results, rows=rows, figures=figures)
