@@ -105,6 +105,10 @@ def _scale(robot: Robot) -> np.ndarray:
     return np.array([w, w, w, w * size, w * size, w * size, w * rp])
 
 
+def _norm(w, scale, n) -> float:
+    return float(np.max(np.abs(w[:n] / scale[:n])))
+
+
 def static_equilibrium(
     robot: Robot,
     paid_out,
@@ -114,7 +118,7 @@ def static_equilibrium(
     initial_alpha: float | None = None,
     gamma: float = 0.0,
     pulley_load: str | None = None,
-    tolerance: float = 1e-10,
+    tolerance: float = 1e-9,
     max_iterations: int = 200,
 ) -> EquilibriumResult:
     """Minimum-potential-energy equilibrium for fixed drums.
@@ -198,7 +202,10 @@ def static_equilibrium(
             except InputError:
                 lam *= 4.0
                 continue
-            if mn <= merit:
+            # Near the minimum the energy changes by less than its round-off: then accept a
+            # step that does not raise it beyond round-off and lowers the residual.
+            flat = mn <= merit + 1e-13 * max(1.0, abs(merit))
+            if mn < merit or (flat and _norm(wn, scale, n) < _norm(w, scale, n)):
                 p, R, a, w, merit = pn, Rn, an, wn, mn
                 lam = max(lam / 3.0, 1e-12)
                 accepted = True

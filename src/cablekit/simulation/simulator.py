@@ -243,10 +243,17 @@ def simulate(
             f"no static equilibrium found for the first drum position ({eq.status}); the run "
             "starts from the best pose found"
         )
-    start = time.perf_counter()
     if engine == "numba":
         from .kernels import STATUS_NAMES, integrate_kernel
 
+        # Compile (or load from Numba's cache) outside the timing: a zero-step call.
+        integrate_kernel(
+            y0, t0, h, 0, 1, drive.t0, drive.dt, drive.rho, drive.rho_rate,
+            *model.kernel_arrays(), FREE_FALL_LIMIT, np.zeros(2), np.zeros((2, 15)),
+            np.zeros((2, actual.n_cables)), np.zeros(actual.n_cables, dtype=np.int64),
+        )  # fmt: skip
+    start = time.perf_counter()
+    if engine == "numba":
         n_out = n_steps // record_every + 2
         out_t = np.zeros(n_out)
         out_y = np.zeros((n_out, 15))

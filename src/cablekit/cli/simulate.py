@@ -1,0 +1,190 @@
+"""The ``simulate`` command: elastic-cable simulation along a trajectory."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import typer
+
+from ..errors import InputError
+from ._common import ROBOT_HELP, emit_json, load
+
+WAYPOINT_SPACING = 0.05
+"""A trajectory file whose rows are further apart than this (s) is read as waypoints."""
+
+
+def load_trajectory_file(path: Path):
+    """A trajectory from a CSV file with columns t, x, y, z and optionally alpha.
+
+    Rows sampled uniformly at 20 Hz or faster are used as samples (velocities from the
+    columns vx, vy, vz, alpha_rate when present, else by finite differences); sparser rows
+    are waypoints joined by rest-to-rest quintic segments. Other columns are ignored.
+    """
+    from types import SimpleNamespace
+
+    from ..fileio import read_csv_table
+    from ..trajectory import Trajectory
+
+    cols = read_csv_table(path, required=("t", "x", "y", "z"), any_of=True)
+    t = cols["t"]
+    if t.size < 2:
+        raise InputError(f"{path}: expected at least two rows (t = start and end)")
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        k = int(np.argmax(steps <= 0)) + 2
+        raise InputError(f"{path}: line {k}, column 't': times must increase strictly")
+    pos = np.stack([cols["x"], cols["y"], cols["z"]], axis=-1)
+    alpha = cols.get("alpha", np.zeros(t.size))
+    uniform = np.ptp(steps) <= 1e-6 * steps.mean()
+    if uniform and steps.mean() <= WAYPOINT_SPACING and t.size >= 3:
+        if all(c in cols for c in ("vx", "vy", "vz")):
+            vel = np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=-1)
+        else:
+            vel = np.gradient(pos, t, axis=0)
+        rate = cols["alpha_rate"] if "alpha_rate" in cols else np.gradient(alpha, t)
+        return SimpleNamespace(t=t, position=pos, velocity=vel, alpha=alpha, alpha_rate=rate)
+    return Trajectory.from_waypoints(t, np.column_stack([pos, alpha]), name=str(path))
+
+
+def _print_summary(summary: dict) -> None:
+    for k, v in summary.items():
+        if isinstance(v, dict):
+            inner = ", ".join(f"{a} {b:.4g}" if b is not None else f"{a} -" for a, b in v.items())
+            typer.echo(f"{k:>22}: {inner}")
+        elif isinstance(v, float):
+            typer.echo(f"{k:>22}: {v:.6g}")
+        else:
+            typer.echo(f"{k:>22}: {v}")
+
+
+def register(app: typer.Typer) -> None:
+    @app.command("simulate")
+    def simulate_cmd(
+        robot: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
+        reference: bool = typer.Option(
+            False, "--reference", help="The paper's 70-s reference trajectory."
+        ),
+        trajectory: Path | None = typer.Option(
+            None, "--trajectory", help="CSV with columns t, x, y, z[, alpha] (s, m, rad)."
+        ),
+        errors: float | None = typer.Option(
+            None,
+            "--errors",
+            help="Set-up errors: SIGMA_MM on exit and anchor points and initial lengths "
+            "(0.1 %/mm on drum radii).",
+        ),
+        samples: int | None = typer.Option(
+            None, "--samples", help="Monte Carlo over N error samples (all cores)."
+        ),
+        seed: int = typer.Option(0, "--seed", help="Seed of the error samples."),
+        out: Path | None = typer.Option(None, "--out", help="Write results into this folder."),
+        duration: float | None = typer.Option(
+            None, "--duration", help="Simulate only the first SECONDS of the trajectory."
+        ),
+        dt: float | None = typer.Option(
+            None, "--dt", help="Integration step (s); default from the stiffest mode."
+        ),
+        workers: int | None = typer.Option(
+            None, "--workers", help="Worker processes for --samples (default: all cores)."
+        ),
+        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
+    ) -> int:
+        """Simulate the elastic robot along a trajectory; report the IMU angles.
+
+        JSON keys: max_roll_deg, max_pitch_deg, max_yaw_deg, max_tilt_deg, slack_events,
+        simulated_s, wall_s, real_time_factor (with --samples, each as {mean, p95, max}).
+        """
+        from ..simulation import ErrorModel, monte_carlo, simulate
+        from ..simulation.result import SUMMARY_KEYS
+
+        if reference == (trajectory is not None):
+            raise InputError("give exactly one of --reference or --trajectory FILE")
+        if samples is not None and samples < 1:
+            raise InputError(f"--samples: expected a positive number of samples, got {samples}")
+        if errors is not None and not (np.isfinite(errors) and errors >= 0):
+            raise InputError(f"--errors: expected a non-negative number of mm, got {errors}")
+        if samples is not None and not errors:
+            raise InputError(
+                "--samples needs --errors SIGMA_MM > 0 (without errors every "
+                "sample is the same run)"
+            )
+        r = load(robot)
+        if reference:
+            from ..trajectory import reference_trajectory
+
+            traj = reference_trajectory()
+        else:
+            if not trajectory.exists():
+                raise InputError(f"--trajectory: no such file: {trajectory}")
+            traj = load_trajectory_file(trajectory)
+        options = {"duration": duration, "dt": dt}
+        if samples is not None:
+            mc = monte_carlo(
+                r,
+                traj,
+                ErrorModel.from_sigma_mm(errors),
+                samples,
+                seed=seed,
+                workers=workers,
+                **options,
+            )
+            summary = mc.summary()
+            if out is not None:
+                _save_monte_carlo(out, mc, summary)
+            failed = summary["failed"]
+        else:
+            if errors:
+                sample = ErrorModel.from_sigma_mm(errors).sample(r, np.random.default_rng(seed))
+                res = simulate(
+                    r, traj, actual=sample.apply(r), length_offsets=sample.length_offsets, **options
+                )
+            else:
+                res = simulate(r, traj, **options)
+            full = res.summary()
+            summary = {k: full[k] for k in SUMMARY_KEYS}
+            summary.update(status=full["status"], message=full["message"])
+            if out is not None:
+                res.save(out)
+                try:
+                    import matplotlib
+
+                    matplotlib.use("Agg")
+                    from ..fileio import atomic_path
+
+                    fig = res.plot()
+                    with atomic_path(Path(out) / "angles.png", suffix=".png") as tmp:
+                        fig.savefig(tmp, dpi=120)
+                except ImportError:
+                    pass
+            failed = int(res.status != "ok")
+        if as_json:
+            emit_json(summary)
+        else:
+            _print_summary(summary)
+        if failed:
+            import sys
+
+            msg = summary.get("message") or f"{failed} of {samples} samples did not finish"
+            print(f"error: {msg}", file=sys.stderr)
+            return 1
+        return 0
+
+
+def _save_monte_carlo(out: Path, mc, summary: dict) -> None:
+    import csv
+    import io
+    import json
+
+    from ..fileio import atomic_write, to_jsonable
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    buf = io.StringIO()
+    keys = list(mc.summaries[0])
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["sample"] + keys)
+    for i, s in enumerate(mc.summaries):
+        w.writerow([i] + [to_jsonable(s[k]) for k in keys])
+    atomic_write(out / "samples.csv", buf.getvalue())
+    atomic_write(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
