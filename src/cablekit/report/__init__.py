@@ -1,0 +1,161 @@
+"""Reproduce the paper's study in one call: :func:`reproduce` (``cablekit reproduce``).
+
+The stages (:data:`cablekit.report.stages.STAGES`): transmission and kinematic checks, the
+three-arrangement workspace comparison (Fig. 6), the reference trajectory in joint space,
+the tilt experiment (Fig. 12 analogue) and the interactive view. The output folder gets
+``report.html``, ``results.json`` (its schema: :data:`SCHEMA_PATH`), ``figures/*.png``,
+``data/`` and ``view.html``.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+from ..errors import InputError
+from ..fileio import atomic_write, to_jsonable
+from .runner import Context, Stage, StageResult, run_stages
+
+__all__ = ["reproduce", "ReproduceResult", "SCHEMA_PATH", "load_schema", "results_document"]
+
+SCHEMA_PATH = Path(__file__).with_name("results.schema.json")
+"""The JSON Schema that ``results.json`` follows."""
+
+SCHEMA_ID = "cablekit-reproduce/1"
+
+
+@dataclass(frozen=True)
+class ReproduceResult:
+    """What :func:`reproduce` wrote.
+
+    Attributes
+    ----------
+    out : Path
+    status : str
+        ``ok`` when every stage completed, ``failed`` otherwise.
+    stages : tuple of StageResult
+    results : dict
+        The content of ``results.json``.
+    report : Path
+    """
+
+    out: Path
+    status: str
+    stages: tuple[StageResult, ...]
+    results: dict
+    report: Path
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    @property
+    def failed(self) -> tuple[str, ...]:
+        return tuple(s.name for s in self.stages if s.status != "ok")
+
+
+def load_schema() -> dict:
+    """The JSON Schema of ``results.json``."""
+    return json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
+
+
+def _check_out(out: Path, force: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out: {out} exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()) and not force:
+        raise InputError(
+            f"--out: {out} exists and is not empty; choose another folder or pass --force "
+            "to write over it"
+        )
+
+
+def results_document(results: list[StageResult], meta: dict) -> dict:
+    """The ``results.json`` content (JSON types only)."""
+    stages = {}
+    for r in results:
+        stages[r.name] = {
+            "title": r.title,
+            "status": r.status,
+            "duration_s": r.seconds,
+            "error": r.error,
+            "figures": [p for p, _ in r.output.figures],
+            "files": [p for p, _ in r.output.links],
+            "numbers": r.output.numbers,
+        }
+    comparisons = [
+        {
+            "stage": r.name,
+            "quantity": c.quantity,
+            "ours": c.ours,
+            "paper": c.paper,
+            "unit": c.unit,
+            "agrees": c.agrees,
+            "note": c.note,
+        }
+        for r in results
+        for c in r.output.comparisons
+    ]
+    doc = dict(meta, schema=SCHEMA_ID, stages=stages, comparisons=comparisons)
+    return to_jsonable(doc)
+
+
+def reproduce(
+    out,
+    *,
+    quick: bool = False,
+    force: bool = False,
+    progress: bool | None = None,
+    stages: tuple[Stage, ...] | None = None,
+) -> ReproduceResult:
+    """Run the paper's study and write the report.
+
+    Parameters
+    ----------
+    out : path-like
+        Output folder; it must not exist or be empty unless ``force``.
+    quick : bool
+        Coarse grids, a short simulation, few frames (for tests; well under a minute).
+    force : bool
+        Write into a folder that is not empty (files of the same names are replaced).
+    progress : bool, optional
+        Show a progress display by stage (default: when stderr is a terminal).
+    stages : tuple of Stage, optional
+        The stages to run (default :data:`cablekit.report.stages.STAGES`).
+
+    Returns
+    -------
+    ReproduceResult
+        ``status`` is ``failed`` when a stage failed; the report is written all the same.
+    """
+    from .html import report_html
+    from .stages import SETTINGS, STAGES
+
+    out = Path(out)
+    _check_out(out, force)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "figures").mkdir(exist_ok=True)
+    mode = "quick" if quick else "default"
+    settings = dict(SETTINGS[mode])
+    ctx = Context(out=out, quick=quick, settings=settings)
+    t0 = time.perf_counter()
+    started = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    results = run_stages(list(STAGES if stages is None else stages), ctx, progress=progress)
+    from .. import __version__
+
+    status = "ok" if all(r.status == "ok" for r in results) else "failed"
+    meta = {
+        "cablekit_version": __version__,
+        "created": started,
+        "mode": mode,
+        "settings": settings,
+        "status": status,
+        "duration_s": time.perf_counter() - t0,
+    }
+    doc = results_document(results, meta)
+    atomic_write(out / "results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
+    html_meta = dict(meta, version=__version__)
+    report = atomic_write(out / "report.html", report_html(results, html_meta))
+    return ReproduceResult(out, status, tuple(results), doc, report)

@@ -1,0 +1,28 @@
+"""Figure helpers for the report: matplotlib without a display, files written atomically."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from ..errors import require
+from ..fileio import atomic_path
+
+__all__ = ["new_figure", "save_figure"]
+
+
+def new_figure(nrows: int = 1, ncols: int = 1, *, size=(8.0, 5.0), **kw):
+    """A matplotlib figure and axes on the Agg backend (no display needed)."""
+    require("matplotlib", feature="the report's figures", extra="plot")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=size, layout="constrained")
+    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
+    return fig, axes
+
+
+def save_figure(fig, out_dir: Path, name: str, *, dpi: int = 110) -> str:
+    """Save ``fig`` as ``out_dir/figures/name`` (PNG) atomically; return the relative path."""
+    rel = Path("figures") / name
+    with atomic_path(Path(out_dir) / rel, suffix=".png") as tmp:
+        fig.savefig(tmp, format="png", dpi=dpi)
+    return rel.as_posix()

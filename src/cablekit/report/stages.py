@@ -1,0 +1,464 @@
+"""Stages 2-5 of the study: workspace comparison, reference trajectory, tilt experiment, view.
+
+Each stage calls the toolkit's public functions and returns a
+:class:`~cablekit.report.runner.StageOutput`; nothing here computes a number the toolkit's
+modules do not. Settings per mode are in :data:`SETTINGS`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..model.io import load_robot
+from .checks import run_checks
+from .figures import new_figure, save_figure
+from .paper import PAPER_CLAIMS
+from .runner import Comparison, Context, Stage, StageOutput
+
+ARRANGEMENTS = ("cdsmg-a", "cdsmg-b", "cdsmg-c")
+TRAJECTORY_ROBOTS = ("cdsmg-b", "cdsmg-a")
+
+SETTINGS = {
+    "default": {
+        "workspace_step_m": 0.1,
+        "trajectory_rate_hz": 1000.0,
+        "simulation_duration_s": None,
+        "simulation_output_rate_hz": 200.0,
+        "view_frames": 300,
+        "random_poses": 1000,
+    },
+    "quick": {
+        "workspace_step_m": 0.4,
+        "trajectory_rate_hz": 20.0,
+        "simulation_duration_s": 4.0,
+        "simulation_output_rate_hz": 25.0,
+        "view_frames": 40,
+        "random_poses": 100,
+    },
+}
+"""What each mode computes. The default grid is the design's (section 6: 0.1 m, 30,888
+points per arrangement); the default simulation runs the whole 70-s trajectory."""
+
+
+# ---------------------------------------------------------------------------- workspace
+def run_workspace(ctx: Context) -> StageOutput:
+    from ..workspace import evaluate_workspace
+
+    step = ctx.settings["workspace_step_m"]
+    results = {
+        name: evaluate_workspace(load_robot(name), step=step, progress=False)
+        for name in ARRANGEMENTS
+    }
+    numbers: dict = {"grid_step_m": step, "arrangements": {}}
+    rows = []
+    for name, res in results.items():
+        mask = np.asarray(res.mask, bool)
+        margin = None if res.margin is None else np.asarray(res.margin, dtype=float)
+        inside = np.array([]) if margin is None else margin[mask & np.isfinite(margin)]
+        numbers["arrangements"][name] = {
+            "volume_m3": float(res.volume_m3),
+            "feasible_points": int(res.feasible_count),
+            "grid_points": int(res.total_count),
+            "feasible_fraction": float(res.fraction),
+            "max_margin": float(inside.max()) if inside.size else None,
+            "static_model": res.model,
+            "home_feasible": bool(res.home_feasible),
+        }
+        rows.append(
+            [
+                name,
+                load_robot(name).n_cables,
+                res.model,
+                f"{res.volume_m3:.3f}",
+                f"{100 * res.fraction:.1f} %",
+                f"{inside.max():.3g}" if inside.size else "-",
+            ]
+        )
+        ctx.shared[f"workspace:{name}"] = res
+    vol = {n: numbers["arrangements"][n]["volume_m3"] for n in ARRANGEMENTS}
+    largest = max(vol, key=vol.get)
+    # The 7-branch arrangements under the full model: the comparison the paper's Fig. 6b-c
+    # makes between the two parallelogram layouts.
+    full = [n for n in ARRANGEMENTS if results[n].model == "full"]
+    largest_full = max(full, key=vol.get) if full else None
+    numbers["largest"] = largest
+    numbers["largest_parallelogram_layout"] = largest_full
+    figs = [
+        (
+            _workspace_figure(ctx, results),
+            "Fig. 6 analogue: the wrench-feasible workspace of the three arrangements, "
+            "slices at the trajectory's height and through y = 0, coloured by capacity margin.",
+        )
+    ]
+    paper = PAPER_CLAIMS["largest_wfw"]
+    return StageOutput(
+        numbers=numbers,
+        tables=[
+            (
+                f"Wrench-feasible workspace on a {step:g} m grid",
+                [
+                    "arrangement",
+                    "branches",
+                    "static model",
+                    "volume (m³)",
+                    "of the grid",
+                    "max margin",
+                ],
+                rows,
+            )
+        ],
+        figures=figs,
+        comparisons=[
+            Comparison(
+                "Arrangement with the largest WFW (Fig. 6)",
+                largest,
+                paper,
+                agrees=largest == paper,
+                note="cdsmg-a has 4 cables, so only the reduced (translational) model applies "
+                "to it: it assumes the orientation is held, which the 4-cable set-up cannot do"
+                if results["cdsmg-a"].model != "full"
+                else "",
+            ),
+            Comparison(
+                "Larger WFW of the two parallelogram layouts (Fig. 6b vs 6c)",
+                largest_full,
+                paper,
+                agrees=largest_full == paper,
+            ),
+        ],
+        notes=[
+            f"Wrench set: {PAPER_CLAIMS['wrench_set']}.",
+            "The geometry of the three arrangements is the design page's assumed reference "
+            "geometry (the paper gives no coordinates), so volumes are not the paper's.",
+        ],
+    )
+
+
+def _workspace_figure(ctx, results) -> str:
+    names = list(results)
+    fig, axes = new_figure(2, len(names), size=(4.2 * len(names), 7.0))
+    slices = {}
+    for name in names:
+        res = results[name]
+        x, y, z = (np.asarray(a, dtype=float) for a in (res.x, res.y, res.z))
+        m = np.zeros(res.mask.shape) if res.margin is None else np.asarray(res.margin, float)
+        margin = np.where(np.asarray(res.mask, bool), m, np.nan)
+        k = int(np.argmin(np.abs(z - 1.4)))  # the trajectory's height (design section 9)
+        i = int(np.argmin(np.abs(y - 0.0)))
+        h = 0.5 * res.grid.step  # pixel edges half a step beyond the grid points
+        slices[name] = (
+            (
+                margin[:, :, k].T,
+                (x[0] - h, x[-1] + h, y[0] - h, y[-1] + h),
+                "y (m)",
+                f"z = {z[k]:.2f} m",
+            ),
+            (
+                margin[:, i, :].T,
+                (x[0] - h, x[-1] + h, z[0] - h, z[-1] + h),
+                "z (m)",
+                f"y = {y[i]:.2f} m",
+            ),
+        )
+    for row in range(2):
+        # One colour scale per row, so that the arrangements compare at a glance.
+        vals = np.concatenate([slices[n][row][0].ravel() for n in names])
+        vals = vals[np.isfinite(vals)]
+        vmin, vmax = (float(vals.min()), float(vals.max())) if vals.size else (0.0, 1.0)
+        for j, name in enumerate(names):
+            img, ext, lab, title = slices[name][row]
+            ax = axes[row, j]
+            im = ax.imshow(
+                img,
+                origin="lower",
+                extent=ext,
+                aspect="equal",
+                cmap="viridis",
+                vmin=vmin,
+                vmax=vmax,
+                interpolation="nearest",
+            )
+            ax.set_title(f"{name}, {title}")
+            ax.set_xlabel("x (m)")
+            ax.set_ylabel(lab)
+        fig.colorbar(im, ax=list(axes[row]), shrink=0.8, label="capacity margin")
+    return save_figure(fig, ctx.out, "workspace_fig6.png")
+
+
+# ---------------------------------------------------------------------------- trajectory
+def run_trajectory(ctx: Context) -> StageOutput:
+    from ..trajectory import joint_space_profile, reference_trajectory
+
+    traj = reference_trajectory()
+    rate = ctx.settings["trajectory_rate_hz"]
+    numbers: dict = {"rate_hz": rate, "duration_s": float(traj.duration), "robots": {}}
+    rows, figures, vrows = [], [], []
+    for name in TRAJECTORY_ROBOTS:
+        robot = load_robot(name)
+        prof = joint_space_profile(robot, traj, rate=rate)
+        s = prof.summary()
+        viol = s.pop("violations")
+        s["n_violations"] = len(viol)
+        s["cable_speed_limit"] = float(np.min(robot.max_cable_speed))
+        s["tension_limits_N"] = [
+            float(robot.tension_limits[:, 0].min()),
+            float(robot.tension_limits[:, 1].max()),
+        ]
+        numbers["robots"][name] = s
+        rows.append(
+            [
+                name,
+                s["static_model"],
+                f"{s['max_cable_speed']:.3f} / {s['cable_speed_limit']:g}",
+                f"{s['min_tension']:.2f} - {s['max_tension']:.2f}",
+                f"{s['max_motor_torque']:.3f}",
+                f"{s['max_motor_speed']:.2f}",
+                "yes" if s["feasible"] else f"no ({len(viol)} violations)",
+            ]
+        )
+        for v in viol[:5]:
+            vrows.append([name] + [str(v.get(k, "")) for k in ("quantity", "name", "t", "value")])
+        figures.append(
+            (
+                _profile_figure(ctx, prof, name),
+                f"{name}: joint-space profiles along the reference trajectory.",
+            )
+        )
+        data = ctx.out / "data" / f"trajectory_{name}.csv"
+        data.parent.mkdir(parents=True, exist_ok=True)
+        prof.save(data)
+    tables = [
+        (
+            f"Reference trajectory (design section 9), sampled at {rate:g} Hz, quasi-static",
+            [
+                "robot",
+                "static model",
+                "max cable speed / limit (m/s)",
+                "tensions (N)",
+                "max motor torque (N m)",
+                "max motor speed (rad/s)",
+                "within all limits",
+            ],
+            rows,
+        )
+    ]
+    if vrows:
+        tables.append(
+            ("First limit violations", ["robot", "quantity", "name", "t", "value"], vrows)
+        )
+    b = numbers["robots"]["cdsmg-b"]
+    return StageOutput(
+        numbers=numbers,
+        tables=tables,
+        figures=figures,
+        comparisons=[
+            Comparison(
+                "Reference trajectory wrench-feasible on cdsmg-b",
+                "yes" if b["feasible"] else "no",
+                "yes (run on the prototype)",
+                agrees=bool(b["feasible"]),
+            )
+        ],
+        links=[(f"data/trajectory_{n}.csv", f"{n} profile (CSV)") for n in TRAJECTORY_ROBOTS],
+    )
+
+
+def _profile_figure(ctx, prof, name) -> str:
+    t = prof.t
+    robot = prof.robot
+    fig, axes = new_figure(2, 2, size=(11, 6.5), sharex=True)
+    ax = axes[0, 0]
+    for i, c in enumerate("xyz"):
+        ax.plot(t, prof.sample.position[:, i], label=c)
+    ax2 = ax.twinx()
+    ax2.plot(t, np.degrees(prof.sample.alpha), "k--", label="alpha")
+    ax2.set_ylabel("alpha (deg)")
+    ax.set_ylabel("position (m)")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.set_title("pose")
+    ax = axes[0, 1]
+    for j, mname in enumerate(robot.motor_names):
+        ax.plot(t, prof.motor_angles[:, j], label=f"motor {mname}")
+    ax.set_ylabel("motor angle (rad)")
+    ax.legend(fontsize=8)
+    ax.set_title("motors")
+    ax = axes[1, 0]
+    for i, c in enumerate(robot.cable_names):
+        ax.plot(t, prof.cable_speeds[:, i], label=c)
+    ax.axhline(robot.max_cable_speed.min(), color="r", lw=0.8, ls=":")
+    ax.axhline(-robot.max_cable_speed.min(), color="r", lw=0.8, ls=":")
+    lim = max(0.2, 1.3 * float(np.abs(prof.cable_speeds).max()))
+    ax.set_ylim(-lim, lim)
+    ax.set_ylabel("cable speed (m/s)")
+    ax.set_title(f"paid-out speed (limit \u00b1{robot.max_cable_speed.min():g} m/s)")
+    ax.set_xlabel("t (s)")
+    ax.legend(fontsize=7, ncol=4)
+    ax = axes[1, 1]
+    if prof.tensions is not None:
+        for i, c in enumerate(robot.cable_names):
+            ax.plot(t, prof.tensions[:, i], label=c)
+        ax.axhline(robot.tension_limits[:, 0].min(), color="r", lw=0.8, ls=":")
+    ax.set_ylabel("tension (N)")
+    ax.set_xlabel("t (s)")
+    ax.legend(fontsize=7, ncol=4)
+    fig.suptitle(f"{name}: reference trajectory in joint space")
+    return save_figure(fig, ctx.out, f"trajectory_{name}.png")
+
+
+# ---------------------------------------------------------------------------- tilt
+def run_tilt(ctx: Context) -> StageOutput:
+    from ..simulation import run_tilt_experiment
+    from ..simulation.experiment import PAPER_MAX_TILT_DEG
+
+    dur = ctx.settings["simulation_duration_s"]
+    opts = {"output_rate": ctx.settings["simulation_output_rate_hz"]}
+    if dur is not None:
+        opts["duration"] = dur
+    exp = run_tilt_experiment(("cdsmg-b", "cdsmg-a"), **opts)
+    table = exp.table()
+    numbers: dict = {
+        "simulated_s": dur if dur is not None else 70.0,
+        "errors": {k: float(v) for k, v in vars(exp.errors).items() if np.isscalar(v)}
+        if hasattr(exp.errors, "__dict__")
+        else str(exp.errors),
+        "seed": int(exp.seed),
+        "runs": table,
+    }
+    # The paper bounds the IMU's roll, pitch and yaw (Sec. 6): compare the largest of them.
+    tilt, worst = {}, {}
+    for r in table:
+        imu = max(float(r[k]) for k in ("max_roll_deg", "max_pitch_deg", "max_yaw_deg"))
+        worst[r["robot"]] = max(worst.get(r["robot"], 0.0), imu)
+        tilt[r["robot"]] = max(tilt.get(r["robot"], 0.0), float(r["max_tilt_deg"]))
+    numbers["max_imu_angle_deg"] = worst
+    numbers["max_tilt_deg"] = tilt
+    numbers["all_runs_ok"] = all(r["status"] == "ok" for r in table)
+    rows = [
+        [
+            r["robot"],
+            "6" if r["robot"] == "cdsmg-b" else "4",
+            r["case"],
+            f"{r['max_roll_deg']:.3f}",
+            f"{r['max_pitch_deg']:.3f}",
+            f"{r['max_yaw_deg']:.3f}",
+            f"{r['max_tilt_deg']:.3f}",
+            r["status"],
+        ]
+        for r in table
+    ]
+    fig = exp.plot()
+    try:
+        fig_path = save_figure(fig, ctx.out, "tilt_fig12.png")
+    finally:
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    b6, a4 = worst.get("cdsmg-b"), worst.get("cdsmg-a")
+    comparisons = [
+        Comparison(
+            "Max IMU angle (|roll|, |pitch|, |yaw|), 6 cables (cdsmg-b)",
+            round(b6, 3),
+            f"\u2264 {PAPER_MAX_TILT_DEG['cdsmg-b']:g}",
+            "deg",
+            agrees=b6 <= PAPER_MAX_TILT_DEG["cdsmg-b"],
+        ),
+        Comparison(
+            "Max IMU angle, 4 cables (cdsmg-a)",
+            round(a4, 3),
+            f"up to {PAPER_MAX_TILT_DEG['cdsmg-a']:g}",
+            "deg",
+            agrees=None,
+            note="the paper's figure is a measurement with oscillations; see the notes",
+        ),
+        Comparison(
+            "4 cables tilt more than 6 cables (max IMU angle)",
+            "yes" if a4 > b6 else "no",
+            "yes",
+            agrees=a4 > b6,
+        ),
+    ]
+    if dur is not None:
+        comparisons[0].note = f"first {dur:g} s of the trajectory only (quick mode)"
+    return StageOutput(
+        numbers=numbers,
+        tables=[
+            (
+                "Simulated IMU angles along the reference trajectory (max |angle|, deg)",
+                ["robot", "cables", "case", "roll", "pitch", "yaw", "tilt", "status"],
+                rows,
+            )
+        ],
+        figures=[(fig_path, "Fig. 12 analogue: simulated roll, pitch and yaw against time.")],
+        comparisons=comparisons,
+        notes=[
+            "Ideal: the nominal geometry on elastic cables (EA = 1e5 N). Errors: one seeded "
+            "draw of set-up errors (exit and anchor points, drum radii, initial cable "
+            "lengths) of the size of a careful manual assembly, not fitted to the paper.",
+        ],
+    )
+
+
+# ---------------------------------------------------------------------------- view
+def run_view(ctx: Context) -> StageOutput:
+    from ..trajectory import reference_trajectory
+    from ..viewer import write_view
+
+    robot = load_robot("cdsmg-b")
+    ws = ctx.shared.get("workspace:cdsmg-b")
+    scene = write_view(
+        robot,
+        ctx.out / "view.html",
+        trajectory=reference_trajectory(),
+        workspace=ws,
+        max_frames=ctx.settings["view_frames"],
+        title="cdsmg-b, reference trajectory",
+    )
+    notes = [
+        "Cables are coloured by the quasi-static tension of each frame; the red pointer on "
+        "the platform shows alpha."
+    ]
+    if ws is None:
+        notes.append("The workspace stage did not produce a workspace: it is not shown.")
+    return StageOutput(
+        numbers={
+            "file": "view.html",
+            "frames": scene.n_frames,
+            "size_bytes": (ctx.out / "view.html").stat().st_size,
+            "workspace_shown": ws is not None,
+        },
+        links=[("view.html", "Open the interactive 3-D view (cdsmg-b, reference trajectory)")],
+        notes=notes,
+    )
+
+
+STAGES = (
+    Stage(
+        "checks",
+        "Transmission and kinematic checks",
+        run_checks,
+        claims=(("Design self-check tensions (max deviation)", "design \u00a78"),),
+    ),
+    Stage(
+        "workspace",
+        "Workspace of the three arrangements (Fig. 6)",
+        run_workspace,
+        claims=(("Arrangement with the largest WFW (Fig. 6)", PAPER_CLAIMS["largest_wfw"]),),
+    ),
+    Stage(
+        "trajectory",
+        "Reference trajectory in joint space",
+        run_trajectory,
+        claims=(("Reference trajectory wrench-feasible on cdsmg-b", "yes"),),
+    ),
+    Stage(
+        "tilt",
+        "Tilt experiment (Fig. 12 analogue)",
+        run_tilt,
+        claims=(
+            ("Max IMU angle, 6 cables (cdsmg-b)", "\u2264 3 deg"),
+            ("Max IMU angle, 4 cables (cdsmg-a)", "up to 10 deg"),
+        ),
+    ),
+    Stage("view", "Interactive 3-D view", run_view),
+)
+"""The study, in order."""

@@ -1,0 +1,174 @@
+"""`cablekit reproduce`: the quick study end to end, the schema, failure handling."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import jsonschema
+import pytest
+
+from cablekit.cli import main
+from cablekit.errors import InputError
+from cablekit.report import load_schema, reproduce
+from cablekit.report import stages as stages_mod
+from cablekit.report.markdown import markdown_to_html
+from cablekit.report.runner import Context, Stage, StageOutput, run_stages
+
+STAGE_NAMES = ["checks", "workspace", "trajectory", "tilt", "view"]
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("study") / "out"
+    rc = main(["reproduce", "--out", str(out), "--quick", "--no-progress"])
+    return rc, out
+
+
+def _validate(doc):
+    schema = load_schema()
+    jsonschema.Draft202012Validator.check_schema(schema)
+    errors = [
+        f"{e.json_path}: {e.message}"
+        for e in jsonschema.Draft202012Validator(schema).iter_errors(doc)
+    ]
+    assert errors == []
+
+
+def test_quick_study_writes_every_section(quick_run):
+    rc, out = quick_run
+    html = (out / "report.html").read_text()
+    doc = json.loads((out / "results.json").read_text())
+    failed = {k: v["error"] for k, v in doc["stages"].items() if v["status"] != "ok"}
+    assert failed == {} and rc == 0 and doc["status"] == "ok"
+    assert list(doc["stages"]) == STAGE_NAMES
+    for name in STAGE_NAMES:
+        assert f'id="stage-{name}"' in html
+    assert 'id="errata"' in html and 'id="conventions"' in html
+    assert "Eq. 12" in html  # erratum 1 is listed
+    assert "beside the paper" in html
+    # Every figure the report shows exists beside it.
+    for src in re.findall(r'<img src="([^"]+)"', html):
+        assert (out / src).is_file() and (out / src).stat().st_size > 5000
+    figures = [f for s in doc["stages"].values() for f in s["figures"]]
+    assert len(figures) >= 4 and all((out / f).is_file() for f in figures)
+    assert (out / "view.html").stat().st_size > 1_000_000
+    assert not list(out.rglob(".*.part")) and not list(out.rglob(".*.png"))
+
+
+def test_results_json_validates_and_holds_the_headline_numbers(quick_run):
+    _, out = quick_run
+    doc = json.loads((out / "results.json").read_text())
+    _validate(doc)
+    assert doc["mode"] == "quick" and doc["schema"] == "cablekit-reproduce/1"
+    ch = doc["stages"]["checks"]["numbers"]
+    # The design's self-check (section 8) and the Eq. 8 transmission (erratum 1).
+    assert ch["jdd_matches_eq8"] is True
+    assert ch["self_check_max_error_N"] < 0.006
+    for r in ("cdsmg-a", "cdsmg-b", "cdsmg-c"):
+        fk = ch["robots"][r]["fk_ik"]
+        assert fk["success_rate"] == 1.0 and fk["max_position_error_m"] < 1e-9
+        tr = ch["robots"][r]["transmission"]
+        assert tr["pulley_rate_identity_error"] < 1e-9
+        assert tr["max_reachability_residual_m"] < 1e-9
+        pj = ch["robots"][r]["paper_jacobian"]
+        # Erratum 5: J_m differs from the exact Jacobian only on the loop's branches.
+        assert pj["max_difference_other_rows"] < 1e-12 < 1e-3 < pj["max_difference_loop_rows"]
+    tr = doc["stages"]["trajectory"]["numbers"]["robots"]["cdsmg-b"]
+    assert tr["feasible"] and tr["max_cable_speed"] < tr["cable_speed_limit"]
+    tilt = doc["stages"]["tilt"]["numbers"]
+    assert len(tilt["runs"]) == 4
+    ws = doc["stages"]["workspace"]["numbers"]
+    assert set(ws["arrangements"]) == {"cdsmg-a", "cdsmg-b", "cdsmg-c"}
+    assert doc["stages"]["view"]["numbers"]["frames"] == 40
+    quantities = [c["quantity"] for c in doc["comparisons"]]
+    assert any("largest WFW" in q for q in quantities)
+    assert any("6 cables" in q for q in quantities)
+
+
+def test_out_dir_not_empty_is_refused_unless_forced(tmp_path, monkeypatch, capsys):
+    (tmp_path / "old.txt").write_text("x")
+    with pytest.raises(InputError, match="not empty.*--force"):
+        reproduce(tmp_path, quick=True)
+    assert main(["reproduce", "--out", str(tmp_path), "--quick"]) == 1
+    err = capsys.readouterr().err
+    assert "not empty" in err and "Traceback" not in err
+    assert not (tmp_path / "report.html").exists()
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InputError, match="not a folder"):
+        reproduce(tmp_path / "file")
+    # With --force the study runs (here: only the cheap view stage, the others replaced).
+    monkeypatch.setattr(stages_mod, "STAGES", (stages_mod.STAGES[-1],))
+    assert main(["reproduce", "--out", str(tmp_path), "--quick", "--force"]) == 0
+    assert (tmp_path / "report.html").exists() and (tmp_path / "old.txt").exists()
+
+
+def _boom(ctx):
+    raise RuntimeError("the solver exploded")
+
+
+def test_failing_stage_is_reported_and_exit_is_nonzero(tmp_path, monkeypatch, capsys):
+    # Every study stage fails except the view: the report and results.json are still
+    # written, the failures are marked with their errors, and the exit code is 1.
+    failing = tuple(
+        Stage(s.name, s.title, _boom, s.claims) if s.name != "view" else s
+        for s in stages_mod.STAGES
+    )
+    monkeypatch.setattr(stages_mod, "STAGES", failing)
+    out = tmp_path / "out"
+    rc = main(["reproduce", "--out", str(out), "--quick"])
+    captured = capsys.readouterr()
+    assert rc == 1
+    assert "4 stage(s) failed" in captured.err and "Traceback" not in captured.err
+    doc = json.loads((out / "results.json").read_text())
+    _validate(doc)
+    assert doc["status"] == "failed"
+    for name in ("checks", "workspace", "trajectory", "tilt"):
+        st = doc["stages"][name]
+        assert st["status"] == "failed" and st["error"] == "RuntimeError: the solver exploded"
+        assert st["numbers"] == {}
+    assert doc["stages"]["view"]["status"] == "ok"
+    assert doc["stages"]["view"]["numbers"]["workspace_shown"] is False
+    html = (out / "report.html").read_text()
+    assert html.count("the solver exploded") >= 4 and "[failed]" in html
+    # The paper's claims of a failed stage are listed, marked as not computed.
+    ws = [c for c in doc["comparisons"] if c["stage"] == "workspace"]
+    assert ws and ws[0]["ours"] is None and "not computed" in ws[0]["note"]
+
+
+def test_runner_records_errors_and_later_stages_still_run(tmp_path):
+    ran = []
+
+    def needs(ctx):
+        ctx.need("thing", "first")
+
+    def fine(ctx):
+        ran.append(True)
+        return StageOutput(numbers={"x": 1})
+
+    ctx = Context(tmp_path, True, {})
+    res = run_stages(
+        [Stage("first", "F", _boom), Stage("second", "S", needs), Stage("third", "T", fine)],
+        ctx,
+        progress=False,
+    )
+    assert [r.status for r in res] == ["failed", "failed", "ok"]
+    assert "needs the results of the 'first' stage" in res[1].error
+    assert "Traceback" in res[0].traceback and ran == [True]
+
+
+def test_markdown_subset():
+    md = (
+        "# Title\n\nSome `code` and **bold** text, a [link](page.md).\n\n"
+        "- one\n- two\n  continued\n\n1. first\n2. second\n\n"
+        "| a | b |\n|---|---|\n| 1 | 2 |\n\n```\nx < y\n```\n<script>alert(1)</script>\n"
+    )
+    html = markdown_to_html(md, heading_offset=1)
+    assert "<h2>Title</h2>" in html
+    assert "<code>code</code>" in html and "<strong>bold</strong>" in html
+    assert '<a href="page.md">link</a>' in html
+    assert "<ul><li>one</li><li>two continued</li></ul>" in html
+    assert "<ol><li>first</li><li>second</li></ol>" in html
+    assert "<th>a</th>" in html and "<td>2</td>" in html
+    assert "<pre><code>x &lt; y</code></pre>" in html
+    assert "<script>" not in html
