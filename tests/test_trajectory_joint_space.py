@@ -325,3 +325,17 @@ def test_bad_arguments(cdsmg_b, cdsmg_a):
         joint_space_profile(cdsmg_b, traj, rate=1, gamma=np.zeros(3))
     with pytest.raises(InputError, match="trajectory"):
         joint_space_profile(cdsmg_b, np.zeros((3, 4)))
+
+
+def test_first_time_is_the_earliest_even_for_unsorted_times(cdsmg_b, rng):
+    traj = _fast(cdsmg_b)
+    t = np.linspace(0, 0.05, 501)
+    ordered = joint_space_profile(cdsmg_b, traj, times=t)
+    shuffled = joint_space_profile(cdsmg_b, traj, times=rng.permutation(t))
+    a = {(v["quantity"], v["name"]): v for v in ordered.violations}
+    b = {(v["quantity"], v["name"]): v for v in shuffled.violations}
+    assert a.keys() == b.keys() and a
+    for k in a:
+        assert a[k]["first_time"] == b[k]["first_time"]
+        assert a[k]["count"] == b[k]["count"]
+        assert a[k]["value"] == pytest.approx(b[k]["value"])

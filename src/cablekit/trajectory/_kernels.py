@@ -23,6 +23,10 @@ from numba import njit, prange
 STATUS_OK = 0
 STATUS_SINGULAR = 1
 STATUS_INFEASIBLE = 2
+STATUS_OUT_OF_BOUNDS = 3
+
+BOUND_TOLERANCE = 1e-9
+"""Tensions and torques within this of a limit count as within it (N, N m)."""
 
 PIVOT_TOLERANCE = 1e-10
 """A pivot below this fraction of the largest |W| entry marks W as singular."""
@@ -193,6 +197,7 @@ def joint_space_kernel(
     home_paid_out,
     motor_from_drum,
     drum_from_motor,
+    torque_limit,
 ):
     """Branch kinematics and tensions for T samples.
 
@@ -208,12 +213,15 @@ def joint_space_kernel(
     solve : bool, compute tensions.
     branch_of_drum : (d,) int; drum_radius : (d,) (m); home_paid_out : (m,) (m).
     motor_from_drum : (k, d); drum_from_motor : (d, k).
+    torque_limit : (k,) motor torque limits (N m), inf when none.
 
     Returns
     -------
     l, ldot, lddot, rho, rhodot, rhoddot : (T, m)
     tau : (T, m)
     status : (T,) int8
+        STATUS_OK, STATUS_SINGULAR, STATUS_INFEASIBLE, or STATUS_OUT_OF_BOUNDS (equilibrium
+        only with a tension or a motor torque outside its limits).
     degenerate : (T,) bool
     drum, drum_rate, drum_acc, residual : (T, d)
     motor, motor_rate, motor_acc, torque : (T, k)
@@ -327,6 +335,16 @@ def joint_space_kernel(
                     if c != 0.0:
                         acc += c * drum_radius[j] * tau[t, branch_of_drum[j]]
                 torque[t, q] = acc
+            if status[t] == STATUS_OK:
+                out = False
+                for i in range(m):
+                    if tau[t, i] < lo[i] - BOUND_TOLERANCE or tau[t, i] > hi[i] + BOUND_TOLERANCE:
+                        out = True
+                for q in range(k):
+                    if abs(torque[t, q]) > torque_limit[q] + BOUND_TOLERANCE:
+                        out = True
+                if out:
+                    status[t] = STATUS_OUT_OF_BOUNDS
     return (
         l,
         ld,

@@ -328,6 +328,7 @@ def _profile_kernel(robot, s, rows, we, solve):
         f64(robot.home_paid_out),
         f64(robot.motor_from_drum),
         f64(robot.drum_from_motor),
+        f64(robot.motor_torque_limit),
     )
     keys = (
         "branch_lengths",
@@ -352,6 +353,8 @@ def _profile_kernel(robot, s, rows, we, solve):
     if not solve:
         for k in ("tensions", "status", "motor_torques"):
             del arrays[k]
+    else:
+        arrays["status_final"] = True
     return arrays
 
 
@@ -429,7 +432,9 @@ def _assemble(robot, s, arrays, we, dynamics, model):
     tau = arrays.get("tensions")
     torques = arrays.get("motor_torques")
     status_str = None
-    if tau is not None:
+    if tau is not None and arrays.get("status_final"):
+        status_str = _STATUS_NAMES[arrays["status"]]
+    elif tau is not None:
         status = arrays["status"]
         margin = np.minimum(tau - robot.tension_limits[:, 0], robot.tension_limits[:, 1] - tau)
         oob = (margin.min(axis=-1) < -_limits.LIMIT_TOLERANCE) | np.any(
@@ -500,21 +505,15 @@ def check_limits(profile: JointSpaceProfile) -> list[dict]:
         st = profile.tension_status
         bad = (st == "singular") | (st == "infeasible")
         out += lim.flag("equilibrium", "", t, bad)
-        ok = ~bad
-        tau = np.where(ok[:, None], profile.tensions, np.nan)
-        out += lim.violations_below(
-            "tension_min", r.cable_names, t[ok], tau[ok], r.tension_limits[:, 0]
-        )
+        tau, torques, tt = profile.tensions, profile.motor_torques, t
+        if bad.any():
+            # Tensions of poses without equilibrium are not meaningful: leave them out.
+            ok = ~bad
+            tau, torques, tt = tau[ok], torques[ok], t[ok]
+        out += lim.violations_below("tension_min", r.cable_names, tt, tau, r.tension_limits[:, 0])
+        out += lim.violations_above("tension_max", r.cable_names, tt, tau, r.tension_limits[:, 1])
         out += lim.violations_above(
-            "tension_max", r.cable_names, t[ok], tau[ok], r.tension_limits[:, 1]
-        )
-        out += lim.violations_above(
-            "motor_torque",
-            r.motor_names,
-            t[ok],
-            profile.motor_torques[ok],
-            r.motor_torque_limit,
-            absolute=True,
+            "motor_torque", r.motor_names, tt, torques, r.motor_torque_limit, absolute=True
         )
     out.sort(key=lambda v: (v["first_time"], v["quantity"], v["name"]))
     return out

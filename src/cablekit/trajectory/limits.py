@@ -46,7 +46,8 @@ def _records(quantity, names, t, excess, values, limits):
     if not bad.any():
         return out
     any_bad = bad.any(axis=0)
-    first = np.argmax(bad, axis=0)
+    # The earliest violating time (samples need not be in time order).
+    first = np.argmin(np.where(bad, np.asarray(t, dtype=float)[:, None], np.inf), axis=0)
     worst = np.argmax(np.where(bad, excess, -np.inf), axis=0)
     counts = bad.sum(axis=0)
     for c in np.flatnonzero(any_bad):
@@ -83,10 +84,15 @@ def violations_above(quantity, names, t, values, limit, *, absolute: bool = Fals
     limit = np.broadcast_to(np.asarray(limit, dtype=float), values.shape[-1:])
     if not np.isfinite(limit).any():
         return []
-    mag = np.abs(values) if absolute else values
-    # Fast path: one reduction decides that nothing is violated (the common case).
-    if values.size == 0 or np.all(mag.max(axis=0) <= limit + LIMIT_TOLERANCE):
+    if values.size == 0:
         return []
+    # Fast path: reductions decide that nothing is violated (the common case).
+    top = values.max(axis=0)
+    if absolute:
+        top = np.maximum(top, -values.min(axis=0))
+    if np.all(top <= limit + LIMIT_TOLERANCE):
+        return []
+    mag = np.abs(values) if absolute else values
     excess = np.where(np.isfinite(limit), mag - limit - LIMIT_TOLERANCE, -1.0)
     lim = np.broadcast_to(limit, values.shape)
     if absolute:
@@ -109,7 +115,7 @@ def flag(quantity, name, t, mask, values=None, limit=float("nan")) -> list[dict]
     mask = np.asarray(mask, dtype=bool)
     if not mask.any():
         return []
-    first = int(np.argmax(mask))
+    first = int(np.argmin(np.where(mask, np.asarray(t, dtype=float), np.inf)))
     val = float("nan") if values is None else float(np.asarray(values)[first])
     return [
         {
