@@ -51,7 +51,7 @@ def test_quick_study_writes_every_section(quick_run):
     for src in re.findall(r'<img src="([^"]+)"', html):
         assert (out / src).is_file() and (out / src).stat().st_size > 5000
     figures = [f for s in doc["stages"].values() for f in s["figures"]]
-    assert len(figures) >= 4 and all((out / f).is_file() for f in figures)
+    assert len(figures) >= 8 and all((out / f).is_file() for f in figures)
     assert (out / "view.html").stat().st_size > 1_000_000
     assert not list(out.rglob(".*.part")) and not list(out.rglob(".*.png"))
 
@@ -80,9 +80,14 @@ def test_results_json_validates_and_holds_the_headline_numbers(quick_run):
     assert len(tilt["runs"]) == 4
     ws = doc["stages"]["workspace"]["numbers"]
     assert set(ws["arrangements"]) == {"cdsmg-a", "cdsmg-b", "cdsmg-c"}
+    # cdsmg-a (4 cables, 5 branches) has only the reduced model (design section 5).
+    assert ws["arrangements"]["cdsmg-a"]["by_model"]["full"] is None
+    assert ws["arrangements"]["cdsmg-b"]["static_model"] == "full"
+    b = ws["arrangements"]["cdsmg-b"]
+    assert b["volume_m3"] == b["by_model"]["full"]["volume_m3"] > 0 and b["home_feasible"]
     assert doc["stages"]["view"]["numbers"]["frames"] == 40
     quantities = [c["quantity"] for c in doc["comparisons"]]
-    assert any("largest WFW" in q for q in quantities)
+    assert any("Largest WFW" in q for q in quantities)
     assert any("6 cables" in q for q in quantities)
 
 

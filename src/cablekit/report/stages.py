@@ -21,7 +21,8 @@ TRAJECTORY_ROBOTS = ("cdsmg-b", "cdsmg-a")
 SETTINGS = {
     "default": {
         "workspace_step_m": 0.1,
-        "trajectory_rate_hz": 1000.0,
+        "trajectory_rate_hz": 200.0,
+        "trajectory_export_rate_hz": 50.0,
         "simulation_duration_s": None,
         "simulation_output_rate_hz": 200.0,
         "view_frames": 300,
@@ -30,6 +31,7 @@ SETTINGS = {
     "quick": {
         "workspace_step_m": 0.4,
         "trajectory_rate_hz": 20.0,
+        "trajectory_export_rate_hz": 20.0,
         "simulation_duration_s": 4.0,
         "simulation_output_rate_hz": 25.0,
         "view_frames": 40,
@@ -41,67 +43,102 @@ points per arrangement); the default simulation runs the whole 70-s trajectory."
 
 
 # ---------------------------------------------------------------------------- workspace
+def _ws_entry(res) -> dict:
+    mask = np.asarray(res.mask, bool)
+    margin = None if res.margin is None else np.asarray(res.margin, dtype=float)
+    inside = np.array([]) if margin is None else margin[mask & np.isfinite(margin)]
+    return {
+        "volume_m3": float(res.volume_m3),
+        "feasible_points": int(res.feasible_count),
+        "grid_points": int(res.total_count),
+        "feasible_fraction": float(res.fraction),
+        "max_margin": float(inside.max()) if inside.size else None,
+        "home_feasible": bool(res.home_feasible),
+    }
+
+
 def run_workspace(ctx: Context) -> StageOutput:
-    from ..workspace import evaluate_workspace
+    from ..workspace.compare import MODELS, compare_workspaces
 
     step = ctx.settings["workspace_step_m"]
-    results = {
-        name: evaluate_workspace(load_robot(name), step=step, progress=False)
-        for name in ARRANGEMENTS
-    }
+    robots = [load_robot(n) for n in ARRANGEMENTS]
+    cmp = compare_workspaces(
+        robots, models=MODELS, figures_dir=ctx.figures_dir, step=step, progress=False
+    )
     numbers: dict = {"grid_step_m": step, "arrangements": {}}
+    own = {}  # each arrangement under its own default static model
     rows = []
-    for name, res in results.items():
-        mask = np.asarray(res.mask, bool)
-        margin = None if res.margin is None else np.asarray(res.margin, dtype=float)
-        inside = np.array([]) if margin is None else margin[mask & np.isfinite(margin)]
-        numbers["arrangements"][name] = {
-            "volume_m3": float(res.volume_m3),
-            "feasible_points": int(res.feasible_count),
-            "grid_points": int(res.total_count),
-            "feasible_fraction": float(res.fraction),
-            "max_margin": float(inside.max()) if inside.size else None,
-            "static_model": res.model,
-            "home_feasible": bool(res.home_feasible),
+    for robot in robots:
+        name = robot.name
+        res = cmp.results[(name, robot.static_model)]
+        own[name] = res
+        entry = dict(_ws_entry(res), static_model=robot.static_model)
+        entry["by_model"] = {
+            m: _ws_entry(cmp.results[(name, m)]) if (name, m) in cmp.results else None
+            for m in MODELS
         }
+        numbers["arrangements"][name] = entry
+        by = entry["by_model"]
         rows.append(
             [
                 name,
-                load_robot(name).n_cables,
-                res.model,
-                f"{res.volume_m3:.3f}",
-                f"{100 * res.fraction:.1f} %",
-                f"{inside.max():.3g}" if inside.size else "-",
+                robot.n_cables,
+                "-" if by["full"] is None else f"{by['full']['volume_m3']:.3f}",
+                "-" if by["translational"] is None else f"{by['translational']['volume_m3']:.3f}",
+                robot.static_model,
+                f"{100 * entry['feasible_fraction']:.1f} %",
+                "-" if entry["max_margin"] is None else f"{entry['max_margin']:.3g}",
             ]
         )
         ctx.shared[f"workspace:{name}"] = res
-    vol = {n: numbers["arrangements"][n]["volume_m3"] for n in ARRANGEMENTS}
-    largest = max(vol, key=vol.get)
-    # The 7-branch arrangements under the full model: the comparison the paper's Fig. 6b-c
-    # makes between the two parallelogram layouts.
-    full = [n for n in ARRANGEMENTS if results[n].model == "full"]
-    largest_full = max(full, key=vol.get) if full else None
-    numbers["largest"] = largest
-    numbers["largest_parallelogram_layout"] = largest_full
+
+    def largest(model=None):
+        vols = {
+            n: (e["volume_m3"] if model is None else (e["by_model"][model] or {}).get("volume_m3"))
+            for n, e in numbers["arrangements"].items()
+        }
+        vols = {n: v for n, v in vols.items() if v is not None}
+        return max(vols, key=vols.get) if vols else None
+
+    paper = PAPER_CLAIMS["largest_wfw"]
+    numbers["largest"] = largest()
+    numbers["largest_parallelogram_layout"] = largest("full")
+    numbers["largest_translational"] = largest("translational")
+    tv = {
+        n: (e["by_model"]["translational"] or {}).get("volume_m3")
+        for n, e in numbers["arrangements"].items()
+    }
+    enlarge = (
+        all(tv[n] > tv["cdsmg-a"] for n in ("cdsmg-b", "cdsmg-c"))
+        if all(v is not None for v in tv.values())
+        else None
+    )
+    numbers["parallelograms_enlarge"] = enlarge
     figs = [
         (
-            _workspace_figure(ctx, results),
-            "Fig. 6 analogue: the wrench-feasible workspace of the three arrangements, "
-            "slices at the trajectory's height and through y = 0, coloured by capacity margin.",
+            _workspace_figure(ctx, own),
+            "Wrench-feasible workspace of the three arrangements, each under its own static "
+            "model: slices at the trajectory's height and through y = 0, coloured by "
+            "capacity margin.",
         )
     ]
-    paper = PAPER_CLAIMS["largest_wfw"]
+    for f in cmp.figures:
+        rel = f"figures/{f.name}"
+        model = "full" if "full" in f.name else "translational"
+        kind = "boundary (3-D)" if "3d" in f.name else "slices"
+        figs.append((rel, f"Fig. 6 analogue, {model} static model: WFW {kind}."))
     return StageOutput(
         numbers=numbers,
         tables=[
             (
-                f"Wrench-feasible workspace on a {step:g} m grid",
+                f"Wrench-feasible workspace volume (m³) on a {step:g} m grid",
                 [
                     "arrangement",
                     "branches",
-                    "static model",
-                    "volume (m³)",
-                    "of the grid",
+                    "full model",
+                    "translational model",
+                    "default model",
+                    "of the grid (default model)",
                     "max margin",
                 ],
                 rows,
@@ -110,20 +147,30 @@ def run_workspace(ctx: Context) -> StageOutput:
         figures=figs,
         comparisons=[
             Comparison(
-                "Arrangement with the largest WFW (Fig. 6)",
-                largest,
+                "Largest WFW, each arrangement under its own static model (Fig. 6)",
+                numbers["largest"],
                 paper,
-                agrees=largest == paper,
-                note="cdsmg-a has 4 cables, so only the reduced (translational) model applies "
-                "to it: it assumes the orientation is held, which the 4-cable set-up cannot do"
-                if results["cdsmg-a"].model != "full"
-                else "",
+                agrees=numbers["largest"] == paper,
+                note="cdsmg-a (4 cables) has only the reduced model, which assumes the "
+                "orientation is held: a bound the real 4-cable set-up does not reach",
             ),
             Comparison(
-                "Larger WFW of the two parallelogram layouts (Fig. 6b vs 6c)",
-                largest_full,
+                "Larger WFW of the two parallelogram layouts, full model (Fig. 6b vs 6c)",
+                numbers["largest_parallelogram_layout"],
                 paper,
-                agrees=largest_full == paper,
+                agrees=numbers["largest_parallelogram_layout"] == paper,
+            ),
+            Comparison(
+                "Largest WFW, all three under the translational model",
+                numbers["largest_translational"],
+                paper,
+                agrees=numbers["largest_translational"] == paper,
+            ),
+            Comparison(
+                "Parallelograms enlarge the WFW (b, c vs a, translational model)",
+                None if enlarge is None else ("yes" if enlarge else "no"),
+                "yes",
+                agrees=enlarge,
             ),
         ],
         notes=[
@@ -226,7 +273,12 @@ def run_trajectory(ctx: Context) -> StageOutput:
         )
         data = ctx.out / "data" / f"trajectory_{name}.csv"
         data.parent.mkdir(parents=True, exist_ok=True)
-        prof.save(data)
+        export_rate = ctx.settings["trajectory_export_rate_hz"]
+        # The table for users is written at a lower rate than the limit checks run at.
+        exported = (
+            prof if export_rate == rate else joint_space_profile(robot, traj, rate=export_rate)
+        )
+        exported.save(data)
     tables = [
         (
             f"Reference trajectory (design section 9), sampled at {rate:g} Hz, quasi-static",
@@ -259,7 +311,13 @@ def run_trajectory(ctx: Context) -> StageOutput:
                 agrees=bool(b["feasible"]),
             )
         ],
-        links=[(f"data/trajectory_{n}.csv", f"{n} profile (CSV)") for n in TRAJECTORY_ROBOTS],
+        links=[
+            (
+                f"data/trajectory_{n}.csv",
+                f"{n}: joint-space profile (CSV, {ctx.settings['trajectory_export_rate_hz']:g} Hz)",
+            )
+            for n in TRAJECTORY_ROBOTS
+        ],
     )
 
 
