@@ -211,28 +211,26 @@ def _margin(robot, tau):
 def reciprocal_condition(W) -> np.ndarray:
     """Reciprocal condition number of wrench matrices, as the singularity test uses it.
 
-    1-norm based: ``1 / (|W|_1 |W^-1|_1)`` for square W; for a redundant W (n < m) the
-    square root of that of ``W W^T``. Within a factor n of the 2-norm value; 0 when
-    singular.
+    ``1 / (|R|_1 |R^-1|_1)`` with ``W^T = Q R`` (QR of the transpose, so that a redundant
+    W is measured without squaring its condition number as ``W W^T`` would). Within a
+    factor n of the 2-norm value ``s_min / s_max``; 0 when singular. The compiled kernel
+    estimates ``|R^-1|_1`` (Hager's method) instead of computing it.
 
     Parameters
     ----------
-    W : array_like, shape (..., n, m)
+    W : array_like, shape (..., n, m), n <= m
 
     Returns
     -------
     ndarray, shape (...)
     """
     W = np.asarray(W, dtype=float)
-    n, m = W.shape[-2:]
-    if n == m:
-        A, power = W, 1.0
-    else:
-        A, power = W @ np.swapaxes(W, -1, -2), 0.5
+    R = np.linalg.qr(np.swapaxes(W, -1, -2), mode="r" if W.ndim == 2 else "reduced")
+    if isinstance(R, tuple):
+        R = R[1]
     with np.errstate(all="ignore"):
-        c = np.linalg.cond(A, 1)
-    rc = np.where(np.isfinite(c) & (c > 0), 1.0 / np.where(c > 0, c, 1.0), 0.0)
-    return rc**power
+        c = np.linalg.cond(R, 1)
+    return np.where(np.isfinite(c) & (c > 0), 1.0 / np.where(c > 0, c, 1.0), 0.0)
 
 
 def _qp_one(W, w, lo, hi):

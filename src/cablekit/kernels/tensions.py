@@ -193,6 +193,37 @@ def _rcond1(A, n, LU, piv, col, xv, zv):
 
 
 @njit(cache=True)
+def _r_factor(W, n, m, QA, Rm):
+    """R (n, n) of the Householder QR of W^T (m, n): W^T = Q [R; 0]. cond(W) = cond(R)."""
+    for i in range(m):
+        for j in range(n):
+            QA[i, j] = W[j, i]
+    for k in range(n):
+        s = 0.0
+        for i in range(k, m):
+            s += QA[i, k] * QA[i, k]
+        nrm = np.sqrt(s)
+        if nrm == 0.0:
+            continue
+        alpha = -nrm if QA[k, k] >= 0.0 else nrm
+        v0 = QA[k, k] - alpha
+        vv = s - QA[k, k] * QA[k, k] + v0 * v0
+        QA[k, k] = v0
+        if vv > 0.0:
+            for j in range(k + 1, n):
+                dot = 0.0
+                for i in range(k, m):
+                    dot += QA[i, k] * QA[i, j]
+                f = 2.0 * dot / vv
+                for i in range(k, m):
+                    QA[i, j] -= f * QA[i, k]
+        QA[k, k] = alpha
+    for i in range(n):
+        for j in range(n):
+            Rm[i, j] = QA[i, j] if j >= i else 0.0
+
+
+@njit(cache=True)
 def _gram_solve(W, n, m, free, rhs, G, piv, lam):
     """lam = (W_F W_F^T)^-1 rhs over the free columns; False when singular."""
     for a in range(n):
@@ -290,6 +321,8 @@ def tensions_kernel(
         tau = np.empty(m)
         best = np.empty(m)
         free = np.empty(m, dtype=np.bool_)
+        QA = np.empty((m, n))
+        Rm = np.empty((n, n))
         start = c * chunk
         stop = min(N, start + chunk)
         for s in range(start, stop):
@@ -333,19 +366,9 @@ def tensions_kernel(
                 wnorm += we[s, r] * we[s, r]
             wnorm = np.sqrt(wnorm)
             # ---------------------------------------------------------- singularity
-            if n == m:
-                for a in range(n):
-                    for b in range(n):
-                        A[a, b] = W[a, b]
-                rc = _rcond1(A, n, LU, piv, col, xv, zv)
-            else:
-                for a in range(n):
-                    for b in range(n):
-                        acc = 0.0
-                        for i in range(m):
-                            acc += W[a, i] * W[b, i]
-                        A[a, b] = acc
-                rc = np.sqrt(_rcond1(A, n, LU, piv, col, xv, zv))
+            # cond(W) = cond(R) with W^T = Q R: no squaring of the condition number.
+            _r_factor(W, n, m, QA, Rm)
+            rc = _rcond1(Rm, n, LU, piv, col, xv, zv)
             if bad or rc < rcond_tol:
                 for i in range(m):
                     tau_out[s, i] = 0.0
@@ -358,9 +381,11 @@ def tensions_kernel(
                 continue
             st = OK
             if method == 0:
-                # Square W: LU holds the factors of W itself.
                 for a in range(n):
+                    for b in range(n):
+                        LU[a, b] = W[a, b]
                     col[a] = we[s, a]
+                _lu_factor(LU, n, piv)
                 _lu_solve(LU, n, piv, col)
                 for i in range(m):
                     tau[i] = -col[i]
@@ -418,6 +443,8 @@ def tensions_kernel(
                     tau[wi] = bound
             else:
                 st = INFEASIBLE
+                for i in range(m):
+                    best[i] = 0.0
                 ncand = cand.shape[0]
                 for q in range(ncand):
                     nfree = 0
