@@ -217,21 +217,19 @@ def joint_space_kernel(
 
     Returns
     -------
-    l, ldot, lddot, rho, rhodot, rhoddot : (T, m)
+    l, rho, rhodot, rhoddot : (T, m)
     tau : (T, m)
     status : (T,) int8
         STATUS_OK, STATUS_SINGULAR, STATUS_INFEASIBLE, or STATUS_OUT_OF_BOUNDS (equilibrium
         only with a tension or a motor torque outside its limits).
     degenerate : (T,) bool
-    drum, drum_rate, drum_acc, residual : (T, d)
+    residual : (T, d)
     motor, motor_rate, motor_acc, torque : (T, k)
     """
     T = p.shape[0]
     m = anchors.shape[0]
     n = rows.shape[0]
     l = np.empty((T, m))
-    ld = np.empty((T, m))
-    ldd = np.empty((T, m))
     rho = np.empty((T, m))
     rhod = np.empty((T, m))
     rhodd = np.empty((T, m))
@@ -240,9 +238,6 @@ def joint_space_kernel(
     degenerate = np.zeros(T, dtype=np.bool_)
     d = branch_of_drum.shape[0]
     k = motor_from_drum.shape[0]
-    drum = np.empty((T, d))
-    drum_rate = np.empty((T, d))
-    drum_acc = np.empty((T, d))
     residual = np.empty((T, d))
     motor = np.zeros((T, k))
     motor_rate = np.zeros((T, k))
@@ -257,6 +252,9 @@ def joint_space_kernel(
         A = np.empty((n, n))
         bb = np.empty(n)
         N = np.empty(m)
+        drum = np.empty(d)
+        drum_rate = np.empty(d)
+        drum_acc = np.empty(d)
         for t in range(ci * chunk, min(T, (ci + 1) * chunk)):
             vv = v[t, 0] ** 2 + v[t, 1] ** 2 + v[t, 2] ** 2
             bad = False
@@ -280,8 +278,6 @@ def joint_space_kernel(
                 if li >= 1e-9:
                     curv = (vv - ud * ud) / li
                 l[t, i] = li
-                ld[t, i] = ud
-                ldd[t, i] = ua + curv
                 rho[t, i] = li + loop_coef[i] * alpha[t]
                 rhod[t, i] = ud + loop_coef[i] * alpha_rate[t]
                 rhodd[t, i] = ua + curv + loop_coef[i] * alpha_acc[t]
@@ -297,9 +293,9 @@ def joint_space_kernel(
             # Transmission: drums (drum order) from branches, motors read through L.
             for j in range(d):
                 i = branch_of_drum[j]
-                drum[t, j] = (rho[t, i] - home_paid_out[i]) / drum_radius[j]
-                drum_rate[t, j] = rhod[t, i] / drum_radius[j]
-                drum_acc[t, j] = rhodd[t, i] / drum_radius[j]
+                drum[j] = (rho[t, i] - home_paid_out[i]) / drum_radius[j]
+                drum_rate[j] = rhod[t, i] / drum_radius[j]
+                drum_acc[j] = rhodd[t, i] / drum_radius[j]
             for q in range(k):
                 s0 = 0.0
                 s1 = 0.0
@@ -307,9 +303,9 @@ def joint_space_kernel(
                 for j in range(d):
                     c = motor_from_drum[q, j]
                     if c != 0.0:
-                        s0 += c * drum[t, j]
-                        s1 += c * drum_rate[t, j]
-                        s2 += c * drum_acc[t, j]
+                        s0 += c * drum[j]
+                        s1 += c * drum_rate[j]
+                        s2 += c * drum_acc[j]
                 motor[t, q] = s0
                 motor_rate[t, q] = s1
                 motor_acc[t, q] = s2
@@ -317,7 +313,7 @@ def joint_space_kernel(
                 back = 0.0
                 for q in range(k):
                     back += drum_from_motor[j, q] * motor[t, q]
-                residual[t, j] = (drum[t, j] - back) * drum_radius[j]
+                residual[t, j] = (drum[j] - back) * drum_radius[j]
             if not solve:
                 continue
             if bad:
@@ -347,17 +343,12 @@ def joint_space_kernel(
                     status[t] = STATUS_OUT_OF_BOUNDS
     return (
         l,
-        ld,
-        ldd,
         rho,
         rhod,
         rhodd,
         tau,
         status,
         degenerate,
-        drum,
-        drum_rate,
-        drum_acc,
         residual,
         motor,
         motor_rate,

@@ -30,6 +30,7 @@ With ``dynamics='static'`` only gravity and the given pulley moment ``gamma`` ac
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -86,14 +87,9 @@ class JointSpaceProfile:
     robot: Robot
     sample: TrajectorySample
     branch_lengths: np.ndarray
-    branch_rates: np.ndarray
-    branch_accelerations: np.ndarray
     cable_lengths: np.ndarray
     cable_speeds: np.ndarray
     cable_accelerations: np.ndarray
-    drum_angles: np.ndarray
-    drum_rates: np.ndarray
-    drum_accelerations: np.ndarray
     motor_angles: np.ndarray
     motor_rates: np.ndarray
     motor_accelerations: np.ndarray
@@ -106,6 +102,39 @@ class JointSpaceProfile:
     dynamics: str
     static_model: str
     degenerate: np.ndarray = field(repr=False, default=None)
+
+    # Derived arrays, computed on first use (they are cheap, and most callers need only
+    # the cable and motor profiles).
+    @cached_property
+    def branch_rates(self) -> np.ndarray:
+        """l_dot (T, m) (m/s): cable speeds without the pulley's share."""
+        return self.cable_speeds - self._loop_coef * self.sample.alpha_rate[:, None]
+
+    @cached_property
+    def branch_accelerations(self) -> np.ndarray:
+        """l_ddot (T, m) (m/s^2)."""
+        return self.cable_accelerations - self._loop_coef * self.sample.alpha_acceleration[:, None]
+
+    @cached_property
+    def drum_angles(self) -> np.ndarray:
+        """(T, d) (rad), from the home pose, positive paying out."""
+        r = self.robot
+        bod = r.branch_of_drum
+        return (self.cable_lengths[:, bod] - r.home_paid_out[bod]) / r.drum_radius
+
+    @cached_property
+    def drum_rates(self) -> np.ndarray:
+        """(T, d) (rad/s)."""
+        return self.cable_speeds[:, self.robot.branch_of_drum] / self.robot.drum_radius
+
+    @cached_property
+    def drum_accelerations(self) -> np.ndarray:
+        """(T, d) (rad/s^2)."""
+        return self.cable_accelerations[:, self.robot.branch_of_drum] / self.robot.drum_radius
+
+    @property
+    def _loop_coef(self) -> np.ndarray:
+        return self.robot.loop_sign * self.robot.pulley_radius
 
     @property
     def t(self) -> np.ndarray:
@@ -332,17 +361,12 @@ def _profile_kernel(robot, s, rows, we, solve):
     )
     keys = (
         "branch_lengths",
-        "branch_rates",
-        "branch_accelerations",
         "cable_lengths",
         "cable_speeds",
         "cable_accelerations",
         "tensions",
         "status",
         "degenerate",
-        "drum_angles",
-        "drum_rates",
-        "drum_accelerations",
         "reachability_residual",
         "motor_angles",
         "motor_rates",
@@ -377,7 +401,6 @@ def _profile_numpy(robot, s):
     safe = np.where(ik.branch_lengths > 0, ik.branch_lengths, 1.0)
     jdot_t = np.where(ik.branch_lengths > 0, (vv[:, None] - ud**2) / safe, 0.0)
     rhodd = np.einsum("tij,tj->ti", J, twd) + jdot_t
-    ua = np.einsum("tij,tj->ti", ik.unit_vectors, s.acceleration)
     bod = robot.branch_of_drum
     rw = robot.drum_radius
     L = robot.motor_from_drum.T
@@ -385,15 +408,10 @@ def _profile_numpy(robot, s):
     drum_acc = rhodd[:, bod] / rw
     return {
         "branch_lengths": ik.branch_lengths,
-        "branch_rates": ud,
-        "branch_accelerations": ua + jdot_t,
         "cable_lengths": ik.cable_lengths,
         "cable_speeds": rhod,
         "cable_accelerations": rhodd,
         "degenerate": ik.degenerate,
-        "drum_angles": ik.drum_angles,
-        "drum_rates": drum_rate,
-        "drum_accelerations": drum_acc,
         "reachability_residual": ik.reachability_residual,
         "motor_angles": ik.motor_angles,
         "motor_rates": drum_rate @ L,
@@ -446,14 +464,9 @@ def _assemble(robot, s, arrays, we, dynamics, model):
         robot=robot,
         sample=s,
         branch_lengths=arrays["branch_lengths"],
-        branch_rates=arrays["branch_rates"],
-        branch_accelerations=arrays["branch_accelerations"],
         cable_lengths=arrays["cable_lengths"],
         cable_speeds=arrays["cable_speeds"],
         cable_accelerations=arrays["cable_accelerations"],
-        drum_angles=arrays["drum_angles"],
-        drum_rates=arrays["drum_rates"],
-        drum_accelerations=arrays["drum_accelerations"],
         motor_angles=arrays["motor_angles"],
         motor_rates=arrays["motor_rates"],
         motor_accelerations=arrays["motor_accelerations"],
