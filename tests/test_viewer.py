@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +18,8 @@ from cablekit.trajectory import reference_trajectory
 from cablekit.viewer import build_scene, trajectory_samples, workspace_samples, write_html
 from cablekit.viewer.inputs import read_trajectory, read_workspace
 from cablekit.viewer.scene import box_corners, pointer_length
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
 # Design page section 8: arrangement b, home pose, gamma_e = +0.5 N m.
 SELF_CHECK_TENSIONS = np.array([6.26, 18.76, 27.14, 18.12, 14.21, 19.14, 20.11])
@@ -291,3 +294,16 @@ def test_cli_view(tmp_path, capsys):
     assert main(["view", "cdsmg-b", "--trajectory", str(tmp_path / "nope.csv")]) == 1
     assert "no such file" in capsys.readouterr().err
     assert main(["view", "no-such-robot"]) == 1
+
+
+@pytest.mark.parametrize(
+    "name",
+    ck.builtin_names() + sorted(str(p) for p in (EXAMPLES / "robots").glob("*.yaml")),
+)
+def test_every_robot_has_a_view(name, tmp_path):
+    robot = ck.load_robot(name)
+    scene = build_scene(robot, np.stack([robot.home_position] * 3), alpha=[0.0, 0.5, 1.0])
+    assert {"frame", "exit_points", "cables", "anchors"} <= set(scene.names)
+    assert scene.node("cables").points.shape == (3, 3 * robot.n_cables, 3)
+    assert ("alpha_pointer" in scene) == (robot.pulley is not None)
+    write_html(scene, tmp_path / "v.html")

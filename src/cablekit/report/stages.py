@@ -426,7 +426,8 @@ def run_tilt(ctx: Context) -> StageOutput:
             f"up to {PAPER_MAX_TILT_DEG['cdsmg-a']:g}",
             "deg",
             agrees=None,
-            note="the paper's figure is a measurement with oscillations; see the notes",
+            note="the paper's figure is a measured peak with frequent oscillations on an "
+            "unknown geometry; the twist is assumed, so only the order of magnitude compares",
         ),
         Comparison(
             "4 cables tilt more than 6 cables (max IMU angle)",
