@@ -201,6 +201,13 @@ def test_quasi_static_tensions_satisfy_newton_and_the_pulley_equation(name, rng)
     rp, ip = robot.pulley_radius, robot.pulley.inertia
     pulley = rp * (prof.tensions[:, 0] - prof.tensions[:, 1]) + gamma
     np.testing.assert_allclose(pulley, ip * s.alpha_acceleration, atol=1e-12)
+    if robot.static_model == "full":
+        # Angular momentum of platform + pulley (R = I, omega = 0, c = 0):
+        # sum_i b_i x (-tau_i u_i) = I_p alpha_ddot z.
+        moment = -np.einsum("tij,ti->tj", np.cross(robot.anchors, ik.unit_vectors), prof.tensions)
+        expected = np.zeros_like(moment)
+        expected[:, 2] = ip * s.alpha_acceleration
+        np.testing.assert_allclose(moment, expected, atol=1e-9)
     # The static solve differs by exactly the inertial loads.
     static = joint_space_profile(robot, traj, rate=50.0, gamma=gamma, dynamics="static")
     assert np.abs(static.tensions - prof.tensions).max() > 1e-3
@@ -208,16 +215,14 @@ def test_quasi_static_tensions_satisfy_newton_and_the_pulley_equation(name, rng)
 
 def test_inertial_wrench_signs(cdsmg_b):
     traj = Trajectory.from_waypoints([0, 1], [[0, 0, 1.0, 0], [0.2, 0, 1.4, 1.0]])
-    s = traj.evaluate(0.1)
-    s = type(s)(
-        **{
-            k: np.atleast_1d(getattr(s, k)) if k != "position" else s.position[None]
-            for k in ("t", "position", "alpha", "alpha_rate", "alpha_acceleration")
-        },
-        velocity=s.velocity[None],
-        acceleration=s.acceleration[None],
-    )
+    s = traj.evaluate(np.array([0.1]))
     w = inertial_wrench(cdsmg_b, s)[0]
+    # A centre of mass off P adds the moment -m c x a about P.
+    c = np.array([0.01, -0.02, 0.03])
+    w_off = inertial_wrench(cdsmg_b.replace(center_of_mass=c), s)[0]
+    np.testing.assert_allclose(
+        w_off[3:6] - w[3:6], -cdsmg_b.mass * np.cross(c, s.acceleration[0]), atol=1e-15
+    )
     np.testing.assert_allclose(w[:3], -cdsmg_b.mass * s.acceleration[0])
     ip = cdsmg_b.pulley.inertia * s.alpha_acceleration[0]
     np.testing.assert_allclose(w[3:6], [0, 0, -ip], atol=1e-15)  # c = 0, axis z1
