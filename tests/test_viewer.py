@@ -290,7 +290,16 @@ def test_cli_view(tmp_path, capsys):
     rc = main(["view", "cdsmg-a", "--trajectory", str(f), "--workspace", str(ws), "-o", str(out2)])
     assert rc == 0 and "3 frames" in capsys.readouterr().out
     assert main(["view", "cdsmg-b", "--reference", "--trajectory", str(f)]) == 1
-    assert "not both" in capsys.readouterr().err
+    assert "give one of" in capsys.readouterr().err
+    wp = tmp_path / "wp.csv"
+    wp.write_text("t,x,y,z,alpha\n0,0,0,1.2,0\n2,0.3,0,1.2,1.0\n4,0.3,0.3,1.4,0\n")
+    out3 = tmp_path / "w.html"
+    assert main(["view", "cdsmg-b", "--waypoints", str(wp), "--frames", "50", "-o", str(out3)]) == 0
+    assert "50 frames" in capsys.readouterr().out
+    yml = tmp_path / "t.yaml"
+    yml.write_text("x: 1\n")
+    assert main(["view", "cdsmg-b", "--trajectory", str(yml)]) == 1
+    assert "--waypoints" in capsys.readouterr().err
     assert main(["view", "cdsmg-b", "--trajectory", str(tmp_path / "nope.csv")]) == 1
     assert "no such file" in capsys.readouterr().err
     assert main(["view", "no-such-robot"]) == 1

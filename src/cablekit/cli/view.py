@@ -22,6 +22,11 @@ def register(app: typer.Typer) -> None:
             "--trajectory",
             help="Play a trajectory file (CSV with t, x, y, z and optionally alpha).",
         ),
+        waypoints: Path | None = typer.Option(
+            None,
+            "--waypoints",
+            help="Play a waypoint file (CSV or YAML: t, x, y, z, alpha) as quintic segments.",
+        ),
         workspace: Path | None = typer.Option(
             None, "--workspace", help="Show a saved workspace as points coloured by margin."
         ),
@@ -36,8 +41,17 @@ def register(app: typer.Typer) -> None:
         from ..viewer import write_view
         from ..viewer.inputs import read_trajectory, read_workspace
 
-        if reference and trajectory is not None:
-            raise InputError("give --reference or --trajectory FILE, not both")
+        given = [
+            opt
+            for opt, v in (
+                ("--reference", reference),
+                ("--trajectory", trajectory is not None),
+                ("--waypoints", waypoints is not None),
+            )
+            if v
+        ]
+        if len(given) > 1:
+            raise InputError(f"give one of --reference, --trajectory, --waypoints, not {given}")
         if frames < 2:
             raise InputError(f"--frames: expected an integer >= 2, got {frames}")
         r = load(robot)
@@ -48,6 +62,12 @@ def register(app: typer.Typer) -> None:
             traj = reference_trajectory()
         elif trajectory is not None:
             traj = read_trajectory(trajectory)
+        elif waypoints is not None:
+            from ..trajectory.waypoints import load_waypoints
+
+            if not waypoints.is_file():
+                raise InputError(f"--waypoints: no such file: {waypoints}")
+            traj = load_waypoints(waypoints)
         ws = read_workspace(workspace) if workspace is not None else None
         scene = write_view(r, out, trajectory=traj, workspace=ws, gamma=gamma, max_frames=frames)
         what = f"{scene.n_frames} frames" if scene.animated else "still"

@@ -18,9 +18,9 @@ TIME_COLUMNS = ("t", "time")
 def read_trajectory(path) -> dict:
     """Read a trajectory file into ``{'t', 'position', 'alpha'}`` arrays.
 
-    CSV files need a time column ``t`` (or ``time``, s) and ``x``, ``y``, ``z`` (m);
-    ``alpha`` (rad) is optional and other columns (velocities, motor angles...) are
-    ignored. Other formats are read by :mod:`cablekit.trajectory` when it offers a reader.
+    A CSV table of samples with a time column ``t`` (or ``time``, s) and ``x``, ``y``, ``z``
+    (m); ``alpha`` (rad) is optional and other columns (motor angles, tensions, ...) are
+    ignored, so the tables ``cablekit trajectory`` writes can be read as they are.
 
     Returns
     -------
@@ -30,16 +30,10 @@ def read_trajectory(path) -> dict:
     if not path.is_file():
         raise InputError(f"--trajectory: no such file: {path}")
     if path.suffix.lower() != ".csv":
-        for mod, fn in (
-            ("cablekit.trajectory.waypoints", "load_waypoints"),
-            ("cablekit.trajectory", "load_trajectory"),
-        ):
-            try:
-                reader = getattr(importlib.import_module(mod), fn)
-            except (ImportError, AttributeError):
-                continue
-            return reader(path)
-        raise InputError(f"--trajectory: {path}: expected a CSV file with columns t, x, y, z")
+        raise InputError(
+            f"--trajectory: {path}: expected a CSV table with columns t, x, y, z (and "
+            "optionally alpha); give waypoint files (CSV or YAML) with --waypoints"
+        )
     from ..fileio import read_csv_table
 
     cols = read_csv_table(path, any_of=True)
