@@ -53,7 +53,9 @@ def atomic_write(path, data: str | bytes) -> Path:
     return Path(path)
 
 
-def read_csv_table(path, *, required=(), optional=(), any_of=None) -> dict[str, np.ndarray]:
+def read_csv_table(
+    path, *, required=(), optional=(), any_of=None, ignore=()
+) -> dict[str, np.ndarray]:
     """Read a numeric CSV file with a header row into columns.
 
     Parameters
@@ -65,6 +67,9 @@ def read_csv_table(path, *, required=(), optional=(), any_of=None) -> dict[str, 
         Columns that may be present; any other column is an error.
     any_of : sequence of str, optional
         Accept any column name (for tables whose columns are robot names).
+    ignore : sequence of str
+        Columns that may be present and are skipped unread (e.g. the status columns of a
+        table written by another command).
 
     Returns
     -------
@@ -85,7 +90,7 @@ def read_csv_table(path, *, required=(), optional=(), any_of=None) -> dict[str, 
     if not rows:
         raise InputError(f"{path}: empty file, expected a header row")
     header = [h.strip() for h in rows[0]]
-    allowed = set(required) | set(optional)
+    allowed = set(required) | set(optional) | set(ignore)
     for h in header:
         if any_of is None and h not in allowed:
             raise InputError(
@@ -99,11 +104,14 @@ def read_csv_table(path, *, required=(), optional=(), any_of=None) -> dict[str, 
         raise InputError(f"{path}: missing column(s) {missing}; the header is {header}")
     if len(rows) < 2:
         raise InputError(f"{path}: no data rows after the header")
+    skip = set(ignore) - set(required) - set(optional)
     cols: dict[str, list[float]] = {h: [] for h in header}
     for n, r in enumerate(rows[1:], start=2):
         if len(r) != len(header):
             raise InputError(f"{path}: line {n} has {len(r)} fields, the header has {len(header)}")
         for h, c in zip(header, r, strict=True):
+            if h in skip:
+                continue
             try:
                 v = float(c)
             except ValueError:
@@ -113,7 +121,7 @@ def read_csv_table(path, *, required=(), optional=(), any_of=None) -> dict[str, 
                     f"{path}: line {n}, column {h!r}: expected a finite number, got {c!r}"
                 )
             cols[h].append(v)
-    return {h: np.asarray(v) for h, v in cols.items()}
+    return {h: np.asarray(v) for h, v in cols.items() if h not in skip}
 
 
 def to_jsonable(obj):

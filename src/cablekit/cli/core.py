@@ -13,6 +13,39 @@ from ..errors import InputError
 from ._common import ROBOT_HELP, emit_csv, emit_json, load
 
 
+FK_OUTPUT_COLUMNS = ("success", "status", "residual", "iterations")
+
+
+def _motor_angles_from_file(path: Path, robot) -> np.ndarray:
+    """Motor angles from a CSV: one column per motor named by the motor (``A,B,C,D``), or
+    the ``motor_angles_<name>`` columns of a table written by ``cablekit ik --csv``."""
+    from ..fileio import read_csv_table
+
+    prefixed = [f"motor_angles_{n}" for n in robot.motor_names]
+    header = _csv_header(path)
+    if any(h in prefixed for h in header):
+        cols = read_csv_table(path, required=prefixed, any_of=True, ignore=IK_OUTPUT_IGNORED)
+        return np.stack([cols[n] for n in prefixed], axis=-1)
+    cols = read_csv_table(path, required=robot.motor_names)
+    return np.stack([cols[n] for n in robot.motor_names], axis=-1)
+
+
+IK_OUTPUT_IGNORED = ("reachable", "degenerate")
+
+
+def _csv_header(path: Path) -> list[str]:
+    import csv
+
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as f:
+            for row in csv.reader(f):
+                if row and any(c.strip() for c in row):
+                    return [c.strip() for c in row]
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read the file: {exc}") from None
+    return []
+
+
 def _flatten(record: dict, robot) -> dict:
     """Expand list-valued entries into one column per branch / drum / motor (for CSV)."""
     names = {
@@ -54,7 +87,11 @@ def _poses_from_file(path: Path, robot):
     from ..fileio import read_csv_table
 
     cols = read_csv_table(
-        path, required=("x", "y", "z"), optional=("alpha", "roll", "pitch", "yaw", "gamma")
+        path,
+        required=("x", "y", "z"),
+        optional=("alpha", "roll", "pitch", "yaw", "gamma"),
+        # The other columns of `cablekit fk --csv`, so its output can be fed back.
+        ignore=FK_OUTPUT_COLUMNS,
     )
     n = len(cols["x"])
     pos = np.stack([cols["x"], cols["y"], cols["z"]], axis=-1)
@@ -204,13 +241,11 @@ def register(app: typer.Typer) -> None:
         as_csv: bool = typer.Option(False, "--csv", help="Print CSV."),
     ) -> None:
         """Forward kinematics: pose from motor angles (rad, from the home pose)."""
-        from ..fileio import read_csv_table
         from ..kinematics import forward_kinematics
 
         r = load(robot)
         if poses is not None:
-            cols = read_csv_table(poses, required=r.motor_names)
-            th = np.stack([cols[n] for n in r.motor_names], axis=-1)
+            th = _motor_angles_from_file(poses, r)
         else:
             from . import parse_numbers
 
