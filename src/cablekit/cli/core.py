@@ -12,7 +12,6 @@ import typer
 from ..errors import InputError
 from ._common import ROBOT_HELP, emit_csv, emit_json, load
 
-
 FK_OUTPUT_COLUMNS = ("success", "status", "residual", "iterations")
 
 
