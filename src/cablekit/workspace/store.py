@@ -191,12 +191,19 @@ def save_result(result: WorkspaceResult, path) -> Path:
     path = Path(path)
     ds = result.to_dataset()
     if path.suffix == ".nc":
+        # NetCDF-3 (scipy, no extra dependency) has no bool and no 64-bit integers: the mask
+        # is int8 and each uint64 bit mask is split into two int32 words.
         ds = ds.assign(mask=ds.mask.astype("i1"))
-        for f in FIELDS:
+        for f in BIT_FIELDS:
             if f in ds:
-                ds[f] = ds[f].where(np.isfinite(ds[f]), -np.inf)
+                v = ds[f].values.astype(np.uint64)
+                lo = (v & np.uint64(0xFFFFFFFF)).astype(np.uint32).view(np.int32)
+                hi = (v >> np.uint64(32)).astype(np.uint32).view(np.int32)
+                ds = ds.drop_vars(f).assign(
+                    {f + "_lo": (("x", "y", "z"), lo), f + "_hi": (("x", "y", "z"), hi)}
+                )
         with atomic_path(path, suffix=".nc") as tmp:
-            ds.to_netcdf(tmp)
+            ds.to_netcdf(tmp, engine="scipy")
         return path
     tmp = partial_path(path)
     if tmp.exists():
@@ -217,7 +224,12 @@ def load_result(path) -> WorkspaceResult:
             raise InputError(f"{path}: not complete (a partial store exists: resume the run)")
         raise InputError(f"{path}: no such store")
     if path.suffix == ".nc":
-        ds = xr.open_dataset(path)
+        ds = xr.open_dataset(path, engine="scipy").load()
+        for f in BIT_FIELDS:
+            if f + "_lo" in ds:
+                lo = ds[f + "_lo"].values.astype(np.int32).view(np.uint32).astype(np.uint64)
+                hi = ds[f + "_hi"].values.astype(np.int32).view(np.uint32).astype(np.uint64)
+                ds[f] = (("x", "y", "z"), lo | (hi << np.uint64(32)))
     else:
         ds = xr.open_zarr(str(path), consolidated=False)
     if int(ds.attrs.get("complete", 0)) != 1:
