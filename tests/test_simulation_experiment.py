@@ -114,6 +114,10 @@ def test_result_summary_save_and_plot(tmp_path, cdsmg_b):
     assert json.loads((folder / "summary.json").read_text())["status"] == "ok"
     fig = res.plot()
     assert len(fig.axes) == 3
+    reading = res.imu(noise_std=1e-3, seed=2)
+    assert reading.rpy.shape == res.rpy.shape
+    assert 5e-4 < np.std(reading.rpy - res.rpy) < 2e-3
+    np.testing.assert_array_equal(res.imu().rpy, res.rpy)
 
 
 def test_tilt_experiment_short(tmp_path):

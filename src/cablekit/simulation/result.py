@@ -131,6 +131,21 @@ class SimulationResult:
             return None
         return np.linalg.norm(self.position - self.reference_position, axis=-1)
 
+    def imu(self, *, noise_std=0.0, bias=0.0, seed=None):
+        """The simulated IMU's reading (see :func:`cablekit.simulation.imu_angles`).
+
+        Parameters
+        ----------
+        noise_std : float or array_like, shape (3,)
+            White noise on roll, pitch, yaw (rad).
+        bias : float or array_like, shape (3,)
+            (rad).
+        seed : int or numpy.random.Generator, optional
+        """
+        from .sensors import imu_angles
+
+        return imu_angles(self.t, self.rotation, noise_std=noise_std, bias=bias, seed=seed)
+
     def summary(self) -> dict:
         """The headline figures (keys :data:`SUMMARY_KEYS`, plus status and message)."""
         r, p, y = self.max_abs_rpy_deg
