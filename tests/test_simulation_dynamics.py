@@ -362,3 +362,25 @@ def test_rest_stays_at_rest(cdsmg_a):
     eq = res.initial_equilibrium
     assert np.abs(res.position - eq.position).max() < 1e-8
     assert np.abs(res.rpy - eq.rpy).max() < 1e-7
+
+
+def test_branch_goes_slack_where_the_rigid_statics_need_a_push(cdsmg_c):
+    """Arrangement c cannot hold the reference trajectory's segment P1 -> P2 with positive
+    tensions: the rigid static model needs a negative tension in branch 6 from t ~ 17.3 s.
+    The elastic simulation lets that branch go slack there (and not before), never pushes,
+    and counts the event."""
+    from cablekit.trajectory import reference_trajectory
+
+    seg = reference_trajectory().segments[1]
+    s = seg.evaluate(np.arange(10.0, 18.51, 0.05))
+    static = ck.solve_tensions(cdsmg_c, s.position)
+    t_neg = s.t[np.argmax(static.tensions[:, 5] < 0)]
+    assert 16.0 < t_neg < 18.0
+    res = simulate(cdsmg_c, Trajectory((seg,)), duration=8.5)
+    assert res.success
+    assert np.all(res.tensions >= 0)
+    slack_any = res.slack.any(axis=1)
+    t_slack = res.t[np.argmax(slack_any)]
+    assert abs(t_slack - t_neg) < 0.3
+    assert res.slack[np.argmax(slack_any), 5]  # it is branch 6 that goes first
+    assert res.slack_events[5] >= 1
