@@ -18,9 +18,10 @@ from cablekit.report.runner import Context, Stage, StageOutput, run_stages
 STAGE_NAMES = ["checks", "workspace", "trajectory", "tilt", "view"]
 
 
-@pytest.fixture(scope="module")
-def quick_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("study") / "out"
+@pytest.fixture
+def quick_run(tmp_path):
+    # One test uses the whole quick study (a module fixture would run once per xdist worker).
+    out = tmp_path / "out"
     rc = main(["reproduce", "--out", str(out), "--quick", "--no-progress"])
     return rc, out
 
@@ -35,7 +36,7 @@ def _validate(doc):
     assert errors == []
 
 
-def test_quick_study_writes_every_section(quick_run):
+def test_quick_study_writes_every_section_and_valid_results(quick_run):
     rc, out = quick_run
     html = (out / "report.html").read_text()
     doc = json.loads((out / "results.json").read_text())
@@ -54,11 +55,11 @@ def test_quick_study_writes_every_section(quick_run):
     assert len(figures) >= 8 and all((out / f).is_file() for f in figures)
     assert (out / "view.html").stat().st_size > 1_000_000
     assert not list(out.rglob(".*.part")) and not list(out.rglob(".*.png"))
+    _check_results(doc)
 
 
-def test_results_json_validates_and_holds_the_headline_numbers(quick_run):
-    _, out = quick_run
-    doc = json.loads((out / "results.json").read_text())
+def _check_results(doc):
+    """results.json validates against its schema and holds the headline numbers."""
     _validate(doc)
     assert doc["mode"] == "quick" and doc["schema"] == "cablekit-reproduce/1"
     ch = doc["stages"]["checks"]["numbers"]
