@@ -25,3 +25,20 @@ def test_cli_statics_self_check(capsys):
     out = json.loads(capsys.readouterr().out)
     np.testing.assert_allclose(out["tensions"], SELF_CHECK, atol=0.006)
     assert out["feasible"] is True
+
+
+def test_readme_quickstart_has_exactly_two_commands():
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    text = (root / "README.md").read_text()
+    quick = text.split("## Quickstart", 1)[1].split("\n## ", 1)[0]
+    block = quick.split("```bash", 1)[1].split("```", 1)[0]
+    commands = [line for line in block.strip().splitlines() if line.strip()]
+    assert commands == [
+        "pip install -e '.[all]' && cablekit reproduce --out results",
+        "bash scripts/test.sh",
+    ]
+    ci = (root / ".ci" / "run").read_text()
+    assert "bash scripts/test.sh" in ci.splitlines()
+    assert "python -m pytest -n 2" in (root / "scripts" / "test.sh").read_text()
