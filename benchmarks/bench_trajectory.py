@@ -12,10 +12,12 @@ Numba kernel from its cache).
 from __future__ import annotations
 
 import argparse
+import os
 import tempfile
 import time
 from pathlib import Path
 
+import numba
 import numpy as np
 
 import cablekit as ck
@@ -24,13 +26,17 @@ from cablekit.trajectory.reconstruct import reconstruct_trajectory
 
 
 def best(fn, repeat):
+    """Best and median wall time, and the CPU time (all threads) of the best run."""
     fn()
-    times = []
+    times, cpu = [], []
     for _ in range(repeat):
+        c0 = time.process_time()
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
-    return min(times), float(np.median(times))
+        cpu.append(time.process_time() - c0)
+    k = int(np.argmin(times))
+    return times[k], float(np.median(times)), cpu[k]
 
 
 def main() -> None:
@@ -43,8 +49,8 @@ def main() -> None:
     rows = []
 
     def add(name, fn, repeat=args.repeat, target=None):
-        b, med = best(fn, repeat)
-        rows.append((name, b, med, target))
+        b, med, cpu = best(fn, repeat)
+        rows.append((name, b, med, cpu, target))
 
     add("sample reference trajectory", lambda: traj.sample(args.rate))
     for robot_name in ("cdsmg-b", "cdsmg-a"):
@@ -85,13 +91,18 @@ def main() -> None:
         repeat=2,
     )
 
-    print(f"Reference trajectory, {n} samples at {args.rate:g} Hz; best / median of runs")
+    load = os.getloadavg()[0] if hasattr(os, "getloadavg") else float("nan")
+    print(
+        f"Reference trajectory, {n} samples at {args.rate:g} Hz; wall time best / median of "
+        f"runs, CPU time (all threads) of the best run; {os.cpu_count()} CPUs, "
+        f"{numba.get_num_threads()} Numba threads, load average {load:.2f}"
+    )
     w = max(len(r[0]) for r in rows)
-    print(f"{'task':<{w}}  {'best (s)':>9}  {'median (s)':>10}  {'target':>8}")
-    print("-" * (w + 33))
-    for name, b, med, target in rows:
+    print(f"{'task':<{w}}  {'best (s)':>9}  {'median (s)':>10}  {'cpu (s)':>8}  {'target':>9}")
+    print("-" * (w + 44))
+    for name, b, med, cpu, target in rows:
         tgt = "" if target is None else (f"< {target:g}" + (" ok" if b < target else " MISS"))
-        print(f"{name:<{w}}  {b:9.4f}  {med:10.4f}  {tgt:>8}")
+        print(f"{name:<{w}}  {b:9.4f}  {med:10.4f}  {cpu:8.4f}  {tgt:>9}")
 
 
 if __name__ == "__main__":

@@ -330,6 +330,13 @@ def test_bad_arguments(cdsmg_b, cdsmg_a):
         joint_space_profile(cdsmg_b, traj, rate=1, gamma=np.zeros(3))
     with pytest.raises(InputError, match="trajectory"):
         joint_space_profile(cdsmg_b, np.zeros((3, 4)))
+    s = traj.sample(rate=1.0)
+    bad = type(s)(**{**s.__dict__, "position": np.where(s.t[:, None] > 30, np.nan, s.position)})
+    with pytest.raises(InputError, match="sample.position: expected finite"):
+        joint_space_profile(cdsmg_b, bad)
+    short = type(s)(**{**s.__dict__, "alpha": s.alpha[:-1]})
+    with pytest.raises(ShapeError, match=r"sample.alpha: expected shape \(71,\)"):
+        joint_space_profile(cdsmg_b, short)
 
 
 def test_first_time_is_the_earliest_even_for_unsorted_times(cdsmg_b, rng):

@@ -203,8 +203,24 @@ def _as_sample(trajectory, rate, times) -> TrajectorySample:
         if times is not None:
             raise InputError("times: give times only with a Trajectory, not with a sample")
         s = trajectory
+        T = np.size(s.t)
         if np.ndim(s.t) != 1:
             raise ShapeError(f"sample.t: expected shape (T,), got {np.shape(s.t)}")
+        for name in ("position", "velocity", "acceleration"):
+            if np.shape(getattr(s, name)) != (T, 3):
+                raise ShapeError(
+                    f"sample.{name}: expected shape ({T}, 3), got {np.shape(getattr(s, name))}"
+                )
+        for name in ("t", "alpha", "alpha_rate", "alpha_acceleration"):
+            if np.shape(getattr(s, name)) != (T,):
+                raise ShapeError(
+                    f"sample.{name}: expected shape ({T},), got {np.shape(getattr(s, name))}"
+                )
+        for name in ("t", "position", "velocity", "acceleration", "alpha", "alpha_rate"):
+            if not np.all(np.isfinite(getattr(s, name))):
+                raise InputError(f"sample.{name}: expected finite numbers, got NaN or infinity")
+        if not np.all(np.isfinite(s.alpha_acceleration)):
+            raise InputError("sample.alpha_acceleration: expected finite numbers")
         return s
     if isinstance(trajectory, Trajectory):
         return trajectory.evaluate(times) if times is not None else trajectory.sample(rate)
