@@ -384,3 +384,23 @@ def test_branch_goes_slack_where_the_rigid_statics_need_a_push(cdsmg_c):
     assert abs(t_slack - t_neg) < 0.3
     assert res.slack[np.argmax(slack_any), 5]  # it is branch 6 that goes first
     assert res.slack_events[5] >= 1
+
+
+def test_damped_dynamics_settle_on_the_static_equilibrium(cdsmg_b):
+    """Released 2.4 mm and 0.3 deg away from the minimum-energy equilibrium, the damped
+    dynamics (heavier cable damping and some pulley friction to settle within a second) come
+    to rest on it."""
+    from dataclasses import replace
+
+    robot = cdsmg_b.replace(
+        damping=np.full(7, 3000.0), pulley=replace(cdsmg_b.pulley, friction=0.01)
+    )
+    eq, rho = equilibrium_state(robot, (0.1, 0.0, 1.0))
+    model = dynamics_model(robot)
+    R0 = Rotation.from_rotvec([0.003, -0.002, 0.004]).as_matrix() @ eq.rotation
+    y0 = state_from_pose(model, eq.position + [1e-3, -1e-3, 2e-3], R0, eq.alpha + 0.01)
+    t, y, _ = run_kernel(model, y0, rho, 1e-4, 15000, 1000)
+    d = displacement(model, y, eq)
+    assert np.abs(d[0]).max() > 1e-3
+    assert np.abs(d[-1]).max() < 1e-10
+    assert np.abs(y[-1, 7:]).max() < 1e-9
