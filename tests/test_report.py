@@ -178,3 +178,17 @@ def test_markdown_subset():
     assert "<th>a</th>" in html and "<td>2</td>" in html
     assert "<pre><code>x &lt; y</code></pre>" in html
     assert "<script>" not in html
+
+
+def test_progress_display_by_stage(tmp_path, capsys):
+    def fine(ctx):
+        return StageOutput()
+
+    ctx = Context(tmp_path, True, {})
+    run_stages(
+        [Stage("a", "First stage", fine), Stage("b", "Second stage", _boom)], ctx, progress=True
+    )
+    err = capsys.readouterr().err
+    assert "ok" in err and "First stage" in err and "failed" in err and "Second stage" in err
+    run_stages([Stage("a", "Quiet stage", fine)], ctx, progress=False)
+    assert "Quiet stage" not in capsys.readouterr().err
