@@ -35,8 +35,8 @@ REASONS = {0: "ok", 1: "singular", 2: "tension-limits", 3: "motor-torque"}
 
 OK, SINGULAR, TENSION, TORQUE = 0, 1, 2, 3
 
-LANES = 16  # poses per vector block
-GROUP = 16  # lane blocks per parallel task (one scratch allocation per task)
+LANES = 64  # poses per vector block
+GROUP = 4  # lane blocks per parallel task (one scratch allocation per task)
 MIN_LENGTH = 1e-9  # as cablekit.kinematics.MIN_LENGTH: shorter branches have no direction
 RANK_TOL = 1e-10  # as cablekit.workspace.hyperplane.RANK_TOLERANCE
 FEAS_TOL = 1e-9  # N: a tension margin above -FEAS_TOL counts as feasible
