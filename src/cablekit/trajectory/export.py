@@ -195,15 +195,15 @@ def write_mat(path, cols: dict, *, robot: str = "", rate_hz: float | None = None
 
 def write_json(path, cols: dict, *, robot: str = "", summary: dict | None = None) -> Path:
     """Write columns, units and an optional summary as JSON, atomically."""
-    doc = {
-        "robot": robot,
-        "columns": list(cols),
-        "units": column_units(cols),
-        "data": {c: np.asarray(v, dtype=float) for c, v in cols.items()},
-    }
+    data = {}
+    for c, v in cols.items():
+        v = np.asarray(v, dtype=float)
+        # tolist() is much faster than a recursive conversion; non-finite values become null.
+        data[c] = v.tolist() if np.all(np.isfinite(v)) else to_jsonable(v)
+    doc = {"robot": robot, "columns": list(cols), "units": column_units(cols), "data": data}
     if summary is not None:
-        doc["summary"] = summary
-    return atomic_write(path, json.dumps(to_jsonable(doc), allow_nan=False))
+        doc["summary"] = to_jsonable(summary)
+    return atomic_write(path, json.dumps(doc, allow_nan=False))
 
 
 def _rate(profile) -> float | None:
