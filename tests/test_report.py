@@ -192,3 +192,20 @@ def test_progress_display_by_stage(tmp_path, capsys):
     assert "ok" in err and "First stage" in err and "failed" in err and "Second stage" in err
     run_stages([Stage("a", "Quiet stage", fine)], ctx, progress=False)
     assert "Quiet stage" not in capsys.readouterr().err
+
+
+def test_report_renders_the_conventions_page(monkeypatch):
+    from cablekit.report import html as html_mod
+    from cablekit.report.runner import StageResult
+
+    meta = {"version": "x", "created": "now", "mode": "quick", "duration_s": 1.0, "status": "ok"}
+    res = [StageResult("view", "View", "ok", 0.1, StageOutput(notes=["a <b> note"]))]
+    monkeypatch.setattr(
+        html_mod, "conventions_page", lambda: ("docs/conventions.md", "# Units\n\n- SI: `m`\n")
+    )
+    page = html_mod.report_html(res, meta)
+    assert "<h3>Units</h3>" in page and "<code>m</code>" in page
+    assert "a &lt;b&gt; note" in page  # stage text is escaped
+    monkeypatch.setattr(html_mod, "conventions_page", lambda: None)
+    page = html_mod.report_html(res, meta)
+    assert "Rz(yaw) Ry(pitch) Rx(roll)" in page  # the built-in summary instead
