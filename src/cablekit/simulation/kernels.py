@@ -320,31 +320,9 @@ def integrate_kernel(
     fall_run = 0.0
     step = 0
     t = t0
+    # k1 always holds the right-hand side at (t, y): computed before the loop, then at the
+    # end of every step (where it also gives the tensions and strains checked and recorded).
     while step < n_steps:
-        _drive_at(t, t_drive, dt_drive, rho_s, rate_s, rho, rate)
-        rhs_kernel(
-            y,
-            rho,
-            rate,
-            a,
-            b,
-            ea,
-            cd,
-            e,
-            mass,
-            inertia,
-            inertia_inv,
-            ip,
-            friction,
-            n,
-            has_pulley,
-            g,
-            gamma,
-            env,
-            k1,
-            tau,
-            strain,
-        )
         for j in range(15):
             tmp[j] = y[j] + 0.5 * h * k1[j]
         _drive_at(t + 0.5 * h, t_drive, dt_drive, rho_s, rate_s, rho, rate)

@@ -21,7 +21,7 @@ import time
 import numpy as np
 
 from ..errors import InputError, ShapeError
-from ..kinematics import inverse_kinematics, jacobian
+from ..kinematics import inverse_kinematics
 from ..model.robot import Robot
 from ..spatial import rpy_from_rotation
 from .dynamics import Drive, dynamics_model, pose_from_state, rhs, state_from_pose
@@ -95,9 +95,15 @@ def drive_from_trajectory(
     ik = inverse_kinematics(nominal, pos, alpha=s.alpha)
     if np.any(ik.degenerate):
         raise InputError("trajectory: a pose puts an anchor on its exit point")
-    J = jacobian(nominal, pos, unit_vectors=ik.unit_vectors)
-    rho_dot = np.einsum("tmi,ti->tm", J[..., 0:3], np.asarray(s.velocity, dtype=float))
-    rho_dot = rho_dot + J[..., 6] * np.asarray(s.alpha_rate, dtype=float)[:, None]
+    # rho_dot = J [v; omega; alpha_dot] with omega = 0 (the commanded motion is a translation
+    # with the pulley's rotation): u_i . v + e_i r_p alpha_dot.
+    vel = np.asarray(s.velocity, dtype=float)
+    rho_dot = np.einsum("tmi,ti->tm", ik.unit_vectors, vel)
+    rho_dot = (
+        rho_dot
+        + (nominal.loop_sign * nominal.pulley_radius)
+        * np.asarray(s.alpha_rate, dtype=float)[:, None]
+    )
     drum_rate = rho_dot[:, nominal.branch_of_drum] / nominal.drum_radius
     motors = ik.motor_angles
     motor_rate = drum_rate @ nominal.motor_from_drum.T
