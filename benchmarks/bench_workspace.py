@@ -38,12 +38,18 @@ BOX6 = np.array([[-5.0, -5, -5, -0.5, -0.5, -0.5], [5.0, 5, 5, 0.5, 0.5, 0.5]])
 
 
 def best_of(fn, repeat=3):
-    best = np.inf
+    """Best wall time and best process CPU time (s) of ``repeat`` runs.
+
+    The CPU time, divided over the cores, tells the throughput of an otherwise idle machine
+    when other processes share the cores (the load average is printed with the table).
+    """
+    wall = cpu = np.inf
     for _ in range(repeat):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         fn()
-        best = min(best, time.perf_counter() - t)
-    return best
+        wall = min(wall, time.perf_counter() - t)
+        cpu = min(cpu, time.process_time() - c)
+    return wall, cpu
 
 
 def numpy_vertex_test(robot, P):
@@ -116,29 +122,25 @@ def main():
     lo, hi = np.asarray(b.workspace_bounds).T
     P = rng.uniform(lo, hi, size=(n_sq, 3))
     evaluate_positions(pr, P[:1000])  # compile / load the cache
+    cores = os.cpu_count() or 1
     t_mask = best_of(lambda: evaluate_positions(pr, P, margins=False))
     t_marg = best_of(lambda: evaluate_positions(pr, P, margins=True))
     Pn = P[:n_np]
     t_np = best_of(lambda: numpy_vertex_test(b, Pn))
     agree = np.array_equal(numpy_vertex_test(b, Pn), evaluate_positions(pr, Pn)["mask"])
-    np_rate = n_np / t_np
-    rows.append(("cdsmg-b full, 2 vertices: NumPy solve (baseline)", np_rate, 1.0, ""))
-    rows.append(
-        (
-            "cdsmg-b full, 2 vertices: kernel, mask",
-            n_sq / t_mask,
-            n_sq / t_mask / np_rate,
-            ">= 5e6 /s, >= 10x",
-        )
-    )
-    rows.append(
-        (
-            "cdsmg-b full, 2 vertices: kernel, mask + margins",
-            n_sq / t_marg,
-            n_sq / t_marg / np_rate,
-            "",
-        )
-    )
+    # NumPy's batched solve runs on one core: its idle-machine rate is n / cpu time.
+    np_rate = n_np / t_np[0]
+    np_cpu_rate = n_np / t_np[1]
+
+    def row(name, n, t, target="", base=True):
+        wall, cpu = n / t[0], cores * n / t[1]
+        ratio = (wall / np_rate, cpu / np_cpu_rate) if base else None
+        rows.append((name, wall, cpu, ratio, target))
+
+    row("cdsmg-b full, 2 vertices: NumPy solve (baseline)", n_np, t_np)
+    rows[-1] = (rows[-1][0], np_rate, np_cpu_rate, (1.0, 1.0), "")
+    row("cdsmg-b full, 2 vertices: kernel, mask", n_sq, t_mask, ">= 5e6 /s, >= 10x")
+    row("cdsmg-b full, 2 vertices: kernel, mask + margins", n_sq, t_marg)
 
     r8 = spatial8()
     p8 = build_problem(r8, wrench_box=BOX6)
@@ -146,13 +148,12 @@ def main():
     P8 = rng.uniform(lo8, hi8, size=(n_hp, 3))
     evaluate_positions(p8, P8[:100])
     t_hp = best_of(lambda: evaluate_positions(p8, P8))
-    rows.append(
-        (
-            f"spatial-8, 64-vertex box, hyperplane shifting ({len(p8.combos)} subsets)",
-            n_hp / t_hp,
-            None,
-            ">= 2e5 /s",
-        )
+    row(
+        f"spatial-8, 64-vertex box, hyperplane shifting ({len(p8.combos)} subsets)",
+        n_hp,
+        t_hp,
+        ">= 2e5 /s",
+        base=False,
     )
 
     print(
@@ -160,12 +161,14 @@ def main():
         f"{__import__('numba').config.NUMBA_NUM_THREADS})"
     )
     print(f"NumPy baseline and kernel masks identical: {agree}")
+    print(f"load average (1, 5, 15 min): {os.getloadavg()}")
+    print("poses/s: wall clock as measured; 'idle' = cores x poses / CPU time of this process")
     print()
-    print(f"{'case':<66} {'poses/s':>12} {'vs NumPy':>9}  target")
-    print("-" * 104)
-    for name, rate, ratio, target in rows:
-        r = "" if ratio is None else f"{ratio:8.1f}x"
-        print(f"{name:<66} {rate:>12,.0f} {r:>9}  {target}")
+    print(f"{'case':<62} {'poses/s':>11} {'idle':>11} {'vs NumPy':>13}  target")
+    print("-" * 112)
+    for name, wall, cpu, ratio, target in rows:
+        r = "" if ratio is None else f"{ratio[0]:5.1f}x/{ratio[1]:5.1f}x"
+        print(f"{name:<62} {wall:>11,.0f} {cpu:>11,.0f} {r:>13}  {target}")
 
     print()
     with tempfile.TemporaryDirectory() as cache:
