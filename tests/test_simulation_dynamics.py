@@ -108,7 +108,7 @@ def test_drive_interpolation_kernel_matches_numpy_and_is_exact_for_cubics(rng):
             np.testing.assert_allclose(r_np, exact, atol=1e-12)
 
 
-def run_kernel(model, y0, rho, h, n_steps, record_every=1):
+def run_kernel(model, y0, rho, h, n_steps, record_every=1, free_fall_limit=FREE_FALL_LIMIT):
     drive = Drive.constant(rho)
     n_out = n_steps // record_every + 2
     out_t, out_y = np.zeros(n_out), np.zeros((n_out, 15))
@@ -116,7 +116,7 @@ def run_kernel(model, y0, rho, h, n_steps, record_every=1):
     events = np.zeros(model.n_cables, dtype=np.int64)
     status, rec, _, _ = integrate_kernel(
         y0, 0.0, h, n_steps, record_every, drive.t0, drive.dt, drive.rho, drive.rho_rate,
-        *model.kernel_arrays(), FREE_FALL_LIMIT, out_t, out_y, out_tau, events,
+        *model.kernel_arrays(), free_fall_limit, out_t, out_y, out_tau, events,
     )  # fmt: skip
     assert status == 0
     return out_t[:rec], out_y[:rec], out_tau[:rec]
@@ -404,3 +404,38 @@ def test_damped_dynamics_settle_on_the_static_equilibrium(cdsmg_b):
     assert np.abs(d[0]).max() > 1e-3
     assert np.abs(d[-1]).max() < 1e-10
     assert np.abs(y[-1, 7:13]).max() < 1e-9 and abs(y[-1, 14]) < 1e-9
+
+
+@pytest.mark.parametrize(
+    "load,gamma", [("platform", 0.0), ("platform", 0.02), ("environment", 0.02)]
+)
+def test_pulley_torques_are_internal(cdsmg_b, load, gamma):
+    """Pulley bookkeeping: with no gravity and every cable slack, bearing friction and a
+    platform-form pulley load are internal torques between pulley and platform, so the total
+    angular momentum R (I_b w_b + h n) is conserved while the pulley spins down relative to
+    the platform; an environment-form load changes it at the rate gamma R n."""
+    from dataclasses import replace
+
+    robot = cdsmg_b.replace(gravity=np.zeros(3), pulley=replace(cdsmg_b.pulley, friction=2e-4))
+    model = dynamics_model(robot, gamma=gamma, pulley_load=load)
+    p = np.array([0.0, 0.0, 1.2])
+    R0 = Rotation.from_rotvec([0.2, -0.1, 0.3]).as_matrix()
+    y0 = state_from_pose(model, p, R0, 0.0, angular_velocity=[0.3, -0.2, 0.5], alpha_rate=4.0)
+    rho = ck.branch_lengths(robot, p, R0) + 1.0  # all slack (the pulley moves < 0.1 m)
+    t, y, tau = run_kernel(model, y0, rho, 1e-4, 5000, 50, free_fall_limit=10.0)
+    assert np.all(tau == 0)
+    _, R, _ = pose_from_state(model, y)
+    n = robot.pulley.axis
+    h = robot.pulley.inertia * (y[:, 10:13] @ n + y[:, 14])
+    L = np.einsum("tij,tj->ti", R, y[:, 10:13] @ robot.inertia.T + h[:, None] * n)
+    if load == "platform":
+        np.testing.assert_allclose(L - L[0], 0.0, atol=1e-10 * np.abs(L[0]).max())
+    else:
+        # dL/dt = gamma R n: integrate the applied moment along the motion (trapezoid)
+        m = gamma * np.einsum("tij,j->ti", R, n)
+        applied = np.concatenate([[np.zeros(3)], np.cumsum(0.5 * (m[1:] + m[:-1]), axis=0)])
+        applied *= t[1] - t[0]
+        np.testing.assert_allclose(L - L[0], applied, atol=1e-6 * np.abs(L[0]).max())
+    if gamma == 0.0:
+        # friction spins the pulley down relative to the platform
+        assert abs(y[-1, 14]) < 0.9 * abs(y[0, 14])
