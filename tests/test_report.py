@@ -54,6 +54,7 @@ def test_quick_study_writes_every_section_and_valid_results(quick_run):
     figures = [f for s in doc["stages"].values() for f in s["figures"]]
     assert len(figures) >= 8 and all((out / f).is_file() for f in figures)
     assert (out / "view.html").stat().st_size > 1_000_000
+    assert (out / "view_tilt_cdsmg-a.html").stat().st_size > 1_000_000
     assert not list(out.rglob(".*.part")) and not list(out.rglob(".*.png"))
     _check_results(doc)
 
@@ -135,6 +136,7 @@ def test_failing_stage_is_reported_and_exit_is_nonzero(tmp_path, monkeypatch, ca
         assert st["numbers"] == {}
     assert doc["stages"]["view"]["status"] == "ok"
     assert doc["stages"]["view"]["numbers"]["workspace_shown"] is False
+    assert doc["stages"]["view"]["numbers"]["tilt_file"] is None
     html = (out / "report.html").read_text()
     assert html.count("the solver exploded") >= 4 and "[failed]" in html
     # The paper's claims of a failed stage are listed, marked as not computed.

@@ -373,6 +373,8 @@ def run_tilt(ctx: Context) -> StageOutput:
     if dur is not None:
         opts["duration"] = dur
     exp = run_tilt_experiment(("cdsmg-b", "cdsmg-a"), **opts)
+    for key, res in exp.runs.items():
+        ctx.shared["tilt:" + ":".join(key)] = res
     table = exp.table()
     numbers: dict = {
         "simulated_s": dur if dur is not None else 70.0,
@@ -458,10 +460,15 @@ def run_tilt(ctx: Context) -> StageOutput:
 
 
 # ---------------------------------------------------------------------------- view
+TILT_VIEW = ("cdsmg-a", "ideal")
+"""The simulated run shown in the second view: the 4-cable platform, which tilts visibly."""
+
+
 def run_view(ctx: Context) -> StageOutput:
     from ..trajectory import reference_trajectory
-    from ..viewer import write_view
+    from ..viewer import build_scene, write_html, write_view
 
+    frames = ctx.settings["view_frames"]
     robot = load_robot("cdsmg-b")
     ws = ctx.shared.get("workspace:cdsmg-b")
     scene = write_view(
@@ -469,25 +476,46 @@ def run_view(ctx: Context) -> StageOutput:
         ctx.out / "view.html",
         trajectory=reference_trajectory(),
         workspace=ws,
-        max_frames=ctx.settings["view_frames"],
+        max_frames=frames,
         title="cdsmg-b, reference trajectory",
     )
     notes = [
-        "Cables are coloured by the quasi-static tension of each frame; the red pointer on "
-        "the platform shows alpha."
+        "view.html: cables are coloured by the static tension of each frame (weight only); "
+        "the red pointer on the platform shows alpha."
     ]
+    links = [("view.html", "Open the interactive 3-D view (cdsmg-b, reference trajectory)")]
     if ws is None:
         notes.append("The workspace stage did not produce a workspace: it is not shown.")
-    return StageOutput(
-        numbers={
-            "file": "view.html",
-            "frames": scene.n_frames,
-            "size_bytes": (ctx.out / "view.html").stat().st_size,
-            "workspace_shown": ws is not None,
-        },
-        links=[("view.html", "Open the interactive 3-D view (cdsmg-b, reference trajectory)")],
-        notes=notes,
-    )
+    numbers = {
+        "file": "view.html",
+        "frames": scene.n_frames,
+        "size_bytes": (ctx.out / "view.html").stat().st_size,
+        "workspace_shown": ws is not None,
+        "tilt_file": None,
+    }
+    sim = ctx.shared.get("tilt:" + ":".join(TILT_VIEW))
+    if sim is not None:
+        name = f"view_tilt_{TILT_VIEW[0]}.html"
+        tilt_scene = build_scene(
+            load_robot(TILT_VIEW[0]),
+            sim.position,
+            alpha=sim.alpha,
+            rotation=sim.rotation,
+            times=sim.t,
+            tensions=sim.tensions,
+            max_frames=frames,
+            title=f"{TILT_VIEW[0]} (4 cables), simulated on elastic cables",
+        )
+        write_html(tilt_scene, ctx.out / name)
+        numbers["tilt_file"] = name
+        links.append((name, f"Open the simulated 4-cable platform ({TILT_VIEW[0]}) in 3-D"))
+        notes.append(
+            f"{name}: the tilt experiment's {TILT_VIEW[0]} run, with the simulated pose "
+            "(the platform tilts) and the simulated cable tensions."
+        )
+    else:
+        notes.append("The tilt stage did not produce a simulation: its view is not written.")
+    return StageOutput(numbers=numbers, links=links, notes=notes)
 
 
 STAGES = (
