@@ -217,6 +217,34 @@ def test_cli_trajectory_file(capsys, tmp_path):
     assert json.loads(out)["simulated_s"] == pytest.approx(1.0)
 
 
+def test_cli_reads_the_motion_layers_formats(capsys, tmp_path):
+    from cablekit.trajectory import Trajectory
+    from cablekit.trajectory.export import write_json
+
+    yml = tmp_path / "wp.yaml"
+    yml.write_text(
+        "waypoints:\n"
+        "  - {t: 0, position: [0, 0, 1.0], alpha: 0}\n"
+        "  - {t: 0.5, position: [0, 0, 1.02], alpha: 0.5}\n"
+    )
+    code, out, err = run_cli(capsys, "simulate", "cdsmg-b", "--trajectory", str(yml), "--json")
+    assert code == 0, err
+    assert json.loads(out)["simulated_s"] == pytest.approx(0.5)
+    seg = reference_trajectory().segments[0]
+    s = Trajectory((seg,)).evaluate(np.arange(0.0, 0.4001, 0.002))
+    cols = {"t": s.t, "x": s.position[:, 0], "y": s.position[:, 1], "z": s.position[:, 2],
+            "alpha": s.alpha, "vx": s.velocity[:, 0], "vy": s.velocity[:, 1],
+            "vz": s.velocity[:, 2], "alpha_rate": s.alpha_rate}  # fmt: skip
+    path = write_json(tmp_path / "profile.json", cols, robot="cdsmg-b")
+    code, out, err = run_cli(capsys, "simulate", "cdsmg-b", "--trajectory", str(path), "--json")
+    assert code == 0, err
+    assert json.loads(out)["simulated_s"] == pytest.approx(0.4)
+    bad = tmp_path / "bad.json"
+    bad.write_text("{}")
+    code, out, err = run_cli(capsys, "simulate", "cdsmg-b", "--trajectory", str(bad))
+    assert code == 1 and "data" in err
+
+
 @pytest.mark.parametrize(
     "args,match",
     [

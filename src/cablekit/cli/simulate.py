@@ -15,27 +15,58 @@ WAYPOINT_SPACING = 0.05
 
 
 def load_trajectory_file(path: Path):
-    """A trajectory from a CSV file with columns t, x, y, z and optionally alpha.
+    """A trajectory from a file of the motion layer's formats.
 
-    Rows sampled uniformly at 20 Hz or faster are used as samples (velocities from the
-    columns vx, vy, vz, alpha_rate when present, else by finite differences); sparser rows
-    are waypoints joined by rest-to-rest quintic segments. Other columns are ignored.
+    - ``.yaml`` / ``.yml``: a waypoint file (:func:`cablekit.trajectory.waypoints.load_waypoints`);
+    - ``.json``: an exported profile (``{"columns", "data": {name: [values]}}``);
+    - ``.csv``: columns ``t, x, y, z`` and optionally ``alpha`` (other columns are ignored).
+
+    Tables sampled uniformly at 20 Hz or faster are used as samples (velocities from the
+    columns ``vx, vy, vz, alpha_rate`` when present, else by finite differences), like the
+    motion layer's export; sparser rows are waypoints joined by quintic segments (at rest
+    at each waypoint unless velocities and accelerations are given).
     """
-    from types import SimpleNamespace
+    import json
 
     from ..fileio import read_csv_table
-    from ..trajectory import Trajectory
+    from ..trajectory.waypoints import load_waypoints
 
-    cols = read_csv_table(path, required=("t", "x", "y", "z"), any_of=True)
-    t = cols["t"]
+    suffix = path.suffix.lower()
+    if suffix in (".yaml", ".yml"):
+        return load_waypoints(path)
+    if suffix == ".json":
+        try:
+            doc = json.loads(path.read_text(encoding="utf-8"))
+            cols = {k: np.asarray(v, dtype=float) for k, v in doc["data"].items()}
+        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+            raise InputError(
+                f"{path}: expected an exported profile with a 'data' table: {exc}"
+            ) from None
+        missing = [c for c in ("t", "x", "y", "z") if c not in cols]
+        if missing:
+            raise InputError(f"{path}: missing column(s) {missing} in 'data'")
+    else:
+        cols = read_csv_table(path, required=("t", "x", "y", "z"), any_of=True)
+    return _trajectory_from_columns(cols, path)
+
+
+def _trajectory_from_columns(cols: dict, path: Path):
+    from types import SimpleNamespace
+
+    from ..trajectory.waypoints import waypoints_from_table
+
+    t = np.asarray(cols["t"], dtype=float)
     if t.size < 2:
         raise InputError(f"{path}: expected at least two rows (t = start and end)")
+    for c in ("t", "x", "y", "z", "alpha"):
+        if c in cols and not np.all(np.isfinite(cols[c])):
+            raise InputError(f"{path}: column {c!r}: expected finite numbers")
     steps = np.diff(t)
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0)) + 2
         raise InputError(f"{path}: line {k}, column 't': times must increase strictly")
     pos = np.stack([cols["x"], cols["y"], cols["z"]], axis=-1)
-    alpha = cols.get("alpha", np.zeros(t.size))
+    alpha = np.asarray(cols.get("alpha", np.zeros(t.size)), dtype=float)
     uniform = np.ptp(steps) <= 1e-6 * steps.mean()
     if uniform and steps.mean() <= WAYPOINT_SPACING and t.size >= 3:
         if all(c in cols for c in ("vx", "vy", "vz")):
@@ -44,7 +75,11 @@ def load_trajectory_file(path: Path):
             vel = np.gradient(pos, t, axis=0)
         rate = cols["alpha_rate"] if "alpha_rate" in cols else np.gradient(alpha, t)
         return SimpleNamespace(t=t, position=pos, velocity=vel, alpha=alpha, alpha_rate=rate)
-    return Trajectory.from_waypoints(t, np.column_stack([pos, alpha]), name=str(path))
+    known = ("t", "x", "y", "z", "vx", "vy", "vz", "alpha_rate", "ax", "ay", "az",
+             "alpha_acceleration")  # fmt: skip
+    table = {c: cols[c] for c in known if c in cols}
+    table["alpha"] = alpha
+    return waypoints_from_table(table, source=str(path), first_line=2, name=path.stem)
 
 
 def _print_summary(summary: dict) -> None:
