@@ -316,3 +316,38 @@ def test_every_robot_has_a_view(name, tmp_path):
     assert scene.node("cables").points.shape == (3, 3 * robot.n_cables, 3)
     assert ("alpha_pointer" in scene) == (robot.pulley is not None)
     write_html(scene, tmp_path / "v.html")
+
+
+def test_recorded_run_draws_its_orientation_and_tensions(cdsmg_a, tmp_path, capsys):
+    # A table like the simulation's timeseries.csv: pose with roll, pitch, yaw and tensions.
+    T = 400
+    t = np.linspace(0.0, 4.0, T)
+    rpy = np.stack([0.05 * np.sin(t), 0.1 * np.sin(2 * t), 0.02 * t], axis=-1)
+    tens = 10.0 + np.arange(5)[None, :] + t[:, None]
+    cols = {"t": t, "x": 0.1 * t, "y": 0 * t, "z": 1.2 + 0 * t, "roll": rpy[:, 0]}
+    cols.update(pitch=rpy[:, 1], yaw=rpy[:, 2], alpha=0.2 * t)
+    cols.update({f"tension_{c}": tens[:, i] for i, c in enumerate(cdsmg_a.cable_names)})
+    cols["slack_1"] = 0 * t
+    f = tmp_path / "timeseries.csv"
+    f.write_text(
+        ",".join(cols)
+        + "\n"
+        + "\n".join(",".join(f"{v:.12g}" for v in row) for row in zip(*cols.values(), strict=True))
+    )
+    run = read_trajectory(f, cdsmg_a)
+    np.testing.assert_allclose(run["rotation"], rotation_from_rpy(rpy), atol=1e-10)
+    np.testing.assert_allclose(run["tensions"], tens)
+    from cablekit.viewer import write_view
+
+    scene = write_view(cdsmg_a, tmp_path / "v.html", trajectory=run, max_frames=50)
+    assert scene.n_frames == 50 and set(scene.tension_status) == {"given"}
+    k = 17
+    i = int(np.argmin(np.abs(t - scene.times[k])))
+    assert np.isclose(t[i], scene.times[k])  # frames are samples, not interpolations
+    np.testing.assert_allclose(scene.tensions[k], tens[i])
+    local = (scene.node("platform").points[k] - scene.position[k]) @ rotation_from_rpy(rpy[i])
+    np.testing.assert_allclose(np.abs(local), np.broadcast_to(cdsmg_a.box_size / 2, (8, 3)))
+    assert main(["view", "cdsmg-a", "--trajectory", str(f), "-o", str(tmp_path / "c.html")]) == 0
+    f.write_text("t,x,y,z,roll\n0,0,0,1,0\n1,0,0,1,0\n")
+    with pytest.raises(InputError, match="roll, pitch, yaw"):
+        read_trajectory(f)

@@ -20,7 +20,8 @@ def register(app: typer.Typer) -> None:
         trajectory: Path | None = typer.Option(
             None,
             "--trajectory",
-            help="Play a trajectory file (CSV with t, x, y, z and optionally alpha).",
+            help="Play a CSV table: t, x, y, z and optionally alpha, roll, pitch, yaw, "
+            "tension_<cable> (e.g. a simulation's timeseries.csv).",
         ),
         waypoints: Path | None = typer.Option(
             None,
@@ -61,7 +62,7 @@ def register(app: typer.Typer) -> None:
 
             traj = reference_trajectory()
         elif trajectory is not None:
-            traj = read_trajectory(trajectory)
+            traj = read_trajectory(trajectory, r)
         elif waypoints is not None:
             from ..trajectory.waypoints import load_waypoints
 

@@ -66,7 +66,8 @@ def write_view(
     robot : Robot
     path : path-like
     trajectory : object, optional
-        See :func:`trajectory_samples`.
+        See :func:`trajectory_samples`; a mapping may also hold ``rotation`` (T, 3, 3) and
+        ``tensions`` (T, m) of a recorded run (see :func:`cablekit.viewer.inputs.read_trajectory`).
     workspace : object, optional
         See :func:`workspace_samples`.
     gamma : float
@@ -77,7 +78,22 @@ def write_view(
     Scene
         The scene that was written.
     """
-    if trajectory is not None:
+    if isinstance(trajectory, dict) and ("rotation" in trajectory or "tensions" in trajectory):
+        # A recorded run (orientation and/or tensions per sample): frames are picked from
+        # the samples, never interpolated, so that pose and tensions stay consistent.
+        scene = build_scene(
+            robot,
+            trajectory["position"],
+            alpha=trajectory.get("alpha"),
+            rotation=trajectory.get("rotation"),
+            times=trajectory["t"],
+            tensions=trajectory.get("tensions"),
+            gamma=gamma,
+            workspace=workspace,
+            title=title,
+            max_frames=max_frames,
+        )
+    elif trajectory is not None:
         t, p, a = trajectory_samples(trajectory, max_frames=max_frames)
         scene = build_scene(
             robot,

@@ -15,16 +15,20 @@ __all__ = ["read_trajectory", "read_workspace"]
 TIME_COLUMNS = ("t", "time")
 
 
-def read_trajectory(path) -> dict:
+def read_trajectory(path, robot=None) -> dict:
     """Read a trajectory file into ``{'t', 'position', 'alpha'}`` arrays.
 
     A CSV table of samples with a time column ``t`` (or ``time``, s) and ``x``, ``y``, ``z``
-    (m); ``alpha`` (rad) is optional and other columns (motor angles, tensions, ...) are
-    ignored, so the tables ``cablekit trajectory`` writes can be read as they are.
+    (m); ``alpha`` (rad) is optional. When the table also has ``roll``, ``pitch``, ``yaw``
+    (rad) the platform is drawn with that orientation, and when it has a
+    ``tension_<cable>`` column for every cable of ``robot`` those tensions are drawn (the
+    time series ``cablekit simulate`` writes have both). Other columns are ignored, so the
+    tables ``cablekit trajectory`` writes can be read as they are.
 
     Returns
     -------
-    dict with ``t`` (T,), ``position`` (T, 3), ``alpha`` (T,)
+    dict with ``t`` (T,), ``position`` (T, 3), ``alpha`` (T,) and, when present,
+    ``rotation`` (T, 3, 3) and ``tensions`` (T, m)
     """
     path = Path(path)
     if not path.is_file():
@@ -48,11 +52,25 @@ def read_trajectory(path) -> dict:
     if len(t) < 2 or np.any(np.diff(t) <= 0):
         raise InputError(f"{path}: column {tcol!r}: expected at least 2 increasing times")
     n = len(t)
-    return {
+    out = {
         "t": t,
         "position": np.stack([cols["x"], cols["y"], cols["z"]], axis=-1),
         "alpha": cols.get("alpha", np.zeros(n)),
     }
+    rpy = [c for c in ("roll", "pitch", "yaw") if c in cols]
+    if rpy and len(rpy) < 3:
+        raise InputError(f"{path}: give all of roll, pitch, yaw or none of them, got {rpy}")
+    if rpy:
+        from ..spatial import rotation_from_rpy
+
+        out["rotation"] = rotation_from_rpy(
+            np.stack([cols["roll"], cols["pitch"], cols["yaw"]], axis=-1)
+        )
+    if robot is not None:
+        names = [f"tension_{c}" for c in robot.cable_names]
+        if all(n_ in cols for n_ in names):
+            out["tensions"] = np.stack([cols[n_] for n_ in names], axis=-1)
+    return out
 
 
 def read_workspace(path):
