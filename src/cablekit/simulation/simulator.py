@@ -27,7 +27,7 @@ from ..spatial import rpy_from_rotation
 from .dynamics import Drive, dynamics_model, pose_from_state, rhs, state_from_pose
 from .equilibrium import static_equilibrium
 from .result import SimulationResult
-from .stiffness import branch_forces, modal_analysis
+from .stiffness import modal_analysis
 
 __all__ = ["drive_from_trajectory", "simulate", "default_step"]
 
@@ -228,8 +228,9 @@ def simulate(
     w_max = modes.highest_angular_frequency
     f_max = w_max / (2 * np.pi)
     k_end = int(round((t_end - t0) / drive.dt))
-    L = drive.rho[: k_end + 1] - 0.0
-    stiffening = float(np.sqrt(np.max(rho0 / np.clip(L.min(axis=0), 1e-6, None))))
+    # k = EA / L: the fastest mode stiffens as the cables shorten along the run
+    shortest = np.clip(drive.rho[: k_end + 1].min(axis=0), 1e-6, None)
+    stiffening = float(np.sqrt(np.max(rho0 / shortest)))
     h = default_step(w_max, stiffening) if dt is None else float(dt)
     record_every = max(1, int(round(1.0 / (output_rate * h))))
     if dt is None:
@@ -357,8 +358,3 @@ def simulate(
         engine=engine,
         initial_equilibrium=eq,
     )
-
-
-def equilibrium_tensions(robot: Robot, position, rotation, alpha, paid_out) -> np.ndarray:
-    """Elastic tensions at rest for a pose and drum lengths, shape (m,) (N)."""
-    return branch_forces(robot, position, rotation, alpha, paid_out=paid_out).tensions

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, ShapeError
-from ..kinematics import pose_rotation
 from ..model.robot import Robot
 from ..spatial import as_vectors, skew
 
@@ -329,9 +328,3 @@ def modal_analysis(
     modes[:n] = vec
     freq = np.sign(lam) * np.sqrt(np.abs(lam)) / (2 * np.pi)
     return ModalResult(freq, lam, modes, K, M, asym, bool(np.all(lam > 0)))
-
-
-def rotation_or_identity(robot: Robot, rotation=None, rpy=None):
-    """The rotation for a pose (identity when neither is given), shape (3, 3)."""
-    R = pose_rotation(robot, rotation, rpy)
-    return np.eye(3) if R is None else R
