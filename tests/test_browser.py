@@ -117,3 +117,17 @@ def test_view_renders_and_plays(browser, view_file):
     assert _state(page)["slider"] == paused
     assert errors == []
     page.close()
+
+
+def test_pixel_count_tells_blank_from_drawn():
+    # The canvas check must be able to fail: a blank image has no non-background pixel.
+    from PIL import Image, ImageDraw
+
+    img = Image.new("RGB", (200, 100), "white")
+    buf = io.BytesIO()
+    img.save(buf, format="PNG")
+    assert _non_background_pixels(buf.getvalue()) == 0
+    ImageDraw.Draw(img).rectangle([10, 10, 59, 59], fill="navy")
+    buf = io.BytesIO()
+    img.save(buf, format="PNG")
+    assert _non_background_pixels(buf.getvalue()) == 2500
