@@ -86,7 +86,12 @@ def violations_above(quantity, names, t, values, limit, *, absolute: bool = Fals
         return []
     if values.size == 0:
         return []
-    # Fast path: reductions decide that nothing is violated (the common case).
+    # Fast paths: reductions decide that nothing is violated (the common case); first over
+    # the whole contiguous array against the smallest limit, then per column.
+    lim_min = float(limit.min())
+    whole = max(float(values.max()), -float(values.min())) if absolute else float(values.max())
+    if whole <= lim_min + LIMIT_TOLERANCE:
+        return []
     top = values.max(axis=0)
     if absolute:
         top = np.maximum(top, -values.min(axis=0))
@@ -104,7 +109,9 @@ def violations_below(quantity, names, t, values, limit) -> list[dict]:
     """Records where ``values`` (T, c) fall below ``limit`` (c,)."""
     values = np.asarray(values, dtype=float)
     limit = np.broadcast_to(np.asarray(limit, dtype=float), values.shape[-1:])
-    if values.size == 0 or np.all(values.min(axis=0) >= limit - LIMIT_TOLERANCE):
+    if values.size == 0 or float(values.min()) >= float(limit.max()) - LIMIT_TOLERANCE:
+        return []
+    if np.all(values.min(axis=0) >= limit - LIMIT_TOLERANCE):
         return []
     excess = limit - values - LIMIT_TOLERANCE
     return _records(quantity, names, t, excess, values, np.broadcast_to(limit, values.shape))
