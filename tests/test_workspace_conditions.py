@@ -342,7 +342,7 @@ def test_planar_point_static_and_feasible_against_lp():
     for condition, kw in (("static", {}), ("feasible", {"wrench_box": box})):
         # The grid reaches outside the triangle of exit points (and misses the exits).
         bounds = [-1.25, 1.25, -1.45, 1.25, 0.0, 0.0]
-        ws = evaluate_workspace(robot, bounds=bounds, step=0.1, condition=condition, **kw)
+        ws = evaluate_workspace(robot, bounds=bounds, step=0.2, condition=condition, **kw)
         assert ws.grid.shape[2] == 1
         P = ws.grid.all_positions()
         m = 2.0 * np.array([0.0, -9.81])

@@ -238,3 +238,9 @@ def test_condition_number_field(cdsmg_b):
     np.testing.assert_allclose(
         ws.condition_number.ravel(), np.linalg.cond(W).astype(np.float32), rtol=1e-5
     )
+
+
+def test_progress_bar_runs(cdsmg_b, capsys):
+    ws = evaluate_workspace(cdsmg_b, step=0.3, progress=True, chunk_points=200)
+    assert ws.grid.n_chunks > 1 and ws.feasible_count > 0
+    assert capsys.readouterr().out == ""  # the bar goes to stderr
