@@ -244,3 +244,17 @@ def test_progress_bar_runs(cdsmg_b, capsys):
     ws = evaluate_workspace(cdsmg_b, step=0.3, progress=True, chunk_points=200)
     assert ws.grid.n_chunks > 1 and ws.feasible_count > 0
     assert capsys.readouterr().out == ""  # the bar goes to stderr
+
+
+def test_lock_rank_field(cdsmg_b, cdsmg_c, tmp_path):
+    ws = evaluate_workspace(cdsmg_b, step=0.4, lock_rank=True)
+    assert ws.lock_rank.dtype == np.int8 and (ws.lock_rank == 3).all()
+    wc = evaluate_workspace(cdsmg_c, step=0.2, lock_rank=True)
+    # Where the lock rank drops, W is singular (reason 1), and conversely on this grid.
+    np.testing.assert_array_equal(wc.lock_rank < 3, wc.reason == 1)
+    back = type(wc).load(wc.save(tmp_path / "c.zarr"))
+    np.testing.assert_array_equal(back.lock_rank, wc.lock_rank)
+    from test_workspace_robots import spatial8
+
+    with pytest.raises(InputError, match="lock_rank"):
+        evaluate_workspace(spatial8(), step=0.5, lock_rank=True)

@@ -49,6 +49,9 @@ def register(app: typer.Typer) -> None:
         exclude_interference: bool = typer.Option(
             False, "--exclude-interference", help="Remove interfering points from the mask."
         ),
+        lock_rank: bool = typer.Option(
+            False, "--lock-rank", help="Also compute the parallelograms' orientation-lock rank."
+        ),
         out: Path | None = typer.Option(
             None, "--out", help="Save grid, mask and margins: DIR.zarr (chunked) or FILE.nc."
         ),
@@ -102,7 +105,13 @@ def register(app: typer.Typer) -> None:
         elif resume:
             raise InputError("--resume: needs --out DIR.zarr")
         res = evaluate_workspace(
-            robot, model=model, condition=condition, store=store, resume=resume, **options
+            robot,
+            model=model,
+            condition=condition,
+            store=store,
+            resume=resume,
+            lock_rank=lock_rank,
+            **options,
         )
         if nc is not None:
             res.save(nc)
@@ -132,6 +141,11 @@ def register(app: typer.Typer) -> None:
             typer.echo(
                 f"  interference: cable-cable at {i['cable_cable']} points, "
                 f"cable-platform at {i['cable_platform']}"
+            )
+        if s["lock_rank"] is not None:
+            typer.echo(
+                "  orientation-lock rank: "
+                + ", ".join(f"{k}: {v} points" for k, v in s["lock_rank"].items())
             )
         if out is not None:
             typer.echo(f"  saved {out}")

@@ -29,7 +29,7 @@ from .hyperplane import facets, hyperplane_margins, lp_feasible, vertex_margins
 from .interference import InterferenceResult, interference
 from .kernels import REASONS
 from .metrics import condition_numbers, orientation_lock_rank
-from .result import BIT_FIELDS, FIELDS, WorkspaceResult
+from .result import BIT_FIELDS, FIELDS, OPTIONAL_FIELDS, WorkspaceResult, field_dtype
 
 __all__ = [
     "CONDITIONS",
@@ -111,6 +111,7 @@ def evaluate_workspace(
     condition_number: bool = False,
     check_interference: bool = False,
     exclude_interference: bool = False,
+    lock_rank: bool = False,
     store=None,
     resume: bool = False,
     scheduler: str | None = None,
@@ -157,6 +158,8 @@ def evaluate_workspace(
         Also check cable-cable and cable-platform interference.
     exclude_interference : bool
         Remove interfering positions from the mask (reason 4); implies the check.
+    lock_rank : bool
+        Also compute the orientation-lock rank of the parallelograms (design section 4).
     store : path-like, optional
         Write a Zarr store chunk by chunk (see :mod:`cablekit.workspace.store`).
     resume : bool
@@ -209,7 +212,10 @@ def evaluate_workspace(
         rotations=None if Rs is None else tuple(Rs),
         interference=bool(check_interference or exclude_interference),
         exclude_interference=exclude_interference,
+        lock_rank=bool(lock_rank),
     )
+    if lock_rank and not robot.parallelograms:
+        raise InputError(f"lock_rank: {robot.name} declares no parallelograms")
     model_name = model or robot.static_model
     settings = {
         "gamma": None if condition != "feasible" else _gamma_setting(robot, gamma),
@@ -243,7 +249,7 @@ def evaluate_workspace(
     if keep or store is None:
         arrays["reason"] = np.empty(grid.shape, dtype=np.int8)
         for f in fields:
-            arrays[f] = np.empty(grid.shape, dtype=np.uint64 if f in BIT_FIELDS else np.float32)
+            arrays[f] = np.empty(grid.shape, dtype=field_dtype(f))
     else:
         arrays["reason"] = np.empty(grid.shape, dtype=np.int8)
 
@@ -294,7 +300,7 @@ def evaluate_workspace(
         reason=reason,
         settings=settings,
         home_position=np.asarray(robot.home_position, dtype=float),
-        **{f: arrays.get(f) for f in FIELDS + BIT_FIELDS},
+        **{f: arrays.get(f) for f in OPTIONAL_FIELDS},
     )
     if chunk_store is not None:
         chunk_store.finish(result.summary())

@@ -23,6 +23,7 @@ from ..errors import InputError, require
 from .conditions import WorkspaceProblem, reference_wrench_matrix
 from .grid import Grid
 from .kernels import TORQUE, hyperplane_kernel, square_kernel
+from .result import field_dtype
 
 __all__ = [
     "evaluate_positions",
@@ -147,6 +148,8 @@ class ChunkJob:
     interference : bool
     exclude_interference : bool
         Interfering positions leave the workspace (reason 4).
+    lock_rank : bool
+        Compute the orientation-lock rank (needs ``robot``).
     """
 
     problems: tuple
@@ -156,6 +159,7 @@ class ChunkJob:
     rotations: tuple | None = None
     interference: bool = False
     exclude_interference: bool = False
+    lock_rank: bool = False
 
     @property
     def fields(self) -> tuple[str, ...]:
@@ -164,6 +168,8 @@ class ChunkJob:
             out = out + ("condition_number",)
         if self.interference:
             out = out + ("cable_pairs", "platform_branches")
+        if self.lock_rank:
+            out = out + ("lock_rank",)
         return out
 
 
@@ -201,6 +207,10 @@ def evaluate_job(job: ChunkJob, positions) -> dict:
         if job.exclude_interference:
             hit = (res["reason"] == 0) & ((pairs != 0) | (plat != 0))
             res["reason"] = np.where(hit, np.int8(INTERFERENCE), res["reason"]).astype(np.int8)
+    if job.lock_rank:
+        from .metrics import orientation_lock_rank
+
+        res["lock_rank"] = orientation_lock_rank(job.robot, positions).astype(np.int8)
     res["mask"] = res["reason"] == 0
     return res
 
@@ -211,8 +221,7 @@ def _chunk_task(job: ChunkJob, grid: Grid, k: int):
     shape = (sx.stop - sx.start, sy.stop - sy.start, sz.stop - sz.start)
     out = {"reason": res["reason"].reshape(shape)}
     for name in job.fields:
-        v = res[name]
-        out[name] = (v if v.dtype == np.uint64 else v.astype(np.float32)).reshape(shape)
+        out[name] = res[name].astype(field_dtype(name), copy=False).reshape(shape)
     return k, out
 
 

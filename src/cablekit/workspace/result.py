@@ -13,13 +13,35 @@ from .grid import Grid
 from .kernels import REASONS
 from .metrics import bounding_box, home_component
 
-__all__ = ["WorkspaceResult", "FIELDS", "BIT_FIELDS"]
+__all__ = [
+    "WorkspaceResult",
+    "FIELDS",
+    "BIT_FIELDS",
+    "INT_FIELDS",
+    "OPTIONAL_FIELDS",
+    "field_dtype",
+]
 
 FIELDS = ("margin", "force_margin", "moment_margin", "tension_margin", "condition_number")
 """Optional per-point float32 fields, in this order when present."""
 
 BIT_FIELDS = ("cable_pairs", "platform_branches")
 """Optional per-point uint64 bit masks of the interference check."""
+
+INT_FIELDS = ("lock_rank",)
+"""Optional per-point int8 fields."""
+
+
+OPTIONAL_FIELDS = FIELDS + BIT_FIELDS + INT_FIELDS
+
+
+def field_dtype(name: str):
+    """NumPy dtype of an optional per-point field."""
+    if name in BIT_FIELDS:
+        return np.uint64
+    if name in INT_FIELDS:
+        return np.int8
+    return np.float32
 
 
 @dataclass(frozen=True, eq=False)
@@ -61,6 +83,9 @@ class WorkspaceResult:
         Interference: bit p set when the branch pair ``settings['pair_index'][p]`` collides.
     platform_branches : ndarray (nx, ny, nz) of uint64, or None
         Interference: bit i set when branch i runs through the platform box.
+    lock_rank : ndarray (nx, ny, nz) of int8, or None
+        Rank of the orientation-lock matrix of the parallelograms (design section 4; 3: the
+        orientation is held to first order).
     settings : dict
         The evaluation's options (gamma, wrench set, characteristic length, ...).
     home_position : ndarray (3,)
@@ -81,6 +106,7 @@ class WorkspaceResult:
     condition_number: np.ndarray | None = None
     cable_pairs: np.ndarray | None = None
     platform_branches: np.ndarray | None = None
+    lock_rank: np.ndarray | None = None
     settings: dict = field(default_factory=dict)
     home_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
 
@@ -165,13 +191,19 @@ class WorkspaceResult:
             "home_component_volume_m3": self.home_component_volume_m3,
             "reasons": self.reason_counts(),
             "interference": self.interference_counts(),
+            "lock_rank": None
+            if self.lock_rank is None
+            else {
+                str(int(k)): int(n)
+                for k, n in zip(*np.unique(self.lock_rank, return_counts=True), strict=True)
+            },
             "settings": self.settings,
         }
 
     def fields(self) -> dict[str, np.ndarray]:
         """The per-point arrays present (mask, reason and the optional fields)."""
         out = {"mask": self.mask, "reason": self.reason}
-        for name in FIELDS + BIT_FIELDS:
+        for name in OPTIONAL_FIELDS:
             v = getattr(self, name)
             if v is not None:
                 out[name] = v

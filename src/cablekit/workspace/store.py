@@ -29,7 +29,7 @@ import numpy as np
 from ..errors import InputError, require
 from ..fileio import atomic_path, to_jsonable
 from .grid import Grid, make_grid
-from .result import BIT_FIELDS, FIELDS, WorkspaceResult
+from .result import BIT_FIELDS, FIELDS, INT_FIELDS, OPTIONAL_FIELDS, WorkspaceResult
 
 __all__ = ["ChunkStore", "fingerprint", "save_result", "load_result", "partial_path"]
 
@@ -86,7 +86,7 @@ class ChunkStore:
         self.path = Path(path)
         self.tmp = partial_path(self.path)
         self.grid = grid
-        self.fields = [f for f in FIELDS + BIT_FIELDS if f in fields]
+        self.fields = [f for f in OPTIONAL_FIELDS if f in fields]
         self.meta = meta
         self.fp = fp
         self.resumed_chunks = 0
@@ -128,7 +128,9 @@ class ChunkStore:
             "reason", shape=shape, dtype="i1", chunks=chunks, fill_value=-1, dimension_names=dims
         )
         for f in self.fields:
-            dtype, fill = ("u8", 0) if f in BIT_FIELDS else ("f4", np.nan)
+            dtype, fill = (
+                ("u8", 0) if f in BIT_FIELDS else ("i1", -1) if f in INT_FIELDS else ("f4", np.nan)
+            )
             g.create_array(
                 f, shape=shape, dtype=dtype, chunks=chunks, fill_value=fill, dimension_names=dims
             )
@@ -248,6 +250,9 @@ def load_result(path) -> WorkspaceResult:
     for f in BIT_FIELDS:
         if f in ds:
             kw[f] = np.asarray(ds[f].values, dtype=np.uint64)
+    for f in INT_FIELDS:
+        if f in ds:
+            kw[f] = np.asarray(ds[f].values, dtype=np.int8)
     return WorkspaceResult(
         robot=meta["robot"],
         condition=meta["condition"],
