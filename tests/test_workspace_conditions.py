@@ -209,6 +209,31 @@ def test_kernels_match_reference_on_random_robots(seed, scale, gmax):
             assert _close(res[k], [h[k] for h in hp], rtol=1e-6, atol=1e-7), k
 
 
+@settings(max_examples=10, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1), f=st.floats(0.0, 20.0), yaw=st.floats(-0.5, 0.5))
+def test_hyperplane_kernel_matches_reference_on_random_spatial_robots(seed, f, yaw):
+    """Perturbed 8-cable robots, random box sizes and orientations (6 x 8 W)."""
+    from cablekit.spatial import rotation_from_rpy
+
+    rng = np.random.default_rng(seed)
+    base = spatial8()
+    robot = base.replace(
+        exit_points=base.exit_points + rng.normal(0, 0.1, (8, 3)),
+        anchors=base.anchors + rng.normal(0, 0.02, (8, 3)),
+    )
+    box = np.array(
+        [[-f, -f, -f, -0.1 * f, -0.1 * f, -0.1 * f], [f, f, f, 0.1 * f, 0.1 * f, 0.1 * f]]
+    )
+    pr = build_problem(robot, wrench_box=box, rotation=rotation_from_rpy([0.0, 0.1, yaw]))
+    P = _positions(rng, base, 15)
+    res = evaluate_positions(pr, P)
+    W = reference_wrench_matrix(pr, P)
+    hp = [hyperplane_margins(w, pr.lo, pr.hi, pr.required, moment_rows=pr.moment_rows) for w in W]
+    np.testing.assert_array_equal(res["mask"], [h["feasible"] for h in hp])
+    for k in MARGINS:
+        assert _close(res[k], [h[k] for h in hp], rtol=1e-6, atol=1e-6), k
+
+
 def test_degenerate_subsets_parallel_and_dependent_columns():
     """Duplicated (parallel) columns and a rank-deficient W, against LP."""
     rng = np.random.default_rng(3)

@@ -128,6 +128,10 @@ def test_dask_local_cluster_equals_in_process(cdsmg_b, tmp_path):
         out = tmp_path / "d.zarr"
         stored = evaluate_workspace(cdsmg_b, client=client, store=out, **OPTS)
         _same(mem, stored)
+        # A running scheduler by address (tcp://HOST:PORT).
+        address = client.scheduler.address
+        assert address.startswith("tcp://")
+        _same(mem, evaluate_workspace(cdsmg_b, scheduler=address, **OPTS))
     _same(mem, WorkspaceResult.load(out))
 
 
