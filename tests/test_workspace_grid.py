@@ -258,3 +258,11 @@ def test_lock_rank_field(cdsmg_b, cdsmg_c, tmp_path):
 
     with pytest.raises(InputError, match="lock_rank"):
         evaluate_workspace(spatial8(), step=0.5, lock_rank=True)
+
+
+def test_keep_false_holds_the_mask_only(cdsmg_b):
+    full = evaluate_workspace(cdsmg_b, step=0.3)
+    lean = evaluate_workspace(cdsmg_b, step=0.3, keep=False, margins=False)
+    np.testing.assert_array_equal(full.mask, lean.mask)
+    assert lean.margin is None and lean.tension_margin is None
+    assert lean.summary()["volume_m3"] == full.summary()["volume_m3"]

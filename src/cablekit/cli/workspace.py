@@ -104,6 +104,8 @@ def register(app: typer.Typer) -> None:
                 store = out
         elif resume:
             raise InputError("--resume: needs --out DIR.zarr")
+        # The summary needs the mask only: the margins are computed for the output file,
+        # and the fields are kept in memory only for NetCDF (written in one piece).
         res = evaluate_workspace(
             robot,
             model=model,
@@ -111,6 +113,8 @@ def register(app: typer.Typer) -> None:
             store=store,
             resume=resume,
             lock_rank=lock_rank,
+            margins=out is not None,
+            keep=nc is not None,
             **options,
         )
         if nc is not None:

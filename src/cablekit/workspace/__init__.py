@@ -171,8 +171,9 @@ def evaluate_workspace(
     progress : bool, optional
         Show a progress bar on stderr (default: when stderr is a terminal).
     keep : bool
-        Keep the arrays in memory (False with ``store`` for grids too large for memory: the
-        result then holds the mask only).
+        Keep the per-point fields in memory. With False the result holds the mask and the
+        reason codes only (1 byte per point each, for grids too large for memory; the
+        fields still go to the store).
     chunk_points : int
         Target points per chunk.
 
@@ -245,13 +246,10 @@ def evaluate_workspace(
         "home_position": np.asarray(robot.home_position).tolist(),
     }
     fields = job.fields
-    arrays = {}
-    if keep or store is None:
-        arrays["reason"] = np.empty(grid.shape, dtype=np.int8)
+    arrays = {"reason": np.empty(grid.shape, dtype=np.int8)}
+    if keep:
         for f in fields:
             arrays[f] = np.empty(grid.shape, dtype=field_dtype(f))
-    else:
-        arrays["reason"] = np.empty(grid.shape, dtype=np.int8)
 
     def put(k, a):
         sl = grid.chunk_slices(k)
