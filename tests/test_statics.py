@@ -141,7 +141,9 @@ def test_every_tension_balances_the_wrench(named, seed, backend):
         we = ck.external_wrench(robot, R, gamma=gamma)
         eq = np.einsum("nij,nj->ni", W, res.tensions) + we
         ok = res.status != "singular"
-        assert np.abs(eq[ok]).max(initial=0) < 1e-8
+        # Backward-stable solves: the equilibrium error scales with the tensions' size.
+        scale = 1.0 + np.abs(res.tensions).max(axis=-1, keepdims=True)
+        assert np.all(np.abs(eq[ok]) <= 1e-10 * scale[ok] * np.abs(W[ok]).sum(-1).max())
         np.testing.assert_allclose(np.linalg.norm(eq, axis=-1)[ok], res.residual[ok], atol=1e-9)
         lo, hi = robot.tension_limits.T
         f = res.feasible

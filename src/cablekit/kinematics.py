@@ -150,7 +150,6 @@ def paid_out_from_drum_angles(robot: Robot, drum_angles) -> np.ndarray:
     return robot.home_paid_out + (th * robot.drum_radius)[..., robot.drum_of_branch]
 
 
-@dataclass(frozen=True)
 class InverseKinematicsResult:
     """Inverse kinematics of a batch of poses (shapes with batch shape ``...``).
 
@@ -174,17 +173,107 @@ class InverseKinematicsResult:
         Residual within :data:`REACHABILITY_TOLERANCE` and no degenerate branch.
     degenerate : ndarray (...) of bool
         Some branch has zero length.
+
+    Notes
+    -----
+    The compiled path leaves ``branch_vectors`` and ``unit_vectors`` (the two largest
+    arrays) to be derived from the poses on first access, which more than halves the memory
+    the kernel writes; read-only attributes either way.
     """
 
-    branch_vectors: np.ndarray
-    unit_vectors: np.ndarray
-    branch_lengths: np.ndarray
-    cable_lengths: np.ndarray
-    drum_angles: np.ndarray
-    motor_angles: np.ndarray
-    reachability_residual: np.ndarray
-    reachable: np.ndarray
-    degenerate: np.ndarray
+    __slots__ = (
+        "_branch_vectors",
+        "_unit_vectors",
+        "_pose",
+        "branch_lengths",
+        "cable_lengths",
+        "drum_angles",
+        "motor_angles",
+        "reachability_residual",
+        "reachable",
+        "degenerate",
+    )
+
+    def __init__(
+        self,
+        branch_vectors=None,
+        unit_vectors=None,
+        branch_lengths=None,
+        cable_lengths=None,
+        drum_angles=None,
+        motor_angles=None,
+        reachability_residual=None,
+        reachable=None,
+        degenerate=None,
+        *,
+        pose=None,
+    ):
+        if (branch_vectors is None or unit_vectors is None) and pose is None:
+            raise InputError("InverseKinematicsResult: give branch_vectors and unit_vectors")
+        values = dict(
+            _branch_vectors=branch_vectors,
+            _unit_vectors=unit_vectors,
+            _pose=pose,
+            branch_lengths=branch_lengths,
+            cable_lengths=cable_lengths,
+            drum_angles=drum_angles,
+            motor_angles=motor_angles,
+            reachability_residual=reachability_residual,
+            reachable=reachable,
+            degenerate=degenerate,
+        )
+        for k, v in values.items():
+            object.__setattr__(self, k, v)
+
+    def __setattr__(self, name, value):
+        raise AttributeError(f"InverseKinematicsResult is immutable: cannot set {name!r}")
+
+    def _derive(self):
+        robot, p, R, batch = self._pose
+        m = robot.n_cables
+        v = branch_vectors(robot, p, R)
+        v = np.ascontiguousarray(np.broadcast_to(v, batch + (m, 3)))
+        length = self.branch_lengths
+        degenerate = length < MIN_LENGTH
+        u = v / np.where(degenerate, 1.0, length)[..., None]
+        if np.any(degenerate):
+            u = np.where(degenerate[..., None], 0.0, u)
+        object.__setattr__(self, "_branch_vectors", v)
+        object.__setattr__(self, "_unit_vectors", u)
+
+    @property
+    def branch_vectors(self) -> np.ndarray:
+        if self._branch_vectors is None:
+            self._derive()
+        return self._branch_vectors
+
+    @property
+    def unit_vectors(self) -> np.ndarray:
+        if self._unit_vectors is None:
+            self._derive()
+        return self._unit_vectors
+
+    def __reduce__(self):
+        return (
+            InverseKinematicsResult,
+            (
+                self.branch_vectors,
+                self.unit_vectors,
+                self.branch_lengths,
+                self.cable_lengths,
+                self.drum_angles,
+                self.motor_angles,
+                self.reachability_residual,
+                self.reachable,
+                self.degenerate,
+            ),
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"InverseKinematicsResult(batch={self.reachable.shape}, "
+            f"reachable={int(np.count_nonzero(self.reachable))}/{self.reachable.size})"
+        )
 
 
 def inverse_kinematics(
@@ -270,8 +359,6 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
         if R is None
         else _c(np.broadcast_to(R, batch + (3, 3)).reshape(N, 3, 3))
     )
-    v = np.empty((N, m, 3))
-    u = np.empty((N, m, 3))
     length = np.empty((N, m))
     rho = np.empty((N, m))
     theta = np.empty((N, d))
@@ -294,8 +381,6 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
         _c(robot.drum_from_motor),
         MIN_LENGTH,
         REACHABILITY_TOLERANCE,
-        v,
-        u,
         length,
         rho,
         theta,
@@ -305,8 +390,6 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
         degenerate,
     )
     return InverseKinematicsResult(
-        branch_vectors=v.reshape(batch + (m, 3)),
-        unit_vectors=u.reshape(batch + (m, 3)),
         branch_lengths=length.reshape(batch + (m,)),
         cable_lengths=rho.reshape(batch + (m,)),
         drum_angles=theta.reshape(batch + (d,)),
@@ -314,6 +397,8 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
         reachability_residual=residual.reshape(batch + (d,)),
         reachable=reachable.reshape(batch),
         degenerate=degenerate.reshape(batch),
+        # Copies: the vectors are derived later, after the caller may have reused its arrays.
+        pose=(robot, np.array(p), None if R is None else np.array(R), batch),
     )
 
 

@@ -211,10 +211,11 @@ def _margin(robot, tau):
 def reciprocal_condition(W) -> np.ndarray:
     """Reciprocal condition number of wrench matrices, as the singularity test uses it.
 
-    ``1 / (|R|_1 |R^-1|_1)`` with ``W^T = Q R`` (QR of the transpose, so that a redundant
-    W is measured without squaring its condition number as ``W W^T`` would). Within a
-    factor n of the 2-norm value ``s_min / s_max``; 0 when singular. The compiled kernel
-    estimates ``|R^-1|_1`` (Hager's method) instead of computing it.
+    ``1 / (|A|_1 |A^-1|_1)`` with A = W for a square W, and A = R of the QR factorisation
+    ``W^T = Q R`` for a redundant W (so that its condition number is not squared, as it
+    would be in ``W W^T``). Within a factor n of the 2-norm value ``s_min / s_max``; 0 when
+    singular. The compiled kernel estimates ``|A^-1|_1`` (Hager's method) instead of
+    computing it.
 
     Parameters
     ----------
@@ -225,11 +226,15 @@ def reciprocal_condition(W) -> np.ndarray:
     ndarray, shape (...)
     """
     W = np.asarray(W, dtype=float)
-    R = np.linalg.qr(np.swapaxes(W, -1, -2), mode="r" if W.ndim == 2 else "reduced")
-    if isinstance(R, tuple):
-        R = R[1]
+    n, m = W.shape[-2:]
+    if n == m:
+        A = W
+    else:
+        A = np.linalg.qr(np.swapaxes(W, -1, -2), mode="r" if W.ndim == 2 else "reduced")
+        if isinstance(A, tuple):
+            A = A[1]
     with np.errstate(all="ignore"):
-        c = np.linalg.cond(R, 1)
+        c = np.linalg.cond(A, 1)
     return np.where(np.isfinite(c) & (c > 0), 1.0 / np.where(c > 0, c, 1.0), 0.0)
 
 

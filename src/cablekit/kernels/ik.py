@@ -26,8 +26,6 @@ def inverse_kinematics_kernel(
     drum_from_motor,
     min_length,
     tolerance,
-    v,
-    u,
     length,
     rho,
     theta,
@@ -38,9 +36,10 @@ def inverse_kinematics_kernel(
 ):
     """Fill the output arrays for poses ``p`` (N, 3), ``alpha`` (N,), ``R`` (N, 3, 3).
 
-    Outputs (preallocated): v, u (N, m, 3); length, rho (N, m); theta, residual (N, d);
-    motors (N, k); reachable, degenerate (N,) bool. ``R`` is read only when
-    ``use_rotation`` is true (identity otherwise).
+    Outputs (preallocated): length, rho (N, m); theta, residual (N, d); motors (N, k);
+    reachable, degenerate (N,) bool. ``R`` is read only when ``use_rotation`` is true
+    (identity otherwise). Branch and unit vectors are left to the caller (they are
+    derived on demand from the poses: the kernel's memory traffic is its cost).
     """
     n = p.shape[0]
     m = anchors.shape[0]
@@ -63,22 +62,11 @@ def inverse_kinematics_kernel(
             vx = p[s, 0] + rx - exits[i, 0]
             vy = p[s, 1] + ry - exits[i, 1]
             vz = p[s, 2] + rz - exits[i, 2]
-            v[s, i, 0] = vx
-            v[s, i, 1] = vy
-            v[s, i, 2] = vz
             ln = np.sqrt(vx * vx + vy * vy + vz * vz)
             length[s, i] = ln
             if ln < min_length:
-                # Zero-length branch: no direction (design policy: u = 0, pose flagged).
+                # Zero-length branch: no direction (design policy: pose flagged).
                 bad = True
-                u[s, i, 0] = 0.0
-                u[s, i, 1] = 0.0
-                u[s, i, 2] = 0.0
-            else:
-                inv = 1.0 / ln
-                u[s, i, 0] = vx * inv
-                u[s, i, 1] = vy * inv
-                u[s, i, 2] = vz * inv
             rho[s, i] = ln + eloop[i] * alpha[s]
         for j in range(d):
             b = branch_of_drum[j]

@@ -16,9 +16,10 @@ and solves ``W tau + w_e = 0`` by one of three methods:
   convex problem.
 
 Singularity: a pose is singular when a branch has zero length or when the reciprocal
-condition number of W (1-norm; for a redundant W, the square root of that of ``W W^T``) is
-below the tolerance. The NumPy reference is :func:`cablekit.statics.solve_tensions` with
-``backend='numpy'``.
+condition number of W is below the tolerance: the 1-norm condition of W itself when square,
+of the R factor of ``W^T = Q R`` when redundant (never ``W W^T``, whose condition number is
+the square), with ``|A^-1|_1`` estimated by Hager's method. The NumPy reference is
+:func:`cablekit.statics.solve_tensions` with ``backend='numpy'``.
 """
 
 from __future__ import annotations
@@ -366,9 +367,13 @@ def tensions_kernel(
                 wnorm += we[s, r] * we[s, r]
             wnorm = np.sqrt(wnorm)
             # ---------------------------------------------------------- singularity
-            # cond(W) = cond(R) with W^T = Q R: no squaring of the condition number.
-            _r_factor(W, n, m, QA, Rm)
-            rc = _rcond1(Rm, n, LU, piv, col, xv, zv)
+            if n == m:
+                # Square W: its own LU (kept in LU for the solve below).
+                rc = _rcond1(W, n, LU, piv, col, xv, zv)
+            else:
+                # cond(W) = cond(R) with W^T = Q R: no squaring of the condition number.
+                _r_factor(W, n, m, QA, Rm)
+                rc = _rcond1(Rm, n, LU, piv, col, xv, zv)
             if bad or rc < rcond_tol:
                 for i in range(m):
                     tau_out[s, i] = 0.0
@@ -381,11 +386,9 @@ def tensions_kernel(
                 continue
             st = OK
             if method == 0:
+                # Square W: LU holds the factors of W from the condition estimate.
                 for a in range(n):
-                    for b in range(n):
-                        LU[a, b] = W[a, b]
                     col[a] = we[s, a]
-                _lu_factor(LU, n, piv)
                 _lu_solve(LU, n, piv, col)
                 for i in range(m):
                     tau[i] = -col[i]
