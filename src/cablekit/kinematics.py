@@ -347,18 +347,22 @@ def _c(a, dtype=float) -> np.ndarray:
     return np.require(a, dtype=dtype, requirements=["C", "W"])
 
 
+def _flat(a, shape) -> np.ndarray:
+    """``a`` broadcast to ``shape`` as a writable C-contiguous array, copied only if needed."""
+    a = np.asarray(a, dtype=float)
+    if a.shape != tuple(shape):
+        a = np.broadcast_to(a, shape)
+    return _c(a)
+
+
 def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinematicsResult:
     from .kernels.ik import inverse_kinematics_kernel
 
     N = int(np.prod(batch))
     m, d, k = robot.n_cables, robot.n_drums, robot.n_motors
-    flatp = _c(np.broadcast_to(p, batch + (3,)).reshape(N, 3))
-    flata = _c(np.broadcast_to(alpha, batch).reshape(N))
-    flatR = (
-        np.zeros((1, 3, 3))
-        if R is None
-        else _c(np.broadcast_to(R, batch + (3, 3)).reshape(N, 3, 3))
-    )
+    flatp = _flat(p, batch + (3,)).reshape(N, 3)
+    flata = _flat(alpha, batch).reshape(N)
+    flatR = np.zeros((1, 3, 3)) if R is None else _flat(R, batch + (3, 3)).reshape(N, 3, 3)
     length = np.empty((N, m))
     rho = np.empty((N, m))
     theta = np.empty((N, d))

@@ -30,7 +30,7 @@ import numpy as np
 from scipy.optimize import lsq_linear
 
 from .errors import InputError, ShapeError
-from .kinematics import MIN_LENGTH, _unit, branch_vectors, jacobian, pose_rotation
+from .kinematics import MIN_LENGTH, _flat, _unit, branch_vectors, jacobian, pose_rotation
 from .model.robot import Robot
 from .spatial import as_vectors
 from .transmission import motor_torques_from_tensions
@@ -405,9 +405,27 @@ def solve_tensions(
     p = as_vectors(position, "position")
     R = pose_rotation(robot, rotation, rpy)
     rows = list(robot.wrench_rows(model))
-    we = external_wrench(robot, R, gamma=gamma, wrench=wrench, pulley_load=pulley_load, model=model)
     n, m = len(rows), robot.n_cables
-    batch = np.broadcast_shapes(p.shape[:-1], we.shape[:-1], () if R is None else R.shape[:-2])
+    gam = np.asarray(gamma, dtype=float)
+    if R is None and wrench is None:
+        # w_e = w_0 + gamma g: the kernel adds the pulley load pose by pose, so a batch of
+        # pulley loads needs no (N, n) wrench array.
+        we = external_wrench(robot, None, gamma=0.0, pulley_load=pulley_load, model=model)
+        if robot.has_loop:
+            gvec = external_wrench(
+                robot, None, gamma=1.0, pulley_load=pulley_load, model=model, gravity=False
+            )
+        else:
+            if np.any(gam != 0):
+                raise InputError(f"gamma: {robot.name} has no pulley, so gamma must be 0")
+            gvec = np.zeros(n)
+        batch = np.broadcast_shapes(p.shape[:-1], gam.shape)
+    else:
+        we = external_wrench(
+            robot, R, gamma=gamma, wrench=wrench, pulley_load=pulley_load, model=model
+        )
+        gam, gvec = np.zeros(()), np.zeros(n)
+        batch = np.broadcast_shapes(p.shape[:-1], we.shape[:-1], () if R is None else R.shape[:-2])
     if method == "auto":
         method = "exact" if n == m else "qp"
     if method == "exact" and n != m:
@@ -417,7 +435,6 @@ def solve_tensions(
         )
     lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
     N = int(np.prod(batch))
-    flatw = np.ascontiguousarray(np.broadcast_to(we, batch + (n,))).reshape(N, n)
     use_numba = backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH)
     cand = None
     if use_numba and method == "qp":
@@ -428,11 +445,11 @@ def solve_tensions(
     if use_numba:
         from .kernels.tensions import METHOD_CODES, STATUS_CODES, tensions_kernel
 
-        flatp = _c(np.broadcast_to(p, batch + (3,)).reshape(N, 3))
+        flatp = _flat(p, batch + (3,)).reshape(N, 3)
         if R is None:
             flatR = np.zeros((1, 3, 3))
         else:
-            flatR = _c(np.broadcast_to(R, batch + (3, 3)).reshape(N, 3, 3))
+            flatR = _flat(R, batch + (3, 3)).reshape(N, 3, 3)
         tau = np.empty((N, m))
         code = np.empty(N, dtype=np.int8)
         residual = np.empty(N)
@@ -447,7 +464,9 @@ def solve_tensions(
             _c(robot.exit_points),
             _c(robot.loop_sign * robot.pulley_radius),
             np.asarray(rows, dtype=np.int64),
-            _c(flatw),
+            _c(we.reshape(1, n)) if we.ndim == 1 else _flat(we, batch + (n,)).reshape(N, n),
+            _c(gam.reshape(1)) if gam.ndim == 0 else _flat(gam, batch).reshape(N),
+            _c(gvec),
             _c(lo),
             _c(hi),
             METHOD_CODES[method],
@@ -468,6 +487,9 @@ def solve_tensions(
         )
         status = np.asarray(STATUS_CODES)[code]
     else:
+        if gam.ndim or np.any(gam != 0):
+            we = we + gam[..., None] * gvec
+        flatw = _flat(we, batch + (n,)).reshape(N, n)
         v = branch_vectors(robot, p, R)
         u, _, degenerate = _unit(v)
         W = -np.swapaxes(jacobian(robot, p, R, unit_vectors=u)[..., rows], -1, -2)

@@ -277,6 +277,8 @@ def tensions_kernel(
     eloop,
     rows,
     we,
+    gamma,
+    gvec,
     lo,
     hi,
     method,
@@ -295,7 +297,9 @@ def tensions_kernel(
     torque_out,
     feasible_out,
 ):
-    """Tensions for poses p (N, 3) [rotations R (N, 3, 3)] and wrenches we (N, n).
+    """Tensions for poses p (N, 3) [rotations R (N, 3, 3)] and external wrenches
+    ``we[s] + gamma[s] * gvec`` (we (N, n) or (1, n), gamma (N,) or (1,), gvec (n,): the
+    pulley load's direction, so that a batch of pulley loads needs no (N, n) array).
 
     Outputs (preallocated): tau_out (N, m); status_out (N,) int8 (see STATUS_CODES);
     residual_out (N,) = |W tau + w_e|; margin_out (N,) the smallest distance of a tension
@@ -319,6 +323,7 @@ def tensions_kernel(
         zv = np.empty(n)
         lam = np.empty(n)
         rhs = np.empty(n)
+        wv = np.empty(n)
         tau = np.empty(m)
         best = np.empty(m)
         free = np.empty(m, dtype=np.bool_)
@@ -362,9 +367,12 @@ def tensions_kernel(
                 J[6] = eloop[i]
                 for r in range(n):
                     W[r, i] = -J[rows[r]]
+            iw = s if we.shape[0] > 1 else 0
+            gs = gamma[s] if gamma.shape[0] > 1 else gamma[0]
             wnorm = 0.0
             for r in range(n):
-                wnorm += we[s, r] * we[s, r]
+                wv[r] = we[iw, r] + gs * gvec[r]
+                wnorm += wv[r] * wv[r]
             wnorm = np.sqrt(wnorm)
             # ---------------------------------------------------------- singularity
             if n == m:
@@ -388,7 +396,7 @@ def tensions_kernel(
             if method == 0:
                 # Square W: LU holds the factors of W from the condition estimate.
                 for a in range(n):
-                    col[a] = we[s, a]
+                    col[a] = wv[a]
                 _lu_solve(LU, n, piv, col)
                 for i in range(m):
                     tau[i] = -col[i]
@@ -401,7 +409,7 @@ def tensions_kernel(
                     tau[i] = 0.5 * (lo[i] + hi[i])
                     best[i] = tau[i]
                 for a in range(n):
-                    col[a] = we[s, a]  # w_e plus the fixed tensions' contribution
+                    col[a] = wv[a]  # w_e plus the fixed tensions' contribution
                 nfree = m
                 while True:
                     for a in range(n):
@@ -458,7 +466,7 @@ def tensions_kernel(
                     if nfree < n:
                         continue
                     for a in range(n):
-                        acc = we[s, a]
+                        acc = wv[a]
                         for i in range(m):
                             if cand[q, i] < 0:
                                 acc += W[a, i] * lo[i]
@@ -501,7 +509,7 @@ def tensions_kernel(
                         tau[i] = min(max(tau[i], lo[i]), hi[i])
             res = 0.0
             for a in range(n):
-                acc = we[s, a]
+                acc = wv[a]
                 for i in range(m):
                     acc += W[a, i] * tau[i]
                 res += acc * acc
@@ -518,7 +526,7 @@ def tensions_kernel(
                     st = OUT_OF_BOUNDS
             wmax = 0.0
             for a in range(n):
-                wmax = max(wmax, abs(we[s, a]))
+                wmax = max(wmax, abs(wv[a]))
             status_out[s] = st
             residual_out[s] = np.sqrt(res)
             margin_out[s] = marg
