@@ -138,3 +138,38 @@ def test_compare_table_and_figures(capsys, tmp_path):
         ("cdsmg-b", "full", True),
         ("cdsmg-b", "translational", True),
     ]
+
+
+def test_orientation_wrench_vertices_and_interference(capsys, tmp_path):
+    from test_workspace_robots import SPATIAL_8
+
+    robot = tmp_path / "s8.yaml"
+    robot.write_text(SPATIAL_8)
+    csv = tmp_path / "v.csv"
+    csv.write_text("fx,fy,fz,mx,my,mz\n5,0,0,0,0,0\n-5,0,0,0,0,0\n")
+    code, out, _ = _run(
+        capsys,
+        "workspace",
+        str(robot),
+        "--rpy",
+        "0",
+        "0",
+        "0.2",
+        "--wrench-vertices",
+        str(csv),
+        "--step",
+        "0.5",
+        "--json",
+    )
+    assert code == 0
+    d = json.loads(out)
+    assert d["settings"]["wrench_vertices"] == [[5, 0, 0, 0, 0, 0], [-5, 0, 0, 0, 0, 0]]
+    assert d["settings"]["rotations"] is not None
+    code, out, _ = _run(capsys, "workspace", "cdsmg-c", "--interference", "--step", "0.4")
+    assert code == 0 and "cable 5 through the platform" in out
+    code, _, err = _run(capsys, "workspace", "cdsmg-b", "--rpy", "0", "0", "0.2")
+    assert code == 1 and "rotation" in err
+    bad = tmp_path / "bad.csv"
+    bad.write_text("fx,fy\n1,2\n")
+    code, _, err = _run(capsys, "workspace", "cdsmg-b", "--wrench-vertices", str(bad))
+    assert code == 1 and "missing column" in err

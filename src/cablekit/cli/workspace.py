@@ -37,6 +37,14 @@ def register(app: typer.Typer) -> None:
         condition: str = typer.Option(
             "feasible", "--condition", help="feasible, static or closure."
         ),
+        rpy: tuple[float, float, float] | None = typer.Option(
+            None, "--rpy", help="Fixed roll pitch yaw (rad) of a robot without orientation lock."
+        ),
+        wrench_vertices: Path | None = typer.Option(
+            None,
+            "--wrench-vertices",
+            help="CSV (fx,fy,fz,mx,my,mz) of added wrench vertices in F0 (N, N m).",
+        ),
         pulley_load: str | None = typer.Option(
             None, "--pulley-load", help="platform (paper's form) or environment."
         ),
@@ -68,6 +76,15 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     ) -> None:
         progress = (not quiet) and sys.stderr.isatty()
+        vertices = None
+        if wrench_vertices is not None:
+            import numpy as np
+
+            from ..fileio import read_csv_table
+
+            names = ("fx", "fy", "fz", "mx", "my", "mz")
+            cols = read_csv_table(wrench_vertices, required=names)
+            vertices = np.stack([cols[c] for c in names], axis=-1)
         options = dict(
             step=step,
             bounds=bounds,
@@ -78,6 +95,8 @@ def register(app: typer.Typer) -> None:
             exclude_interference=exclude_interference,
             scheduler=scheduler,
             progress=progress,
+            rpy=rpy,
+            wrench_vertices=vertices,
         )
         if robots[0] == "compare":
             if out is not None or resume:
@@ -104,8 +123,9 @@ def register(app: typer.Typer) -> None:
                 store = out
         elif resume:
             raise InputError("--resume: needs --out DIR.zarr")
-        # The summary needs the mask only: the margins are computed for the output file,
-        # and the fields are kept in memory only for NetCDF (written in one piece).
+        # The summary needs the mask (and the interference and lock-rank fields when asked
+        # for); the margins are computed for the output file and kept in memory only for
+        # NetCDF (written in one piece).
         res = evaluate_workspace(
             robot,
             model=model,
@@ -114,7 +134,7 @@ def register(app: typer.Typer) -> None:
             resume=resume,
             lock_rank=lock_rank,
             margins=out is not None,
-            keep=nc is not None,
+            keep=nc is not None or interference or exclude_interference or lock_rank,
             **options,
         )
         if nc is not None:
@@ -146,6 +166,10 @@ def register(app: typer.Typer) -> None:
                 f"  interference: cable-cable at {i['cable_cable']} points, "
                 f"cable-platform at {i['cable_platform']}"
             )
+            for k, v in i["pairs"].items():
+                typer.echo(f"    cables {k}: {v} points")
+            for k, v in i["platform_branches"].items():
+                typer.echo(f"    cable {k} through the platform: {v} points")
         if s["lock_rank"] is not None:
             typer.echo(
                 "  orientation-lock rank: "

@@ -235,6 +235,7 @@ def evaluate_workspace(
         from .interference import interference as _itf
 
         settings["pair_index"] = _itf(robot, robot.home_position[None]).pair_index.tolist()
+        settings["cable_names"] = list(robot.cable_names)
     meta = {
         "robot": robot.name,
         "condition": condition,

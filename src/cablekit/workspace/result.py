@@ -213,9 +213,22 @@ class WorkspaceResult:
         """Grid points with cable-cable and cable-platform interference (None if unchecked)."""
         if self.cable_pairs is None:
             return None
+        names = self.settings.get("cable_names")
+        pairs = self.settings.get("pair_index") or []
+        by_pair, by_branch = {}, {}
+        for p, (i, j) in enumerate(pairs):
+            n = int(np.count_nonzero((self.cable_pairs >> np.uint64(p)) & np.uint64(1)))
+            if n:
+                by_pair[f"{names[i]}-{names[j]}" if names else f"{i}-{j}"] = n
+        for i in range(len(names or [])):
+            n = int(np.count_nonzero((self.platform_branches >> np.uint64(i)) & np.uint64(1)))
+            if n:
+                by_branch[names[i]] = n
         return {
             "cable_cable": int(np.count_nonzero(self.cable_pairs)),
             "cable_platform": int(np.count_nonzero(self.platform_branches)),
+            "pairs": by_pair,
+            "platform_branches": by_branch,
         }
 
     # ------------------------------------------------------------------ files
