@@ -266,3 +266,52 @@ def test_keep_false_holds_the_mask_only(cdsmg_b):
     np.testing.assert_array_equal(full.mask, lean.mask)
     assert lean.margin is None and lean.tension_margin is None
     assert lean.summary()["volume_m3"] == full.summary()["volume_m3"]
+
+
+def test_boundary_mesh_is_the_zero_level_of_the_margin():
+    """A synthetic margin 0.5 - |p - c|: the iso-surface is the sphere of radius 0.5."""
+    from cablekit.workspace import WorkspaceResult
+    from cablekit.workspace.compare import boundary_mesh
+
+    g = make_grid([-1, 1, -1, 1, 0, 2], 0.05)
+    P = g.all_positions().reshape(g.shape + (3,))
+    c = np.array([0.1, -0.1, 1.0])
+    margin = (0.5 - np.linalg.norm(P - c, axis=-1)).astype(np.float32)
+    res = WorkspaceResult(
+        robot="synthetic",
+        condition="feasible",
+        model="full",
+        method="vertex",
+        grid=g,
+        mask=margin >= 0,
+        reason=np.where(margin >= 0, 0, 2).astype(np.int8),
+        margin=margin,
+    )
+    v, f = boundary_mesh(res)
+    assert len(f) > 100
+    np.testing.assert_allclose(np.linalg.norm(v - c, axis=1), 0.5, atol=0.01)
+    # A workspace touching the grid's faces is closed by the padding.
+    margin2 = np.ones(g.shape, np.float32)
+    res2 = WorkspaceResult(
+        robot="s",
+        condition="feasible",
+        model="full",
+        method="vertex",
+        grid=g,
+        mask=margin2 > 0,
+        reason=np.zeros(g.shape, np.int8),
+        margin=margin2,
+    )
+    v2, _ = boundary_mesh(res2)
+    assert v2[:, 0].min() < g.x[0] and v2[:, 0].max() > g.x[-1]
+    empty = WorkspaceResult(
+        robot="s",
+        condition="feasible",
+        model="full",
+        method="vertex",
+        grid=g,
+        mask=np.zeros(g.shape, bool),
+        reason=np.full(g.shape, 2, np.int8),
+        margin=-margin2,
+    )
+    assert len(boundary_mesh(empty)[1]) == 0
