@@ -12,15 +12,21 @@ from __future__ import annotations
 
 from .joint_space import JointSpaceProfile, joint_space_profile
 from .polynomial import COORDINATES, QuinticSegment, Trajectory, TrajectorySample
+from .reconstruct import Reconstruction, read_motor_log, reconstruct_trajectory
 from .reference import REFERENCE_POINTS, reference_trajectory
+from .waypoints import load_waypoints
 
 __all__ = [
     "COORDINATES",
     "JointSpaceProfile",
     "QuinticSegment",
     "REFERENCE_POINTS",
+    "Reconstruction",
     "Trajectory",
     "TrajectorySample",
     "joint_space_profile",
+    "load_waypoints",
+    "read_motor_log",
+    "reconstruct_trajectory",
     "reference_trajectory",
 ]
