@@ -343,3 +343,28 @@ def test_bad_arguments(cdsmg_b):
         ck.solve_tensions(cdsmg_b, [0, 1.2])
     with pytest.raises(ck.ShapeError, match=r"tensions: expected shape \(7,\)"):
         tension_violations(cdsmg_b, np.zeros(5))
+
+
+@pytest.mark.parametrize("name", ["cdsmg-a", "spatial-8"])
+def test_qp_warm_start_does_not_change_results(name):
+    # The kernel tries the previous pose's active set first; the answer must not depend on
+    # the order of the poses.
+    robot = ck.load_robot(ROBOTS[name])
+    t = np.linspace(0.0, 1.0, 300)[:, None]
+    b = robot.workspace_bounds
+    p = b[:, 0] + (0.15 + 0.7 * t) * (b[:, 1] - b[:, 0])
+    rpy = np.c_[0.2 * t, -0.1 * t, 0.3 * t] if robot.motion == "spatial" else None
+    gamma = 0.4 * np.sin(6 * t[:, 0]) if robot.has_loop else 0.0
+    fwd = ck.solve_tensions(robot, p, rpy=rpy, gamma=gamma, method="qp", backend="numba")
+    g_rev = gamma[::-1] if robot.has_loop else 0.0
+    rev = ck.solve_tensions(
+        robot,
+        p[::-1],
+        rpy=None if rpy is None else rpy[::-1],
+        gamma=g_rev,
+        method="qp",
+        backend="numba",
+    )
+    np.testing.assert_array_equal(fwd.status, rev.status[::-1])
+    np.testing.assert_allclose(fwd.tensions, rev.tensions[::-1], atol=1e-9)
+    assert fwd.feasible.any()

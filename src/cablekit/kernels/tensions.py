@@ -329,6 +329,7 @@ def tensions_kernel(
         free = np.empty(m, dtype=np.bool_)
         QA = np.empty((m, n))
         Rm = np.empty((n, n))
+        last = -1  # active set of the previous pose of this chunk (QP warm start)
         start = c * chunk
         stop = min(N, start + chunk)
         for s in range(start, stop):
@@ -457,7 +458,18 @@ def tensions_kernel(
                 for i in range(m):
                     best[i] = 0.0
                 ncand = cand.shape[0]
-                for q in range(ncand):
+                for step in range(ncand + 1):
+                    # Try the previous pose's active set first: neighbouring poses of a
+                    # batch (grids, trajectories) mostly share it. Exactness is kept: a
+                    # candidate is accepted only if it satisfies every KKT condition.
+                    if step == 0:
+                        if last <= 0:
+                            continue
+                        q = last
+                    else:
+                        q = step - 1
+                        if q == last and last > 0:
+                            continue
                     nfree = 0
                     for i in range(m):
                         free[i] = cand[q, i] == 0
@@ -499,6 +511,7 @@ def tensions_kernel(
                             best[i] = t  # the least-norm equilibrium, kept if infeasible
                     if ok:
                         st = OK
+                        last = q
                         break
                 if st == INFEASIBLE:
                     for i in range(m):
