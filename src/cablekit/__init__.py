@@ -29,6 +29,7 @@ from .statics import (
     external_wrench,
     motor_torques,
     solve_tensions,
+    tension_violations,
     wrench_matrix,
 )
 
@@ -57,5 +58,6 @@ __all__ = [
     "motor_torques",
     "paper_jacobians",
     "solve_tensions",
+    "tension_violations",
     "wrench_matrix",
 ]
