@@ -162,7 +162,7 @@ def test_paper_jacobian_differs_by_loop_lever_arm(cdsmg_b):
 
 
 # ----------------------------------------------------------------------------- FK
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=25, deadline=None, derandomize=True)
 @given(st.integers(0, 2**32 - 1))
 def test_forward_of_inverse_is_identity(robot, seed):
     rng = np.random.default_rng(seed)

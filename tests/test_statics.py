@@ -126,7 +126,7 @@ def test_environment_mode_differs(cdsmg_b):
 
 
 # ----------------------------------------------------------------------------- equilibrium
-@settings(max_examples=20, deadline=None)
+@settings(max_examples=20, deadline=None, derandomize=True)
 @given(seed=st.integers(0, 2**32 - 1), backend=st.sampled_from(["numpy", "numba"]))
 def test_every_tension_balances_the_wrench(named, seed, backend):
     _, robot = named

@@ -20,7 +20,7 @@ from cablekit.transmission import (
 finite = st.floats(-5.0, 5.0, allow_nan=False)
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=50, deadline=None, derandomize=True)
 @given(st.lists(finite, min_size=4, max_size=4))
 def test_differential_carrier_is_mean_of_suns(cdsmg_b, omega):
     # Paper Eqs. 4-6: omega_3 (carrier side, drum 3 = motor A) = (omega_1 + omega_2) / 2.
@@ -67,7 +67,7 @@ def test_motor_torques_formula(cdsmg_b):
     np.testing.assert_allclose(ck.motor_torques(cdsmg_b, t), expected)
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=30, deadline=None, derandomize=True)
 @given(st.lists(finite, min_size=7, max_size=7), st.lists(finite, min_size=4, max_size=4))
 def test_virtual_work_balance(cdsmg_b, tau, omega):
     # Lossless transmission: sum_i tau_i r_w theta_dot_i == Gamma . omega.
