@@ -629,6 +629,29 @@ _CONTINUATION_STEPS = 8
 """Steps of the continuation retry of :func:`forward_kinematics`."""
 
 
+def _start_grid(robot: Robot):
+    """Coarse grid of start poses for forward kinematics: (q, position, rotation, alpha).
+
+    5 points per position axis over the workspace bounds (or +-1 m around home), 3 per
+    rotation angle over +-0.3 rad; alpha at 0 (it is taken from the first guess).
+    """
+    b = robot.workspace_bounds
+    if b is None:
+        b = np.stack([robot.home_position - 1.0, robot.home_position + 1.0], axis=-1)
+    axes = []
+    for c in robot.coordinates:
+        if c in "xyz":
+            lo, hi = b["xyz".index(c)]
+            axes.append(np.linspace(lo, hi, 5) if hi > lo else np.array([lo]))
+        elif c == "alpha":
+            axes.append(np.array([0.0]))
+        else:
+            axes.append(np.array([-0.3, 0.0, 0.3]))
+    q = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
+    p, R, alpha = pose_from_coordinates(robot, q)
+    return q, p, R, alpha
+
+
 def _home_coordinates(robot: Robot) -> np.ndarray:
     return coordinates_from_pose(
         robot,
@@ -758,6 +781,25 @@ def forward_kinematics(
         idx = failed[better]
         q[idx], r[idx], active[idx] = qh[better], rh[better], act[better]
         iterations[failed] += total
+        residual = np.abs(r).max(axis=1)
+        failed = np.flatnonzero(residual > residual_tolerance)
+    if failed.size:
+        # Last resort: start from the pose of a coarse grid over the workspace whose
+        # paid-out lengths are nearest the target (multi-start for far or near-singular
+        # poses where both the linearised guess and the continuation stall).
+        grid = _start_grid(robot)
+        rho_grid = paid_out_lengths(robot, branch_lengths(robot, *grid[1:3]), grid[3])
+        tgt = target[failed]
+        d2 = ((tgt[:, None, :] - rho_grid[None, :, :]) ** 2).sum(axis=-1)
+        qs = grid[0][np.argmin(d2, axis=1)].copy()
+        if "alpha" in robot.coordinates:
+            ia = robot.coordinates.index("alpha")
+            qs[:, ia] = q[failed, ia]
+        qs, rs, it, act = _levenberg_marquardt(robot, qs, tgt, tolerance, max_iterations)
+        better = np.abs(rs).max(axis=1) < residual[failed]
+        idx = failed[better]
+        q[idx], r[idx], active[idx] = qs[better], rs[better], act[better]
+        iterations[failed] += it
         residual = np.abs(r).max(axis=1)
     residual = np.abs(r).max(axis=1)
     success = residual <= residual_tolerance
