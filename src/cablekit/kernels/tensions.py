@@ -41,17 +41,23 @@ def qp_candidates(m: int, r: int) -> np.ndarray | None:
     """Candidate active sets for the exact QP, smallest first.
 
     Each row has m entries: 0 free, -1 at the lower limit, +1 at the upper limit, with at
-    most r fixed entries. None when there are more than :data:`MAX_CANDIDATES`.
+    most r fixed entries; row 0 is the empty set (the least-norm equilibrium). None when
+    there are more than :data:`MAX_CANDIDATES`.
     """
     rows = []
     for k in range(0, max(r, 0) + 1):
+        size_k = []
         for idx in combinations(range(m), k):
             for signs in product((-1, 1), repeat=k):
                 row = np.zeros(m, dtype=np.int8)
                 row[list(idx)] = signs
-                rows.append(row)
-                if len(rows) > MAX_CANDIDATES:
+                size_k.append(row)
+                if len(rows) + len(size_k) > MAX_CANDIDATES:
                     return None
+        # Minimum-norm tensions sit at their lower limits far more often than at their
+        # upper ones: try those sets first (the order does not change the answer).
+        size_k.sort(key=lambda row: int(np.count_nonzero(row > 0)))
+        rows.extend(size_k)
     return np.array(rows, dtype=np.int8).reshape(-1, m)
 
 
