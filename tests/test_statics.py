@@ -368,3 +368,36 @@ def test_qp_warm_start_does_not_change_results(name):
     np.testing.assert_array_equal(fwd.status, rev.status[::-1])
     np.testing.assert_allclose(fwd.tensions, rev.tensions[::-1], atol=1e-9)
     assert fwd.feasible.any()
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"wrench": "batch"},
+        {"wrench": "one", "gamma": "batch"},
+        {"rpy": True, "gamma": "batch"},
+        {"gamma": 0.3, "pulley_load": "environment"},
+        {"gamma": "batch", "model": "translational"},
+    ],
+    ids=["wrench", "wrench+gamma", "rotated", "environment", "translational"],
+)
+def test_kernel_matches_numpy_with_options(cdsmg_b, options):
+    rng = np.random.default_rng(8)
+    n = 120
+    p = rng.uniform([-1, -1, 0.8], [1, 1, 2], (n, 3))
+    kw = dict(options)
+    if kw.get("wrench") == "batch":
+        kw["wrench"] = rng.normal(size=(n, 6))
+    elif kw.get("wrench") == "one":
+        kw["wrench"] = rng.normal(size=6)
+    if kw.get("gamma") == "batch":
+        kw["gamma"] = rng.uniform(-0.5, 0.5, n)
+    if kw.get("rpy"):
+        kw["rpy"] = rng.uniform(-0.02, 0.02, (n, 3))
+    a = ck.solve_tensions(cdsmg_b, p, backend="numba", **kw)
+    b = ck.solve_tensions(cdsmg_b, p, backend="numpy", **kw)
+    np.testing.assert_array_equal(a.status, b.status)
+    both = a.feasible & b.feasible
+    assert both.any()
+    np.testing.assert_allclose(a.tensions[both], b.tensions[both], atol=1e-7)
+    np.testing.assert_allclose(a.residual[both], b.residual[both], atol=1e-8)
