@@ -174,10 +174,9 @@ def test_kernel_matches_numpy(named, seed):
         np.testing.assert_allclose(a.margin[both], b.margin[both], atol=tol)
 
 
-def test_qp_is_the_minimum_norm(named):
-    _, robot = named
-    if methods(robot) == ["exact"]:
-        pytest.skip("square W: a unique solution")
+@pytest.mark.parametrize("name", ["cdsmg-a", "planar-point-3", "planar-body-4", "spatial-8"])
+def test_qp_is_the_minimum_norm(name):
+    robot = ck.load_robot(ROBOTS[name])
     rng = np.random.default_rng(9)
     p, rpy, gamma = random_poses(robot, 300, rng)
     qp = ck.solve_tensions(robot, p, rpy=rpy, gamma=gamma, method="qp")
