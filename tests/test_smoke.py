@@ -42,3 +42,18 @@ def test_readme_quickstart_has_exactly_two_commands():
     ci = (root / ".ci" / "run").read_text()
     assert "bash scripts/test.sh" in ci.splitlines()
     assert "python -m pytest -n 2" in (root / "scripts" / "test.sh").read_text()
+
+
+def test_atomic_write_follows_umask(tmp_path):
+    import os
+
+    from cablekit.fileio import atomic_write
+
+    umask = os.umask(0o022)
+    try:
+        p = atomic_write(tmp_path / "out.txt", "x")
+    finally:
+        os.umask(umask)
+    assert p.read_text() == "x"
+    assert (p.stat().st_mode & 0o777) == 0o644
+    assert [q.name for q in tmp_path.iterdir()] == ["out.txt"]

@@ -34,6 +34,10 @@ def atomic_path(path, suffix: str | None = None):
         prefix=f".{path.name}.", suffix=suffix if suffix is not None else ".part", dir=path.parent
     )
     os.close(fd)
+    # mkstemp creates the file private (0600); outputs follow the umask like any other file.
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)
     try:
         yield Path(tmp)
         os.replace(tmp, path)

@@ -10,7 +10,6 @@ the tilt experiment (Fig. 12 analogue) and the interactive view. The output fold
 from __future__ import annotations
 
 import json
-import os
 import time
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -71,16 +70,6 @@ def _check_out(out: Path, force: bool) -> None:
             f"--out: {out} exists and is not empty; choose another folder or pass --force "
             "to write over it"
         )
-
-
-def _readable(out: Path) -> None:
-    """Give the files written the permissions of an ordinary file (temporary files are
-    created private, 0600), so that the report can be served or shared as it is."""
-    umask = os.umask(0)
-    os.umask(umask)
-    for p in out.rglob("*"):
-        if p.is_file():
-            p.chmod(0o666 & ~umask)
 
 
 def results_document(results: list[StageResult], meta: dict) -> dict:
@@ -169,5 +158,4 @@ def reproduce(
     atomic_write(out / "results.json", json.dumps(doc, indent=2, allow_nan=False) + "\n")
     html_meta = dict(meta, version=__version__)
     report = atomic_write(out / "report.html", report_html(results, html_meta))
-    _readable(out)
     return ReproduceResult(out, status, tuple(results), doc, report)

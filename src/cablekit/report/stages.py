@@ -264,7 +264,10 @@ def run_trajectory(ctx: Context) -> StageOutput:
             ]
         )
         for v in viol[:5]:
-            vrows.append([name] + [str(v.get(k, "")) for k in ("quantity", "name", "t", "value")])
+            vrows.append(
+                [name]
+                + [str(v.get(k, "")) for k in ("quantity", "name", "first_time", "value", "limit")]
+            )
         figures.append(
             (
                 _profile_figure(ctx, prof, name),
@@ -296,7 +299,11 @@ def run_trajectory(ctx: Context) -> StageOutput:
     ]
     if vrows:
         tables.append(
-            ("First limit violations", ["robot", "quantity", "name", "t", "value"], vrows)
+            (
+                "First limit violations",
+                ["robot", "quantity", "name", "first time (s)", "value", "limit"],
+                vrows,
+            )
         )
     b = numbers["robots"]["cdsmg-b"]
     return StageOutput(
