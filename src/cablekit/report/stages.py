@@ -20,11 +20,12 @@ TRAJECTORY_ROBOTS = ("cdsmg-b", "cdsmg-a")
 
 SETTINGS = {
     "default": {
-        "workspace_step_m": 0.1,
-        "trajectory_rate_hz": 200.0,
+        "workspace_step_m": 0.05,
+        "trajectory_rate_hz": 1000.0,
         "trajectory_export_rate_hz": 50.0,
         "simulation_duration_s": None,
         "simulation_output_rate_hz": 200.0,
+        "monte_carlo_samples": 16,
         "view_frames": 300,
         "random_poses": 1000,
     },
@@ -34,12 +35,15 @@ SETTINGS = {
         "trajectory_export_rate_hz": 20.0,
         "simulation_duration_s": 4.0,
         "simulation_output_rate_hz": 25.0,
+        "monte_carlo_samples": 2,
         "view_frames": 40,
         "random_poses": 100,
     },
 }
-"""What each mode computes. The default grid is the design's (section 6: 0.1 m, 30,888
-points per arrangement); the default simulation runs the whole 70-s trajectory."""
+"""What each mode computes. The default grid is twice as fine as the design's (section 8:
+0.1 m, 30,888 points per arrangement) for smoother boundaries; the trajectory is checked at
+the 1 kHz control rate; the default simulation runs the whole 70-s trajectory, ideal, with
+one draw of set-up errors, and as a Monte Carlo over ``monte_carlo_samples`` draws."""
 
 
 # ---------------------------------------------------------------------------- workspace
@@ -165,6 +169,10 @@ def run_workspace(ctx: Context) -> StageOutput:
                 numbers["largest_translational"],
                 paper,
                 agrees=numbers["largest_translational"] == paper,
+                note="under this model the pairs act only through their directions, so b and c "
+                "differ only in their assumed exit points (within a few per cent); c's bottom "
+                "anchors also route branches 5 and 7 through the platform box "
+                "(docs/workspace.md)",
             ),
             Comparison(
                 "Parallelograms enlarge the WFW (b, c vs a, translational model)",
@@ -400,6 +408,46 @@ def run_tilt(ctx: Context) -> StageOutput:
     numbers["max_imu_angle_deg"] = worst
     numbers["max_tilt_deg"] = tilt
     numbers["all_runs_ok"] = all(r["status"] == "ok" for r in table)
+
+    # One draw of errors is an anecdote; the distribution over many set-ups is the claim.
+    from ..model.io import load_robot
+    from ..simulation import DEFAULT_ERRORS, monte_carlo
+    from ..trajectory import reference_trajectory
+
+    n_mc = int(ctx.settings["monte_carlo_samples"])
+    mc_numbers, mc_rows = {}, []
+    for name in ("cdsmg-b", "cdsmg-a"):
+        mc = monte_carlo(
+            load_robot(name), reference_trajectory(), DEFAULT_ERRORS, n_mc, seed=1, **opts
+        )
+        summ = mc.summary()
+        imu = np.max(
+            [mc.values(k) for k in ("max_roll_deg", "max_pitch_deg", "max_yaw_deg")], axis=0
+        )
+        entry = {
+            "samples": summ["samples"],
+            "failed": summ["failed"],
+            "max_imu_angle_deg": {
+                "mean": float(np.nanmean(imu)),
+                "p95": float(np.nanpercentile(imu, 95)),
+                "max": float(np.nanmax(imu)),
+            },
+            "max_tilt_deg": summ["max_tilt_deg"],
+            "wall_s": float(mc.wall_s),
+        }
+        mc_numbers[name] = entry
+        d = entry["max_imu_angle_deg"]
+        mc_rows.append(
+            [
+                name,
+                str(entry["samples"]),
+                str(entry["failed"]),
+                f"{d['mean']:.3f}",
+                f"{d['p95']:.3f}",
+                f"{d['max']:.3f}",
+            ]
+        )
+    numbers["monte_carlo"] = mc_numbers
     rows = [
         [
             r["robot"],
@@ -436,7 +484,7 @@ def run_tilt(ctx: Context) -> StageOutput:
             "deg",
             agrees=None,
             note="the paper's figure is a measured peak with frequent oscillations on an "
-            "unknown geometry; the twist is assumed, so only the order of magnitude compares",
+            "unknown geometry; our geometry is assumed, so only the order of magnitude compares",
         ),
         Comparison(
             "4 cables tilt more than 6 cables (max IMU angle)",
@@ -445,8 +493,19 @@ def run_tilt(ctx: Context) -> StageOutput:
             agrees=a4 > b6,
         ),
     ]
+    mc_b = mc_numbers["cdsmg-b"]["max_imu_angle_deg"]["p95"]
+    comparisons.append(
+        Comparison(
+            f"Max IMU angle, 6 cables, 95th percentile over {n_mc} set-ups with errors",
+            round(mc_b, 3),
+            f"\u2264 {PAPER_MAX_TILT_DEG['cdsmg-b']:g}",
+            "deg",
+            agrees=mc_b <= PAPER_MAX_TILT_DEG["cdsmg-b"],
+        )
+    )
     if dur is not None:
-        comparisons[0].note = f"first {dur:g} s of the trajectory only (quick mode)"
+        for c in (comparisons[0], comparisons[-1]):
+            c.note = f"first {dur:g} s of the trajectory only (quick mode)"
     return StageOutput(
         numbers=numbers,
         tables=[
@@ -454,7 +513,12 @@ def run_tilt(ctx: Context) -> StageOutput:
                 "Simulated IMU angles along the reference trajectory (max |angle|, deg)",
                 ["robot", "cables", "case", "roll", "pitch", "yaw", "tilt", "status"],
                 rows,
-            )
+            ),
+            (
+                f"Monte Carlo over {n_mc} seeded set-ups with errors: max IMU angle (deg)",
+                ["robot", "samples", "failed", "mean", "p95", "max"],
+                mc_rows,
+            ),
         ],
         figures=[(fig_path, "Fig. 12 analogue: simulated roll, pitch and yaw against time.")],
         comparisons=comparisons,
