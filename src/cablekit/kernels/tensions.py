@@ -29,6 +29,8 @@ from itertools import combinations, product
 import numpy as np
 from numba import njit, prange
 
+from .geometry import rotated_anchor
+
 STATUS_CODES = ("ok", "out-of-bounds", "singular", "infeasible")
 OK, OUT_OF_BOUNDS, SINGULAR, INFEASIBLE = range(4)
 METHOD_CODES = {"exact": 0, "closed-form": 1, "qp": 2}
@@ -341,17 +343,7 @@ def tensions_kernel(
         for s in range(start, stop):
             bad = False
             for i in range(m):
-                bx = anchors[i, 0]
-                by = anchors[i, 1]
-                bz = anchors[i, 2]
-                if use_rotation:
-                    rx = R[s, 0, 0] * bx + R[s, 0, 1] * by + R[s, 0, 2] * bz
-                    ry = R[s, 1, 0] * bx + R[s, 1, 1] * by + R[s, 1, 2] * bz
-                    rz = R[s, 2, 0] * bx + R[s, 2, 1] * by + R[s, 2, 2] * bz
-                else:
-                    rx = bx
-                    ry = by
-                    rz = bz
+                rx, ry, rz = rotated_anchor(R, use_rotation, anchors, s, i)
                 vx = p[s, 0] + rx - exits[i, 0]
                 vy = p[s, 1] + ry - exits[i, 1]
                 vz = p[s, 2] + rz - exits[i, 2]
