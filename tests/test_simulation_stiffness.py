@@ -214,7 +214,7 @@ def test_tilt_compliance_of_the_four_cable_platform_is_much_larger(cdsmg_a, cdsm
 
 
 def test_pulley_mode_frequency_matches_the_estimate(cdsmg_b):
-    """The brief's estimate: EA = 1e5 N, I_p = 2e-4 kg m^2, r_p = 0.04 m -> ~150 Hz for the
+    """An independent estimate: EA = 1e5 N, I_p = 2e-4 kg m^2, r_p = 0.04 m -> ~150 Hz for the
     pulley on two ~2 m branches; with the platform coupled the mode is a little lower."""
     ik = ck.inverse_kinematics(cdsmg_b, [0.0, 0.0, 1.2])
     eq = static_equilibrium(cdsmg_b, ik.cable_lengths)
