@@ -48,10 +48,47 @@ def test_error_model_bad_input(cdsmg_b):
         ErrorModel(exit_sigma=-1.0)
     with pytest.raises(InputError, match="exit_offsets"):
         perturb_robot(cdsmg_b, exit_offsets=np.zeros((3, 3)))
-    with pytest.raises(InputError, match="drum_radius_scale"):
-        perturb_robot(cdsmg_b, drum_radius_scale=-np.ones(7))
+    with pytest.raises(InputError, match=r"drum_radius_scale: expected shape"):
+        perturb_robot(cdsmg_b, drum_radius_scale=np.zeros(cdsmg_b.n_drums + 1))
+    with pytest.raises(InputError, match=r"drum_radius_scale: expected values > -1"):
+        perturb_robot(cdsmg_b, drum_radius_scale=-np.ones(cdsmg_b.n_drums))
     with pytest.raises(InputError, match="n_samples"):
         monte_carlo(cdsmg_b, reference_trajectory(), DEFAULT_ERRORS, 0)
+
+
+def test_simulation_options_are_explicit_and_checked(cdsmg_b):
+    from cablekit.simulation import SimulationOptions
+
+    opts = SimulationOptions(duration=0.5, output_rate=100.0)
+    assert opts.as_kwargs()["duration"] == 0.5 and opts.as_kwargs()["engine"] == "numba"
+    with pytest.raises(AttributeError):
+        opts.duration = 1.0  # frozen
+    for bad, match in (
+        ({"duration": -1.0}, "duration"),
+        ({"dt": 0.0}, "dt"),
+        ({"output_rate": float("nan")}, "output_rate"),
+        ({"drive_rate": 0.0}, "drive_rate"),
+        ({"engine": "euler"}, "engine"),
+        ({"pulley_load": "floor"}, "pulley_load"),
+        ({"gamma": float("inf")}, "gamma"),
+    ):
+        with pytest.raises(InputError, match=match):
+            SimulationOptions(**bad)
+    traj = reference_trajectory()
+    # a misspelt setting is refused, not silently forwarded or dropped
+    with pytest.raises(TypeError):
+        monte_carlo(cdsmg_b, traj, DEFAULT_ERRORS, 1, durration=0.1)
+    with pytest.raises(TypeError):
+        run_tilt_experiment(("cdsmg-b",), outputrate=10.0)
+    # two sources for one setting are refused
+    with pytest.raises(InputError, match="options: given together with duration"):
+        monte_carlo(cdsmg_b, traj, DEFAULT_ERRORS, 1, duration=0.1, options=opts)
+    with pytest.raises(InputError, match="n_samples"):
+        monte_carlo(cdsmg_b, traj, DEFAULT_ERRORS, 1.5)
+    with pytest.raises(InputError, match="workers"):
+        monte_carlo(cdsmg_b, traj, DEFAULT_ERRORS, 1, workers=0)
+    with pytest.raises(InputError, match="errors: expected an ErrorModel"):
+        monte_carlo(cdsmg_b, traj, 2.0, 1)
 
 
 def test_monte_carlo_is_reproducible_across_worker_counts(cdsmg_b):
@@ -59,6 +96,15 @@ def test_monte_carlo_is_reproducible_across_worker_counts(cdsmg_b):
     one = monte_carlo(cdsmg_b, traj, DEFAULT_ERRORS, 3, seed=4, workers=1, duration=0.3)
     two = monte_carlo(cdsmg_b, traj, DEFAULT_ERRORS, 3, seed=4, workers=2, duration=0.3)
     np.testing.assert_array_equal(one.values("max_tilt_deg"), two.values("max_tilt_deg"))
+    # the same settings as one SimulationOptions give the same runs
+    from cablekit.simulation import SimulationOptions
+
+    three = monte_carlo(
+        cdsmg_b, traj, DEFAULT_ERRORS, 3, seed=4, workers=1,
+        options=SimulationOptions(duration=0.3),
+    )  # fmt: skip
+    np.testing.assert_array_equal(one.values("max_tilt_deg"), three.values("max_tilt_deg"))
+    assert all(su["simulated_s"] == pytest.approx(0.3) for su in one.summaries)
     s = two.summary()
     for k in SUMMARY_KEYS:
         assert set(s[k]) == {"mean", "p95", "max"}

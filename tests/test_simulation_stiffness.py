@@ -184,6 +184,18 @@ def test_equilibrium_from_motor_angles_at_home(cdsmg_b):
     # tensions balance the weight: sum of vertical components = m g
     u = ck.inverse_kinematics(cdsmg_b, eq.position, rotation=eq.rotation).unit_vectors
     assert (eq.tensions * -u[:, 2]).sum() == pytest.approx(cdsmg_b.mass * 9.81, rel=1e-6)
+    # the keywords reach the solver: a pulley load turns the pulley, same as the direct call
+    th = np.array([0.3, -0.2, 0.1, 0.5])
+    rho = ck.kinematics.paid_out_from_drum_angles(cdsmg_b, cdsmg_b.drum_from_motor @ th)
+    loaded = equilibrium_from_motor_angles(cdsmg_b, th, gamma=0.5)
+    direct = static_equilibrium(cdsmg_b, rho, gamma=0.5)
+    assert loaded.success and direct.success
+    np.testing.assert_allclose(loaded.position, direct.position, atol=1e-12)
+    assert loaded.alpha == pytest.approx(direct.alpha, abs=1e-12)
+    unloaded = equilibrium_from_motor_angles(cdsmg_b, th)
+    assert abs(loaded.alpha - unloaded.alpha) > 1e-6
+    stopped = equilibrium_from_motor_angles(cdsmg_b, th, max_iterations=1)
+    assert not stopped.success and stopped.status == "max-iterations"
 
 
 def test_equilibrium_bad_input(cdsmg_b):
@@ -191,6 +203,10 @@ def test_equilibrium_bad_input(cdsmg_b):
         static_equilibrium(cdsmg_b, np.zeros(3))
     with pytest.raises(ck.ShapeError, match="motor_angles"):
         equilibrium_from_motor_angles(cdsmg_b, np.zeros(3))
+    with pytest.raises(ck.InputError, match="motor_angles: expected finite"):
+        equilibrium_from_motor_angles(cdsmg_b, np.array([0.0, np.nan, 0.0, 0.0]))
+    with pytest.raises(TypeError):
+        equilibrium_from_motor_angles(cdsmg_b, np.zeros(4), tol=1e-3)
 
 
 def test_tilt_compliance_predicts_the_loaded_equilibrium(cdsmg_b):

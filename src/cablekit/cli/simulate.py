@@ -153,7 +153,6 @@ def register(app: typer.Typer) -> None:
             if not trajectory.exists():
                 raise InputError(f"--trajectory: no such file: {trajectory}")
             traj = load_trajectory_file(trajectory)
-        options = {"duration": duration, "dt": dt}
         if samples is not None:
             mc = monte_carlo(
                 r,
@@ -162,7 +161,8 @@ def register(app: typer.Typer) -> None:
                 samples,
                 seed=seed,
                 workers=workers,
-                **options,
+                duration=duration,
+                dt=dt,
             )
             summary = mc.summary()
             if out is not None:
@@ -172,10 +172,15 @@ def register(app: typer.Typer) -> None:
             if errors:
                 sample = ErrorModel.from_sigma_mm(errors).sample(r, np.random.default_rng(seed))
                 res = simulate(
-                    r, traj, actual=sample.apply(r), length_offsets=sample.length_offsets, **options
+                    r,
+                    traj,
+                    actual=sample.apply(r),
+                    length_offsets=sample.length_offsets,
+                    duration=duration,
+                    dt=dt,
                 )
             else:
-                res = simulate(r, traj, **options)
+                res = simulate(r, traj, duration=duration, dt=dt)
             full = res.summary()
             summary = {k: full[k] for k in SUMMARY_KEYS}
             summary.update(status=full["status"], message=full["message"])

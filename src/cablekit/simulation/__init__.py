@@ -27,7 +27,7 @@ from .errors_model import ErrorModel, ErrorSample, MonteCarloResult, monte_carlo
 from .experiment import DEFAULT_ERRORS, TiltExperiment, run_tilt_experiment
 from .result import SUMMARY_KEYS, SimulationResult
 from .sensors import ImuReading, imu_angles
-from .simulator import default_step, drive_from_trajectory, simulate
+from .simulator import SimulationOptions, default_step, drive_from_trajectory, simulate
 from .stiffness import (
     ModalResult,
     generalized_forces,
@@ -64,6 +64,7 @@ __all__ = [
     "potential_energy",
     "rhs",
     "run_tilt_experiment",
+    "SimulationOptions",
     "simulate",
     "state_from_pose",
     "static_equilibrium",

@@ -238,16 +238,41 @@ def static_equilibrium(
     )
 
 
-def equilibrium_from_motor_angles(robot: Robot, motor_angles, **options) -> EquilibriumResult:
+def equilibrium_from_motor_angles(
+    robot: Robot,
+    motor_angles,
+    *,
+    initial_position=None,
+    initial_rotation=None,
+    initial_alpha: float | None = None,
+    gamma: float = 0.0,
+    pulley_load: str | None = None,
+    tolerance: float = 1e-9,
+    max_iterations: int = 200,
+) -> EquilibriumResult:
     """Static equilibrium for motor angles (k,) (rad), through the robot's transmission.
 
-    Options are those of :func:`static_equilibrium`.
+    The drum angles are ``drum_from_motor @ motor_angles`` and the paid-out lengths
+    ``rho_home + r_w theta`` (motor angles relative to the home pose); the keywords are
+    those of :func:`static_equilibrium`.
     """
     th = np.asarray(motor_angles, dtype=float)
     if th.shape != (robot.n_motors,):
         raise ShapeError(f"motor_angles: expected shape ({robot.n_motors},), got {th.shape}")
+    if not np.all(np.isfinite(th)):
+        raise InputError(f"motor_angles: expected finite angles (rad), got {th.tolist()}")
     rho = paid_out_from_drum_angles(robot, robot.drum_from_motor @ th)
-    return static_equilibrium(robot, rho, **options)
+    return static_equilibrium(
+        robot,
+        rho,
+        initial_position=initial_position,
+        initial_rotation=initial_rotation,
+        initial_alpha=initial_alpha,
+        gamma=gamma,
+        pulley_load=pulley_load,
+        tolerance=tolerance,
+        max_iterations=max_iterations,
+    )
 
 
 @dataclass(frozen=True)

@@ -200,7 +200,11 @@ def _run_one(args):
 
     actual = sample.apply(nominal)
     res = simulate(
-        nominal, trajectory, actual=actual, length_offsets=sample.length_offsets, **options
+        nominal,
+        trajectory,
+        actual=actual,
+        length_offsets=sample.length_offsets,
+        **options.as_kwargs(),
     )
     return res.summary()
 
@@ -213,7 +217,12 @@ def monte_carlo(
     *,
     seed: int | None = 0,
     workers: int | None = None,
-    **options,
+    duration: float | None = None,
+    dt: float | None = None,
+    output_rate: float = 500.0,
+    drive_rate: float = 1000.0,
+    engine: str = "numba",
+    options=None,
 ) -> MonteCarloResult:
     """Simulate ``n_samples`` perturbed set-ups in parallel processes.
 
@@ -228,8 +237,11 @@ def monte_carlo(
         Seed of the SeedSequence the samples' generators are spawned from.
     workers : int, optional
         Worker processes; default ``os.cpu_count()``. 1 runs in this process.
-    **options
-        Passed to :func:`cablekit.simulation.simulate` (duration, dt, output_rate, ...).
+    duration, dt, output_rate, drive_rate, engine
+        As in :func:`cablekit.simulation.simulate` (s, s, Hz, Hz, ``'numba'|'scipy'``).
+    options : SimulationOptions, optional
+        All the settings of :func:`simulate` as one value; when given, ``duration``, ``dt``,
+        ``output_rate``, ``drive_rate`` and ``engine`` must be left at their defaults.
 
     Returns
     -------
@@ -237,14 +249,28 @@ def monte_carlo(
     """
     import time
 
+    from .simulator import merge_options
+
+    opts = merge_options(
+        options, duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate,
+        engine=engine,
+    )  # fmt: skip
+    if not isinstance(errors, ErrorModel):
+        raise InputError(f"errors: expected an ErrorModel, got {type(errors).__name__}")
+    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)):
+        raise InputError(f"n_samples: expected an integer >= 1, got {n_samples!r}")
     n = int(n_samples)
     if n < 1:
         raise InputError(f"n_samples: expected at least 1, got {n_samples!r}")
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1
+    ):
+        raise InputError(f"workers: expected an integer >= 1 or None, got {workers!r}")
     children = np.random.SeedSequence(seed).spawn(n)
     samples = [errors.sample(nominal, np.random.default_rng(c)) for c in children]
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     workers = max(1, min(workers, n))
-    jobs = [(nominal, trajectory, s, options) for s in samples]
+    jobs = [(nominal, trajectory, s, opts) for s in samples]
     start = time.perf_counter()
     if workers == 1:
         summaries = [_run_one(j) for j in jobs]

@@ -20,7 +20,7 @@ from ..fileio import atomic_path, atomic_write, to_jsonable
 from ..model.io import load_robot
 from .errors_model import ErrorModel
 from .result import SimulationResult
-from .simulator import simulate
+from .simulator import SimulationOptions, merge_options, simulate
 
 __all__ = ["DEFAULT_ERRORS", "PAPER_MAX_TILT_DEG", "TiltExperiment", "run_tilt_experiment"]
 
@@ -133,7 +133,12 @@ def run_tilt_experiment(
     errors: ErrorModel = DEFAULT_ERRORS,
     seed: int = 0,
     trajectory=None,
-    **options,
+    duration: float | None = None,
+    dt: float | None = None,
+    output_rate: float = 500.0,
+    drive_rate: float = 1000.0,
+    engine: str = "numba",
+    options: SimulationOptions | None = None,
 ) -> TiltExperiment:
     """Simulate the reference trajectory on each robot, ideal and with one draw of errors.
 
@@ -143,18 +148,30 @@ def run_tilt_experiment(
     errors : ErrorModel
         The errors of the ``errors`` case (one draw per robot, seeded).
     seed : int
+        Robot ``k``'s errors are drawn from ``SeedSequence([seed, k])``.
     trajectory : Trajectory, optional
         Default the reference trajectory (design §9).
-    **options
-        Passed to :func:`simulate` (duration, dt, output_rate, ...).
+    duration, dt, output_rate, drive_rate, engine
+        As in :func:`cablekit.simulation.simulate` (s, s, Hz, Hz, ``'numba'|'scipy'``).
+    options : SimulationOptions, optional
+        All the settings of :func:`simulate` as one value; when given, ``duration``, ``dt``,
+        ``output_rate``, ``drive_rate`` and ``engine`` must be left at their defaults.
+
+    Returns
+    -------
+    TiltExperiment
     """
     from ..trajectory import reference_trajectory
 
+    opts = merge_options(
+        options, duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate,
+        engine=engine,
+    )  # fmt: skip
     traj = reference_trajectory() if trajectory is None else trajectory
     runs: dict[tuple[str, str], SimulationResult] = {}
     for k, r in enumerate(robots):
         robot = load_robot(r) if isinstance(r, str) else r
-        runs[(robot.name, "ideal")] = simulate(robot, traj, **options)
+        runs[(robot.name, "ideal")] = simulate(robot, traj, **opts.as_kwargs())
         if not errors.is_zero:
             rng = np.random.default_rng(np.random.SeedSequence([seed, k]))
             sample = errors.sample(robot, rng)
@@ -163,6 +180,6 @@ def run_tilt_experiment(
                 traj,
                 actual=sample.apply(robot),
                 length_offsets=sample.length_offsets,
-                **options,
+                **opts.as_kwargs(),
             )
     return TiltExperiment(runs, errors, seed)

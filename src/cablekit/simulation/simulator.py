@@ -17,6 +17,7 @@ trajectory's first pose, not the robot's home), found by :func:`static_equilibri
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -29,13 +30,111 @@ from .equilibrium import static_equilibrium
 from .result import SimulationResult
 from .stiffness import modal_analysis
 
-__all__ = ["drive_from_trajectory", "simulate", "default_step"]
+__all__ = [
+    "SimulationOptions",
+    "merge_options",
+    "drive_from_trajectory",
+    "simulate",
+    "default_step",
+]
 
 FREE_FALL_LIMIT = 0.2
 """Seconds with every branch slack after which a run is stopped as a free fall."""
 
 STEP_FACTOR = 0.25
 """Default step: ``h = STEP_FACTOR / omega_max`` (RK4 is stable up to about 2.8)."""
+
+
+@dataclass(frozen=True)
+class SimulationOptions:
+    """The settings of :func:`simulate` that do not depend on the set-up, as one value.
+
+    :func:`cablekit.simulation.run_tilt_experiment` and
+    :func:`cablekit.simulation.monte_carlo` build one from their keywords and pass it to every
+    run (and to the worker processes). The fields are those of :func:`simulate`, with the
+    same defaults, and are checked on construction.
+
+    Attributes
+    ----------
+    duration : float or None
+        Simulate only the first ``duration`` seconds (s); None: the whole trajectory.
+    dt : float or None
+        Integration step (s); None: from the highest natural frequency.
+    output_rate : float
+        Recording rate (Hz).
+    drive_rate : float
+        Sampling rate of the drum commands (Hz).
+    gamma : float
+        Constant pulley load (N m).
+    pulley_load : {'platform', 'environment'} or None
+    engine : {'numba', 'scipy'}
+    rtol : float
+        Relative tolerance of the ``scipy`` engine.
+    """
+
+    duration: float | None = None
+    dt: float | None = None
+    output_rate: float = 500.0
+    drive_rate: float = 1000.0
+    gamma: float = 0.0
+    pulley_load: str | None = None
+    engine: str = "numba"
+    rtol: float = 1e-9
+
+    def __post_init__(self):
+        _check_options(
+            self.duration, self.dt, self.output_rate, self.drive_rate, self.gamma,
+            self.pulley_load, self.engine, self.rtol,
+        )  # fmt: skip
+
+    def as_kwargs(self) -> dict:
+        """The fields as keyword arguments of :func:`simulate`."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+
+def merge_options(options: SimulationOptions | None, **keywords) -> SimulationOptions:
+    """``options`` or, when None, a :class:`SimulationOptions` from ``keywords``.
+
+    Keywords left at the field defaults do not conflict with ``options``; any other value
+    together with ``options`` is refused (two sources for one setting).
+    """
+    if options is None:
+        return SimulationOptions(**keywords)
+    if not isinstance(options, SimulationOptions):
+        raise InputError(f"options: expected a SimulationOptions, got {type(options).__name__}")
+    defaults = SimulationOptions()
+    given = [k for k, v in keywords.items() if v != getattr(defaults, k)]
+    if given:
+        raise InputError(
+            f"options: given together with {', '.join(given)}; set them in the "
+            "SimulationOptions instead"
+        )
+    return options
+
+
+def _check_options(duration, dt, output_rate, drive_rate, gamma, pulley_load, engine, rtol):
+    """Refuse bad settings of :func:`simulate` with the argument's name."""
+    if engine not in ("numba", "scipy"):
+        raise InputError(f"engine: expected 'numba' or 'scipy', got {engine!r}")
+    if pulley_load not in (None, "platform", "environment"):
+        raise InputError(
+            f"pulley_load: expected 'platform', 'environment' or None, got {pulley_load!r}"
+        )
+    for name, v in (("output_rate", output_rate), ("drive_rate", drive_rate)):
+        if not (isinstance(v, (int, float, np.number)) and np.isfinite(v) and v > 0):
+            raise InputError(f"{name}: expected a positive rate (Hz), got {v!r}")
+    if dt is not None and not (
+        isinstance(dt, (int, float, np.number)) and np.isfinite(dt) and dt > 0
+    ):
+        raise InputError(f"dt: expected a positive step (s), got {dt!r}")
+    if duration is not None and not (
+        isinstance(duration, (int, float, np.number)) and np.isfinite(duration) and duration > 0
+    ):
+        raise InputError(f"duration: expected a positive time (s), got {duration!r}")
+    if not (isinstance(gamma, (int, float, np.number)) and np.isfinite(gamma)):
+        raise InputError(f"gamma: expected a finite pulley load (N m), got {gamma!r}")
+    if not (isinstance(rtol, (int, float, np.number)) and 0 < rtol < 1):
+        raise InputError(f"rtol: expected a relative tolerance in (0, 1), got {rtol!r}")
 
 
 def _as_sample(trajectory, rate: float):
@@ -196,13 +295,7 @@ def simulate(
         ``no-equilibrium``.
     """
     actual = nominal if actual is None else actual
-    if engine not in ("numba", "scipy"):
-        raise InputError(f"engine: expected 'numba' or 'scipy', got {engine!r}")
-    for name, v in (("output_rate", output_rate), ("drive_rate", drive_rate)):
-        if not (np.isfinite(v) and v > 0):
-            raise InputError(f"{name}: expected a positive rate (Hz), got {v!r}")
-    if dt is not None and not (np.isfinite(dt) and dt > 0):
-        raise InputError(f"dt: expected a positive step (s), got {dt!r}")
+    _check_options(duration, dt, output_rate, drive_rate, gamma, pulley_load, engine, rtol)
     model = dynamics_model(actual, gamma=gamma, pulley_load=pulley_load)
     drive, sample, _ = drive_from_trajectory(
         nominal, trajectory, actual=actual, length_offsets=length_offsets, rate=drive_rate
@@ -210,8 +303,6 @@ def simulate(
     t0 = drive.t0
     t_end = drive.end_time
     if duration is not None:
-        if not (np.isfinite(duration) and duration > 0):
-            raise InputError(f"duration: expected a positive time (s), got {duration!r}")
         t_end = min(t_end, t0 + float(duration))
     # Start at rest at the equilibrium for the drums' first position.
     rho0 = drive.rho[0]
