@@ -299,6 +299,25 @@ def test_cli_reads_the_motion_layers_formats(capsys, tmp_path):
         (["simulate", "cdsmg-b", "--reference", "--errors", "-1"], "--errors"),
         (["simulate", "cdsmg-b", "--trajectory", "/nonexistent.csv"], "no such file"),
         (["simulate", "nosuchrobot", "--reference"], "nosuchrobot"),
+        (["simulate", "cdsmg-b", "--reference", "--duration", "0"], "--duration: expected"),
+        (["simulate", "cdsmg-b", "--reference", "--duration", "nan"], "--duration: expected"),
+        (["simulate", "cdsmg-b", "--reference", "--dt", "-1e-4"], "--dt: expected"),
+        (["simulate", "cdsmg-b", "--reference", "--errors", "nan"], "--errors"),
+        (
+            [
+                "simulate",
+                "cdsmg-b",
+                "--reference",
+                "--errors",
+                "1",
+                "--samples",
+                "2",
+                "--workers",
+                "0",
+            ],
+            "--workers: expected",
+        ),  # fmt: skip
+        (["simulate", "cdsmg-b", "--reference", "--errors", "1", "--samples", "0"], "--samples"),
     ],
 )
 def test_cli_bad_input(capsys, args, match):
@@ -306,6 +325,7 @@ def test_cli_bad_input(capsys, args, match):
     assert code == 1
     assert match in err
     assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
 
 
 def test_cli_blow_up_exits_non_zero_with_advice(capsys):

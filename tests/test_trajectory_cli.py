@@ -100,6 +100,10 @@ def test_violations_exit_1_with_first_time(tmp_path, capsys):
     [
         (["--reference", "--rate", "0"], "--rate"),
         (["--reference", "--rate", "-10"], "--rate"),
+        (["--reference", "--rate", "nan"], "--rate"),
+        (["--reference", "--rate", "inf"], "--rate: expected"),
+        (["--waypoints", "/nonexistent/w.csv"], "no such waypoint file"),
+        (["--reference", "--waypoints", "w.csv"], "exactly one of --reference or --waypoints"),
         (["--reference", "--format", "xls"], "--format"),
         ([], "exactly one of --reference or --waypoints"),
         (["--reference", "--dynamics", "full"], "dynamics"),

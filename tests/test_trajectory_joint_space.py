@@ -300,6 +300,13 @@ def test_redundant_infeasible_poses_are_flagged(cdsmg_a):
     ours = prof.tension_status[-5:]
     np.testing.assert_array_equal(ours == "ok", res.feasible)
     assert not prof.feasible
+    # the summary's tension range leaves out the poses without an equilibrium
+    bad = np.isin(prof.tension_status, ("singular", "infeasible"))
+    assert bad.any() and not bad.all()
+    summ = prof.summary()
+    assert summ["min_tension"] == prof.tensions[~bad].min()
+    assert summ["max_tension"] == prof.tensions[~bad].max()
+    assert any(v["quantity"] == "equilibrium" for v in summ["violations"])
 
 
 def test_summary_keys(cdsmg_b):

@@ -139,6 +139,11 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"--samples: expected a positive number of samples, got {samples}")
         if errors is not None and not (np.isfinite(errors) and errors >= 0):
             raise InputError(f"--errors: expected a non-negative number of mm, got {errors}")
+        for flag, value, what in (("--duration", duration, "time (s)"), ("--dt", dt, "step (s)")):
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise InputError(f"{flag}: expected a positive {what}, got {value}")
+        if workers is not None and workers < 1:
+            raise InputError(f"--workers: expected at least 1 process, got {workers}")
         if samples is not None and not errors:
             raise InputError(
                 "--samples needs --errors SIGMA_MM > 0 (without errors every "

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import importlib.util
 import json
+import math
 from pathlib import Path
 
 import typer
@@ -76,7 +77,7 @@ def register(app: typer.Typer) -> None:
             raise InputError("give exactly one of --reference or --waypoints FILE")
         if fmt not in FORMATS:
             raise InputError(f"--format: expected one of {list(FORMATS)}, got {fmt!r}")
-        if not rate > 0:
+        if not (math.isfinite(rate) and rate > 0):
             raise InputError(f"--rate: expected a positive sampling rate (Hz), got {rate}")
         r = load(robot)
         traj = reference_trajectory() if reference else load_waypoints(waypoints)

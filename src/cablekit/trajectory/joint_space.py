@@ -71,7 +71,8 @@ class JointSpaceProfile:
     reachability_residual : ndarray (T, d)
         Drum slip the transmission would need (m); zero on a reachable trajectory.
     tensions : ndarray (T, m) or None
-        (N); None when tensions were not asked for.
+        (N); None when tensions were not asked for. Zeros at poses without an equilibrium
+        (``tension_status`` ``singular`` or ``infeasible``), never NaN.
     tension_status : ndarray (T,) of str or None
         ``ok``, ``out-of-bounds``, ``singular`` or ``infeasible``.
     motor_torques : ndarray (T, k) or None
@@ -155,12 +156,18 @@ class JointSpaceProfile:
         """The headline figures (the ``cablekit trajectory --json`` output).
 
         Keys: ``robot``, ``duration_s``, ``samples``, ``max_cable_speed`` (m/s, max |rho_dot|),
-        ``min_tension``, ``max_tension`` (N; None without tensions), ``max_motor_torque``
+        ``min_tension``, ``max_tension`` (N, over the poses with an equilibrium; None without
+        tensions or without any such pose), ``max_motor_torque``
         (N m, max |Gamma|), ``max_motor_speed`` (rad/s), ``max_reachability_residual`` (m),
         ``dynamics``, ``static_model``, ``feasible`` and ``violations``.
         """
         t = self.sample.t
         tens = self.tensions
+        if tens is not None:
+            # Poses without an equilibrium carry placeholder zeros (see tension_status): the
+            # range is over the poses that have one, None when none has.
+            has_eq = np.isin(self.tension_status, ("ok", "out-of-bounds"))
+            tens = tens[has_eq] if has_eq.any() else None
         return {
             "robot": self.robot.name,
             "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
