@@ -166,8 +166,10 @@ class JointSpaceProfile:
         if tens is not None:
             # Poses without an equilibrium carry placeholder zeros (see tension_status): the
             # range is over the poses that have one, None when none has.
-            has_eq = np.isin(self.tension_status, ("ok", "out-of-bounds"))
-            tens = tens[has_eq] if has_eq.any() else None
+            st = self.tension_status
+            no_eq = (st == "singular") | (st == "infeasible")
+            if no_eq.any():
+                tens = None if no_eq.all() else tens[~no_eq]
         return {
             "robot": self.robot.name,
             "duration_s": float(t[-1] - t[0]) if len(t) else 0.0,
