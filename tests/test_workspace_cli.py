@@ -173,3 +173,41 @@ def test_orientation_wrench_vertices_and_interference(capsys, tmp_path):
     bad.write_text("fx,fy\n1,2\n")
     code, _, err = _run(capsys, "workspace", "cdsmg-b", "--wrench-vertices", str(bad))
     assert code == 1 and "missing column" in err
+
+
+def test_compare_rows_are_the_single_robot_runs(capsys, monkeypatch):
+    """Each row of the comparison is the workspace of that robot under that model, with the
+    paper's loads; one cluster serves every evaluation."""
+    import contextlib
+
+    import cablekit as ck
+    import cablekit.workspace.backends as backends
+    from cablekit.errors import InputError
+    from cablekit.workspace import evaluate_workspace
+    from cablekit.workspace.compare import compare_workspaces
+
+    robots = [ck.load_robot("cdsmg-a"), ck.load_robot("cdsmg-c")]
+    opened = []
+
+    @contextlib.contextmanager
+    def fake_client(scheduler):
+        opened.append(scheduler)
+        yield None  # in-process
+
+    monkeypatch.setattr(backends, "open_client", fake_client)
+    cmp = compare_workspaces(robots, step=0.3, scheduler="local:2", progress=False)
+    assert opened == ["local:2"]
+    for r in cmp.rows:
+        if not r["available"]:
+            assert (r["robot"], r["model"]) == ("cdsmg-a", "full")
+            continue
+        robot = ck.load_robot(r["robot"])
+        single = evaluate_workspace(robot, model=r["model"], step=0.3, gamma=[-0.5, 0.5])
+        assert r["feasible_count"] == single.feasible_count > 0
+        assert r["volume_m3"] == single.volume_m3 and r["extents"] == single.summary()["extents"]
+    with pytest.raises(InputError, match="models"):
+        compare_workspaces(robots, models=("full", "rigid"), step=0.5)
+    with pytest.raises(InputError, match="robots"):
+        compare_workspaces([], step=0.5)
+    code, _, err = _run(capsys, "workspace", "compare", "cdsmg-b", "--model", "full")
+    assert code == 1 and "both static models" in err

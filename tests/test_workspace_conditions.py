@@ -411,3 +411,16 @@ def test_bad_wrench_sets(cdsmg_b):
         build_problem(cdsmg_b, rotation=np.diag([1.0, -1.0, -1.0]) @ np.diag([1, 1, 1.0]) * 2)
     with pytest.raises(InputError, match="characteristic_length"):
         build_problem(cdsmg_b, characteristic_length=0)
+
+
+def test_bad_positions(cdsmg_b):
+    pr = build_problem(cdsmg_b)
+    with pytest.raises(ShapeError, match=r"positions: expected shape \(N, 3\)"):
+        evaluate_positions(pr, np.zeros((4, 2)))
+    with pytest.raises(ShapeError, match="positions"):
+        evaluate_positions(pr, np.zeros(3))
+    P = np.tile(cdsmg_b.home_position, (3, 1))
+    P[1, 2] = np.nan
+    with pytest.raises(InputError, match="positions: expected finite"):
+        evaluate_positions(pr, P)
+    assert evaluate_positions(pr, np.zeros((0, 3)))["mask"].shape == (0,)

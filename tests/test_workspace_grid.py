@@ -74,6 +74,13 @@ def test_bad_grids(kw, match):
         make_grid(kw.pop("bounds"), **kw)
 
 
+@pytest.mark.parametrize("chunk_points", [0, -5, 2.5, float("nan"), True, "many"])
+def test_bad_chunk_points(chunk_points):
+    with pytest.raises(InputError, match="chunk_points: expected a positive integer"):
+        make_grid([0, 1, 0, 1, 0, 1], 0.5, chunk_points=chunk_points)
+    assert make_grid([0, 1, 0, 1, 0, 1], 0.5, chunk_points=np.int64(4)).chunk_shape == (1, 1, 3)
+
+
 def test_bad_orientations(cdsmg_b):
     with pytest.raises(InputError, match="rotation"):
         evaluate_workspace(cdsmg_b, step=0.5, rotation=np.diag([1.0, 1.0, -1.0]))

@@ -139,3 +139,57 @@ def test_bad_scheduler(cdsmg_b):
     for s in ("local:0", "local:x", "udp://x"):
         with pytest.raises(InputError, match="scheduler"):
             evaluate_workspace(cdsmg_b, step=0.5, scheduler=s)
+
+
+def _interrupt_after(monkeypatch, n_chunks):
+    from cablekit.workspace import store as store_mod
+
+    real_write = store_mod.ChunkStore.write
+    calls = {"n": 0}
+
+    def failing_write(self, k, arrays):
+        if calls["n"] == n_chunks:
+            raise KeyboardInterrupt
+        calls["n"] += 1
+        real_write(self, k, arrays)
+
+    monkeypatch.setattr(store_mod.ChunkStore, "write", failing_write)
+
+
+def test_resume_with_other_fields_is_refused(cdsmg_b, tmp_path, monkeypatch):
+    """The stored fields belong to the fingerprint: a resumed run with other fields would
+    leave the first run's chunks without them (or the new chunks with NaN)."""
+    out = tmp_path / "b.zarr"
+    _interrupt_after(monkeypatch, 2)
+    with pytest.raises(KeyboardInterrupt):
+        evaluate_workspace(cdsmg_b, store=out, condition_number=True, **OPTS)
+    monkeypatch.undo()
+    for kw in ({"margins": False, "condition_number": True}, {}):
+        with pytest.raises(InputError, match="other settings"):
+            evaluate_workspace(cdsmg_b, store=out, resume=True, **kw, **OPTS)
+    res = evaluate_workspace(cdsmg_b, store=out, resume=True, condition_number=True, **OPTS)
+    assert np.isfinite(res.condition_number).all() and np.isfinite(res.margin[res.mask]).all()
+    _same(res, WorkspaceResult.load(out))
+    _same(res, evaluate_workspace(cdsmg_b, condition_number=True, **OPTS))
+
+
+def test_resume_of_a_complete_store_computes_nothing(cdsmg_b, tmp_path, monkeypatch):
+    out = tmp_path / "b.zarr"
+    first = evaluate_workspace(cdsmg_b, store=out, **OPTS)
+    computed = []
+    real_task = backends._chunk_task
+
+    def counting(job, grid, k):
+        computed.append(k)
+        return real_task(job, grid, k)
+
+    monkeypatch.setattr(backends, "_chunk_task", counting)
+    again = evaluate_workspace(cdsmg_b, store=out, resume=True, **OPTS)
+    assert computed == [] and out.is_dir() and not partial_path(out).exists()
+    _same(first, again)
+    _same(first, WorkspaceResult.load(out))
+    # Other settings: computed afresh, and the store replaced when whole.
+    other = evaluate_workspace(cdsmg_b, store=out, resume=True, gamma=[-2, 2], **OPTS)
+    assert len(computed) == first.grid.n_chunks
+    assert other.feasible_count < first.feasible_count
+    _same(other, WorkspaceResult.load(out))

@@ -245,6 +245,9 @@ def evaluate_workspace(
         "step": grid.step,
         "settings": settings,
         "home_position": np.asarray(robot.home_position).tolist(),
+        # The stored fields are part of the fingerprint: resuming with other fields would
+        # leave the chunks of one run without the other run's fields.
+        "fields": list(job.fields),
     }
     fields = job.fields
     arrays = {"reason": np.empty(grid.shape, dtype=np.int8)}

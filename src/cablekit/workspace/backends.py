@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError, require
+from ..errors import InputError, ShapeError, require
 from .conditions import WorkspaceProblem, reference_wrench_matrix
 from .grid import Grid
 from .kernels import TORQUE, hyperplane_kernel, square_kernel
@@ -55,8 +55,17 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
         ``reason`` (N,) int8 (0 inside, see :data:`cablekit.workspace.kernels.REASONS`),
         ``mask`` (N,) bool, and ``margin``, ``force_margin``, ``moment_margin`` (when
         ``margins``) and ``tension_margin``, each (N,) float64.
+
+    Raises
+    ------
+    ShapeError, InputError
+        ``positions`` not of shape (N, 3), or not finite.
     """
     P = np.ascontiguousarray(positions, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3:
+        raise ShapeError(f"positions: expected shape (N, 3) (m), got {P.shape}")
+    if not np.isfinite(P).all():
+        raise InputError("positions: expected finite numbers (m), got NaN or inf")
     N = P.shape[0]
     reason = np.empty(N, dtype=np.int8)
     out = np.empty((N, 4))

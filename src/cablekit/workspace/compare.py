@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import require
+from ..errors import InputError, require
 from ..fileio import atomic_path
 from ..model.robot import Robot
+from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP
 from .result import WorkspaceResult
 
 __all__ = ["ComparisonResult", "compare_workspaces", "boundary_mesh", "MODELS"]
@@ -152,7 +153,20 @@ def compare_workspaces(
     *,
     models=MODELS,
     figures_dir=None,
-    **options,
+    bounds=None,
+    step: float = DEFAULT_STEP,
+    gamma=None,
+    wrench_box=None,
+    wrench_vertices=None,
+    rpy=None,
+    pulley_load: str | None = None,
+    characteristic_length: float = 1.0,
+    check_interference: bool = False,
+    exclude_interference: bool = False,
+    scheduler: str | None = None,
+    client=None,
+    progress: bool | None = None,
+    chunk_points: int = DEFAULT_CHUNK_POINTS,
 ) -> ComparisonResult:
     """Wrench-feasible workspaces of robots under several static models.
 
@@ -165,15 +179,47 @@ def compare_workspaces(
     figures_dir : path-like, optional
         Write ``wfw-3d-<model>.png`` (the boundary, an iso-surface of the capacity margin)
         and ``wfw-slices-<model>.png`` (x-y at the home height, x-z through the home y).
-    **options
-        Passed to :func:`cablekit.workspace.evaluate_workspace` (step, bounds, gamma,
-        scheduler, progress, ...).
+    bounds, step, gamma, wrench_box, wrench_vertices, rpy, pulley_load, \
+    characteristic_length, check_interference, exclude_interference, scheduler, client, \
+    progress, chunk_points
+        As in :func:`cablekit.workspace.evaluate_workspace`, the same for every robot and
+        model (default: each robot's workspace box, step 0.1 m, the paper's loads).
 
     Returns
     -------
     ComparisonResult
     """
     from . import evaluate_workspace
+    from .backends import open_client
+
+    robots = list(robots)
+    if not robots or not all(isinstance(r, Robot) for r in robots):
+        raise InputError(f"robots: expected a non-empty list of Robot, got {robots!r}")
+    models = tuple(models)
+    bad = [m for m in models if m not in MODELS]
+    if bad or not models:
+        raise InputError(f"models: expected some of {list(MODELS)}, got {list(models)}")
+    if client is None and scheduler is not None:
+        # One cluster for every evaluation (not one per robot and model).
+        with open_client(scheduler) as cl:
+            return compare_workspaces(
+                robots,
+                models=models,
+                figures_dir=figures_dir,
+                bounds=bounds,
+                step=step,
+                gamma=gamma,
+                wrench_box=wrench_box,
+                wrench_vertices=wrench_vertices,
+                rpy=rpy,
+                pulley_load=pulley_load,
+                characteristic_length=characteristic_length,
+                check_interference=check_interference,
+                exclude_interference=exclude_interference,
+                client=cl,
+                progress=progress,
+                chunk_points=chunk_points,
+            )
 
     results, rows = {}, []
     for robot in robots:
@@ -181,7 +227,24 @@ def compare_workspaces(
             if model not in robot.static_models:
                 rows.append({"robot": robot.name, "model": model, "available": False})
                 continue
-            res = evaluate_workspace(robot, model=model, **options)
+            res = evaluate_workspace(
+                robot,
+                model=model,
+                condition="feasible",
+                bounds=bounds,
+                step=step,
+                gamma=gamma,
+                wrench_box=wrench_box,
+                wrench_vertices=wrench_vertices,
+                rpy=rpy,
+                pulley_load=pulley_load,
+                characteristic_length=characteristic_length,
+                check_interference=check_interference,
+                exclude_interference=exclude_interference,
+                client=client,
+                progress=progress,
+                chunk_points=chunk_points,
+            )
             results[(robot.name, model)] = res
             s = res.summary()
             rows.append(

@@ -185,8 +185,13 @@ def make_grid(bounds, step: float = DEFAULT_STEP, *, chunk_points: int = DEFAULT
         raise InputError(f"step: expected a positive number (m), got {step!r}") from None
     if not math.isfinite(step) or step <= 0:
         raise InputError(f"step: expected a positive number (m), got {step!r}")
-    if int(chunk_points) < 1:
+    if (
+        isinstance(chunk_points, bool)
+        or not isinstance(chunk_points, (int, np.integer))
+        or chunk_points < 1
+    ):
         raise InputError(f"chunk_points: expected a positive integer, got {chunk_points!r}")
+    chunk_points = int(chunk_points)
     axes = []
     for lo, hi in b:
         n = _count(lo, hi, step)

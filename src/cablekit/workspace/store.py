@@ -10,8 +10,10 @@ robot arrays, the grid and the settings) and ``complete`` (1 when whole).
 A store is built under ``<name>.partial`` next to the target; a chunk is marked done only
 after its data are written, so an interrupted run loses at most the chunks in flight.
 ``resume=True`` reopens the partial store when its fingerprint matches and computes only the
-missing chunks. When every chunk is done the store gets ``complete = 1`` and is renamed to
-its name: a store under the target name is always whole.
+missing chunks; with no partial store but a complete one of the same fingerprint under the
+target name, it computes nothing. The fingerprint covers the robot arrays, the grid, the
+settings and the stored fields. When every chunk is done the store gets ``complete = 1``
+and is renamed to its name: a store under the target name is always whole.
 
 NetCDF (``*.nc``) output is written at the end in one piece (through a temporary file).
 """
@@ -92,6 +94,10 @@ class ChunkStore:
         self.resumed_chunks = 0
         if self.path.suffix == ".nc":
             raise InputError(f"{self.path}: chunked stores are Zarr folders; use a .zarr name")
+        if resume and not self.tmp.exists() and self._complete_match():
+            # A finished store of the same settings: reopen it as the partial store (every
+            # chunk done); finish() renames it back, so nothing is recomputed.
+            os.replace(self.path, self.tmp)
         if resume and self.tmp.exists():
             g = self.zarr.open_group(str(self.tmp), mode="r+")
             if g.attrs.get("fingerprint") != fp:
@@ -109,6 +115,20 @@ class ChunkStore:
             if self.tmp.exists():
                 shutil.rmtree(self.tmp)
             self.group = self._create()
+
+    def _complete_match(self) -> bool:
+        """The target is a complete ChunkStore with this fingerprint."""
+        if not self.path.is_dir():
+            return False
+        try:
+            g = self.zarr.open_group(str(self.path), mode="r")
+        except Exception:  # not a Zarr group: start over
+            return False
+        return (
+            g.attrs.get("fingerprint") == self.fp
+            and int(g.attrs.get("complete", 0)) == 1
+            and "chunk_done" in g
+        )
 
     def _create(self):
         zarr = self.zarr
