@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import copy
 import json
 import re
+from dataclasses import asdict
 
 import jsonschema
 import pytest
@@ -14,6 +16,7 @@ from cablekit.report import load_schema, reproduce
 from cablekit.report import stages as stages_mod
 from cablekit.report.markdown import markdown_to_html
 from cablekit.report.runner import Context, Stage, StageOutput, run_stages
+from cablekit.simulation import DEFAULT_ERRORS
 
 STAGE_NAMES = ["checks", "workspace", "trajectory", "tilt", "view"]
 
@@ -80,6 +83,20 @@ def _check_results(doc):
     assert tr["feasible"] and tr["max_cable_speed"] < tr["cable_speed_limit"]
     tilt = doc["stages"]["tilt"]["numbers"]
     assert len(tilt["runs"]) == 4
+    # Quick mode simulates the first seconds only, and says so; the errors are the model's.
+    assert tilt["simulated_s"] == stages_mod.SETTINGS["quick"]["simulation_duration_s"]
+    assert tilt["errors"] == asdict(DEFAULT_ERRORS)
+    n_mc = stages_mod.SETTINGS["quick"]["monte_carlo_samples"]
+    for r in ("cdsmg-b", "cdsmg-a"):
+        mc = tilt["monte_carlo"][r]
+        assert mc["samples"] == n_mc and mc["failed"] == 0
+        d = mc["max_imu_angle_deg"]
+        assert 0 <= d["mean"] <= d["max"] and d["p95"] <= d["max"]
+        # The IMU angle of a run is the largest of its |roll|, |pitch|, |yaw|.
+        run = [x for x in tilt["runs"] if x["robot"] == r and x["case"] == "ideal"][0]
+        assert tilt["max_imu_angle_deg"][r] >= max(
+            run["max_roll_deg"], run["max_pitch_deg"], run["max_yaw_deg"]
+        )
     ws = doc["stages"]["workspace"]["numbers"]
     assert set(ws["arrangements"]) == {"cdsmg-a", "cdsmg-b", "cdsmg-c"}
     # cdsmg-a (4 cables, 5 branches) has only the reduced model (design section 5).
@@ -91,6 +108,94 @@ def _check_results(doc):
     quantities = [c["quantity"] for c in doc["comparisons"]]
     assert any("Largest WFW" in q for q in quantities)
     assert any("6 cables" in q for q in quantities)
+
+
+def _schema_errors(doc):
+    return list(jsonschema.Draft202012Validator(load_schema()).iter_errors(doc))
+
+
+def test_schema_rejects_incomplete_or_mistyped_results(quick_doc_template):
+    # The schema can fail: every mutation of a valid document below must be rejected.
+    doc = quick_doc_template
+    assert _schema_errors(doc) == []
+
+    def mutated(edit):
+        d = copy.deepcopy(doc)
+        edit(d)
+        return _schema_errors(d)
+
+    checks = doc["stages"]["checks"]
+    assert mutated(lambda d: d["stages"]["checks"]["numbers"].pop("self_check_max_error_N"))
+    assert mutated(lambda d: d["stages"].pop("tilt"))
+    assert mutated(lambda d: d["settings"].pop("monte_carlo_samples"))
+    assert mutated(lambda d: d["stages"]["checks"].update(error="boom"))  # ok with an error
+    assert mutated(lambda d: d["stages"]["checks"].update(status="failed", error="boom"))
+    assert mutated(lambda d: d["stages"]["checks"].update(status="done"))
+    assert mutated(lambda d: d["comparisons"].append({"stage": "checks"}))
+    assert mutated(lambda d: d.update(schema="cablekit-reproduce/0"))
+    # A failed stage has its error and no numbers: valid.
+    assert not mutated(
+        lambda d: d["stages"]["checks"].update(status="failed", error="boom", numbers={})
+    )
+    assert checks["status"] == "ok"
+
+
+@pytest.fixture
+def quick_doc_template():
+    """A valid results.json built from stage outputs, without running the study."""
+    from cablekit.report import results_document
+    from cablekit.report.runner import StageResult
+
+    empty = [StageResult(n, n, "failed", 0.0, StageOutput(), error="not run") for n in STAGE_NAMES]
+    ok_checks = StageResult(
+        "checks",
+        "Checks",
+        "ok",
+        0.1,
+        StageOutput(numbers=_CHECKS_NUMBERS),
+    )
+    meta = {
+        "cablekit_version": "0",
+        "created": "2026-01-01T00:00:00Z",
+        "mode": "quick",
+        "settings": dict(stages_mod.SETTINGS["quick"]),
+        "status": "failed",
+        "duration_s": 0.1,
+    }
+    return results_document([ok_checks] + empty[1:], meta)
+
+
+_TR = {
+    "motor_from_drum_identity_error": 0.0,
+    "max_reachability_residual_m": 0.0,
+    "drum_rate_consistency_error": 0.0,
+    "pulley_rate_identity_error": 0.0,
+    "cable_12_3_rate_error": 0.0,
+}
+_CHECKS_NUMBERS = {
+    "random_poses": 1,
+    "seed": 1,
+    "jdd_matches_eq8": True,
+    "jdd_max_error": 0.0,
+    "self_check_tensions_N": [1.0] * 7,
+    "self_check_reference_N": [1.0] * 7,
+    "self_check_max_error_N": 0.0,
+    "self_check_feasible": True,
+    "robots": {
+        r: {
+            "transmission": _TR,
+            "fk_ik": {
+                "poses": 1,
+                "success_rate": 1.0,
+                "max_position_error_m": 0.0,
+                "max_alpha_error_rad": 0.0,
+                "max_iterations": 1,
+            },
+            "paper_jacobian": {"max_difference_loop_rows": 0.1, "max_difference_other_rows": 0.0},
+        }
+        for r in ("cdsmg-a", "cdsmg-b", "cdsmg-c")
+    },
+}
 
 
 def test_out_dir_not_empty_is_refused_unless_forced(tmp_path, monkeypatch, capsys):

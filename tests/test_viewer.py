@@ -116,6 +116,18 @@ def test_alpha_pointer_and_arc_show_alpha(cdsmg_b, alpha):
     np.testing.assert_allclose(
         [d[0], d[1]], pointer_length(cdsmg_b) * np.array([np.cos(alpha), np.sin(alpha)]), atol=1e-12
     )
+    # The arrow head: two barbs from the tip, a quarter of the length back along the shaft,
+    # 30 deg either side of it, in the pulley plane.
+    assert ptr.shape == (6, 3) and np.isnan(ptr[2]).all()
+    np.testing.assert_allclose(ptr[4], ptr[1])
+    u = d / np.linalg.norm(d)
+    for barb in (ptr[3], ptr[5]):
+        b = barb - ptr[1]
+        assert np.isclose(np.linalg.norm(b), 0.25 * pointer_length(cdsmg_b))
+        assert np.isclose(b @ u, -np.cos(np.pi / 6) * np.linalg.norm(b))
+        assert abs(b[2]) < 1e-12
+    side = np.cross([0.0, 0.0, 1.0], u)
+    assert (ptr[3] - ptr[1]) @ side > 0 > (ptr[5] - ptr[1]) @ side
     arc = scene.node("alpha_arc").points
     r = 0.7 * pointer_length(cdsmg_b)
     np.testing.assert_allclose(arc[0] - c, [r, 0.0, 0.0], atol=1e-12)
@@ -199,6 +211,22 @@ def test_bad_inputs_name_the_argument(cdsmg_b):
         build_scene("cdsmg-b")
 
 
+def test_frames_without_balancing_tensions_are_noted(cdsmg_b):
+    # A pulley moment of 5 N m drives branch 1 below zero at home (the closed-form solve of
+    # the design's self-check scales with gamma), and a pose on a corner of the frame, next
+    # to the exit points, makes W singular.
+    scene = build_scene(cdsmg_b, gamma=5.0)
+    assert scene.tension_status.tolist() == ["out-of-bounds"]
+    assert scene.tensions[0].min() < cdsmg_b.tension_limits[0, 0]
+    assert any("1 of 1 frames have no tensions within the limits" in n for n in scene.notes)
+    corner = cdsmg_b.frame_bounds[:, 1] - 0.1
+    scene = build_scene(cdsmg_b, np.stack([cdsmg_b.home_position, corner]), alpha=[0, 0])
+    assert scene.tension_status.tolist() == ["ok", "singular"]
+    assert any(n.endswith("1 singular") for n in scene.notes)
+    ok = build_scene(cdsmg_b, gamma=0.5)
+    assert not any("no tensions" in n for n in ok.notes)
+
+
 def test_scene_to_dict_is_json(cdsmg_a):
     scene = build_scene(cdsmg_a, np.array([[0, 0, 1.0], [0.2, 0, 1.2]]), alpha=[0, 1])
     d = scene.to_dict()
@@ -269,6 +297,34 @@ def test_read_workspace_npz(tmp_path):
     np.savez(f, x=np.arange(2.0))
     with pytest.raises(InputError, match="missing array"):
         read_workspace(f)
+    f.write_bytes(b"not a zip")
+    with pytest.raises(InputError, match="--workspace: .*cannot read"):
+        read_workspace(f)
+    with pytest.raises(InputError, match="--workspace: no such file"):
+        read_workspace(tmp_path / "nope.nc")
+    (tmp_path / "ws.txt").write_text("x")
+    with pytest.raises(InputError, match=r"expected a saved workspace \(\.nc, \.zarr, \.npz\)"):
+        read_workspace(tmp_path / "ws.txt")
+    (tmp_path / "bad.nc").write_text("not netcdf")
+    with pytest.raises(InputError, match="--workspace: .*bad.nc: cannot read a saved workspace"):
+        read_workspace(tmp_path / "bad.nc")
+
+
+def test_saved_workspace_is_shown_by_its_margins(cdsmg_b, tmp_path, capsys):
+    # A workspace saved by the workspace module (NetCDF) round-trips into the view: the cloud
+    # is the feasible grid points with their capacity margins.
+    from cablekit.workspace import evaluate_workspace
+
+    res = evaluate_workspace(cdsmg_b, step=0.4, progress=False)
+    path = res.save(tmp_path / "ws.nc")
+    scene = build_scene(cdsmg_b, workspace=read_workspace(path))
+    node = scene.node("workspace")
+    mask = np.asarray(res.mask, bool)
+    assert len(node.points) == mask.sum() > 0
+    np.testing.assert_allclose(np.sort(node.values), np.sort(np.asarray(res.margin)[mask]))
+    out = tmp_path / "v.html"
+    assert main(["view", "cdsmg-b", "--workspace", str(path), "-o", str(out)]) == 0
+    assert out.is_file()
 
 
 def test_cli_view(tmp_path, capsys):
@@ -303,6 +359,17 @@ def test_cli_view(tmp_path, capsys):
     assert main(["view", "cdsmg-b", "--trajectory", str(tmp_path / "nope.csv")]) == 1
     assert "no such file" in capsys.readouterr().err
     assert main(["view", "no-such-robot"]) == 1
+    capsys.readouterr()
+    for args, msg in (
+        (["--reference", "--frames", "1"], "--frames: expected an integer >= 2, got 1"),
+        (["--workspace", str(tmp_path / "nope.nc")], "--workspace: no such file"),
+        (["--waypoints", str(tmp_path / "nope.csv")], "--waypoints: no such file"),
+        (["--gamma", "nan"], "gamma: expected a finite number"),
+    ):
+        assert main(["view", "cdsmg-b", *args, "-o", str(tmp_path / "x.html")]) == 1
+        err = capsys.readouterr().err
+        assert msg in err and "Traceback" not in err
+    assert not (tmp_path / "x.html").exists()
 
 
 @pytest.mark.parametrize(

@@ -380,22 +380,25 @@ def _profile_figure(ctx, prof, name) -> str:
 
 # ---------------------------------------------------------------------------- tilt
 def run_tilt(ctx: Context) -> StageOutput:
+    from dataclasses import asdict
+
     from ..simulation import run_tilt_experiment
     from ..simulation.experiment import PAPER_MAX_TILT_DEG
+    from ..trajectory import reference_trajectory
 
-    dur = ctx.settings["simulation_duration_s"]
-    opts = {"output_rate": ctx.settings["simulation_output_rate_hz"]}
-    if dur is not None:
-        opts["duration"] = dur
-    exp = run_tilt_experiment(("cdsmg-b", "cdsmg-a"), **opts)
+    traj = reference_trajectory()
+    dur = ctx.settings["simulation_duration_s"]  # None: the whole trajectory
+    rate = ctx.settings["simulation_output_rate_hz"]
+    exp = run_tilt_experiment(
+        ("cdsmg-b", "cdsmg-a"), trajectory=traj, duration=dur, output_rate=rate
+    )
     for key, res in exp.runs.items():
         ctx.shared["tilt:" + ":".join(key)] = res
     table = exp.table()
     numbers: dict = {
-        "simulated_s": dur if dur is not None else 70.0,
-        "errors": {k: float(v) for k, v in vars(exp.errors).items() if np.isscalar(v)}
-        if hasattr(exp.errors, "__dict__")
-        else str(exp.errors),
+        "simulated_s": float(traj.duration if dur is None else min(dur, traj.duration)),
+        # Standard deviations of the set-up errors (m; drum radii: relative).
+        "errors": {k: float(v) for k, v in asdict(exp.errors).items()},
         "seed": int(exp.seed),
         "runs": table,
     }
@@ -410,15 +413,19 @@ def run_tilt(ctx: Context) -> StageOutput:
     numbers["all_runs_ok"] = all(r["status"] == "ok" for r in table)
 
     # One draw of errors is an anecdote; the distribution over many set-ups is the claim.
-    from ..model.io import load_robot
     from ..simulation import DEFAULT_ERRORS, monte_carlo
-    from ..trajectory import reference_trajectory
 
     n_mc = int(ctx.settings["monte_carlo_samples"])
     mc_numbers, mc_rows = {}, []
     for name in ("cdsmg-b", "cdsmg-a"):
         mc = monte_carlo(
-            load_robot(name), reference_trajectory(), DEFAULT_ERRORS, n_mc, seed=1, **opts
+            load_robot(name),
+            traj,
+            DEFAULT_ERRORS,
+            n_mc,
+            seed=1,
+            duration=dur,
+            output_rate=rate,
         )
         summ = mc.summary()
         imu = np.max(
@@ -526,7 +533,14 @@ def run_tilt(ctx: Context) -> StageOutput:
             "Ideal: the nominal geometry on elastic cables (EA = 1e5 N). Errors: one seeded "
             "draw of set-up errors (exit and anchor points, drum radii, initial cable "
             "lengths) of the size of a careful manual assembly, not fitted to the paper.",
-        ],
+            f"Monte Carlo: {n_mc} further seeded draws of the same errors per robot; the "
+            "table gives the distribution of each run's largest IMU angle.",
+        ]
+        + (
+            [f"Quick mode: only the first {dur:g} s of the {traj.duration:g}-s trajectory."]
+            if dur is not None
+            else []
+        ),
     )
 
 

@@ -3,7 +3,6 @@ workspaces (the workspace module's files or a NumPy ``.npz`` with the grid array
 
 from __future__ import annotations
 
-import importlib
 from pathlib import Path
 
 import numpy as np
@@ -73,13 +72,35 @@ def read_trajectory(path, robot=None) -> dict:
     return out
 
 
+WORKSPACE_SUFFIXES = (".nc", ".zarr", ".npz")
+
+
 def read_workspace(path):
-    """Read a saved workspace: whatever :mod:`cablekit.workspace` can load, or an ``.npz``
-    with arrays ``x``, ``y``, ``z`` (grid axes, m), ``mask`` and ``margin`` (nx, ny, nz)."""
+    """Read a saved workspace.
+
+    Parameters
+    ----------
+    path : path-like
+        A NetCDF file (``*.nc``) or Zarr store (``*.zarr``) written by
+        :meth:`cablekit.workspace.WorkspaceResult.save` or ``cablekit workspace --out``, or a
+        NumPy ``.npz`` with arrays ``x``, ``y``, ``z`` (grid axes, m), ``mask`` and
+        ``margin`` (nx, ny, nz).
+
+    Returns
+    -------
+    WorkspaceResult or dict
+        Either is accepted by :func:`cablekit.viewer.workspace_samples`.
+    """
     path = Path(path)
     if not path.exists():
         raise InputError(f"--workspace: no such file: {path}")
-    if path.suffix.lower() == ".npz":
+    suffix = path.suffix.lower()
+    if suffix not in WORKSPACE_SUFFIXES:
+        raise InputError(
+            f"--workspace: {path}: expected a saved workspace ({', '.join(WORKSPACE_SUFFIXES)}), "
+            f"got a {suffix or 'suffix-less'} file"
+        )
+    if suffix == ".npz":
         try:
             with np.load(path, allow_pickle=False) as data:
                 d = {k: data[k] for k in data.files}
@@ -92,15 +113,13 @@ def read_workspace(path):
                 f"and margin; the file has {sorted(d)}"
             )
         return d
+    from ..errors import CablekitError
+    from ..workspace import WorkspaceResult
+
     try:
-        ws = importlib.import_module("cablekit.workspace")
-    except ImportError:
-        ws = None
-    for name in ("load_workspace", "read_workspace"):
-        fn = getattr(ws, name, None)
-        if fn is not None:
-            return fn(path)
-    cls = getattr(ws, "WorkspaceResult", None)
-    if cls is not None and hasattr(cls, "load"):
-        return cls.load(path)
-    raise InputError(f"--workspace: {path}: expected a saved workspace or an .npz file")
+        return WorkspaceResult.load(path)
+    except CablekitError:
+        raise
+    except Exception as exc:  # xarray/zarr/scipy raise many types for a damaged file
+        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(f"--workspace: {path}: cannot read a saved workspace: {msg}") from None

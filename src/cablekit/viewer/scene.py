@@ -707,10 +707,25 @@ def build_scene(
                 group="platform",
             )
         )
-        # Pointer from the pulley centre along alpha (positive counter-clockwise about n).
+        # Arrow from the pulley centre along alpha (positive counter-clockwise about n): the
+        # shaft, a NaN break, then the head's two barbs (a quarter of the length, +-30 deg).
         d_f1 = np.cos(a)[:, None] * e1 + np.sin(a)[:, None] * e2  # (T, 3)
+        s_f1 = np.cross(n, d_f1)  # in the pulley plane, 90 deg ahead of d
         tip_f1 = c + L * d_f1
-        ptr_f1 = np.stack([np.broadcast_to(c, tip_f1.shape), tip_f1], axis=1)  # (T, 2, 3)
+        h = 0.25 * L
+        back = tip_f1 - h * np.cos(np.pi / 6) * d_f1
+        side = h * np.sin(np.pi / 6) * s_f1
+        ptr_f1 = np.stack(
+            [
+                np.broadcast_to(c, tip_f1.shape),
+                tip_f1,
+                np.full_like(tip_f1, np.nan),
+                back + side,
+                tip_f1,
+                back - side,
+            ],
+            axis=1,
+        )  # (T, 6, 3)
         ptr = p[:, None, :] + np.einsum("tij,tkj->tki", R, ptr_f1)
         deg = np.degrees(a)
         nodes.append(
@@ -773,9 +788,15 @@ def build_scene(
         path = p
     if path is not None:
         nodes.append(Node("path", "lines", path, color=COLORS["path"], size=3.0, group="motion"))
-    bad = int(np.count_nonzero((status != "ok") & (status != "given")))
-    if bad:
-        notes.append(f"{bad} of {T} frames have tensions outside the limits ({lo:g}-{hi:g} N)")
+    failed = np.asarray(status).astype(str)
+    failed = failed[(failed != "ok") & (failed != "given")]
+    if failed.size:
+        kinds, counts = np.unique(failed, return_counts=True)
+        why = ", ".join(f"{c} {k}" for k, c in zip(kinds, counts, strict=True))
+        notes.append(
+            f"{failed.size} of {T} frames have no tensions within the limits "
+            f"({lo:g}-{hi:g} N): {why}"
+        )
     return Scene(
         title=title or f"{robot.name}",
         robot_name=robot.name,
