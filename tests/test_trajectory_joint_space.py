@@ -266,6 +266,15 @@ def test_workspace_and_tension_violations(cdsmg_b):
     # Violations are sorted by their first time.
     times = [v["first_time"] for v in prof.violations]
     assert times == sorted(times)
+    # Without workspace bounds in the robot file, the frame's box is the limit.
+    bare = cdsmg_b.replace(workspace_bounds=None)
+    out = Trajectory([QuinticSegment.rest_to_rest(0, 10, [0, 0, 1.2], [0, 0, 3.2])])
+    prof = joint_space_profile(bare, out, rate=100.0, tensions=False)
+    ws = [v for v in prof.violations if v["quantity"] == "workspace"]
+    assert [v["name"] for v in ws] == ["z"] and ws[0]["limit"] == 3.0
+    z = prof.sample.position[:, 2]
+    assert ws[0]["first_time"] == prof.t[np.argmax(z > 3.0 + 1e-9)]
+    assert ws[0]["value"] == pytest.approx(3.2)
 
 
 def test_motor_limits_when_given(cdsmg_b):

@@ -512,7 +512,8 @@ def _assemble(robot, s, arrays, we, dynamics, model):
 def check_limits(profile: JointSpaceProfile) -> list[dict]:
     """Every limit the profile breaks, as violation records (see :mod:`.limits`).
 
-    Checked: workspace bounds of the position, degenerate branches, cable speeds, the
+    Checked: workspace bounds of the position (``robot.workspace_bounds``, else
+    ``robot.frame_bounds``), degenerate branches, cable speeds, the
     transmission's reachability, motor speeds and, with tensions, equilibrium, tension
     bounds and motor torques.
     """
@@ -520,10 +521,13 @@ def check_limits(profile: JointSpaceProfile) -> list[dict]:
     t = profile.sample.t
     lim = _limits
     out: list[dict] = []
-    if r.workspace_bounds is not None:
+    # The robot file's workspace box, else its frame's: a path outside the frame is always
+    # reported, whatever the tensions say.
+    box = r.workspace_bounds if r.workspace_bounds is not None else r.frame_bounds
+    if box is not None:
         p = profile.sample.position
-        out += lim.violations_below("workspace", "xyz", t, p, r.workspace_bounds[:, 0])
-        out += lim.violations_above("workspace", "xyz", t, p, r.workspace_bounds[:, 1])
+        out += lim.violations_below("workspace", "xyz", t, p, box[:, 0])
+        out += lim.violations_above("workspace", "xyz", t, p, box[:, 1])
     out += lim.flag("degenerate", "", t, profile.degenerate)
     out += lim.violations_above(
         "cable_speed", r.cable_names, t, profile.cable_speeds, r.max_cable_speed, absolute=True

@@ -31,7 +31,7 @@ QUANTITIES = {
     "motor_speed": "rad/s, |motor rate| above the motor's speed limit",
     "reachability": "m, transmission residual (drum slip) above REACHABILITY_TOLERANCE",
     "degenerate": "a branch of zero length",
-    "workspace": "m, the position leaves the robot's workspace_bounds",
+    "workspace": "m, the position leaves the robot's workspace_bounds (else frame_bounds)",
 }
 """The quantities checked, with their units and meaning."""
 
