@@ -68,7 +68,10 @@ def test_schema(capsys):
 
 # ----------------------------------------------------------------------------- validate
 def test_validate_ok(capsys):
-    code, out, _ = run(capsys, "validate", "cdsmg-b")
+    # The spec's exact output: `ok` alone (scripts compare it); details on request.
+    code, out, err = run(capsys, "validate", "cdsmg-b")
+    assert code == 0 and out == "ok\n" and err == ""
+    code, out, _ = run(capsys, "validate", "cdsmg-b", "--verbose")
     assert code == 0 and out.splitlines()[0] == "ok"
     assert "parallelogram 4-5: residual 0.000 mm" in out
 
@@ -203,6 +206,21 @@ def test_statics_violations(capsys):
     for v in out["violations"]:
         assert v["kind"] in ("tension_min", "tension_max", "motor_torque")
         assert v["name"] in list("1234567")
+
+
+@pytest.mark.parametrize(
+    "argv, text",
+    [
+        (["ik", "cdsmg-b", "--position", "nan", "0", "1.2"], "position: expected finite"),
+        (["ik", "cdsmg-b", "--position", "0", "0", "1.2", "--alpha", "inf"], "alpha"),
+        (["statics", "cdsmg-b", "--position", "0", "0", "1.2", "--gamma", "nan"], "gamma"),
+        (["fk", "cdsmg-b", "--motor-angles", "0", "0", "inf", "0"], "motor_angles"),
+    ],
+)
+def test_non_finite_numbers_exit_1(capsys, argv, text):
+    code, out, err = run(capsys, *argv)
+    assert code == 1 and out == ""
+    assert err.startswith("error: ") and text in err and "Traceback" not in err
 
 
 def test_statics_bad_option(capsys):

@@ -325,6 +325,40 @@ def test_bad_pose_arguments(cdsmg_b):
         ck.inverse_kinematics(cdsmg_b, [0, 0, 1], backend="gpu")
 
 
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize(
+    "kwargs, text",
+    [
+        (dict(position=[[0, 0, 1.2], [0, np.nan, 1.2]]), r"position: .* nan at index \(1, 1\)"),
+        (dict(alpha=np.inf), "alpha: expected a finite number, got inf"),
+        (dict(rpy=[0.0, -np.inf, 0.0]), r"rpy: .* -inf at index \(1,\)"),
+        (dict(rotation=np.full((3, 3), np.nan)), "rotation: expected finite"),
+    ],
+)
+def test_non_finite_pose_is_an_error_not_a_nan(cdsmg_b, backend, kwargs, text):
+    args = dict(position=[0.0, 0.0, 1.2]) | kwargs
+    with pytest.raises(ck.InputError, match=text):
+        ck.inverse_kinematics(cdsmg_b, args.pop("position"), backend=backend, **args)
+    with pytest.raises(ck.InputError, match="position: expected finite"):
+        ck.jacobian(cdsmg_b, [np.nan, 0.0, 1.0])
+
+
+def test_fk_bad_options(cdsmg_b):
+    th = np.zeros((2, 4))
+    with pytest.raises(ck.ShapeError, match=r"initial_guess: expected shape \(2, 4\)"):
+        ck.forward_kinematics(cdsmg_b, th, initial_guess=np.zeros(3))
+    with pytest.raises(ck.InputError, match="initial_guess: expected finite"):
+        ck.forward_kinematics(cdsmg_b, th, initial_guess=[0.0, 0.0, np.nan, 0.0])
+    for kw, text in [
+        (dict(max_iterations=0), "max_iterations: expected an integer >= 1, got 0"),
+        (dict(max_iterations=2.5), "max_iterations"),
+        (dict(tolerance=0.0), "tolerance: expected a finite number > 0"),
+        (dict(residual_tolerance=np.nan), "residual_tolerance"),
+    ]:
+        with pytest.raises(ck.InputError, match=text):
+            ck.forward_kinematics(cdsmg_b, th, **kw)
+
+
 def test_coordinates_round_trip(robot):
     rng = np.random.default_rng(2)
     q = random_q(robot, 10, rng)

@@ -156,6 +156,22 @@ def test_variant_by_replace(cdsmg_b):
     assert cdsmg_b.exit_points[0, 2] == 3.0
 
 
+def test_replace_checks_its_changes(cdsmg_b):
+    with pytest.raises(ck.InputError, match=r"unknown attribute\(s\) \['exits'\]"):
+        cdsmg_b.replace(exits=cdsmg_b.exit_points)
+    with pytest.raises(ck.ShapeError, match=r"anchors: expected shape \(7, 3\), got \(5, 3\)"):
+        cdsmg_b.replace(anchors=cdsmg_b.anchors[:5])
+    with pytest.raises(ck.ShapeError, match=r"drum_from_motor: expected shape \(7, 4\)"):
+        cdsmg_b.replace(drum_from_motor=np.eye(4))
+    bad = cdsmg_b.stiffness.copy()
+    bad[2] = np.nan
+    with pytest.raises(ck.InputError, match="stiffness: expected finite"):
+        cdsmg_b.replace(stiffness=bad)
+    # "No limit" is inf, and stays allowed.
+    v = cdsmg_b.replace(motor_torque_limit=np.full(4, np.inf))
+    assert np.all(np.isinf(v.motor_torque_limit))
+
+
 # ----------------------------------------------------------------------------- bad input
 def test_yaml_syntax_error(tmp_path):
     path = tmp_path / "bad.yaml"
@@ -324,6 +340,12 @@ def test_parallelogram_unknown_cable(base, tmp_path):
             lambda d: d["motors"].append({"name": "E"}),
             "transmission",
             "rank 4 < 5 motors",
+        ),
+        # A zero ratio would disconnect the drum: an error, never a silent default.
+        (
+            lambda d: d["transmission"][0].update(ratio=0),
+            "transmission[0].ratio",
+            "expected a non-zero number",
         ),
     ],
 )

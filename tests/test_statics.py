@@ -202,11 +202,12 @@ def test_qp_is_the_minimum_norm(name):
                 assert t @ t >= qp.tensions[k] @ qp.tensions[k] - 1e-9
 
 
-def test_qp_infeasible_returns_least_norm_equilibrium():
+@pytest.mark.parametrize("backend", ["numba", "numpy"])
+def test_qp_infeasible_returns_least_norm_equilibrium(backend):
     robot = ck.load_robot("cdsmg-a")
     rng = np.random.default_rng(4)
     p, _, gamma = random_poses(robot, 200, rng)
-    res = ck.solve_tensions(robot, p, gamma=gamma, method="qp")
+    res = ck.solve_tensions(robot, p, gamma=gamma, method="qp", backend=backend)
     bad = res.status == "infeasible"
     assert bad.any() and not res.feasible[bad].any()
     W = ck.wrench_matrix(robot, p[bad])
@@ -342,6 +343,21 @@ def test_bad_arguments(cdsmg_b):
         ck.solve_tensions(cdsmg_b, [0, 1.2])
     with pytest.raises(ck.ShapeError, match=r"tensions: expected shape \(7,\)"):
         tension_violations(cdsmg_b, np.zeros(5))
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+def test_non_finite_input_is_an_error_not_a_nan(cdsmg_b, backend):
+    p = [0.0, 0.0, 1.2]
+    with pytest.raises(ck.InputError, match=r"position: expected finite .* index \(2,\)"):
+        ck.solve_tensions(cdsmg_b, [0.0, 0.0, np.inf], backend=backend)
+    with pytest.raises(ck.InputError, match=r"gamma: expected finite .* index \(1,\)"):
+        ck.solve_tensions(cdsmg_b, p, gamma=[0.5, np.nan], backend=backend)
+    with pytest.raises(ck.InputError, match="wrench: expected finite"):
+        ck.solve_tensions(cdsmg_b, p, wrench=[0, 0, np.nan, 0, 0, 0], backend=backend)
+    with pytest.raises(ck.InputError, match="rpy: expected finite"):
+        ck.solve_tensions(cdsmg_b, p, rpy=[np.nan, 0, 0], backend=backend)
+    with pytest.raises(ck.InputError, match="gamma: expected a finite number"):
+        ck.external_wrench(cdsmg_b, gamma=np.inf)
 
 
 @pytest.mark.parametrize("name", ["cdsmg-a", "spatial-8"])

@@ -139,3 +139,12 @@ def test_shape_errors(cdsmg_b):
         motor_angles_from_drum_angles(cdsmg_b, np.zeros((2, 4)))
     with pytest.raises(ck.ShapeError, match=r"tensions"):
         motor_torques_from_tensions(cdsmg_b, np.zeros(5))
+
+
+def test_parts_ratio_is_used_and_zero_rejected():
+    # A belt of ratio 2 doubles the drum angle; the torque on the motor doubles with it.
+    parts = [{"type": "direct", "motor": "M", "drum": "d", "ratio": 2.0}]
+    T, problems = drum_matrix_from_parts(parts, ["d"], ["M"])
+    assert problems == [] and T.tolist() == [[2.0]]
+    T, problems = drum_matrix_from_parts([dict(parts[0], ratio=0.0)], ["d"], ["M"])
+    assert ("transmission[0].ratio", "expected a finite non-zero number, got 0.0") in problems

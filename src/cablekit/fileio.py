@@ -69,8 +69,9 @@ def read_csv_table(
         Columns that must be present.
     optional : sequence of str
         Columns that may be present; any other column is an error.
-    any_of : sequence of str, optional
-        Accept any column name (for tables whose columns are robot names).
+    any_of : bool, optional
+        When true, accept any other column name too (tables whose columns are named after
+        the robot's motors or branches); every column must still be numeric.
     ignore : sequence of str
         Columns that may be present and are skipped unread (e.g. the status columns of a
         table written by another command).

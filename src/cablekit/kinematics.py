@@ -22,7 +22,13 @@ import numpy as np
 
 from .errors import InputError, ShapeError
 from .model.robot import Robot
-from .spatial import angular_velocity_matrix_rpy, as_vectors, rotation_from_rpy, rpy_from_rotation
+from .spatial import (
+    angular_velocity_matrix_rpy,
+    as_vectors,
+    require_finite,
+    rotation_from_rpy,
+    rpy_from_rotation,
+)
 from .transmission import motor_angles_from_drum_angles
 
 __all__ = [
@@ -64,7 +70,7 @@ def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.n
     if rotation is not None and rpy is not None:
         raise InputError("give either rotation or rpy, not both")
     if rpy is not None:
-        rpy = as_vectors(rpy, "rpy")
+        rpy = require_finite(as_vectors(rpy, "rpy"), "rpy")
         if not np.any(rpy):
             return None
         if robot.motion == "planar" and np.any(rpy[..., :2]):
@@ -75,7 +81,7 @@ def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.n
     R = np.asarray(rotation, dtype=float)
     if R.shape[-2:] != (3, 3):
         raise ShapeError(f"rotation: expected shape (..., 3, 3), got {R.shape}")
-    return R
+    return require_finite(R, "rotation")
 
 
 def branch_vectors(robot: Robot, position, rotation=None) -> np.ndarray:
@@ -310,9 +316,9 @@ def inverse_kinematics(
     """
     if backend not in ("auto", "numba", "numpy"):
         raise InputError(f"backend: expected 'auto', 'numba' or 'numpy', got {backend!r}")
-    p = as_vectors(position, "position")
+    p = require_finite(as_vectors(position, "position"), "position")
     R = pose_rotation(robot, rotation, rpy)
-    a = np.asarray(alpha, dtype=float)
+    a = require_finite(np.asarray(alpha, dtype=float), "alpha")
     batch = np.broadcast_shapes(p.shape[:-1], a.shape, () if R is None else R.shape[:-2])
     N = int(np.prod(batch))
     if backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH):
@@ -423,7 +429,7 @@ def jacobian(robot: Robot, position, rotation=None, *, unit_vectors=None) -> np.
     -------
     ndarray, shape (..., m, 7) (m/m, m/rad)
     """
-    p = as_vectors(position, "position")
+    p = require_finite(as_vectors(position, "position"), "position")
     if unit_vectors is None:
         unit_vectors, _, _ = _unit(branch_vectors(robot, p, rotation))
     u = np.asarray(unit_vectors, dtype=float)
@@ -753,6 +759,13 @@ def forward_kinematics(
         )
     if not np.all(np.isfinite(th)):
         raise InputError("motor_angles: expected finite numbers, got NaN or inf")
+    for name, value in (("tolerance", tolerance), ("residual_tolerance", residual_tolerance)):
+        if not (np.isfinite(value) and value > 0):
+            raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer):
+        raise InputError(f"max_iterations: expected an integer >= 1, got {max_iterations!r}")
+    if max_iterations < 1:
+        raise InputError(f"max_iterations: expected an integer >= 1, got {max_iterations}")
     batch = th.shape[:-1]
     drum = th @ robot.drum_from_motor.T
     target = paid_out_from_drum_angles(robot, drum).reshape(-1, robot.n_cables)
@@ -760,8 +773,16 @@ def forward_kinematics(
     if initial_guess is None:
         q = _initial_guess(robot, target)
     else:
-        q = np.broadcast_to(np.asarray(initial_guess, dtype=float), batch + (nq,))
-        q = q.reshape(-1, nq).copy()
+        guess = np.asarray(initial_guess, dtype=float)
+        try:
+            q = np.broadcast_to(guess, batch + (nq,))
+        except ValueError:
+            raise ShapeError(
+                f"initial_guess: expected shape {batch + (nq,)} (coordinates "
+                f"{', '.join(robot.coordinates)}) or one that broadcasts to it, "
+                f"got {guess.shape}"
+            ) from None
+        q = require_finite(q.reshape(-1, nq).copy(), "initial_guess")
     q, r, iterations, active = _levenberg_marquardt(robot, q, target, tolerance, max_iterations)
     residual = np.abs(r).max(axis=1)
     failed = np.flatnonzero(residual > residual_tolerance)

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from .errors import ShapeError
+from .errors import InputError, ShapeError
 
 __all__ = [
     "as_vectors",
+    "require_finite",
     "skew",
     "rotation_from_rpy",
     "rpy_from_rotation",
@@ -26,6 +27,26 @@ def as_vectors(x, name: str, dim: int = 3) -> np.ndarray:
     a = np.asarray(x, dtype=float)
     if a.ndim == 0 or a.shape[-1] != dim:
         raise ShapeError(f"{name}: expected shape (..., {dim}), got {a.shape}")
+    return a
+
+
+def require_finite(a: np.ndarray, name: str) -> np.ndarray:
+    """Return ``a`` unchanged, or raise InputError naming it if it holds a NaN or an inf.
+
+    One reduction first (fast path for large batches); the element test only runs when the
+    sum is not finite, so a merely huge finite value is not mistaken for an inf.
+    """
+    with np.errstate(all="ignore"):
+        if np.isfinite(np.add.reduce(a, axis=None)):
+            return a
+    bad = ~np.isfinite(a)
+    if bad.any():
+        where = tuple(int(i) for i in np.argwhere(bad)[0])
+        raise InputError(
+            f"{name}: expected finite numbers, got {float(a[where])!r} at index {where}"
+            if a.ndim
+            else f"{name}: expected a finite number, got {float(a)!r}"
+        )
     return a
 
 

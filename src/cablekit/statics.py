@@ -15,7 +15,8 @@ Tension solvers, all with one signature and a :class:`TensionResult`:
 - ``closed-form``: Pott, Bruckmann, Mikelsons (2009) improved closed form,
   ``tau = tau_mean - W^+ (w_e + W tau_mean)``, for redundant W;
 - ``qp``: the minimum-norm tensions within bounds, min ||tau||^2 s.t. W tau = -w_e,
-  tau_min <= tau <= tau_max (an exact active-set solve per pose);
+  tau_min <= tau <= tau_max (an exact active-set solve per pose in the compiled kernel;
+  SciPy SLSQP in the NumPy reference);
 - ``auto``: ``exact`` for square W, ``qp`` otherwise.
 
 Degenerate input policy: a singular W (or a degenerate branch) gives ``feasible = False``
@@ -27,12 +28,11 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import lsq_linear
 
 from .errors import InputError, ShapeError
 from .kinematics import MIN_LENGTH, _flat, _unit, branch_vectors, jacobian, pose_rotation
 from .model.robot import Robot
-from .spatial import as_vectors
+from .spatial import as_vectors, require_finite
 from .transmission import motor_torques_from_tensions
 
 __all__ = [
@@ -103,13 +103,13 @@ def external_wrench(
     mode = robot.pulley_load if pulley_load is None else pulley_load
     if mode not in ("platform", "environment"):
         raise InputError(f"pulley_load: expected 'platform' or 'environment', got {mode!r}")
-    g = np.asarray(gamma, dtype=float)
-    R = None if rotation is None else np.asarray(rotation, dtype=float)
+    g = require_finite(np.asarray(gamma, dtype=float), "gamma")
+    R = None if rotation is None else require_finite(np.asarray(rotation, dtype=float), "rotation")
     shape = g.shape
     if R is not None:
         shape = np.broadcast_shapes(shape, R.shape[:-2])
     if wrench is not None:
-        wrench = as_vectors(wrench, "wrench", 6)
+        wrench = require_finite(as_vectors(wrench, "wrench", 6), "wrench")
         shape = np.broadcast_shapes(shape, wrench.shape[:-1])
     w = np.zeros(shape + (7,))
     if gravity:
@@ -239,11 +239,13 @@ def reciprocal_condition(W) -> np.ndarray:
 
 
 def _qp_one(W, w, lo, hi):
-    """min ||tau||^2 s.t. W tau = -w, lo <= tau <= hi, by an exact active-set method.
+    """min ||tau||^2 s.t. W tau = -w, lo <= tau <= hi: the NumPy reference of the QP.
 
     Returns (tau, ok). The problem is a projection of the origin onto the polytope, solved
-    with scipy's bounded least squares on the null-space parametrisation
-    tau = tau_p + N z (tau_p the least-norm particular solution).
+    with SciPy's SLSQP on the null-space parametrisation tau = tau_p + N z (tau_p the
+    least-norm particular solution), started from a bounded least-squares guess. When no
+    tensions within the limits balance the wrench, the least-norm equilibrium tau_p is
+    returned (as the compiled kernel does).
     """
     n, m = W.shape
     try:
@@ -257,9 +259,9 @@ def _qp_one(W, w, lo, hi):
     N = Vt[rank:].T
     if N.shape[1] == 0:
         return tau_p, bool(np.all(tau_p >= lo - 1e-9) and np.all(tau_p <= hi + 1e-9))
-    # Minimise ||tau_p + N z||^2 subject to lo <= tau_p + N z <= hi: a small convex QP
-    # solved as bounded least squares in the slack form via SLSQP-free active sets.
-    from scipy.optimize import minimize
+    # Minimise ||tau_p + N z||^2 subject to lo <= tau_p + N z <= hi: a small convex QP.
+    # SciPy is imported here, not at module level: it doubles `import cablekit`'s time.
+    from scipy.optimize import lsq_linear, minimize
 
     def fun(z):
         t = tau_p + N @ z
@@ -275,7 +277,9 @@ def _qp_one(W, w, lo, hi):
     )
     t = tau_p + N @ res.x
     ok = bool(np.all(t >= lo - 1e-7) and np.all(t <= hi + 1e-7))
-    return np.clip(t, lo, hi) if ok else t, ok
+    # Within 1e-7 N of the limits SLSQP's point is snapped onto them (the equilibrium moves
+    # by at most that much, far below the residual test of solve_tensions).
+    return (np.clip(t, lo, hi), True) if ok else (tau_p, False)
 
 
 def _closed_form_one(W, w, lo, hi):
@@ -402,11 +406,11 @@ def solve_tensions(
         raise InputError(f"backend: expected one of {list(_BACKENDS)}, got {backend!r}")
     if method not in ("auto", "exact", "closed-form", "qp"):
         raise InputError(f"method: expected 'auto', 'exact', 'closed-form' or 'qp', got {method!r}")
-    p = as_vectors(position, "position")
+    p = require_finite(as_vectors(position, "position"), "position")
     R = pose_rotation(robot, rotation, rpy)
     rows = list(robot.wrench_rows(model))
     n, m = len(rows), robot.n_cables
-    gam = np.asarray(gamma, dtype=float)
+    gam = require_finite(np.asarray(gamma, dtype=float), "gamma")
     if R is None and wrench is None:
         # w_e = w_0 + gamma g: the kernel adds the pulley load pose by pose, so a batch of
         # pulley loads needs no (N, n) wrench array.

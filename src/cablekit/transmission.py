@@ -76,7 +76,10 @@ def drum_matrix_from_parts(parts, drum_names, motor_names) -> tuple[np.ndarray, 
     for n, part in enumerate(parts):
         p = f"transmission[{n}]"
         kind = part["type"]
-        ratio = float(part.get("ratio", 1.0) or 1.0)
+        ratio = float(part.get("ratio", 1.0))
+        if ratio == 0.0 or not np.isfinite(ratio):
+            problems.append((p + ".ratio", f"expected a finite non-zero number, got {ratio!r}"))
+            continue
         if kind in ("direct", "shaft"):
             names = [part["drum"]] if kind == "direct" else list(part["drums"])
             m = motor(p + ".motor", part["motor"])

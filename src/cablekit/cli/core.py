@@ -165,8 +165,14 @@ def register(app: typer.Typer) -> None:
     @app.command("validate")
     def validate_cmd(
         path: str = typer.Argument(..., help=ROBOT_HELP),
+        verbose: bool = typer.Option(
+            False, "--verbose", "-v", help="After `ok`, print each parallelogram's residual."
+        ),
     ) -> int:
-        """Check a robot file: print `ok`, or every problem with its field path (exit 1)."""
+        """Check a robot file: print `ok`, or every problem with its field path (exit 1).
+
+        Problems go to stderr, one per line; `ok` goes to stdout, alone unless --verbose.
+        """
         from ..errors import RobotDefinitionError
         from ..model.io import load_robot
 
@@ -178,11 +184,12 @@ def register(app: typer.Typer) -> None:
                 typer.echo(f"{where}{p + ': ' if p else ''}{m}", err=True)
             raise typer.Exit(1) from None
         typer.echo("ok")
-        for pg in robot.parallelograms:
+        if verbose:
             from ..model.compile import parallelogram_residual
 
-            res = parallelogram_residual(robot.exit_points, robot.anchors, pg.side_a, pg.side_b)
-            typer.echo(f"  parallelogram {pg.name}: residual {res * 1e3:.3f} mm")
+            for pg in robot.parallelograms:
+                res = parallelogram_residual(robot.exit_points, robot.anchors, pg.side_a, pg.side_b)
+                typer.echo(f"  parallelogram {pg.name}: residual {res * 1e3:.3f} mm")
         return 0
 
     @app.command("ik")

@@ -248,8 +248,71 @@ class Robot:
         return load_robot(path)
 
     def replace(self, **changes) -> Robot:
-        """A copy with some attributes changed (derived arrays are re-derived)."""
-        return dataclasses.replace(self, **changes)
+        """A copy with some attributes changed (derived arrays are re-derived).
+
+        For variants of a compiled robot (perturbed geometry, other limits). The changed
+        arrays are checked against the robot's sizes (m branches, d drums, k motors) and
+        for finite values; a change that alters the sizes must change every array of that
+        size together.
+
+        Raises
+        ------
+        ShapeError
+            An array of the wrong shape.
+        InputError
+            An unknown attribute, or an array holding a NaN (or an inf outside the limits).
+        """
+        from ..errors import InputError
+
+        names = {f.name for f in dataclasses.fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise InputError(
+                f"Robot.replace: unknown attribute(s) {unknown}; attributes are {sorted(names)}"
+            )
+        new = dataclasses.replace(self, **changes)
+        new._check_shapes(sorted(changes))
+        return new
+
+    def _check_shapes(self, fields) -> None:
+        from ..errors import InputError, ShapeError
+
+        m, d, k = self.n_cables, self.n_drums, self.n_motors
+        expected = {
+            "exit_points": (m, 3),
+            "anchors": (m, 3),
+            "tension_limits": (m, 2),
+            "stiffness": (m,),
+            "damping": (m,),
+            "cable_diameter": (m,),
+            "linear_density": (m,),
+            "max_cable_speed": (m,),
+            "loop_sign": (m,),
+            "drum_radius": (d,),
+            "branch_of_drum": (d,),
+            "motor_torque_limit": (k,),
+            "motor_speed_limit": (k,),
+            "drum_from_motor": (d, k),
+            "center_of_mass": (3,),
+            "inertia": (3, 3),
+            "box_size": (3,),
+            "gravity": (3,),
+            "home_position": (3,),
+            "home_rpy": (3,),
+        }
+        # Limits may be inf (no limit); every other changed array must be finite.
+        may_be_inf = ("max_cable_speed", "motor_torque_limit", "motor_speed_limit")
+        for name in fields:
+            if name not in expected:
+                continue
+            a = getattr(self, name)
+            if a.shape != expected[name]:
+                raise ShapeError(
+                    f"Robot.replace: {name}: expected shape {expected[name]}, got {a.shape}"
+                )
+            bad = np.isnan(a) if name in may_be_inf else ~np.isfinite(a)
+            if np.any(bad):
+                raise InputError(f"Robot.replace: {name}: expected finite numbers, got {a}")
 
     # ------------------------------------------------------------------ sizes
     @property

@@ -83,6 +83,16 @@ def _non_negative(x: Any) -> float:
     return v
 
 
+def _non_zero(x: Any) -> float:
+    v = _number(x)
+    if v == 0:
+        raise ValueError(f"expected a non-zero number, got {x!r}")
+    return v
+
+
+NonZero = Annotated[
+    float, BeforeValidator(_non_zero), WithJsonSchema({"type": "number", "not": {"const": 0}})
+]
 Positive = Annotated[
     float, BeforeValidator(_positive), WithJsonSchema({"type": "number", "exclusiveMinimum": 0})
 ]
@@ -258,7 +268,7 @@ class DirectPart(_Spec):
     type: Literal["direct"]
     motor: Name
     drum: Name
-    ratio: Finite = 1.0
+    ratio: NonZero = Field(default=1.0, description="drum turns per motor turn (non-zero)")
 
 
 class ShaftPart(_Spec):
@@ -267,7 +277,7 @@ class ShaftPart(_Spec):
     type: Literal["shaft"]
     motor: Name
     drums: Annotated[list[Name], Field(min_length=1)]
-    ratio: Finite = 1.0
+    ratio: NonZero = Field(default=1.0, description="drum turns per motor turn (non-zero)")
 
 
 class DifferentialPart(_Spec):
@@ -280,7 +290,7 @@ class DifferentialPart(_Spec):
     carrier: Name
     sun: Name
     output: Name
-    ratio: Finite = 1.0
+    ratio: NonZero = Field(default=1.0, description="drum turns per motor turn (non-zero)")
 
 
 TransmissionPart = Annotated[DirectPart | ShaftPart | DifferentialPart, Field(discriminator="type")]
