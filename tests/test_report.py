@@ -209,6 +209,11 @@ def test_out_dir_not_empty_is_refused_unless_forced(tmp_path, monkeypatch, capsy
     (tmp_path / "file").write_text("x")
     with pytest.raises(InputError, match="not a folder"):
         reproduce(tmp_path / "file")
+    with pytest.raises(InputError, match=r"--out: cannot create .*file is a file, not a folder"):
+        reproduce(tmp_path / "file" / "sub")
+    assert main(["reproduce", "--out", str(tmp_path / "file" / "sub"), "--quick"]) == 1
+    err = capsys.readouterr().err
+    assert "--out: cannot create" in err and "Traceback" not in err
     # With --force the study runs (here: only the cheap view stage, the others replaced).
     monkeypatch.setattr(stages_mod, "STAGES", (stages_mod.STAGES[-1],))
     assert main(["reproduce", "--out", str(tmp_path), "--quick", "--force"]) == 0

@@ -370,6 +370,14 @@ def test_cli_view(tmp_path, capsys):
         err = capsys.readouterr().err
         assert msg in err and "Traceback" not in err
     assert not (tmp_path / "x.html").exists()
+    (tmp_path / "afile").write_text("x")
+    for target, msg in (
+        (tmp_path, "is a folder; give the HTML file"),
+        (tmp_path / "afile" / "v.html", "afile is a file, not a folder"),
+    ):
+        assert main(["view", "cdsmg-b", "-o", str(target)]) == 1
+        err = capsys.readouterr().err
+        assert "--out: " in err and msg in err and "Traceback" not in err
 
 
 @pytest.mark.parametrize(

@@ -70,7 +70,17 @@ def register(app: typer.Typer) -> None:
                 raise InputError(f"--waypoints: no such file: {waypoints}")
             traj = load_waypoints(waypoints)
         ws = read_workspace(workspace) if workspace is not None else None
-        scene = write_view(r, out, trajectory=traj, workspace=ws, gamma=gamma, max_frames=frames)
+        if out.is_dir():
+            raise InputError(f"--out: {out} is a folder; give the HTML file to write")
+        blocked = next((a for a in out.parents if a.exists() and not a.is_dir()), None)
+        if blocked is not None:
+            raise InputError(f"--out: cannot write {out}: {blocked} is a file, not a folder")
+        try:
+            scene = write_view(
+                r, out, trajectory=traj, workspace=ws, gamma=gamma, max_frames=frames
+            )
+        except OSError as exc:
+            raise InputError(f"--out: cannot write {out}: {exc.strerror or exc}") from None
         what = f"{scene.n_frames} frames" if scene.animated else "still"
         typer.echo(f"wrote {out} ({r.name}, {what})")
         for note in scene.notes:

@@ -65,6 +65,9 @@ def load_schema() -> dict:
 def _check_out(out: Path, force: bool) -> None:
     if out.exists() and not out.is_dir():
         raise InputError(f"--out: {out} exists and is not a folder")
+    blocked = next((a for a in out.parents if a.exists() and not a.is_dir()), None)
+    if blocked is not None:
+        raise InputError(f"--out: cannot create {out}: {blocked} is a file, not a folder")
     if out.is_dir() and any(out.iterdir()) and not force:
         raise InputError(
             f"--out: {out} exists and is not empty; choose another folder or pass --force "
@@ -135,8 +138,11 @@ def reproduce(
 
     out = Path(out)
     _check_out(out, force)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "figures").mkdir(exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "figures").mkdir(exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"--out: cannot create the folder {out}: {exc.strerror}") from None
     mode = "quick" if quick else "default"
     settings = dict(SETTINGS[mode])
     ctx = Context(out=out, quick=quick, settings=settings)
