@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import scipy.io
 
-from cablekit.errors import InputError
+from cablekit.errors import InputError, ShapeError
 from cablekit.trajectory import joint_space_profile, reference_trajectory
 from cablekit.trajectory.export import column_units, matlab_name, profile_columns
 from cablekit.trajectory.reconstruct import read_motor_log, reconstruct_trajectory
@@ -242,6 +242,19 @@ def test_bad_motor_logs(tmp_path, cdsmg_b):
     f.write_text("t,A,B,C,D\n0,0,0,0,0\n0,0,0,0,0\n")
     with pytest.raises(InputError, match="line 3.*increase"):
         read_motor_log(f, cdsmg_b)
+    f.write_text("t,A,B,C,D\n0,0,0,0,0\n0.001,0,nan,0,0\n")
+    with pytest.raises(InputError, match=r"line 3, column 'B'"):
+        read_motor_log(f, cdsmg_b)
+    th = np.zeros((3, 4))
+    th[1, 2] = np.nan
+    with pytest.raises(InputError, match="motor_angles: expected finite.*sample 1"):
+        reconstruct_trajectory(cdsmg_b, [0.0, 0.1, 0.2], th)
+    with pytest.raises(ShapeError, match="motor_angles: expected shape"):
+        reconstruct_trajectory(cdsmg_b, [0.0, 0.1, 0.2], np.zeros((3, 3)))
+    with pytest.raises(InputError, match="residual_tolerance"):
+        reconstruct_trajectory(cdsmg_b, [0.0, 0.1], np.zeros((2, 4)), residual_tolerance=0.0)
+    with pytest.raises(InputError, match="block"):
+        reconstruct_trajectory(cdsmg_b, [0.0, 0.1], np.zeros((2, 4)), block=0)
 
 
 def test_inconsistent_motor_angles_are_reported(cdsmg_b):

@@ -155,6 +155,14 @@ def reconstruct_trajectory(
         raise ShapeError(
             f"motor_angles: expected shape ({t.size}, {robot.n_motors}), got {th.shape}"
         )
+    for name, v in (("t", t), ("motor_angles", th)):
+        if not np.all(np.isfinite(v)):
+            k = int(np.flatnonzero(~np.isfinite(v).reshape(t.size, -1).all(axis=-1))[0])
+            raise InputError(f"{name}: expected finite numbers, got {v[k]} at sample {k}")
+    if not (np.isfinite(residual_tolerance) and residual_tolerance > 0):
+        raise InputError(
+            f"residual_tolerance: expected a positive length (m), got {residual_tolerance!r}"
+        )
     if int(block) < 1:
         raise InputError(f"block: expected a positive number of samples, got {block}")
     block = int(block)
