@@ -54,6 +54,8 @@ def test_error_model_bad_input(cdsmg_b):
         perturb_robot(cdsmg_b, drum_radius_scale=-np.ones(cdsmg_b.n_drums))
     with pytest.raises(InputError, match="n_samples"):
         monte_carlo(cdsmg_b, reference_trajectory(), DEFAULT_ERRORS, 0)
+    with pytest.raises(InputError, match="rng: expected a seed"):
+        DEFAULT_ERRORS.sample(cdsmg_b, None)
 
 
 def test_simulation_options_are_explicit_and_checked(cdsmg_b):
@@ -105,6 +107,11 @@ def test_monte_carlo_is_reproducible_across_worker_counts(cdsmg_b):
     )  # fmt: skip
     np.testing.assert_array_equal(one.values("max_tilt_deg"), three.values("max_tilt_deg"))
     assert all(su["simulated_s"] == pytest.approx(0.3) for su in one.summaries)
+    # seed=None draws fresh entropy and records it: the run repeats from the recorded seed
+    fresh = monte_carlo(cdsmg_b, traj, DEFAULT_ERRORS, 1, seed=None, workers=1, duration=0.1)
+    again = monte_carlo(cdsmg_b, traj, DEFAULT_ERRORS, 1, seed=fresh.seed, workers=1, duration=0.1)
+    assert isinstance(fresh.seed, int)
+    np.testing.assert_array_equal(fresh.values("max_tilt_deg"), again.values("max_tilt_deg"))
     s = two.summary()
     for k in SUMMARY_KEYS:
         assert set(s[k]) == {"mean", "p95", "max"}

@@ -73,6 +73,9 @@ class ErrorModel:
             The nominal robot.
         rng : int, SeedSequence or numpy.random.Generator
         """
+        if rng is None:
+            # An unseeded draw could not be repeated: the set-up errors must be reproducible.
+            raise InputError("rng: expected a seed, a SeedSequence or a Generator, got None")
         rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         m = robot.n_cables
         da = rng.standard_normal((m, 3)) * self.exit_sigma
@@ -164,7 +167,8 @@ class MonteCarloResult:
     summaries : list of dict
         :meth:`SimulationResult.summary` of each sample, in sample order.
     errors : ErrorModel
-    seed : int or None
+    seed : int
+        The seed used (the fresh entropy when ``monte_carlo`` was given ``seed=None``).
     wall_s : float
         Wall-clock time of the whole Monte Carlo (s).
     workers : int
@@ -172,7 +176,7 @@ class MonteCarloResult:
 
     summaries: list
     errors: ErrorModel
-    seed: int | None
+    seed: int
     wall_s: float
     workers: int
 
@@ -233,8 +237,9 @@ def monte_carlo(
     errors : ErrorModel
     n_samples : int
         >= 1.
-    seed : int, optional
-        Seed of the SeedSequence the samples' generators are spawned from.
+    seed : int or None
+        Seed of the SeedSequence the samples' generators are spawned from; None draws fresh
+        entropy, which the result records as its ``seed`` (so the run can be repeated).
     workers : int, optional
         Worker processes; default ``os.cpu_count()``. 1 runs in this process.
     duration, dt, output_rate, drive_rate, engine
@@ -266,7 +271,8 @@ def monte_carlo(
         isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1
     ):
         raise InputError(f"workers: expected an integer >= 1 or None, got {workers!r}")
-    children = np.random.SeedSequence(seed).spawn(n)
+    root = np.random.SeedSequence(seed)
+    children = root.spawn(n)
     samples = [errors.sample(nominal, np.random.default_rng(c)) for c in children]
     workers = (os.cpu_count() or 1) if workers is None else int(workers)
     workers = max(1, min(workers, n))
@@ -282,4 +288,6 @@ def monte_carlo(
         ctx = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
             summaries = list(pool.map(_run_one, jobs))
-    return MonteCarloResult(summaries, errors, seed, time.perf_counter() - start, workers)
+    # With seed=None, the fresh entropy drawn is recorded: the run can still be repeated.
+    used = seed if seed is not None else int(root.entropy)
+    return MonteCarloResult(summaries, errors, used, time.perf_counter() - start, workers)
