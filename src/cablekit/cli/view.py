@@ -83,6 +83,7 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"--out: cannot write {out}: {exc.strerror or exc}") from None
         what = f"{scene.n_frames} frames" if scene.animated else "still"
         typer.echo(f"wrote {out} ({r.name}, {what})")
-        for note in scene.notes:
+        notes = list(traj.get("notes", ())) if isinstance(traj, dict) else []
+        for note in notes + list(scene.notes):
             typer.echo(f"  {note}")
         return 0

@@ -26,8 +26,9 @@ def read_trajectory(path, robot=None) -> dict:
 
     Returns
     -------
-    dict with ``t`` (T,), ``position`` (T, 3), ``alpha`` (T,) and, when present,
-    ``rotation`` (T, 3, 3) and ``tensions`` (T, m)
+    dict with ``t`` (T,), ``position`` (T, 3), ``alpha`` (T,), ``notes`` (list of str:
+    what of the table was not used, and why) and, when present, ``rotation`` (T, 3, 3) and
+    ``tensions`` (T, m)
     """
     path = Path(path)
     if not path.is_file():
@@ -65,10 +66,18 @@ def read_trajectory(path, robot=None) -> dict:
         out["rotation"] = rotation_from_rpy(
             np.stack([cols["roll"], cols["pitch"], cols["yaw"]], axis=-1)
         )
+    out["notes"] = []
     if robot is not None:
         names = [f"tension_{c}" for c in robot.cable_names]
+        given = [c for c in cols if c.startswith("tension_")]
         if all(n_ in cols for n_ in names):
             out["tensions"] = np.stack([cols[n_] for n_ in names], axis=-1)
+        elif given:
+            # A table of another robot: its tensions would be drawn on the wrong cables.
+            out["notes"].append(
+                f"the table's columns {given} do not name the cables of {robot.name} "
+                f"({list(robot.cable_names)}): tensions are solved instead"
+            )
     return out
 
 
