@@ -3,6 +3,7 @@ slack, free fall, blow-up detection, bad input."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -24,6 +25,8 @@ from cablekit.simulation.dynamics import Drive, cable_state, pose_from_state
 from cablekit.simulation.kernels import _drive_at, integrate_kernel, rhs_kernel
 from cablekit.simulation.simulator import FREE_FALL_LIMIT
 from cablekit.trajectory import QuinticSegment, Trajectory
+
+EXAMPLE_ROBOTS = Path(__file__).resolve().parents[1] / "examples" / "robots"
 
 
 def random_state(model, rng, p0=(0.0, 0.0, 1.2)):
@@ -351,6 +354,15 @@ def test_simulate_bad_input(cdsmg_b):
         simulate(cdsmg_b, traj, length_offsets=np.zeros(3), duration=0.1)
     with pytest.raises(InputError, match="trajectory"):
         simulate(cdsmg_b, object())
+    with pytest.raises(InputError, match="output_rate"):
+        simulate(cdsmg_b, traj, output_rate=0.0)
+    with pytest.raises(InputError, match="pulley_load"):
+        simulate(cdsmg_b, traj, pulley_load="ground")
+    # a pulley turn commanded to a robot without a pulley is refused, not dropped
+    plain = ck.load_robot(EXAMPLE_ROBOTS / "spatial-8.yaml")
+    assert not plain.has_loop
+    with pytest.raises(InputError, match=r"no pulley, so alpha must stay 0.*t = 50"):
+        simulate(plain, Trajectory((traj.segments[5],)))
 
 
 def test_rest_stays_at_rest(cdsmg_a):

@@ -191,6 +191,12 @@ def drive_from_trajectory(
     if np.any(steps <= 0) or np.ptp(steps) > 1e-6 * steps.mean():
         raise InputError("trajectory times: expected uniform, increasing sample times")
     pos = np.asarray(s.position, dtype=float)
+    if not nominal.has_loop and np.any(np.asarray(s.alpha, dtype=float) != 0):
+        k = int(np.argmax(np.asarray(s.alpha, dtype=float) != 0))
+        raise InputError(
+            f"trajectory: {nominal.name} has no pulley, so alpha must stay 0; it is "
+            f"{float(s.alpha[k]):.6g} rad at t = {float(t[k]):.6g} s"
+        )
     ik = inverse_kinematics(nominal, pos, alpha=s.alpha)
     if np.any(ik.degenerate):
         raise InputError("trajectory: a pose puts an anchor on its exit point")
