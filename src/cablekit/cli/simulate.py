@@ -101,7 +101,10 @@ def register(app: typer.Typer) -> None:
             False, "--reference", help="The paper's 70-s reference trajectory."
         ),
         trajectory: Path | None = typer.Option(
-            None, "--trajectory", help="CSV with columns t, x, y, z[, alpha] (s, m, rad)."
+            None,
+            "--trajectory",
+            help="Waypoints (CSV/YAML) or an exported profile (CSV/JSON): columns t, x, y, z"
+            "[, alpha] (s, m, rad).",
         ),
         errors: float | None = typer.Option(
             None,
@@ -195,11 +198,14 @@ def register(app: typer.Typer) -> None:
                     import matplotlib
 
                     matplotlib.use("Agg")
+                    import matplotlib.pyplot as plt
+
                     from ..fileio import atomic_path
 
                     fig = res.plot()
                     with atomic_path(Path(out) / "angles.png", suffix=".png") as tmp:
                         fig.savefig(tmp, dpi=120)
+                    plt.close(fig)
                 except ImportError:
                     pass
             failed = int(res.status != "ok")
