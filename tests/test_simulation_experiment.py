@@ -190,6 +190,15 @@ def test_tilt_experiment_short(tmp_path):
     tilt = {(r["robot"], r["case"]): r["max_tilt_deg"] for r in rows}
     # the 4-cable platform's orientation is set by gravity alone: it tilts by degrees
     assert tilt[("cdsmg-a", "ideal")] > 10 * tilt[("cdsmg-b", "ideal")]
+    # the 'errors' case of robot k is the draw of SeedSequence([seed, k]), nothing else
+    b = ck.load_robot("cdsmg-b")
+    draw = DEFAULT_ERRORS.sample(b, np.random.default_rng(np.random.SeedSequence([0, 0])))
+    alone = simulate(
+        b, reference_trajectory(), actual=draw.apply(b), length_offsets=draw.length_offsets,
+        duration=0.5, output_rate=100.0,
+    )  # fmt: skip
+    np.testing.assert_array_equal(ex.runs[("cdsmg-b", "errors")].rpy, alone.rpy)
+    assert tilt[("cdsmg-b", "errors")] > 2 * tilt[("cdsmg-b", "ideal")]
     assert "cdsmg-a" in ex.format_table()
     folder = ex.save(tmp_path / "exp")
     assert (folder / "fig12.png").stat().st_size > 1000
