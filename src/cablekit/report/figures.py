@@ -10,13 +10,29 @@ from ..fileio import atomic_path
 __all__ = ["new_figure", "save_figure"]
 
 
-def new_figure(nrows: int = 1, ncols: int = 1, *, size=(8.0, 5.0), **kw):
-    """A matplotlib figure and axes on the Agg backend (no display needed)."""
+def new_figure(
+    nrows: int = 1, ncols: int = 1, *, size=(8.0, 5.0), sharex: bool = False, sharey: bool = False
+):
+    """A matplotlib figure and its axes, not tied to any display (no pyplot state).
+
+    Parameters
+    ----------
+    nrows, ncols : int
+    size : (float, float)
+        Width and height (inches).
+    sharex, sharey : bool
+        Share the x (y) axis between all subplots.
+
+    Returns
+    -------
+    fig : matplotlib.figure.Figure
+    axes : ndarray (nrows, ncols) of Axes
+    """
     require("matplotlib", feature="the report's figures", extra="plot")
     from matplotlib.figure import Figure
 
     fig = Figure(figsize=size, layout="constrained")
-    axes = fig.subplots(nrows, ncols, squeeze=False, **kw)
+    axes = fig.subplots(nrows, ncols, squeeze=False, sharex=sharex, sharey=sharey)
     return fig, axes
 
 
