@@ -75,8 +75,8 @@ def test_home_scene_nodes_and_cables(cdsmg_b):
 
 
 def test_frame_box_matches_frame_bounds(cdsmg_b):
-    pts = scene_pts = build_scene(cdsmg_b).node("frame").points
-    finite = scene_pts[~np.isnan(pts).any(axis=1)]
+    pts = build_scene(cdsmg_b).node("frame").points
+    finite = pts[~np.isnan(pts).any(axis=1)]
     np.testing.assert_allclose(finite.min(0), cdsmg_b.frame_bounds[:, 0])
     np.testing.assert_allclose(finite.max(0), cdsmg_b.frame_bounds[:, 1])
     assert len(_pieces(pts)) == 12  # twelve edges
