@@ -289,6 +289,27 @@ def test_fk_poses_by_motor_name(capsys, tmp_path):
     assert [o["success"] for o in out] == [True, True]
 
 
+@pytest.mark.parametrize(
+    "argv, clash",
+    [
+        (["ik", "cdsmg-b", "--alpha", "0.3"], "--alpha"),
+        (["ik", "cdsmg-b", "--position", "0", "0", "1"], "--position"),
+        (["statics", "cdsmg-b", "--gamma", "0.5", "--rpy", "0", "0", "0"], "--rpy, --gamma"),
+    ],
+)
+def test_single_pose_options_clash_with_poses(capsys, poses_csv, argv, clash):
+    # A value the file would silently override is refused, naming the option.
+    code, out, err = run(capsys, *argv, "--poses", str(poses_csv))
+    assert code == 1 and out == "" and f"drop {clash}" in err
+
+
+def test_fk_motor_angles_clash_with_poses(capsys, tmp_path):
+    path = tmp_path / "m.csv"
+    path.write_text("A,B,C,D\n0,0,0,0\n")
+    code, _, err = run(capsys, "fk", "cdsmg-b", "--poses", str(path), "--motor-angles", "0", "0")
+    assert code == 1 and "drop --motor-angles" in err
+
+
 def test_statics_poses_csv(capsys, poses_csv):
     code, out, _ = run(capsys, "statics", "cdsmg-b", "--poses", str(poses_csv), "--csv")
     assert code == 0

@@ -110,15 +110,36 @@ def rpy_from_rotation(R) -> np.ndarray:
     Returns
     -------
     ndarray, shape (..., 3)
-        Pitch in [-pi/2, pi/2]; at the singularity |pitch| = pi/2 roll is set to 0.
+        Pitch in [-pi/2, pi/2], roll and yaw in (-pi, pi]. At the singularity
+        (|pitch| within :data:`GIMBAL_LOCK_TOLERANCE` of pi/2) only roll -/+ yaw is defined:
+        roll is set to 0 and yaw carries the whole rotation about z, so that
+        ``rotation_from_rpy(rpy_from_rotation(R))`` still gives R.
     """
     R = np.asarray(R, dtype=float)
     if R.shape[-2:] != (3, 3):
         raise ShapeError(f"R: expected shape (..., 3, 3), got {R.shape}")
-    pitch = np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0))
+    cp = np.hypot(R[..., 0, 0], R[..., 1, 0])
+    # atan2 rather than arcsin(-R20): accurate near pitch = +-pi/2, where arcsin is not.
+    pitch = np.arctan2(-R[..., 2, 0], cp)
     roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
     yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    lock = cp < GIMBAL_LOCK_TOLERANCE
+    if np.any(lock):
+        # pitch = +pi/2: R01 = sin(roll - yaw), R02 = cos(roll - yaw);
+        # pitch = -pi/2: R01 = -sin(roll + yaw), R02 = -cos(roll + yaw). Take roll = 0.
+        up = R[..., 2, 0] < 0
+        yaw_lock = np.where(
+            up,
+            -np.arctan2(R[..., 0, 1], R[..., 0, 2]),
+            np.arctan2(-R[..., 0, 1], -R[..., 0, 2]),
+        )
+        roll = np.where(lock, 0.0, roll)
+        yaw = np.where(lock, yaw_lock, yaw)
     return np.stack([roll, pitch, yaw], axis=-1)
+
+
+GIMBAL_LOCK_TOLERANCE = 1e-9
+"""cos(pitch) below which :func:`rpy_from_rotation` treats the angles as gimbal-locked."""
 
 
 def rotation_about_z(angle) -> np.ndarray:
@@ -160,6 +181,12 @@ def angular_velocity_matrix_rpy(rpy) -> np.ndarray:
 
 
 def tilt_angle(R) -> np.ndarray:
-    """Angle (rad) between the platform axis z1 and the base axis z0, shape ``(...)``."""
+    """Angle (rad) between the platform axis z1 and the base axis z0, shape ``(...)``.
+
+    Computed as ``atan2(|z1 x z0|, z1 . z0)``, accurate for the small tilts of interest
+    (arccos of R22 loses half the digits there).
+    """
     R = np.asarray(R, dtype=float)
-    return np.arccos(np.clip(R[..., 2, 2], -1.0, 1.0))
+    if R.shape[-2:] != (3, 3):
+        raise ShapeError(f"R: expected shape (..., 3, 3), got {R.shape}")
+    return np.arctan2(np.hypot(R[..., 0, 2], R[..., 1, 2]), R[..., 2, 2])

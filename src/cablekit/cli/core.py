@@ -103,11 +103,23 @@ def _poses_from_file(path: Path, robot):
     return pos, alpha, rpy, gamma
 
 
+def _not_with_poses(**given) -> None:
+    """``--poses`` gives every pose value: a single-pose option beside it is a mistake."""
+    clash = [f"--{k.replace('_', '-')}" for k, v in given.items() if v is not None]
+    if clash:
+        raise InputError(
+            f"--poses: the file gives the poses; drop {', '.join(clash)} "
+            "(or put them in the file's columns)"
+        )
+
+
 def _single_pose(position, alpha, rpy, gamma):
     if position is None:
         raise InputError("give --position X Y Z or --poses FILE.csv")
     pos = np.asarray(position, dtype=float)[None]
     rp = None if rpy is None else np.asarray(rpy, dtype=float)[None]
+    alpha = 0.0 if alpha is None else alpha
+    gamma = 0.0 if gamma is None else gamma
     return pos, np.array([alpha]), rp, np.array([gamma])
 
 
@@ -198,7 +210,7 @@ def register(app: typer.Typer) -> None:
         position: tuple[float, float, float] | None = typer.Option(
             None, "--position", help="X Y Z of P in F0 (m)."
         ),
-        alpha: float = typer.Option(0.0, "--alpha", help="Pulley angle (rad)."),
+        alpha: float | None = typer.Option(None, "--alpha", help="Pulley angle (rad), default 0."),
         rpy: tuple[float, float, float] | None = typer.Option(
             None, "--rpy", help="Roll pitch yaw (rad); spatial/planar robots."
         ),
@@ -213,6 +225,7 @@ def register(app: typer.Typer) -> None:
 
         r = load(robot)
         if poses is not None:
+            _not_with_poses(position=position, alpha=alpha, rpy=rpy)
             pos, al, rp, _ = _poses_from_file(poses, r)
         else:
             pos, al, rp, _ = _single_pose(position, alpha, rpy, 0.0)
@@ -251,6 +264,7 @@ def register(app: typer.Typer) -> None:
 
         r = load(robot)
         if poses is not None:
+            _not_with_poses(motor_angles=motor_angles)
             th = _motor_angles_from_file(poses, r)
         else:
             from . import parse_numbers
@@ -290,11 +304,13 @@ def register(app: typer.Typer) -> None:
         position: tuple[float, float, float] | None = typer.Option(
             None, "--position", help="X Y Z of P in F0 (m)."
         ),
-        alpha: float = typer.Option(0.0, "--alpha", help="Pulley angle (rad)."),
+        alpha: float | None = typer.Option(None, "--alpha", help="Pulley angle (rad), default 0."),
         rpy: tuple[float, float, float] | None = typer.Option(
             None, "--rpy", help="Roll pitch yaw (rad); spatial/planar robots."
         ),
-        gamma: float = typer.Option(0.0, "--gamma", help="Moment on the pulley (N m)."),
+        gamma: float | None = typer.Option(
+            None, "--gamma", help="Moment on the pulley (N m), default 0."
+        ),
         pulley_load: str | None = typer.Option(
             None, "--pulley-load", help="platform (paper's form) or environment."
         ),
@@ -311,6 +327,7 @@ def register(app: typer.Typer) -> None:
 
         r = load(robot)
         if poses is not None:
+            _not_with_poses(position=position, alpha=alpha, rpy=rpy, gamma=gamma)
             pos, al, rp, gm = _poses_from_file(poses, r)
         else:
             pos, al, rp, gm = _single_pose(position, alpha, rpy, gamma)

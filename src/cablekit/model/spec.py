@@ -209,7 +209,8 @@ class CableDefaults(_Spec):
     linear_density: NonNegative = Field(default=0.0, description="kg/m")
     max_speed: Positive | None = Field(default=None, description="paid-out speed limit (m/s)")
     drum_radius: Positive | None = Field(
-        default=None, description="radius of drums not listed under `drums` (m)"
+        default=None,
+        description="radius of every drum when `drums` is not given (one drum per cable, m)",
     )
 
 
