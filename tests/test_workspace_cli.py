@@ -60,6 +60,7 @@ def test_options_as_written_in_the_spec(capsys):
         (["--condition", "nope"], "condition"),
         (["--scheduler", "local:0"], "scheduler"),
         (["--resume"], "resume"),
+        (["--condition", "static", "--gamma", "-1", "1"], "gamma: applies to condition"),
     ],
 )
 def test_bad_input_exits_1_without_traceback(capsys, argv, match):

@@ -424,3 +424,20 @@ def test_bad_positions(cdsmg_b):
     with pytest.raises(InputError, match="positions: expected finite"):
         evaluate_positions(pr, P)
     assert evaluate_positions(pr, np.zeros((0, 3)))["mask"].shape == (0,)
+
+
+def test_kernel_degenerate_subsets_duplicated_cable(rng):
+    """A ninth cable identical to cable 1 (a parallel column in every W): the subsets that
+    hold both columns have rank < n - 1 and span no facet. The compiled kernel = the NumPy
+    hyperplane shifting = LP on every pose, margins included."""
+    from test_workspace_robots import SPATIAL_8, robot_from_text
+
+    head, tail = SPATIAL_8.split("workspace:")
+    text = head + '  - {name: "9", exit: [-2.0, -1.5, 3.0], anchor: [-0.2, 0.15, 0.1]}\n'
+    robot = robot_from_text(text + "workspace:" + tail)
+    assert robot.n_cables == 9
+    P = _positions(rng, robot, 40)
+    pr, res = _check_against_reference(robot, P, n_lp=12, wrench_box=BOX6 * 4)
+    assert len(pr.combos) == 126 and 0 < res["mask"].sum() < len(res["mask"])
+    W = reference_wrench_matrix(pr, robot.home_position[None])[0]
+    np.testing.assert_allclose(W[:, 0], W[:, 8])

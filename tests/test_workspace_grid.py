@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import cablekit as ck
-from cablekit.errors import InputError
+from cablekit.errors import InputError, ShapeError
 from cablekit.workspace import (
     evaluate_workspace,
     interference,
@@ -88,6 +88,28 @@ def test_bad_orientations(cdsmg_b):
         evaluate_workspace(cdsmg_b, step=0.5, rpy=[np.nan, 0, 0])
     with pytest.raises(InputError, match="robot"):
         evaluate_workspace("cdsmg-b")
+    with pytest.raises(ShapeError, match=r"rotation: expected shape \(3, 3\)"):
+        evaluate_workspace(cdsmg_b, step=0.5, rotation=np.eye(2))
+    with pytest.raises(InputError, match="rotations"):
+        evaluate_workspace(cdsmg_b, step=0.5, rotations=np.eye(3))
+    with pytest.raises(InputError, match="one of rotation, rotations or rpy"):
+        evaluate_workspace(cdsmg_b, step=0.5, rotation=np.eye(3), rpy=[0, 0, 0])
+
+
+def test_loads_only_with_the_feasible_condition(cdsmg_b):
+    """static balances the weight alone and closure the origin: a load given with them
+    would be ignored, so it is an error naming it."""
+    box = np.array([[-1.0, 0, 0, 0, 0, 0], [1.0, 0, 0, 0, 0, 0]])
+    for condition in ("static", "closure"):
+        for kw, name in (
+            ({"gamma": [-0.5, 0.5]}, "gamma"),
+            ({"wrench_box": box}, "wrench_box"),
+            ({"wrench_vertices": box}, "wrench_vertices"),
+        ):
+            with pytest.raises(InputError, match=f"{name}: applies to condition 'feasible'"):
+                evaluate_workspace(cdsmg_b, step=0.5, condition=condition, **kw)
+    with pytest.raises(InputError, match="scheduler or client"):
+        evaluate_workspace(cdsmg_b, step=0.5, scheduler="local:1", client=object())
 
 
 def test_orientation_sets_intersect():

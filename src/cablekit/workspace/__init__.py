@@ -20,7 +20,7 @@ import sys
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, ShapeError
 from ..model.robot import Robot
 from .backends import ChunkJob, evaluate_job, evaluate_positions, open_client, run_chunks
 from .conditions import CONDITIONS, WorkspaceProblem, build_problem
@@ -82,7 +82,10 @@ def _rotations(robot: Robot, rotation, rotations, rpy):
             raise InputError("rpy: expected finite numbers, got NaN or inf")
         rotations = rotation_from_rpy(r.reshape(-1, 3))
     if rotation is not None:
-        rotations = np.asarray(rotation, dtype=float)[None]
+        R = np.asarray(rotation, dtype=float)
+        if R.shape != (3, 3):
+            raise ShapeError(f"rotation: expected shape (3, 3), got {R.shape}")
+        rotations = R[None]
     if rotations is None:
         return None
     R = np.asarray(rotations, dtype=float)
@@ -193,6 +196,8 @@ def evaluate_workspace(
         grid = make_grid(
             _default_bounds(robot) if bounds is None else bounds, step, chunk_points=chunk_points
         )
+    if client is not None and scheduler is not None:
+        raise InputError("give scheduler or client, not both")
     Rs = _rotations(robot, rotation, rotations, rpy)
     kw = dict(
         condition=condition,

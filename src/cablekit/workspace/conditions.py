@@ -195,7 +195,8 @@ def build_problem(
         Static model; default the robot's.
     gamma : array_like, shape (2,), optional
         Interval of pulley moments [min, max] (N m); default [-0.5, 0.5] for robots with a
-        loop (the paper's load), 0 otherwise. Ignored by ``static`` and ``closure``.
+        loop (the paper's load), 0 otherwise. Only with ``feasible`` (as the added
+        wrenches): ``static`` balances the weight alone, ``closure`` the origin.
     wrench_box : array_like, shape (2, 6), optional
         Lower and upper bounds of an added wrench [fx, fy, fz, mx, my, mz] in F0.
     wrench_vertices : array_like, shape (K, 6), optional
@@ -216,6 +217,18 @@ def build_problem(
 
     if condition not in CONDITIONS:
         raise InputError(f"condition: expected one of {list(CONDITIONS)}, got {condition!r}")
+    if condition != "feasible":
+        # The wrench set of 'static' is the weight, of 'closure' the origin: a load given
+        # with them would be ignored, so it is refused.
+        for name, value in (
+            ("gamma", gamma),
+            ("wrench_box", wrench_box),
+            ("wrench_vertices", wrench_vertices),
+        ):
+            if value is not None:
+                raise InputError(
+                    f"{name}: applies to condition 'feasible' only, got condition {condition!r}"
+                )
     rows = np.asarray(robot.wrench_rows(model), dtype=np.int64)
     L = float(characteristic_length)
     if not np.isfinite(L) or L <= 0:

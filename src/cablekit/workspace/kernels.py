@@ -30,7 +30,7 @@ from numba import njit, prange
 
 __all__ = ["REASONS", "LANES", "square_kernel", "hyperplane_kernel"]
 
-REASONS = {0: "ok", 1: "singular", 2: "tension-limits", 3: "motor-torque"}
+REASONS = {0: "ok", 1: "singular", 2: "tension-limits", 3: "motor-torque", 4: "interference"}
 """Reason codes: why a pose is not in the workspace (0: it is)."""
 
 OK, SINGULAR, TENSION, TORQUE = 0, 1, 2, 3

@@ -167,7 +167,7 @@ class WorkspaceResult:
     def reason_counts(self) -> dict[str, int]:
         """Number of grid points per reason code name."""
         codes, counts = np.unique(self.reason, return_counts=True)
-        names = {**REASONS, 4: "interference"}
+        names = REASONS
         return {names.get(int(c), str(int(c))): int(n) for c, n in zip(codes, counts, strict=True)}
 
     def summary(self) -> dict:
