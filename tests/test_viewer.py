@@ -422,12 +422,13 @@ def test_recorded_run_draws_its_orientation_and_tensions(cdsmg_a, tmp_path, caps
     np.testing.assert_allclose(scene.tensions[k], tens[i])
     local = (scene.node("platform").points[k] - scene.position[k]) @ rotation_from_rpy(rpy[i])
     np.testing.assert_allclose(np.abs(local), np.broadcast_to(cdsmg_a.box_size / 2, (8, 3)))
-    assert main(["view", "cdsmg-a", "--trajectory", str(f), "-o", str(tmp_path / "c.html")]) == 0
+    args = ["--trajectory", str(f), "--frames", "20"]
+    assert main(["view", "cdsmg-a", *args, "-o", str(tmp_path / "c.html")]) == 0
     # A table written for another robot: its tensions are not drawn on this robot's cables.
     other = read_trajectory(f, ck.load_robot("cdsmg-b"))
     assert "tensions" not in other and "do not name the cables of cdsmg-b" in other["notes"][0]
     assert run["notes"] == []
-    assert main(["view", "cdsmg-b", "--trajectory", str(f), "-o", str(tmp_path / "d.html")]) == 0
+    assert main(["view", "cdsmg-b", *args, "-o", str(tmp_path / "d.html")]) == 0
     assert "tensions are solved instead" in capsys.readouterr().out
     f.write_text("t,x,y,z,roll\n0,0,0,1,0\n1,0,0,1,0\n")
     with pytest.raises(InputError, match="roll, pitch, yaw"):
