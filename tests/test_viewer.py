@@ -324,7 +324,9 @@ def test_saved_workspace_is_shown_by_its_margins(cdsmg_b, tmp_path, capsys):
     np.testing.assert_allclose(np.sort(node.values), np.sort(np.asarray(res.margin)[mask]))
     out = tmp_path / "v.html"
     assert main(["view", "cdsmg-b", "--workspace", str(path), "-o", str(out)]) == 0
-    assert out.is_file()
+    assert out.is_file() and "computed for" not in capsys.readouterr().out
+    assert main(["view", "cdsmg-c", "--workspace", str(path), "-o", str(out)]) == 0
+    assert "the workspace was computed for cdsmg-b, not cdsmg-c" in capsys.readouterr().out
 
 
 def test_cli_view(tmp_path, capsys):

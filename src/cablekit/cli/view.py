@@ -84,6 +84,9 @@ def register(app: typer.Typer) -> None:
         what = f"{scene.n_frames} frames" if scene.animated else "still"
         typer.echo(f"wrote {out} ({r.name}, {what})")
         notes = list(traj.get("notes", ())) if isinstance(traj, dict) else []
+        ws_robot = getattr(ws, "robot", None)
+        if isinstance(ws_robot, str) and ws_robot != r.name:
+            notes.append(f"the workspace was computed for {ws_robot}, not {r.name}")
         for note in notes + list(scene.notes):
             typer.echo(f"  {note}")
         return 0
