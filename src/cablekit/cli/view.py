@@ -55,6 +55,11 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"give one of --reference, --trajectory, --waypoints, not {given}")
         if frames < 2:
             raise InputError(f"--frames: expected an integer >= 2, got {frames}")
+        if out.is_dir():
+            raise InputError(f"--out: {out} is a folder; give the HTML file to write")
+        blocked = next((a for a in out.parents if a.exists() and not a.is_dir()), None)
+        if blocked is not None:
+            raise InputError(f"--out: cannot write {out}: {blocked} is a file, not a folder")
         r = load(robot)
         traj = None
         if reference:
@@ -70,11 +75,6 @@ def register(app: typer.Typer) -> None:
                 raise InputError(f"--waypoints: no such file: {waypoints}")
             traj = load_waypoints(waypoints)
         ws = read_workspace(workspace) if workspace is not None else None
-        if out.is_dir():
-            raise InputError(f"--out: {out} is a folder; give the HTML file to write")
-        blocked = next((a for a in out.parents if a.exists() and not a.is_dir()), None)
-        if blocked is not None:
-            raise InputError(f"--out: cannot write {out}: {blocked} is a file, not a folder")
         try:
             scene = write_view(
                 r, out, trajectory=traj, workspace=ws, gamma=gamma, max_frames=frames
