@@ -343,6 +343,19 @@ def test_non_finite_pose_is_an_error_not_a_nan(cdsmg_b, backend, kwargs, text):
         ck.jacobian(cdsmg_b, [np.nan, 0.0, 1.0])
 
 
+def test_planar_robot_refuses_z():
+    # A planar robot lives in the x-y plane: a z offset would give out-of-plane lengths.
+    robot = ck.load_robot(EXAMPLES / "robots" / "planar-body-4.yaml")
+    p = [[0.1, 0.0, 0.0], [0.1, 0.0, 0.3]]
+    with pytest.raises(ck.InputError, match="planar .* expected z = 0, got z = 0.3"):
+        ck.inverse_kinematics(robot, p)
+    with pytest.raises(ck.InputError, match="expected z = 0"):
+        ck.solve_tensions(robot, p)
+    with pytest.raises(ck.InputError, match="expected z = 0"):
+        ck.jacobian(robot, p)
+    assert ck.inverse_kinematics(robot, p[0]).branch_lengths.shape == (4,)
+
+
 def test_fk_bad_options(cdsmg_b):
     th = np.zeros((2, 4))
     with pytest.raises(ck.ShapeError, match=r"initial_guess: expected shape \(2, 4\)"):

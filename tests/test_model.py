@@ -296,6 +296,12 @@ def test_negative_tension_min(base, tmp_path):
     assert err.problems[0][0] == "cable_defaults.tension_limits"
 
 
+def test_zero_tension_max(base, tmp_path):
+    base["cables"][2]["tension_limits"] = [0.0, 0.0]
+    ((path, msg),) = problems_of(tmp_path, base).problems
+    assert path == "cables[2].tension_limits" and "tau_max must be > 0" in msg
+
+
 def test_not_a_parallelogram_reports_mm(base, tmp_path):
     base["cables"][4]["exit"] = [1.830, 1.70, 3.0]  # 5 mm off in x
     err = problems_of(tmp_path, base)

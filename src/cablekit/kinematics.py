@@ -37,6 +37,7 @@ __all__ = [
     "InverseKinematicsResult",
     "ForwardKinematicsResult",
     "pose_rotation",
+    "check_position",
     "branch_vectors",
     "branch_lengths",
     "paid_out_lengths",
@@ -82,6 +83,23 @@ def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.n
     if R.shape[-2:] != (3, 3):
         raise ShapeError(f"rotation: expected shape (..., 3, 3), got {R.shape}")
     return require_finite(R, "rotation")
+
+
+def check_position(robot: Robot, position) -> np.ndarray:
+    """``position`` as a float array (..., 3), checked: finite, and z = 0 for planar robots.
+
+    Raises
+    ------
+    ShapeError, InputError
+    """
+    p = require_finite(as_vectors(position, "position"), "position")
+    if robot.is_planar and np.any(p[..., 2]):
+        z = p[..., 2]
+        raise InputError(
+            f"position: {robot.name} is planar (x-y plane), expected z = 0, got z = "
+            f"{float(z.flat[np.flatnonzero(z)[0]])!r}"
+        )
+    return p
 
 
 def branch_vectors(robot: Robot, position, rotation=None) -> np.ndarray:
@@ -316,7 +334,7 @@ def inverse_kinematics(
     """
     if backend not in ("auto", "numba", "numpy"):
         raise InputError(f"backend: expected 'auto', 'numba' or 'numpy', got {backend!r}")
-    p = require_finite(as_vectors(position, "position"), "position")
+    p = check_position(robot, position)
     R = pose_rotation(robot, rotation, rpy)
     a = require_finite(np.asarray(alpha, dtype=float), "alpha")
     batch = np.broadcast_shapes(p.shape[:-1], a.shape, () if R is None else R.shape[:-2])
@@ -429,7 +447,7 @@ def jacobian(robot: Robot, position, rotation=None, *, unit_vectors=None) -> np.
     -------
     ndarray, shape (..., m, 7) (m/m, m/rad)
     """
-    p = require_finite(as_vectors(position, "position"), "position")
+    p = check_position(robot, position)
     if unit_vectors is None:
         unit_vectors, _, _ = _unit(branch_vectors(robot, p, rotation))
     u = np.asarray(unit_vectors, dtype=float)

@@ -30,7 +30,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError, ShapeError
-from .kinematics import MIN_LENGTH, _flat, _unit, branch_vectors, jacobian, pose_rotation
+from .kinematics import (
+    MIN_LENGTH,
+    _flat,
+    _unit,
+    branch_vectors,
+    check_position,
+    jacobian,
+    pose_rotation,
+)
 from .model.robot import Robot
 from .spatial import as_vectors, require_finite
 from .transmission import motor_torques_from_tensions
@@ -406,7 +414,7 @@ def solve_tensions(
         raise InputError(f"backend: expected one of {list(_BACKENDS)}, got {backend!r}")
     if method not in ("auto", "exact", "closed-form", "qp"):
         raise InputError(f"method: expected 'auto', 'exact', 'closed-form' or 'qp', got {method!r}")
-    p = require_finite(as_vectors(position, "position"), "position")
+    p = check_position(robot, position)
     R = pose_rotation(robot, rotation, rpy)
     rows = list(robot.wrench_rows(model))
     n, m = len(rows), robot.n_cables

@@ -107,6 +107,8 @@ def _limits(x: Any) -> list[float]:
         raise ValueError(f"tau_min must be >= 0 (cables cannot push), got {v[0]}")
     if v[0] > v[1]:
         raise ValueError(f"expected [tau_min, tau_max] with tau_min <= tau_max, got {v}")
+    if v[1] <= 0:
+        raise ValueError(f"tau_max must be > 0 (a cable that carries no load), got {v[1]}")
     return v
 
 
