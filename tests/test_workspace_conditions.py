@@ -100,13 +100,18 @@ def test_square_vertex_agrees_with_solve_tensions(cdsmg_b):
 @pytest.mark.parametrize("name", ["cdsmg-a", "cdsmg-b", "cdsmg-c"])
 def test_redundant_translational_model_matches_lp(name, rng):
     robot = ck.load_robot(name)
-    _check_against_reference(robot, _positions(rng, robot, 150), model="translational")
+    _, res = _check_against_reference(robot, _positions(rng, robot, 150), model="translational")
+    assert 0.1 < res["mask"].mean() < 0.9  # both outcomes are checked
 
 
 def test_spatial8_box_of_64_vertices_matches_lp(rng):
     robot = spatial8()
-    pr, res = _check_against_reference(robot, _positions(rng, robot, 50), n_lp=15, wrench_box=BOX6)
-    assert 0 < res["mask"].sum() < len(res["mask"]) or res["mask"].all()
+    # Positions over the whole frame (exits at |x| = 2, |y| = 1.5, z = 0 and 3), so that the
+    # LP-checked poses are feasible and infeasible.
+    frame = np.array([[-1.95, 1.95], [-1.45, 1.45], [0.05, 2.95]])
+    P = rng.uniform(frame[:, 0], frame[:, 1], size=(50, 3))
+    pr, res = _check_against_reference(robot, P, n_lp=15, wrench_box=BOX6)
+    assert 0 < res["mask"][:15].sum() < 15
     assert pr.is_box and len(pr.required) == 64 and not pr.square
     # The same set given as a list of vertices (no box shortcut) gives the same margins.
     prv = build_problem(robot, wrench_vertices=-pr.required - ck.external_wrench(robot))

@@ -108,6 +108,10 @@ def test_loads_only_with_the_feasible_condition(cdsmg_b):
         ):
             with pytest.raises(InputError, match=f"{name}: applies to condition 'feasible'"):
                 evaluate_workspace(cdsmg_b, step=0.5, condition=condition, **kw)
+    with pytest.raises(InputError, match="bounds .* or grid"):
+        evaluate_workspace(cdsmg_b, grid=make_grid([0, 1, 0, 1, 1, 2], 0.5), bounds=[0] * 6)
+    with pytest.raises(InputError, match="grid: expected a Grid"):
+        evaluate_workspace(cdsmg_b, grid=[0, 1, 0, 1, 1, 2])
     with pytest.raises(InputError, match="scheduler or client"):
         evaluate_workspace(cdsmg_b, step=0.5, scheduler="local:1", client=object())
 
@@ -163,6 +167,42 @@ def test_orientation_lock_rank(cdsmg_a, cdsmg_b, cdsmg_c):
 
     with pytest.raises(InputError, match="parallelograms"):
         orientation_lock_rank(spatial8(), P)
+    with pytest.raises(ShapeError, match="positions"):
+        orientation_lock_rank(cdsmg_b, [0.0, 0.0, 1.2, 0.0])
+    assert orientation_lock_rank(cdsmg_b, [0.0, 0.0, 1.2]).tolist() == [3]
+    # Side 4 of zero length (the platform on its exit point): no direction, no exception;
+    # there every cable is horizontal (anchors at the exits' height): rank 1.
+    p4 = cdsmg_b.exit_points[3] - cdsmg_b.anchors[3]
+    assert orientation_lock_rank(cdsmg_b, p4[None]).tolist() == [1]
+
+
+def test_orientation_lock_rank_is_the_design_formula(cdsmg_b, rng):
+    """Design section 4, written out with the branch numbers: rank of
+    [(b_3 - b_12) x u_12; (b_5 - b_4) x u_4; (b_7 - b_6) x u_6] (numpy.linalg.matrix_rank)."""
+    a, b = cdsmg_b.exit_points, cdsmg_b.anchors
+    P = rng.uniform([-1.9, -1.6, 0.3], [1.9, 1.6, 2.6], size=(30, 3))
+    P[0] = [0.0, 0.0, 2.9]  # every cable horizontal: rank 1
+    expect = []
+    for p in P:
+
+        def u(i, p=p):
+            v = p + b[i] - a[i]
+            return v / np.linalg.norm(v)
+
+        b12, a12 = b[:2].mean(0), a[:2].mean(0)
+        v12 = p + b12 - a12
+        M = np.array(
+            [
+                np.cross(b[2] - b12, v12 / np.linalg.norm(v12)),
+                np.cross(b[4] - b[3], u(3)),
+                np.cross(b[6] - b[5], u(5)),
+            ]
+        )
+        expect.append(np.linalg.matrix_rank(M, tol=1e-6 * np.linalg.norm(M, 2)))
+    got = orientation_lock_rank(cdsmg_b, P)
+    assert got.tolist() == expect and expect[0] == 1 and set(expect[1:]) == {3}
+    with pytest.raises(InputError, match="positions: expected finite"):
+        orientation_lock_rank(cdsmg_b, [[0.0, np.nan, 1.2]])
 
 
 def test_segment_distance_hand_cases():

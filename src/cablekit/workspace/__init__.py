@@ -192,6 +192,10 @@ def evaluate_workspace(
     """
     if not isinstance(robot, Robot):
         raise InputError(f"robot: expected a Robot (see cablekit.load_robot), got {robot!r}")
+    if grid is not None and bounds is not None:
+        raise InputError("give bounds (and step) or grid, not both")
+    if grid is not None and not isinstance(grid, Grid):
+        raise InputError(f"grid: expected a Grid (see make_grid), got {grid!r}")
     if grid is None:
         grid = make_grid(
             _default_bounds(robot) if bounds is None else bounds, step, chunk_points=chunk_points

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, ShapeError
 from ..model.robot import Robot
 from .conditions import WorkspaceProblem, reference_wrench_matrix
 
@@ -16,6 +16,8 @@ __all__ = [
     "home_component",
     "LOCK_TOLERANCE",
 ]
+
+MIN_LENGTH = 1e-9  # m, as cablekit.kinematics.MIN_LENGTH
 
 LOCK_TOLERANCE = 1e-6
 """Relative singular value below which a row of the orientation-lock matrix is dependent."""
@@ -51,15 +53,22 @@ def orientation_lock_rank(robot: Robot, positions, *, tol: float = LOCK_TOLERANC
     ----------
     robot : Robot
         Needs at least one parallelogram.
-    positions : array_like, shape (N, 3) (m)
+    positions : array_like, shape (N, 3) or (3,) (m)
 
     Returns
     -------
     ndarray (N,) of int
+        (1,) for a single position.
     """
     if not robot.parallelograms:
         raise InputError(f"{robot.name} declares no parallelograms: no orientation-lock rank")
-    P = np.asarray(positions, dtype=float).reshape(-1, 3)
+    P = np.asarray(positions, dtype=float)
+    if P.shape == (3,):
+        P = P[None]
+    if P.ndim != 2 or P.shape[1] != 3:
+        raise ShapeError(f"positions: expected shape (N, 3) or (3,) (m), got {P.shape}")
+    if not np.all(np.isfinite(P)):
+        raise InputError("positions: expected finite numbers (m), got NaN or inf")
     rows = []
     for pg in robot.parallelograms:
         a = list(pg.side_a)
@@ -68,7 +77,9 @@ def orientation_lock_rank(robot: Robot, positions, *, tol: float = LOCK_TOLERANC
         bb = robot.anchors[b].mean(axis=0)
         aa = robot.exit_points[a].mean(axis=0)
         v = P + ba - aa
-        u = v / np.linalg.norm(v, axis=-1, keepdims=True)
+        ln = np.linalg.norm(v, axis=-1, keepdims=True)
+        # A side of zero length has no direction: its row is zero (the rank drops).
+        u = np.where(ln > MIN_LENGTH, v, 0.0) / np.where(ln > MIN_LENGTH, ln, 1.0)
         rows.append(np.cross(bb - ba, u))
     M = np.stack(rows, axis=1)  # (N, r, 3)
     sv = np.linalg.svd(M, compute_uv=False)
