@@ -22,23 +22,36 @@ def register(app: typer.Typer) -> None:
         robots: list[str] = typer.Argument(
             ..., metavar="ROBOT | compare ROBOT...", help=ROBOT_HELP
         ),
-        step: float = typer.Option(0.1, "--step", help="Grid step (m)."),
+        step: float = typer.Option(0.1, "--step", metavar="S", help="Grid step (m)."),
         bounds: tuple[float, float, float, float, float, float] | None = typer.Option(
             None,
             "--bounds",
-            help="XMIN XMAX YMIN YMAX ZMIN ZMAX (m); default: the robot's workspace box.",
+            metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX",
+            help="Grid box (m); default: the robot's workspace box.",
         ),
         gamma: tuple[float, float] | None = typer.Option(
-            None, "--gamma", help="GMIN GMAX: pulley moment interval (N m); default -0.5 0.5."
+            None,
+            "--gamma",
+            metavar="GMIN GMAX",
+            help="Pulley moment interval (N m); default -0.5 0.5 (0 without a pulley).",
         ),
         model: str | None = typer.Option(
-            None, "--model", help="full or translational (default: the robot's)."
+            None,
+            "--model",
+            metavar="full|translational",
+            help="Static model (default: the robot's).",
         ),
         condition: str = typer.Option(
-            "feasible", "--condition", help="feasible, static or closure."
+            "feasible",
+            "--condition",
+            metavar="feasible|static|closure",
+            help="Wrench-feasible, static (gravity only) or wrench-closure workspace.",
         ),
         rpy: tuple[float, float, float] | None = typer.Option(
-            None, "--rpy", help="Fixed roll pitch yaw (rad) of a robot without orientation lock."
+            None,
+            "--rpy",
+            metavar="ROLL PITCH YAW",
+            help="Fixed orientation (rad) of a robot without orientation lock.",
         ),
         wrench_vertices: Path | None = typer.Option(
             None,
@@ -67,7 +80,10 @@ def register(app: typer.Typer) -> None:
             False, "--resume", help="Continue an interrupted --out store from its chunks."
         ),
         scheduler: str | None = typer.Option(
-            None, "--scheduler", help="local:N (a LocalCluster of N processes) or tcp://HOST:PORT."
+            None,
+            "--scheduler",
+            metavar="local:N|tcp://HOST:PORT",
+            help="Compute on Dask: a LocalCluster of N processes, or a running scheduler.",
         ),
         figures: Path = typer.Option(
             Path("workspace-compare"), "--figures", help="compare: folder for the PNG figures."
