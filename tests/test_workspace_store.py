@@ -116,7 +116,7 @@ def test_load_errors(tmp_path):
         WorkspaceResult.load(tmp_path / "missing.zarr")
 
 
-def test_dask_local_cluster_equals_in_process(cdsmg_b, tmp_path):
+def test_dask_local_cluster_equals_in_process(cdsmg_a, cdsmg_b, tmp_path):
     pytest.importorskip("dask.distributed")
     from cablekit.workspace.backends import open_client
 
@@ -132,6 +132,12 @@ def test_dask_local_cluster_equals_in_process(cdsmg_b, tmp_path):
         address = client.scheduler.address
         assert address.startswith("tcp://")
         _same(mem, evaluate_workspace(cdsmg_b, scheduler=address, **OPTS))
+        # Hyperplane shifting with motor-torque limits (the LP path) on the workers.
+        limited = cdsmg_a.replace(motor_torque_limit=np.full(4, 1.0))
+        coarse = {"step": 0.4, "chunk_points": 100}
+        here = evaluate_workspace(limited, **coarse)
+        assert (here.reason == 3).any() and here.mask.any() and here.grid.n_chunks > 4
+        _same(here, evaluate_workspace(limited, client=client, **coarse))
     _same(mem, WorkspaceResult.load(out))
 
 
