@@ -134,12 +134,14 @@ def evaluate_workspace(
     step : float
         Grid step (m), default 0.1. Points at ``min + k * step``.
     grid : Grid, optional
-        A prepared grid (instead of bounds and step).
+        A prepared grid (instead of bounds and step; not both).
     condition : {'feasible', 'static', 'closure'}
     model : {'full', 'translational'}, optional
         Static model (default the robot's).
     gamma : array_like, shape (2,), optional
-        Pulley moment interval (N m); default the paper's [-0.5, 0.5] with a loop.
+        Pulley moment interval (N m); default the paper's [-0.5, 0.5] with a loop, 0
+        without. ``gamma``, ``wrench_box`` and ``wrench_vertices`` apply to the
+        ``feasible`` condition only (an error with the others).
     wrench_box : array_like, shape (2, 6), optional
         Bounds of an added wrench [fx, fy, fz, mx, my, mz] in F0 (N, N m).
     wrench_vertices : array_like, shape (K, 6), optional
@@ -170,7 +172,7 @@ def evaluate_workspace(
     scheduler : str, optional
         ``'local:N'`` or ``'tcp://HOST:PORT'`` to compute on Dask.
     client : dask.distributed.Client, optional
-        An existing client (instead of ``scheduler``).
+        An existing client (instead of ``scheduler``; not both).
     progress : bool, optional
         Show a progress bar on stderr (default: when stderr is a terminal).
     keep : bool
