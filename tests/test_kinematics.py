@@ -343,6 +343,23 @@ def test_non_finite_pose_is_an_error_not_a_nan(cdsmg_b, backend, kwargs, text):
         ck.jacobian(cdsmg_b, [np.nan, 0.0, 1.0])
 
 
+def test_length_and_angle_helpers_check_shapes(cdsmg_b):
+    from cablekit.kinematics import drum_angles_from_paid_out, paid_out_from_drum_angles
+
+    with pytest.raises(ck.ShapeError, match=r"lengths: expected shape \(\.\.\., 7\), got \(5,\)"):
+        paid_out_lengths(cdsmg_b, np.ones(5))
+    with pytest.raises(ck.ShapeError, match=r"paid_out: expected shape \(\.\.\., 7\)"):
+        drum_angles_from_paid_out(cdsmg_b, np.ones((2, 4)))
+    with pytest.raises(ck.ShapeError, match=r"drum_angles: expected shape \(\.\.\., 7\)"):
+        paid_out_from_drum_angles(cdsmg_b, 0.0)
+    with pytest.raises(ck.ShapeError, match=r"unit_vectors: expected shape \(\.\.\., 7, 3\)"):
+        ck.jacobian(cdsmg_b, [0, 0, 1.2], unit_vectors=np.zeros((5, 3)))
+    # The round trip drum angles <-> paid-out lengths is exact.
+    th = np.random.default_rng(3).normal(size=(4, 7))
+    rho = paid_out_from_drum_angles(cdsmg_b, th)
+    np.testing.assert_allclose(drum_angles_from_paid_out(cdsmg_b, rho), th, atol=1e-12)
+
+
 def test_planar_robot_refuses_z():
     # A planar robot lives in the x-y plane: a z offset would give out-of-plane lengths.
     robot = ck.load_robot(EXAMPLES / "robots" / "planar-body-4.yaml")

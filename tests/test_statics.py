@@ -97,6 +97,8 @@ def test_external_wrench_bad_input(cdsmg_b):
         ck.external_wrench(cdsmg_b, pulley_load="floor")
     with pytest.raises(ck.ShapeError, match=r"wrench: expected shape \(\.\.\., 6\)"):
         ck.external_wrench(cdsmg_b, wrench=[1, 2, 3])
+    with pytest.raises(ck.ShapeError, match=r"rotation: expected shape \(\.\.\., 3, 3\)"):
+        ck.external_wrench(cdsmg_b, np.eye(2))
     robot = ck.load_robot(EXAMPLES / "spatial-8.yaml")
     with pytest.raises(ck.InputError, match="gamma: spatial-8 has no pulley"):
         ck.external_wrench(robot, gamma=0.5)
@@ -120,9 +122,21 @@ def test_self_check_tensions(cdsmg_b, backend):
 def test_environment_mode_differs(cdsmg_b):
     a = ck.solve_tensions(cdsmg_b, [0.0, 0.0, 1.2], gamma=0.5)
     b = ck.solve_tensions(cdsmg_b, [0.0, 0.0, 1.2], gamma=0.5, pulley_load="environment")
-    assert b.feasible
+    assert a.feasible and b.feasible
     assert np.abs(a.tensions - b.tensions).max() > 0.1
-    np.testing.assert_allclose(a.tensions[:2].sum() - a.tensions[:2].sum(), 0)
+    # Independent balance from the cable forces -tau_i u_i at B_i (design section 5):
+    # the pulley row is the same in both modes, r_p (tau_1 - tau_2) + gamma = 0 ...
+    for res in (a, b):
+        assert 0.04 * (res.tensions[0] - res.tensions[1]) + 0.5 == pytest.approx(0, abs=1e-10)
+    # ... the forces hold the weight in both, and the cables' moment about P is zero in the
+    # platform mode (the load is internal) but balances the environment's 0.5 N m about z.
+    p = np.array([0.0, 0.0, 1.2])
+    v = p + cdsmg_b.anchors - cdsmg_b.exit_points
+    u = v / np.linalg.norm(v, axis=1, keepdims=True)
+    for res, moment in ((a, [0, 0, 0]), (b, [0, 0, -0.5])):
+        f = -res.tensions[:, None] * u
+        np.testing.assert_allclose(f.sum(axis=0), [0, 0, 8.0 * 9.81], atol=1e-9)
+        np.testing.assert_allclose(np.cross(cdsmg_b.anchors, f).sum(axis=0), moment, atol=1e-9)
 
 
 # ----------------------------------------------------------------------------- equilibrium

@@ -125,6 +125,14 @@ def branch_vectors(robot: Robot, position, rotation=None) -> np.ndarray:
     return p[..., None, :] + b - robot.exit_points
 
 
+def _last_axis(a, n: int, name: str) -> np.ndarray:
+    """``a`` as a float array of shape (..., n), or a ShapeError naming it."""
+    a = np.asarray(a, dtype=float)
+    if a.ndim == 0 or a.shape[-1] != n:
+        raise ShapeError(f"{name}: expected shape (..., {n}), got {a.shape}")
+    return a
+
+
 def _unit(v):
     length = np.sqrt(np.einsum("...i,...i->...", v, v))
     degenerate = length < MIN_LENGTH
@@ -153,7 +161,7 @@ def paid_out_lengths(robot: Robot, lengths, alpha=0.0) -> np.ndarray:
     -------
     ndarray, shape (..., m) (m)
     """
-    lengths = np.asarray(lengths, dtype=float)
+    lengths = _last_axis(lengths, robot.n_cables, "lengths")
     if not robot.has_loop:
         return lengths
     a = np.asarray(alpha, dtype=float)
@@ -162,7 +170,7 @@ def paid_out_lengths(robot: Robot, lengths, alpha=0.0) -> np.ndarray:
 
 def drum_angles_from_paid_out(robot: Robot, paid_out) -> np.ndarray:
     """Drum angles theta = (rho - rho_home) / r_w, in drum order, shape (..., d) (rad)."""
-    rho = np.asarray(paid_out, dtype=float)
+    rho = _last_axis(paid_out, robot.n_cables, "paid_out")
     return (rho[..., robot.branch_of_drum] - robot.home_paid_out[robot.branch_of_drum]) / (
         robot.drum_radius
     )
@@ -170,7 +178,7 @@ def drum_angles_from_paid_out(robot: Robot, paid_out) -> np.ndarray:
 
 def paid_out_from_drum_angles(robot: Robot, drum_angles) -> np.ndarray:
     """Paid-out lengths (branch order) from drum angles (drum order), shape (..., m) (m)."""
-    th = np.asarray(drum_angles, dtype=float)
+    th = _last_axis(drum_angles, robot.n_drums, "drum_angles")
     return robot.home_paid_out + (th * robot.drum_radius)[..., robot.drum_of_branch]
 
 
@@ -451,6 +459,8 @@ def jacobian(robot: Robot, position, rotation=None, *, unit_vectors=None) -> np.
     if unit_vectors is None:
         unit_vectors, _, _ = _unit(branch_vectors(robot, p, rotation))
     u = np.asarray(unit_vectors, dtype=float)
+    if u.shape[-2:] != (robot.n_cables, 3):
+        raise ShapeError(f"unit_vectors: expected shape (..., {robot.n_cables}, 3), got {u.shape}")
     if rotation is None:
         b = np.broadcast_to(robot.anchors, u.shape)
     else:

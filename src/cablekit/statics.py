@@ -113,6 +113,8 @@ def external_wrench(
         raise InputError(f"pulley_load: expected 'platform' or 'environment', got {mode!r}")
     g = require_finite(np.asarray(gamma, dtype=float), "gamma")
     R = None if rotation is None else require_finite(np.asarray(rotation, dtype=float), "rotation")
+    if R is not None and R.shape[-2:] != (3, 3):
+        raise ShapeError(f"rotation: expected shape (..., 3, 3), got {R.shape}")
     shape = g.shape
     if R is not None:
         shape = np.broadcast_shapes(shape, R.shape[:-2])
