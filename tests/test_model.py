@@ -180,6 +180,23 @@ def test_yaml_syntax_error(tmp_path):
         ck.load_robot(path)
 
 
+def test_yaml_duplicate_key(tmp_path):
+    # YAML itself keeps the last of two equal keys: a silent overwrite, refused here.
+    text = builtin_text("cdsmg-b").replace("  mass: 8.0\n", "  mass: 8.0\n  mass: 80.0\n", 1)
+    path = tmp_path / "dup.yaml"
+    path.write_text(text)
+    line = text.splitlines().index("  mass: 80.0") + 1
+    with pytest.raises(RobotDefinitionError, match=rf"line {line}, .*duplicate key 'mass'"):
+        ck.load_robot(path)
+
+
+def test_json_duplicate_key(tmp_path):
+    path = tmp_path / "dup.json"
+    path.write_text('{"name": "a", "name": "b"}')
+    with pytest.raises(RobotDefinitionError, match=r"dup.json: JSON error: duplicate key 'name'"):
+        ck.load_robot(path)
+
+
 def test_json_syntax_error(tmp_path):
     path = tmp_path / "bad.json"
     path.write_text('{"name": "x",')

@@ -55,6 +55,30 @@ _Loader.add_implicit_resolver(
 )
 
 
+class DuplicateKeyError(yaml.MarkedYAMLError):
+    """A mapping repeats a key (YAML would silently keep the last value)."""
+
+
+def _construct_mapping(loader, node, deep=False):
+    seen: dict = {}
+    for key_node, _ in node.value:
+        key = loader.construct_object(key_node, deep=True)
+        try:
+            hash(key)
+        except TypeError:
+            continue  # let the base constructor report an unhashable key
+        if key in seen:
+            raise DuplicateKeyError(
+                problem=f"duplicate key {key!r} (first at line {seen[key] + 1})",
+                problem_mark=key_node.start_mark,
+            )
+        seen[key] = key_node.start_mark.line
+    return loader.construct_mapping(node, deep=deep)
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
+
+
 def yaml_load(text: str):
     """Parse YAML text with YAML 1.2 float syntax."""
     return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
@@ -198,11 +222,22 @@ def parse_spec(data, source: str | None = None) -> RobotSpec:
         raise RobotDefinitionError(_problems_from_validation(err), source) from None
 
 
+def _json_object(pairs):
+    out = {}
+    for k, v in pairs:
+        if k in out:
+            raise RobotDefinitionError(f"JSON error: duplicate key {k!r} in an object")
+        out[k] = v
+    return out
+
+
 def _parse_text(text: str, source: str, is_json: bool):
     try:
         if is_json:
-            return json.loads(text)
+            return json.loads(text, object_pairs_hook=_json_object)
         return yaml_load(text)
+    except RobotDefinitionError as exc:  # a duplicate JSON key, without the source yet
+        raise RobotDefinitionError(exc.problems, source) from None
     except json.JSONDecodeError as exc:
         raise RobotDefinitionError(
             f"JSON syntax error at line {exc.lineno}, column {exc.colno}: {exc.msg}", source
@@ -211,7 +246,8 @@ def _parse_text(text: str, source: str, is_json: bool):
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         what = getattr(exc, "problem", None) or str(exc)
-        raise RobotDefinitionError(f"YAML syntax error{where}: {what}", source) from None
+        kind = "YAML error" if isinstance(exc, DuplicateKeyError) else "YAML syntax error"
+        raise RobotDefinitionError(f"{kind}{where}: {what}", source) from None
 
 
 def load_spec(path_or_name) -> tuple[RobotSpec, str]:
