@@ -284,7 +284,7 @@ def test_invariance_under_rigid_move_of_the_whole_robot(name):
     p = rng.uniform(robot.workspace_bounds[:, 0] * 0.5, robot.workspace_bounds[:, 1] * 0.5, (n, 3))
     p[:, 2] = rng.uniform(1.0, 2.0, n)
     R = rotation_from_rpy(rng.uniform(-0.2, 0.2, (n, 3))) if robot.motion == "spatial" else None
-    alpha = rng.uniform(-3, 3, n)
+    alpha = rng.uniform(-3, 3, n) if robot.has_loop else np.zeros(n)
     R0 = np.broadcast_to(np.eye(3), (n, 3, 3)) if R is None else R
     ik0 = ck.inverse_kinematics(robot, p, alpha=alpha, rotation=R)
     ik1 = ck.inverse_kinematics(moved, p @ Q.T + t, alpha=alpha, rotation=Q @ R0)
@@ -358,6 +358,13 @@ def test_length_and_angle_helpers_check_shapes(cdsmg_b):
     th = np.random.default_rng(3).normal(size=(4, 7))
     rho = paid_out_from_drum_angles(cdsmg_b, th)
     np.testing.assert_allclose(drum_angles_from_paid_out(cdsmg_b, rho), th, atol=1e-12)
+
+
+def test_alpha_needs_a_pulley():
+    robot = ck.load_robot(EXAMPLES / "robots" / "spatial-8.yaml")
+    with pytest.raises(ck.InputError, match="alpha: spatial-8 has no pulley, so alpha must be 0"):
+        ck.inverse_kinematics(robot, [[0.0, 0.0, 1.0]] * 2, alpha=[0.0, 0.1])
+    assert ck.inverse_kinematics(robot, [0.0, 0.0, 1.0], alpha=0.0).reachable.shape == ()
 
 
 def test_planar_robot_refuses_z():

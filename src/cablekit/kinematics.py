@@ -345,6 +345,10 @@ def inverse_kinematics(
     p = check_position(robot, position)
     R = pose_rotation(robot, rotation, rpy)
     a = require_finite(np.asarray(alpha, dtype=float), "alpha")
+    if not robot.has_loop and np.any(a):
+        # Same policy as gamma in statics: a pulley angle for a robot without a pulley is a
+        # mistake, not something to ignore.
+        raise InputError(f"alpha: {robot.name} has no pulley, so alpha must be 0")
     batch = np.broadcast_shapes(p.shape[:-1], a.shape, () if R is None else R.shape[:-2])
     N = int(np.prod(batch))
     if backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH):
