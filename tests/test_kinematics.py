@@ -360,6 +360,15 @@ def test_length_and_angle_helpers_check_shapes(cdsmg_b):
     np.testing.assert_allclose(drum_angles_from_paid_out(cdsmg_b, rho), th, atol=1e-12)
 
 
+@pytest.mark.parametrize("value", [0.0, 0.01])
+def test_batch_shape_does_not_depend_on_values(value):
+    # A batch of rpy broadcasts against one position, whether the angles are zero or not.
+    robot = ck.load_robot(EXAMPLES / "robots" / "spatial-8.yaml")
+    rpy = np.full((5, 3), value)
+    assert ck.inverse_kinematics(robot, [0.0, 0.0, 1.0], rpy=rpy).branch_lengths.shape == (5, 8)
+    assert ck.solve_tensions(robot, [0.0, 0.0, 1.0], rpy=rpy).tensions.shape == (5, 8)
+
+
 def test_alpha_needs_a_pulley():
     robot = ck.load_robot(EXAMPLES / "robots" / "spatial-8.yaml")
     with pytest.raises(ck.InputError, match="alpha: spatial-8 has no pulley, so alpha must be 0"):

@@ -72,7 +72,9 @@ def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.n
         raise InputError("give either rotation or rpy, not both")
     if rpy is not None:
         rpy = require_finite(as_vectors(rpy, "rpy"), "rpy")
-        if not np.any(rpy):
+        if rpy.shape == (3,) and not np.any(rpy):
+            # Identity fast path for one zero rpy only: a batch of zeros keeps its batch
+            # shape in the results (the output shape never depends on the values).
             return None
         if robot.motion == "planar" and np.any(rpy[..., :2]):
             raise InputError("rpy: a planar robot turns about z only (roll = pitch = 0)")
