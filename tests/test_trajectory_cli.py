@@ -49,7 +49,7 @@ def test_outputs_under_out(tmp_path, capsys, fmt):
         with open(table) as fh:
             header = next(csv.reader(fh))
         assert header[:6] == ["t", "x", "y", "z", "alpha", "motor_A"]
-        assert header[-1] == "tension_7"
+        assert header[-2:] == ["tension_7", "equilibrium"]
     elif fmt == "mat":
         m = scipy.io.loadmat(table, simplify_cells=True)
         assert m["trajectory"]["t"].shape == (701,)

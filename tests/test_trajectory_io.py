@@ -121,7 +121,7 @@ def _expected_columns(robot, tensions=True):
     cols += [f"motor_{n}" for n in robot.motor_names]
     cols += [f"rho_{n}" for n in robot.cable_names]
     if tensions:
-        cols += [f"tension_{n}" for n in robot.cable_names]
+        cols += [f"tension_{n}" for n in robot.cable_names] + ["equilibrium"]
     return cols
 
 
@@ -136,7 +136,26 @@ def test_csv_columns_as_documented(tmp_path, profile_b, cdsmg_b):
     np.testing.assert_allclose(data[:, 0], profile_b.t, rtol=1e-11)
     np.testing.assert_allclose(data[:, 5:9], profile_b.motor_angles, rtol=1e-11, atol=1e-11)
     np.testing.assert_allclose(data[:, 9:16], profile_b.cable_lengths, rtol=1e-11)
-    np.testing.assert_allclose(data[:, 16:], profile_b.tensions, rtol=1e-11)
+    np.testing.assert_allclose(data[:, 16:23], profile_b.tensions, rtol=1e-11)
+    # the reference trajectory is feasible on cdsmg-b: every sample is an equilibrium (0 ok)
+    np.testing.assert_array_equal(data[:, 23], 0.0)
+
+
+def test_equilibrium_column_marks_placeholder_tensions(tmp_path, cdsmg_b):
+    """Samples without an equilibrium carry zero tensions; the export must say so."""
+    from cablekit.trajectory import Trajectory, joint_space_profile
+    from cablekit.trajectory.export import EQUILIBRIUM_CODES
+
+    # From home straight up to the frame ceiling: the top of the path leaves the WFW.
+    traj = Trajectory.from_waypoints([0.0, 5.0], [[0.0, 0.0, 1.2, 0.0], [0.0, 0.0, 2.95, 0.0]])
+    prof = joint_space_profile(cdsmg_b, traj, rate=20.0)
+    cols = profile_columns(prof)
+    codes = cols["equilibrium"]
+    expected = np.array([EQUILIBRIUM_CODES.index(s) for s in prof.tension_status], dtype=float)
+    np.testing.assert_array_equal(codes, expected)
+    assert (codes != 0).any() and (codes == 0).any()
+    placeholder = np.isin(codes, (1, 2))
+    np.testing.assert_array_equal(prof.tensions[placeholder], 0.0)
 
 
 def test_rate_columns_and_units(profile_b, cdsmg_b):
