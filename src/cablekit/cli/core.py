@@ -131,6 +131,14 @@ def _check_rpy(robot, rpy):
         )
 
 
+# Options shared by ik, fk and statics (one definition, one help text).
+POSITION_OPTION = typer.Option(None, "--position", help="X Y Z of P in F0 (m).")
+ALPHA_OPTION = typer.Option(None, "--alpha", help="Pulley angle (rad), default 0.")
+RPY_OPTION = typer.Option(None, "--rpy", help="Roll pitch yaw (rad); spatial/planar robots.")
+JSON_OPTION = typer.Option(False, "--json", help="Print JSON.")
+CSV_OPTION = typer.Option(False, "--csv", help="Print CSV.")
+
+
 def register(app: typer.Typer) -> None:
     @app.command("robots")
     def robots_cmd(
@@ -207,18 +215,14 @@ def register(app: typer.Typer) -> None:
     @app.command("ik")
     def ik_cmd(
         robot: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
-        position: tuple[float, float, float] | None = typer.Option(
-            None, "--position", help="X Y Z of P in F0 (m)."
-        ),
-        alpha: float | None = typer.Option(None, "--alpha", help="Pulley angle (rad), default 0."),
-        rpy: tuple[float, float, float] | None = typer.Option(
-            None, "--rpy", help="Roll pitch yaw (rad); spatial/planar robots."
-        ),
+        position: tuple[float, float, float] | None = POSITION_OPTION,
+        alpha: float | None = ALPHA_OPTION,
+        rpy: tuple[float, float, float] | None = RPY_OPTION,
         poses: Path | None = typer.Option(
             None, "--poses", help="CSV of poses (x,y,z[,alpha,...])."
         ),
-        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
-        as_csv: bool = typer.Option(False, "--csv", help="Print CSV."),
+        as_json: bool = JSON_OPTION,
+        as_csv: bool = CSV_OPTION,
     ) -> None:
         """Inverse kinematics: branch, paid-out cable, drum and motor coordinates."""
         from ..kinematics import inverse_kinematics
@@ -256,8 +260,8 @@ def register(app: typer.Typer) -> None:
         poses: Path | None = typer.Option(
             None, "--poses", help="CSV with one column per motor, named by motor."
         ),
-        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
-        as_csv: bool = typer.Option(False, "--csv", help="Print CSV."),
+        as_json: bool = JSON_OPTION,
+        as_csv: bool = CSV_OPTION,
     ) -> None:
         """Forward kinematics: pose from motor angles (rad, from the home pose)."""
         from ..kinematics import forward_kinematics
@@ -301,13 +305,9 @@ def register(app: typer.Typer) -> None:
     @app.command("statics")
     def statics_cmd(
         robot: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
-        position: tuple[float, float, float] | None = typer.Option(
-            None, "--position", help="X Y Z of P in F0 (m)."
-        ),
-        alpha: float | None = typer.Option(None, "--alpha", help="Pulley angle (rad), default 0."),
-        rpy: tuple[float, float, float] | None = typer.Option(
-            None, "--rpy", help="Roll pitch yaw (rad); spatial/planar robots."
-        ),
+        position: tuple[float, float, float] | None = POSITION_OPTION,
+        alpha: float | None = ALPHA_OPTION,
+        rpy: tuple[float, float, float] | None = RPY_OPTION,
         gamma: float | None = typer.Option(
             None, "--gamma", help="Moment on the pulley (N m), default 0."
         ),
@@ -319,8 +319,8 @@ def register(app: typer.Typer) -> None:
         poses: Path | None = typer.Option(
             None, "--poses", help="CSV of poses (x,y,z[,gamma,...])."
         ),
-        as_json: bool = typer.Option(False, "--json", help="Print JSON."),
-        as_csv: bool = typer.Option(False, "--csv", help="Print CSV."),
+        as_json: bool = JSON_OPTION,
+        as_csv: bool = CSV_OPTION,
     ) -> None:
         """Cable tensions and motor torques balancing gravity and the pulley load."""
         from ..statics import solve_tensions, tension_violations
