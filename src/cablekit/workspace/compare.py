@@ -3,6 +3,7 @@ models, a table and figures (3-D boundary and slices)."""
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -199,73 +200,55 @@ def compare_workspaces(
     bad = [m for m in models if m not in MODELS]
     if bad or not models:
         raise InputError(f"models: expected some of {list(MODELS)}, got {list(models)}")
-    if client is None and scheduler is not None:
-        # One cluster for every evaluation (not one per robot and model).
-        with open_client(scheduler) as cl:
-            return compare_workspaces(
-                robots,
-                models=models,
-                figures_dir=figures_dir,
-                bounds=bounds,
-                step=step,
-                gamma=gamma,
-                wrench_box=wrench_box,
-                wrench_vertices=wrench_vertices,
-                rpy=rpy,
-                pulley_load=pulley_load,
-                characteristic_length=characteristic_length,
-                check_interference=check_interference,
-                exclude_interference=exclude_interference,
-                client=cl,
-                progress=progress,
-                chunk_points=chunk_points,
-            )
-
-    results, rows = {}, []
-    for robot in robots:
-        for model in models:
-            if model not in robot.static_models:
-                rows.append({"robot": robot.name, "model": model, "available": False})
-                continue
-            res = evaluate_workspace(
-                robot,
-                model=model,
-                condition="feasible",
-                bounds=bounds,
-                step=step,
-                gamma=gamma,
-                wrench_box=wrench_box,
-                wrench_vertices=wrench_vertices,
-                rpy=rpy,
-                pulley_load=pulley_load,
-                characteristic_length=characteristic_length,
-                check_interference=check_interference,
-                exclude_interference=exclude_interference,
-                client=client,
-                progress=progress,
-                chunk_points=chunk_points,
-            )
-            results[(robot.name, model)] = res
-            s = res.summary()
-            rows.append(
-                {
-                    "robot": robot.name,
-                    "model": model,
-                    "available": True,
-                    **{
-                        k: s[k]
-                        for k in (
-                            "volume_m3",
-                            "feasible_count",
-                            "total_count",
-                            "fraction",
-                            "extents",
-                            "home_feasible",
-                            "home_component_volume_m3",
-                        )
-                    },
-                }
-            )
+    with contextlib.ExitStack() as stack:
+        if client is None and scheduler is not None:
+            # One cluster for every evaluation (not one per robot and model).
+            client = stack.enter_context(open_client(scheduler))
+        results, rows = {}, []
+        for robot in robots:
+            for model in models:
+                if model not in robot.static_models:
+                    rows.append({"robot": robot.name, "model": model, "available": False})
+                    continue
+                res = evaluate_workspace(
+                    robot,
+                    model=model,
+                    condition="feasible",
+                    bounds=bounds,
+                    step=step,
+                    gamma=gamma,
+                    wrench_box=wrench_box,
+                    wrench_vertices=wrench_vertices,
+                    rpy=rpy,
+                    pulley_load=pulley_load,
+                    characteristic_length=characteristic_length,
+                    check_interference=check_interference,
+                    exclude_interference=exclude_interference,
+                    client=client,
+                    progress=progress,
+                    chunk_points=chunk_points,
+                )
+                results[(robot.name, model)] = res
+                s = res.summary()
+                rows.append(
+                    {
+                        "robot": robot.name,
+                        "model": model,
+                        "available": True,
+                        **{
+                            k: s[k]
+                            for k in (
+                                "volume_m3",
+                                "feasible_count",
+                                "total_count",
+                                "fraction",
+                                "extents",
+                                "home_feasible",
+                                "home_component_volume_m3",
+                            )
+                        },
+                    }
+                )
     figures = []
     if figures_dir is not None:
         require("matplotlib", feature="workspace figures", extra="plot")
