@@ -12,6 +12,7 @@ from .conditions import WorkspaceProblem, reference_wrench_matrix
 __all__ = [
     "condition_numbers",
     "orientation_lock_rank",
+    "orientation_lock_singular_values",
     "bounding_box",
     "home_component",
     "LOCK_TOLERANCE",
@@ -41,13 +42,13 @@ def condition_numbers(problem: WorkspaceProblem, positions, *, chunk: int = 6553
     return out
 
 
-def orientation_lock_rank(robot: Robot, positions, *, tol: float = LOCK_TOLERANCE) -> np.ndarray:
-    """Rank of the orientation-lock matrix of the parallelograms (design section 4).
+def orientation_lock_singular_values(robot: Robot, positions) -> np.ndarray:
+    """Singular values of the orientation-lock matrix of the parallelograms (design §4).
 
     For each declared parallelogram with sides a and b (a side is the mean of its branches:
     cable 12 is the mean of branches 1 and 2), the row ``(b_b - b_a) x u_a`` with u_a the
-    direction of side a. The orientation is held to first order iff the rank is 3. With all
-    cables parallel the rank is 2 (yaw free).
+    direction of side a. The smallest singular value (m) measures how strongly the
+    parallelograms hold the orientation: it is zero when a rotation is free to first order.
 
     Parameters
     ----------
@@ -57,8 +58,8 @@ def orientation_lock_rank(robot: Robot, positions, *, tol: float = LOCK_TOLERANC
 
     Returns
     -------
-    ndarray (N,) of int
-        (1,) for a single position.
+    ndarray (N, min(r, 3))
+        Descending (m); (1, ...) for a single position. r is the number of parallelograms.
     """
     if not robot.parallelograms:
         raise InputError(f"{robot.name} declares no parallelograms: no orientation-lock rank")
@@ -82,7 +83,30 @@ def orientation_lock_rank(robot: Robot, positions, *, tol: float = LOCK_TOLERANC
         u = np.where(ln > MIN_LENGTH, v, 0.0) / np.where(ln > MIN_LENGTH, ln, 1.0)
         rows.append(np.cross(bb - ba, u))
     M = np.stack(rows, axis=1)  # (N, r, 3)
-    sv = np.linalg.svd(M, compute_uv=False)
+    return np.linalg.svd(M, compute_uv=False)
+
+
+def orientation_lock_rank(robot: Robot, positions, *, tol: float = LOCK_TOLERANCE) -> np.ndarray:
+    """Rank of the orientation-lock matrix of the parallelograms (design section 4).
+
+    The orientation is held to first order iff the rank is 3 (see
+    :func:`orientation_lock_singular_values` for the matrix). With all cables parallel the
+    rank is 2 (yaw free).
+
+    Parameters
+    ----------
+    robot : Robot
+        Needs at least one parallelogram.
+    positions : array_like, shape (N, 3) or (3,) (m)
+    tol : float
+        Relative tolerance on the singular values.
+
+    Returns
+    -------
+    ndarray (N,) of int
+        (1,) for a single position.
+    """
+    sv = orientation_lock_singular_values(robot, positions)
     ref = np.maximum(sv[:, :1], 1e-300)
     return (sv > tol * ref).sum(axis=1) * (sv[:, 0] > 0)
 

@@ -1,0 +1,446 @@
+"""Objectives and constraints of a cable-arrangement design, evaluated by the workspace engine.
+
+Every objective is **maximised**:
+
+``volume``
+    Volume (m^3) of the wrench-feasible workspace (WFW) on a grid (default: the robot's
+    workspace box, step 0.1 m) at the given loads (default the paper's: gravity and a pulley
+    moment in [-0.5, 0.5] N m).
+``margin``
+    Smallest capacity margin (N, Guay et al. 2014, characteristic length L) over the task
+    region: how much wrench is left at the worst point of a box that must be wholly
+    feasible. Negative when some task point is outside the WFW; a singular point counts as
+    ``-sum(tau_max)``, lower than any other.
+``lock``
+    Orientation-lock strength over the task region, by one of two measures:
+    ``stiffness`` (default): the smallest eigenvalue (N m/rad) of the platform's effective
+    rotational stiffness, ``(K^-1)_rr^-1`` from the elastic stiffness of
+    :func:`cablekit.simulation.stiffness.stiffness_matrix` at the static tensions (gravity
+    only; translation and the pulley free to follow), the minimum over task points;
+    ``rank``: the smallest singular value (m) of the parallelograms' orientation-lock
+    matrix (design §4), the third one, so zero with fewer than three parallelograms.
+
+Constraints (Optuna's convention: satisfied when <= 0), on the task region (the
+``task_box`` grid, or the home position alone when no box is given):
+
+``task_outside``
+    Fraction of task points outside the WFW.
+``interference``
+    Fraction of task points with cable-cable or cable-platform interference (when checked).
+
+A design is *feasible* when every constraint is satisfied.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import InputError
+from ..model.robot import Robot
+from .space import DesignSpace
+
+__all__ = [
+    "OBJECTIVES",
+    "LOCK_MEASURES",
+    "CONSTRAINTS",
+    "DesignProblem",
+    "DesignEvaluation",
+    "make_problem",
+    "evaluate_design",
+]
+
+OBJECTIVES = {
+    "volume": "m^3",
+    "margin": "N",
+    "lock": "N m/rad (stiffness) or m (rank)",
+}
+"""Objective names and their units."""
+
+LOCK_MEASURES = ("stiffness", "rank")
+CONSTRAINTS = ("task_outside", "interference")
+
+
+@dataclass(frozen=True)
+class DesignProblem:
+    """What a design is scored on (built by :func:`make_problem`, which checks it).
+
+    Attributes
+    ----------
+    space : DesignSpace
+    objectives : tuple of str
+        Names in :data:`OBJECTIVES`, all maximised.
+    bounds : ndarray (3, 2)
+        WFW grid box (m).
+    step : float
+        WFW grid step (m).
+    task_box : ndarray (3, 2) or None
+        The task region (m); None: the home position.
+    task_step : float
+        Grid step over the task box (m).
+    gamma : ndarray (2,) or None
+        Pulley moment interval (N m); None: the workspace engine's default.
+    wrench_box : ndarray (2, 6) or None
+        An added external wrench box (N, N m).
+    model : str or None
+        Static model (default the robot's).
+    lock_measure : {'stiffness', 'rank'}
+    interference : bool
+        Check cable-cable and cable-platform interference on the task region.
+    characteristic_length : float
+        L of the capacity margin (m).
+    scheduler : str or None
+        Dask scheduler for the WFW grid (``local:N`` or ``tcp://...``), for large grids.
+    """
+
+    space: DesignSpace
+    objectives: tuple[str, ...]
+    bounds: np.ndarray
+    step: float
+    task_box: np.ndarray | None
+    task_step: float
+    gamma: np.ndarray | None
+    wrench_box: np.ndarray | None
+    model: str | None
+    lock_measure: str
+    interference: bool
+    characteristic_length: float
+    scheduler: str | None = None
+    _cache: dict = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def robot(self) -> Robot:
+        return self.space.robot
+
+    @property
+    def task_points(self) -> np.ndarray:
+        """Task-region positions (N, 3) (m)."""
+        if "task" not in self._cache:
+            if self.task_box is None:
+                P = np.asarray(self.robot.home_position, dtype=float)[None]
+            else:
+                from ..workspace.grid import make_grid
+
+                g = make_grid(self.task_box, self.task_step)
+                X, Y, Z = np.meshgrid(g.x, g.y, g.z, indexing="ij")
+                P = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
+            self._cache["task"] = P
+        return self._cache["task"]
+
+    @property
+    def grid(self):
+        if "grid" not in self._cache:
+            from ..workspace.grid import make_grid
+
+            self._cache["grid"] = make_grid(self.bounds, self.step)
+        return self._cache["grid"]
+
+    @property
+    def constraint_names(self) -> tuple[str, ...]:
+        return ("task_outside", "interference") if self.interference else ("task_outside",)
+
+    def settings(self) -> dict:
+        """The problem as plain data (stored with the study; a resumed study must match)."""
+        from .space import space_to_yaml
+
+        def lst(a):
+            return None if a is None else np.asarray(a, dtype=float).tolist()
+
+        return {
+            "objectives": list(self.objectives),
+            "bounds": lst(self.bounds),
+            "step": float(self.step),
+            "task_box": lst(self.task_box),
+            "task_step": float(self.task_step),
+            "gamma": lst(self.gamma),
+            "wrench_box": lst(self.wrench_box),
+            "model": self.model,
+            "lock_measure": self.lock_measure,
+            "interference": bool(self.interference),
+            "characteristic_length": float(self.characteristic_length),
+            "space": space_to_yaml(self.space.spec),
+            "parameters": list(self.space.names),
+        }
+
+    def __getstate__(self):
+        d = self.__dict__.copy()
+        d["_cache"] = {}
+        return d
+
+
+def _box(value, name: str) -> np.ndarray | None:
+    if value is None:
+        return None
+    a = np.asarray(value, dtype=float)
+    if a.shape == (6,):
+        a = a.reshape(3, 2)
+    if a.shape != (3, 2):
+        raise InputError(
+            f"{name}: expected XMIN XMAX YMIN YMAX ZMIN ZMAX (6 numbers, m), got shape {a.shape}"
+        )
+    if not np.all(np.isfinite(a)):
+        raise InputError(f"{name}: expected finite numbers (m), got {a.ravel().tolist()}")
+    if np.any(a[:, 0] > a[:, 1]):
+        raise InputError(f"{name}: empty box, expected min <= max per axis, got {a.tolist()}")
+    return a
+
+
+def make_problem(
+    space: DesignSpace,
+    objectives=("volume",),
+    *,
+    bounds=None,
+    step: float = 0.1,
+    task_box=None,
+    task_step: float = 0.1,
+    gamma=None,
+    wrench_box=None,
+    model: str | None = None,
+    lock_measure: str = "stiffness",
+    interference: bool = True,
+    characteristic_length: float = 1.0,
+    scheduler: str | None = None,
+) -> DesignProblem:
+    """Check and build a :class:`DesignProblem`.
+
+    Raises
+    ------
+    InputError
+        An unknown objective or lock measure, a ``margin`` objective without a task box, a
+        ``lock`` objective the robot cannot have, bad boxes, steps, loads or model; each
+        message names the argument.
+    """
+    if not isinstance(space, DesignSpace):
+        raise InputError(f"space: expected a DesignSpace (see compile_space), got {space!r}")
+    if isinstance(objectives, str):
+        objectives = (objectives,)
+    objectives = tuple(objectives)
+    if not objectives:
+        raise InputError("objective: give at least one of " + ", ".join(OBJECTIVES))
+    for o in objectives:
+        if o not in OBJECTIVES:
+            raise InputError(f"objective: unknown {o!r}; expected one of {list(OBJECTIVES)}")
+    if len(set(objectives)) != len(objectives):
+        raise InputError(f"objective: each objective once, got {list(objectives)}")
+    if lock_measure not in LOCK_MEASURES:
+        raise InputError(
+            f"lock_measure: expected one of {list(LOCK_MEASURES)}, got {lock_measure!r}"
+        )
+    robot = space.robot
+    if space.dimension == 0:
+        raise InputError("design space: nothing to vary (every part is fixed)")
+    for name, v in (("step", step), ("task_step", task_step)):
+        if not (np.isfinite(v) and v > 0):
+            raise InputError(f"{name}: expected a grid step > 0 (m), got {v}")
+    if bounds is None:
+        bounds = (
+            robot.workspace_bounds if robot.workspace_bounds is not None else robot.frame_bounds
+        )
+        if bounds is None:
+            raise InputError(f"bounds: {robot.name} declares no workspace or frame box")
+    bounds = _box(bounds, "bounds")
+    task_box = _box(task_box, "task_box")
+    if "margin" in objectives and task_box is None:
+        raise InputError("objective margin: needs a task box (--task-box) to hold the margin on")
+    if "lock" in objectives:
+        if not robot.is_rigid_body:
+            raise InputError(f"objective lock: {robot.name} has a point platform, no orientation")
+        if lock_measure == "rank" and not robot.parallelograms:
+            raise InputError(
+                f"objective lock: {robot.name} declares no parallelograms, so no lock rank; "
+                "use lock_measure='stiffness'"
+            )
+    if model is not None and model not in robot.static_models:
+        raise InputError(f"model: expected one of {list(robot.static_models)}, got {model!r}")
+    if gamma is not None:
+        gamma = np.asarray(gamma, dtype=float).reshape(-1)
+        if gamma.shape != (2,) or not np.all(np.isfinite(gamma)) or gamma[0] > gamma[1]:
+            raise InputError(f"gamma: expected GMIN <= GMAX (N m), got {gamma.tolist()}")
+    if wrench_box is not None:
+        wrench_box = np.asarray(wrench_box, dtype=float)
+        if wrench_box.shape != (2, 6) or not np.all(np.isfinite(wrench_box)):
+            raise InputError(f"wrench_box: expected shape (2, 6) finite, got {wrench_box.shape}")
+    if not (np.isfinite(characteristic_length) and characteristic_length > 0):
+        raise InputError(
+            f"characteristic_length: expected a length > 0 (m), got {characteristic_length}"
+        )
+    problem = DesignProblem(
+        space=space,
+        objectives=objectives,
+        bounds=bounds,
+        step=float(step),
+        task_box=task_box,
+        task_step=float(task_step),
+        gamma=gamma,
+        wrench_box=wrench_box,
+        model=model,
+        lock_measure=lock_measure,
+        interference=bool(interference),
+        characteristic_length=float(characteristic_length),
+        scheduler=scheduler,
+    )
+    # Build the workspace problem of the base robot once: bad loads fail here, not in a trial.
+    _workspace_problem(problem, robot)
+    return problem
+
+
+@dataclass(frozen=True)
+class DesignEvaluation:
+    """The score of one design.
+
+    Attributes
+    ----------
+    values : dict
+        Objective name -> value (maximised; units in :data:`OBJECTIVES`).
+    constraints : dict
+        Constraint name -> value (satisfied when <= 0).
+    metrics : dict
+        Every measure computed, objective or not: ``volume_m3``,
+        ``home_component_volume_m3``, ``home_feasible``, ``task_points``,
+        ``task_outside``, ``task_min_margin`` (N), ``interference``, ``lock_stiffness``
+        (N m/rad), ``lock_singular_value`` (m), ``seconds``.
+    exit_points, anchors : ndarray (m, 3)
+        The design's geometry (F0, F1; m).
+    """
+
+    values: dict
+    constraints: dict
+    metrics: dict
+    exit_points: np.ndarray
+    anchors: np.ndarray
+
+    @property
+    def feasible(self) -> bool:
+        return all(v <= 0 for v in self.constraints.values())
+
+    def value_tuple(self, objectives) -> tuple[float, ...]:
+        return tuple(float(self.values[o]) for o in objectives)
+
+
+def _workspace_problem(problem: DesignProblem, robot: Robot):
+    from ..workspace.conditions import build_problem
+
+    return build_problem(
+        robot,
+        condition="feasible",
+        model=problem.model,
+        gamma=problem.gamma,
+        wrench_box=problem.wrench_box,
+        characteristic_length=problem.characteristic_length,
+    )
+
+
+def margin_floor(robot: Robot) -> float:
+    """The capacity margin given to a singular task point (N): below any other margin."""
+    return -float(np.sum(robot.tension_limits[:, 1]))
+
+
+def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = None):
+    """Score a design: its objectives, constraints and metrics.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+    u : array_like, shape (n,) or mapping, optional
+        Unit parameters of ``problem.space``; default the base design.
+    robot : Robot, optional
+        Score this robot instead (a variant of the base with other exit points/anchors).
+
+    Returns
+    -------
+    DesignEvaluation
+    """
+    from ..workspace import evaluate_workspace
+    from ..workspace.backends import evaluate_positions
+
+    t0 = time.perf_counter()
+    if robot is None:
+        robot = problem.space.robot_for(problem.space.encode() if u is None else u)
+    ws = evaluate_workspace(
+        robot,
+        grid=problem.grid,
+        model=problem.model,
+        gamma=problem.gamma,
+        wrench_box=problem.wrench_box,
+        characteristic_length=problem.characteristic_length,
+        margins=False,
+        scheduler=problem.scheduler,
+        progress=False,
+    )
+    P = problem.task_points
+    task = evaluate_positions(_workspace_problem(problem, robot), P, margins=True)
+    outside = float(np.mean(task["reason"] != 0))
+    margin = np.asarray(task["margin"], dtype=float)
+    margin = np.where(np.isfinite(margin), margin, margin_floor(robot))
+    metrics = {
+        "volume_m3": float(ws.volume_m3),
+        "home_component_volume_m3": float(ws.home_component_volume_m3),
+        "home_feasible": bool(ws.home_feasible),
+        "task_points": int(len(P)),
+        "task_outside": outside,
+        "task_min_margin": float(margin.min()),
+    }
+    constraints = {"task_outside": outside}
+    if problem.interference:
+        from ..workspace.interference import interference
+
+        itf = interference(robot, P)
+        constraints["interference"] = float(np.mean(itf.any))
+        metrics["interference"] = constraints["interference"]
+    if robot.is_rigid_body:
+        metrics["lock_stiffness"] = lock_stiffness(robot, P)
+        if robot.parallelograms:
+            from ..workspace.metrics import orientation_lock_singular_values
+
+            sv = orientation_lock_singular_values(robot, P)
+            metrics["lock_singular_value"] = float(sv[:, 2].min()) if sv.shape[1] >= 3 else 0.0
+    values = {}
+    for o in problem.objectives:
+        if o == "volume":
+            values[o] = metrics["volume_m3"]
+        elif o == "margin":
+            values[o] = metrics["task_min_margin"]
+        else:
+            key = "lock_stiffness" if problem.lock_measure == "stiffness" else "lock_singular_value"
+            values[o] = metrics[key]
+    metrics["seconds"] = time.perf_counter() - t0
+    return DesignEvaluation(
+        values=values,
+        constraints=constraints,
+        metrics=metrics,
+        exit_points=np.asarray(robot.exit_points, dtype=float),
+        anchors=np.asarray(robot.anchors, dtype=float),
+    )
+
+
+def lock_stiffness(robot: Robot, positions) -> float:
+    """Smallest effective rotational stiffness (N m/rad) over positions.
+
+    At each position the tensions of the static equilibrium (gravity only, R = I) give the
+    elastic stiffness K (7 x 7, :func:`cablekit.simulation.stiffness.stiffness_matrix`); the
+    platform's rotation is resisted by ``K_eff = ((K^-1)_rr)^-1`` (translation and pulley
+    free to follow, the drums held). Returns the smallest eigenvalue of ``K_eff`` over the
+    positions; 0 where the equilibrium needs tensions outside the limits or K is singular
+    (the orientation is not held there).
+    """
+    from ..simulation.stiffness import stiffness_matrix
+    from ..statics import solve_tensions
+
+    P = np.asarray(positions, dtype=float).reshape(-1, 3)
+    st = solve_tensions(robot, P)
+    T = np.where(st.feasible[:, None], st.tensions, 0.0)
+    K = stiffness_matrix(robot, P, tensions=np.maximum(T, 0.0))
+    if not robot.has_loop:
+        K = K[:, :6, :6]  # no pulley coordinate
+    K = 0.5 * (K + np.swapaxes(K, -1, -2))
+    out = np.zeros(len(P))
+    # A point with no feasible tensions, or a singular K, holds no orientation: 0 there.
+    good = st.feasible & (np.linalg.cond(K) < 1e12)
+    if np.any(good):
+        C = np.linalg.inv(K[good])
+        Keff = np.linalg.inv(C[:, 3:6, 3:6])
+        Keff = 0.5 * (Keff + np.swapaxes(Keff, -1, -2))
+        out[good] = np.linalg.eigvalsh(Keff)[:, 0]
+    return float(max(out.min(), 0.0))

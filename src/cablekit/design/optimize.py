@@ -1,0 +1,442 @@
+"""``optimize_design``: a persistent design study over a base robot, and its results.
+
+The output folder holds::
+
+    OUT/design.json     what the study is (base robot, storage, study name, problem); written first
+    OUT/study.db        the default SQLite storage
+    OUT/best.yaml       the best feasible design as a robot file (reloads as a valid robot)
+    OUT/pareto/trial-N.yaml   the feasible Pareto front's designs (several objectives)
+    OUT/summary.json    the result (the CLI's --json output)
+"""
+
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+from ..fileio import atomic_write, to_jsonable
+from ..model.robot import Robot
+from .objectives import DesignProblem, evaluate_design, make_problem
+from .space import DesignSpace, compile_space, default_space, load_space
+from .study import SAMPLERS, StudyConfig, counted, create_or_load, run_study
+
+__all__ = ["DesignResult", "optimize_design", "load_result", "design_robot_yaml", "pareto_front"]
+
+MANIFEST = "design.json"
+SUMMARY = "summary.json"
+
+
+@dataclass(frozen=True)
+class DesignResult:
+    """The state of a design study after a run.
+
+    Attributes
+    ----------
+    out : Path
+        The output folder.
+    objectives : tuple of str
+    best_value : float, list of float or None
+        The best feasible value (one objective), or the chosen Pareto design's values
+        (several: the front's member with the largest sum of range-normalised values);
+        None when no trial is feasible.
+    best_trial : int or None
+    best_robot : Path or None
+        The robot file of the best design.
+    base_values : dict
+        The base design's objective values (trial 0 of the study).
+    trials : list of dict
+        Every trial: number, state, values, feasible, constraints, metrics, failure.
+    pareto : list of dict
+        The feasible Pareto front (several objectives): trial, values, robot.
+    counts : dict
+        complete, failed, running, feasible.
+    """
+
+    out: Path
+    objectives: tuple[str, ...]
+    best_value: float | list | None
+    best_trial: int | None
+    best_robot: Path | None
+    base_values: dict
+    base_metrics: dict
+    best_metrics: dict
+    trials: list
+    pareto: list
+    counts: dict
+    storage: str
+    study: str
+
+    def summary(self) -> dict:
+        """Plain data (the CLI's ``--json``)."""
+        return to_jsonable(
+            {
+                "best_value": self.best_value,
+                "trials": self.counts["complete"] + self.counts["failed"],
+                "best_robot": None if self.best_robot is None else str(self.best_robot),
+                "best_trial": self.best_trial,
+                "objectives": list(self.objectives),
+                "base_values": self.base_values,
+                "base_metrics": self.base_metrics,
+                "best_metrics": self.best_metrics,
+                "pareto": self.pareto,
+                "counts": self.counts,
+                "storage": self.storage,
+                "study": self.study,
+                "out": str(self.out),
+            }
+        )
+
+    def plot(self, ax=None):
+        """Objective value per trial with the running best (first objective)."""
+        from .report import plot_history
+
+        return plot_history(self, ax=ax)
+
+
+def _base_yaml(robot: Robot) -> tuple[str, str]:
+    """The base robot's file text and its source (``builtin:NAME`` or a path)."""
+    from ..model.io import builtin_text
+
+    src = robot.source
+    if src is None:
+        raise InputError(
+            f"base: {robot.name} was not loaded from a file; give a robot file or built-in name"
+        )
+    if src.startswith("builtin:"):
+        return builtin_text(src.removeprefix("builtin:")), src
+    return Path(src).read_text(encoding="utf-8"), src
+
+
+def design_robot_yaml(base_yaml: str, exit_points, anchors, *, name: str, note: str) -> str:
+    """A robot file: the base robot's with new exit points and anchors.
+
+    The file is validated by loading it (parallelogram conditions included).
+    """
+    from ..model.io import _parse_text, parse_spec, spec_to_yaml
+
+    data = _parse_text(base_yaml, "base", False)
+    spec = parse_spec(data, "base")
+    A = np.asarray(exit_points, dtype=float)
+    B = np.asarray(anchors, dtype=float)
+    cables = [
+        c.model_copy(
+            update={
+                "exit": [float(round(v, 9)) for v in A[i]],
+                "anchor": [float(round(v, 9)) for v in B[i]],
+            }
+        )
+        for i, c in enumerate(spec.cables)
+    ]
+    desc = (spec.description + " " if spec.description else "") + note
+    new = spec.model_copy(update={"cables": cables, "name": name, "description": desc})
+    text = spec_to_yaml(new)
+    # Reload through the full validation: a design must be a valid robot file.
+    spec2 = parse_spec(_parse_text(text, name, False), name)
+    Robot.from_spec(spec2, source=name)
+    header = f"# {name}: {note}\n"
+    return header + text
+
+
+def pareto_front(values: np.ndarray) -> np.ndarray:
+    """Indices of the non-dominated rows of ``values`` (n, k), all maximised."""
+    V = np.asarray(values, dtype=float)
+    keep = []
+    for i in range(len(V)):
+        dominated = np.any(np.all(V >= V[i], axis=1) & np.any(V > V[i], axis=1))
+        if not dominated:
+            keep.append(i)
+    return np.array(keep, dtype=int)
+
+
+def _default_study_name(base: str, objectives) -> str:
+    stem = re.sub(r"[^A-Za-z0-9_.-]+", "-", Path(base).stem if "/" in base else base)
+    return f"{stem}-{'-'.join(objectives)}"
+
+
+def optimize_design(
+    base,
+    *,
+    out,
+    space=None,
+    objectives=("volume",),
+    trials: int = 100,
+    workers: int = 1,
+    storage: str | None = None,
+    study: str | None = None,
+    sampler: str | None = None,
+    seed: int = 0,
+    task_box=None,
+    task_step: float = 0.1,
+    bounds=None,
+    step: float = 0.1,
+    gamma=None,
+    model: str | None = None,
+    lock_measure: str = "stiffness",
+    interference: bool = True,
+    characteristic_length: float = 1.0,
+    scheduler: str | None = None,
+    progress: bool = False,
+    heartbeat_interval: int | None = None,
+    grace_period: int | None = None,
+) -> DesignResult:
+    """Optimise the cable arrangement of a robot: a persistent, resumable Optuna study.
+
+    Parameters
+    ----------
+    base : str, path or Robot
+        The base robot (built-in name or file).
+    out : path-like
+        Output folder (created). Running again with the same folder and options resumes
+        the study.
+    space : DesignSpace, DesignSpaceSpec, mapping or path, optional
+        Default :func:`cablekit.design.space.default_space` of the base robot.
+    objectives : str or sequence of str
+        ``volume``, ``margin``, ``lock`` (see :mod:`cablekit.design.objectives`).
+    trials : int
+        Size of the study (see :mod:`cablekit.design.study`).
+    workers : int
+        Worker processes on this machine.
+    storage : str, optional
+        Optuna storage URL; default ``sqlite:///OUT/study.db``.
+    study : str, optional
+        Study name; default ``BASE-OBJECTIVES``.
+    sampler : {'cmaes', 'tpe', 'nsga2', 'random'}, optional
+        Default ``cmaes`` for one objective, ``nsga2`` for several.
+    seed : int
+    task_box, task_step, bounds, step, gamma, model, lock_measure, interference,
+    characteristic_length, scheduler :
+        The problem (:func:`cablekit.design.objectives.make_problem`).
+    progress : bool
+        Progress bar on stderr.
+
+    Returns
+    -------
+    DesignResult
+
+    Raises
+    ------
+    InputError
+        Bad space, objective, sampler, storage, boxes or counts (before any trial runs).
+    """
+    from ..model.io import load_robot
+
+    robot = load_robot(base)
+    base_yaml, base_source = _base_yaml(robot)
+    if isinstance(space, DesignSpace):
+        if space.robot is not robot and space.robot != robot:
+            raise InputError("space: compiled over another robot than base")
+    elif space is None:
+        space = default_space(robot)
+    elif isinstance(space, str | Path):
+        space = compile_space(robot, load_space(space))
+    else:
+        space = compile_space(robot, space)
+    problem = make_problem(
+        space,
+        objectives,
+        bounds=bounds,
+        step=step,
+        task_box=task_box,
+        task_step=task_step,
+        gamma=gamma,
+        model=model,
+        lock_measure=lock_measure,
+        interference=interference,
+        characteristic_length=characteristic_length,
+        scheduler=scheduler,
+    )
+    if not isinstance(trials, int | np.integer) or isinstance(trials, bool) or trials < 1:
+        raise InputError(f"trials: expected an integer >= 1, got {trials!r}")
+    if not isinstance(workers, int | np.integer) or isinstance(workers, bool) or workers < 1:
+        raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
+    if sampler is None:
+        sampler = "cmaes" if len(problem.objectives) == 1 else "nsga2"
+    if sampler not in SAMPLERS:
+        raise InputError(f"sampler: expected one of {list(SAMPLERS)}, got {sampler!r}")
+    if sampler == "cmaes" and len(problem.objectives) > 1:
+        raise InputError("sampler: cmaes optimises one objective; use nsga2 or tpe for several")
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"out: {str(out)!r} exists and is not a folder")
+    out.mkdir(parents=True, exist_ok=True)
+    if storage is None:
+        storage = f"sqlite:///{(out / 'study.db').resolve()}"
+    name = study or _default_study_name(robot.name, problem.objectives)
+    from .study import GRACE_PERIOD, HEARTBEAT_INTERVAL
+
+    config = StudyConfig(
+        problem=problem,
+        storage=storage,
+        study=name,
+        trials=int(trials),
+        sampler=sampler,
+        seed=int(seed),
+        heartbeat_interval=heartbeat_interval or HEARTBEAT_INTERVAL,
+        grace_period=grace_period or GRACE_PERIOD,
+    )
+    create_or_load(config, base_yaml=base_yaml, base_source=base_source)
+    atomic_write(
+        out / MANIFEST,
+        json.dumps(
+            to_jsonable(
+                {
+                    "base_source": base_source,
+                    "storage": storage,
+                    "study": name,
+                    "sampler": sampler,
+                    "problem": problem.settings(),
+                }
+            ),
+            indent=2,
+        ),
+    )
+    run_study(config, workers=int(workers), progress=progress)
+    return collect(out, config=config, base_yaml=base_yaml)
+
+
+def _trial_rows(study) -> list[dict]:
+    rows = []
+    for t in study.get_trials(deepcopy=False):
+        ua = dict(t.user_attrs)
+        ua.update(ua.pop("result", {}))
+        rows.append(
+            {
+                "number": t.number,
+                "state": t.state.name.lower(),
+                "values": ua.get("values"),
+                "feasible": bool(ua.get("feasible", False)),
+                "constraints": ua.get("constraint_values"),
+                "metrics": ua.get("metrics"),
+                "failure": ua.get("failure"),
+                "worker": ua.get("worker"),
+                "base": bool(ua.get("base", False)),
+                "params": dict(t.params),
+                "exit_points": ua.get("exit_points"),
+                "anchors": ua.get("anchors"),
+                "seconds": None if t.duration is None else t.duration.total_seconds(),
+            }
+        )
+    return rows
+
+
+def collect(
+    out, *, config: StudyConfig | None = None, base_yaml: str | None = None, write: bool = True
+) -> DesignResult:
+    """Read a study's trials, write the best design(s) and ``summary.json``."""
+    from .study import _optuna, open_storage
+
+    optuna = _optuna()
+    out = Path(out)
+    if config is None:
+        man = read_manifest(out)
+        storage_url, name = man["storage"], man["study"]
+    else:
+        storage_url, name = config.storage, config.study
+    st = optuna.load_study(study_name=name, storage=open_storage(storage_url))
+    meta = st.user_attrs.get("cablekit", {})
+    base_yaml = base_yaml or meta.get("base_yaml")
+    objectives = tuple(meta.get("settings", {}).get("objectives", ()))
+    rows = _trial_rows(st)
+    done = [r for r in rows if r["state"] == "complete" and r["values"] is not None]
+    feas = [r for r in done if r["feasible"]]
+    counts = {
+        "complete": len(done),
+        "failed": sum(r["state"] == "fail" and r["failure"] is not None for r in rows),
+        "interrupted": sum(r["state"] == "fail" and r["failure"] is None for r in rows),
+        "running": sum(r["state"] in ("running", "waiting") for r in rows),
+        "feasible": len(feas),
+        "counted": sum(counted(t) for t in st.get_trials(deepcopy=False)),
+    }
+    base = next((r for r in done if r["base"]), None)
+    best = None
+    pareto = []
+    if feas:
+        V = np.array([[r["values"][o] for o in objectives] for r in feas])
+        if len(objectives) == 1:
+            best = feas[int(np.argmax(V[:, 0]))]
+        else:
+            idx = pareto_front(V)
+            F = V[idx]
+            span = np.where(np.ptp(F, axis=0) > 0, np.ptp(F, axis=0), 1.0)
+            score = ((F - F.min(axis=0)) / span).sum(axis=1)
+            best = feas[int(idx[int(np.argmax(score))])]
+            order = np.argsort(-F[:, 0])
+            pareto = [
+                {"trial": feas[int(idx[k])]["number"], "values": feas[int(idx[k])]["values"]}
+                for k in order
+            ]
+    best_robot = None
+    if write and best is not None and base_yaml is not None:
+        best_robot = _write_design(out / "best.yaml", base_yaml, best, objectives, meta)
+        for p in pareto:
+            row = next(r for r in feas if r["number"] == p["trial"])
+            path = out / "pareto" / f"trial-{row['number']:05d}.yaml"
+            p["robot"] = str(_write_design(path, base_yaml, row, objectives, meta))
+    if not write and best is not None and (out / "best.yaml").is_file():
+        best_robot = out / "best.yaml"
+    if best is None:
+        best_value = None
+    elif len(objectives) == 1:
+        best_value = float(best["values"][objectives[0]])
+    else:
+        best_value = [float(best["values"][o]) for o in objectives]
+    result = DesignResult(
+        out=out,
+        objectives=objectives,
+        best_value=best_value,
+        best_trial=None if best is None else best["number"],
+        best_robot=best_robot,
+        base_values={} if base is None else base["values"],
+        base_metrics={} if base is None else base["metrics"],
+        best_metrics={} if best is None else best["metrics"],
+        trials=rows,
+        pareto=pareto,
+        counts=counts,
+        storage=storage_url,
+        study=name,
+    )
+    if write:
+        atomic_write(out / SUMMARY, json.dumps(result.summary(), indent=2))
+    return result
+
+
+def _write_design(path: Path, base_yaml: str, row: dict, objectives, meta) -> Path:
+    base_name = re.search(r"^name:\s*(\S+)", base_yaml, re.M)
+    stem = base_name.group(1) if base_name else "robot"
+    vals = ", ".join(f"{o} {row['values'][o]:.6g}" for o in objectives)
+    note = f"optimised design (trial {row['number']}: {vals})."
+    text = design_robot_yaml(
+        base_yaml,
+        row["exit_points"],
+        row["anchors"],
+        name=f"{stem}-opt-{row['number']}",
+        note=note,
+    )
+    atomic_write(path, text)
+    return path
+
+
+def read_manifest(out) -> dict:
+    """``OUT/design.json``; an error naming the folder when it is not a design study."""
+    p = Path(out) / MANIFEST
+    if not p.is_file():
+        raise InputError(f"{out}: not a design-study folder (no {MANIFEST}); run `design optimize`")
+    try:
+        return json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise InputError(f"{p}: cannot read: {exc}") from None
+
+
+def load_result(out) -> DesignResult:
+    """The result of a study folder (reads the storage; writes nothing)."""
+    return collect(out, write=False)
+
+
+def evaluate_base(problem: DesignProblem):
+    """The base design's evaluation (for comparisons)."""
+    return evaluate_design(problem)

@@ -1,0 +1,473 @@
+"""Persistent, parallel design studies on Optuna.
+
+A study lives in an Optuna storage: by default the SQLite file ``OUT/study.db``, so an
+interrupted run continues where it stopped when the same command runs again, and no
+finished trial is lost. Several worker processes on one machine share that file
+(``workers=K``); workers on several machines share one database URL (PostgreSQL, MySQL):
+run the same command, with the same ``storage`` and ``study``, on each machine.
+
+``trials=N`` is the size of the study: a run stops once the study holds N trials that have
+finished (complete, or failed in their evaluation) or are running. A trial interrupted by
+Ctrl-C, or left running by a killed worker (noticed from its missing heartbeat after the
+grace period), is not counted and is tried again. With K workers up to K - 1 trials more
+may be started in the instant the N-th starts.
+
+Samplers: ``cmaes`` (default for one objective; starts from the base design), ``tpe``,
+``nsga2`` (default for several objectives), ``random``. TPE and NSGA-II take the
+constraints as constraints; CMA-ES and random search see an infeasible design as the value
+``-violation`` (below every feasible design: every objective of a feasible design is >= 0
+except a margin, which is >= 0 whenever its task box is feasible).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import logging
+import os
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import CablekitError, InputError, require
+from .objectives import DesignProblem, evaluate_design
+
+__all__ = [
+    "SAMPLERS",
+    "StudyConfig",
+    "open_storage",
+    "run_study",
+    "study_fingerprint",
+]
+
+SAMPLERS = ("cmaes", "tpe", "nsga2", "random")
+ATTR = "cablekit"  # study user attribute holding the settings
+HEARTBEAT_INTERVAL = 10  # s
+GRACE_PERIOD = 60  # s
+
+
+class _EvaluationFailed(Exception):
+    """A trial's evaluation failed (recorded as a failed trial with its reason)."""
+
+
+@dataclass(frozen=True)
+class StudyConfig:
+    """Everything a worker process needs to run trials of one study (picklable).
+
+    Attributes
+    ----------
+    problem : DesignProblem
+    storage : str
+        Optuna storage URL.
+    study : str
+        Study name.
+    trials : int
+        Target size of the study (see the module docstring).
+    sampler : str
+    seed : int
+        Worker w seeds its sampler with ``seed + 7919 w``.
+    heartbeat_interval, grace_period : int
+        Seconds (RDB storages).
+    """
+
+    problem: DesignProblem
+    storage: str
+    study: str
+    trials: int
+    sampler: str
+    seed: int
+    heartbeat_interval: int = HEARTBEAT_INTERVAL
+    grace_period: int = GRACE_PERIOD
+
+
+def _optuna():
+    optuna = require("optuna", feature="design optimisation", extra="design")
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    return optuna
+
+
+def open_storage(url: str, *, heartbeat_interval=HEARTBEAT_INTERVAL, grace_period=GRACE_PERIOD):
+    """Open an Optuna storage URL, failing early with a clear message.
+
+    SQLite files get a long lock timeout (several worker processes write to one file); a
+    missing parent folder of an SQLite file is an error, not created silently elsewhere.
+
+    Raises
+    ------
+    InputError
+        The URL cannot be opened (bad form, missing driver, unreachable server, unwritable
+        file); the message names ``storage`` and the URL without its password.
+    """
+    optuna = _optuna()
+    shown = _redact(url)
+    if not isinstance(url, str) or "://" not in url:
+        raise InputError(
+            f"storage: expected a database URL such as sqlite:///study.db or "
+            f"postgresql://user@host/db, got {shown!r}"
+        )
+    engine_kwargs = {}
+    if url.startswith("sqlite:"):
+        path = url.split(":///", 1)[-1] if ":///" in url else ""
+        if path and path != ":memory:":
+            parent = Path(path).parent
+            if not parent.is_dir():
+                raise InputError(f"storage: folder {str(parent)!r} of {shown} does not exist")
+        engine_kwargs = {"connect_args": {"timeout": 120}}
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            storage = optuna.storages.RDBStorage(
+                url,
+                engine_kwargs=engine_kwargs,
+                heartbeat_interval=heartbeat_interval,
+                grace_period=grace_period,
+                heartbeat_stale_trial_callback=(
+                    optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=3)
+                ),
+            )
+        if url.startswith("sqlite:"):
+            _sqlite_pragmas(storage.engine)
+        return storage
+    except ImportError as exc:
+        raise InputError(
+            f"storage: cannot open {shown}: its database driver is not installed ({exc})"
+        ) from None
+    except Exception as exc:  # SQLAlchemy's errors: bad URL, refused connection, ...
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise InputError(f"storage: cannot open {shown}: {msg}") from None
+
+
+def _sqlite_pragmas(engine) -> None:
+    """Write-ahead logging and no fsync per commit for an SQLite study.
+
+    Optuna commits once per suggested parameter; with SQLite's default rollback journal
+    each commit waits for the disk (6 ms here, 70 ms a trial). In WAL mode with
+    ``synchronous=NORMAL`` a commit is durable against a crash of the process (a finished
+    trial is never lost when a worker dies) and readers do not block the writer, which
+    several workers on one file need.
+    """
+    from sqlalchemy import event
+
+    def on_connect(dbapi_connection, _record):
+        cur = dbapi_connection.cursor()
+        cur.execute("PRAGMA journal_mode=WAL")
+        cur.execute("PRAGMA synchronous=NORMAL")
+        cur.close()
+
+    event.listen(engine, "connect", on_connect)
+    engine.dispose()  # connections made before the listener get the pragmas when reopened
+
+
+def _redact(url) -> str:
+    s = str(url)
+    if "://" in s and "@" in s.split("://", 1)[1]:
+        scheme, rest = s.split("://", 1)
+        cred, host = rest.rsplit("@", 1)
+        user = cred.split(":", 1)[0]
+        return f"{scheme}://{user}:***@{host}" if ":" in cred else s
+    return s
+
+
+def study_fingerprint(problem: DesignProblem, base_yaml: str) -> str:
+    """A hash of the base robot and the problem: a resumed study must have the same."""
+    blob = json.dumps({"base": base_yaml, "problem": problem.settings()}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+def _directions(problem: DesignProblem):
+    return ["maximize"] * len(problem.objectives)
+
+
+def create_or_load(config: StudyConfig, *, base_yaml: str, base_source: str):
+    """Create the study, or load it and check it was made with the same settings."""
+    optuna = _optuna()
+    storage = open_storage(
+        config.storage,
+        heartbeat_interval=config.heartbeat_interval,
+        grace_period=config.grace_period,
+    )
+    fp = study_fingerprint(config.problem, base_yaml)
+    names = optuna.study.get_all_study_names(storage)
+    if config.study in names:
+        study = optuna.load_study(study_name=config.study, storage=storage)
+        meta = study.user_attrs.get(ATTR)
+        if meta is None:
+            raise InputError(
+                f"study: {config.study!r} in {_redact(config.storage)} is not a cablekit design "
+                "study; choose another --study name"
+            )
+        if meta.get("fingerprint") != fp:
+            raise InputError(
+                f"study: {config.study!r} in {_redact(config.storage)} was made with other "
+                f"settings (base robot, design space, objectives or loads: "
+                f"{meta.get('settings', {}).get('objectives')}); resume it with the same "
+                "options, or choose another --study or --out"
+            )
+        return study, False
+    study = optuna.create_study(
+        study_name=config.study,
+        storage=storage,
+        directions=_directions(config.problem),
+        load_if_exists=True,
+    )
+    if ATTR not in study.user_attrs:
+        study.set_user_attr(
+            ATTR,
+            {
+                "fingerprint": fp,
+                "settings": config.problem.settings(),
+                "base_yaml": base_yaml,
+                "base_source": base_source,
+                "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
+            },
+        )
+        # The base design is the first trial: the study always knows what it improves on.
+        space = config.problem.space
+        study.enqueue_trial(
+            dict(zip(space.names, space.encode().tolist(), strict=True)), user_attrs={"base": True}
+        )
+    return study, True
+
+
+def _sampler(config: StudyConfig, worker: int):
+    optuna = _optuna()
+    seed = int(config.seed) + 7919 * worker
+    problem = config.problem
+    cons = _constraints_func
+    if config.sampler == "cmaes":
+        require("cmaes", feature="the CMA-ES sampler", extra="design")
+        space = problem.space
+        x0 = dict(zip(space.names, space.encode().tolist(), strict=True))
+        # Start from the base design with a step of 1/10 of each region: CMA-ES's default
+        # (the centre of the space, a sixth of it) is mostly infeasible for a CDSMG.
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", FutureWarning)
+            return optuna.samplers.CmaEsSampler(
+                x0=x0,
+                sigma0=0.1,
+                seed=seed,
+                n_startup_trials=0,
+                warn_independent_sampling=False,
+            )
+    if config.sampler == "tpe":
+        return optuna.samplers.TPESampler(
+            seed=seed, constraints_func=cons, multivariate=True, n_startup_trials=10
+        )
+    if config.sampler == "nsga2":
+        return optuna.samplers.NSGAIISampler(seed=seed, constraints_func=cons, population_size=24)
+    return optuna.samplers.RandomSampler(seed=seed)
+
+
+def _constraints_func(trial):
+    return trial.user_attrs.get("result", {}).get("constraint_values", [1.0])
+
+
+def counted(trial) -> bool:
+    """Whether a trial counts towards the study's size (see the module docstring)."""
+    s = trial.state.name
+    if s in ("COMPLETE", "RUNNING", "WAITING", "PRUNED"):
+        return True
+    return s == "FAIL" and "failure" in trial.user_attrs
+
+
+def _count(study) -> int:
+    return sum(counted(t) for t in study.get_trials(deepcopy=False))
+
+
+def worker_tag(worker: int) -> str:
+    """``HOST:PID:W``, stored with each trial (which process of which machine ran it)."""
+    import socket
+
+    return f"{socket.gethostname()}:{os.getpid()}:{worker}"
+
+
+def _objective(config: StudyConfig, tag: str):
+    problem = config.problem
+    space = problem.space
+    penalise = config.sampler in ("cmaes", "random")
+
+    def objective(trial):
+        trial.set_user_attr("worker", tag)
+        u = [trial.suggest_float(n, 0.0, 1.0) for n in space.names]
+        try:
+            ev = evaluate_design(problem, np.array(u))
+        except (CablekitError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
+            trial.set_user_attr("failure", f"{type(exc).__name__}: {exc}")
+            raise _EvaluationFailed(str(exc)) from exc
+        values = ev.value_tuple(problem.objectives)
+        if not all(np.isfinite(values)):
+            trial.set_user_attr("failure", f"non-finite objective values {values}")
+            raise _EvaluationFailed("non-finite objective values")
+        cons = [float(ev.constraints[c]) for c in problem.constraint_names]
+        # One attribute write per trial: the storage commits each separately.
+        trial.set_user_attr(
+            "result",
+            {
+                "values": dict(zip(problem.objectives, values, strict=True)),
+                "constraint_values": cons,
+                "feasible": bool(ev.feasible),
+                "metrics": {
+                    k: (v if isinstance(v, bool | int) else float(v)) for k, v in ev.metrics.items()
+                },
+                "exit_points": np.round(ev.exit_points, 12).tolist(),
+                "anchors": np.round(ev.anchors, 12).tolist(),
+            },
+        )
+        if penalise and not ev.feasible:
+            v = _penalty(cons, ev.metrics.get("task_min_margin", 0.0), problem)
+            return v if len(values) == 1 else tuple(v for _ in values)
+        return values[0] if len(values) == 1 else values
+
+    return objective
+
+
+def _penalty(cons, task_margin: float, problem: DesignProblem) -> float:
+    """The value an unconstrained sampler sees for an infeasible design (< 0).
+
+    The summed constraint violations, plus how far the worst task point is from the WFW
+    (its negative capacity margin over the largest tension limit), so that the value still
+    improves while the task region is wholly outside.
+    """
+    scale = float(np.max(problem.robot.tension_limits[:, 1]))
+    return -float(sum(max(c, 0.0) for c in cons)) - max(0.0, -float(task_margin)) / scale
+
+
+def run_worker(
+    config: StudyConfig, worker: int = 0, *, threads: int | None = None, on_trial=None
+) -> int:
+    """Run trials of a study until it holds ``config.trials`` counted trials.
+
+    Parameters
+    ----------
+    config : StudyConfig
+    worker : int
+        Index of this worker (its sampler's seed and its tag).
+    threads : int, optional
+        Numba threads for this process (K workers on one machine share its cores).
+    on_trial : callable, optional
+        Called after each trial (progress display).
+
+    Returns
+    -------
+    int
+        The number of trials this worker ran.
+    """
+    optuna = _optuna()
+    if threads is not None:
+        try:
+            import numba
+
+            numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
+        except Exception:  # noqa: BLE001 - threads are a speed hint only
+            pass
+    logging.getLogger("optuna").setLevel(logging.ERROR)
+    storage = open_storage(
+        config.storage,
+        heartbeat_interval=config.heartbeat_interval,
+        grace_period=config.grace_period,
+    )
+    study = optuna.load_study(
+        study_name=config.study, storage=storage, sampler=_sampler(config, worker)
+    )
+    tag = worker_tag(worker)
+    objective = _objective(config, tag)
+
+    def after_trial(study, trial):
+        if on_trial is not None:
+            on_trial()
+        if _count(study) >= config.trials:
+            study.stop()
+
+    # Trials left running by a killed worker (no heartbeat for the grace period) fail here
+    # and are queued again by the retry callback.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        optuna.storages.fail_stale_trials(study)
+    while _count(study) < config.trials:
+        study.optimize(
+            objective,
+            n_trials=max(1, config.trials - _count(study)),
+            catch=(_EvaluationFailed,),
+            callbacks=[after_trial],
+            gc_after_trial=False,
+            show_progress_bar=False,
+        )
+    return sum(1 for t in study.get_trials(deepcopy=False) if t.user_attrs.get("worker") == tag)
+
+
+def run_study(config: StudyConfig, *, workers: int = 1, progress: bool = False) -> None:
+    """Run a study with ``workers`` processes (1: in this process)."""
+    if workers < 1:
+        raise InputError(f"workers: expected >= 1, got {workers}")
+    if workers == 1:
+        with _Progress(progress, config) as bar:
+            run_worker(config, 0, on_trial=bar.update)
+        return
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    threads = max(1, (os.cpu_count() or 1) // workers)
+    ctx = mp.get_context("spawn")  # no fork of Numba threads or SQLite connections
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+        futures = [pool.submit(run_worker, config, w, threads=threads) for w in range(workers)]
+        with _Progress(progress, config) as bar:
+            while not all(f.done() for f in futures):
+                bar.update()
+                time.sleep(0.5)
+            bar.update()
+        for f in futures:
+            exc = f.exception()
+            if exc is not None:
+                if isinstance(exc, CablekitError):
+                    raise exc
+                raise CablekitError(f"a design worker stopped: {type(exc).__name__}: {exc}")
+
+
+class _Progress:
+    """A Rich progress bar on stderr fed from the storage's trial count."""
+
+    def __init__(self, show: bool, config: StudyConfig):
+        self.show = show
+        self.config = config
+        self.progress = None
+        self.study = None
+
+    def __enter__(self):
+        if not self.show:
+            return self
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+        optuna = _optuna()
+        self.study = optuna.load_study(
+            study_name=self.config.study, storage=open_storage(self.config.storage)
+        )
+        self.progress = Progress(
+            TextColumn("design trials"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            console=Console(stderr=True),
+            transient=True,
+        )
+        self.task = self.progress.add_task("trials", total=self.config.trials)
+        self.progress.__enter__()
+        self.update()
+        return self
+
+    def update(self):
+        if self.progress is None:
+            return
+        done = sum(
+            1
+            for t in self.study.get_trials(deepcopy=False)
+            if t.state.name in ("COMPLETE", "FAIL", "PRUNED")
+        )
+        self.progress.update(self.task, completed=min(done, self.config.trials))
+
+    def __exit__(self, *exc):
+        if self.progress is not None:
+            self.progress.__exit__(*exc)
+        return False
