@@ -36,7 +36,15 @@ _EXIT, _ABORT, _CLICK = _exception_classes()
 VARIADIC_OPTIONS = ("--motor-angles",)
 """Options that take a variable number of numbers (``--motor-angles A B C D``)."""
 
-COMMAND_MODULES = ("core", "workspace", "trajectory", "simulate", "view", "reproduce")
+COMMAND_MODULES = (
+    "core",
+    "workspace",
+    "trajectory",
+    "simulate",
+    "view",
+    "reproduce",
+    "design",
+)
 
 app = typer.Typer(
     name="cablekit",

@@ -229,8 +229,6 @@ def make_problem(
             f"lock_measure: expected one of {list(LOCK_MEASURES)}, got {lock_measure!r}"
         )
     robot = space.robot
-    if space.dimension == 0:
-        raise InputError("design space: nothing to vary (every part is fixed)")
     for name, v in (("step", step), ("task_step", task_step)):
         if not (np.isfinite(v) and v > 0):
             raise InputError(f"{name}: expected a grid step > 0 (m), got {v}")

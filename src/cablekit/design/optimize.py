@@ -60,6 +60,7 @@ class DesignResult:
     out: Path
     objectives: tuple[str, ...]
     best_value: float | list | None
+    best_values: dict
     best_trial: int | None
     best_robot: Path | None
     base_values: dict
@@ -76,6 +77,7 @@ class DesignResult:
         return to_jsonable(
             {
                 "best_value": self.best_value,
+                "best_values": self.best_values,
                 "trials": self.counts["complete"] + self.counts["failed"],
                 "best_robot": None if self.best_robot is None else str(self.best_robot),
                 "best_trial": self.best_trial,
@@ -236,6 +238,8 @@ def optimize_design(
         space = compile_space(robot, load_space(space))
     else:
         space = compile_space(robot, space)
+    if space.dimension == 0:
+        raise InputError("space: nothing to vary (every part is fixed)")
     problem = make_problem(
         space,
         objectives,
@@ -315,6 +319,7 @@ def _trial_rows(study) -> list[dict]:
                 "failure": ua.get("failure"),
                 "worker": ua.get("worker"),
                 "base": bool(ua.get("base", False)),
+                "duplicate_of": ua.get("duplicate_of"),
                 "params": dict(t.params),
                 "exit_points": ua.get("exit_points"),
                 "anchors": ua.get("anchors"),
@@ -389,6 +394,7 @@ def collect(
         out=out,
         objectives=objectives,
         best_value=best_value,
+        best_values={} if best is None else dict(best["values"]),
         best_trial=None if best is None else best["number"],
         best_robot=best_robot,
         base_values={} if base is None else base["values"],

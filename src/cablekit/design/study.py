@@ -47,6 +47,8 @@ SAMPLERS = ("cmaes", "tpe", "nsga2", "random")
 ATTR = "cablekit"  # study user attribute holding the settings
 HEARTBEAT_INTERVAL = 10  # s
 GRACE_PERIOD = 60  # s
+POPULATION = 24  # NSGA-II population; also the seeded start of TPE and NSGA-II
+START_SPREAD = 0.1  # std of the seeded start around the base design (unit parameters)
 
 
 class _EvaluationFailed(Exception):
@@ -226,9 +228,17 @@ def create_or_load(config: StudyConfig, *, base_yaml: str, base_source: str):
         )
         # The base design is the first trial: the study always knows what it improves on.
         space = config.problem.space
+        x0 = space.encode()
         study.enqueue_trial(
-            dict(zip(space.names, space.encode().tolist(), strict=True)), user_attrs={"base": True}
+            dict(zip(space.names, x0.tolist(), strict=True)), user_attrs={"base": True}
         )
+        if config.sampler in ("tpe", "nsga2"):
+            # A start population around the base design instead of uniform draws over the
+            # whole space, where a CDSMG is rarely feasible (CMA-ES starts there by itself).
+            rng = np.random.default_rng(config.seed)
+            for _ in range(POPULATION - 1):
+                u = np.clip(x0 + START_SPREAD * rng.standard_normal(len(x0)), 0.0, 1.0)
+                study.enqueue_trial(dict(zip(space.names, u.tolist(), strict=True)))
     return study, True
 
 
@@ -236,7 +246,6 @@ def _sampler(config: StudyConfig, worker: int):
     optuna = _optuna()
     seed = int(config.seed) + 7919 * worker
     problem = config.problem
-    cons = _constraints_func
     if config.sampler == "cmaes":
         require("cmaes", feature="the CMA-ES sampler", extra="design")
         space = problem.space
@@ -253,16 +262,10 @@ def _sampler(config: StudyConfig, worker: int):
                 warn_independent_sampling=False,
             )
     if config.sampler == "tpe":
-        return optuna.samplers.TPESampler(
-            seed=seed, constraints_func=cons, multivariate=True, n_startup_trials=10
-        )
+        return optuna.samplers.TPESampler(seed=seed, multivariate=True, n_startup_trials=10)
     if config.sampler == "nsga2":
-        return optuna.samplers.NSGAIISampler(seed=seed, constraints_func=cons, population_size=24)
+        return optuna.samplers.NSGAIISampler(seed=seed, population_size=POPULATION)
     return optuna.samplers.RandomSampler(seed=seed)
-
-
-def _constraints_func(trial):
-    return trial.user_attrs.get("result", {}).get("constraint_values", [1.0])
 
 
 def counted(trial) -> bool:
@@ -292,6 +295,16 @@ def _objective(config: StudyConfig, tag: str):
     def objective(trial):
         trial.set_user_attr("worker", tag)
         u = [trial.suggest_float(n, 0.0, 1.0) for n in space.names]
+        same = _evaluated_before(trial)
+        if same is not None:
+            # A sampler may propose a design again (NSGA-II's child equal to a parent, two
+            # workers drawing the same child): reuse the stored result.
+            res = same.user_attrs["result"]
+            trial.set_user_attr("result", res)
+            trial.set_user_attr("duplicate_of", same.number)
+            for name, c in zip(problem.constraint_names, res["constraint_values"], strict=True):
+                trial.set_constraint(name, c)
+            return same.values[0] if len(same.values) == 1 else tuple(same.values)
         try:
             ev = evaluate_design(problem, np.array(u))
         except (CablekitError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
@@ -302,6 +315,9 @@ def _objective(config: StudyConfig, tag: str):
             trial.set_user_attr("failure", f"non-finite objective values {values}")
             raise _EvaluationFailed("non-finite objective values")
         cons = [float(ev.constraints[c]) for c in problem.constraint_names]
+        # TPE and NSGA-II read the constraints from the trial (satisfied when <= 0).
+        for name, c in zip(problem.constraint_names, cons, strict=True):
+            trial.set_constraint(name, c)
         # One attribute write per trial: the storage commits each separately.
         trial.set_user_attr(
             "result",
@@ -322,6 +338,17 @@ def _objective(config: StudyConfig, tag: str):
         return values[0] if len(values) == 1 else values
 
     return objective
+
+
+def _evaluated_before(trial):
+    """A complete trial of the same study with exactly these parameters, or None."""
+    from optuna.trial import TrialState
+
+    params = trial.params
+    for t in trial.study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)):
+        if t.params == params and "result" in t.user_attrs:
+            return t
+    return None
 
 
 def _penalty(cons, task_margin: float, problem: DesignProblem) -> float:

@@ -1,0 +1,282 @@
+"""``cablekit design optimize|report|space|evaluate``: cable-arrangement design studies."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import typer
+
+from ..errors import InputError
+from ._common import ROBOT_HELP, emit_json, load
+
+HELP = (
+    "Design optimisation of the cable arrangement: where to put the exit points and "
+    "anchors (persistent, resumable, parallel Optuna studies)."
+)
+
+Box6 = tuple[float, float, float, float, float, float]
+
+
+def _objectives(values: list[str]) -> tuple[str, ...]:
+    out = []
+    for v in values:
+        out += [p.strip() for p in v.split(",") if p.strip()]
+    if not out:
+        raise InputError("--objective: give volume, margin or lock (repeat it for several)")
+    return tuple(out)
+
+
+def _fmt(v) -> str:
+    return "-" if v is None else f"{v:.6g}"
+
+
+def _space(robot, space: Path | None):
+    from ..design.space import compile_space, default_space, load_space
+
+    if space is None:
+        return default_space(robot)
+    return compile_space(robot, load_space(space))
+
+
+def register(app: typer.Typer) -> None:
+    design = typer.Typer(
+        name="design",
+        help=HELP,
+        no_args_is_help=True,
+        add_completion=False,
+        pretty_exceptions_enable=False,
+    )
+    app.add_typer(design, name="design")
+
+    @design.command("optimize", help="Optimise the exit points and anchors of BASE_ROBOT.")
+    def optimize_cmd(
+        base: str = typer.Argument(..., metavar="BASE_ROBOT", help=ROBOT_HELP),
+        out: Path = typer.Option(..., "--out", metavar="DIR", help="Output folder (resumable)."),
+        space: Path | None = typer.Option(
+            None,
+            "--space",
+            metavar="SPACE.yaml",
+            help="Design space; default: exits on their frame face, anchors on their "
+            "platform face, mirror symmetry when the base is symmetric.",
+        ),
+        objective: list[str] = typer.Option(
+            ["volume"],
+            "--objective",
+            metavar="volume|margin|lock",
+            help="Objective to maximise; repeat (or comma-separate) for a Pareto front.",
+        ),
+        task_box: Box6 | None = typer.Option(
+            None,
+            "--task-box",
+            metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX",
+            help="Region that must be wholly feasible (m); default: the home position.",
+        ),
+        task_step: float = typer.Option(0.1, "--task-step", help="Task-box grid step (m)."),
+        trials: int = typer.Option(100, "--trials", metavar="N", help="Size of the study."),
+        workers: int = typer.Option(1, "--workers", metavar="K", help="Worker processes."),
+        storage: str | None = typer.Option(
+            None,
+            "--storage",
+            metavar="URL",
+            help="Optuna storage (default sqlite:///DIR/study.db; postgresql://... to share "
+            "a study between machines).",
+        ),
+        study: str | None = typer.Option(
+            None, "--study", metavar="NAME", help="Study name (default BASE-OBJECTIVES)."
+        ),
+        sampler: str | None = typer.Option(
+            None,
+            "--sampler",
+            metavar="cmaes|tpe|nsga2|random",
+            help="Default cmaes (one objective), nsga2 (several).",
+        ),
+        seed: int = typer.Option(0, "--seed", help="Sampler seed (worker w: seed + 7919 w)."),
+        step: float = typer.Option(0.1, "--step", help="WFW grid step (m)."),
+        bounds: Box6 | None = typer.Option(
+            None,
+            "--bounds",
+            metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX",
+            help="WFW grid box (m); default the robot's workspace box.",
+        ),
+        gamma: tuple[float, float] | None = typer.Option(
+            None,
+            "--gamma",
+            metavar="GMIN GMAX",
+            help="Pulley moment interval (N m); default -0.5 0.5 (the paper's).",
+        ),
+        model: str | None = typer.Option(
+            None, "--model", metavar="full|translational", help="Static model."
+        ),
+        lock_measure: str = typer.Option(
+            "stiffness",
+            "--lock-measure",
+            metavar="stiffness|rank",
+            help="Lock strength: rotational stiffness (N m/rad) or lock-matrix singular value (m).",
+        ),
+        no_interference: bool = typer.Option(
+            False, "--no-interference", help="Do not require an interference-free task region."
+        ),
+        length: float = typer.Option(
+            1.0, "--length", help="Characteristic length of the capacity margin (m)."
+        ),
+        scheduler: str | None = typer.Option(
+            None,
+            "--scheduler",
+            metavar="local:N|tcp://HOST:PORT",
+            help="Dask cluster for each trial's workspace grid (large grids).",
+        ),
+        as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+    ) -> None:
+        from ..design import optimize_design
+
+        robot = load(base)
+        result = optimize_design(
+            robot,
+            out=out,
+            space=_space(robot, space),
+            objectives=_objectives(objective),
+            trials=trials,
+            workers=workers,
+            storage=storage,
+            study=study,
+            sampler=sampler,
+            seed=seed,
+            task_box=task_box,
+            task_step=task_step,
+            bounds=bounds,
+            step=step,
+            gamma=gamma,
+            model=model,
+            lock_measure=lock_measure,
+            interference=not no_interference,
+            characteristic_length=length,
+            scheduler=scheduler,
+            progress=sys.stderr.isatty() and not as_json,
+        )
+        s = result.summary()
+        if as_json:
+            emit_json(s)
+            return
+        c = s["counts"]
+        print(f"study {s['study']} in {s['storage']}")
+        print(
+            f"trials: {s['trials']} finished ({c['complete']} complete, {c['feasible']} "
+            f"feasible, {c['failed']} failed)"
+        )
+        for o in s["objectives"]:
+            base_v = s["base_values"].get(o)
+            best_v = s["best_values"].get(o)
+            print(f"{o}: base {_fmt(base_v)}  best {_fmt(best_v)}")
+        if s["best_robot"]:
+            print(f"best design (trial {s['best_trial']}): {s['best_robot']}")
+        else:
+            print("no feasible design yet")
+        if s["pareto"]:
+            print(f"Pareto front: {len(s['pareto'])} designs in {Path(out) / 'pareto'}")
+
+    @design.command("report", help="Figures of a study folder: history, Pareto, workspaces.")
+    def report_cmd(
+        out: Path = typer.Argument(..., metavar="DIR", help="A `design optimize` output folder."),
+        as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+    ) -> None:
+        from ..design.report import design_report
+
+        s = design_report(out)
+        if as_json:
+            emit_json(s)
+            return
+        for name, path in s["figures"].items():
+            print(f"{name}: {path}")
+        print(f"report: {s['report']}")
+
+    @design.command("space", help="The design space of a robot: parts, parameters, regions.")
+    def space_cmd(
+        robot_name: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
+        space: Path | None = typer.Option(None, "--space", metavar="SPACE.yaml"),
+        yaml_out: bool = typer.Option(
+            False, "--yaml", help="Print the space as a design-space file to start from."
+        ),
+        as_json: bool = typer.Option(False, "--json", help="Print as JSON."),
+    ) -> None:
+        from ..design.space import default_regions, space_to_yaml
+
+        robot = load(robot_name)
+        sp = _space(robot, space)
+        if yaml_out:
+            text = space_to_yaml(sp.spec)
+            if sp.spec.exits == "default" or sp.spec.anchors == "default":
+                ex, an = default_regions(robot)
+                lines = ["# default regions (branch: exit box F0 | anchor box F1, m):"]
+                for i, n in enumerate(robot.cable_names):
+                    lines.append(f"#   {n}: {ex[i].tolist()} | {an[i].tolist()}")
+                text = "\n".join(lines) + "\n" + text
+            sys.stdout.write(text)
+            return
+        data = {
+            "robot": robot.name,
+            "dimension": sp.dimension,
+            "parameters": list(sp.names),
+            "parts": sp.describe(),
+            "symmetry": None if sp.plane is None else sp.plane,
+            "exit_regions": {
+                n: sp.exit_regions[i].tolist() for i, n in enumerate(robot.cable_names)
+            },
+            "anchor_regions": {
+                n: sp.anchor_regions[i].tolist() for i, n in enumerate(robot.cable_names)
+            },
+        }
+        if as_json:
+            emit_json(data)
+            return
+        print(f"{robot.name}: {sp.dimension} parameters")
+        for row in data["parts"]:
+            print(
+                f"  {row['unit']:>8} {row['kind']:<7} branches {','.join(row['branches'])}"
+                f"  {len(row['parameters'])} parameters"
+            )
+
+    @design.command("evaluate", help="Score a robot's arrangement (volume, margin, lock...).")
+    def evaluate_cmd(
+        robot_name: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
+        task_box: Box6 | None = typer.Option(
+            None, "--task-box", metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX"
+        ),
+        task_step: float = typer.Option(0.1, "--task-step"),
+        step: float = typer.Option(0.1, "--step", help="WFW grid step (m)."),
+        bounds: Box6 | None = typer.Option(
+            None, "--bounds", metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX"
+        ),
+        gamma: tuple[float, float] | None = typer.Option(None, "--gamma", metavar="GMIN GMAX"),
+        model: str | None = typer.Option(None, "--model", metavar="full|translational"),
+        no_interference: bool = typer.Option(False, "--no-interference"),
+        as_json: bool = typer.Option(False, "--json", help="Print as JSON."),
+    ) -> None:
+        from ..design.objectives import evaluate_design, make_problem
+        from ..design.space import compile_space
+
+        robot = load(robot_name)
+        # Scoring needs no free parameters: an all-default space over the robot itself.
+        problem = make_problem(
+            compile_space(robot, {"exits": "fixed", "anchors": "fixed"}),
+            ("volume",) + (("margin",) if task_box is not None else ()),
+            bounds=bounds,
+            step=step,
+            task_box=task_box,
+            task_step=task_step,
+            gamma=gamma,
+            model=model,
+            interference=not no_interference,
+        )
+        ev = evaluate_design(problem, robot=robot)
+        data = {
+            "robot": robot.name,
+            "feasible": ev.feasible,
+            "constraints": ev.constraints,
+            **{k: v for k, v in ev.metrics.items() if k != "seconds"},
+        }
+        if as_json:
+            emit_json(data)
+            return
+        for k, v in data.items():
+            print(f"{k}: {v}")

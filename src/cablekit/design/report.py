@@ -1,0 +1,315 @@
+"""Figures of a design study: history, Pareto front, the best design next to the base.
+
+``design_report(OUT)`` reads a study folder (its storage, through ``OUT/design.json``) and
+writes ``OUT/report/``:
+
+- ``history.png``: each objective per trial (feasible, infeasible, failed), the running best
+  feasible value, the base design's value;
+- ``pareto.png`` (several objectives): the feasible trials and their Pareto front;
+- ``workspace.png``: the base design's and the best design's WFW side by side: a top view
+  (how many z levels are feasible above each (x, y)) and a side view, with the exit points
+  and the platform's anchors drawn;
+- ``report.json``: the figures' paths and the headline numbers.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, require
+from ..fileio import atomic_path, atomic_write, to_jsonable
+
+__all__ = ["design_report", "plot_history", "plot_pareto", "plot_workspaces"]
+
+
+def _plt():
+    require("matplotlib", feature="design figures", extra="plot")
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_history(result, *, objective: str | None = None, ax=None):
+    """Objective value per trial and the running best feasible value.
+
+    Parameters
+    ----------
+    result : DesignResult
+    objective : str, optional
+        Default the first objective.
+    ax : matplotlib Axes, optional
+
+    Returns
+    -------
+    matplotlib Axes
+    """
+    plt = _plt()
+    objective = objective or result.objectives[0]
+    if objective not in result.objectives:
+        raise InputError(f"objective: expected one of {list(result.objectives)}, got {objective!r}")
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 4))
+    rows = sorted(result.trials, key=lambda r: r["number"])
+    xs_f, ys_f, xs_i, ys_i, xs_x = [], [], [], [], []
+    best, best_x, best_y = -np.inf, [], []
+    for r in rows:
+        if r["state"] == "complete" and r["values"] is not None:
+            v = r["values"][objective]
+            if r["feasible"]:
+                xs_f.append(r["number"])
+                ys_f.append(v)
+                best = max(best, v)
+            else:
+                xs_i.append(r["number"])
+                ys_i.append(v)
+        elif r["state"] == "fail":
+            xs_x.append(r["number"])
+        if np.isfinite(best):
+            best_x.append(r["number"])
+            best_y.append(best)
+    ax.plot(xs_f, ys_f, "o", ms=3, color="tab:blue", label="feasible")
+    if xs_i:
+        ax.plot(xs_i, ys_i, "x", ms=3, color="tab:gray", label="infeasible")
+    if best_x:
+        ax.step(best_x, best_y, where="post", color="tab:red", label="best feasible")
+    if objective in result.base_values:
+        ax.axhline(result.base_values[objective], ls="--", color="k", lw=1, label="base design")
+    if xs_x:
+        lo = min(ys_f + ys_i) if (ys_f or ys_i) else 0.0
+        ax.plot(xs_x, [lo] * len(xs_x), "v", ms=4, color="tab:orange", label="failed")
+    from .objectives import OBJECTIVES
+
+    ax.set_xlabel("trial")
+    ax.set_ylabel(f"{objective} ({OBJECTIVES[objective]})")
+    ax.set_title(f"{result.study}: {objective}")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def plot_pareto(result, *, ax=None):
+    """The feasible trials of a two-objective study and their Pareto front."""
+    plt = _plt()
+    if len(result.objectives) < 2:
+        raise InputError("plot_pareto: the study has one objective")
+    o1, o2 = result.objectives[:2]
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 5))
+    feas = [r for r in result.trials if r["state"] == "complete" and r["feasible"]]
+    ax.plot(
+        [r["values"][o1] for r in feas],
+        [r["values"][o2] for r in feas],
+        "o",
+        ms=3,
+        color="tab:gray",
+        alpha=0.6,
+        label="feasible trials",
+    )
+    front = sorted(result.pareto, key=lambda p: p["values"][o1])
+    if front:
+        ax.plot(
+            [p["values"][o1] for p in front],
+            [p["values"][o2] for p in front],
+            "o-",
+            color="tab:red",
+            label="Pareto front",
+        )
+    if result.base_values:
+        ax.plot(result.base_values[o1], result.base_values[o2], "k*", ms=12, label="base design")
+    from .objectives import OBJECTIVES
+
+    ax.set_xlabel(f"{o1} ({OBJECTIVES[o1]})")
+    ax.set_ylabel(f"{o2} ({OBJECTIVES[o2]})")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return ax
+
+
+def plot_workspaces(designs, *, problem, axes=None):
+    """WFW of several designs side by side: top view and side view, points drawn.
+
+    Parameters
+    ----------
+    designs : sequence of (label, Robot)
+    problem : DesignProblem
+        Grid and loads.
+    axes : ndarray of Axes, shape (2, len(designs)), optional
+
+    Returns
+    -------
+    matplotlib Figure
+    """
+    plt = _plt()
+    from ..workspace import evaluate_workspace
+
+    n = len(designs)
+    if axes is None:
+        fig, axes = plt.subplots(2, n, figsize=(5.2 * n, 8.5), squeeze=False)
+    else:
+        fig = axes.flat[0].figure
+    for k, (label, robot) in enumerate(designs):
+        ws = evaluate_workspace(
+            robot,
+            grid=problem.grid,
+            model=problem.model,
+            gamma=problem.gamma,
+            wrench_box=problem.wrench_box,
+            characteristic_length=problem.characteristic_length,
+            margins=False,
+            progress=False,
+        )
+        g = problem.grid
+        top = ws.mask.sum(axis=2) * g.step  # feasible height above each (x, y) (m)
+        side = ws.mask.sum(axis=1) * g.step  # feasible depth along y at each (x, z)
+        ext = [g.x[0], g.x[-1], g.y[0], g.y[-1]]
+        ax = axes[0, k]
+        im = ax.imshow(top.T, origin="lower", extent=ext, cmap="viridis", aspect="equal")
+        ax.plot(robot.exit_points[:, 0], robot.exit_points[:, 1], "r^", ms=6, label="exit points")
+        for i in range(robot.n_cables):
+            ax.annotate(robot.cable_names[i], robot.exit_points[i, :2], fontsize=7, color="k")
+        P = np.asarray(robot.home_position)
+        B = P + robot.anchors
+        ax.plot(B[:, 0], B[:, 1], "w.", ms=5, label="anchors (home)")
+        ax.set_title(f"{label}: WFW {ws.volume_m3:.2f} m³ (top view)")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        fig.colorbar(im, ax=ax, shrink=0.7, label="feasible height (m)")
+        ax.legend(fontsize=7, loc="lower left")
+        ax = axes[1, k]
+        im = ax.imshow(
+            side.T,
+            origin="lower",
+            extent=[g.x[0], g.x[-1], g.z[0], g.z[-1]],
+            cmap="viridis",
+            aspect="equal",
+        )
+        ax.plot(robot.exit_points[:, 0], robot.exit_points[:, 2], "r^", ms=6)
+        ax.set_title(f"{label} (side view)")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("z (m)")
+        fig.colorbar(im, ax=ax, shrink=0.7, label="feasible depth along y (m)")
+    fig.tight_layout()
+    return fig
+
+
+def _save(fig, path: Path) -> Path:
+    with atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=110, format="png")
+    return path
+
+
+def design_report(out, *, report_dir=None) -> dict:
+    """Write the figures of a study folder (see the module docstring).
+
+    Parameters
+    ----------
+    out : path-like
+        The folder written by :func:`cablekit.design.optimize_design`.
+    report_dir : path-like, optional
+        Default ``OUT/report``.
+
+    Returns
+    -------
+    dict
+        ``figures`` (name -> path), ``best_value``, ``base_values``, ``best_robot``,
+        ``trials``.
+    """
+    from ..model.io import load_robot
+    from .optimize import load_result, read_manifest
+    from .space import DesignSpaceSpec, compile_space, parse_space
+
+    plt = _plt()
+    out = Path(out)
+    man = read_manifest(out)
+    result = load_result(out)
+    rd = Path(report_dir) if report_dir is not None else out / "report"
+    rd.mkdir(parents=True, exist_ok=True)
+    figures = {}
+    if result.trials:
+        fig, axes = plt.subplots(
+            len(result.objectives), 1, figsize=(7.5, 3.6 * len(result.objectives)), squeeze=False
+        )
+        for k, o in enumerate(result.objectives):
+            plot_history(result, objective=o, ax=axes[k, 0])
+        fig.tight_layout()
+        figures["history"] = str(_save(fig, rd / "history.png"))
+        plt.close(fig)
+    if len(result.objectives) >= 2:
+        fig, ax = plt.subplots(figsize=(6.5, 5.5))
+        plot_pareto(result, ax=ax)
+        fig.tight_layout()
+        figures["pareto"] = str(_save(fig, rd / "pareto.png"))
+        plt.close(fig)
+    best_path = out / "best.yaml"
+    if best_path.is_file():
+        import yaml
+
+        from .objectives import make_problem
+
+        prob = man["problem"]
+        base = _load_base(man, result)
+        best = load_robot(best_path)
+        spec = (
+            parse_space(yaml.safe_load(prob["space"]) or {})
+            if prob.get("space")
+            else DesignSpaceSpec()
+        )
+        problem = make_problem(
+            compile_space(base, spec),
+            tuple(prob["objectives"]),
+            bounds=prob["bounds"],
+            step=prob["step"],
+            task_box=prob["task_box"],
+            task_step=prob["task_step"],
+            gamma=prob["gamma"],
+            wrench_box=prob["wrench_box"],
+            model=prob["model"],
+            lock_measure=prob["lock_measure"],
+            interference=prob["interference"],
+            characteristic_length=prob["characteristic_length"],
+        )
+        fig = plot_workspaces(
+            [("base " + base.name, base), (f"best (trial {result.best_trial})", best)],
+            problem=problem,
+        )
+        figures["workspace"] = str(_save(fig, rd / "workspace.png"))
+        plt.close(fig)
+    summary = to_jsonable(
+        {
+            "figures": figures,
+            "best_value": result.best_value,
+            "best_trial": result.best_trial,
+            "base_values": result.base_values,
+            "best_metrics": result.best_metrics,
+            "base_metrics": result.base_metrics,
+            "best_robot": None if result.best_robot is None else str(result.best_robot),
+            "trials": result.counts,
+        }
+    )
+    atomic_write(rd / "report.json", json.dumps(summary, indent=2))
+    summary["report"] = str(rd / "report.json")
+    return summary
+
+
+def _load_base(man: dict, result):
+    """The base robot, from the study's stored file text (the original may have moved)."""
+    from ..model.io import _parse_text, load_robot, parse_spec
+    from ..model.robot import Robot
+    from .study import _optuna, open_storage
+
+    src = man.get("base_source", "")
+    if src.startswith("builtin:"):
+        return load_robot(src.removeprefix("builtin:"))
+    optuna = _optuna()
+    st = optuna.load_study(study_name=man["study"], storage=open_storage(man["storage"]))
+    text = st.user_attrs.get("cablekit", {}).get("base_yaml")
+    if text is None:
+        return load_robot(src)
+    spec = parse_spec(_parse_text(text, src, False), src)
+    return Robot.from_spec(spec, source=src)
