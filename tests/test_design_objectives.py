@@ -328,3 +328,18 @@ def test_problem_settings_are_plain_data(space_b):
     assert s["parameters"] == list(space_b.names)
     other = make_problem(space_b, ["volume", "margin"], task_box=TASK, step=0.25)
     assert other.settings() != problem.settings()
+
+
+def test_a_singular_task_point_has_the_lowest_margin(cdsmg_c):
+    """cdsmg-c at y = 1.6 m: the vertical pairs' anchors reach the plane y = 1.5 m of their
+    exit points, W is singular there (docs/workspace.md); the margin is -sum(tau_max)."""
+    box = [[-0.2, 0.2], [1.4, 1.6], [1.0, 1.4]]
+    ws = evaluate_workspace(cdsmg_c, bounds=box, step=0.1, margins=True)
+    assert np.any(ws.reason == 1) and np.any(np.isfinite(ws.margin))
+    floor = -float(cdsmg_c.tension_limits[:, 1].sum())
+    assert floor == -1050.0  # 7 branches, tau_max = 150 N
+    assert np.nanmin(ws.margin[np.isfinite(ws.margin)]) > floor
+    problem = make_problem(default_space(cdsmg_c), "margin", task_box=box, step=0.2)
+    ev = evaluate_design(problem)
+    assert ev.values["margin"] == floor
+    assert ev.constraints["task_outside"] == 1.0

@@ -460,3 +460,46 @@ def test_storage_password_in_the_query_is_not_shown():
     with pytest.raises(InputError) as info:
         open_storage("postgresql://u@127.0.0.1:1/db?password=secret")
     assert "secret" not in str(info.value)
+
+
+def test_load_result_reads_a_study_folder(tmp_path):
+    from cablekit.design import load_result
+
+    out = tmp_path / "r"
+    res = optimize_design("cdsmg-b", out=out, trials=3, step=STEP)
+    stamp = (out / "summary.json").stat().st_mtime_ns
+    again = load_result(out)
+    assert again.counts == res.counts and again.best_value == res.best_value
+    assert again.best_robot == out / "best.yaml"
+    assert [t["number"] for t in again.trials] == [0, 1, 2]
+    assert again.trials[0]["base"] is True
+    assert (out / "summary.json").stat().st_mtime_ns == stamp  # nothing written
+    manifest = json.loads((out / "design.json").read_text())
+    assert manifest["base_source"] == "builtin:cdsmg-b" and manifest["study"] == res.study
+    with pytest.raises(InputError, match="not a design-study folder"):
+        load_result(tmp_path / "elsewhere")
+
+
+def test_out_must_be_a_folder(tmp_path):
+    f = tmp_path / "file"
+    f.write_text("x")
+    with pytest.raises(InputError, match="out: .* is not a folder"):
+        optimize_design("cdsmg-b", out=f, trials=2, step=STEP)
+
+
+def test_the_counting_rule():
+    from optuna.distributions import FloatDistribution
+    from optuna.trial import TrialState, create_trial
+
+    d = {"x": FloatDistribution(0.0, 1.0)}
+
+    def trial(state, **attrs):
+        values = [1.0] if state == TrialState.COMPLETE else None
+        return create_trial(
+            state=state, params={"x": 0.5}, distributions=d, values=values, user_attrs=attrs
+        )
+
+    assert counted(trial(TrialState.COMPLETE))
+    assert counted(trial(TrialState.FAIL, failure="InputError: x"))
+    assert not counted(trial(TrialState.FAIL))  # interrupted or stale: tried again
+    assert counted(trial(TrialState.WAITING))
