@@ -450,3 +450,21 @@ def test_a_broken_parallelogram_is_refused(tmp_path):
     A = r.exit_points.copy()
     A[4] += [0.0002, 0.0, 0.0]
     write_design("cdsmg-b", A, r.anchors, tmp_path)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_mirror_through_the_xz_plane(data):
+    """spatial-8 is also symmetric through y = 0 (corner cables 2 <-> 3, 1 <-> 4, ...)."""
+    name = str(EXAMPLES / "robots" / "spatial-8.yaml")
+    sym = {"plane": "xz", "mirror": {"3": "2", "4": "1", "7": "6", "8": "5"}}
+    sp = compile_space(robot(name), {"symmetry": sym})
+    assert sp.dimension == 16
+    assert {u.name: u.kind for u in sp.units if u.kind == "mirror"} == dict.fromkeys(
+        ["3", "4", "7", "8"], "mirror"
+    )
+    A, B = sp.decode(np.array(data.draw(unit_vectors(sp.dimension))))
+    check_design(sp, A, B)
+    np.testing.assert_array_equal(A[2], A[1] * [1.0, -1.0, 1.0])
+    A0, B0 = sp.decode(sp.encode())
+    np.testing.assert_allclose(A0, robot(name).exit_points, atol=TOL)

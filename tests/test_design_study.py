@@ -503,3 +503,17 @@ def test_the_counting_rule():
     assert counted(trial(TrialState.FAIL, failure="InputError: x"))
     assert not counted(trial(TrialState.FAIL))  # interrupted or stale: tried again
     assert counted(trial(TrialState.WAITING))
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="optimize.py _write_design takes the base name with the regex ^name:\\s*(\\S+), "
+    'which misses a JSON robot file\'s "name": key (the design is named robot-opt-N)',
+)
+def test_a_json_base_names_its_designs_after_the_base(tmp_path):
+    from cablekit.model.io import builtin_text, yaml_load
+
+    base = tmp_path / "cdsmg-b.json"
+    base.write_text(json.dumps(yaml_load(builtin_text("cdsmg-b")), indent=1))
+    res = optimize_design(base, out=tmp_path / "json", trials=2, step=STEP)
+    assert ck.load_robot(res.best_robot).name == f"cdsmg-b-opt-{res.best_trial}"
