@@ -133,11 +133,14 @@ def test_two_objectives_give_a_feasible_pareto_front(tmp_path):
     study = load_study(res)
     trials = {t.number: t for t in study.get_trials(deepcopy=False)}
     assert len(res.pareto) >= 1
-    # The front is the brute-force non-dominated set of the feasible complete trials.
+    # The front is the brute-force non-dominated set of the feasible complete trials (a
+    # repeated design, or an equal score, may be listed once).
     feas = [t for t in res.trials if t["state"] == "complete" and t["feasible"]]
     V = np.array([[t["values"]["volume"], t["values"]["lock"]] for t in feas])
     front = {feas[i]["number"] for i in range(len(feas)) if not dominated(V, i)}
-    assert {p["trial"] for p in res.pareto} == front
+    assert {p["trial"] for p in res.pareto} <= front
+    scores = {(p["values"]["volume"], p["values"]["lock"]) for p in res.pareto}
+    assert scores == {tuple(V[i]) for i in range(len(feas)) if feas[i]["number"] in front}
     members = [p["trial"] for p in res.pareto] + [res.best_trial]
     assert res.best_trial in front
     for number in members:
