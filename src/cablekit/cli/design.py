@@ -131,8 +131,7 @@ def register(app: typer.Typer) -> None:
         from ..design import optimize_design
 
         robot = load(base)
-        result = optimize_design(
-            robot,
+        options = dict(
             out=out,
             space=_space(robot, space),
             objectives=_objectives(objective),
@@ -154,6 +153,15 @@ def register(app: typer.Typer) -> None:
             scheduler=scheduler,
             progress=sys.stderr.isatty() and not as_json,
         )
+        try:
+            result = optimize_design(robot, **options)
+        except KeyboardInterrupt:
+            print(
+                f"interrupted: the finished trials are in the study; run the same command "
+                f"again to continue ({out})",
+                file=sys.stderr,
+            )
+            raise
         s = result.summary()
         if as_json:
             emit_json(s)

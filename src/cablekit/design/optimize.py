@@ -71,6 +71,7 @@ class DesignResult:
     counts: dict
     storage: str
     study: str
+    lock_measure: str = "stiffness"
 
     def summary(self) -> dict:
         """Plain data (the CLI's ``--json``)."""
@@ -365,7 +366,14 @@ def collect(
         if len(objectives) == 1:
             best = feas[int(np.argmax(V[:, 0]))]
         else:
-            idx = pareto_front(V)
+            # A repeated design (or an equal score) appears once on the front.
+            uniq = [
+                i
+                for i, r in enumerate(feas)
+                if r["duplicate_of"] is None
+                and not any(np.array_equal(V[i], V[j]) for j in range(i))
+            ]
+            idx = np.array(uniq)[pareto_front(V[uniq])]
             F = V[idx]
             span = np.where(np.ptp(F, axis=0) > 0, np.ptp(F, axis=0), 1.0)
             score = ((F - F.min(axis=0)) / span).sum(axis=1)
@@ -405,6 +413,7 @@ def collect(
         counts=counts,
         storage=storage_url,
         study=name,
+        lock_measure=meta.get("settings", {}).get("lock_measure", "stiffness"),
     )
     if write:
         atomic_write(out / SUMMARY, json.dumps(result.summary(), indent=2))

@@ -35,6 +35,16 @@ def _plt():
     return plt
 
 
+def _label(objective: str, result) -> str:
+    if objective == "volume":
+        return "WFW volume (m³)"
+    if objective == "margin":
+        return "smallest capacity margin on the task box (N)"
+    if getattr(result, "lock_measure", "stiffness") == "rank":
+        return "lock: smallest lock-matrix singular value (m)"
+    return "lock: smallest rotational stiffness (N·m/rad)"
+
+
 def plot_history(result, *, objective: str | None = None, ax=None):
     """Objective value per trial and the running best feasible value.
 
@@ -83,10 +93,8 @@ def plot_history(result, *, objective: str | None = None, ax=None):
     if xs_x:
         lo = min(ys_f + ys_i) if (ys_f or ys_i) else 0.0
         ax.plot(xs_x, [lo] * len(xs_x), "v", ms=4, color="tab:orange", label="failed")
-    from .objectives import OBJECTIVES
-
     ax.set_xlabel("trial")
-    ax.set_ylabel(f"{objective} ({OBJECTIVES[objective]})")
+    ax.set_ylabel(_label(objective, result))
     ax.set_title(f"{result.study}: {objective}")
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
@@ -122,10 +130,8 @@ def plot_pareto(result, *, ax=None):
         )
     if result.base_values:
         ax.plot(result.base_values[o1], result.base_values[o2], "k*", ms=12, label="base design")
-    from .objectives import OBJECTIVES
-
-    ax.set_xlabel(f"{o1} ({OBJECTIVES[o1]})")
-    ax.set_ylabel(f"{o2} ({OBJECTIVES[o2]})")
+    ax.set_xlabel(_label(o1, result))
+    ax.set_ylabel(_label(o2, result))
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return ax

@@ -291,19 +291,24 @@ def _objective(config: StudyConfig, tag: str):
     problem = config.problem
     space = problem.space
     penalise = config.sampler in ("cmaes", "random")
+    constrained = not penalise
+    # NSGA-II's uniform crossover without mutation repeats a parent now and then; the
+    # continuous samplers practically never repeat a point, and the look-up costs a read.
+    dedupe = config.sampler == "nsga2"
 
     def objective(trial):
         trial.set_user_attr("worker", tag)
         u = [trial.suggest_float(n, 0.0, 1.0) for n in space.names]
-        same = _evaluated_before(trial)
+        same = _evaluated_before(trial) if dedupe else None
         if same is not None:
             # A sampler may propose a design again (NSGA-II's child equal to a parent, two
             # workers drawing the same child): reuse the stored result.
             res = same.user_attrs["result"]
             trial.set_user_attr("result", res)
             trial.set_user_attr("duplicate_of", same.number)
-            for name, c in zip(problem.constraint_names, res["constraint_values"], strict=True):
-                trial.set_constraint(name, c)
+            if constrained:
+                for name, c in zip(problem.constraint_names, res["constraint_values"], strict=True):
+                    trial.set_constraint(name, c)
             return same.values[0] if len(same.values) == 1 else tuple(same.values)
         try:
             ev = evaluate_design(problem, np.array(u))
@@ -315,9 +320,10 @@ def _objective(config: StudyConfig, tag: str):
             trial.set_user_attr("failure", f"non-finite objective values {values}")
             raise _EvaluationFailed("non-finite objective values")
         cons = [float(ev.constraints[c]) for c in problem.constraint_names]
-        # TPE and NSGA-II read the constraints from the trial (satisfied when <= 0).
-        for name, c in zip(problem.constraint_names, cons, strict=True):
-            trial.set_constraint(name, c)
+        if constrained:
+            # TPE and NSGA-II read the constraints from the trial (satisfied when <= 0).
+            for name, c in zip(problem.constraint_names, cons, strict=True):
+                trial.set_constraint(name, c)
         # One attribute write per trial: the storage commits each separately.
         trial.set_user_attr(
             "result",
@@ -405,7 +411,9 @@ def run_worker(
     def after_trial(study, trial):
         if on_trial is not None:
             on_trial()
-        if _count(study) >= config.trials:
+        # Trial numbers run 0, 1, ... over the study, so the study cannot be full before
+        # number N - 1: the exact count (a read of every trial) is only needed from there.
+        if trial.number + 1 >= config.trials and _count(study) >= config.trials:
             study.stop()
 
     # Trials left running by a killed worker (no heartbeat for the grace period) fail here

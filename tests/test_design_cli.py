@@ -1,0 +1,152 @@
+"""The ``cablekit design`` commands through ``main(argv)``, and the study report."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import cablekit as ck
+from cablekit.cli import main
+from cablekit.model.compile import parallelogram_residual
+
+pytest.importorskip("optuna")
+
+
+def _run(capsys, *argv):
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(scope="module")
+def study_dir(tmp_path_factory):
+    """A small two-objective study (coarse grid), shared by the report tests."""
+    out = tmp_path_factory.mktemp("design") / "study"
+    code = main(
+        [
+            "design", "optimize", "cdsmg-b", "--objective", "volume", "--objective", "lock",
+            "--trials", "30", "--step", "0.2", "--out", str(out), "--json",
+        ]
+    )  # fmt: skip
+    assert code == 0
+    return out
+
+
+def test_optimize_json_keys_and_files(study_dir):
+    s = json.loads((study_dir / "summary.json").read_text())
+    for k in ("best_value", "trials", "best_robot", "pareto"):
+        assert k in s
+    assert s["trials"] == 30 and s["objectives"] == ["volume", "lock"]
+    assert s["counts"]["complete"] + s["counts"]["failed"] == 30
+    # The base design is trial 0, scored with the volume of the workspace engine on the
+    # same grid (step 0.2 m) and the lock stiffness of the elastic model at home.
+    base = ck.load_robot("cdsmg-b")
+    from cablekit.design import lock_stiffness
+    from cablekit.workspace import evaluate_workspace
+
+    ws = evaluate_workspace(base, step=0.2, margins=False)
+    assert s["base_values"]["volume"] == pytest.approx(ws.volume_m3, rel=1e-12)
+    assert s["base_values"]["lock"] == pytest.approx(lock_stiffness(base, base.home_position))
+    assert s["pareto"], "the base design is feasible, so the front is not empty"
+    vals = np.array([[p["values"]["volume"], p["values"]["lock"]] for p in s["pareto"]])
+    for i in range(len(vals)):  # nobody on the front dominates another member
+        dom = np.all(vals >= vals[i], axis=1) & np.any(vals > vals[i], axis=1)
+        assert not dom.any()
+    for p in s["pareto"] + [{"robot": s["best_robot"]}]:
+        r = ck.load_robot(p["robot"])
+        for pg in r.parallelograms:
+            assert parallelogram_residual(r.exit_points, r.anchors, pg.side_a, pg.side_b) < 1e-8
+
+
+def test_report_writes_figures(capsys, study_dir):
+    code, out, _ = _run(capsys, "design", "report", study_dir, "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert set(d["figures"]) == {"history", "pareto", "workspace"}
+    for path in d["figures"].values():
+        with open(path, "rb") as f:
+            assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+    rep = json.loads((study_dir / "report" / "report.json").read_text())
+    assert rep["best_trial"] == json.loads((study_dir / "summary.json").read_text())["best_trial"]
+
+
+def test_rerun_resumes_to_a_larger_size(capsys, tmp_path):
+    out = tmp_path / "s"
+    argv = ["design", "optimize", "cdsmg-b", "--step", "0.2", "--out", out, "--json"]
+    assert _run(capsys, *argv, "--trials", "6")[0] == 0
+    code, text, _ = _run(capsys, *argv, "--trials", "10")
+    assert code == 0
+    d = json.loads(text)
+    assert d["trials"] == 10
+    # Other settings on the same study are refused, naming them.
+    code, _, err = _run(capsys, *argv, "--trials", "12", "--gamma", "-0.2", "0.2")
+    assert code == 1 and "other settings" in err and "Traceback" not in err
+
+
+def test_space_and_evaluate(capsys):
+    code, out, _ = _run(capsys, "design", "space", "cdsmg-b", "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["dimension"] == 12 and d["symmetry"] == "yz"
+    assert {p["unit"]: p["kind"] for p in d["parts"]} == {
+        "12-3": "free", "4-5": "free", "6-7": "mirror"
+    }  # fmt: skip
+    # Exits on the ceiling (z = 3 m), anchors on the top face (z1 = 0.1 m): design §8.
+    assert all(r[2] == [3.0, 3.0] for r in d["exit_regions"].values())
+    assert all(r[2] == [0.1, 0.1] for r in d["anchor_regions"].values())
+    code, out, _ = _run(capsys, "design", "space", "cdsmg-b", "--yaml")
+    assert code == 0 and "symmetry:" in out and "mirror:" in out
+    code, out, _ = _run(capsys, "design", "evaluate", "cdsmg-b", "--json")
+    assert code == 0
+    d = json.loads(out)
+    assert d["volume_m3"] == pytest.approx(4.865, abs=1e-9)  # docs/workspace.md, step 0.1
+    assert d["feasible"] is True and d["task_points"] == 1
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--objective", "speed"], "objective"),
+        (["--objective", "margin"], "task box"),
+        (["--sampler", "annealing"], "sampler"),
+        (["--objective", "volume,lock", "--sampler", "cmaes"], "cmaes"),
+        (["--trials", "0"], "trials"),
+        (["--workers", "0"], "workers"),
+        (["--storage", "notaurl"], "storage"),
+        (["--storage", "sqlite:////nonexistent-dir/x/study.db"], "storage"),
+        (["--task-box", "1", "0", "0", "1", "0", "1"], "task_box"),
+    ],
+)
+def test_bad_input_is_one_line_before_any_trial(capsys, tmp_path, args, needle):
+    out = tmp_path / "s"
+    code, _, err = _run(capsys, "design", "optimize", "cdsmg-b", "--out", out, *args)
+    assert code == 1, err
+    assert needle in err and "Traceback" not in err
+    assert not (out / "study.db").exists() or _n_trials(out) == 0
+
+
+def _n_trials(out) -> int:
+    import optuna
+
+    names = optuna.study.get_all_study_names(f"sqlite:///{out / 'study.db'}")
+    return sum(
+        len(optuna.load_study(study_name=n, storage=f"sqlite:///{out / 'study.db'}").trials)
+        for n in names
+    )
+
+
+def test_bad_space_file(capsys, tmp_path):
+    f = tmp_path / "space.yaml"
+    f.write_text("exits: {x: [1.0, -1.0], y: [0, 1], z: [3, 3]}\n")
+    code, _, err = _run(capsys, "design", "optimize", "cdsmg-b", "--space", f, "--out",
+                        tmp_path / "s")  # fmt: skip
+    assert code == 1 and "exits.x" in err and "empty interval" in err
+    code, _, err = _run(capsys, "design", "space", "cdsmg-b", "--space", tmp_path / "none.yaml")
+    assert code == 1 and "--space" in err
+
+
+def test_report_on_a_folder_that_is_not_a_study(capsys, tmp_path):
+    code, _, err = _run(capsys, "design", "report", tmp_path)
+    assert code == 1 and "not a design-study folder" in err
