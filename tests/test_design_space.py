@@ -405,16 +405,9 @@ def write_design(name, A, B, tmp_path, tag="d"):
     return path
 
 
-PLANAR_BUG = pytest.mark.xfail(
-    strict=True,
-    reason="default_regions lets a planar robot's anchors leave the plane z = 0 (the anchor "
-    "region's z spans the platform box's thickness), so the design is not a valid robot file",
-)
-
-
 @pytest.mark.parametrize(
     "name",
-    [pytest.param(n, marks=PLANAR_BUG) if n.endswith("planar-body-4.yaml") else n for n in ROBOTS],
+    ROBOTS,
     ids=short,
 )
 def test_written_designs_reload_with_the_same_geometry(name, tmp_path, rng):

@@ -429,12 +429,6 @@ def test_pareto_front_against_brute_force(values):
         assert len(got) >= 1  # a finite set always has a non-dominated member
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="study.py create_or_load enqueues a start population of POPULATION (24) trials for "
-    "tpe and nsga2, and counted() counts WAITING trials, so with trials < 24 run_worker's loop "
-    "finds the study already full and no trial runs",
-)
 @pytest.mark.parametrize(
     ("objectives", "sampler"), [(["volume", "lock"], "nsga2"), ("volume", "tpe")]
 )
@@ -452,11 +446,6 @@ def test_a_small_study_with_a_start_population_runs_its_trials(tmp_path, objecti
     assert res.best_value is not None
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="study.py _redact hides a password written user:password@host, not one given as "
-    "the URL's ?password= query parameter (which SQLAlchemy and libpq accept)",
-)
 def test_storage_password_in_the_query_is_not_shown():
     from cablekit.design import open_storage
 
@@ -505,14 +494,9 @@ def test_the_counting_rule():
     assert counted(trial(TrialState.COMPLETE))
     assert counted(trial(TrialState.FAIL, failure="InputError: x"))
     assert not counted(trial(TrialState.FAIL))  # interrupted or stale: tried again
-    assert counted(trial(TrialState.WAITING))
+    assert not counted(trial(TrialState.WAITING))  # queued: counted once it runs
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="optimize.py _write_design takes the base name with the regex ^name:\\s*(\\S+), "
-    'which misses a JSON robot file\'s "name": key (the design is named robot-opt-N)',
-)
 def test_a_json_base_names_its_designs_after_the_base(tmp_path):
     from cablekit.model.io import builtin_text, yaml_load
 

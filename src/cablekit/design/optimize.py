@@ -354,7 +354,8 @@ def collect(
         "complete": len(done),
         "failed": sum(r["state"] == "fail" and r["failure"] is not None for r in rows),
         "interrupted": sum(r["state"] == "fail" and r["failure"] is None for r in rows),
-        "running": sum(r["state"] in ("running", "waiting") for r in rows),
+        "running": sum(r["state"] == "running" for r in rows),
+        "waiting": sum(r["state"] == "waiting" for r in rows),
         "feasible": len(feas),
         "counted": sum(counted(t) for t in st.get_trials(deepcopy=False)),
     }
@@ -421,8 +422,9 @@ def collect(
 
 
 def _write_design(path: Path, base_yaml: str, row: dict, objectives, meta) -> Path:
-    base_name = re.search(r"^name:\s*(\S+)", base_yaml, re.M)
-    stem = base_name.group(1) if base_name else "robot"
+    from ..model.io import _parse_text, parse_spec
+
+    stem = parse_spec(_parse_text(base_yaml, "base", False), "base").name
     vals = ", ".join(f"{o} {row['values'][o]:.6g}" for o in objectives)
     note = f"optimised design (trial {row['number']}: {vals})."
     text = design_robot_yaml(

@@ -201,13 +201,19 @@ def default_regions(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     m = robot.n_cables
     ex = np.repeat(frame[None], m, axis=0)
     an = np.repeat(box[None], m, axis=0)
+    # A planar robot stays in its plane z = 0: z is pinned, and the faces are the frame's
+    # and the platform's edges in x and y.
+    order = (0, 1) if robot.is_planar else (2, 0, 1)
     for i in range(m):
-        for k in (2, 0, 1):
+        if robot.is_planar:
+            ex[i, 2] = robot.exit_points[i, 2]
+            an[i, 2] = robot.anchors[i, 2]
+        for k in order:
             v = robot.exit_points[i, k]
             if _lies_on(v, *frame[k]):
                 ex[i, k] = v
                 break
-        for k in (2, 0, 1):
+        for k in order:
             v = robot.anchors[i, k]
             if half[k] > 0 and _lies_on(v, *box[k]):
                 an[i, k] = v
@@ -623,7 +629,7 @@ def compile_space(robot: Robot, spec: DesignSpaceSpec | dict | None = None) -> D
         if ui in fixed:
             units.append(Unit(uname, groups, "fixed"))
             continue
-        unit = _free_unit(uname, groups, ex, an, robot)
+        unit = _free_unit(uname, groups, ex, an, robot, narrowed=ui in mirror_of.values())
         if unit.kind == "fixed":
             units.append(unit)
             continue
@@ -675,8 +681,13 @@ def _side_box(regions: np.ndarray, side, shape) -> np.ndarray:
     return box
 
 
-def _free_unit(name, groups, ex, an, robot: Robot) -> Unit:
+def _free_unit(name, groups, ex, an, robot: Robot, narrowed: bool = False) -> Unit:
     where = f"design space: {name}"
+    why = (
+        " (narrowed by symmetry: their mirror images must stay in the mirrored branches' regions)"
+        if narrowed
+        else ""
+    )
     boxes = []
     for g in groups:
         eb = _side_box(ex, g.branches, g.exit_shape)
@@ -686,8 +697,8 @@ def _free_unit(name, groups, ex, an, robot: Robot) -> Unit:
             if bad:
                 br = [robot.cable_names[b] for b in g.branches]
                 raise InputError(
-                    f"{where}: the {what} regions of branches {br} leave no room for them to "
-                    f"move together (empty along {', '.join(bad)}); widen those regions"
+                    f"{where}: the {what} regions of branches {br}{why} leave no room for them "
+                    f"to move together (empty along {', '.join(bad)}); widen those regions"
                 )
         boxes.append((eb, ab))
     if len(groups) == 1:
@@ -703,7 +714,7 @@ def _free_unit(name, groups, ex, an, robot: Robot) -> Unit:
     bad = _empty_axes(offsets)
     if bad:
         raise InputError(
-            f"{where}: the regions violate the parallelogram condition a_B - a_A = b_B - b_A: "
+            f"{where}: the regions{why} violate the parallelogram condition a_B - a_A = b_B - b_A: "
             f"no common offset along {', '.join(bad)} (exit offsets "
             f"{_fmt_box(_minkowski_diff(eb, ea))}, anchor offsets "
             f"{_fmt_box(_minkowski_diff(ab, aa))})"
@@ -729,7 +740,16 @@ def _check_inside(robot: Robot, spec, ex, an, names, given_ex, given_an) -> None
         fr = np.asarray(robot.frame_bounds, dtype=float)
         for i, where in given_ex.items():
             n = names[i]
-            if np.any(ex[i, :, 0] < fr[:, 0] - 1e-9) or np.any(ex[i, :, 1] > fr[:, 1] + 1e-9):
+            # The frame, widened to hold the base point (the CDSMG's loop exits stand 4 cm
+            # beyond its y face).
+            fi = np.stack(
+                [
+                    np.minimum(fr[:, 0], robot.exit_points[i]),
+                    np.maximum(fr[:, 1], robot.exit_points[i]),
+                ],
+                axis=1,
+            )
+            if np.any(ex[i, :, 0] < fi[:, 0] - 1e-9) or np.any(ex[i, :, 1] > fi[:, 1] + 1e-9):
                 raise InputError(
                     f"design space: {where}: region {_fmt_box(ex[i])} of branch {n} leaves the "
                     f"frame {_fmt_box(fr)}"

@@ -25,6 +25,7 @@ import hashlib
 import json
 import logging
 import os
+import re
 import time
 import warnings
 from dataclasses import dataclass
@@ -164,12 +165,17 @@ def _sqlite_pragmas(engine) -> None:
 
 
 def _redact(url) -> str:
+    """The URL with its password hidden (``user:***@host``, ``?password=***``)."""
     s = str(url)
-    if "://" in s and "@" in s.split("://", 1)[1]:
+    if "://" in s:
         scheme, rest = s.split("://", 1)
-        cred, host = rest.rsplit("@", 1)
-        user = cred.split(":", 1)[0]
-        return f"{scheme}://{user}:***@{host}" if ":" in cred else s
+        head, sep, query = rest.partition("?")
+        if "@" in head:
+            cred, host = head.rsplit("@", 1)
+            if ":" in cred:
+                head = f"{cred.split(':', 1)[0]}:***@{host}"
+        query = re.sub(r"(?i)\b(password|passwd|pwd)=[^&]*", r"\1=***", query)
+        s = f"{scheme}://{head}{sep}{query}"
     return s
 
 
@@ -269,9 +275,14 @@ def _sampler(config: StudyConfig, worker: int):
 
 
 def counted(trial) -> bool:
-    """Whether a trial counts towards the study's size (see the module docstring)."""
+    """Whether a trial counts towards the study's size (see the module docstring).
+
+    Queued (``WAITING``) trials do not count: a start population larger than a small study
+    waits for a later, larger run, and a queued retry replaces a stale trial that is no
+    longer counted.
+    """
     s = trial.state.name
-    if s in ("COMPLETE", "RUNNING", "WAITING", "PRUNED"):
+    if s in ("COMPLETE", "RUNNING", "PRUNED"):
         return True
     return s == "FAIL" and "failure" in trial.user_attrs
 
