@@ -89,7 +89,7 @@ def register(app: typer.Typer) -> None:
             None,
             "--sampler",
             metavar="cmaes|tpe|nsga2|random",
-            help="Default cmaes (one objective), nsga2 (several).",
+            help="Default cmaes (one objective), tpe (several).",
         ),
         seed: int = typer.Option(0, "--seed", help="Sampler seed (worker w: seed + 7919 w)."),
         step: float = typer.Option(0.1, "--step", help="WFW grid step (m)."),

@@ -209,7 +209,8 @@ def optimize_design(
     study : str, optional
         Study name; default ``BASE-OBJECTIVES``.
     sampler : {'cmaes', 'tpe', 'nsga2', 'random'}, optional
-        Default ``cmaes`` for one objective, ``nsga2`` for several.
+        Default ``cmaes`` for one objective, ``tpe`` for several (on cdsmg-b volume + lock,
+        TPE's front after 600 trials dominated NSGA-II's after 1,000).
     seed : int
     task_box, task_step, bounds, step, gamma, model, lock_measure, interference,
     characteristic_length, scheduler :
@@ -260,11 +261,11 @@ def optimize_design(
     if not isinstance(workers, int | np.integer) or isinstance(workers, bool) or workers < 1:
         raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
     if sampler is None:
-        sampler = "cmaes" if len(problem.objectives) == 1 else "nsga2"
+        sampler = "cmaes" if len(problem.objectives) == 1 else "tpe"
     if sampler not in SAMPLERS:
         raise InputError(f"sampler: expected one of {list(SAMPLERS)}, got {sampler!r}")
     if sampler == "cmaes" and len(problem.objectives) > 1:
-        raise InputError("sampler: cmaes optimises one objective; use nsga2 or tpe for several")
+        raise InputError("sampler: cmaes optimises one objective; use tpe or nsga2 for several")
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"out: {str(out)!r} exists and is not a folder")

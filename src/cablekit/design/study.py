@@ -12,8 +12,8 @@ Ctrl-C, or left running by a killed worker (noticed from its missing heartbeat a
 grace period), is not counted and is tried again. With K workers up to K - 1 trials more
 may be started in the instant the N-th starts.
 
-Samplers: ``cmaes`` (default for one objective; starts from the base design), ``tpe``,
-``nsga2`` (default for several objectives), ``random``. TPE and NSGA-II take the
+Samplers: ``cmaes`` (default for one objective; starts from the base design), ``tpe``
+(multivariate; default for several objectives), ``nsga2``, ``random``. TPE and NSGA-II take the
 constraints as constraints; CMA-ES and random search see an infeasible design as the value
 ``-violation`` (below every feasible design: every objective of a feasible design is >= 0
 except a margin, which is >= 0 whenever its task box is feasible).
