@@ -89,3 +89,31 @@ def test_spatial_example_is_fully_constrained():
         bounds=[(-1, 1)] * k + [(None, 1)],
     )
     assert res.status == 0 and -res.fun > 0.05
+
+
+DESIGN_SPACES = sorted((EXAMPLES[0].parents[1] / "design").glob("*.yaml"))
+DESIGN_BASES = {"cdsmg-b-corners": "cdsmg-b"}
+
+
+@pytest.mark.parametrize("path", DESIGN_SPACES, ids=lambda p: p.stem)
+def test_example_design_space_compiles_and_keeps_its_regions(path):
+    pytest.importorskip("optuna")
+    from cablekit.design import compile_space, load_space
+    from cablekit.model.compile import parallelogram_residual
+
+    robot = ck.load_robot(DESIGN_BASES[path.stem])
+    space = compile_space(robot, load_space(path))
+    assert space.dimension > 0
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        A, B = space.decode(rng.random(space.dimension))
+        assert np.all(A >= space.exit_regions[..., 0] - 1e-12)
+        assert np.all(A <= space.exit_regions[..., 1] + 1e-12)
+        assert np.all(B >= space.anchor_regions[..., 0] - 1e-12)
+        assert np.all(B <= space.anchor_regions[..., 1] + 1e-12)
+        for pg in robot.parallelograms:
+            assert parallelogram_residual(A, B, pg.side_a, pg.side_b) < 1e-12
+    # The regions written in the file (the loop and cable 3 in the front third).
+    if path.stem == "cdsmg-b-corners":
+        assert np.all(space.exit_regions[:3, 1, 1] <= -0.6)
+        assert np.all(space.exit_regions[3:, 1, 0] >= 0.6)
