@@ -150,3 +150,21 @@ def test_bad_space_file(capsys, tmp_path):
 def test_report_on_a_folder_that_is_not_a_study(capsys, tmp_path):
     code, _, err = _run(capsys, "design", "report", tmp_path)
     assert code == 1 and "not a design-study folder" in err
+
+
+def test_evaluate_a_written_design(capsys, tmp_path):
+    """A design written to a file (coordinates rounded to 1e-9 m) scores as it did in the
+    study: its pinned parallelograms are one offset within the file's tolerance."""
+    from cablekit.design import default_space, evaluate_design, make_problem
+    from cablekit.design.optimize import _base_yaml, design_robot_yaml
+
+    base = ck.load_robot("cdsmg-b")
+    sp = default_space(base)
+    u = np.random.default_rng(3).random(sp.dimension)
+    A, B = sp.decode(u)
+    path = tmp_path / "d.yaml"
+    path.write_text(design_robot_yaml(_base_yaml(base)[0], A, B, name="d", note="test."))
+    code, out, err = _run(capsys, "design", "evaluate", path, "--step", "0.2", "--json")
+    assert code == 0, err
+    want = evaluate_design(make_problem(sp, ("volume",), step=0.2), u)
+    assert json.loads(out)["volume_m3"] == pytest.approx(want.metrics["volume_m3"], abs=1e-9)

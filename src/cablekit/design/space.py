@@ -711,6 +711,12 @@ def _free_unit(name, groups, ex, an, robot: Robot, narrowed: bool = False) -> Un
         return Unit(name, groups, kind, exit_box=eb, anchor_box=ab)
     (ea, aa), (eb, ab) = boxes
     offsets = _intersect(_minkowski_diff(eb, ea), _minkowski_diff(ab, aa))
+    # Pinned points of a parallelogram written to a file (rounded to 1e-9 m) give exit and
+    # anchor offsets that differ by rounding: within the robot's own parallelogram tolerance
+    # the two are one offset (their midpoint), not an empty box.
+    gap = offsets[:, 0] - offsets[:, 1]
+    snap = (gap > 0) & (gap <= robot.parallelogram_tolerance)
+    offsets[snap] = offsets[snap].mean(axis=1, keepdims=True)
     bad = _empty_axes(offsets)
     if bad:
         raise InputError(
