@@ -92,7 +92,7 @@ def test_spatial_example_is_fully_constrained():
 
 
 DESIGN_SPACES = sorted((EXAMPLES[0].parents[1] / "design").glob("*.yaml"))
-DESIGN_BASES = {"cdsmg-b-corners": "cdsmg-b"}
+DESIGN_BASES = {"cdsmg-b-corners": "cdsmg-b", "cdsmg-c-side-anchors": "cdsmg-c"}
 
 
 @pytest.mark.parametrize("path", DESIGN_SPACES, ids=lambda p: p.stem)
@@ -117,3 +117,8 @@ def test_example_design_space_compiles_and_keeps_its_regions(path):
     if path.stem == "cdsmg-b-corners":
         assert np.all(space.exit_regions[:3, 1, 1] <= -0.6)
         assert np.all(space.exit_regions[3:, 1, 0] >= 0.6)
+    if path.stem == "cdsmg-c-side-anchors":
+        # Pairs on the side faces x1 = +-0.25, a vertical offset of 0.2 m (design section 8).
+        np.testing.assert_array_equal(np.abs(B[3:, 0]), 0.25)
+        np.testing.assert_allclose(B[[3, 5], 2] - B[[4, 6], 2], 0.2)
+        np.testing.assert_allclose(A[[3, 5], 2] - A[[4, 6], 2], 0.2)
