@@ -213,6 +213,52 @@ def test_an_interrupted_study_resumes(tmp_path, monkeypatch):
     assert res.counts["interrupted"] == 1 and res.counts["complete"] == 10
 
 
+def test_an_interrupt_inside_the_storage_write_leaves_no_running_trial(tmp_path, monkeypatch):
+    # Ctrl-C while Optuna writes a trial's result: Optuna's own clean-up then fails with
+    # another error and the trial would stay RUNNING (counted) until its heartbeat is stale.
+    from optuna.storages import RDBStorage
+    from optuna.trial import TrialState
+
+    real = RDBStorage.set_trial_state_values
+    calls = []
+
+    def interrupted(self, trial_id, state, values=None):
+        if state == TrialState.COMPLETE:
+            calls.append(1)
+            if len(calls) == 4:
+                raise KeyboardInterrupt
+        return real(self, trial_id, state, values)
+
+    monkeypatch.setattr(RDBStorage, "set_trial_state_values", interrupted)
+    out = tmp_path / "interrupt"
+    with pytest.raises(KeyboardInterrupt):
+        optimize_design("cdsmg-b", out=out, trials=10, step=STEP, seed=2)
+    monkeypatch.setattr(RDBStorage, "set_trial_state_values", real)
+    st_ = optuna.load_study(study_name="cdsmg-b-volume", storage=f"sqlite:///{out / 'study.db'}")
+    assert [s for _, s, _, _ in snapshot(st_)] == ["COMPLETE"] * 3 + ["FAIL"]
+    assert not counted(st_.get_trials()[3])
+    res = optimize_design("cdsmg-b", out=out, trials=6, step=STEP, seed=2)
+    assert res.counts["complete"] == 6 and res.counts["running"] == 0
+
+
+def test_an_interrupt_of_the_parent_alone_stops_the_workers():
+    # A SIGINT sent to the parent only (kill -INT, an IDE's stop button) must not leave the
+    # pool waiting for workers that would run the whole study.
+    import concurrent.futures as cf
+    import multiprocessing as mp
+
+    from cablekit.design.study import _interrupt_workers
+
+    with cf.ProcessPoolExecutor(max_workers=2, mp_context=mp.get_context("spawn")) as pool:
+        futures = [pool.submit(time.sleep, 120) for _ in range(2)]
+        t0 = time.monotonic()
+        while len(getattr(pool, "_processes", {}) or {}) < 2 and time.monotonic() - t0 < 30:
+            time.sleep(0.05)
+        _interrupt_workers(pool, futures, wait=0.5)
+        assert all(f.done() for f in futures)
+        assert time.monotonic() - t0 < 60
+
+
 KILLED_WORKER = textwrap.dedent(
     """
     import sys, time

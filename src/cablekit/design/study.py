@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import logging
 import os
 import re
 import time
@@ -88,7 +87,9 @@ class StudyConfig:
 
 def _optuna():
     optuna = require("optuna", feature="design optimisation", extra="design")
-    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    # Optuna logs every failed or interrupted trial with its traceback; the study records
+    # the reason with the trial, and the command line shows no tracebacks.
+    optuna.logging.set_verbosity(optuna.logging.ERROR)
     return optuna
 
 
@@ -308,7 +309,6 @@ def _objective(config: StudyConfig, tag: str):
     dedupe = config.sampler == "nsga2"
 
     def objective(trial):
-        trial.set_user_attr("worker", tag)
         u = [trial.suggest_float(n, 0.0, 1.0) for n in space.names]
         same = _evaluated_before(trial) if dedupe else None
         if same is not None:
@@ -407,16 +407,23 @@ def run_worker(
             numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
         except Exception:  # noqa: BLE001 - threads are a speed hint only
             pass
-    logging.getLogger("optuna").setLevel(logging.ERROR)
     storage = open_storage(
         config.storage,
         heartbeat_interval=config.heartbeat_interval,
         grace_period=config.grace_period,
     )
-    study = optuna.load_study(
-        study_name=config.study, storage=storage, sampler=_sampler(config, worker)
-    )
     tag = worker_tag(worker)
+    sampler = _sampler(config, worker)
+    before = sampler.before_trial
+
+    def before_trial(study, trial):
+        # Tag the trial as soon as it exists (before its parameters are drawn), so that an
+        # interruption at any point finds the trials this worker left running.
+        study._storage.set_trial_user_attr(trial._trial_id, "worker", tag)
+        before(study, trial)
+
+    sampler.before_trial = before_trial
+    study = optuna.load_study(study_name=config.study, storage=storage, sampler=sampler)
     objective = _objective(config, tag)
 
     def after_trial(study, trial):
@@ -432,16 +439,44 @@ def run_worker(
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
         optuna.storages.fail_stale_trials(study)
-    while _count(study) < config.trials:
-        study.optimize(
-            objective,
-            n_trials=max(1, config.trials - _count(study)),
-            catch=(_EvaluationFailed,),
-            callbacks=[after_trial],
-            gc_after_trial=False,
-            show_progress_bar=False,
+    try:
+        while _count(study) < config.trials:
+            study.optimize(
+                objective,
+                n_trials=max(1, config.trials - _count(study)),
+                catch=(_EvaluationFailed,),
+                callbacks=[after_trial],
+                gc_after_trial=False,
+                show_progress_bar=False,
+            )
+    except BaseException as exc:
+        # Ctrl-C may land inside Optuna's own storage write, which then fails with another
+        # error (raised while handling the KeyboardInterrupt) and leaves the trial RUNNING,
+        # counted until its heartbeat goes stale. Fail this worker's running trials now (not
+        # counted, so the next run tries them again at once) and report an interruption.
+        interrupted = isinstance(exc, KeyboardInterrupt) or isinstance(
+            exc.__context__, KeyboardInterrupt
         )
+        if not interrupted:
+            raise
+        _fail_running(study, tag)
+        raise KeyboardInterrupt from None
     return sum(1 for t in study.get_trials(deepcopy=False) if t.user_attrs.get("worker") == tag)
+
+
+def _fail_running(study, tag: str) -> None:
+    """Mark the RUNNING trials that worker ``tag`` started as FAIL (an interruption)."""
+    from optuna.trial import TrialState
+
+    try:
+        for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
+            if t.user_attrs.get("worker") == tag:
+                try:
+                    study._storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
+                except Exception:  # noqa: BLE001 - finished in the meantime
+                    pass
+    except Exception:  # noqa: BLE001 - the heartbeat fails it later anyway
+        pass
 
 
 def run_study(config: StudyConfig, *, workers: int = 1, progress: bool = False) -> None:
@@ -459,17 +494,45 @@ def run_study(config: StudyConfig, *, workers: int = 1, progress: bool = False) 
     ctx = mp.get_context("spawn")  # no fork of Numba threads or SQLite connections
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         futures = [pool.submit(run_worker, config, w, threads=threads) for w in range(workers)]
-        with _Progress(progress, config) as bar:
-            while not all(f.done() for f in futures):
+        try:
+            with _Progress(progress, config) as bar:
+                while not all(f.done() for f in futures):
+                    bar.update()
+                    time.sleep(0.5)
                 bar.update()
-                time.sleep(0.5)
-            bar.update()
+        except KeyboardInterrupt:
+            _interrupt_workers(pool, futures)
+            raise
         for f in futures:
             exc = f.exception()
             if exc is not None:
                 if isinstance(exc, CablekitError):
                     raise exc
                 raise CablekitError(f"a design worker stopped: {type(exc).__name__}: {exc}")
+
+
+def _interrupt_workers(pool, futures, wait: float = 2.0) -> None:
+    """Pass an interruption on to the worker processes and wait for them to stop.
+
+    Ctrl-C in a terminal reaches every process of the group; a SIGINT sent to this process
+    alone (``kill -INT``, an IDE's stop button) does not, and the pool would wait for the
+    workers to finish the whole study. Workers still running after ``wait`` seconds get a
+    SIGINT of their own (they fail their running trial and stop), then a SIGTERM.
+    """
+    import concurrent.futures as cf
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        _, pending = cf.wait(futures, timeout=wait)
+        if not pending:
+            return
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            if proc.is_alive():
+                try:
+                    os.kill(proc.pid, sig)
+                except OSError:  # exited in the meantime
+                    pass
+    cf.wait(futures, timeout=wait)
 
 
 class _Progress:
