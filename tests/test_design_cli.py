@@ -72,6 +72,58 @@ def test_report_writes_figures(capsys, study_dir):
     assert rep["best_trial"] == json.loads((study_dir / "summary.json").read_text())["best_trial"]
 
 
+def test_workspace_figure_compares_on_one_scale():
+    # Side by side, equal colours must mean equal sizes, and each pixel sits on its grid point.
+    pytest.importorskip("matplotlib")
+    import matplotlib.pyplot as plt
+
+    from cablekit.design import default_space, make_problem
+    from cablekit.design.report import plot_workspaces
+    from cablekit.workspace import evaluate_workspace
+
+    base = ck.load_robot("cdsmg-b")
+    space = default_space(base)
+    u = space.encode()
+    u[:2] = [0.1, 0.9]
+    other = space.robot_for(u)
+    problem = make_problem(space, "volume", step=0.4)
+    fig = plot_workspaces([("base", base), ("other", other)], problem=problem)
+    axes = np.array(fig.axes[:4]).reshape(2, 2)  # then the four colour bars
+    g = problem.grid
+    for row in range(2):
+        lims = [axes[row, k].images[0].get_clim() for k in range(2)]
+        assert lims[0] == lims[1]
+    tops = [
+        evaluate_workspace(r, grid=g, margins=False).mask.sum(axis=2) * g.step
+        for r in (base, other)
+    ]
+    assert lims and axes[0, 0].images[0].get_clim() == (0.0, max(float(t.max()) for t in tops))
+    x0, x1, y0, y1 = axes[0, 0].images[0].get_extent()
+    assert (x0, x1) == pytest.approx((g.x[0] - 0.2, g.x[-1] + 0.2))
+    assert (y0, y1) == pytest.approx((g.y[0] - 0.2, g.y[-1] + 0.2))
+    plt.close(fig)
+
+
+def test_planar_study_reports_an_area(capsys, tmp_path):
+    pytest.importorskip("matplotlib")
+    from conftest import EXAMPLES
+
+    out = tmp_path / "planar"
+    robot = EXAMPLES / "robots" / "planar-body-4.yaml"
+    code, _, err = _run(
+        capsys, "design", "optimize", robot, "--trials", "3", "--out", out, "--json"
+    )
+    assert code == 0, err
+    s = json.loads((out / "summary.json").read_text())
+    assert s["base_values"]["volume"] == s["base_metrics"]["area_m2"]
+    from cablekit.design import load_result
+    from cablekit.design.report import _label
+
+    assert _label("volume", load_result(out)) == "WFW area (m²)"
+    code, out_, _ = _run(capsys, "design", "report", out, "--json")
+    assert code == 0 and "workspace" in json.loads(out_)["figures"]
+
+
 def test_rerun_resumes_to_a_larger_size(capsys, tmp_path):
     out = tmp_path / "s"
     argv = ["design", "optimize", "cdsmg-b", "--step", "0.2", "--out", out, "--json"]

@@ -107,7 +107,7 @@ def test_margin_and_task_outside_on_a_box_partly_outside(cdsmg_b, space_b):
 
 
 # ---------------------------------------------------------------------------- lock
-def lock_stiffness_fd(robot, p, h=1e-6):
+def lock_stiffness_fd(robot, p, h=1e-6, coords=None):
     """Smallest eigenvalue of the effective rotational stiffness, by finite differences.
 
     Free lengths ``L_i = EA l_i / (EA + tau_i)`` make the elastic branch tensions equal the
@@ -122,22 +122,24 @@ def lock_stiffness_fd(robot, p, h=1e-6):
     length = np.linalg.norm(p + robot.anchors - robot.exit_points, axis=1)
     rho = robot.stiffness * length / (robot.stiffness + tau)
     n = 7 if robot.has_loop else 6
+    # The coordinates the cables hold (default all of them); their rotations are ``r``.
+    keep = list(range(n)) if coords is None else list(coords)
 
     def w(x):
         R = Rotation.from_rotvec(x[3:6]).as_matrix()
         a = x[6] if n == 7 else 0.0
-        return generalized_forces(robot, p + x[:3], R, a, paid_out=rho)[:n]
+        return generalized_forces(robot, p + x[:3], R, a, paid_out=rho)[keep]
 
     assert np.abs(w(np.zeros(7))).max() < 1e-6  # an equilibrium
-    K = np.empty((n, n))
-    for j in range(n):
+    K = np.empty((len(keep), len(keep)))
+    for j, c in enumerate(keep):
         e = np.zeros(7)
-        e[j] = h
+        e[c] = h
         K[:, j] = -(w(e) - w(-e)) / (2 * h)
     assert np.abs(K - K.T).max() < 1e-6 * np.abs(K).max()
     K = 0.5 * (K + K.T)
-    r = [3, 4, 5]
-    o = [i for i in range(n) if i not in r]
+    r = [j for j, c in enumerate(keep) if c in (3, 4, 5)]
+    o = [i for i in range(len(keep)) if i not in r]
     S = K[np.ix_(r, r)] - K[np.ix_(r, o)] @ np.linalg.solve(K[np.ix_(o, o)], K[np.ix_(o, r)])
     return float(np.linalg.eigvalsh(S)[0])
 
@@ -266,6 +268,13 @@ BAD_PROBLEMS = [
     ({"task_box": [0, 1, 0, 1]}, r"task_box: expected XMIN XMAX"),
     ({"task_box": [0, 1, 0, 1, 0, np.nan]}, r"task_box: expected finite"),
     ({"bounds": [[0, 1], [1, 0], [0, 1]]}, r"bounds: empty box"),
+    ({"bounds": [0, 0, -1, 1, 0.5, 2]}, r"bounds: expected min < max along x \(a grid box"),
+    ({"task_box": [5, 6, 0, 1, 0, 1]}, r"task_box: .* leaves the WFW grid box .* along x, z"),
+    ({"task_box": [-0.3, 0.3, -0.3, 0.3, 1.0, 2.8]}, r"task_box: .* along z \(m\)"),
+    (
+        {"task_box": [-0.3, 0.3, -0.3, 0.3, 1.0, 2.8], "bounds": [-1, 1, -1, 1, 0.5, 2.5]},
+        r"task_box: .* leaves the WFW grid box \{x: \[-1, 1\], y: \[-1, 1\], z: \[0.5, 2.5\]\}",
+    ),
     ({"step": 0}, r"step: expected a grid step > 0"),
     ({"step": -0.1}, r"step: expected a grid step > 0"),
     ({"step": np.nan}, r"step: expected a grid step > 0"),
@@ -300,6 +309,49 @@ def test_lock_needs_an_orientation():
     robot = ck.load_robot(str(EXAMPLES / "robots" / "planar-point-3.yaml"))
     with pytest.raises(InputError, match=r"objective lock: .*point platform"):
         make_problem(default_space(robot), "lock")
+
+
+PLANAR_BODY = str(EXAMPLES / "robots" / "planar-body-4.yaml")
+
+
+def test_planar_volume_is_the_area_in_the_plane():
+    # One grid layer: points x step^3 would halve with the step; the area (m^2) does not.
+    robot = ck.load_robot(PLANAR_BODY)
+    space = default_space(robot)
+    values = {}
+    for step in (0.1, 0.05):
+        ev = evaluate_design(make_problem(space, "volume", step=step))
+        ws = evaluate_workspace(robot, step=step)
+        assert ws.mask.shape[2] == 1
+        assert ev.metrics["area_m2"] == pytest.approx(ws.feasible_count * step**2, rel=1e-12)
+        assert ev.values["volume"] == ev.metrics["area_m2"]
+        values[step] = ev.values["volume"]
+    assert values[0.05] == pytest.approx(values[0.1], rel=0.1)
+    assert (
+        "area_m2"
+        not in evaluate_design(
+            make_problem(default_space(ck.load_robot("cdsmg-b")), "volume", step=0.2)
+        ).metrics
+    )
+
+
+def test_planar_bounds_stay_in_the_plane():
+    space = default_space(ck.load_robot(PLANAR_BODY))
+    with pytest.raises(InputError, match=r"bounds: planar-body-4 is planar \(z = 0\)"):
+        make_problem(space, "volume", bounds=[-0.5, 0.5, -0.5, 0.5, 0.0, 1.0])
+    with pytest.raises(InputError, match=r"task_box: .* along z"):
+        make_problem(space, "volume", task_box=[-0.1, 0.1, -0.1, 0.1, 0.0, 0.1])
+
+
+def test_planar_lock_stiffness_against_finite_differences():
+    # The mechanism holds a planar body in its plane: K on x, y, yaw, the yaw stiffness.
+    robot = ck.load_robot(PLANAR_BODY)
+    points = np.array([robot.home_position, [0.2, -0.1, 0.0]])
+    assert solve_tensions(robot, points).feasible.all()
+    for p in points:
+        ref = lock_stiffness_fd(robot, p, coords=[0, 1, 5])
+        assert ref > 0
+        assert lock_stiffness(robot, [p]) == pytest.approx(ref, rel=2e-3)
 
 
 def test_an_all_fixed_space_scores_the_base(cdsmg_b):

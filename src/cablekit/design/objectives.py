@@ -5,7 +5,8 @@ Every objective is **maximised**:
 ``volume``
     Volume (m^3) of the wrench-feasible workspace (WFW) on a grid (default: the robot's
     workspace box, step 0.1 m) at the given loads (default the paper's: gravity and a pulley
-    moment in [-0.5, 0.5] N m).
+    moment in [-0.5, 0.5] N m). For a planar robot, the WFW's area in its plane (m^2): the
+    grid has one layer, and ``points x step^3`` would change with the step.
 ``margin``
     Smallest capacity margin (N, Guay et al. 2014, characteristic length L) over the task
     region: how much wrench is left at the worst point of a box that must be wholly
@@ -16,7 +17,8 @@ Every objective is **maximised**:
     ``stiffness`` (default): the smallest eigenvalue (N m/rad) of the platform's effective
     rotational stiffness, ``(K^-1)_rr^-1`` from the elastic stiffness of
     :func:`cablekit.simulation.stiffness.stiffness_matrix` at the static tensions (gravity
-    only; translation and the pulley free to follow), the minimum over task points;
+    only; translation and the pulley free to follow), the minimum over task points (for a
+    planar robot, the stiffness of its rotation in the plane, on its coordinates x, y, yaw);
     ``rank``: the smallest singular value (m) of the parallelograms' orientation-lock
     matrix (design §4), the third one, so zero with fewer than three parallelograms.
 
@@ -53,7 +55,7 @@ __all__ = [
 ]
 
 OBJECTIVES = {
-    "volume": "m^3",
+    "volume": "m^3 (planar robots: m^2)",
     "margin": "N",
     "lock": "N m/rad (stiffness) or m (rank)",
 }
@@ -170,6 +172,47 @@ class DesignProblem:
         return d
 
 
+def _fmt(box: np.ndarray) -> str:
+    return "{" + ", ".join(f"{'xyz'[k]}: [{lo:g}, {hi:g}]" for k, (lo, hi) in enumerate(box)) + "}"
+
+
+def _check_boxes(robot: Robot, bounds: np.ndarray, task_box: np.ndarray | None) -> None:
+    """The WFW grid box has a volume (spatial) or lies in the plane (planar); the task box
+    lies inside it, where the volume is counted (and inside the frame, if declared)."""
+    tol = 1e-9
+    if robot.is_planar:
+        z = float(robot.home_position[2])
+        if np.any(np.abs(bounds[2] - z) > tol):
+            raise InputError(
+                f"bounds: {robot.name} is planar (z = {z:g}); expected z from {z:g} to {z:g}, "
+                f"got {_fmt(bounds)}"
+            )
+        flat = [k for k in range(2) if bounds[k, 1] - bounds[k, 0] <= 0]
+    else:
+        flat = [k for k in range(3) if bounds[k, 1] - bounds[k, 0] <= 0]
+    if flat:
+        raise InputError(
+            f"bounds: expected min < max along {', '.join('xyz'[k] for k in flat)} (a grid box "
+            f"with a volume), got {_fmt(bounds)}"
+        )
+    if task_box is None:
+        return
+    outside = [
+        "xyz"[k]
+        for k in range(3)
+        if task_box[k, 0] < bounds[k, 0] - tol or task_box[k, 1] > bounds[k, 1] + tol
+    ]
+    if outside:
+        where = (
+            "the robot's workspace box" if robot.workspace_bounds is not None else "the frame box"
+        )
+        raise InputError(
+            f"task_box: {_fmt(task_box)} leaves the WFW grid box {_fmt(bounds)} along "
+            f"{', '.join(outside)} (m); expected a task region inside it (default {where}; "
+            "widen it with --bounds)"
+        )
+
+
 def _box(value, name: str) -> np.ndarray | None:
     if value is None:
         return None
@@ -240,6 +283,7 @@ def make_problem(
             raise InputError(f"bounds: {robot.name} declares no workspace or frame box")
     bounds = _box(bounds, "bounds")
     task_box = _box(task_box, "task_box")
+    _check_boxes(robot, bounds, task_box)
     if "margin" in objectives and task_box is None:
         raise InputError("objective margin: needs a task box (--task-box) to hold the margin on")
     if "lock" in objectives:
@@ -380,6 +424,9 @@ def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = Non
         "task_outside": outside,
         "task_min_margin": float(margin.min()),
     }
+    if robot.is_planar:
+        # One grid layer: the WFW's area in the plane (m^2), not points x step^3.
+        metrics["area_m2"] = float(ws.feasible_count * problem.grid.step**2)
     constraints = {"task_outside": outside}
     if problem.interference:
         from ..workspace.interference import interference
@@ -397,7 +444,7 @@ def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = Non
     values = {}
     for o in problem.objectives:
         if o == "volume":
-            values[o] = metrics["volume_m3"]
+            values[o] = metrics["area_m2" if robot.is_planar else "volume_m3"]
         elif o == "margin":
             values[o] = metrics["task_min_margin"]
         else:
@@ -421,7 +468,9 @@ def lock_stiffness(robot: Robot, positions) -> float:
     platform's rotation is resisted by ``K_eff = ((K^-1)_rr)^-1`` (translation and pulley
     free to follow, the drums held). Returns the smallest eigenvalue of ``K_eff`` over the
     positions; 0 where the equilibrium needs tensions outside the limits or K is singular
-    (the orientation is not held there).
+    (the orientation is not held there). A planar robot is held in its plane by its
+    mechanism, not by the cables: K is taken on its coordinates (x, y, yaw), and ``K_eff``
+    is the stiffness of the yaw rotation.
     """
     from ..simulation.stiffness import stiffness_matrix
     from ..statics import solve_tensions
@@ -430,15 +479,20 @@ def lock_stiffness(robot: Robot, positions) -> float:
     st = solve_tensions(robot, P)
     T = np.where(st.feasible[:, None], st.tensions, 0.0)
     K = stiffness_matrix(robot, P, tensions=np.maximum(T, 0.0))
-    if not robot.has_loop:
-        K = K[:, :6, :6]  # no pulley coordinate
+    # Rows/columns x, y, z, three rotations, alpha: keep the robot's own coordinates (the
+    # pulley only with a loop); ``rot`` are the rotations among them.
+    keep = [0, 1, 5] if robot.is_planar else [0, 1, 2, 3, 4, 5]
+    if robot.has_loop:
+        keep.append(6)
+    rot = [keep.index(k) for k in (3, 4, 5) if k in keep]
+    K = K[:, keep][:, :, keep]
     K = 0.5 * (K + np.swapaxes(K, -1, -2))
     out = np.zeros(len(P))
     # A point with no feasible tensions, or a singular K, holds no orientation: 0 there.
     good = st.feasible & (np.linalg.cond(K) < 1e12)
     if np.any(good):
         C = np.linalg.inv(K[good])
-        Keff = np.linalg.inv(C[:, 3:6, 3:6])
+        Keff = np.linalg.inv(C[:, rot][:, :, rot])
         Keff = 0.5 * (Keff + np.swapaxes(Keff, -1, -2))
         out[good] = np.linalg.eigvalsh(Keff)[:, 0]
     return float(max(out.min(), 0.0))

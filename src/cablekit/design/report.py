@@ -35,9 +35,14 @@ def _plt():
     return plt
 
 
+def _planar(result) -> bool:
+    """A study of a planar robot (its volume objective is the WFW area)."""
+    return "area_m2" in (getattr(result, "base_metrics", None) or {})
+
+
 def _label(objective: str, result) -> str:
     if objective == "volume":
-        return "WFW volume (m³)"
+        return "WFW area (m²)" if _planar(result) else "WFW volume (m³)"
     if objective == "margin":
         return "smallest capacity margin on the task box (N)"
     if getattr(result, "lock_measure", "stiffness") == "rank":
@@ -155,45 +160,73 @@ def plot_workspaces(designs, *, problem, axes=None):
     from ..workspace import evaluate_workspace
 
     n = len(designs)
+    planar = all(robot.is_planar for _, robot in designs)
+    rows = 1 if planar else 2
     if axes is None:
-        fig, axes = plt.subplots(2, n, figsize=(5.2 * n, 8.5), squeeze=False)
+        fig, axes = plt.subplots(rows, n, figsize=(5.2 * n, 4.4 * rows), squeeze=False)
     else:
         fig = axes.flat[0].figure
-    for k, (label, robot) in enumerate(designs):
-        ws = evaluate_workspace(
+    g = problem.grid
+    masks = [
+        evaluate_workspace(
             robot,
-            grid=problem.grid,
+            grid=g,
             model=problem.model,
             gamma=problem.gamma,
             wrench_box=problem.wrench_box,
             characteristic_length=problem.characteristic_length,
             margins=False,
             progress=False,
-        )
-        g = problem.grid
-        top = ws.mask.sum(axis=2) * g.step  # feasible height above each (x, y) (m)
-        side = ws.mask.sum(axis=1) * g.step  # feasible depth along y at each (x, z)
-        ext = [g.x[0], g.x[-1], g.y[0], g.y[-1]]
+        ).mask
+        for _, robot in designs
+    ]
+    # One colour scale per row for every design, so that equal colours mean equal sizes.
+    # A planar grid has one layer: its top view is the WFW itself (1 inside, 0 outside).
+    unit = 1.0 if planar else g.step
+    tops = [m.sum(axis=2) * unit for m in masks]  # feasible height above each (x, y) (m)
+    sides = [m.sum(axis=1) * g.step for m in masks]  # feasible depth along y at (x, z) (m)
+    top_max = max(float(t.max()) for t in tops) or 1.0
+    side_max = max(float(t.max()) for t in sides) or 1.0
+    h = g.step / 2.0  # pixels are centred on the grid points
+    for k, (label, robot) in enumerate(designs):
+        top, side = tops[k], sides[k]
+        count = int(masks[k].sum())
+        size = f"WFW {count * g.step**2:.2f} m²" if planar else f"WFW {count * g.step**3:.2f} m³"
+        ext = [g.x[0] - h, g.x[-1] + h, g.y[0] - h, g.y[-1] + h]
         ax = axes[0, k]
-        im = ax.imshow(top.T, origin="lower", extent=ext, cmap="viridis", aspect="equal")
+        im = ax.imshow(
+            top.T,
+            origin="lower",
+            extent=ext,
+            cmap="viridis",
+            aspect="equal",
+            vmin=0.0,
+            vmax=top_max,
+        )
         ax.plot(robot.exit_points[:, 0], robot.exit_points[:, 1], "r^", ms=6, label="exit points")
         for i in range(robot.n_cables):
             ax.annotate(robot.cable_names[i], robot.exit_points[i, :2], fontsize=7, color="k")
         P = np.asarray(robot.home_position)
         B = P + robot.anchors
-        ax.plot(B[:, 0], B[:, 1], "w.", ms=5, label="anchors (home)")
-        ax.set_title(f"{label}: WFW {ws.volume_m3:.2f} m³ (top view)")
+        ax.plot(B[:, 0], B[:, 1], "o", ms=4, mfc="w", mec="k", mew=0.6, label="anchors (home)")
+        ax.set_title(f"{label}: {size}" + ("" if planar else " (top view)"))
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
-        fig.colorbar(im, ax=ax, shrink=0.7, label="feasible height (m)")
+        fig.colorbar(
+            im, ax=ax, shrink=0.7, label="inside the WFW" if planar else "feasible height (m)"
+        )
         ax.legend(fontsize=7, loc="lower left")
+        if planar:
+            continue
         ax = axes[1, k]
         im = ax.imshow(
             side.T,
             origin="lower",
-            extent=[g.x[0], g.x[-1], g.z[0], g.z[-1]],
+            extent=[g.x[0] - h, g.x[-1] + h, g.z[0] - h, g.z[-1] + h],
             cmap="viridis",
             aspect="equal",
+            vmin=0.0,
+            vmax=side_max,
         )
         ax.plot(robot.exit_points[:, 0], robot.exit_points[:, 2], "r^", ms=6)
         ax.set_title(f"{label} (side view)")
