@@ -406,6 +406,9 @@ BAD_RUNS = [
     ({"space": {"exits": "fixed", "anchors": "fixed"}}, r"space: nothing to vary"),
     ({"storage": "sqlite:////nonexistent/dir/x.db"}, r"storage: folder '/nonexistent/dir'"),
     ({"storage": "notaurl"}, r"storage: expected a database URL"),
+    ({"storage": "sqlite://"}, r"storage: sqlite:// is an in-memory SQLite database"),
+    ({"storage": "sqlite:///:memory:"}, r"storage: .* in-memory SQLite database"),
+    ({"task_box": [5, 6, 0, 1, 0, 1]}, r"task_box: .* leaves the WFW grid box"),
     ({"storage": "postgresql://u:secret@127.0.0.1:1/db"}, r"storage: cannot open"),
 ]
 
@@ -434,9 +437,12 @@ def test_a_study_name_reused_with_other_settings(tmp_path):
     out = tmp_path / "reuse"
     res = optimize_design("cdsmg-b", out=out, trials=2, step=STEP, study="s")
     before = snapshot(load_study(res))
-    with pytest.raises(InputError, match=r"study: 's' .* was made with other settings"):
+    with pytest.raises(
+        InputError,
+        match=r"study: 's' .* was made with other settings \(step 0.2 there, 0.25 here\)",
+    ):
         optimize_design("cdsmg-b", out=out, trials=4, step=0.25, study="s")
-    with pytest.raises(InputError, match=r"other settings"):
+    with pytest.raises(InputError, match=r"other settings \(design space\)"):
         optimize_design(
             "cdsmg-b", out=out, trials=4, step=STEP, study="s", space={"fixed": ["12-3"]}
         )
@@ -523,6 +529,24 @@ def test_out_must_be_a_folder(tmp_path):
     f.write_text("x")
     with pytest.raises(InputError, match="out: .* is not a folder"):
         optimize_design("cdsmg-b", out=f, trials=2, step=STEP)
+    with pytest.raises(InputError, match="out: cannot create the folder .*/file/sub"):
+        optimize_design("cdsmg-b", out=f / "sub", trials=2, step=STEP)
+
+
+def test_a_relative_sqlite_file_is_stored_absolute(tmp_path, monkeypatch):
+    # The URL is kept in OUT/design.json: read from elsewhere, a relative file would be a new,
+    # empty database.
+    from cablekit.design import load_result
+
+    (tmp_path / "run").mkdir()
+    monkeypatch.chdir(tmp_path / "run")
+    res = optimize_design("cdsmg-b", out="out", trials=2, step=STEP, storage="sqlite:///rel.db")
+    assert res.storage == f"sqlite:///{tmp_path / 'run' / 'rel.db'}"
+    man = json.loads((tmp_path / "run" / "out" / "design.json").read_text())
+    assert man["storage"] == res.storage
+    monkeypatch.chdir(tmp_path)
+    assert load_result(tmp_path / "run" / "out").counts["complete"] == 2
+    assert not (tmp_path / "rel.db").exists()
 
 
 def test_the_counting_rule():

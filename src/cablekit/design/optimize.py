@@ -23,7 +23,7 @@ from ..fileio import atomic_write, to_jsonable
 from ..model.robot import Robot
 from .objectives import DesignProblem, evaluate_design, make_problem
 from .space import DesignSpace, compile_space, default_space, load_space
-from .study import SAMPLERS, StudyConfig, counted, create_or_load, run_study
+from .study import SAMPLERS, StudyConfig, absolute_storage, counted, create_or_load, run_study
 
 __all__ = ["DesignResult", "optimize_design", "load_result", "design_robot_yaml", "pareto_front"]
 
@@ -269,9 +269,13 @@ def optimize_design(
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise InputError(f"out: {str(out)!r} exists and is not a folder")
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"out: cannot create the folder {str(out)!r}: {exc.strerror}") from None
     if storage is None:
         storage = f"sqlite:///{(out / 'study.db').resolve()}"
+    storage = absolute_storage(storage)
     name = study or _default_study_name(robot.name, problem.objectives)
     from .study import GRACE_PERIOD, HEARTBEAT_INTERVAL
 

@@ -114,11 +114,17 @@ def open_storage(url: str, *, heartbeat_interval=HEARTBEAT_INTERVAL, grace_perio
         )
     engine_kwargs = {}
     if url.startswith("sqlite:"):
-        path = url.split(":///", 1)[-1] if ":///" in url else ""
-        if path and path != ":memory:":
-            parent = Path(path).parent
-            if not parent.is_dir():
-                raise InputError(f"storage: folder {str(parent)!r} of {shown} does not exist")
+        path = _sqlite_path(url)
+        if path in ("", ":memory:"):
+            # Each connection (and each worker process) would get its own empty database,
+            # and nothing would be left for a resumed run or the report.
+            raise InputError(
+                f"storage: {shown} is an in-memory SQLite database, which keeps no trials; "
+                "give a file, e.g. sqlite:///study.db"
+            )
+        parent = Path(path).parent
+        if not parent.is_dir():
+            raise InputError(f"storage: folder {str(parent)!r} of {shown} does not exist")
         engine_kwargs = {"connect_args": {"timeout": 120}}
     try:
         with warnings.catch_warnings():
@@ -142,6 +148,28 @@ def open_storage(url: str, *, heartbeat_interval=HEARTBEAT_INTERVAL, grace_perio
     except Exception as exc:  # SQLAlchemy's errors: bad URL, refused connection, ...
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         raise InputError(f"storage: cannot open {shown}: {msg}") from None
+
+
+def _sqlite_path(url: str) -> str:
+    """The file of an SQLite URL (``sqlite:///rel.db``, ``sqlite:////abs.db``), without its
+    query; ``''`` for ``sqlite://``."""
+    rest = url.split("://", 1)[1] if "://" in url else ""
+    return rest[1:].partition("?")[0] if rest.startswith("/") else rest.partition("?")[0]
+
+
+def absolute_storage(url: str) -> str:
+    """An SQLite URL with its file made absolute (other URLs unchanged).
+
+    The URL is stored with the study folder: a relative file would be looked for in the
+    folder the report (or the next run) is started from.
+    """
+    if not isinstance(url, str) or not url.startswith("sqlite:") or "://" not in url:
+        return url
+    path = _sqlite_path(url)
+    if path in ("", ":memory:") or Path(path).is_absolute():
+        return url
+    query = url.partition("?")[2]
+    return f"sqlite:///{Path(path).resolve()}" + (f"?{query}" if query else "")
 
 
 def _sqlite_pragmas(engine) -> None:
@@ -211,9 +239,8 @@ def create_or_load(config: StudyConfig, *, base_yaml: str, base_source: str):
         if meta.get("fingerprint") != fp:
             raise InputError(
                 f"study: {config.study!r} in {_redact(config.storage)} was made with other "
-                f"settings (base robot, design space, objectives or loads: "
-                f"{meta.get('settings', {}).get('objectives')}); resume it with the same "
-                "options, or choose another --study or --out"
+                f"settings ({_differences(meta, config.problem.settings(), base_yaml)}); "
+                "resume it with the same options, or choose another --study or --out"
             )
         return study, False
     study = optuna.create_study(
@@ -247,6 +274,22 @@ def create_or_load(config: StudyConfig, *, base_yaml: str, base_source: str):
                 u = np.clip(x0 + START_SPREAD * rng.standard_normal(len(x0)), 0.0, 1.0)
                 study.enqueue_trial(dict(zip(space.names, u.tolist(), strict=True)))
     return study, True
+
+
+def _differences(meta: dict, settings: dict, base_yaml: str) -> str:
+    """Which settings of a stored study differ from this run's: ``step 0.2 there, 0.25 here``."""
+    old = meta.get("settings", {})
+    out = []
+    if meta.get("base_yaml") is not None and meta.get("base_yaml") != base_yaml:
+        out.append(f"base robot {meta.get('base_source', '?')} there, another file here")
+    for k in settings:
+        if k == "parameters" or old.get(k) == settings[k]:
+            continue
+        if k == "space":
+            out.append("design space")
+        else:
+            out.append(f"{k} {old.get(k)!r} there, {settings[k]!r} here")
+    return "; ".join(out) or "a different version of the settings"
 
 
 def _sampler(config: StudyConfig, worker: int):
