@@ -220,3 +220,21 @@ def test_evaluate_a_written_design(capsys, tmp_path):
     assert code == 0, err
     want = evaluate_design(make_problem(sp, ("volume",), step=0.2), u)
     assert json.loads(out)["volume_m3"] == pytest.approx(want.metrics["volume_m3"], abs=1e-9)
+
+
+def test_space_yaml_of_a_robot_without_a_frame_box(capsys, tmp_path):
+    from conftest import EXAMPLES
+
+    text = (EXAMPLES / "robots" / "spatial-8.yaml").read_text()
+    robot = tmp_path / "noframe.yaml"
+    robot.write_text("\n".join(ln for ln in text.splitlines() if not ln.startswith("frame:")))
+    space = tmp_path / "space.yaml"
+    space.write_text("exits: {x: [-2, 2], y: [-1.5, 1.5], z: [0, 3]}\n")
+    code, out, err = _run(capsys, "design", "space", robot, "--space", space, "--yaml")
+    assert code == 0, err
+    assert (
+        "#   1: [[-2.0, 2.0], [-1.5, 1.5], [0.0, 3.0]] | [[-0.2, 0.2], [-0.15, 0.15], [0.1, 0.1]]"
+        in out
+    )
+    code, _, err = _run(capsys, "design", "space", robot)
+    assert code == 1 and "exits: spatial-8 declares no frame box" in err and "Traceback" not in err

@@ -329,6 +329,39 @@ def test_bad_spaces_name_the_field(spec, match):
         compile_space(robot("cdsmg-b"), spec)
 
 
+def test_region_errors_are_one_line_per_field():
+    # A region is a box or a word: the message says which was meant, once, not both.
+    cases = [
+        ({"exits": "free"}, "exits: expected a box {x: [lo, hi], y: [lo, hi], z: [lo, hi]} (m), "
+         "'fixed' or 'default' (given 'free')"),
+        ({"anchors": [1, 2]}, "anchors: expected a box {x: [lo, hi], y: [lo, hi], z: [lo, hi]} "
+         "(m), 'fixed' or 'default' (given [1, 2])"),
+        ({"exits": {"x": [float("nan"), 0], "y": [0, 1], "z": [3, 3]}},
+         "exits.x: expected finite numbers, got [nan, 0.0] (given [nan, 0])"),
+        ({"exits": {"x": [0, 1], "y": [0, 1]}}, "exits.z: missing (expected [lo, hi], m)"),
+        ({"cables": {"5": {"exit": {"x": [0, 1], "y": [0, 1], "z": [3, 3], "w": [0, 0]}}}},
+         "cables.5.exit.w: unknown key (given [0, 0])"),
+    ]  # fmt: skip
+    for spec, message in cases:
+        with pytest.raises(InputError) as info:
+            compile_space(robot("cdsmg-b"), spec)
+        assert str(info.value) == f"design space: {message}"
+
+
+def test_a_robot_without_a_frame_box_with_its_exit_regions_given():
+    # The anchors' default regions (the platform's faces) need no frame box.
+    r = robot("cdsmg-b").replace(frame_bounds=None)
+    box = {"x": [-2.0, 2.0], "y": [-1.7, 1.7], "z": [3.0, 3.0]}
+    sp = compile_space(r, {"exits": box})
+    ref = compile_space(robot("cdsmg-b"), {"exits": box})
+    np.testing.assert_array_equal(sp.anchor_regions, ref.anchor_regions)
+    assert sp.dimension == ref.dimension == 18
+    with pytest.raises(
+        InputError, match=r"design space: cables\.3\.exit: cdsmg-b declares no frame"
+    ):
+        compile_space(r, {"exits": box, "cables": {"3": {"exit": "default"}}})
+
+
 def test_mirror_of_a_fixed_part_must_already_be_its_image():
     r = robot("cdsmg-b")
     A = r.exit_points.copy()

@@ -207,18 +207,18 @@ def register(app: typer.Typer) -> None:
         ),
         as_json: bool = typer.Option(False, "--json", help="Print as JSON."),
     ) -> None:
-        from ..design.space import default_regions, space_to_yaml
+        from ..design.space import space_to_yaml
 
         robot = load(robot_name)
         sp = _space(robot, space)
         if yaml_out:
             text = space_to_yaml(sp.spec)
-            if sp.spec.exits == "default" or sp.spec.anchors == "default":
-                ex, an = default_regions(robot)
-                lines = ["# default regions (branch: exit box F0 | anchor box F1, m):"]
-                for i, n in enumerate(robot.cable_names):
-                    lines.append(f"#   {n}: {ex[i].tolist()} | {an[i].tolist()}")
-                text = "\n".join(lines) + "\n" + text
+            # The regions this space gives each branch (defaults and symmetry applied).
+            ex, an = sp.exit_regions, sp.anchor_regions
+            lines = ["# regions (branch: exit box F0 | anchor box F1, m):"]
+            for i, n in enumerate(robot.cable_names):
+                lines.append(f"#   {n}: {ex[i].tolist()} | {an[i].tolist()}")
+            text = "\n".join(lines) + "\n" + text
             sys.stdout.write(text)
             return
         data = {

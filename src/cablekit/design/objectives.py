@@ -280,7 +280,10 @@ def make_problem(
             robot.workspace_bounds if robot.workspace_bounds is not None else robot.frame_bounds
         )
         if bounds is None:
-            raise InputError(f"bounds: {robot.name} declares no workspace or frame box")
+            raise InputError(
+                f"bounds: {robot.name} declares no workspace or frame box; give the WFW grid "
+                "box (--bounds XMIN XMAX YMIN YMAX ZMIN ZMAX, m)"
+            )
     bounds = _box(bounds, "bounds")
     task_box = _box(task_box, "task_box")
     _check_boxes(robot, bounds, task_box)

@@ -118,23 +118,45 @@ class DesignSpaceSpec(BaseModel):
     symmetry: Symmetry | None = None
 
 
+REGION_WORDS = "a box {x: [lo, hi], y: [lo, hi], z: [lo, hi]} (m), 'fixed' or 'default'"
+
+
 def _problems(err: ValidationError, prefix: str = "") -> list[str]:
-    out = []
+    """One line per field: ``field: what was expected (given ...)``.
+
+    A region is a box or a word (a union), and pydantic reports every alternative. A mapping
+    was meant as a box, so only the box's own problems are shown; anything else gets one
+    line saying what a region may be.
+    """
+    lines: dict[str, str] = {}
+    regions: dict[str, str] = {}  # field -> "expected a region" line
+    detailed: set[str] = set()  # regions given as a mapping with a bad field
     for e in err.errors():
-        loc = ".".join(str(p) for p in e["loc"] if not str(p).startswith(("Box", "literal")))
+        loc = [str(p) for p in e["loc"]]
+        given = e.get("input")
+        shown = f" (given {given!r})" if given is not None else ""
+        tags = [i for i, p in enumerate(loc) if p == "Box" or p.startswith("literal[")]
+        if tags:
+            j = tags[0]
+            top = ".".join(loc[:j])
+            if loc[j] == "Box" and len(loc) > j + 1:
+                detailed.add(top)
+                loc = loc[:j] + loc[j + 1 :]
+            else:
+                regions.setdefault(top, f"{prefix}{top}: expected {REGION_WORDS}{shown}")
+                continue
+        where = ".".join(loc)
         msg = e["msg"].removeprefix("Value error, ")
         if e["type"] == "extra_forbidden":
             msg = "unknown key"
-        given = e.get("input")
-        out.append(f"{prefix}{loc}: {msg}" + (f" (given {given!r})" if given is not None else ""))
-    # A region may be a box or a word: report each location once.
-    seen, uniq = set(), []
-    for line in out:
-        key = line.split(":")[0]
-        if key not in seen:
-            seen.add(key)
-            uniq.append(line)
-    return uniq
+        elif e["type"] == "missing":
+            msg = "missing" + (" (expected [lo, hi], m)" if loc[-1] in AXES else "")
+            shown = ""
+        lines.setdefault(where, f"{prefix}{where}: {msg}{shown}")
+    for top, line in regions.items():
+        if top not in detailed:
+            lines.setdefault(top, line)
+    return list(lines.values())
 
 
 def parse_space(data, source: str = "design space") -> DesignSpaceSpec:
@@ -142,7 +164,10 @@ def parse_space(data, source: str = "design space") -> DesignSpaceSpec:
     if data is None:
         data = {}
     if not isinstance(data, dict):
-        raise InputError(f"{source}: expected a mapping, got {type(data).__name__}")
+        raise InputError(
+            f"{source}: expected a mapping with keys among exits, anchors, cables, fixed, "
+            f"symmetry, got a {type(data).__name__}"
+        )
     try:
         return DesignSpaceSpec.model_validate(data)
     except ValidationError as err:
@@ -190,42 +215,57 @@ def default_regions(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     exits, anchors : ndarray, shape (m, 3, 2)
         ``[lo, hi]`` per branch and axis (m), in F0 and F1.
     """
+    return _default_exit_regions(robot), _default_anchor_regions(robot)
+
+
+def _default_exit_regions(robot: Robot, where: str = "") -> np.ndarray:
+    """Default exit regions (m, 3, 2): on the frame face each exit point lies on."""
     if robot.frame_bounds is None:
         raise InputError(
-            f"design space: {robot.name} declares no frame box, so there is no default region "
-            "for its exit points; give `exits` (and `anchors`) in a design-space file"
+            f"design space: {where}{robot.name} declares no frame box, so there is no default "
+            "region for its exit points; give `exits` (a box, or `fixed`) in a design-space "
+            "file, or a frame box in the robot file"
         )
     frame = np.asarray(robot.frame_bounds, dtype=float)
-    half = np.asarray(robot.box_size, dtype=float) / 2.0
-    box = np.stack([-half, half], axis=1)
     m = robot.n_cables
     ex = np.repeat(frame[None], m, axis=0)
-    an = np.repeat(box[None], m, axis=0)
-    # A planar robot stays in its plane z = 0: z is pinned, and the faces are the frame's
-    # and the platform's edges in x and y.
     order = (0, 1) if robot.is_planar else (2, 0, 1)
     for i in range(m):
         if robot.is_planar:
             ex[i, 2] = robot.exit_points[i, 2]
-            an[i, 2] = robot.anchors[i, 2]
         for k in order:
             v = robot.exit_points[i, k]
             if _lies_on(v, *frame[k]):
                 ex[i, k] = v
                 break
+    # A base point slightly outside the frame (the CDSMG's loop exits stand 4 cm beyond the
+    # frame's y face) widens its own region, so that the base design is in its space.
+    ex[..., 0] = np.minimum(ex[..., 0], robot.exit_points)
+    ex[..., 1] = np.maximum(ex[..., 1], robot.exit_points)
+    return ex
+
+
+def _default_anchor_regions(robot: Robot) -> np.ndarray:
+    """Default anchor regions (m, 3, 2): on the platform-box face each anchor lies on."""
+    half = np.asarray(robot.box_size, dtype=float) / 2.0
+    box = np.stack([-half, half], axis=1)
+    m = robot.n_cables
+    an = np.repeat(box[None], m, axis=0)
+    # A planar robot stays in its plane z = 0: z is pinned, and the faces are the
+    # platform's edges in x and y.
+    order = (0, 1) if robot.is_planar else (2, 0, 1)
+    for i in range(m):
+        if robot.is_planar:
+            an[i, 2] = robot.anchors[i, 2]
         for k in order:
             v = robot.anchors[i, k]
             if half[k] > 0 and _lies_on(v, *box[k]):
                 an[i, k] = v
                 break
         an[i, half == 0] = robot.anchors[i, half == 0][:, None]
-    # A base point slightly outside the frame (the CDSMG's loop exits stand 4 cm beyond the
-    # frame's y face) widens its own region, so that the base design is in its space.
-    ex[..., 0] = np.minimum(ex[..., 0], robot.exit_points)
-    ex[..., 1] = np.maximum(ex[..., 1], robot.exit_points)
     an[..., 0] = np.minimum(an[..., 0], robot.anchors)
     an[..., 1] = np.maximum(an[..., 1], robot.anchors)
-    return ex, an
+    return an
 
 
 # ---------------------------------------------------------------------------- compiled
@@ -518,18 +558,19 @@ def compile_space(robot: Robot, spec: DesignSpaceSpec | dict | None = None) -> D
     for key in spec.cables:
         if key not in index:
             raise InputError(f"design space: cables.{key}: unknown branch; branches are {names}")
-    needs_default = (
-        spec.exits == "default"
-        or spec.anchors == "default"
-        or any(
-            c.exit in (None, "default") or c.anchor in (None, "default")
-            for c in spec.cables.values()
-        )
-    )
-    if needs_default:
-        dex, dan = default_regions(robot)
+    # Only the default regions in use are built: a robot without a frame box can still
+    # have its exit regions given and its anchors' left to the default.
+    exit_words = [
+        (c.exit if c.exit is not None else spec.exits)
+        for c in (spec.cables.get(n, CableRegions()) for n in names)
+    ]
+    if any(w == "default" for w in exit_words):
+        first = next(n for n, w in zip(names, exit_words, strict=True) if w == "default")
+        where = "exits: " if spec.exits == "default" else f"cables.{first}.exit: "
+        dex = _default_exit_regions(robot, where)
     else:
-        dex = dan = np.zeros((m, 3, 2))
+        dex = np.zeros((m, 3, 2))
+    dan = _default_anchor_regions(robot)
     ex = np.empty((m, 3, 2))
     an = np.empty((m, 3, 2))
     given_ex, given_an = {}, {}
