@@ -238,3 +238,24 @@ def test_space_yaml_of_a_robot_without_a_frame_box(capsys, tmp_path):
     )
     code, _, err = _run(capsys, "design", "space", robot)
     assert code == 1 and "exits: spatial-8 declares no frame box" in err and "Traceback" not in err
+
+
+def test_report_of_a_study_without_a_feasible_design(capsys, tmp_path):
+    # A best.yaml left by another study in the folder is not this study's best design.
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "none"
+    out.mkdir()
+    from cablekit.design.optimize import _base_yaml
+
+    (out / "best.yaml").write_text(_base_yaml(ck.load_robot("cdsmg-a"))[0])
+    corner = ["1.5", "1.9", "1.2", "1.6", "2.2", "2.6"]  # outside the WFW of every trial
+    code, stdout, err = _run(
+        capsys, "design", "optimize", "cdsmg-b", "--trials", "2", "--step", "0.4",
+        "--task-box", *corner, "--out", out, "--json",
+    )  # fmt: skip
+    assert code == 0, err
+    s = json.loads(stdout)
+    assert s["best_robot"] is None and s["counts"]["feasible"] == 0
+    code, stdout, err = _run(capsys, "design", "report", out, "--json")
+    assert code == 0, err
+    assert set(json.loads(stdout)["figures"]) == {"history"}

@@ -158,6 +158,18 @@ def test_two_objectives_give_a_feasible_pareto_front(tmp_path):
         assert Path(p["robot"]).parent == out / "pareto"
     assert_valid_design_file(res.best_robot, space)
     assert res.best_value == [res.best_values["volume"], res.best_values["lock"]]
+    # OUT/pareto/ holds the current front only: a design that left it (a resumed study)
+    # is removed; other files stay.
+    from cablekit.design.optimize import collect
+
+    stale = out / "pareto" / "trial-99999.yaml"
+    stale.write_text(Path(res.pareto[0]["robot"]).read_text())
+    (out / "pareto" / "notes.txt").write_text("mine")
+    again = collect(out)
+    assert not stale.exists() and (out / "pareto" / "notes.txt").exists()
+    assert {p.name for p in (out / "pareto").glob("*.yaml")} == {
+        Path(p["robot"]).name for p in again.pareto
+    }
 
 
 def dominated(V, i):

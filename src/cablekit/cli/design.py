@@ -73,7 +73,12 @@ def register(app: typer.Typer) -> None:
             help="Region that must be wholly feasible (m); default: the home position.",
         ),
         task_step: float = typer.Option(0.1, "--task-step", help="Task-box grid step (m)."),
-        trials: int = typer.Option(100, "--trials", metavar="N", help="Size of the study."),
+        trials: int = typer.Option(
+            100,
+            "--trials",
+            metavar="N",
+            help="Size of the study: a rerun with the same --out continues it up to N trials.",
+        ),
         workers: int = typer.Option(1, "--workers", metavar="K", help="Worker processes."),
         storage: str | None = typer.Option(
             None,
@@ -201,7 +206,9 @@ def register(app: typer.Typer) -> None:
     @design.command("space", help="The design space of a robot: parts, parameters, regions.")
     def space_cmd(
         robot_name: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
-        space: Path | None = typer.Option(None, "--space", metavar="SPACE.yaml"),
+        space: Path | None = typer.Option(
+            None, "--space", metavar="SPACE.yaml", help="Design space; default the robot's."
+        ),
         yaml_out: bool = typer.Option(
             False, "--yaml", help="Print the space as a design-space file to start from."
         ),
@@ -248,16 +255,28 @@ def register(app: typer.Typer) -> None:
     def evaluate_cmd(
         robot_name: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
         task_box: Box6 | None = typer.Option(
-            None, "--task-box", metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX"
+            None,
+            "--task-box",
+            metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX",
+            help="Region that must be wholly feasible (m); adds its capacity margin.",
         ),
-        task_step: float = typer.Option(0.1, "--task-step"),
+        task_step: float = typer.Option(0.1, "--task-step", help="Task-box grid step (m)."),
         step: float = typer.Option(0.1, "--step", help="WFW grid step (m)."),
         bounds: Box6 | None = typer.Option(
-            None, "--bounds", metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX"
+            None,
+            "--bounds",
+            metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX",
+            help="WFW grid box (m); default the robot's workspace box.",
         ),
-        gamma: tuple[float, float] | None = typer.Option(None, "--gamma", metavar="GMIN GMAX"),
-        model: str | None = typer.Option(None, "--model", metavar="full|translational"),
-        no_interference: bool = typer.Option(False, "--no-interference"),
+        gamma: tuple[float, float] | None = typer.Option(
+            None, "--gamma", metavar="GMIN GMAX", help="Pulley moment interval (N m)."
+        ),
+        model: str | None = typer.Option(
+            None, "--model", metavar="full|translational", help="Static model."
+        ),
+        no_interference: bool = typer.Option(
+            False, "--no-interference", help="Do not check cable interference."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print as JSON."),
     ) -> None:
         from ..design.objectives import evaluate_design, make_problem

@@ -396,6 +396,12 @@ def collect(
             row = next(r for r in feas if r["number"] == p["trial"])
             path = out / "pareto" / f"trial-{row['number']:05d}.yaml"
             p["robot"] = str(_write_design(path, base_yaml, row, objectives, meta))
+        # A resumed study's front moves on: designs no longer on it leave the folder, so
+        # that OUT/pareto/ is the front of summary.json.
+        keep = {Path(p["robot"]).name for p in pareto}
+        for old in (out / "pareto").glob("trial-*.yaml") if (out / "pareto").is_dir() else ():
+            if old.name not in keep and re.fullmatch(r"trial-\d+\.yaml", old.name):
+                old.unlink(missing_ok=True)
     if not write and best is not None and (out / "best.yaml").is_file():
         best_robot = out / "best.yaml"
     if best is None:

@@ -286,7 +286,9 @@ def design_report(out, *, report_dir=None) -> dict:
         figures["pareto"] = str(_save(fig, rd / "pareto.png"))
         plt.close(fig)
     best_path = out / "best.yaml"
-    if best_path.is_file():
+    # best.yaml is this study's best design only when the study has one (another study in
+    # the same folder may have written it).
+    if result.best_trial is not None and best_path.is_file():
         import yaml
 
         from .objectives import make_problem
