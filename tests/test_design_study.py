@@ -255,20 +255,19 @@ def test_an_interrupt_inside_the_storage_write_leaves_no_running_trial(tmp_path,
 
 def test_an_interrupt_of_the_parent_alone_stops_the_workers():
     # A SIGINT sent to the parent only (kill -INT, an IDE's stop button) must not leave the
-    # pool waiting for workers that would run the whole study.
-    import concurrent.futures as cf
+    # workers running the whole study.
     import multiprocessing as mp
 
     from cablekit.design.study import _interrupt_workers
 
-    with cf.ProcessPoolExecutor(max_workers=2, mp_context=mp.get_context("spawn")) as pool:
-        futures = [pool.submit(time.sleep, 120) for _ in range(2)]
-        t0 = time.monotonic()
-        while len(getattr(pool, "_processes", {}) or {}) < 2 and time.monotonic() - t0 < 30:
-            time.sleep(0.05)
-        _interrupt_workers(pool, futures, wait=0.5)
-        assert all(f.done() for f in futures)
-        assert time.monotonic() - t0 < 60
+    ctx = mp.get_context("spawn")
+    procs = [ctx.Process(target=time.sleep, args=(120,)) for _ in range(2)]
+    for p in procs:
+        p.start()
+    t0 = time.monotonic()
+    _interrupt_workers(procs, wait=0.5)
+    assert not any(p.is_alive() for p in procs)
+    assert time.monotonic() - t0 < 30
 
 
 KILLED_WORKER = textwrap.dedent(
@@ -368,6 +367,45 @@ def test_two_workers_share_one_sqlite_study(tmp_path):
     assert len(tags) == 2
     assert {tag.rsplit(":", 1)[1] for tag in tags} == {"0", "1"}
     assert sum(t.user_attrs.get("base", False) for t in trials) == 1
+
+
+@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="reads /proc for the workers")
+def test_a_killed_worker_does_not_stop_the_other(tmp_path):
+    # One of two workers killed (out of memory, kill -9): the other finishes the study, the
+    # run ends normally with a warning, and the dead worker's trial is left to its heartbeat.
+    out = tmp_path / "kill-one"
+    code = (
+        "from cablekit.design import optimize_design; "
+        f"optimize_design('cdsmg-b', out={str(out)!r}, trials=60, workers=2, step={STEP})"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-c", code], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True
+    )
+    storage = f"sqlite:///{out / 'study.db'}"
+    victim = None
+    t0 = time.monotonic()
+    while victim is None and proc.poll() is None and time.monotonic() - t0 < 60:
+        time.sleep(0.2)
+        try:
+            trials = optuna.load_study(study_name="cdsmg-b-volume", storage=storage).trials
+        except Exception:  # noqa: BLE001 - not created yet
+            continue
+        if sum(t.state.name == "COMPLETE" for t in trials) < 5:
+            continue
+        kids = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
+        for pid in kids:
+            if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                victim = int(pid)
+                break
+    assert victim is not None
+    os.kill(victim, signal.SIGKILL)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 0, err
+    assert "stopped abruptly (exit code -9)" in err
+    trials = optuna.load_study(study_name="cdsmg-b-volume", storage=storage).trials
+    states = [t.state.name for t in trials]
+    assert set(states) <= {"COMPLETE", "RUNNING"} and states.count("RUNNING") <= 1
+    assert sum(counted(t) for t in trials) >= 60
 
 
 def test_a_failed_evaluation_is_recorded_and_the_study_goes_on(tmp_path, monkeypatch):

@@ -25,6 +25,7 @@ import hashlib
 import json
 import os
 import re
+import sys
 import time
 import warnings
 from dataclasses import dataclass
@@ -523,59 +524,110 @@ def _fail_running(study, tag: str) -> None:
 
 
 def run_study(config: StudyConfig, *, workers: int = 1, progress: bool = False) -> None:
-    """Run a study with ``workers`` processes (1: in this process)."""
+    """Run a study with ``workers`` processes (1: in this process).
+
+    A worker that dies (killed, out of memory) does not stop the others: its running trial
+    is failed and tried again once its heartbeat is stale (see the module docstring), and a
+    warning names it at the end. An error in a worker (a storage that stops answering) is
+    raised here once every worker has stopped.
+    """
     if workers < 1:
         raise InputError(f"workers: expected >= 1, got {workers}")
     if workers == 1:
         with _Progress(progress, config) as bar:
             run_worker(config, 0, on_trial=bar.update)
         return
-    import concurrent.futures as cf
     import multiprocessing as mp
 
     threads = max(1, (os.cpu_count() or 1) // workers)
     ctx = mp.get_context("spawn")  # no fork of Numba threads or SQLite connections
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = [pool.submit(run_worker, config, w, threads=threads) for w in range(workers)]
-        try:
-            with _Progress(progress, config) as bar:
-                while not all(f.done() for f in futures):
-                    bar.update()
-                    time.sleep(0.5)
+    queue = ctx.Queue()
+    procs = [
+        ctx.Process(target=_worker_main, args=(config, w, threads, queue)) for w in range(workers)
+    ]
+    for proc in procs:
+        proc.start()
+    reports: dict[int, tuple] = {}
+    try:
+        with _Progress(progress, config) as bar:
+            while any(proc.is_alive() for proc in procs):
                 bar.update()
-        except KeyboardInterrupt:
-            _interrupt_workers(pool, futures)
-            raise
-        for f in futures:
-            exc = f.exception()
-            if exc is not None:
-                if isinstance(exc, CablekitError):
-                    raise exc
-                raise CablekitError(f"a design worker stopped: {type(exc).__name__}: {exc}")
+                _drain(queue, reports)
+                time.sleep(0.5)
+            bar.update()
+    except KeyboardInterrupt:
+        _interrupt_workers(procs)
+        raise
+    for proc in procs:
+        proc.join()
+    _drain(queue, reports, wait=1.0, expect=len(procs))
+    errors = [r[1] for r in reports.values() if r[0] == "error"]
+    if errors:
+        raise errors[0]
+    died = [
+        (w, proc.exitcode)
+        for w, proc in enumerate(procs)
+        if w not in reports and proc.exitcode not in (0, None)
+    ]
+    for w, code in died:
+        print(
+            f"warning: design worker {w} stopped abruptly (exit code {code}); its running trial "
+            "is tried again once its heartbeat is stale (next run after the grace period)",
+            file=sys.stderr,
+        )
 
 
-def _interrupt_workers(pool, futures, wait: float = 2.0) -> None:
+def _worker_main(config: StudyConfig, worker: int, threads: int, queue) -> None:
+    """A worker process: run trials, then report how it ended on ``queue``."""
+    try:
+        n = run_worker(config, worker, threads=threads)
+        queue.put((worker, "done", n))
+    except KeyboardInterrupt:
+        queue.put((worker, "interrupted", None))
+    except CablekitError as exc:
+        queue.put((worker, "error", exc))
+    except Exception as exc:  # noqa: BLE001 - reported to the parent as one line
+        err = CablekitError(f"design worker {worker} stopped: {type(exc).__name__}: {exc}")
+        queue.put((worker, "error", err))
+
+
+def _drain(queue, reports: dict, wait: float = 0.0, expect: int = 0) -> None:
+    import queue as q
+
+    deadline = time.monotonic() + wait
+    while True:
+        try:
+            worker, kind, value = queue.get(timeout=max(deadline - time.monotonic(), 0.01))
+        except q.Empty:
+            if len(reports) >= expect or time.monotonic() >= deadline:
+                return
+            continue
+        reports[worker] = (kind, value)
+
+
+def _interrupt_workers(procs, wait: float = 2.0) -> None:
     """Pass an interruption on to the worker processes and wait for them to stop.
 
     Ctrl-C in a terminal reaches every process of the group; a SIGINT sent to this process
-    alone (``kill -INT``, an IDE's stop button) does not, and the pool would wait for the
-    workers to finish the whole study. Workers still running after ``wait`` seconds get a
-    SIGINT of their own (they fail their running trial and stop), then a SIGTERM.
+    alone (``kill -INT``, an IDE's stop button) does not, and the workers would go on with
+    the whole study. Workers still running after ``wait`` seconds get a SIGINT of their own
+    (they fail their running trial and stop), then a SIGTERM.
     """
-    import concurrent.futures as cf
     import signal
 
     for sig in (signal.SIGINT, signal.SIGTERM):
-        _, pending = cf.wait(futures, timeout=wait)
-        if not pending:
+        for proc in procs:
+            proc.join(timeout=max(wait / len(procs), 0.05))
+        alive = [proc for proc in procs if proc.is_alive()]
+        if not alive:
             return
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            if proc.is_alive():
-                try:
-                    os.kill(proc.pid, sig)
-                except OSError:  # exited in the meantime
-                    pass
-    cf.wait(futures, timeout=wait)
+        for proc in alive:
+            try:
+                os.kill(proc.pid, sig)
+            except OSError:  # exited in the meantime
+                pass
+    for proc in procs:
+        proc.join(timeout=wait)
 
 
 class _Progress:
