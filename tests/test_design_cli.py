@@ -259,3 +259,21 @@ def test_report_of_a_study_without_a_feasible_design(capsys, tmp_path):
     code, stdout, err = _run(capsys, "design", "report", out, "--json")
     assert code == 0, err
     assert set(json.loads(stdout)["figures"]) == {"history"}
+
+
+def test_report_when_the_study_database_is_gone(capsys, tmp_path):
+    out = tmp_path / "gone"
+    code, _, err = _run(
+        capsys, "design", "optimize", "cdsmg-b", "--trials", "2", "--step", "0.4", "--out", out
+    )
+    assert code == 0, err
+    man = json.loads((out / "design.json").read_text())
+    (out / "design.json").write_text(json.dumps({**man, "study": "other"}))
+    code, _, err = _run(capsys, "design", "report", out)
+    assert code == 1 and "study: no study 'other' in sqlite:///" in err
+    assert "Traceback" not in err
+    (out / "design.json").write_text(json.dumps(man))
+    (out / "study.db").unlink()
+    code, _, err = _run(capsys, "design", "report", out)
+    assert code == 1 and "storage: the study database" in err and "does not exist" in err
+    assert not (out / "study.db").exists()  # not created empty in its place

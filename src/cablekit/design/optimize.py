@@ -339,16 +339,15 @@ def collect(
     out, *, config: StudyConfig | None = None, base_yaml: str | None = None, write: bool = True
 ) -> DesignResult:
     """Read a study's trials, write the best design(s) and ``summary.json``."""
-    from .study import _optuna, open_storage
+    from .study import load_stored_study
 
-    optuna = _optuna()
     out = Path(out)
     if config is None:
         man = read_manifest(out)
         storage_url, name = man["storage"], man["study"]
     else:
         storage_url, name = config.storage, config.study
-    st = optuna.load_study(study_name=name, storage=open_storage(storage_url))
+    st = load_stored_study(storage_url, name)
     meta = st.user_attrs.get("cablekit", {})
     base_yaml = base_yaml or meta.get("base_yaml")
     objectives = tuple(meta.get("settings", {}).get("objectives", ()))

@@ -342,13 +342,12 @@ def _load_base(man: dict, result):
     """The base robot, from the study's stored file text (the original may have moved)."""
     from ..model.io import _parse_text, load_robot, parse_spec
     from ..model.robot import Robot
-    from .study import _optuna, open_storage
+    from .study import load_stored_study
 
     src = man.get("base_source", "")
     if src.startswith("builtin:"):
         return load_robot(src.removeprefix("builtin:"))
-    optuna = _optuna()
-    st = optuna.load_study(study_name=man["study"], storage=open_storage(man["storage"]))
+    st = load_stored_study(man["storage"], man["study"])
     text = st.user_attrs.get("cablekit", {}).get("base_yaml")
     if text is None:
         return load_robot(src)

@@ -173,6 +173,23 @@ def absolute_storage(url: str) -> str:
     return f"sqlite:///{Path(path).resolve()}" + (f"?{query}" if query else "")
 
 
+def load_stored_study(url: str, name: str):
+    """An existing study, for reading (reports, results); a clear error when it is not there.
+
+    A missing SQLite file is an error, not an empty database created in its place.
+    """
+    optuna = _optuna()
+    if isinstance(url, str) and url.startswith("sqlite:"):
+        path = _sqlite_path(url)
+        if path not in ("", ":memory:") and not Path(path).is_file():
+            raise InputError(f"storage: the study database {path!r} does not exist")
+    storage = open_storage(url)
+    try:
+        return optuna.load_study(study_name=name, storage=storage)
+    except KeyError:
+        raise InputError(f"study: no study {name!r} in {_redact(url)}") from None
+
+
 def _sqlite_pragmas(engine) -> None:
     """Write-ahead logging and no fsync per commit for an SQLite study.
 
