@@ -286,6 +286,8 @@ BAD_PROBLEMS = [
     ({"model": "rigid"}, r"model: expected one of"),
     ({"characteristic_length": 0.0}, r"characteristic_length"),
     ({"wrench_box": np.zeros((2, 5))}, r"wrench_box: expected shape \(2, 6\)"),
+    ({"scheduler": "bogus"}, r"scheduler: expected 'local', 'local:N' or 'tcp://HOST:PORT'"),
+    ({"scheduler": "local:0"}, r"scheduler: expected 'local:N' with N >= 1"),
 ]
 
 

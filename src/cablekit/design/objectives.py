@@ -307,6 +307,14 @@ def make_problem(
         wrench_box = np.asarray(wrench_box, dtype=float)
         if wrench_box.shape != (2, 6) or not np.all(np.isfinite(wrench_box)):
             raise InputError(f"wrench_box: expected shape (2, 6) finite, got {wrench_box.shape}")
+    if scheduler is not None:
+        from ..workspace.backends import _parse_scheduler
+
+        if not isinstance(scheduler, str):
+            raise InputError(
+                f"scheduler: expected 'local:N' or 'tcp://HOST:PORT', got {scheduler!r}"
+            )
+        _parse_scheduler(scheduler)  # its form; a server that does not answer fails a trial
     if not (np.isfinite(characteristic_length) and characteristic_length > 0):
         raise InputError(
             f"characteristic_length: expected a length > 0 (m), got {characteristic_length}"

@@ -260,6 +260,10 @@ def optimize_design(
         raise InputError(f"trials: expected an integer >= 1, got {trials!r}")
     if not isinstance(workers, int | np.integer) or isinstance(workers, bool) or workers < 1:
         raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
+    # Worker w seeds its sampler with seed + 7919 w; NumPy takes seeds in [0, 2**32).
+    top = 2**32 - 1 - 7919 * (int(workers) - 1)
+    if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or not 0 <= seed <= top:
+        raise InputError(f"seed: expected an integer from 0 to {top}, got {seed!r}")
     if sampler is None:
         sampler = "cmaes" if len(problem.objectives) == 1 else "tpe"
     if sampler not in SAMPLERS:
