@@ -124,6 +124,29 @@ def test_planar_study_reports_an_area(capsys, tmp_path):
     assert code == 0 and "workspace" in json.loads(out_)["figures"]
 
 
+def test_history_legend_hides_no_trial_and_a_projected_front_says_so(study_dir):
+    pytest.importorskip("matplotlib")
+    import dataclasses
+
+    import matplotlib.pyplot as plt
+
+    from cablekit.design import load_result
+    from cablekit.design.report import plot_history, plot_pareto
+
+    res = load_result(study_dir)
+    ax = plot_history(res)
+    ax.figure.canvas.draw()
+    assert ax.get_legend().get_window_extent().x0 >= ax.get_window_extent().x1
+    plt.close(ax.figure)
+    ax = plot_pareto(res)
+    assert ax.get_title() == ""
+    plt.close(ax.figure)
+    three = dataclasses.replace(res, objectives=(*res.objectives, "margin"))
+    ax = plot_pareto(three)
+    assert "Pareto front of 3 objectives" in ax.get_title()
+    plt.close(ax.figure)
+
+
 def test_rerun_resumes_to_a_larger_size(capsys, tmp_path):
     out = tmp_path / "s"
     argv = ["design", "optimize", "cdsmg-b", "--step", "0.2", "--out", out, "--json"]

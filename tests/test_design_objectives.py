@@ -207,9 +207,14 @@ def test_lock_rank_measure(cdsmg_a, cdsmg_b, space_b):
     vb = evaluate_design(pb).values["lock"]
     assert vb > 0.05
     assert vb == pytest.approx(lock_matrix_sv(cdsmg_b, cdsmg_b.home_position), rel=1e-10)
-    # One parallelogram (cdsmg-a): one row, the third singular value is zero.
-    pa = make_problem(default_space(cdsmg_a), ["lock"], lock_measure="rank", step=0.2)
-    assert evaluate_design(pa).values["lock"] == 0.0
+    # One parallelogram (cdsmg-a): one row, the third singular value is zero for every
+    # design, so it is no objective (the metric is still reported).
+    with pytest.raises(
+        InputError, match=r"cdsmg-a declares 1 parallelogram\(s\); the lock rank needs 3"
+    ):
+        make_problem(default_space(cdsmg_a), ["lock"], lock_measure="rank", step=0.2)
+    pa = make_problem(default_space(cdsmg_a), ["volume"], step=0.2)
+    assert evaluate_design(pa).metrics["lock_singular_value"] == 0.0
 
 
 def test_lock_rank_is_zero_when_every_cable_is_vertical(cdsmg_b):

@@ -297,6 +297,14 @@ def make_problem(
                 f"objective lock: {robot.name} declares no parallelograms, so no lock rank; "
                 "use lock_measure='stiffness'"
             )
+        if lock_measure == "rank" and len(robot.parallelograms) < 3:
+            # The third singular value of a matrix with fewer than three rows is 0 for every
+            # design: an objective that cannot move.
+            raise InputError(
+                f"objective lock: {robot.name} declares {len(robot.parallelograms)} "
+                "parallelogram(s); the lock rank needs 3 (design section 4), so it is 0 for "
+                "every design; use lock_measure='stiffness'"
+            )
     if model is not None and model not in robot.static_models:
         raise InputError(f"model: expected one of {list(robot.static_models)}, got {model!r}")
     if gamma is not None:

@@ -101,7 +101,8 @@ def plot_history(result, *, objective: str | None = None, ax=None):
     ax.set_xlabel("trial")
     ax.set_ylabel(_label(objective, result))
     ax.set_title(f"{result.study}: {objective}")
-    ax.legend(loc="lower right", fontsize=8)
+    # Outside the axes: inside, it hides trials (the last ones, lower right, most often).
+    ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, borderaxespad=0.0)
     ax.grid(alpha=0.3)
     return ax
 
@@ -137,6 +138,13 @@ def plot_pareto(result, *, ax=None):
         ax.plot(result.base_values[o1], result.base_values[o2], "k*", ms=12, label="base design")
     ax.set_xlabel(_label(o1, result))
     ax.set_ylabel(_label(o2, result))
+    if len(result.objectives) > 2:
+        # Members of a front of more objectives may look dominated in this projection.
+        ax.set_title(
+            f"Pareto front of {len(result.objectives)} objectives ({', '.join(result.objectives)})"
+            f", seen on {o1} and {o2}",
+            fontsize=9,
+        )
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
     return ax
@@ -272,7 +280,7 @@ def design_report(out, *, report_dir=None) -> dict:
     figures = {}
     if result.trials:
         fig, axes = plt.subplots(
-            len(result.objectives), 1, figsize=(7.5, 3.6 * len(result.objectives)), squeeze=False
+            len(result.objectives), 1, figsize=(8.8, 3.6 * len(result.objectives)), squeeze=False
         )
         for k, o in enumerate(result.objectives):
             plot_history(result, objective=o, ax=axes[k, 0])
