@@ -300,3 +300,18 @@ def test_report_when_the_study_database_is_gone(capsys, tmp_path):
     code, _, err = _run(capsys, "design", "report", out)
     assert code == 1 and "storage: the study database" in err and "does not exist" in err
     assert not (out / "study.db").exists()  # not created empty in its place
+
+
+def test_trials_left_running_are_reported(capsys, tmp_path):
+    import optuna
+
+    out = tmp_path / "left"
+    argv = ["design", "optimize", "cdsmg-b", "--trials", "2", "--step", "0.4", "--out", out]
+    code, stdout, err = _run(capsys, *argv)
+    assert code == 0, err
+    assert "still marked running" not in stdout
+    storage = json.loads((out / "design.json").read_text())["storage"]
+    optuna.load_study(study_name="cdsmg-b-volume", storage=storage).ask()  # a worker's, died
+    code, stdout, err = _run(capsys, *argv)
+    assert code == 0, err
+    assert "1 trial(s) still marked running" in stdout

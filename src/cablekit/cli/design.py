@@ -177,6 +177,13 @@ def register(app: typer.Typer) -> None:
             f"trials: {s['trials']} finished ({c['complete']} complete, {c['feasible']} "
             f"feasible, {c['failed']} failed)"
         )
+        if c.get("running"):
+            # Trials of a worker that died: counted until their heartbeat is stale, then
+            # tried again by the next run.
+            print(
+                f"{c['running']} trial(s) still marked running (a stopped worker's): run the "
+                "same command again after the heartbeat grace period to retry them"
+            )
         for o in s["objectives"]:
             base_v = s["base_values"].get(o)
             best_v = s["best_values"].get(o)
