@@ -376,7 +376,7 @@ def test_a_killed_worker_does_not_stop_the_other(tmp_path):
     out = tmp_path / "kill-one"
     code = (
         "from cablekit.design import optimize_design; "
-        f"optimize_design('cdsmg-b', out={str(out)!r}, trials=60, workers=2, step={STEP})"
+        f"optimize_design('cdsmg-b', out={str(out)!r}, trials=80, workers=2, step={STEP})"
     )
     proc = subprocess.Popen(
         [sys.executable, "-c", code], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True
@@ -390,8 +390,8 @@ def test_a_killed_worker_does_not_stop_the_other(tmp_path):
             trials = optuna.load_study(study_name="cdsmg-b-volume", storage=storage).trials
         except Exception:  # noqa: BLE001 - not created yet
             continue
-        if sum(t.state.name == "COMPLETE" for t in trials) < 5:
-            continue
+        if not any(t.state.name == "COMPLETE" for t in trials):
+            continue  # the workers are not up yet (kill early: 80 trials take a few seconds)
         kids = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
         for pid in kids:
             if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes():
@@ -405,7 +405,7 @@ def test_a_killed_worker_does_not_stop_the_other(tmp_path):
     trials = optuna.load_study(study_name="cdsmg-b-volume", storage=storage).trials
     states = [t.state.name for t in trials]
     assert set(states) <= {"COMPLETE", "RUNNING"} and states.count("RUNNING") <= 1
-    assert sum(counted(t) for t in trials) >= 60
+    assert sum(counted(t) for t in trials) >= 80
 
 
 def test_a_failed_evaluation_is_recorded_and_the_study_goes_on(tmp_path, monkeypatch):
