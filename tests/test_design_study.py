@@ -628,3 +628,26 @@ def test_a_json_base_names_its_designs_after_the_base(tmp_path):
     base.write_text(json.dumps(yaml_load(builtin_text("cdsmg-b")), indent=1))
     res = optimize_design(base, out=tmp_path / "json", trials=2, step=STEP)
     assert ck.load_robot(res.best_robot).name == f"cdsmg-b-opt-{res.best_trial}"
+
+
+def test_sqlite_transactions_take_the_write_lock_first(tmp_path):
+    """Optuna checks that a queued trial is WAITING, then marks it RUNNING. On SQLite that
+    read must hold the write lock, or two workers both take the same queued trial (seen as
+    "Trial#14 has already finished" in one of four two-worker TPE runs before)."""
+    import sqlite3
+
+    from sqlalchemy import text
+
+    from cablekit.design import open_storage
+
+    db = tmp_path / "lock.db"
+    storage = open_storage(f"sqlite:///{db}")
+    other = sqlite3.connect(db, timeout=0, isolation_level=None)
+    with storage.engine.connect() as conn:
+        with conn.begin():
+            conn.execute(text("SELECT 1")).fetchall()  # a read only, inside a transaction
+            with pytest.raises(sqlite3.OperationalError, match="locked"):
+                other.execute("BEGIN IMMEDIATE")
+    other.execute("BEGIN IMMEDIATE")  # free again once the transaction ends
+    other.execute("ROLLBACK")
+    other.close()

@@ -191,24 +191,36 @@ def load_stored_study(url: str, name: str):
 
 
 def _sqlite_pragmas(engine) -> None:
-    """Write-ahead logging and no fsync per commit for an SQLite study.
+    """Serialised transactions, write-ahead logging and no fsync per commit for SQLite.
 
-    Optuna commits once per suggested parameter; with SQLite's default rollback journal
-    each commit waits for the disk (6 ms here, 70 ms a trial). In WAL mode with
-    ``synchronous=NORMAL`` a commit is durable against a crash of the process (a finished
-    trial is never lost when a worker dies) and readers do not block the writer, which
-    several workers on one file need.
+    - Python's sqlite3 module starts a transaction only at the first write, so Optuna's
+      "read the trial, check it is WAITING, mark it RUNNING" runs its read outside the
+      transaction: two workers may both take the same queued trial (the base design, a
+      retry) and evaluate it twice, and the second then fails to report it. Every
+      transaction here starts with ``BEGIN IMMEDIATE`` instead (the write lock first), so
+      such a check and its update are atomic between processes.
+    - Optuna commits once per suggested parameter; with SQLite's default rollback journal
+      each commit waits for the disk (6 ms here, 70 ms a trial). In WAL mode with
+      ``synchronous=NORMAL`` a commit is durable against a crash of the process (a finished
+      trial is never lost when a worker dies).
     """
     from sqlalchemy import event
 
     def on_connect(dbapi_connection, _record):
+        # The driver's own transaction handling off: SQLAlchemy's "begin" event below
+        # issues the BEGIN.
+        dbapi_connection.isolation_level = None
         cur = dbapi_connection.cursor()
         cur.execute("PRAGMA journal_mode=WAL")
         cur.execute("PRAGMA synchronous=NORMAL")
         cur.close()
 
+    def on_begin(conn):
+        conn.exec_driver_sql("BEGIN IMMEDIATE")
+
     event.listen(engine, "connect", on_connect)
-    engine.dispose()  # connections made before the listener get the pragmas when reopened
+    event.listen(engine, "begin", on_begin)
+    engine.dispose()  # connections made before the listeners get them when reopened
 
 
 def _redact(url) -> str:
