@@ -402,3 +402,17 @@ def test_a_singular_task_point_has_the_lowest_margin(cdsmg_c):
     ev = evaluate_design(problem)
     assert ev.values["margin"] == floor
     assert ev.constraints["task_outside"] == 1.0
+
+
+def test_a_dask_scheduler_gives_the_same_scores_with_one_client_per_process():
+    pytest.importorskip("dask.distributed")
+    import cablekit.design.objectives as obj
+
+    sp = default_space(ck.load_robot("cdsmg-b"))
+    local = make_problem(sp, ("volume",), step=0.2)
+    dask = make_problem(sp, ("volume",), step=0.2, scheduler="local:1")
+    u = np.random.default_rng(11).random(sp.dimension)
+    for v in (None, u):
+        assert evaluate_design(dask, v).values == evaluate_design(local, v).values
+    # Both trials used the same client (a cluster per trial costs seconds).
+    assert list(obj._CLIENTS) == ["local:1"]

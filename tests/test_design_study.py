@@ -651,3 +651,19 @@ def test_sqlite_transactions_take_the_write_lock_first(tmp_path):
     other.execute("BEGIN IMMEDIATE")  # free again once the transaction ends
     other.execute("ROLLBACK")
     other.close()
+
+
+def test_a_space_without_the_base_still_compares_with_the_base_robot(tmp_path):
+    # Exits held to x <= 1 m: the base's 4-5 exits (x = 1.825, 1.975) are outside, so
+    # trial 0 is the nearest design of the space, not the base robot.
+    space = {"exits": {"x": [-2.0, 1.0], "y": [-1.75, 1.75], "z": [3.0, 3.0]},
+             "cables": {"1": {"exit": {"x": [-2.0, 1.0], "y": [-1.79, 1.75], "z": [3.0, 3.0]}}}}  # fmt: skip
+    res = optimize_design("cdsmg-b", out=tmp_path / "s", space=space, trials=3, step=STEP)
+    from cablekit.workspace import evaluate_workspace
+
+    base = ck.load_robot("cdsmg-b")
+    want = evaluate_workspace(base, step=STEP, margins=False).volume_m3
+    assert res.base_values["volume"] == pytest.approx(want, rel=1e-12)
+    t0 = next(t for t in res.trials if t["number"] == 0)
+    assert t0["base"] is False
+    assert t0["values"]["volume"] != pytest.approx(want)

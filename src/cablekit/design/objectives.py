@@ -166,6 +166,26 @@ class DesignProblem:
             "parameters": list(self.space.names),
         }
 
+    def workspace(self, robot: Robot):
+        """The WFW of a design on the problem's grid at its loads (mask and reasons only).
+
+        With a ``scheduler``, the chunks go to one Dask client per process, opened at the
+        first call and kept for the process's life (a cluster per trial would cost seconds).
+        """
+        from ..workspace import evaluate_workspace
+
+        return evaluate_workspace(
+            robot,
+            grid=self.grid,
+            model=self.model,
+            gamma=self.gamma,
+            wrench_box=self.wrench_box,
+            characteristic_length=self.characteristic_length,
+            margins=False,
+            client=None if self.scheduler is None else _dask_client(self.scheduler),
+            progress=False,
+        )
+
     def __getstate__(self):
         d = self.__dict__.copy()
         d["_cache"] = {}
@@ -211,6 +231,22 @@ def _check_boxes(robot: Robot, bounds: np.ndarray, task_box: np.ndarray | None) 
             f"{', '.join(outside)} (m); expected a task region inside it (default {where}; "
             "widen it with --bounds)"
         )
+
+
+_CLIENTS: dict = {}
+
+
+def _dask_client(scheduler: str):
+    """This process's Dask client for a scheduler string (closed when the process ends)."""
+    if scheduler not in _CLIENTS:
+        import atexit
+
+        from ..workspace.backends import open_client
+
+        ctx = open_client(scheduler)
+        _CLIENTS[scheduler] = ctx.__enter__()
+        atexit.register(ctx.__exit__, None, None, None)
+    return _CLIENTS[scheduler]
 
 
 def _box(value, name: str) -> np.ndarray | None:
@@ -413,23 +449,12 @@ def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = Non
     -------
     DesignEvaluation
     """
-    from ..workspace import evaluate_workspace
     from ..workspace.backends import evaluate_positions
 
     t0 = time.perf_counter()
     if robot is None:
         robot = problem.space.robot_for(problem.space.encode() if u is None else u)
-    ws = evaluate_workspace(
-        robot,
-        grid=problem.grid,
-        model=problem.model,
-        gamma=problem.gamma,
-        wrench_box=problem.wrench_box,
-        characteristic_length=problem.characteristic_length,
-        margins=False,
-        scheduler=problem.scheduler,
-        progress=False,
-    )
+    ws = problem.workspace(robot)
     P = problem.task_points
     task = evaluate_positions(_workspace_problem(problem, robot), P, margins=True)
     outside = float(np.mean(task["reason"] != 0))

@@ -367,7 +367,7 @@ def collect(
         "feasible": len(feas),
         "counted": sum(counted(t) for t in st.get_trials(deepcopy=False)),
     }
-    base = next((r for r in done if r["base"]), None)
+    base = meta.get("base_evaluation") or next((r for r in done if r["base"]), None)
     best = None
     pareto = []
     if feas:

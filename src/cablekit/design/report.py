@@ -165,7 +165,6 @@ def plot_workspaces(designs, *, problem, axes=None):
     matplotlib Figure
     """
     plt = _plt()
-    from ..workspace import evaluate_workspace
 
     n = len(designs)
     planar = all(robot.is_planar for _, robot in designs)
@@ -175,19 +174,7 @@ def plot_workspaces(designs, *, problem, axes=None):
     else:
         fig = axes.flat[0].figure
     g = problem.grid
-    masks = [
-        evaluate_workspace(
-            robot,
-            grid=g,
-            model=problem.model,
-            gamma=problem.gamma,
-            wrench_box=problem.wrench_box,
-            characteristic_length=problem.characteristic_length,
-            margins=False,
-            progress=False,
-        ).mask
-        for _, robot in designs
-    ]
+    masks = [problem.workspace(robot).mask for _, robot in designs]
     # One colour scale per row for every design, so that equal colours mean equal sizes.
     # A planar grid has one layer: its top view is the WFW itself (1 inside, 0 outside).
     unit = 1.0 if planar else g.step

@@ -280,6 +280,20 @@ def create_or_load(config: StudyConfig, *, base_yaml: str, base_source: str):
         load_if_exists=True,
     )
     if ATTR not in study.user_attrs:
+        space = config.problem.space
+        x0 = space.encode()
+        # The base robot as given is scored once and stored with the study: the numbers a
+        # design is compared with. When the base lies in the space it is also trial 0 (then
+        # the study knows what it improves on); when it does not (a space that excludes
+        # it), trial 0 is the nearest design of the space, marked ``start``.
+        from . import objectives  # not a trial: scored apart from the trials' evaluation
+
+        base_ev = objectives.evaluate_design(config.problem, robot=space.robot)
+        A, B = space.decode(x0)
+        inside = bool(
+            np.allclose(A, space.robot.exit_points, atol=1e-9)
+            and np.allclose(B, space.robot.anchors, atol=1e-9)
+        )
         study.set_user_attr(
             ATTR,
             {
@@ -287,14 +301,22 @@ def create_or_load(config: StudyConfig, *, base_yaml: str, base_source: str):
                 "settings": config.problem.settings(),
                 "base_yaml": base_yaml,
                 "base_source": base_source,
+                "base_in_space": inside,
+                "base_evaluation": {
+                    "values": {k: float(v) for k, v in base_ev.values.items()},
+                    "constraints": {k: float(v) for k, v in base_ev.constraints.items()},
+                    "feasible": bool(base_ev.feasible),
+                    "metrics": {
+                        k: (v if isinstance(v, bool | int) else float(v))
+                        for k, v in base_ev.metrics.items()
+                    },
+                },
                 "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
             },
         )
-        # The base design is the first trial: the study always knows what it improves on.
-        space = config.problem.space
-        x0 = space.encode()
         study.enqueue_trial(
-            dict(zip(space.names, x0.tolist(), strict=True)), user_attrs={"base": True}
+            dict(zip(space.names, x0.tolist(), strict=True)),
+            user_attrs={"base": True} if inside else {"start": True},
         )
         if config.sampler in ("tpe", "nsga2"):
             # A start population around the base design instead of uniform draws over the
