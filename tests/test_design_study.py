@@ -656,8 +656,9 @@ def test_sqlite_transactions_take_the_write_lock_first(tmp_path):
 def test_a_space_without_the_base_still_compares_with_the_base_robot(tmp_path):
     # Exits held to x <= 1 m: the base's 4-5 exits (x = 1.825, 1.975) are outside, so
     # trial 0 is the nearest design of the space, not the base robot.
-    space = {"exits": {"x": [-2.0, 1.0], "y": [-1.75, 1.75], "z": [3.0, 3.0]},
-             "cables": {"1": {"exit": {"x": [-2.0, 1.0], "y": [-1.79, 1.75], "z": [3.0, 3.0]}}}}  # fmt: skip
+    ceiling = {"x": [-2.0, 1.0], "y": [-1.75, 1.75], "z": [3.0, 3.0]}
+    loop_exit = {"x": [-2.0, 1.0], "y": [-1.79, 1.75], "z": [3.0, 3.0]}
+    space = {"exits": ceiling, "cables": {"1": {"exit": loop_exit}}}
     res = optimize_design("cdsmg-b", out=tmp_path / "s", space=space, trials=3, step=STEP)
     from cablekit.workspace import evaluate_workspace
 
