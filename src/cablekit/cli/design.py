@@ -18,6 +18,24 @@ HELP = (
 Box6 = tuple[float, float, float, float, float, float]
 
 
+# Options of the design problem, shared by `optimize` and `evaluate`.
+TASK_STEP_OPTION = typer.Option(0.1, "--task-step", help="Task-box grid step (m).")
+STEP_OPTION = typer.Option(0.1, "--step", help="WFW grid step (m).")
+BOUNDS_OPTION = typer.Option(
+    None,
+    "--bounds",
+    metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX",
+    help="WFW grid box (m); default the robot's workspace box.",
+)
+GAMMA_OPTION = typer.Option(
+    None,
+    "--gamma",
+    metavar="GMIN GMAX",
+    help="Pulley moment interval (N m); default -0.5 0.5 (the paper's).",
+)
+MODEL_OPTION = typer.Option(None, "--model", metavar="full|translational", help="Static model.")
+
+
 def _objectives(values: list[str]) -> tuple[str, ...]:
     out = []
     for v in values:
@@ -72,7 +90,7 @@ def register(app: typer.Typer) -> None:
             metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX",
             help="Region that must be wholly feasible (m); default: the home position.",
         ),
-        task_step: float = typer.Option(0.1, "--task-step", help="Task-box grid step (m)."),
+        task_step: float = TASK_STEP_OPTION,
         trials: int = typer.Option(
             100,
             "--trials",
@@ -97,22 +115,10 @@ def register(app: typer.Typer) -> None:
             help="Default cmaes (one objective), tpe (several).",
         ),
         seed: int = typer.Option(0, "--seed", help="Sampler seed (worker w: seed + 7919 w)."),
-        step: float = typer.Option(0.1, "--step", help="WFW grid step (m)."),
-        bounds: Box6 | None = typer.Option(
-            None,
-            "--bounds",
-            metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX",
-            help="WFW grid box (m); default the robot's workspace box.",
-        ),
-        gamma: tuple[float, float] | None = typer.Option(
-            None,
-            "--gamma",
-            metavar="GMIN GMAX",
-            help="Pulley moment interval (N m); default -0.5 0.5 (the paper's).",
-        ),
-        model: str | None = typer.Option(
-            None, "--model", metavar="full|translational", help="Static model."
-        ),
+        step: float = STEP_OPTION,
+        bounds: Box6 | None = BOUNDS_OPTION,
+        gamma: tuple[float, float] | None = GAMMA_OPTION,
+        model: str | None = MODEL_OPTION,
         lock_measure: str = typer.Option(
             "stiffness",
             "--lock-measure",
@@ -267,20 +273,11 @@ def register(app: typer.Typer) -> None:
             metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX",
             help="Region that must be wholly feasible (m); adds its capacity margin.",
         ),
-        task_step: float = typer.Option(0.1, "--task-step", help="Task-box grid step (m)."),
-        step: float = typer.Option(0.1, "--step", help="WFW grid step (m)."),
-        bounds: Box6 | None = typer.Option(
-            None,
-            "--bounds",
-            metavar="XMIN XMAX YMIN YMAX ZMIN ZMAX",
-            help="WFW grid box (m); default the robot's workspace box.",
-        ),
-        gamma: tuple[float, float] | None = typer.Option(
-            None, "--gamma", metavar="GMIN GMAX", help="Pulley moment interval (N m)."
-        ),
-        model: str | None = typer.Option(
-            None, "--model", metavar="full|translational", help="Static model."
-        ),
+        task_step: float = TASK_STEP_OPTION,
+        step: float = STEP_OPTION,
+        bounds: Box6 | None = BOUNDS_OPTION,
+        gamma: tuple[float, float] | None = GAMMA_OPTION,
+        model: str | None = MODEL_OPTION,
         no_interference: bool = typer.Option(
             False, "--no-interference", help="Do not check cable interference."
         ),
