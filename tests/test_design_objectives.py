@@ -416,3 +416,25 @@ def test_a_dask_scheduler_gives_the_same_scores_with_one_client_per_process():
         assert evaluate_design(dask, v).values == evaluate_design(local, v).values
     # Both trials used the same client (a cluster per trial costs seconds).
     assert list(obj._CLIENTS) == ["local:1"]
+
+
+def test_a_problem_round_trips_through_its_settings():
+    # What a study stores (and a report rebuilds) is the same problem.
+    from cablekit.design import DesignProblem
+
+    robot = ck.load_robot("cdsmg-b")
+    p = make_problem(
+        default_space(robot),
+        ("volume", "margin", "lock"),
+        step=0.2,
+        task_box=[-0.3, 0.3, -0.3, 0.3, 1.0, 1.4],
+        task_step=0.2,
+        gamma=[-0.2, 0.3],
+        lock_measure="rank",
+        interference=False,
+        characteristic_length=0.5,
+    )
+    q = DesignProblem.from_settings(robot, p.settings())
+    assert q.settings() == p.settings()
+    u = np.random.default_rng(5).random(p.space.dimension)
+    assert evaluate_design(q, u).values == evaluate_design(p, u).values

@@ -166,6 +166,34 @@ class DesignProblem:
             "parameters": list(self.space.names),
         }
 
+    @classmethod
+    def from_settings(cls, robot: Robot, settings: dict) -> DesignProblem:
+        """The problem of :meth:`settings` again, over ``robot`` (a study's base).
+
+        The inverse of :meth:`settings` (the Dask scheduler is not stored: a report or a
+        comparison evaluates in this process).
+        """
+        import yaml
+
+        from .space import compile_space, parse_space
+
+        text = settings.get("space")
+        spec = parse_space(yaml.safe_load(text) if text else {}, "stored design space")
+        return make_problem(
+            compile_space(robot, spec),
+            tuple(settings["objectives"]),
+            bounds=settings["bounds"],
+            step=settings["step"],
+            task_box=settings["task_box"],
+            task_step=settings["task_step"],
+            gamma=settings["gamma"],
+            wrench_box=settings["wrench_box"],
+            model=settings["model"],
+            lock_measure=settings["lock_measure"],
+            interference=settings["interference"],
+            characteristic_length=settings["characteristic_length"],
+        )
+
     def workspace(self, robot: Robot):
         """The WFW of a design on the problem's grid at its loads (mask and reasons only).
 

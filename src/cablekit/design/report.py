@@ -256,7 +256,6 @@ def design_report(out, *, report_dir=None) -> dict:
     """
     from ..model.io import load_robot
     from .optimize import load_result, read_manifest
-    from .space import DesignSpaceSpec, compile_space, parse_space
 
     plt = _plt()
     out = Path(out)
@@ -284,32 +283,11 @@ def design_report(out, *, report_dir=None) -> dict:
     # best.yaml is this study's best design only when the study has one (another study in
     # the same folder may have written it).
     if result.best_trial is not None and best_path.is_file():
-        import yaml
+        from .objectives import DesignProblem
 
-        from .objectives import make_problem
-
-        prob = man["problem"]
         base = _load_base(man, result)
         best = load_robot(best_path)
-        spec = (
-            parse_space(yaml.safe_load(prob["space"]) or {})
-            if prob.get("space")
-            else DesignSpaceSpec()
-        )
-        problem = make_problem(
-            compile_space(base, spec),
-            tuple(prob["objectives"]),
-            bounds=prob["bounds"],
-            step=prob["step"],
-            task_box=prob["task_box"],
-            task_step=prob["task_step"],
-            gamma=prob["gamma"],
-            wrench_box=prob["wrench_box"],
-            model=prob["model"],
-            lock_measure=prob["lock_measure"],
-            interference=prob["interference"],
-            characteristic_length=prob["characteristic_length"],
-        )
+        problem = DesignProblem.from_settings(base, man["problem"])
         fig = plot_workspaces(
             [("base " + base.name, base), (f"best (trial {result.best_trial})", best)],
             problem=problem,
