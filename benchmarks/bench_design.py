@@ -23,22 +23,10 @@ import numba
 import numpy as np
 
 import cablekit as ck
+from _timing import best  # the scripts' folder is on sys.path when they run
 from cablekit.design import default_space, evaluate_design, make_problem, optimize_design
 
 TASK = [-0.3, 0.3, -0.3, 0.3, 1.0, 1.4]
-
-
-def best(fn, repeat):
-    fn()
-    times, cpu = [], []
-    for _ in range(repeat):
-        c0 = time.process_time()
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    k = int(np.argmin(times))
-    return times[k], float(np.median(times)), cpu[k]
 
 
 def main() -> None:

@@ -14,29 +14,14 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
-import time
 from pathlib import Path
 
 import numba
-import numpy as np
 
 import cablekit as ck
+from _timing import best  # the scripts' folder is on sys.path when they run
 from cablekit.trajectory import joint_space_profile, reference_trajectory
 from cablekit.trajectory.reconstruct import reconstruct_trajectory
-
-
-def best(fn, repeat):
-    """Best and median wall time, and the CPU time (all threads) of the best run."""
-    fn()
-    times, cpu = [], []
-    for _ in range(repeat):
-        c0 = time.process_time()
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-        cpu.append(time.process_time() - c0)
-    k = int(np.argmin(times))
-    return times[k], float(np.median(times)), cpu[k]
 
 
 def main() -> None:
