@@ -281,15 +281,32 @@ def test_markdown_subset():
         "- one\n- two\n  continued\n\n1. first\n2. second\n\n"
         "| a | b |\n|---|---|\n| 1 | 2 |\n\n```\nx < y\n```\n<script>alert(1)</script>\n"
     )
-    html = markdown_to_html(md, heading_offset=1)
-    assert "<h2>Title</h2>" in html
+    md += "[x](javascript:alert(1))\n\n## Title\n"
+    html = markdown_to_html(md, heading_offset=1).replace("\n", "")
+    assert '<h2 id="title">Title</h2>' in html
+    assert '<h3 id="title-1">Title</h3>' in html  # ids are unique within the page
     assert "<code>code</code>" in html and "<strong>bold</strong>" in html
     assert '<a href="page.md">link</a>' in html
-    assert "<ul><li>one</li><li>two continued</li></ul>" in html
+    assert "<ul><li>one</li><li>twocontinued</li></ul>" in html
     assert "<ol><li>first</li><li>second</li></ol>" in html
     assert "<th>a</th>" in html and "<td>2</td>" in html
     assert "<pre><code>x &lt; y</code></pre>" in html
-    assert "<script>" not in html
+    assert "<script>" not in html and 'href="javascript' not in html
+
+
+def test_report_internal_links_resolve():
+    """Every in-page link of the report (the conventions page's included) has its target."""
+    from cablekit.report import html as html_mod
+    from cablekit.report.runner import StageResult
+
+    if html_mod.conventions_page() is None:
+        pytest.skip("no docs/conventions.md beside the package")
+    meta = {"version": "x", "created": "now", "mode": "quick", "duration_s": 1.0, "status": "ok"}
+    res = [StageResult("view", "View", "ok", 0.1, StageOutput())]
+    page = html_mod.report_html(res, meta)
+    ids = set(re.findall(r'id="([^"]+)"', page))
+    links = set(re.findall(r'href="#([^"]+)"', page))
+    assert links and links <= ids, sorted(links - ids)
 
 
 def test_progress_display_by_stage(tmp_path, capsys):
@@ -313,10 +330,14 @@ def test_report_renders_the_conventions_page(monkeypatch):
     meta = {"version": "x", "created": "now", "mode": "quick", "duration_s": 1.0, "status": "ok"}
     res = [StageResult("view", "View", "ok", 0.1, StageOutput(notes=["a <b> note"]))]
     monkeypatch.setattr(
-        html_mod, "conventions_page", lambda: ("docs/conventions.md", "# Units\n\n- SI: `m`\n")
+        html_mod,
+        "conventions_page",
+        lambda: ("docs/conventions.md", "# Conventions\n\n## Units\n\n- SI: `m`\n"),
     )
     page = html_mod.report_html(res, meta)
-    assert "<h3>Units</h3>" in page and "<code>m</code>" in page
+    assert '<h3 id="units">Units</h3>' in page and "<code>m</code>" in page
+    # The section has the page's title: it is not repeated.
+    assert page.count(">Conventions</h") == 1
     assert "a &lt;b&gt; note" in page  # stage text is escaped
     monkeypatch.setattr(html_mod, "conventions_page", lambda: None)
     page = html_mod.report_html(res, meta)

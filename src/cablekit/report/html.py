@@ -38,6 +38,14 @@ def conventions_page() -> tuple[str, str] | None:
     return None
 
 
+def _drop_title(text: str) -> str:
+    """The page without its leading ``# Title`` line (the report's section has the title)."""
+    lines = text.splitlines()
+    if lines and lines[0].startswith("# "):
+        lines = lines[1:]
+    return "\n".join(lines)
+
+
 def _fmt(v) -> str:
     if v is None:
         return "\u2013"
@@ -119,7 +127,8 @@ def report_html(results: list[StageResult], meta: dict) -> str:
     if conv is not None:
         conv_html = (
             f"<p>From <code>docs/conventions.md</code>:</p>"
-            f"<div class='conventions'>{markdown_to_html(conv[1], heading_offset=2)}</div>"
+            f"<div class='conventions'>{markdown_to_html(_drop_title(conv[1]), heading_offset=1)}"
+            "</div>"
         )
     else:
         conv_html = "<ul>" + "".join(f"<li>{escape(c)}</li>" for c in CONVENTIONS) + "</ul>"
