@@ -221,19 +221,24 @@ def test_reference_options():
         reference_trajectory(segment_duration=0)
 
 
-def test_compiled_evaluation_matches_numpy(rng):
+def test_evaluation_matches_each_segments_polynomial(rng):
+    """Trajectory.evaluate (a PPoly) against each segment's own power series."""
+    from numpy.polynomial import polynomial as P
+
     traj = Trajectory.from_waypoints(
         np.cumsum(rng.uniform(0.5, 2.0, 6)) - 0.5,
         rng.normal(size=(6, 4)),
         velocities=rng.normal(size=(6, 4)),
         accelerations=rng.normal(size=(6, 4)),
     )
-    t = np.concatenate([traj.breakpoints, rng.uniform(traj.start_time, traj.end_time, 30_000)])
-    from cablekit.trajectory.polynomial import COMPILED_THRESHOLD
-
-    assert t.size >= COMPILED_THRESHOLD
-    fast = traj.evaluate(t)
-    q, dq, ddq = traj._evaluate_numpy(t)
-    np.testing.assert_allclose(fast.coordinates, q, rtol=1e-13, atol=1e-13)
-    np.testing.assert_allclose(fast.coordinate_rates, dq, rtol=1e-13, atol=1e-13)
-    np.testing.assert_allclose(fast.coordinate_accelerations, ddq, rtol=1e-12, atol=1e-12)
+    t = np.concatenate([traj.breakpoints, rng.uniform(traj.start_time, traj.end_time, 3_000)])
+    got = traj.evaluate(t)
+    # The later segment at a junction; the last segment at the end time.
+    k = np.clip(np.searchsorted(traj.breakpoints, t, side="right") - 1, 0, 4)
+    for d, out in enumerate((got.coordinates, got.coordinate_rates, got.coordinate_accelerations)):
+        want = np.empty_like(out)
+        for i, seg in enumerate(traj.segments):
+            sel = k == i
+            c = P.polyder(seg.coefficients, d, axis=0) if d else seg.coefficients
+            want[sel] = P.polyval(t[sel] - seg.t0, c).T
+        np.testing.assert_allclose(out, want, rtol=1e-12, atol=1e-12)

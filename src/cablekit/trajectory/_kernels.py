@@ -355,36 +355,3 @@ def joint_space_kernel(
         motor_acc,
         torque,
     )
-
-
-@njit(cache=True, parallel=True)
-def quintic_kernel(t, breaks, coef):
-    """Evaluate piecewise quintics: t (T,), breaks (S + 1,), coef (S, 6, c).
-
-    Returns q, dq, ddq, each (T, c). The segment of each time is the last one whose start
-    is <= t (the later segment at a junction), as ``searchsorted(side='right') - 1``.
-    """
-    T = t.shape[0]
-    S = coef.shape[0]
-    c = coef.shape[2]
-    q = np.empty((T, c))
-    dq = np.empty((T, c))
-    ddq = np.empty((T, c))
-    for i in prange(T):
-        k = np.searchsorted(breaks, t[i], side="right") - 1
-        if k < 0:
-            k = 0
-        if k > S - 1:
-            k = S - 1
-        tau = t[i] - breaks[k]
-        for j in range(c):
-            c0 = coef[k, 0, j]
-            c1 = coef[k, 1, j]
-            c2 = coef[k, 2, j]
-            c3 = coef[k, 3, j]
-            c4 = coef[k, 4, j]
-            c5 = coef[k, 5, j]
-            q[i, j] = c0 + tau * (c1 + tau * (c2 + tau * (c3 + tau * (c4 + tau * c5))))
-            dq[i, j] = c1 + tau * (2 * c2 + tau * (3 * c3 + tau * (4 * c4 + tau * 5 * c5)))
-            ddq[i, j] = 2 * c2 + tau * (6 * c3 + tau * (12 * c4 + tau * 20 * c5))
-    return q, dq, ddq

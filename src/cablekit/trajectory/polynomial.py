@@ -7,9 +7,10 @@ accelerations it is the rest-to-rest profile of the paper's experiments (Sec. 5.
 
     q(s) = q0 + (q1 - q0) (10 s^3 - 15 s^4 + 6 s^5),   s = (t - t0) / (t1 - t0).
 
-A :class:`Trajectory` is a contiguous sequence of segments. Evaluation is vectorised over
-time: the segment of every instant is found with one ``searchsorted`` and the polynomials
-are evaluated by Horner's rule on stacked coefficients.
+A :class:`Trajectory` is a contiguous sequence of segments. It is evaluated, vectorised
+over time, as a SciPy :class:`~scipy.interpolate.PPoly` built from the closed-form
+coefficients (with its exact derivatives), so an instant at a junction belongs to the later
+segment.
 
 Units: m for x, y, z; rad for alpha; s for time.
 """
@@ -19,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.interpolate import PPoly
 
 from ..errors import InputError, ShapeError
 
@@ -32,9 +34,6 @@ __all__ = [
 
 COORDINATES = ("x", "y", "z", "alpha")
 """Task coordinates of a trajectory, in column order."""
-
-COMPILED_THRESHOLD = 20_000
-"""From this many times on, :meth:`Trajectory.evaluate` uses the compiled kernel."""
 
 CONTINUITY_TOLERANCE = 1e-9
 """Largest jump (m, rad) of position allowed between consecutive segments."""
@@ -284,6 +283,7 @@ class Trajectory:
     name: str = ""
     _breaks: np.ndarray = field(init=False, repr=False, compare=False)
     _coef: np.ndarray = field(init=False, repr=False, compare=False)
+    _pp: tuple[PPoly, PPoly, PPoly] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         segs = tuple(self.segments)
@@ -313,6 +313,9 @@ class Trajectory:
         coef.setflags(write=False)
         object.__setattr__(self, "_breaks", breaks)
         object.__setattr__(self, "_coef", coef)
+        # PPoly wants the highest power first: c[k, i, j] multiplies (t - t_i)**(5 - k).
+        pp = PPoly(np.ascontiguousarray(coef[:, ::-1, :].transpose(1, 0, 2)), breaks)
+        object.__setattr__(self, "_pp", (pp, pp.derivative(1), pp.derivative(2)))
 
     @classmethod
     def from_waypoints(
@@ -429,12 +432,7 @@ class Trajectory:
             raise InputError(f"t: {bad} s is outside the trajectory's time span [{lo}, {hi}] s")
         scalar = t.ndim == 0
         tt = np.atleast_1d(t)
-        if tt.size >= COMPILED_THRESHOLD:
-            from ._kernels import quintic_kernel
-
-            q, dq, ddq = quintic_kernel(np.ascontiguousarray(tt), self._breaks, self._coef)
-        else:
-            q, dq, ddq = self._evaluate_numpy(tt)
+        q, dq, ddq = (f(tt) for f in self._pp)
         if scalar:
             tt, q, dq, ddq = tt[0], q[0], dq[0], ddq[0]
         return TrajectorySample(
@@ -446,22 +444,6 @@ class Trajectory:
             alpha_rate=dq[..., 3],
             alpha_acceleration=ddq[..., 3],
         )
-
-    def _evaluate_numpy(self, tt):
-        """Horner evaluation of q, q', q'' at times (T,) (the reference for the kernel)."""
-        idx = self.segment_index(tt)
-        tau = (tt - self._breaks[idx])[:, None]
-        c = self._coef[idx]  # (T, 6, 4)
-        q = c[:, 5]
-        dq = 5 * c[:, 5]
-        ddq = 20 * c[:, 5]
-        for k in (4, 3, 2, 1, 0):
-            q = q * tau + c[:, k]
-        for k in (4, 3, 2, 1):
-            dq = dq * tau + k * c[:, k]
-        for k in (4, 3, 2):
-            ddq = ddq * tau + k * (k - 1) * c[:, k]
-        return q, dq, ddq
 
     def sample_times(self, rate: float = 1000.0) -> np.ndarray:
         """Uniform sample times ``start_time + k / rate`` up to ``end_time``, shape (T,).
