@@ -7,12 +7,15 @@ still run (those that need its results fail with a clear message), and the repor
 
 from __future__ import annotations
 
-import sys
 import time
 import traceback
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+
+from rich.markup import escape
+
+from ..progress import ProgressBar
 
 __all__ = ["Stage", "StageOutput", "StageResult", "Context", "run_stages", "Comparison"]
 
@@ -107,54 +110,17 @@ class Stage:
     claims: tuple[tuple[str, str], ...] = ()
 
 
-class _Progress:
-    """A rich progress display by stage on a terminal; silent otherwise."""
-
-    def __init__(self, stages, enabled: bool | None):
-        self.enabled = sys.stderr.isatty() if enabled is None else enabled
-        self._p = None
-        if self.enabled:
-            from rich.console import Console
-            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-            self._p = Progress(
-                TextColumn("[bold]{task.description}"),
-                BarColumn(),
-                TextColumn("{task.completed}/{task.total} stages"),
-                TimeElapsedColumn(),
-                console=Console(stderr=True),
-                transient=False,
-            )
-            self._task = self._p.add_task("reproduce", total=len(stages))
-
-    def __enter__(self):
-        if self._p is not None:
-            self._p.start()
-        return self
-
-    def __exit__(self, *exc):
-        if self._p is not None:
-            self._p.stop()
-
-    def start(self, stage: Stage):
-        if self._p is not None:
-            self._p.update(self._task, description=stage.title)
-
-    def done(self, res: StageResult):
-        if self._p is not None:
-            mark = "[green]ok[/green]" if res.status == "ok" else "[red]failed[/red]"
-            self._p.console.print(f"{mark}  {res.title} ({res.seconds:.1f} s)")
-            self._p.advance(self._task)
-
-
 def run_stages(
     stages: list[Stage], context: Context, *, progress: bool | None = None
 ) -> list[StageResult]:
     """Run every stage; return their results in order (failures included)."""
     results = []
-    with _Progress(stages, progress) as prog:
+    bar = ProgressBar(
+        "reproduce", len(stages), unit="stages", enabled=progress, transient=False, elapsed=True
+    )
+    with bar:
         for st in stages:
-            prog.start(st)
+            bar.update(label=st.title)
             t0 = time.perf_counter()
             try:
                 out = st.run(context)
@@ -177,5 +143,7 @@ def run_stages(
                     traceback=traceback.format_exc(),
                 )
             results.append(res)
-            prog.done(res)
+            mark = "[green]ok[/green]" if res.status == "ok" else "[red]failed[/red]"
+            bar.print(f"{mark}  {escape(res.title)} ({res.seconds:.1f} s)")
+            bar.advance()
     return results

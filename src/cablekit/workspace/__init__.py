@@ -16,12 +16,11 @@ True
 
 from __future__ import annotations
 
-import sys
-
 import numpy as np
 
 from ..errors import InputError, ShapeError
 from ..model.robot import Robot
+from ..progress import ProgressBar
 from .backends import ChunkJob, evaluate_job, evaluate_positions, open_client, run_chunks
 from .conditions import CONDITIONS, WorkspaceProblem, build_problem
 from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP, Grid, make_grid
@@ -287,8 +286,7 @@ def evaluate_workspace(
     elif resume:
         raise InputError("resume: needs a store (--out) to resume from")
 
-    show = sys.stderr.isatty() if progress is None else bool(progress)
-    bar = _progress(show, todo, grid)
+    bar = ProgressBar("workspace", _points_in(todo, grid), unit="points", enabled=progress)
 
     def on_chunk(k, a):
         if chunk_store is not None:
@@ -326,55 +324,9 @@ def _gamma_setting(robot, gamma):
     return np.asarray(gamma, dtype=float).ravel().tolist()
 
 
-class _NoBar:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        return False
-
-    def advance(self, n):
-        pass
-
-
-class _Bar:
-    def __init__(self, total_points: int):
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeRemainingColumn,
-        )
-
-        self.progress = Progress(
-            TextColumn("workspace"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("points"),
-            TimeRemainingColumn(),
-            console=Console(stderr=True),
-            transient=True,
-        )
-        self.task = self.progress.add_task("workspace", total=total_points)
-
-    def __enter__(self):
-        self.progress.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        return self.progress.__exit__(*exc)
-
-    def advance(self, n):
-        self.progress.advance(self.task, n)
-
-
-def _progress(show: bool, todo, grid: Grid):
-    if not show or not todo:
-        return _NoBar()
+def _points_in(chunks, grid: Grid) -> int:
     total = 0
-    for k in todo:
+    for k in chunks:
         sx, sy, _ = grid.chunk_slices(k)
         total += (sx.stop - sx.start) * (sy.stop - sy.start) * len(grid.z)
-    return _Bar(total)
+    return total
