@@ -15,10 +15,10 @@ so a Monte Carlo is reproducible whatever the number of worker processes.
 from __future__ import annotations
 
 import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+from joblib import Parallel, delayed
 
 from ..errors import InputError
 from ..model.robot import Robot
@@ -281,13 +281,11 @@ def monte_carlo(
     if workers == 1:
         summaries = [_run_one(j) for j in jobs]
     else:
-        import multiprocessing
-
-        # 'spawn': forking a process that already runs OpenMP threads (Numba's or BLAS's
-        # thread pools) is unsafe. Workers load the compiled kernel from Numba's cache.
-        ctx = multiprocessing.get_context("spawn")
-        with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-            summaries = list(pool.map(_run_one, jobs))
+        # joblib's loky processes do not re-import the caller's __main__ (as the 'spawn'
+        # start method of multiprocessing does), so a plain script without a main guard
+        # works; they are fresh processes, not forks of one that runs OpenMP threads, and
+        # load the compiled kernel from Numba's cache.
+        summaries = Parallel(n_jobs=workers, backend="loky")(delayed(_run_one)(j) for j in jobs)
     # With seed=None, the fresh entropy drawn is recorded: the run can still be repeated.
     used = seed if seed is not None else int(root.entropy)
     return MonteCarloResult(summaries, errors, used, time.perf_counter() - start, workers)
