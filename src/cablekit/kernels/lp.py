@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .qp import QP_MAX_ITER, QP_OK, QP_SINGULAR, gi_solve, qp_work
+from .qp import QP_MAX_ITER, QP_OK, QP_SINGULAR, gi_solve, qp_carve, qp_iwork_size, qp_work_size
 
 LP_OK, LP_INFEASIBLE, LP_UNBOUNDED, LP_MAX_ITER = 0, 1, 2, 3
 KIND_CODES = {"min-1-norm": 0, "min-inf-norm": 1, "max-margin": 2}
@@ -45,7 +45,7 @@ def lp_work(nr, nc):
         np.empty((6, nt)),  # reduced costs, lower and upper bounds, cost, x, scratch
         np.empty((2, nr)),  # basic values, row scale
         np.empty(nr, dtype=np.int64),  # basis
-        np.empty(nt, dtype=np.int8),  # 0 basic, -1 at lower, +1 at upper
+        np.empty(nt, dtype=np.int64),  # 0 basic, -1 at lower, +1 at upper
     )
 
 
@@ -296,8 +296,8 @@ def _counts(lo, hi):
 
 
 @njit(cache=True)
-def distribution_work(kind, n, m, lo, hi):
-    """Work arrays of :func:`lp_tensions` for a kind, W of shape (n, m) and these limits."""
+def _sizes(kind, n, m, lo, hi):
+    """Rows and columns of the LP of a kind, variables and inequality rows of its tie-break."""
     k, n_up, n_dn = _counts(lo, hi)
     if kind == 0:
         nr, nc = n, m + k
@@ -307,23 +307,120 @@ def distribution_work(kind, n, m, lo, hi):
         nr, nc = n + m, 2 * m + 1
     nv = m + k if kind == 0 else m
     ni = 1 if kind == 0 else 0
+    return nr, nc, nv, ni
+
+
+@njit(cache=True)
+def lp_work_size(n, m):
+    """Length of the float64 buffer of :func:`lp_tensions`, any kind and any limits, for a
+    W of shape (n, m)."""
+    nr, nc, nv = n + 2 * m, 3 * m + 1, 2 * m
+    nt = nr + nc
     return (
-        np.zeros((nr, nc)),  # A
-        np.empty(nr),  # b
-        np.empty(nc),  # c
-        np.empty((2, nc)),  # LP bounds
-        np.full(nr, -1, dtype=np.int64),  # slack columns
-        np.empty(nc),  # LP solution
-        lp_work(nr, nc),
-        np.empty((n, nv)),  # tie-break equality rows
-        np.empty((ni, nv)),  # tie-break inequality row
-        np.empty(ni),
-        np.empty((2, nv)),  # tie-break bounds
-        np.empty((4, nv)),  # tie-break x, mu, scratch
-        np.empty(n),  # lam
-        np.empty(ni),  # lam_c
-        np.zeros(nv, dtype=np.int8),  # warm / active
-        qp_work(nv, n, ni),
+        nr * nc
+        + nr
+        + 3 * nc
+        + nc  # A, b, c, bounds, x
+        + nr * nt
+        + 6 * nt
+        + 2 * nr  # simplex
+        + n * nv
+        + nv
+        + 1
+        + 2 * nv
+        + 4 * nv
+        + n
+        + 1  # tie-break
+        + qp_work_size(nv, n, 1)
+    )
+
+
+@njit(cache=True)
+def lp_iwork_size(n, m):
+    """Length of the int64 buffer of :func:`lp_tensions`."""
+    nr, nc, nv = n + 2 * m, 3 * m + 1, 2 * m
+    return nr + nr + nr + nc + nv + qp_iwork_size(nv, n, 1)
+
+
+@njit(cache=True)
+def distribution_carve(kind, fwork, iwork, n, m, lo, hi):
+    """The work arrays of :func:`lp_tensions` as views of flat buffers of at least
+    :func:`lp_work_size` (float64) and :func:`lp_iwork_size` (int64) entries."""
+    nr, nc, nv, ni = _sizes(kind, n, m, lo, hi)
+    nt = nr + nc
+    o = 0
+    A = fwork[o : o + nr * nc].reshape((nr, nc))
+    o += nr * nc
+    b = fwork[o : o + nr]
+    o += nr
+    c = fwork[o : o + nc]
+    o += nc
+    LB = fwork[o : o + 2 * nc].reshape((2, nc))
+    o += 2 * nc
+    xlp = fwork[o : o + nc]
+    o += nc
+    T = fwork[o : o + nr * nt].reshape((nr, nt))
+    o += nr * nt
+    F = fwork[o : o + 6 * nt].reshape((6, nt))
+    o += 6 * nt
+    V = fwork[o : o + 2 * nr].reshape((2, nr))
+    o += 2 * nr
+    E2 = fwork[o : o + n * nv].reshape((n, nv))
+    o += n * nv
+    C2 = fwork[o : o + ni * nv].reshape((ni, nv))
+    o += ni * nv
+    c2 = fwork[o : o + ni]
+    o += ni
+    B2 = fwork[o : o + 2 * nv].reshape((2, nv))
+    o += 2 * nv
+    X2 = fwork[o : o + 4 * nv].reshape((4, nv))
+    o += 4 * nv
+    lam2 = fwork[o : o + n]
+    o += n
+    lamc2 = fwork[o : o + ni]
+    o += ni
+    q = 0
+    slack = iwork[q : q + nr]
+    q += nr
+    basis = iwork[q : q + nr]
+    q += nr
+    state = iwork[q : q + nt]
+    q += nt
+    act2 = iwork[q : q + nv]
+    q += nv
+    qw = qp_carve(fwork[o:], iwork[q:], nv, n, ni)
+    return (
+        A,
+        b,
+        c,
+        LB,
+        slack,
+        xlp,
+        (T, F, V, basis, state),
+        E2,
+        C2,
+        c2,
+        B2,
+        X2,
+        lam2,
+        lamc2,
+        act2,
+        qw,
+    )
+
+
+@njit(cache=True)
+def distribution_work(kind, n, m, lo, hi):
+    """Freshly allocated work arrays of :func:`lp_tensions` for a kind, a W of shape
+    (n, m) and these limits."""
+    return distribution_carve(
+        kind,
+        np.empty(lp_work_size(n, m)),
+        np.empty(lp_iwork_size(n, m), dtype=np.int64),
+        n,
+        m,
+        lo,
+        hi,
     )
 
 
@@ -357,6 +454,10 @@ def lp_tensions(kind, W, w, lo, hi, tau, work):
     n, m = W.shape
     nr, nc = A.shape
     nv = E2.shape[1]
+    for r_ in range(nr):
+        slack[r_] = -1
+        for j in range(nc):
+            A[r_, j] = 0.0
     scale = 0.0
     for i in range(m):
         scale = max(scale, abs(lo[i]))

@@ -59,28 +59,65 @@ side) are not violations."""
 
 
 @njit(cache=True)
-def qp_work(nv, ne, ni):
-    """Work arrays of :func:`gi_solve` for nv variables, ne equality and ni inequality rows.
-
-    Allocate once per thread (or per chunk of poses) and reuse.
-    """
+def qp_work_size(nv, ne, ni):
+    """Length of the float64 buffer of :func:`gi_solve` (nv variables, ne equality rows,
+    ni inequality rows)."""
     k = max(ni, 1)
-    return (
-        np.empty((nv, nv)),  # Q = [Q_1 | N] of the unit E^T (only N is formed)
-        np.empty((nv, max(ne, 1))),  # Householder vectors and R of the unit E^T
-        np.empty((nv, nv)),  # J: orthogonal factor of the active normals (z-space)
-        np.empty((nv, nv)),  # R: their triangular factor
-        np.empty((k, nv)),  # unit inequality rows (x-space)
-        np.empty((k, nv)),  # the same rows in z-space, C_k N
-        np.empty((9, nv + 1)),  # vectors: d, dz, r, u, y, xls, dx, beta, diag R
-        np.empty(max(ne, 1)),  # unit equality right-hand sides
-        np.empty(k),  # unit inequality right-hand sides (x-space)
-        np.empty(k),  # their z-space right-hand sides, c_k - C_k x_ls
-        np.empty(max(ne, 1) + k),  # row norms of E and C
-        np.empty(nv + k),  # lengths of the z-space normals (before scaling to 1)
-        np.empty(nv + 1, dtype=np.int64),  # active constraint indices
-        np.empty(nv, dtype=np.int8),  # bound state: 0 free, -1 lower, +1 upper, 2 fixed
-        np.empty(k, dtype=np.bool_),  # inequality row active (or never to be added)
+    return 3 * nv * nv + nv * max(ne, 1) + 2 * k * nv + 9 * (nv + 1) + 2 * max(ne, 1) + 4 * k + nv
+
+
+@njit(cache=True)
+def qp_iwork_size(nv, ne, ni):
+    """Length of the int64 buffer of :func:`gi_solve`."""
+    return 2 * nv + 1 + max(ni, 1)
+
+
+@njit(cache=True)
+def qp_carve(fwork, iwork, nv, ne, ni):
+    """The work arrays of :func:`gi_solve`, as views of flat buffers of at least
+    :func:`qp_work_size` (float64) and :func:`qp_iwork_size` (int64) entries."""
+    k = max(ni, 1)
+    e1 = max(ne, 1)
+    o = 0
+    Q = fwork[o : o + nv * nv].reshape((nv, nv))  # [Q_1 | N] of the unit E^T (N formed)
+    o += nv * nv
+    QA = fwork[o : o + nv * e1].reshape((nv, e1))  # Householder vectors and R of E^T
+    o += nv * e1
+    J = fwork[o : o + nv * nv].reshape((nv, nv))  # orthogonal factor, active normals
+    o += nv * nv
+    R = fwork[o : o + nv * nv].reshape((nv, nv))  # their triangular factor
+    o += nv * nv
+    Cn = fwork[o : o + k * nv].reshape((k, nv))  # unit inequality rows (x-space)
+    o += k * nv
+    Cz = fwork[o : o + k * nv].reshape((k, nv))  # the same rows in z-space, C_k N
+    o += k * nv
+    V = fwork[o : o + 9 * (nv + 1)].reshape((9, nv + 1))  # d, dz, r, u, y, xls, dx, beta, R_kk
+    o += 9 * (nv + 1)
+    en = fwork[o : o + e1]  # unit equality right-hand sides
+    o += e1
+    cn = fwork[o : o + k]  # unit inequality right-hand sides (x-space)
+    o += k
+    gz = fwork[o : o + k]  # their z-space right-hand sides, c_k - C_k x_ls
+    o += k
+    nrm = fwork[o : o + e1 + k]  # row norms of E and C
+    o += e1 + k
+    rho = fwork[o : o + nv + k]  # lengths of the z-space normals
+    act = iwork[0 : nv + 1]  # active constraint indices
+    state = iwork[nv + 1 : 2 * nv + 1]  # bound state: 0 free, -1 lower, +1 upper, 2 fixed
+    cact = iwork[2 * nv + 1 : 2 * nv + 1 + k]  # inequality row active (or never added)
+    return Q, QA, J, R, Cn, Cz, V, en, cn, gz, nrm, rho, act, state, cact
+
+
+@njit(cache=True)
+def qp_work(nv, ne, ni):
+    """Freshly allocated work arrays of :func:`gi_solve` (allocate once per thread or per
+    chunk of poses, and reuse)."""
+    return qp_carve(
+        np.empty(qp_work_size(nv, ne, ni)),
+        np.empty(qp_iwork_size(nv, ne, ni), dtype=np.int64),
+        nv,
+        ne,
+        ni,
     )
 
 
@@ -230,7 +267,7 @@ def _set_state(p, nv, state, cact, value):
     elif p < 2 * nv:
         state[p - nv] = 1 if value else 0
     else:
-        cact[p - 2 * nv] = value
+        cact[p - 2 * nv] = 1 if value else 0
 
 
 @njit(cache=True, inline="always")
@@ -303,7 +340,7 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
         lam[a] = 0.0
     for k in range(ni):
         lam_c[k] = 0.0
-        cact[k] = False
+        cact[k] = 0
     if r < 0:
         return _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active, QP_SINGULAR)
     # Unit rows: RANK_TOL and DEP_TOL are then scale-free, and right-hand sides and slacks
@@ -421,7 +458,7 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
             s += Cz[k, j] * Cz[k, j]
         rho[nv + k] = np.sqrt(s)
         if not rho[nv + k] > DEP_TOL:
-            cact[k] = True
+            cact[k] = 1
             if acc > tol:
                 bad = True
     if bad:
@@ -479,7 +516,7 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
         p = -1
         smin = -tol
         for k in range(ni):
-            if not cact[k]:
+            if cact[k] == 0:
                 s = _violation(2 * nv + k, nv, x, lo, hi, Cn, cn)
                 if s < smin:
                     smin = s
@@ -635,11 +672,10 @@ def min_norm_tensions(W, w, lo, hi, warm, tau, lam, mu, active, work):
     int
         A ``QP_*`` status.
     """
-    m = W.shape[1]
-    C = np.empty((0, m))
-    c = np.empty(0)
-    lc = np.empty(0)
-    return gi_solve(W, w, -1.0, C, c, lo, hi, warm, tau, lam, lc, mu, active, work)
+    # Zero-row views of the work arrays: no inequality rows, and no allocation.
+    Cn = work[4]
+    cn = work[8]
+    return gi_solve(W, w, -1.0, Cn[:0], cn[:0], lo, hi, warm, tau, lam, cn[:0], mu, active, work)
 
 
 @njit(cache=True, parallel=True)
@@ -667,9 +703,6 @@ def min_norm_batch(W, w, lo, hi, active, chain, chunk, tau, lam, mu, status):
     nchunks = (N + chunk - 1) // chunk
     for ch in prange(nchunks):
         work = qp_work(m, n, 0)
-        C = np.empty((0, m))
-        c = np.empty(0)
-        lc = np.empty(0)
         warm = np.zeros(m, dtype=np.int8)
         start = ch * chunk
         stop = min(N, start + chunk)
@@ -677,9 +710,7 @@ def min_norm_batch(W, w, lo, hi, active, chain, chunk, tau, lam, mu, status):
             if not chain or s == start:
                 for i in range(m):
                     warm[i] = active[s, i]
-            st = gi_solve(
-                W[s], w[s], -1.0, C, c, lo, hi, warm, tau[s], lam[s], lc, mu[s], warm, work
-            )
+            st = min_norm_tensions(W[s], w[s], lo, hi, warm, tau[s], lam[s], mu[s], warm, work)
             for i in range(m):
                 active[s, i] = warm[i]
             status[s] = st
