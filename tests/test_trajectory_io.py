@@ -143,18 +143,19 @@ def test_csv_columns_as_documented(tmp_path, profile_b, cdsmg_b):
 
 def test_equilibrium_column_marks_placeholder_tensions(tmp_path, cdsmg_b):
     """Samples without an equilibrium carry zero tensions; the export must say so."""
+    from cablekit.kernels.status import Status
     from cablekit.trajectory import Trajectory, joint_space_profile
-    from cablekit.trajectory.export import EQUILIBRIUM_CODES
 
     # From home straight up to the frame ceiling: the top of the path leaves the WFW.
     traj = Trajectory.from_waypoints([0.0, 5.0], [[0.0, 0.0, 1.2, 0.0], [0.0, 0.0, 2.95, 0.0]])
     prof = joint_space_profile(cdsmg_b, traj, rate=20.0)
     cols = profile_columns(prof)
     codes = cols["equilibrium"]
-    expected = np.array([EQUILIBRIUM_CODES.index(s) for s in prof.tension_status], dtype=float)
+    # The column holds the Status codes of the labels (one code space for every output).
+    expected = np.array([Status.from_label(s) for s in prof.tension_status], dtype=float)
     np.testing.assert_array_equal(codes, expected)
     assert (codes != 0).any() and (codes == 0).any()
-    placeholder = np.isin(codes, (1, 2))
+    placeholder = np.isin(codes, (Status.SINGULAR, Status.NON_FINITE))
     np.testing.assert_array_equal(prof.tensions[placeholder], 0.0)
 
 

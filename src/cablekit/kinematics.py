@@ -11,7 +11,9 @@ Conventions (design reference sections 2, 4, 5):
   ``J_i = [u_i, (R b_i) x u_i, e_i r_p]``, shape (..., m, 7).
 
 Degenerate input policy: a branch shorter than :data:`MIN_LENGTH` has no direction; its unit
-vector is set to zero and the pose is flagged ``degenerate`` (never a NaN).
+vector is set to zero and the pose is flagged ``degenerate`` (never a NaN). A pose whose
+numbers overflow (lengths of 1e200 m) has the status ``non-finite`` and is not reachable.
+Geometry and tolerances come from the kinetostatic core (:mod:`cablekit.kernels`).
 """
 
 from __future__ import annotations
@@ -21,6 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import InputError, ShapeError
+from .kernels import reference as core
+from .kernels.geometry import coordinate_extent
+from .kernels.ik import inverse_kinematics_kernel
+from .kernels.status import Status
+from .kernels.status import labels as status_labels
+from .kernels.tolerances import MIN_LENGTH, REACHABILITY_ATOL, reachability_tolerance
 from .model.robot import Robot
 from .spatial import (
     angular_velocity_matrix_rpy,
@@ -52,11 +60,10 @@ __all__ = [
     "forward_kinematics",
 ]
 
-MIN_LENGTH = 1e-9
-"""Branches shorter than this (m) are degenerate."""
-
-REACHABILITY_TOLERANCE = 1e-6
-"""Largest reachability residual (m of cable) for a pose to count as reachable."""
+REACHABILITY_TOLERANCE = REACHABILITY_ATOL
+"""Largest reachability residual (m of cable) for a pose of metre-size lengths to count as
+reachable; for long cables the round-off term of
+:func:`cablekit.kernels.tolerances.reachability_tolerance` is added."""
 
 
 def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.ndarray | None:
@@ -120,11 +127,7 @@ def branch_vectors(robot: Robot, position, rotation=None) -> np.ndarray:
     ndarray, shape (..., m, 3) (m)
     """
     p = as_vectors(position, "position")
-    if rotation is None:
-        return p[..., None, :] + (robot.anchors - robot.exit_points)
-    R = np.asarray(rotation, dtype=float)
-    b = np.einsum("...ij,mj->...mi", R, robot.anchors)
-    return p[..., None, :] + b - robot.exit_points
+    return core.branch_vectors(p, rotation, robot.anchors, robot.exit_points)
 
 
 def _last_axis(a, n: int, name: str) -> np.ndarray:
@@ -135,14 +138,12 @@ def _last_axis(a, n: int, name: str) -> np.ndarray:
     return a
 
 
-def _unit(v):
-    length = np.sqrt(np.einsum("...i,...i->...", v, v))
-    degenerate = length < MIN_LENGTH
-    safe = np.where(degenerate, 1.0, length)
-    u = v / safe[..., None]
-    if np.any(degenerate):
-        u = np.where(degenerate[..., None], 0.0, u)
-    return u, length, degenerate
+def _unit(v, position=None, robot=None):
+    """Unit vectors, lengths, degenerate flags; the length floor of the poses when given."""
+    floor = None
+    if position is not None:
+        floor = core.coordinate_floor(position, coordinate_extent(robot.exit_points, robot.anchors))
+    return core.unit_vectors(v, floor)
 
 
 def branch_lengths(robot: Robot, position, rotation=None) -> np.ndarray:
@@ -204,9 +205,15 @@ class InverseKinematicsResult:
     reachability_residual : ndarray (..., d)
         Cable length (m) each drum would have to slip for the transmission to reach the pose.
     reachable : ndarray (...) of bool
-        Residual within :data:`REACHABILITY_TOLERANCE` and no degenerate branch.
+        Residual within the reachability tolerance
+        (:func:`cablekit.kernels.tolerances.reachability_tolerance`: 1 um for metre-size
+        cables), no degenerate branch and every number finite: ``status == 'ok'``.
     degenerate : ndarray (...) of bool
         Some branch has zero length.
+    status : ndarray (...) of str
+        ``ok``, ``unreachable`` (residual too large), ``degenerate`` or ``non-finite``
+        (a length, angle or residual overflowed); see
+        :class:`cablekit.kernels.status.Status`.
 
     Notes
     -----
@@ -226,6 +233,7 @@ class InverseKinematicsResult:
         "reachability_residual",
         "reachable",
         "degenerate",
+        "status",
     )
 
     def __init__(
@@ -239,6 +247,7 @@ class InverseKinematicsResult:
         reachability_residual=None,
         reachable=None,
         degenerate=None,
+        status=None,
         *,
         pose=None,
     ):
@@ -255,6 +264,7 @@ class InverseKinematicsResult:
             reachability_residual=reachability_residual,
             reachable=reachable,
             degenerate=degenerate,
+            status=status,
         )
         for k, v in values.items():
             object.__setattr__(self, k, v)
@@ -268,10 +278,11 @@ class InverseKinematicsResult:
         v = branch_vectors(robot, p, R)
         v = np.ascontiguousarray(np.broadcast_to(v, batch + (m, 3)))
         length = self.branch_lengths
-        degenerate = length < MIN_LENGTH
-        u = v / np.where(degenerate, 1.0, length)[..., None]
-        if np.any(degenerate):
-            u = np.where(degenerate[..., None], 0.0, u)
+        extent = coordinate_extent(robot.exit_points, robot.anchors)
+        floor = np.broadcast_to(core.coordinate_floor(p, extent), batch)
+        with np.errstate(invalid="ignore"):
+            degenerate = length < floor[..., None]
+            u = v / np.where(degenerate, np.inf, length)[..., None]
         object.__setattr__(self, "_branch_vectors", v)
         object.__setattr__(self, "_unit_vectors", u)
 
@@ -300,6 +311,7 @@ class InverseKinematicsResult:
                 self.reachability_residual,
                 self.reachable,
                 self.degenerate,
+                self.status,
             ),
         )
 
@@ -356,13 +368,21 @@ def inverse_kinematics(
     if backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH):
         return _inverse_kinematics_numba(robot, p, a, R, batch)
     v = branch_vectors(robot, p, R)
-    u, length, degenerate = _unit(v)
-    rho = paid_out_lengths(robot, length, alpha)
-    theta = drum_angles_from_paid_out(robot, rho)
-    motors = motor_angles_from_drum_angles(robot, theta)
-    residual = (theta - motors @ robot.drum_from_motor.T) * robot.drum_radius
-    bad = degenerate.any(axis=-1)
-    reachable = (np.abs(residual).max(axis=-1) <= REACHABILITY_TOLERANCE) & ~bad
+    u, length, degenerate = _unit(v, p, robot)
+    with np.errstate(over="ignore", invalid="ignore"):
+        rho = paid_out_lengths(robot, length, alpha)
+        theta = drum_angles_from_paid_out(robot, rho)
+        motors = motor_angles_from_drum_angles(robot, theta)
+        residual = (theta - motors @ robot.drum_from_motor.T) * robot.drum_radius
+        bad = degenerate.any(axis=-1)
+        finite = np.isfinite(residual).all(axis=-1) & np.isfinite(motors).all(axis=-1)
+        finite &= np.isfinite(rho).all(axis=-1) & np.isfinite(theta).all(axis=-1)
+        far = ~(np.abs(residual).max(axis=-1) <= reachability_tolerance(rho))
+    code = np.where(
+        ~finite,
+        Status.NON_FINITE,
+        np.where(bad, Status.DEGENERATE, np.where(far, Status.UNREACHABLE, Status.OK)),
+    )
     return InverseKinematicsResult(
         branch_vectors=v,
         unit_vectors=u,
@@ -371,8 +391,9 @@ def inverse_kinematics(
         drum_angles=theta,
         motor_angles=motors,
         reachability_residual=residual,
-        reachable=reachable,
+        reachable=code == Status.OK,
         degenerate=bad,
+        status=status_labels(code),
     )
 
 
@@ -394,8 +415,6 @@ def _flat(a, shape) -> np.ndarray:
 
 
 def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinematicsResult:
-    from .kernels.ik import inverse_kinematics_kernel
-
     N = int(np.prod(batch))
     m, d, k = robot.n_cables, robot.n_drums, robot.n_motors
     flatp = _flat(p, batch + (3,)).reshape(N, 3)
@@ -406,7 +425,7 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
     theta = np.empty((N, d))
     motors = np.empty((N, k))
     residual = np.empty((N, d))
-    reachable = np.empty(N, dtype=bool)
+    code = np.empty(N, dtype=np.int8)
     degenerate = np.empty(N, dtype=bool)
     inverse_kinematics_kernel(
         flatp,
@@ -416,19 +435,18 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
         _c(robot.anchors),
         _c(robot.exit_points),
         _c(robot.loop_sign * robot.pulley_radius),
+        coordinate_extent(robot.exit_points, robot.anchors),
         _c(robot.home_paid_out),
         _c(robot.branch_of_drum, np.int64),
         _c(robot.drum_radius),
         _c(robot.motor_from_drum),
         _c(robot.drum_from_motor),
-        MIN_LENGTH,
-        REACHABILITY_TOLERANCE,
         length,
         rho,
         theta,
         motors,
         residual,
-        reachable,
+        code,
         degenerate,
     )
     return InverseKinematicsResult(
@@ -437,8 +455,9 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
         drum_angles=theta.reshape(batch + (d,)),
         motor_angles=motors.reshape(batch + (k,)),
         reachability_residual=residual.reshape(batch + (d,)),
-        reachable=reachable.reshape(batch),
+        reachable=(code == Status.OK).reshape(batch),
         degenerate=degenerate.reshape(batch),
+        status=status_labels(code).reshape(batch),
         # Copies: the vectors are derived later, after the caller may have reused its arrays.
         pose=(robot, np.array(p), None if R is None else np.array(R), batch),
     )
@@ -463,19 +482,12 @@ def jacobian(robot: Robot, position, rotation=None, *, unit_vectors=None) -> np.
     """
     p = check_position(robot, position)
     if unit_vectors is None:
-        unit_vectors, _, _ = _unit(branch_vectors(robot, p, rotation))
+        unit_vectors, _, _ = _unit(branch_vectors(robot, p, rotation), p, robot)
     u = np.asarray(unit_vectors, dtype=float)
     if u.shape[-2:] != (robot.n_cables, 3):
         raise ShapeError(f"unit_vectors: expected shape (..., {robot.n_cables}, 3), got {u.shape}")
-    if rotation is None:
-        b = np.broadcast_to(robot.anchors, u.shape)
-    else:
-        b = np.einsum("...ij,mj->...mi", np.asarray(rotation, dtype=float), robot.anchors)
-    out = np.empty(u.shape[:-1] + (7,))
-    out[..., 0:3] = u
-    out[..., 3:6] = np.cross(b, u)
-    out[..., 6] = robot.loop_sign * robot.pulley_radius
-    return out
+    lever = core.lever_arms(rotation, robot.anchors)
+    return core.jacobian_rows(u, lever, robot.loop_sign * robot.pulley_radius)
 
 
 def pose_from_coordinates(robot: Robot, q) -> tuple[np.ndarray, np.ndarray | None, np.ndarray]:

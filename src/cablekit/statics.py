@@ -19,8 +19,12 @@ Tension solvers, all with one signature and a :class:`TensionResult`:
   SciPy SLSQP in the NumPy reference);
 - ``auto``: ``exact`` for square W, ``qp`` otherwise.
 
+Every per-pose solve goes through :func:`cablekit.kernels.solve.solve_one` (compiled) or its
+NumPy twin here, with the statuses of :class:`cablekit.kernels.status.Status`.
+
 Degenerate input policy: a singular W (or a degenerate branch) gives ``feasible = False``
-with ``status = 'singular'`` and NaN-free tensions (zeros), never an exception.
+with ``status = 'singular'`` and NaN-free tensions (zeros), never an exception; a number
+that overflows (a platform of 1e308 kg) gives ``status = 'non-finite'`` and zero tensions.
 """
 
 from __future__ import annotations
@@ -30,18 +34,25 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError, ShapeError
-from .kinematics import (
-    MIN_LENGTH,
-    _flat,
-    _unit,
-    branch_vectors,
-    check_position,
-    jacobian,
-    pose_rotation,
+from .kernels.candidates import qp_candidates
+from .kernels.geometry import coordinate_extent
+from .kernels.reference import coordinate_floor, finish_poses, wrench_from_jacobian
+from .kernels.reference import reciprocal_condition as _rcond
+from .kernels.reference import wrench_matrix as core_wrench_matrix
+from .kernels.solve import METHODS
+from .kernels.status import Status
+from .kernels.status import labels as status_labels
+from .kernels.tensions import tensions_kernel
+from .kernels.tolerances import (
+    GRAM_PIVOT_RTOL,
+    GRAM_RESIDUAL_RTOL,
+    SINGULAR_RCOND,
+    bound_tolerance,
 )
+from .kinematics import _flat, check_position, jacobian, pose_rotation
 from .model.robot import Robot
 from .spatial import as_vectors, require_finite
-from .transmission import motor_torques_from_tensions
+from .transmission import motor_torques_from_tensions, torque_matrix
 
 __all__ = [
     "SINGULAR_TOLERANCE",
@@ -54,8 +65,9 @@ __all__ = [
     "reciprocal_condition",
 ]
 
-SINGULAR_TOLERANCE = 1e-9
-"""Reciprocal condition number below which W is treated as singular."""
+SINGULAR_TOLERANCE = SINGULAR_RCOND
+"""Reciprocal condition number below which W is singular
+(:data:`cablekit.kernels.tolerances.SINGULAR_RCOND`)."""
 
 
 def wrench_matrix(robot: Robot, position, rotation=None, *, model: str | None = None) -> np.ndarray:
@@ -73,9 +85,7 @@ def wrench_matrix(robot: Robot, position, rotation=None, *, model: str | None = 
     ndarray, shape (..., n, m)
         n = len(robot.wrench_rows(model)).
     """
-    rows = list(robot.wrench_rows(model))
-    J = jacobian(robot, position, rotation)
-    return -np.swapaxes(J[..., rows], -1, -2)
+    return wrench_from_jacobian(jacobian(robot, position, rotation), robot.wrench_rows(model))
 
 
 def external_wrench(
@@ -145,13 +155,14 @@ class TensionResult:
     Attributes
     ----------
     tensions : ndarray (..., m)
-        N, branch order (zeros where singular).
+        N, branch order (zeros where singular or non-finite).
     feasible : ndarray (...) of bool
-        Equilibrium reached with every tension within its limits.
+        Equilibrium reached with every tension within its limits: ``status == 'ok'``.
     status : ndarray (...) of str
-        ``ok``, ``out-of-bounds`` (equilibrium only outside the limits), ``singular``
-        (W rank-deficient or a branch degenerate) or ``infeasible`` (no tensions within
-        the limits balance the wrench: QP).
+        Labels of :class:`cablekit.kernels.status.Status`: ``ok``, ``out-of-bounds``
+        (equilibrium only outside the limits), ``singular`` (W rank-deficient or a branch
+        degenerate), ``infeasible`` (no tensions within the limits balance the wrench: QP)
+        or ``non-finite`` (a number overflowed).
     margin : ndarray (...)
         Smallest distance of a tension to its limits (N); negative when violated.
     residual : ndarray (...)
@@ -213,19 +224,14 @@ def tension_violations(robot: Robot, tensions, *, atol: float = 1e-9) -> list[di
     return out
 
 
-def _margin(robot, tau):
-    lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
-    return np.minimum(tau - lo, hi - tau).min(axis=-1)
-
-
 def reciprocal_condition(W) -> np.ndarray:
     """Reciprocal condition number of wrench matrices, as the singularity test uses it.
 
-    ``1 / (|A|_1 |A^-1|_1)`` with A = W for a square W, and A = R of the QR factorisation
-    ``W^T = Q R`` for a redundant W (so that its condition number is not squared, as it
-    would be in ``W W^T``). Within a factor n of the 2-norm value ``s_min / s_max``; 0 when
-    singular. The compiled kernel estimates ``|A^-1|_1`` (Hager's method) instead of
-    computing it.
+    ``1 / (|R|_1 |R^-1|_1)`` with R the triangular factor of the QR factorisation
+    ``W^T = Q R`` (for square and redundant W alike, so that the condition number is not
+    squared, as it would be in ``W W^T``). Within a factor n of the 2-norm value
+    ``s_min / s_max``; 0 when singular or not finite. The compiled kernels compute the same
+    quantity (:mod:`cablekit.kernels.tolerances`).
 
     Parameters
     ----------
@@ -235,17 +241,7 @@ def reciprocal_condition(W) -> np.ndarray:
     -------
     ndarray, shape (...)
     """
-    W = np.asarray(W, dtype=float)
-    n, m = W.shape[-2:]
-    if n == m:
-        A = W
-    else:
-        A = np.linalg.qr(np.swapaxes(W, -1, -2), mode="r" if W.ndim == 2 else "reduced")
-        if isinstance(A, tuple):
-            A = A[1]
-    with np.errstate(all="ignore"):
-        c = np.linalg.cond(A, 1)
-    return np.where(np.isfinite(c) & (c > 0), 1.0 / np.where(c > 0, c, 1.0), 0.0)
+    return _rcond(W)
 
 
 def _qp_one(W, w, lo, hi):
@@ -292,10 +288,11 @@ def _qp_one(W, w, lo, hi):
     return (np.clip(t, lo, hi), True) if ok else (tau_p, False)
 
 
-def _closed_form_one(W, w, lo, hi):
+def _closed_form_one(W, w, lo, hi, tol):
     """Improved closed-form method (Pott, Bruckmann, Mikelsons 2009), one pose.
 
-    Returns (tau, in_bounds). NumPy reference of the compiled kernel.
+    Returns (tau, in_bounds); ``tol`` the bound tolerance. NumPy reference of the compiled
+    kernel (:func:`cablekit.kernels.solve.solve_one`).
     """
     n, m = W.shape
     free = np.ones(m, dtype=bool)
@@ -307,17 +304,17 @@ def _closed_form_one(W, w, lo, hi):
         tm = 0.5 * (lo[free] + hi[free])
         G = Wf @ Wf.T
         ev = np.linalg.eigvalsh(G)
-        if ev[0] <= 1e-15 * max(ev[-1], 1e-300):
+        if ev[0] <= GRAM_PIVOT_RTOL * max(ev[-1], 1e-300):
             return best, False
         rhs = w_eff + Wf @ tm
         lam = np.linalg.solve(G, rhs)
         # Same rank test as the kernel: the normal equations' residual.
-        if np.abs(G @ lam - rhs).max() > 1e-7 * max(1.0, np.abs(rhs).max()):
+        if np.abs(G @ lam - rhs).max() > GRAM_RESIDUAL_RTOL * max(1.0, np.abs(rhs).max()):
             return best, False
         tau[free] = tm - Wf.T @ lam
         viol = np.where(free, np.maximum(lo - tau, tau - hi), -np.inf)
         i = int(np.argmax(viol))
-        if viol[i] <= 1e-9:
+        if viol[i] <= tol:
             return tau, True
         if free.sum() == n:
             return tau, False
@@ -338,24 +335,32 @@ def _c(a, dtype=float) -> np.ndarray:
     return np.require(a, dtype=dtype, requirements=["C", "W"])
 
 
-def _numpy_tensions(flatW, flatw, lo, hi, method, ok):
+def _numpy_tensions(flatW, flatw, lo, hi, method, todo):
+    """Tensions and statuses of the poses ``todo`` (the NumPy reference of solve_one)."""
     N, n, m = flatW.shape
     tau = np.zeros((N, m))
-    status = np.full(N, "ok", dtype=object)
+    status = np.zeros(N, dtype=np.int8)
+    tol = bound_tolerance(lo, hi)
     if method == "exact":
-        if ok.any():
-            tau[ok] = -np.linalg.solve(flatW[ok], flatw[ok][..., None])[..., 0]
+        if todo.any():
+            with np.errstate(all="ignore"):
+                tau[todo] = -np.linalg.solve(flatW[todo], flatw[todo][..., None])[..., 0]
+        inb = np.all((tau >= lo - tol) & (tau <= hi + tol), axis=-1)
+        status[todo & ~inb] = Status.OUT_OF_BOUNDS
     elif method == "closed-form":
-        for k in np.flatnonzero(ok):
-            tau[k], good = _closed_form_one(flatW[k], flatw[k], lo, hi)
+        for k in np.flatnonzero(todo):
+            tau[k], good = _closed_form_one(flatW[k], flatw[k], lo, hi, tol)
             if not good:
-                status[k] = "out-of-bounds"
+                status[k] = Status.OUT_OF_BOUNDS
     else:
-        for k in np.flatnonzero(ok):
+        for k in np.flatnonzero(todo):
             t, good = _qp_one(flatW[k], flatw[k], lo, hi)
             tau[k] = t
             if not good:
-                status[k] = "infeasible"
+                status[k] = Status.INFEASIBLE
+    bad = todo & ~np.isfinite(tau).all(axis=-1)
+    status[bad] = Status.NON_FINITE
+    tau[bad] = 0.0
     return tau, status
 
 
@@ -363,7 +368,6 @@ def solve_tensions(
     robot: Robot,
     position,
     *,
-    alpha=None,
     rotation=None,
     rpy=None,
     gamma=0.0,
@@ -378,8 +382,6 @@ def solve_tensions(
     Parameters
     ----------
     position : array_like, shape (..., 3) (m)
-    alpha : ignored
-        W does not depend on the pulley angle (design section 6); accepted for symmetry.
     rotation : array_like, shape (..., 3, 3), optional
     rpy : array_like, shape (..., 3), optional
     gamma : array_like, shape (...), optional
@@ -401,7 +403,13 @@ def solve_tensions(
         ``status`` is ``ok``, ``out-of-bounds`` (exact / closed-form: the equilibrium
         tensions leave the limits, or a motor torque exceeds its limit), ``infeasible``
         (qp: no tensions within the limits balance the wrench; the least-norm equilibrium
-        is returned) or ``singular`` (zero tensions).
+        is returned), ``singular`` or ``non-finite`` (a number overflowed: zero tensions);
+        ``feasible`` is ``status == 'ok'`` (see :class:`cablekit.kernels.status.Status`).
+
+    Notes
+    -----
+    There is no ``alpha`` parameter: W does not depend on the pulley angle (design section
+    6), and a keyword that would be ignored is refused (``TypeError``) rather than accepted.
 
     Examples
     --------
@@ -411,7 +419,6 @@ def solve_tensions(
     >>> [round(t, 2) for t in res.tensions]
     [6.26, 18.76, 27.14, 18.12, 14.21, 19.14, 20.11]
     """
-    del alpha
     if backend not in _BACKENDS:
         raise InputError(f"backend: expected one of {list(_BACKENDS)}, got {backend!r}")
     if method not in ("auto", "exact", "closed-form", "qp"):
@@ -421,25 +428,28 @@ def solve_tensions(
     rows = list(robot.wrench_rows(model))
     n, m = len(rows), robot.n_cables
     gam = require_finite(np.asarray(gamma, dtype=float), "gamma")
-    if R is None and wrench is None:
-        # w_e = w_0 + gamma g: the kernel adds the pulley load pose by pose, so a batch of
-        # pulley loads needs no (N, n) wrench array.
-        we = external_wrench(robot, None, gamma=0.0, pulley_load=pulley_load, model=model)
-        if robot.has_loop:
-            gvec = external_wrench(
-                robot, None, gamma=1.0, pulley_load=pulley_load, model=model, gravity=False
-            )
+    with np.errstate(over="ignore", invalid="ignore"):
+        if R is None and wrench is None:
+            # w_e = w_0 + gamma g: the kernel adds the pulley load pose by pose, so a batch
+            # of pulley loads needs no (N, n) wrench array.
+            we = external_wrench(robot, None, gamma=0.0, pulley_load=pulley_load, model=model)
+            if robot.has_loop:
+                gvec = external_wrench(
+                    robot, None, gamma=1.0, pulley_load=pulley_load, model=model, gravity=False
+                )
+            else:
+                if np.any(gam != 0):
+                    raise InputError(f"gamma: {robot.name} has no pulley, so gamma must be 0")
+                gvec = np.zeros(n)
+            batch = np.broadcast_shapes(p.shape[:-1], gam.shape)
         else:
-            if np.any(gam != 0):
-                raise InputError(f"gamma: {robot.name} has no pulley, so gamma must be 0")
-            gvec = np.zeros(n)
-        batch = np.broadcast_shapes(p.shape[:-1], gam.shape)
-    else:
-        we = external_wrench(
-            robot, R, gamma=gamma, wrench=wrench, pulley_load=pulley_load, model=model
-        )
-        gam, gvec = np.zeros(()), np.zeros(n)
-        batch = np.broadcast_shapes(p.shape[:-1], we.shape[:-1], () if R is None else R.shape[:-2])
+            we = external_wrench(
+                robot, R, gamma=gamma, wrench=wrench, pulley_load=pulley_load, model=model
+            )
+            gam, gvec = np.zeros(()), np.zeros(n)
+            batch = np.broadcast_shapes(
+                p.shape[:-1], we.shape[:-1], () if R is None else R.shape[:-2]
+            )
     if method == "auto":
         method = "exact" if n == m else "qp"
     if method == "exact" and n != m:
@@ -448,88 +458,82 @@ def solve_tensions(
             f"this static model: use 'qp' or 'closed-form'"
         )
     lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
+    G = torque_matrix(robot)
     N = int(np.prod(batch))
     use_numba = backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH)
-    cand = None
+    table = np.zeros((1, m), dtype=np.int8)
     if use_numba and method == "qp":
-        from .kernels.tensions import qp_candidates
-
-        cand = qp_candidates(m, m - n)
-        use_numba = cand is not None
+        table = qp_candidates(m, m - n)
+        use_numba = table is not None
+    flatp = _flat(p, batch + (3,)).reshape(N, 3)
+    flatR = None if R is None else _flat(R, batch + (3, 3)).reshape(N, 3, 3)
     if use_numba:
-        from .kernels.tensions import METHOD_CODES, STATUS_CODES, tensions_kernel
-
-        flatp = _flat(p, batch + (3,)).reshape(N, 3)
-        if R is None:
-            flatR = np.zeros((1, 3, 3))
-        else:
-            flatR = _flat(R, batch + (3, 3)).reshape(N, 3, 3)
         tau = np.empty((N, m))
         code = np.empty(N, dtype=np.int8)
         residual = np.empty(N)
         margin = np.empty(N)
         torques = np.empty((N, robot.n_motors))
-        feasible = np.empty(N, dtype=bool)
         tensions_kernel(
             flatp,
-            flatR,
-            R is not None,
+            np.zeros((1, 3, 3)) if flatR is None else flatR,
+            flatR is not None,
             _c(robot.anchors),
             _c(robot.exit_points),
             _c(robot.loop_sign * robot.pulley_radius),
+            coordinate_extent(robot.exit_points, robot.anchors),
             np.asarray(rows, dtype=np.int64),
             _c(we.reshape(1, n)) if we.ndim == 1 else _flat(we, batch + (n,)).reshape(N, n),
             _c(gam.reshape(1)) if gam.ndim == 0 else _flat(gam, batch).reshape(N),
             _c(gvec),
             _c(lo),
             _c(hi),
-            METHOD_CODES[method],
-            cand if cand is not None else np.zeros((1, m), dtype=np.int8),
-            SINGULAR_TOLERANCE,
-            MIN_LENGTH,
+            METHODS[method],
+            table,
             max(1, min(4096, -(-N // 16))),
-            _c(robot.branch_of_drum, np.int64),
-            _c(robot.drum_radius),
-            _c(robot.drum_from_motor),
+            _c(G),
             _c(robot.motor_torque_limit),
             tau,
             code,
             residual,
             margin,
             torques,
-            feasible,
         )
-        status = np.asarray(STATUS_CODES)[code]
     else:
-        if gam.ndim or np.any(gam != 0):
-            we = we + gam[..., None] * gvec
-        flatw = _flat(we, batch + (n,)).reshape(N, n)
-        v = branch_vectors(robot, p, R)
-        u, _, degenerate = _unit(v)
-        W = -np.swapaxes(jacobian(robot, p, R, unit_vectors=u)[..., rows], -1, -2)
-        W = np.broadcast_to(W, batch + (n, m))
-        flatW = W.reshape(N, n, m)
-        degenerate = np.broadcast_to(degenerate.any(axis=-1), batch).reshape(-1)
-        singular = (reciprocal_condition(flatW) < SINGULAR_TOLERANCE) | degenerate
-        tau, status = _numpy_tensions(flatW, flatw, lo, hi, method, ~singular)
-        tau[singular] = 0.0
-        residual = np.linalg.norm(np.einsum("nij,nj->ni", flatW, tau) + flatw, axis=-1)
-        if method == "exact":
-            inb = np.all((tau >= lo - 1e-9) & (tau <= hi + 1e-9), axis=-1)
-            status[~singular & ~inb] = "out-of-bounds"
-        status[singular] = "singular"
-        margin = _margin(robot, tau)
-        torques = motor_torques_from_tensions(robot, tau)
-        torque_ok = np.all(np.abs(torques) <= robot.motor_torque_limit + 1e-9, axis=-1)
-        status[(status == "ok") & ~torque_ok] = "out-of-bounds"
-        margin = np.where(singular, -np.inf, margin)
-        feasible = (status == "ok") & (residual <= 1e-6 * (1 + np.abs(flatw).max(axis=-1)))
-        status = status.astype(str)
+        with np.errstate(over="ignore", invalid="ignore"):
+            if gam.ndim or np.any(gam != 0):
+                we = we + gam[..., None] * gvec
+            flatw = _flat(we, batch + (n,)).reshape(N, n)
+        floor = coordinate_floor(flatp, coordinate_extent(robot.exit_points, robot.anchors))
+        W, length, degenerate = core_wrench_matrix(
+            flatp,
+            flatR,
+            robot.anchors,
+            robot.exit_points,
+            robot.loop_sign * robot.pulley_radius,
+            rows,
+            floor,
+        )
+        W = np.broadcast_to(W, (N, n, m))
+        finite = (
+            np.isfinite(length).all(axis=-1)
+            & np.isfinite(W).all(axis=(-1, -2))
+            & np.isfinite(flatw).all(axis=-1)
+        )
+        singular = finite & (
+            degenerate.any(axis=-1) | (reciprocal_condition(W) < SINGULAR_TOLERANCE)
+        )
+        tau, code = _numpy_tensions(W, flatw, lo, hi, method, finite & ~singular)
+        code[singular] = Status.SINGULAR
+        code[~finite] = Status.NON_FINITE
+        tau, code, residual, margin, torques = finish_poses(
+            W, flatw, tau, code, lo, hi, G, robot.motor_torque_limit
+        )
+    feasible = code == Status.OK
     nfeas = int(feasible.sum())
     return TensionResult(
         tensions=tau.reshape(batch + (m,)),
         feasible=feasible.reshape(batch),
-        status=status.reshape(batch),
+        status=status_labels(code).reshape(batch),
         margin=margin.reshape(batch),
         residual=residual.reshape(batch),
         method=method,

@@ -28,6 +28,7 @@ __all__ = [
     "motor_angles_from_drum_angles",
     "reachability_residual",
     "motor_torques_from_tensions",
+    "torque_matrix",
 ]
 
 
@@ -216,3 +217,15 @@ def motor_torques_from_tensions(robot, tensions) -> np.ndarray:
         raise ShapeError(f"tensions: expected shape (..., {robot.n_cables}), got {t.shape}")
     drum_t = t[..., robot.branch_of_drum] * robot.drum_radius
     return drum_t @ robot.drum_from_motor
+
+
+def torque_matrix(robot) -> np.ndarray:
+    """G (k, m) with the motor torques ``Gamma = G tau`` of the ideal transmission (N m / N).
+
+    The matrix form of :func:`motor_torques_from_tensions`, for the compiled kernels:
+    ``G[:, branch_of_drum[d]] += r_w,d * drum_from_motor[d]``.
+    """
+    G = np.zeros((robot.n_motors, robot.n_cables))
+    for d in range(robot.n_drums):
+        G[:, robot.branch_of_drum[d]] += robot.drum_radius[d] * robot.drum_from_motor[d]
+    return G

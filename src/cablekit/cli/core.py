@@ -29,7 +29,7 @@ def _motor_angles_from_file(path: Path, robot) -> np.ndarray:
     return np.stack([cols[n] for n in robot.motor_names], axis=-1)
 
 
-IK_OUTPUT_IGNORED = ("reachable", "degenerate")
+IK_OUTPUT_IGNORED = ("reachable", "degenerate", "status")
 
 
 def _csv_header(path: Path) -> list[str]:
@@ -244,6 +244,7 @@ def register(app: typer.Typer) -> None:
                 "reachable": bool(ik.reachable[i]),
                 "reachability_residual": float(np.abs(ik.reachability_residual[i]).max()),
                 "degenerate": bool(ik.degenerate[i]),
+                "status": str(ik.status[i]),
             }
             for i in range(len(pos))
         ]

@@ -1,7 +1,19 @@
-"""Compiled (Numba) kernels behind the batched core functions.
+"""The kinetostatic core: one set of kernels for statics, workspaces, trajectories, IK.
 
-Each kernel has a NumPy reference in the public module that calls it
-(:func:`cablekit.inverse_kinematics`, :func:`cablekit.solve_tensions`); the test suite
-checks the two against each other on random inputs. Kernels are compiled on first use and
-cached on disk (``cache=True``), so importing :mod:`cablekit` stays light.
+- :mod:`.status`: :class:`~.status.Status`, the one status code of every pose verdict
+  (integers in arrays, labels in results and JSON);
+- :mod:`.tolerances`: every tolerance, with its reason, and the singularity criterion;
+- :mod:`.geometry` (compiled) and :mod:`.reference` (NumPy): branch and unit vectors,
+  Jacobian rows and wrench matrices, the only place they are assembled;
+- :mod:`.linalg`: the small dense factorisations used inside parallel loops (QR of W^T,
+  condition number, solves, LU);
+- :mod:`.solve`: :func:`~.solve.solve_one`, the per-pose tension solve every engine calls,
+  and :func:`~.solve.finish_pose`, the verdicts that follow it;
+- :mod:`.candidates`: the exact minimum-norm QP by candidate active sets;
+- :mod:`.tensions`, :mod:`.ik`: the batched kernels of :func:`cablekit.solve_tensions` and
+  :func:`cablekit.inverse_kinematics`.
+
+Each kernel has a NumPy reference in the public module that calls it; the test suite checks
+the two against each other on random inputs. Kernels are compiled on first use and cached on
+disk (``cache=True``), so importing :mod:`cablekit` stays light.
 """

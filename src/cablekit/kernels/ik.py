@@ -1,7 +1,8 @@
 """Inverse kinematics kernel: branch vectors to motor angles, parallel over poses.
 
 The NumPy reference is :func:`cablekit.kinematics.inverse_kinematics` with
-``backend='numpy'``.
+``backend='numpy'``; geometry from :mod:`cablekit.kernels.geometry`, tolerances from
+:mod:`cablekit.kernels.tolerances`, statuses from :mod:`cablekit.kernels.status`.
 """
 
 from __future__ import annotations
@@ -9,7 +10,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from .geometry import rotated_anchor
+from .geometry import branch, length_floor, rotated_anchor
+from .status import Status
+from .tolerances import REACHABILITY_ATOL, REACHABILITY_RTOL
+
+OK = int(Status.OK)
+UNREACHABLE = int(Status.UNREACHABLE)
+DEGENERATE = int(Status.DEGENERATE)
+NON_FINITE = int(Status.NON_FINITE)
 
 
 @njit(cache=True, parallel=True, fastmath=False)
@@ -21,27 +29,27 @@ def inverse_kinematics_kernel(
     anchors,
     exits,
     eloop,
+    extent,
     home_rho,
     branch_of_drum,
     drum_radius,
     motor_from_drum,
     drum_from_motor,
-    min_length,
-    tolerance,
     length,
     rho,
     theta,
     motors,
     residual,
-    reachable,
+    status,
     degenerate,
 ):
     """Fill the output arrays for poses ``p`` (N, 3), ``alpha`` (N,), ``R`` (N, 3, 3).
 
     Outputs (preallocated): length, rho (N, m); theta, residual (N, d); motors (N, k);
-    reachable, degenerate (N,) bool. ``R`` is read only when ``use_rotation`` is true
-    (identity otherwise). Branch and unit vectors are left to the caller (they are
-    derived on demand from the poses: the kernel's memory traffic is its cost).
+    status (N,) int8 (OK, UNREACHABLE, DEGENERATE or NON_FINITE); degenerate (N,) bool.
+    ``R`` is read only when ``use_rotation`` is true (identity otherwise). Branch and unit
+    vectors are left to the caller (they are derived on demand from the poses: the kernel's
+    memory traffic is its cost).
     """
     n = p.shape[0]
     m = anchors.shape[0]
@@ -49,17 +57,21 @@ def inverse_kinematics_kernel(
     k = motor_from_drum.shape[0]
     for s in prange(n):
         bad = False
+        finite = True
+        big = 0.0
+        floor = length_floor(p[s, 0], p[s, 1], p[s, 2], extent)
         for i in range(m):
             rx, ry, rz = rotated_anchor(R, use_rotation, anchors, s, i)
-            vx = p[s, 0] + rx - exits[i, 0]
-            vy = p[s, 1] + ry - exits[i, 1]
-            vz = p[s, 2] + rz - exits[i, 2]
-            ln = np.sqrt(vx * vx + vy * vy + vz * vz)
+            ln, _, _, _, deg = branch(
+                p[s, 0], p[s, 1], p[s, 2], rx, ry, rz, exits[i, 0], exits[i, 1], exits[i, 2], floor
+            )
             length[s, i] = ln
-            if ln < min_length:
-                # Zero-length branch: no direction (design policy: pose flagged).
-                bad = True
-            rho[s, i] = ln + eloop[i] * alpha[s]
+            # Zero-length branch: no direction (design policy: pose flagged).
+            bad = bad or deg
+            r = ln + eloop[i] * alpha[s]
+            rho[s, i] = r
+            finite = finite and abs(r) < np.inf
+            big = max(big, abs(r))
         for j in range(d):
             b = branch_of_drum[j]
             theta[s, j] = (rho[s, b] - home_rho[b]) / drum_radius[j]
@@ -68,6 +80,7 @@ def inverse_kinematics_kernel(
             for j in range(d):
                 acc += motor_from_drum[q, j] * theta[s, j]
             motors[s, q] = acc
+            finite = finite and abs(acc) < np.inf
         worst = 0.0
         for j in range(d):
             acc = 0.0
@@ -75,7 +88,15 @@ def inverse_kinematics_kernel(
                 acc += drum_from_motor[j, q] * motors[s, q]
             r = (theta[s, j] - acc) * drum_radius[j]
             residual[s, j] = r
+            finite = finite and abs(r) < np.inf and abs(theta[s, j]) < np.inf
             if abs(r) > worst:
                 worst = abs(r)
         degenerate[s] = bad
-        reachable[s] = (worst <= tolerance) and not bad
+        if not finite:
+            status[s] = NON_FINITE
+        elif bad:
+            status[s] = DEGENERATE
+        elif not worst <= max(REACHABILITY_ATOL, REACHABILITY_RTOL * big):
+            status[s] = UNREACHABLE
+        else:
+            status[s] = OK

@@ -13,9 +13,11 @@ motor_<motor>       rad     motor angle from the home pose
 rho_<branch>        m       paid-out cable length (positive paying out)
 tension_<branch>    N       cable tension (when tensions were solved)
 equilibrium         code    tension status of the sample (when tensions were
-                            solved): 0 ok, 1 singular, 2 infeasible,
-                            3 out-of-bounds; at 1 and 2 the tensions are
-                            placeholder zeros, not an equilibrium
+                            solved), a cablekit.kernels.status.Status code:
+                            0 ok, 1 singular, 5 out-of-bounds, 6 infeasible,
+                            7 non-finite; at 1 and 7 the tensions are
+                            placeholder zeros, at 6 the least-norm equilibrium
+                            (outside the limits), not a usable solution
 ==================  ======  =====================================================
 
 With ``rates=True`` these follow:
@@ -57,9 +59,9 @@ import numpy as np
 
 from ..errors import InputError
 from ..fileio import atomic_path, atomic_write, to_jsonable
+from ..kernels.status import codes as status_codes
 
 __all__ = [
-    "EQUILIBRIUM_CODES",
     "FORMATS",
     "profile_columns",
     "column_units",
@@ -86,11 +88,9 @@ _UNITS = {
     "az": "m/s^2",
     "alpha_rate": "rad/s",
     "alpha_acceleration": "rad/s^2",
-    "equilibrium": "code (0 ok, 1 singular, 2 infeasible, 3 out-of-bounds)",
+    "equilibrium": "code (0 ok, 1 singular, 5 out-of-bounds, 6 infeasible, 7 non-finite)",
 }
 
-EQUILIBRIUM_CODES = ("ok", "singular", "infeasible", "out-of-bounds")
-"""Values of the ``equilibrium`` export column, by code."""
 _PREFIX_UNITS = (
     ("motor_rate_", "rad/s"),
     ("motor_acceleration_", "rad/s^2"),
@@ -141,11 +141,7 @@ def profile_columns(profile, *, rates: bool = False) -> dict[str, np.ndarray]:
         for i, n in enumerate(r.cable_names):
             cols[f"tension_{n}"] = profile.tensions[:, i]
         # A controller must be able to tell placeholder zeros from real tensions.
-        st = np.asarray(profile.tension_status)
-        code = np.zeros(st.shape, dtype=float)
-        for k, name in enumerate(EQUILIBRIUM_CODES):
-            code[st == name] = k
-        cols["equilibrium"] = code
+        cols["equilibrium"] = status_codes(profile.tension_status).astype(float)
     if rates:
         for i, c in enumerate("xyz"):
             cols[f"v{c}"] = s.velocity[:, i]

@@ -35,18 +35,25 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import InputError, ShapeError
-from ..kinematics import REACHABILITY_TOLERANCE
+from ..kernels.candidates import qp_candidates
+from ..kernels.geometry import coordinate_extent
+from ..kernels.solve import METHODS
+from ..kernels.status import codes, labels
+from ..kernels.tolerances import reachability_tolerance
 from ..model.robot import Robot
-from ..statics import external_wrench
-from ..transmission import motor_torques_from_tensions
+from ..statics import external_wrench, solve_tensions
+from ..transmission import torque_matrix
 from . import limits as _limits
+from ._kernels import joint_space_kernel
 from .polynomial import Trajectory, TrajectorySample
 
 __all__ = ["DYNAMICS", "JointSpaceProfile", "joint_space_profile", "inertial_wrench"]
 
 DYNAMICS = ("quasi-static", "static")
 BACKENDS = ("numba", "numpy")
-_STATUS_NAMES = np.array(["ok", "singular", "infeasible", "out-of-bounds"])
+NO_EQUILIBRIUM = ("singular", "infeasible", "non-finite")
+"""Tension statuses of samples without an equilibrium (their tensions are placeholder zeros,
+or for ``infeasible`` the least-norm equilibrium outside the limits)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -72,9 +79,11 @@ class JointSpaceProfile:
         Drum slip the transmission would need (m); zero on a reachable trajectory.
     tensions : ndarray (T, m) or None
         (N); None when tensions were not asked for. Zeros at poses without an equilibrium
-        (``tension_status`` ``singular`` or ``infeasible``), never NaN.
+        (``tension_status`` ``singular`` or ``non-finite``), the least-norm equilibrium
+        (outside the limits) where ``infeasible``; never NaN.
     tension_status : ndarray (T,) of str or None
-        ``ok``, ``out-of-bounds``, ``singular`` or ``infeasible``.
+        ``ok``, ``out-of-bounds``, ``singular``, ``infeasible`` or ``non-finite``: the
+        statuses of :func:`cablekit.solve_tensions` (:class:`cablekit.kernels.status.Status`).
     motor_torques : ndarray (T, k) or None
         (N m), ideal lossless transmission.
     external_wrench : ndarray (T, n) or None
@@ -150,7 +159,8 @@ class JointSpaceProfile:
     @property
     def reachable(self) -> np.ndarray:
         """Per sample: the transmission reaches the pose (T,) of bool."""
-        return np.abs(self.reachability_residual).max(axis=-1) <= REACHABILITY_TOLERANCE
+        tol = reachability_tolerance(self.cable_lengths)
+        return np.abs(self.reachability_residual).max(axis=-1) <= tol
 
     def summary(self) -> dict:
         """The headline figures (the ``cablekit trajectory --json`` output).
@@ -166,8 +176,7 @@ class JointSpaceProfile:
         if tens is not None:
             # Poses without an equilibrium carry placeholder zeros (see tension_status): the
             # range is over the poses that have one, None when none has.
-            st = self.tension_status
-            no_eq = (st == "singular") | (st == "infeasible")
+            no_eq = np.isin(self.tension_status, NO_EQUILIBRIUM)
             if no_eq.any():
                 tens = None if no_eq.all() else tens[~no_eq]
         return {
@@ -290,10 +299,10 @@ def joint_space_profile(
     model : {'full', 'translational'}, optional
         Static model; default the robot's (cdsmg-b: full 7 x 7, cdsmg-a: translational).
     method : {'auto', 'exact', 'qp', 'closed-form'}
-        ``auto`` solves a square W exactly and a W with one redundant branch by the exact
-        minimum-norm solve within bounds (the problem of ``solve_tensions(method='qp')``),
-        both compiled; other methods, and more redundancy, go through
-        :func:`cablekit.statics.solve_tensions` (slower).
+        As :func:`cablekit.solve_tensions` (``auto``: ``exact`` for a square W, ``qp``
+        otherwise), solved in the compiled pass by the same per-pose dispatch; a QP with
+        more candidate active sets than the kernel enumerates goes through
+        :func:`cablekit.solve_tensions` (its NumPy reference: slower).
     backend : {'numba', 'numpy'}
         ``numpy`` uses the core functions throughout (the reference the kernel is tested
         against).
@@ -339,27 +348,28 @@ def joint_space_profile(
             inert = inertial_wrench(robot, s)
             we += inert[:, rows]
     n, m = rows.size, robot.n_cables
-    fast_solve = method == "auto" and m - n in (0, 1) or (method == "exact" and m == n)
     if method == "exact" and m != n:
         raise InputError(
             f"method 'exact' needs a square wrench matrix; {robot.name} has {n} x {m} under "
             f"this static model: use 'qp' or 'closed-form'"
         )
+    if method == "auto":
+        method = "exact" if n == m else "qp"
+    table = np.zeros((1, m), dtype=np.int8)
+    if method == "qp":
+        table = qp_candidates(m, m - n)
+    compiled = bool(tensions) and table is not None
     if backend == "numba":
-        arrays = _profile_kernel(robot, s, rows, we, bool(tensions and fast_solve))
+        arrays = _profile_kernel(robot, s, rows, we, compiled, method, table)
     else:
         arrays = _profile_numpy(robot, s)
     if tensions and "tensions" not in arrays:
-        tau, status = _tensions_core(robot, s, g, inert, model, method)
-        arrays["tensions"], arrays["status"] = tau, status
-        arrays["motor_torques"] = motor_torques_from_tensions(robot, tau)
+        arrays.update(_tensions_core(robot, s, g, inert, model, method))
     return _assemble(robot, s, arrays, we, dynamics, model)
 
 
-def _profile_kernel(robot, s, rows, we, solve):
+def _profile_kernel(robot, s, rows, we, solve, method, table):
     """Everything in one compiled pass over the samples."""
-    from ._kernels import joint_space_kernel
-
     f64 = np.ascontiguousarray
     T = len(s.t)
     out = joint_space_kernel(
@@ -372,16 +382,20 @@ def _profile_kernel(robot, s, rows, we, solve):
         f64(robot.anchors),
         f64(robot.exit_points),
         f64(robot.loop_sign * robot.pulley_radius),
+        coordinate_extent(robot.exit_points, robot.anchors),
         rows,
         we if we is not None else np.zeros((T, rows.size)),
         f64(robot.tension_limits[:, 0]),
         f64(robot.tension_limits[:, 1]),
         solve,
+        METHODS[method],
+        table if table is not None else np.zeros((1, robot.n_cables), dtype=np.int8),
         f64(robot.branch_of_drum, dtype=np.int64),
         f64(robot.drum_radius),
         f64(robot.home_paid_out),
         f64(robot.motor_from_drum),
         f64(robot.drum_from_motor),
+        f64(torque_matrix(robot)),
         f64(robot.motor_torque_limit),
     )
     keys = (
@@ -402,8 +416,6 @@ def _profile_kernel(robot, s, rows, we, solve):
     if not solve:
         for k in ("tensions", "status", "motor_torques"):
             del arrays[k]
-    else:
-        arrays["status_final"] = True
     return arrays
 
 
@@ -446,8 +458,6 @@ def _profile_numpy(robot, s):
 
 def _tensions_core(robot, s, gamma, inert, model, method):
     """Tensions through :func:`cablekit.statics.solve_tensions` (reference and general path)."""
-    from ..statics import solve_tensions
-
     T = len(s.t)
     g = np.broadcast_to(gamma, (T,)).astype(float)
     wrench = None
@@ -466,25 +476,16 @@ def _tensions_core(robot, s, gamma, inert, model, method):
         model=model,
         method=method,
     )
-    code = {"ok": 0, "singular": 1, "infeasible": 2, "out-of-bounds": 0}
-    status = np.array([code[x] for x in res.status.tolist()], dtype=np.int8)
-    return res.tensions, status
+    return {
+        "tensions": res.tensions,
+        "status": codes(res.status),
+        "motor_torques": res.motor_torques,
+    }
 
 
 def _assemble(robot, s, arrays, we, dynamics, model):
     tau = arrays.get("tensions")
-    torques = arrays.get("motor_torques")
-    status_str = None
-    if tau is not None and arrays.get("status_final"):
-        status_str = _STATUS_NAMES[arrays["status"]]
-    elif tau is not None:
-        status = arrays["status"]
-        margin = np.minimum(tau - robot.tension_limits[:, 0], robot.tension_limits[:, 1] - tau)
-        oob = (margin.min(axis=-1) < -_limits.LIMIT_TOLERANCE) | np.any(
-            np.abs(torques) > robot.motor_torque_limit + _limits.LIMIT_TOLERANCE, axis=-1
-        )
-        code = np.where((status == 0) & oob, 3, status)
-        status_str = _STATUS_NAMES[code]
+    status_str = None if tau is None else labels(arrays["status"])
     prof = JointSpaceProfile(
         robot=robot,
         sample=s,
@@ -498,7 +499,7 @@ def _assemble(robot, s, arrays, we, dynamics, model):
         reachability_residual=arrays["reachability_residual"],
         tensions=tau,
         tension_status=status_str,
-        motor_torques=torques,
+        motor_torques=arrays.get("motor_torques"),
         external_wrench=we,
         violations=(),
         dynamics=dynamics,
@@ -537,15 +538,17 @@ def check_limits(profile: JointSpaceProfile) -> list[dict]:
         r.drum_names,
         t,
         profile.reachability_residual,
-        np.full(r.n_drums, REACHABILITY_TOLERANCE),
+        np.broadcast_to(
+            reachability_tolerance(profile.cable_lengths)[:, None],
+            profile.reachability_residual.shape,
+        ),
         absolute=True,
     )
     out += lim.violations_above(
         "motor_speed", r.motor_names, t, profile.motor_rates, r.motor_speed_limit, absolute=True
     )
     if profile.tensions is not None:
-        st = profile.tension_status
-        bad = (st == "singular") | (st == "infeasible")
+        bad = np.isin(profile.tension_status, NO_EQUILIBRIUM)
         out += lim.flag("equilibrium", "", t, bad)
         tau, torques, tt = profile.tensions, profile.motor_torques, t
         if bad.any():

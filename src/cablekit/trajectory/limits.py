@@ -26,10 +26,12 @@ QUANTITIES = {
     "cable_speed": "m/s, |rho_dot| of a branch above the robot's max_cable_speed",
     "tension_min": "N, a tension below its lower bound",
     "tension_max": "N, a tension above its upper bound",
-    "equilibrium": "no tensions balance the wrench (singular W or infeasible redundant solve)",
+    "equilibrium": "no tensions balance the wrench (singular W, infeasible redundant solve or "
+    "a number that overflowed)",
     "motor_torque": "N m, |motor torque| above the motor's torque limit",
     "motor_speed": "rad/s, |motor rate| above the motor's speed limit",
-    "reachability": "m, transmission residual (drum slip) above REACHABILITY_TOLERANCE",
+    "reachability": "m, transmission residual (drum slip) above the reachability tolerance "
+    "(cablekit.kernels.tolerances.reachability_tolerance)",
     "degenerate": "a branch of zero length",
     "workspace": "m, the position leaves the robot's workspace_bounds (else frame_bounds)",
 }
@@ -75,13 +77,17 @@ def violations_above(quantity, names, t, values, limit, *, absolute: bool = Fals
     names : sequence of str, length c
     t : ndarray (T,)
     values : ndarray (T, c)
-    limit : ndarray (c,)
-        inf means no limit.
+    limit : ndarray (c,) or (T, c)
+        inf means no limit; (T, c) for a limit that varies along the trajectory.
     absolute : bool
         Compare ``|values|``; the reported limit then has the sign of the worst value.
     """
     values = np.asarray(values, dtype=float)
-    limit = np.broadcast_to(np.asarray(limit, dtype=float), values.shape[-1:])
+    limit = np.asarray(limit, dtype=float)
+    if limit.ndim == 2:
+        limit = np.broadcast_to(limit, values.shape)
+    else:
+        limit = np.broadcast_to(limit, values.shape[-1:])
     if not np.isfinite(limit).any():
         return []
     if values.size == 0:
@@ -95,7 +101,7 @@ def violations_above(quantity, names, t, values, limit, *, absolute: bool = Fals
     top = values.max(axis=0)
     if absolute:
         top = np.maximum(top, -values.min(axis=0))
-    if np.all(top <= limit + LIMIT_TOLERANCE):
+    if np.all(top <= limit.min(axis=0) + LIMIT_TOLERANCE):
         return []
     mag = np.abs(values) if absolute else values
     excess = np.where(np.isfinite(limit), mag - limit - LIMIT_TOLERANCE, -1.0)

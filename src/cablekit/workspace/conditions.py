@@ -27,6 +27,7 @@ import numpy as np
 
 from ..errors import InputError, ShapeError
 from ..model.robot import Robot
+from ..transmission import torque_matrix
 
 __all__ = ["CONDITIONS", "WorkspaceProblem", "build_problem", "torque_matrix"]
 
@@ -105,14 +106,6 @@ class WorkspaceProblem:
     @property
     def method(self) -> str:
         return "vertex" if self.square else "hyperplane-shifting"
-
-
-def torque_matrix(robot: Robot) -> np.ndarray:
-    """G (k, m) with motor torques ``Gamma = G tau`` (ideal transmission, design section 5)."""
-    G = np.zeros((robot.n_motors, robot.n_cables))
-    for d in range(robot.n_drums):
-        G[:, robot.branch_of_drum[d]] += robot.drum_radius[d] * robot.drum_from_motor[d]
-    return G
 
 
 def _interval(value, name: str) -> np.ndarray:

@@ -1,0 +1,163 @@
+"""NumPy references of the compiled core: geometry, wrench matrices and pose verdicts.
+
+Vectorised over leading batch axes; the twins of :mod:`cablekit.kernels.geometry` and
+:func:`cablekit.kernels.solve.finish_pose`. Every NumPy path of cablekit (kinematics,
+statics, workspaces, stiffness) builds its branch vectors, unit vectors, Jacobians and
+wrench matrices here, so that the compiled and reference paths differ only by round-off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .status import Status
+from .tolerances import RESIDUAL_RTOL, bound_tolerance, length_floor
+
+__all__ = [
+    "lever_arms",
+    "branch_vectors",
+    "coordinate_floor",
+    "unit_vectors",
+    "jacobian_rows",
+    "wrench_from_jacobian",
+    "wrench_matrix",
+    "reciprocal_condition",
+    "finish_poses",
+]
+
+
+def lever_arms(rotation, anchors) -> np.ndarray:
+    """``R b_i`` (..., m, 3) (m); ``anchors`` (m, 3) itself when ``rotation`` is None."""
+    if rotation is None:
+        return np.asarray(anchors, dtype=float)
+    return np.einsum("...ij,mj->...mi", np.asarray(rotation, dtype=float), anchors)
+
+
+def branch_vectors(position, rotation, anchors, exit_points) -> np.ndarray:
+    """Branch vectors ``p + R b_i - a_i``, shape (..., m, 3) (m)."""
+    p = np.asarray(position, dtype=float)
+    return p[..., None, :] + lever_arms(rotation, anchors) - exit_points
+
+
+def coordinate_floor(position, extent: float) -> np.ndarray:
+    """Degenerate-branch length (m) at positions (..., 3): shape (...)."""
+    p = np.asarray(position, dtype=float)
+    return length_floor(np.abs(p).max(axis=-1) + extent)
+
+
+def unit_vectors(v, floor=None):
+    """Unit vectors, lengths and degenerate flags of branch vectors v (..., m, 3).
+
+    Parameters
+    ----------
+    v : array_like, shape (..., m, 3)
+    floor : array_like, shape (...), optional
+        Degenerate length per pose (:func:`coordinate_floor`); default
+        :data:`~cablekit.kernels.tolerances.MIN_LENGTH`.
+
+    Returns
+    -------
+    u : ndarray (..., m, 3)
+        Zero for degenerate branches; NaN where the length is not finite.
+    length : ndarray (..., m)
+    degenerate : ndarray (..., m) of bool
+    """
+    v = np.asarray(v, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        length = np.sqrt(np.einsum("...i,...i->...", v, v))
+        fl = length_floor(0.0) if floor is None else np.asarray(floor, dtype=float)[..., None]
+        degenerate = length < fl
+        u = v / np.where(degenerate, np.inf, length)[..., None]
+    return u, length, degenerate
+
+
+def jacobian_rows(u, lever, loop_term) -> np.ndarray:
+    """``J_i = [u_i, (R b_i) x u_i, e_i r_p]``, shape (..., m, 7).
+
+    Parameters
+    ----------
+    u : array_like, shape (..., m, 3)
+    lever : array_like, shape (..., m, 3) or (m, 3)
+        ``R b_i`` (m).
+    loop_term : array_like, shape (..., m) or (m,)
+        ``e_i r_p`` (m/rad), or any alpha column.
+    """
+    u = np.asarray(u, dtype=float)
+    b = np.broadcast_to(lever, u.shape)
+    out = np.empty(u.shape[:-1] + (7,))
+    out[..., 0:3] = u
+    with np.errstate(invalid="ignore"):
+        out[..., 3:6] = np.cross(b, u)
+    out[..., 6] = loop_term
+    return out
+
+
+def wrench_from_jacobian(J, rows) -> np.ndarray:
+    """``W = -J^T`` on the static model's rows: (..., m, 7) -> (..., n, m)."""
+    return -np.swapaxes(np.asarray(J)[..., list(rows)], -1, -2)
+
+
+def wrench_matrix(position, rotation, anchors, exit_points, loop_term, rows, floor=None):
+    """W (..., n, m) and the degenerate flags (..., m) of poses, from the robot's arrays."""
+    v = branch_vectors(position, rotation, anchors, exit_points)
+    u, length, degenerate = unit_vectors(v, floor)
+    J = jacobian_rows(u, lever_arms(rotation, anchors), loop_term)
+    return wrench_from_jacobian(J, rows), length, degenerate
+
+
+def reciprocal_condition(W) -> np.ndarray:
+    """The singularity measure ``1 / (|R|_1 |R^-1|_1)`` with ``W^T = Q R``, shape (...).
+
+    See :mod:`cablekit.kernels.tolerances`; 0 when singular or not finite.
+
+    Parameters
+    ----------
+    W : array_like, shape (..., n, m), n <= m
+    """
+    W = np.asarray(W, dtype=float)
+    out = np.zeros(W.shape[:-2])
+    finite = np.isfinite(W).all(axis=(-1, -2))
+    if not finite.any():
+        return out
+    Wf = W[finite]
+    R = np.linalg.qr(np.swapaxes(Wf, -1, -2), mode="r")
+    with np.errstate(all="ignore"):
+        c = np.linalg.cond(R, 1)
+    out[finite] = np.where(np.isfinite(c) & (c > 0), 1.0 / np.where(c > 0, c, 1.0), 0.0)
+    return out
+
+
+def finish_poses(W, w, tau, status, lo, hi, G, torque_limit):
+    """Vectorised twin of :func:`cablekit.kernels.solve.finish_pose` (N poses).
+
+    Parameters
+    ----------
+    W : ndarray (N, n, m); w : (N, n); tau : (N, m); status : (N,) int8
+    lo, hi : (m,); G : (k, m); torque_limit : (k,)
+
+    Returns
+    -------
+    tau, status, residual, margin, torque : ndarrays (N, m), (N,), (N,), (N,), (N, k)
+        Updated copies.
+    """
+    tau = np.array(tau, dtype=float)
+    status = np.array(status, dtype=np.int8)
+    with np.errstate(all="ignore"):
+        r = np.linalg.norm(np.einsum("nij,nj->ni", W, tau) + w, axis=-1)
+        wmax = np.abs(w).max(axis=-1) if w.shape[-1] else np.zeros(len(w))
+        ok = status == Status.OK
+        lost = ok & ~(r <= RESIDUAL_RTOL * (1.0 + wmax))
+        status[lost] = np.where(np.isfinite(r[lost]), Status.SINGULAR, Status.NON_FINITE)
+        torque = tau @ np.asarray(G).T
+        lim = np.asarray(torque_limit, dtype=float)
+        ttol = bound_tolerance(lim)
+        over = np.any(np.abs(torque) > lim + ttol, axis=-1)
+        status[(status == Status.OK) & over] = Status.OUT_OF_BOUNDS
+        finite = np.isfinite(r) & np.isfinite(torque).all(axis=-1)
+        status[~finite & (status != Status.SINGULAR)] = Status.NON_FINITE
+        dead = (status == Status.SINGULAR) | (status == Status.NON_FINITE)
+        tau[dead] = 0.0
+        torque[dead] = 0.0
+        r = np.where(dead, np.linalg.norm(w, axis=-1), r)
+        margin = np.where(dead, -np.inf, np.minimum(tau - lo, hi - tau).min(axis=-1))
+    return tau, status, r, margin, torque

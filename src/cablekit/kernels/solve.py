@@ -1,0 +1,318 @@
+"""The per-pose tension solve: one dispatch for every engine.
+
+:func:`solve_one` solves ``W tau + w = 0`` for one pose, within the tension limits when the
+method allows it, and returns a :class:`~cablekit.kernels.status.Status` code. Statics
+(:mod:`cablekit.kernels.tensions`), trajectories (:mod:`cablekit.trajectory._kernels`) and
+anything else that needs tensions inside a compiled loop call it, so that they share the
+singularity test, the methods and the verdicts. :func:`finish_pose` then adds what every
+caller reports: the residual, the tension margin, the motor torques and their limits.
+
+Method codes (:data:`METHODS`):
+
+- ``EXACT`` (0), square W: ``tau = -W^-1 w`` (from the QR factors of W^T);
+  ``out-of-bounds`` when a tension leaves its limits;
+- ``CLOSED_FORM`` (1): the improved closed-form method of Pott, Bruckmann and Mikelsons
+  (2009): ``tau = tau_m - W^+ (w + W tau_m)`` with ``tau_m`` the mid-range tensions; while
+  a tension is out of its limits and redundancy is left, the most violated one is fixed at
+  its limit and the rest are recomputed; ``out-of-bounds`` when it ends outside;
+- ``QP`` (2): the minimum-norm tensions within the limits, exact, by candidate active sets
+  (:mod:`cablekit.kernels.candidates`; needs the ``table`` of
+  :func:`~cablekit.kernels.candidates.qp_candidates`); ``infeasible`` when no tensions
+  within the limits balance the wrench (``tau`` is then the least-norm equilibrium).
+
+Buffers: ``work`` (float64) and ``iwork`` (int64), 1-D, of at least :func:`work_size` and
+:func:`iwork_size` entries, allocated once per thread. The first :func:`state_size` entries
+of ``iwork`` are the method's state carried from one pose to the next (the QP's last active
+set: warm start along a trajectory or a grid row); :func:`reset_state` clears them before
+the first pose of a sequence. The rest is scratch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .candidates import candidate_qp, gram_solve
+from .linalg import qr_wt, qr_wt_solve, rcond_r
+from .status import Status
+from .tolerances import BOUND_ATOL, BOUND_RTOL, RESIDUAL_RTOL, SINGULAR_RCOND
+
+__all__ = [
+    "EXACT",
+    "CLOSED_FORM",
+    "QP",
+    "METHODS",
+    "work_size",
+    "iwork_size",
+    "state_size",
+    "reset_state",
+    "bound_tol",
+    "singularity",
+    "solve_one",
+    "finish_pose",
+]
+
+EXACT, CLOSED_FORM, QP = 0, 1, 2
+METHODS = {"exact": EXACT, "closed-form": CLOSED_FORM, "qp": QP}
+"""Method names of :func:`cablekit.solve_tensions` and their codes."""
+
+OK = int(Status.OK)
+SINGULAR = int(Status.SINGULAR)
+OUT_OF_BOUNDS = int(Status.OUT_OF_BOUNDS)
+NON_FINITE = int(Status.NON_FINITE)
+
+
+@njit(cache=True)
+def state_size(n, m):
+    """Leading entries of ``iwork`` kept between poses (method state)."""
+    return m + 2
+
+
+@njit(cache=True)
+def work_size(n, m):
+    """Length of the float64 ``work`` buffer for a W of shape (n, m), every method."""
+    return m * n + 2 * n * n + 5 * n + 2 * m
+
+
+@njit(cache=True)
+def iwork_size(n, m):
+    """Length of the int64 ``iwork`` buffer for a W of shape (n, m), every method."""
+    return state_size(n, m) + n + m
+
+
+@njit(cache=True)
+def reset_state(iwork, n, m):
+    """Forget the state carried between poses (call before the first pose)."""
+    for i in range(state_size(n, m)):
+        iwork[i] = -1
+
+
+@njit(cache=True, inline="always")
+def bound_tol(lo, hi):
+    """Bound tolerance of limits lo, hi (:func:`cablekit.kernels.tolerances.bound_tolerance`)."""
+    big = 0.0
+    for i in range(lo.shape[0]):
+        if abs(lo[i]) < np.inf:
+            big = max(big, abs(lo[i]))
+        if abs(hi[i]) < np.inf:
+            big = max(big, abs(hi[i]))
+    return max(BOUND_ATOL, BOUND_RTOL * big)
+
+
+@njit(cache=True)
+def singularity(W, work):
+    """Reciprocal condition number of W by the criterion of
+    :mod:`cablekit.kernels.tolerances` (the QR factors of W^T stay in ``work``)."""
+    n, m = W.shape
+    QA = work[0 : m * n].reshape((m, n))
+    o = m * n
+    rdiag = work[o : o + n]
+    beta = work[o + n : o + 2 * n]
+    Rinv = work[o + 2 * n : o + 2 * n + n * n].reshape((n, n))
+    qr_wt(W, n, m, QA, rdiag, beta)
+    return rcond_r(QA, rdiag, n, Rinv)
+
+
+@njit(cache=True)
+def _closed_form(W, w, lo, hi, tau, best, col, rhs, lam, free, G, piv, tol):
+    n, m = W.shape
+    st = OK
+    for i in range(m):
+        free[i] = 1
+        tau[i] = 0.5 * (lo[i] + hi[i])
+        best[i] = tau[i]
+    for a in range(n):
+        col[a] = w[a]  # w plus the fixed tensions' contribution
+    nfree = m
+    while True:
+        for a in range(n):
+            acc = col[a]
+            for i in range(m):
+                if free[i]:
+                    acc += W[a, i] * 0.5 * (lo[i] + hi[i])
+            rhs[a] = acc
+        if not gram_solve(W, n, m, free, rhs, G, piv, lam):
+            # The reduced W lost rank: keep the last equilibrium iterate.
+            for i in range(m):
+                tau[i] = best[i]
+            st = OUT_OF_BOUNDS
+            break
+        for i in range(m):
+            if free[i]:
+                acc = 0.0
+                for a in range(n):
+                    acc += W[a, i] * lam[a]
+                tau[i] = 0.5 * (lo[i] + hi[i]) - acc
+        worst = tol
+        wi = -1
+        for i in range(m):
+            if free[i]:
+                viol = max(lo[i] - tau[i], tau[i] - hi[i])
+                if viol > worst:
+                    worst = viol
+                    wi = i
+        if wi < 0:
+            break
+        if nfree == n:
+            st = OUT_OF_BOUNDS
+            break
+        # Fix the most violated tension at its limit (Pott et al. 2009).
+        bound = lo[wi] if tau[wi] < lo[wi] else hi[wi]
+        free[wi] = 0
+        nfree -= 1
+        for a in range(n):
+            col[a] += W[a, wi] * bound
+        for i in range(m):
+            best[i] = tau[i]
+        tau[wi] = bound
+    return st
+
+
+@njit(cache=True)
+def solve_one(W, w, lo, hi, method, tau, work, iwork, table):
+    """Tensions of one pose: ``W tau + w = 0``, within ``[lo, hi]`` as the method allows.
+
+    Parameters
+    ----------
+    W : ndarray (n, m), float64, C-contiguous
+        Wrench matrix on the static model's rows (n <= m).
+    w : ndarray (n,)
+        External wrench w_e (N, N m).
+    lo, hi : ndarray (m,)
+        Tension limits (N).
+    method : int
+        :data:`EXACT`, :data:`CLOSED_FORM` or :data:`QP`.
+    tau : ndarray (m,)
+        Output tensions (N); zeros when singular or not finite.
+    work, iwork : ndarray, float64 (:func:`work_size`,), int64 (:func:`iwork_size`,)
+        Buffers (module docstring); the first entries of ``work`` keep the QR factors of
+        W^T on return.
+    table : ndarray (C, m) of int8
+        The QP's candidate active sets; any (1, m) array for the other methods.
+
+    Returns
+    -------
+    int
+        A :class:`~cablekit.kernels.status.Status`: OK, SINGULAR (a non-finite number
+        aside, by the criterion of :mod:`cablekit.kernels.tolerances`), OUT_OF_BOUNDS
+        (exact, closed-form), INFEASIBLE (QP) or NON_FINITE (W, w or the tensions).
+    """
+    n, m = W.shape
+    for a in range(n):
+        bad = not abs(w[a]) < np.inf
+        for i in range(m):
+            bad = bad or not abs(W[a, i]) < np.inf
+        if bad:
+            for i in range(m):
+                tau[i] = 0.0
+            return NON_FINITE
+    if singularity(W, work) < SINGULAR_RCOND:
+        for i in range(m):
+            tau[i] = 0.0
+        return SINGULAR
+    o = m * n
+    rdiag = work[o : o + n]
+    beta = work[o + n : o + 2 * n]
+    o += 2 * n + n * n  # past QA, rdiag, beta, Rinv
+    G = work[o : o + n * n].reshape((n, n))
+    o += n * n
+    lam = work[o : o + n]
+    rhs = work[o + n : o + 2 * n]
+    col = work[o + 2 * n : o + 3 * n]
+    best = work[o + 3 * n : o + 3 * n + m]
+    ns = state_size(n, m)
+    state = iwork[0:ns]
+    piv = iwork[ns : ns + n]
+    free = iwork[ns + n : ns + n + m]
+    tol = bound_tol(lo, hi)
+    if method == EXACT:
+        if n != m:
+            raise ValueError("solve_one: method EXACT needs a square W")
+        QA = work[0 : m * n].reshape((m, n))
+        for a in range(n):
+            rhs[a] = -w[a]
+        qr_wt_solve(QA, rdiag, beta, n, m, rhs, tau)
+        st = OK
+        for i in range(m):
+            if tau[i] < lo[i] - tol or tau[i] > hi[i] + tol:
+                st = OUT_OF_BOUNDS
+    elif method == CLOSED_FORM:
+        st = _closed_form(W, w, lo, hi, tau, best, col, rhs, lam, free, G, piv, tol)
+    elif method == QP:
+        st = candidate_qp(W, w, lo, hi, table, state, tau, best, free, rhs, G, piv, lam)
+    else:
+        raise ValueError("solve_one: unknown method code")
+    for i in range(m):
+        if not abs(tau[i]) < np.inf:
+            for j in range(m):
+                tau[j] = 0.0
+            return NON_FINITE
+    return st
+
+
+@njit(cache=True)
+def finish_pose(W, w, tau, lo, hi, G, torque_limit, st, torque):
+    """Residual, tension margin and motor torques of a pose solved by :func:`solve_one`.
+
+    ``torque`` (k,) receives ``G tau`` (G (k, m): motor torque per tension, N m / N). A
+    motor torque beyond its limit makes an OK pose OUT_OF_BOUNDS; an OK pose whose residual
+    exceeds :data:`~cablekit.kernels.tolerances.RESIDUAL_RTOL` ``(1 + max|w|)`` (the
+    equilibrium lost to conditioning) is SINGULAR; anything not finite is NON_FINITE.
+    SINGULAR and NON_FINITE poses get zero tensions and torques and a margin of -inf.
+
+    Returns
+    -------
+    (status, residual, margin) : (int, float, float)
+        residual ``|W tau + w|`` (N, N m); margin ``min(tau - lo, hi - tau)`` (N).
+    """
+    n, m = W.shape
+    k = G.shape[0]
+    wmax = 0.0
+    wn = 0.0
+    for a in range(n):
+        wmax = max(wmax, abs(w[a]))
+        wn += w[a] * w[a]
+    if st == OK:
+        res = 0.0
+        for a in range(n):
+            acc = w[a]
+            for i in range(m):
+                acc += W[a, i] * tau[i]
+            res += acc * acc
+        if not np.sqrt(res) <= RESIDUAL_RTOL * (1.0 + wmax):
+            st = NON_FINITE if not res < np.inf else SINGULAR
+    if st == SINGULAR or st == NON_FINITE:
+        for i in range(m):
+            tau[i] = 0.0
+        for q in range(k):
+            torque[q] = 0.0
+        return st, np.sqrt(wn), -np.inf
+    res = 0.0
+    for a in range(n):
+        acc = w[a]
+        for i in range(m):
+            acc += W[a, i] * tau[i]
+        res += acc * acc
+    marg = np.inf
+    for i in range(m):
+        marg = min(marg, tau[i] - lo[i], hi[i] - tau[i])
+    ttol = BOUND_ATOL
+    for q in range(k):
+        if torque_limit[q] < np.inf:
+            ttol = max(ttol, BOUND_RTOL * abs(torque_limit[q]))
+    finite = res < np.inf
+    for q in range(k):
+        acc = 0.0
+        for i in range(m):
+            acc += G[q, i] * tau[i]
+        torque[q] = acc
+        finite = finite and abs(acc) < np.inf
+        if st == OK and abs(acc) > torque_limit[q] + ttol:
+            st = OUT_OF_BOUNDS
+    if not finite:
+        for i in range(m):
+            tau[i] = 0.0
+        for q in range(k):
+            torque[q] = 0.0
+        return NON_FINITE, np.sqrt(wn), -np.inf
+    return st, np.sqrt(res), marg
