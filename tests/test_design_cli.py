@@ -199,17 +199,17 @@ def test_bad_input_is_one_line_before_any_trial(capsys, tmp_path, args, needle):
     code, _, err = _run(capsys, "design", "optimize", "cdsmg-b", "--out", out, *args)
     assert code == 1, err
     assert needle in err and "Traceback" not in err
-    assert not (out / "study.db").exists() or _n_trials(out) == 0
+    assert not (out / "study.journal").exists() or _n_trials(out) == 0
 
 
 def _n_trials(out) -> int:
     import optuna
 
-    names = optuna.study.get_all_study_names(f"sqlite:///{out / 'study.db'}")
-    return sum(
-        len(optuna.load_study(study_name=n, storage=f"sqlite:///{out / 'study.db'}").trials)
-        for n in names
-    )
+    from cablekit.design.storage import default_storage, open_storage
+
+    storage = open_storage(default_storage(out))
+    names = optuna.study.get_all_study_names(storage)
+    return sum(len(optuna.load_study(study_name=n, storage=storage).trials) for n in names)
 
 
 def test_bad_space_file(capsys, tmp_path):
@@ -293,13 +293,13 @@ def test_report_when_the_study_database_is_gone(capsys, tmp_path):
     man = json.loads((out / "design.json").read_text())
     (out / "design.json").write_text(json.dumps({**man, "study": "other"}))
     code, _, err = _run(capsys, "design", "report", out)
-    assert code == 1 and "study: no study 'other' in sqlite:///" in err
+    assert code == 1 and "study: no study 'other' in journal:///" in err
     assert "Traceback" not in err
     (out / "design.json").write_text(json.dumps(man))
-    (out / "study.db").unlink()
+    (out / "study.journal").unlink()
     code, _, err = _run(capsys, "design", "report", out)
     assert code == 1 and "storage: the study database" in err and "does not exist" in err
-    assert not (out / "study.db").exists()  # not created empty in its place
+    assert not (out / "study.journal").exists()  # not created empty in its place
 
 
 def test_trials_left_running_are_reported(capsys, tmp_path):
@@ -310,8 +310,12 @@ def test_trials_left_running_are_reported(capsys, tmp_path):
     code, stdout, err = _run(capsys, *argv)
     assert code == 0, err
     assert "still marked running" not in stdout
-    storage = json.loads((out / "design.json").read_text())["storage"]
-    optuna.load_study(study_name="cdsmg-b-volume", storage=storage).ask()  # a worker's, died
+    from cablekit.design import open_storage
+
+    storage = open_storage(json.loads((out / "design.json").read_text())["storage"])
+    # A trial of a worker elsewhere that died: tagged, its process not known here.
+    trial = optuna.load_study(study_name="cdsmg-b-volume", storage=storage).ask()
+    trial.set_user_attr("worker", "elsewhere:1:0")
     code, stdout, err = _run(capsys, *argv)
     assert code == 0, err
     assert "1 trial(s) still marked running" in stdout

@@ -404,18 +404,25 @@ def test_a_singular_task_point_has_the_lowest_margin(cdsmg_c):
     assert ev.constraints["task_outside"] == 1.0
 
 
-def test_a_dask_scheduler_gives_the_same_scores_with_one_client_per_process():
+def test_a_dask_scheduler_gives_the_same_scores_through_one_explicit_client():
     pytest.importorskip("dask.distributed")
-    import cablekit.design.objectives as obj
+    from cablekit.design import DaskClient
 
     sp = default_space(ck.load_robot("cdsmg-b"))
     local = make_problem(sp, ("volume",), step=0.2)
     dask = make_problem(sp, ("volume",), step=0.2, scheduler="local:1")
     u = np.random.default_rng(11).random(sp.dimension)
-    for v in (None, u):
-        assert evaluate_design(dask, v).values == evaluate_design(local, v).values
-    # Both trials used the same client (a cluster per trial costs seconds).
-    assert list(obj._CLIENTS) == ["local:1"]
+    with DaskClient(dask.scheduler) as resource:
+        client = resource.client
+        assert client.status == "running"
+        for v in (None, u):
+            got = evaluate_design(dask, v, client=client)
+            assert got.values == evaluate_design(local, v).values
+        # Both evaluations went to the one client (a cluster per trial costs seconds).
+        assert resource.client is client
+    assert resource.client is None and client.status == "closed"
+    resource.close()  # closing twice is harmless
+    assert DaskClient(None).client is None
 
 
 def test_a_problem_round_trips_through_its_settings():

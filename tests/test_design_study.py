@@ -24,6 +24,7 @@ from hypothesis.extra.numpy import arrays
 import cablekit as ck
 from cablekit.design import default_space, evaluate_design, make_problem, pareto_front
 from cablekit.design.optimize import _base_yaml, design_robot_yaml, optimize_design
+from cablekit.design.storage import default_storage, open_storage
 from cablekit.design.study import counted
 from cablekit.errors import InputError
 from cablekit.model.compile import parallelogram_residual
@@ -36,7 +37,12 @@ STEP = 0.2  # WFW grid of these studies (m)
 
 
 def load_study(res):
-    return optuna.load_study(study_name=res.study, storage=res.storage)
+    return optuna.load_study(study_name=res.study, storage=open_storage(res.storage))
+
+
+def stored(out, name="cdsmg-b-volume"):
+    """The study of a folder's default storage."""
+    return optuna.load_study(study_name=name, storage=open_storage(default_storage(out)))
 
 
 def snapshot(study):
@@ -210,8 +216,7 @@ def test_an_interrupted_study_resumes(tmp_path, monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         optimize_design("cdsmg-b", out=out, trials=10, step=STEP, seed=2)
     monkeypatch.setattr(study_module, "evaluate_design", real)
-    st_ = optuna.load_study(study_name="cdsmg-b-volume", storage=f"sqlite:///{out / 'study.db'}")
-    before = snapshot(st_)
+    before = snapshot(stored(out))
     assert [s for _, s, _, _ in before] == ["COMPLETE"] * 4 + ["FAIL"]
     res = optimize_design("cdsmg-b", out=out, trials=10, step=STEP, seed=2)
     study = load_study(res)
@@ -225,13 +230,63 @@ def test_an_interrupted_study_resumes(tmp_path, monkeypatch):
     assert res.counts["interrupted"] == 1 and res.counts["complete"] == 10
 
 
-def test_an_interrupt_inside_the_storage_write_leaves_no_running_trial(tmp_path, monkeypatch):
-    # Ctrl-C while Optuna writes a trial's result: Optuna's own clean-up then fails with
-    # another error and the trial would stay RUNNING (counted) until its heartbeat is stale.
-    from optuna.storages import RDBStorage
+def _storage_url(out, kind):
+    return {"journal": f"journal:///{out}/study.journal", "sqlite": f"sqlite:///{out}/study.db"}[
+        kind
+    ]
+
+
+def _storage_class(kind):
+    from optuna.storages import JournalStorage, RDBStorage
+
+    return {"journal": JournalStorage, "sqlite": RDBStorage}[kind]
+
+
+@pytest.mark.parametrize("kind", ["journal", "sqlite"])
+def test_ctrl_c_inside_a_storage_write_is_taken_once_the_write_is_done(tmp_path, monkeypatch, kind):
+    # A real SIGINT while Optuna stores a trial's result: the trial is stored whole, no
+    # other starts, and the run raises KeyboardInterrupt.
     from optuna.trial import TrialState
 
-    real = RDBStorage.set_trial_state_values
+    cls = _storage_class(kind)
+    real = cls.set_trial_state_values
+    calls = []
+
+    def interrupted(self, trial_id, state, values=None):
+        if state == TrialState.COMPLETE:
+            calls.append(1)
+            if len(calls) == 4:
+                os.kill(os.getpid(), signal.SIGINT)
+        return real(self, trial_id, state, values)
+
+    monkeypatch.setattr(cls, "set_trial_state_values", interrupted)
+    out = tmp_path / "interrupt"
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            optimize_design(
+                "cdsmg-b", out=out, trials=10, step=STEP, seed=2, storage=_storage_url(out, kind)
+            )
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    monkeypatch.setattr(cls, "set_trial_state_values", real)
+    st_ = optuna.load_study(
+        study_name="cdsmg-b-volume", storage=open_storage(_storage_url(out, kind))
+    )
+    assert [s for _, s, _, _ in snapshot(st_)] == ["COMPLETE"] * 4
+
+
+@pytest.mark.parametrize("kind", ["journal", "sqlite"])
+def test_an_interrupt_raised_inside_the_storage_write_leaves_no_running_trial(
+    tmp_path, monkeypatch, kind
+):
+    # A KeyboardInterrupt raised by the write itself (no signal to defer, as in a thread or
+    # under a handler of the caller's): Optuna's own clean-up then fails with another error
+    # and the trial would stay RUNNING; the worker fails it.
+    from optuna.trial import TrialState
+
+    cls = _storage_class(kind)
+    real = cls.set_trial_state_values
     calls = []
 
     def interrupted(self, trial_id, state, values=None):
@@ -241,112 +296,140 @@ def test_an_interrupt_inside_the_storage_write_leaves_no_running_trial(tmp_path,
                 raise KeyboardInterrupt
         return real(self, trial_id, state, values)
 
-    monkeypatch.setattr(RDBStorage, "set_trial_state_values", interrupted)
+    monkeypatch.setattr(cls, "set_trial_state_values", interrupted)
     out = tmp_path / "interrupt"
+    url = _storage_url(out, kind)
     with pytest.raises(KeyboardInterrupt):
-        optimize_design("cdsmg-b", out=out, trials=10, step=STEP, seed=2)
-    monkeypatch.setattr(RDBStorage, "set_trial_state_values", real)
-    st_ = optuna.load_study(study_name="cdsmg-b-volume", storage=f"sqlite:///{out / 'study.db'}")
+        optimize_design("cdsmg-b", out=out, trials=10, step=STEP, seed=2, storage=url)
+    monkeypatch.setattr(cls, "set_trial_state_values", real)
+    st_ = optuna.load_study(study_name="cdsmg-b-volume", storage=open_storage(url))
     assert [s for _, s, _, _ in snapshot(st_)] == ["COMPLETE"] * 3 + ["FAIL"]
     assert not counted(st_.get_trials()[3])
-    res = optimize_design("cdsmg-b", out=out, trials=6, step=STEP, seed=2)
+    res = optimize_design("cdsmg-b", out=out, trials=6, step=STEP, seed=2, storage=url)
     assert res.counts["complete"] == 6 and res.counts["running"] == 0
 
 
-def test_an_interrupt_of_the_parent_alone_stops_the_workers():
-    # A SIGINT sent to the parent only (kill -INT, an IDE's stop button) must not leave the
-    # workers running the whole study.
-    import multiprocessing as mp
-
-    from cablekit.design.study import _interrupt_workers
-
-    ctx = mp.get_context("spawn")
-    procs = [ctx.Process(target=time.sleep, args=(120,)) for _ in range(2)]
-    for p in procs:
-        p.start()
-    t0 = time.monotonic()
-    _interrupt_workers(procs, wait=0.5)
-    assert not any(p.is_alive() for p in procs)
-    assert time.monotonic() - t0 < 30
-
-
-KILLED_WORKER = textwrap.dedent(
+# A study whose evaluations can be held, run as a script: its spawned workers import this
+# file too (as ``__mp_main__``), so theirs are held the same way. The held process writes its
+# id to HOLD/held (one: the first process to get there) or HOLD/held-PID (every process),
+# then waits until it is killed or interrupted.
+HELD_STUDY = textwrap.dedent(
     """
-    import sys, time
+    import json, os, sys, threading
     from pathlib import Path
     import cablekit.design.study as S
-    from cablekit.design import optimize_design
 
+    HOLD = Path(os.environ["CABLEKIT_TEST_HOLD"])
+    AT = int(os.environ.get("CABLEKIT_TEST_HOLD_AT", "3"))
+    EVERY = os.environ.get("CABLEKIT_TEST_HOLD_EVERY") == "1"
     real = S.evaluate_design
     calls = []
 
-    def slow(problem, u=None, **kw):
+    def held(problem, u=None, **kw):
         calls.append(1)
-        if len(calls) == 4:
-            Path(sys.argv[2]).write_text("in trial")
-            time.sleep(300)  # killed here
+        if len(calls) == AT:
+            tmp = HOLD / f".{os.getpid()}"
+            tmp.write_text(str(os.getpid()))
+            try:
+                os.link(tmp, HOLD / (f"held-{os.getpid()}" if EVERY else "held"))
+            except FileExistsError:
+                pass
+            else:
+                threading.Event().wait()  # until killed or interrupted
         return real(problem, u, **kw)
 
-    S.evaluate_design = slow
-    optimize_design("cdsmg-b", out=sys.argv[1], trials=8, step=0.2, seed=4,
-                    heartbeat_interval=1, grace_period=2)
+    S.evaluate_design = held
+    if os.environ.get("CABLEKIT_TEST_REMOTE"):
+        S._pid_space = lambda: "another machine"  # a worker elsewhere: only its heartbeat
+
+    if __name__ == "__main__":
+        from cablekit.design import optimize_design
+
+        optimize_design(**json.loads(sys.argv[1]))
     """
 )
 
 
-def test_a_killed_worker_loses_no_finished_trial(tmp_path):
-    out = tmp_path / "killed"
-    script = tmp_path / "worker.py"
-    script.write_text(KILLED_WORKER)
-    marker = tmp_path / "marker"
+def start_held_study(tmp_path, env=None, **kwargs):
+    """The held study in a subprocess; returns the process and the marker folder."""
+    script = tmp_path / "held_study.py"
+    script.write_text(HELD_STUDY)
+    hold = tmp_path / "hold"
+    hold.mkdir()
     proc = subprocess.Popen(
-        [sys.executable, str(script), str(out), str(marker)],
+        [sys.executable, str(script), json.dumps(kwargs)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "CABLEKIT_TEST_HOLD": str(hold), **(env or {})},
     )
+    return proc, hold
+
+
+def wait_until(condition, proc, what: str):
+    """Wait for an event the test causes (a marker, a stored count); the deadline only
+    stops a hang."""
+    deadline = time.monotonic() + 600
+    while not condition():
+        if proc.poll() is not None:
+            raise AssertionError(f"{what}: the study ended first:\n{proc.stderr.read()}")
+        assert time.monotonic() < deadline, f"{what}: nothing after 600 s"
+        time.sleep(0.05)
+
+
+def held_pids(hold):
+    return [int(p.read_text()) for p in sorted(hold.glob("held*"))]
+
+
+def gone(pid) -> bool:
     try:
-        deadline = time.monotonic() + 120
-        while not marker.exists():
-            assert proc.poll() is None, proc.stderr.read().decode()
-            assert time.monotonic() < deadline, "the worker never reached its 4th trial"
-            time.sleep(0.1)
-        os.kill(proc.pid, signal.SIGKILL)
-        proc.wait(timeout=30)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-        proc.stderr.close()
-    assert proc.returncode == -signal.SIGKILL
-    storage = f"sqlite:///{out / 'study.db'}"
-    before = snapshot(optuna.load_study(study_name="cdsmg-b-volume", storage=storage))
-    assert [s for _, s, _, _ in before] == ["COMPLETE"] * 3 + ["RUNNING"]
-    stale = before[3]
-    time.sleep(3.5)  # past the grace period of 2 s
-    res = optimize_design(
-        "cdsmg-b",
-        out=out,
-        trials=8,
-        step=STEP,
-        seed=4,
-        heartbeat_interval=1,
-        grace_period=2,
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
+def retried_from(trials, number):
+    """The queued copies of trial ``number`` (Optuna's retry record)."""
+    import warnings
+
+    from optuna.storages import RetryHeartbeatStaleTrialCallback as Retry
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+        return [t for t in trials if Retry.retried_trial_number(t) == number]
+
+
+@pytest.mark.slow
+def test_an_interrupt_of_the_parent_alone_stops_the_workers(tmp_path):
+    # A SIGINT sent to the parent only (kill -INT, an IDE's stop button) must not leave the
+    # workers running the whole study: both, held inside an evaluation, stop there.
+    out = tmp_path / "parent"
+    kwargs = dict(base="cdsmg-b", out=str(out), trials=40, workers=2, step=STEP)
+    proc, hold = start_held_study(
+        tmp_path, {"CABLEKIT_TEST_HOLD_AT": "2", "CABLEKIT_TEST_HOLD_EVERY": "1"}, **kwargs
     )
-    study = load_study(res)
-    trials = study.get_trials()
-    assert snapshot(study)[:3] == before[:3]  # no finished trial lost
-    assert trials[3].state.name == "FAIL" and "failure" not in trials[3].user_attrs
-    retried = [t for t in trials if t.system_attrs.get("failed_trial") == 3]
-    assert len(retried) == 1
-    assert retried[0].params == stale[2]  # tried again with the same parameters
-    assert retried[0].state.name == "COMPLETE"
-    assert sum(counted(t) for t in trials) == 8
-    assert all(t.state.name == "COMPLETE" for t in trials if t.number != 3)
+    wait_until(lambda: len(list(hold.glob("held-*"))) == 2, proc, "both workers held")
+    os.kill(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=600)
+    assert proc.returncode != 0 and "KeyboardInterrupt" in err
+    assert all(gone(pid) for pid in held_pids(hold))
+    trials = stored(out).get_trials()
+    assert not [t for t in trials if t.state.name == "RUNNING"]
+    interrupted = [t for t in trials if t.state.name == "FAIL"]
+    assert len(interrupted) == 2 and not any("failure" in t.user_attrs for t in interrupted)
+    assert {int(t.user_attrs["worker"].split(":")[1]) for t in interrupted} == set(held_pids(hold))
+    res = optimize_design(**kwargs)
+    assert res.counts["counted"] >= 40 and res.counts["running"] == 0
 
 
-def test_two_workers_share_one_sqlite_study(tmp_path):
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["journal", "sqlite"])
+def test_two_workers_share_one_study(tmp_path, kind):
     n = 40
-    res = optimize_design("cdsmg-b", out=tmp_path / "two", trials=n, workers=2, step=STEP)
+    out = tmp_path / "two"
+    url = _storage_url(out, kind)
+    res = optimize_design("cdsmg-b", out=out, trials=n, workers=2, step=STEP, storage=url)
     trials = load_study(res).get_trials()
     numbers = [t.number for t in trials]
     assert len(numbers) == len(set(numbers)) and sorted(numbers) == list(range(len(trials)))
@@ -369,43 +452,91 @@ def test_two_workers_share_one_sqlite_study(tmp_path):
     assert sum(t.user_attrs.get("base", False) for t in trials) == 1
 
 
-@pytest.mark.skipif(not Path("/proc/self/task").is_dir(), reason="reads /proc for the workers")
-def test_a_killed_worker_does_not_stop_the_other(tmp_path):
-    # One of two workers killed (out of memory, kill -9): the other finishes the study, the
-    # run ends normally with a warning, and the dead worker's trial is left to its heartbeat.
+@pytest.mark.slow
+@pytest.mark.parametrize("kind", ["journal", "sqlite"])
+def test_a_killed_worker_loses_no_finished_trial(tmp_path, kind):
+    # kill -9 in the 4th trial; the resumed run, started once the process is gone, fails that
+    # trial and runs it again with its parameters, at once (no heartbeat to wait for).
+    out = tmp_path / "killed"
+    kwargs = dict(base="cdsmg-b", out=str(out), trials=8, step=STEP, seed=4)
+    kwargs["storage"] = _storage_url(out, kind)
+    proc, hold = start_held_study(tmp_path, {"CABLEKIT_TEST_HOLD_AT": "4"}, **kwargs)
+    wait_until(lambda: (hold / "held").exists(), proc, "the 4th trial")
+    assert held_pids(hold) == [proc.pid]
+    proc.kill()
+    proc.wait()
+    proc.stderr.close()
+    assert proc.returncode == -signal.SIGKILL
+    url = kwargs["storage"]
+    before = snapshot(optuna.load_study(study_name="cdsmg-b-volume", storage=open_storage(url)))
+    assert [s for _, s, _, _ in before] == ["COMPLETE"] * 3 + ["RUNNING"]
+    stale = before[3]
+    res = optimize_design(**kwargs)
+    study = load_study(res)
+    trials = study.get_trials()
+    assert snapshot(study)[:3] == before[:3]  # no finished trial lost
+    assert trials[3].state.name == "FAIL" and "failure" not in trials[3].user_attrs
+    retried = retried_from(trials, 3)
+    assert len(retried) == 1
+    assert retried[0].params == stale[2]  # tried again with the same parameters
+    assert retried[0].state.name == "COMPLETE"
+    assert retried[0].user_attrs["worker"] != trials[3].user_attrs["worker"]
+    assert sum(counted(t) for t in trials) == 8
+    assert all(t.state.name == "COMPLETE" for t in trials if t.number != 3)
+
+
+@pytest.mark.slow
+def test_a_dead_remote_workers_trial_is_retried_once_its_heartbeat_is_stale(tmp_path):
+    # A worker of another machine cannot be looked up here: its trial counts as running
+    # until Optuna's heartbeat (every second here) is a second stale, then it is queued
+    # again by the retry callback.
+    out = tmp_path / "remote"
+    kwargs = dict(base="cdsmg-b", out=str(out), trials=8, step=STEP, seed=4)
+    kwargs.update(storage=_storage_url(out, "sqlite"), heartbeat_interval=1, grace_period=1)
+    env = {"CABLEKIT_TEST_HOLD_AT": "4", "CABLEKIT_TEST_REMOTE": "1"}
+    proc, hold = start_held_study(tmp_path, env, **kwargs)
+    wait_until(lambda: (hold / "held").exists(), proc, "the 4th trial")
+    proc.kill()
+    proc.wait()
+    proc.stderr.close()
+    res = optimize_design(**kwargs)
+    while res.counts["running"]:  # resumed until the heartbeat is stale (about a second)
+        assert res.counts["counted"] == 8 and res.counts["complete"] == 7
+        res = optimize_design(**kwargs)
+    trials = load_study(res).get_trials()
+    assert trials[3].state.name == "FAIL"
+    retried = retried_from(trials, 3)
+    assert len(retried) == 1 and retried[0].state.name == "COMPLETE"
+    assert retried[0].params == trials[3].params
+    assert res.counts["complete"] == 8 and sum(counted(t) for t in trials) == 8
+
+
+@pytest.mark.slow
+def test_a_killed_worker_does_not_stop_the_other(tmp_path, caplog):
+    # One of two workers killed (out of memory, kill -9) after the other has finished the
+    # study: the run ends normally with a warning, and the dead worker's trial is run again
+    # with its parameters by the parent.
     out = tmp_path / "kill-one"
-    code = (
-        "from cablekit.design import optimize_design; "
-        f"optimize_design('cdsmg-b', out={str(out)!r}, trials=80, workers=2, step={STEP})"
-    )
-    proc = subprocess.Popen(
-        [sys.executable, "-c", code], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True
-    )
-    storage = f"sqlite:///{out / 'study.db'}"
-    victim = None
-    t0 = time.monotonic()
-    while victim is None and proc.poll() is None and time.monotonic() - t0 < 60:
-        time.sleep(0.2)
-        try:
-            trials = optuna.load_study(study_name="cdsmg-b-volume", storage=storage).trials
-        except Exception:  # noqa: BLE001 - not created yet
-            continue
-        if not any(t.state.name == "COMPLETE" for t in trials):
-            continue  # the workers are not up yet (kill early: 80 trials take a few seconds)
-        kids = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
-        for pid in kids:
-            if b"spawn_main" in Path(f"/proc/{pid}/cmdline").read_bytes():
-                victim = int(pid)
-                break
-    assert victim is not None
+    n = 30
+    kwargs = dict(base="cdsmg-b", out=str(out), trials=n, workers=2, step=STEP)
+    proc, hold = start_held_study(tmp_path, **kwargs)
+    wait_until(lambda: (hold / "held").exists(), proc, "a worker's 3rd trial")
+    (victim,) = held_pids(hold)
+    wait_until(lambda: sum(counted(t) for t in stored(out).trials) >= n, proc, "the other's")
     os.kill(victim, signal.SIGKILL)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=600)
     assert proc.returncode == 0, err
     assert "stopped abruptly (exit code -9)" in err
-    trials = optuna.load_study(study_name="cdsmg-b-volume", storage=storage).trials
-    states = [t.state.name for t in trials]
-    assert set(states) <= {"COMPLETE", "RUNNING"} and states.count("RUNNING") <= 1
-    assert sum(counted(t) for t in trials) >= 80
+    trials = stored(out).get_trials()
+    (dead,) = [t for t in trials if t.state.name == "FAIL"]
+    assert "failure" not in dead.user_attrs
+    assert int(dead.user_attrs["worker"].split(":")[1]) == victim
+    (again,) = retried_from(trials, dead.number)
+    assert again.state.name == "COMPLETE" and again.params == dead.params
+    # Run by the other worker if it was still there, else by the parent (worker 2).
+    assert int(again.user_attrs["worker"].split(":")[1]) != victim
+    assert all(t.state.name == "COMPLETE" for t in trials if t.number != dead.number)
+    assert n <= sum(counted(t) for t in trials) <= n + 1
 
 
 def test_a_failed_evaluation_is_recorded_and_the_study_goes_on(tmp_path, monkeypatch):
@@ -459,9 +590,13 @@ BAD_RUNS = [
     ({"space": {"fixed": ["zz"]}}, r"fixed\[0\]: unknown part"),
     ({"space": {"exits": "fixed", "anchors": "fixed"}}, r"space: nothing to vary"),
     ({"storage": "sqlite:////nonexistent/dir/x.db"}, r"storage: folder '/nonexistent/dir'"),
-    ({"storage": "notaurl"}, r"storage: expected a database URL"),
-    ({"storage": "sqlite://"}, r"storage: sqlite:// is an in-memory SQLite database"),
-    ({"storage": "sqlite:///:memory:"}, r"storage: .* in-memory SQLite database"),
+    ({"storage": "notaurl"}, r"storage: expected a storage URL"),
+    ({"storage": "sqlite://"}, r"storage: sqlite:// is an in-memory database"),
+    ({"storage": "sqlite:///:memory:"}, r"storage: .* in-memory database"),
+    ({"storage": "journal://"}, r"storage: journal:// is an in-memory database"),
+    ({"storage": "journal:////nonexistent/dir/s.journal"}, r"storage: folder '/nonexistent/dir'"),
+    ({"heartbeat_interval": 0}, r"heartbeat_interval: expected an integer >= 1 \(s\), got 0"),
+    ({"grace_period": 1.5}, r"grace_period: expected an integer >= 1 \(s\), got 1.5"),
     ({"task_box": [5, 6, 0, 1, 0, 1]}, r"task_box: .* leaves the WFW grid box"),
     ({"storage": "postgresql://u:secret@127.0.0.1:1/db"}, r"storage: cannot open"),
 ]
@@ -475,7 +610,7 @@ def test_bad_input_fails_before_any_trial(tmp_path, kwargs, match):
         optimize_design("cdsmg-b", out=out, **kwargs)
     assert "secret" not in str(info.value)
     # Nothing stored: no study file, no manifest.
-    assert not (out / "study.db").exists()
+    assert not (out / "study.db").exists() and not (out / "study.journal").exists()
     assert not (out / "design.json").exists()
 
 
@@ -484,7 +619,7 @@ def test_a_space_file_path(tmp_path):
     bad.write_text("exits: default\nexits: fixed\n")
     with pytest.raises(InputError, match="duplicate key 'exits'"):
         optimize_design("cdsmg-b", out=tmp_path / "o", space=bad, trials=2, step=STEP)
-    assert not (tmp_path / "o" / "study.db").exists()
+    assert not (tmp_path / "o" / "study.journal").exists()
 
 
 def test_a_study_name_reused_with_other_settings(tmp_path):
@@ -502,10 +637,10 @@ def test_a_study_name_reused_with_other_settings(tmp_path):
         )
     assert snapshot(load_study(res)) == before  # no trial added
     # A foreign Optuna study of that name is refused too.
-    optuna.create_study(study_name="foreign", storage=res.storage)
+    optuna.create_study(study_name="foreign", storage=open_storage(res.storage))
     with pytest.raises(InputError, match=r"study: 'foreign' .* is not a cablekit design study"):
         optimize_design("cdsmg-b", out=out, trials=2, step=STEP, study="foreign")
-    assert optuna.load_study(study_name="foreign", storage=res.storage).trials == []
+    assert optuna.load_study(study_name="foreign", storage=open_storage(res.storage)).trials == []
 
 
 def test_storage_password_is_not_shown(tmp_path):
@@ -619,6 +754,60 @@ def test_the_counting_rule():
     assert counted(trial(TrialState.FAIL, failure="InputError: x"))
     assert not counted(trial(TrialState.FAIL))  # interrupted or stale: tried again
     assert not counted(trial(TrialState.WAITING))  # queued: counted once it runs
+    # Running: counted once its worker has tagged it (an untagged trial's worker died
+    # before it drew a parameter).
+    running = create_trial(state=TrialState.RUNNING, params={}, distributions={})
+    assert not counted(running)
+    running.user_attrs = {"worker": "host:1:0"}
+    assert counted(running)
+
+
+def test_retry_orphans_fails_and_queues_the_trials_of_dead_processes_only(tmp_path):
+    import multiprocessing as mp
+
+    from optuna.trial import TrialState
+
+    from cablekit.design.study import PROCESS_ATTR, _this_process, retry_orphans
+
+    study = optuna.create_study(storage=open_storage(f"journal:///{tmp_path}/s.journal"))
+    dead = mp.get_context("spawn").Process(target=int)
+    dead.start()
+    dead.join()  # a process that existed and is gone (reaped)
+    me = _this_process()
+    workers = {
+        "h:1:0": {**me, "pid": dead.pid, "start": "1"},  # dead
+        "h:2:0": me,  # alive: this process
+        "h:3:0": {**me, "start": "0"},  # this id, but another process (a reused id)
+        "h:4:0": {**me, "space": "another machine"},  # not known here: its heartbeat
+    }
+    for tag, ident in workers.items():
+        study.set_user_attr(PROCESS_ATTR + tag, ident)
+    numbers = {}
+    for tag in [*workers, None]:
+        t = study.ask()
+        t.suggest_float("x", 0.0, 1.0)
+        if tag is not None:
+            t.set_user_attr("worker", tag)
+        t.set_user_attr("base", tag == "h:1:0")
+        numbers[tag] = t.number
+    assert retry_orphans(study) == [numbers["h:1:0"], numbers["h:3:0"]]
+    assert retry_orphans(study) == []  # once only
+    trials = study.get_trials()
+    states = {tag: trials[n].state for tag, n in numbers.items()}
+    assert states == {
+        "h:1:0": TrialState.FAIL,
+        "h:2:0": TrialState.RUNNING,
+        "h:3:0": TrialState.FAIL,
+        "h:4:0": TrialState.RUNNING,
+        None: TrialState.RUNNING,
+    }
+    queued = [t for t in trials if t.state == TrialState.WAITING]
+    assert [t.params for t in queued] == [
+        trials[numbers["h:1:0"]].params,
+        trials[numbers["h:3:0"]].params,
+    ]
+    assert [t.user_attrs for t in queued] == [{"base": True}, {"base": False}]  # no dead tag
+    assert [len(retried_from(trials, numbers[k])) for k in ("h:1:0", "h:3:0")] == [1, 1]
 
 
 def test_a_json_base_names_its_designs_after_the_base(tmp_path):
@@ -668,3 +857,100 @@ def test_a_space_without_the_base_still_compares_with_the_base_robot(tmp_path):
     t0 = next(t for t in res.trials if t["number"] == 0)
     assert t0["base"] is False
     assert t0["values"]["volume"] != pytest.approx(want)
+
+
+# ---------------------------------------------------------------------------- files
+HOSTILE_NAMES = [
+    "b\nstatics: {model: translational}\n#",  # a line break out of a comment
+    "b\r\nplatform: {motion: spatial}",
+    'it\'s "quoted" # not a comment',
+    "key: value, [list], {map}, &anchor *alias !tag",
+    "---\n...\n%YAML 1.2",
+    "Schönflies-Motion 機械 🤖",
+    "tab\there\u2028line separator\u0085next line",
+    "bell\x07 escape\x1b[31m nul\x00",
+]
+
+
+@pytest.mark.parametrize("name", HOSTILE_NAMES)
+def test_a_written_design_reloads_to_the_spec_it_was_written_from(name, tmp_path):
+    import yaml
+
+    from cablekit.design.optimize import _write_design, design_spec
+    from cablekit.errors import CablekitError
+    from cablekit.model.io import builtin_text, load_spec, parse_spec, yaml_load
+
+    data = yaml_load(builtin_text("cdsmg-b"))
+    data["name"] = name
+    data["description"] = name
+    try:
+        parse_spec(data, "hostile base")
+    except CablekitError:
+        # The loader may refuse such a name (control characters): then no design of it
+        # can be written either.
+        assert any(not c.isprintable() and c not in "\t\n\r" for c in name)
+        return
+    base_yaml = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
+    b = ck.load_robot("cdsmg-b")
+    row = {"number": 7, "values": {"volume": 1.5}, "exit_points": b.exit_points.tolist()}
+    row["anchors"] = b.anchors.tolist()
+    path = _write_design(tmp_path / "best.yaml", base_yaml, row, ("volume",), {})
+    spec, _ = load_spec(path)
+    want = design_spec(
+        base_yaml,
+        b.exit_points,
+        b.anchors,
+        name=f"{name}-opt-7",
+        note="optimised design (trial 7: volume 1.5).",
+    )
+    assert spec == want
+    assert spec.name == f"{name}-opt-7" and spec.description.startswith(name)
+    assert spec.statics == parse_spec(yaml_load(builtin_text("cdsmg-b"))).statics
+    assert spec.platform == parse_spec(yaml_load(builtin_text("cdsmg-b"))).platform
+    assert not path.read_text(encoding="utf-8").lstrip().startswith("#")  # no comment
+
+
+def test_the_newline_name_of_the_reliability_report_keeps_the_static_model(tmp_path):
+    # A base named "b\nstatics: {model: translational}\n#" wrote its name into the comment
+    # heading best.yaml, and the reloaded design had the translational static model.
+    import yaml
+
+    from cablekit.model.io import builtin_text, yaml_load
+
+    data = yaml_load(builtin_text("cdsmg-b"))
+    data["name"] = "b\nstatics: {model: translational}\n#"
+    base = tmp_path / "base.yaml"
+    base.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    res = optimize_design(base, out=tmp_path / "o", trials=2, step=STEP)
+    best = ck.load_robot(res.best_robot)
+    assert best.name == f"{data['name']}-opt-{res.best_trial}"
+    want = ck.load_robot("cdsmg-b")
+    assert best.static_model == want.static_model
+
+
+def test_a_study_folder_of_an_earlier_version_resumes_in_its_sqlite_file(tmp_path):
+    # Earlier versions kept every study in OUT/study.db (SQLite); the same command continues
+    # there, and no journal file appears.
+    out = tmp_path / "old"
+    out.mkdir()
+    first = optimize_design(
+        "cdsmg-b", out=out, trials=4, step=STEP, storage=f"sqlite:///{out / 'study.db'}"
+    )
+    (out / "design.json").unlink()
+    before = snapshot(load_study(first))
+    res = optimize_design("cdsmg-b", out=out, trials=7, step=STEP)
+    assert res.storage == f"sqlite:///{(out / 'study.db').resolve()}"
+    assert not (out / "study.journal").exists()
+    assert snapshot(load_study(res))[:4] == before and res.counts["complete"] == 7
+
+
+def test_the_library_prints_nothing_and_leaves_optunas_logging_alone(tmp_path, capsys):
+    # Earlier versions set Optuna's verbosity to ERROR for the whole process.
+    before = optuna.logging.get_verbosity()
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    try:
+        optimize_design("cdsmg-b", out=tmp_path / "quiet", trials=3, step=STEP)
+        assert optuna.logging.get_verbosity() == optuna.logging.WARNING
+        assert capsys.readouterr().out == ""
+    finally:
+        optuna.logging.set_verbosity(before)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+import logging
 import sys
 from pathlib import Path
 
@@ -47,6 +49,31 @@ def _objectives(values: list[str]) -> tuple[str, ...]:
 
 def _fmt(v) -> str:
     return "-" if v is None else f"{v:.6g}"
+
+
+class _StderrHandler(logging.Handler):
+    """``warning: ...`` lines on the current ``sys.stderr`` (looked up at each record, so
+    that a test's captured stream gets them)."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            sys.stderr.write(f"{record.levelname.lower()}: {record.getMessage()}\n")
+        except Exception:  # noqa: BLE001 - logging must not stop the command
+            self.handleError(record)
+
+
+def _configure_logging() -> None:
+    """The command line's logging: cablekit's warnings on stderr, one line each; Optuna
+    only for errors (a failed trial is recorded with its reason in the study, and the
+    console shows no tracebacks). Worker processes take the same settings."""
+    import optuna
+
+    optuna.logging.set_verbosity(optuna.logging.ERROR)
+    root = logging.getLogger("cablekit")
+    if not any(isinstance(h, _StderrHandler) for h in root.handlers):
+        root.addHandler(_StderrHandler())
+    if root.level == logging.NOTSET:
+        root.setLevel(logging.WARNING)
 
 
 def _space(robot, space: Path | None):
@@ -102,8 +129,9 @@ def register(app: typer.Typer) -> None:
             None,
             "--storage",
             metavar="URL",
-            help="Optuna storage (default sqlite:///DIR/study.db; postgresql://... to share "
-            "a study between machines).",
+            help="Study storage (default journal:///DIR/study.journal, or DIR/study.db made "
+            "by an earlier version; postgresql+psycopg://... to share a study between "
+            "machines).",
         ),
         study: str | None = typer.Option(
             None, "--study", metavar="NAME", help="Study name (default BASE-OBJECTIVES)."
@@ -141,6 +169,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         from ..design import optimize_design
 
+        _configure_logging()
         robot = load(base)
         options = dict(
             out=out,
@@ -184,11 +213,11 @@ def register(app: typer.Typer) -> None:
             f"feasible, {c['failed']} failed)"
         )
         if c.get("running"):
-            # Trials of a worker that died: counted until their heartbeat is stale, then
-            # tried again by the next run.
+            # Trials of a worker of another machine that died: counted until their
+            # heartbeat is stale (a worker of this machine is noticed at once).
             print(
-                f"{c['running']} trial(s) still marked running (a stopped worker's): run the "
-                "same command again after the heartbeat grace period to retry them"
+                f"{c['running']} trial(s) still marked running by a worker elsewhere: if it "
+                "stopped, the next run retries them once their heartbeat is stale"
             )
         for o in s["objectives"]:
             base_v = s["base_values"].get(o)
@@ -208,6 +237,7 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         from ..design.report import design_report
 
+        _configure_logging()
         s = design_report(out)
         if as_json:
             emit_json(s)
@@ -233,11 +263,14 @@ def register(app: typer.Typer) -> None:
         sp = _space(robot, space)
         if yaml_out:
             text = space_to_yaml(sp.spec)
-            # The regions this space gives each branch (defaults and symmetry applied).
+            # The regions this space gives each branch (defaults and symmetry applied). A
+            # name that is not printable text (a line break would end the comment) is
+            # written as a JSON string.
             ex, an = sp.exit_regions, sp.anchor_regions
             lines = ["# regions (branch: exit box F0 | anchor box F1, m):"]
             for i, n in enumerate(robot.cable_names):
-                lines.append(f"#   {n}: {ex[i].tolist()} | {an[i].tolist()}")
+                shown = n if n.isprintable() else json.dumps(n)
+                lines.append(f"#   {shown}: {ex[i].tolist()} | {an[i].tolist()}")
             text = "\n".join(lines) + "\n" + text
             sys.stdout.write(text)
             return

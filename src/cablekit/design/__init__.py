@@ -18,6 +18,7 @@ from .objectives import (
     CONSTRAINTS,
     LOCK_MEASURES,
     OBJECTIVES,
+    DaskClient,
     DesignEvaluation,
     DesignProblem,
     evaluate_design,
@@ -35,13 +36,15 @@ from .space import (
     parse_space,
     space_to_yaml,
 )
-from .study import SAMPLERS, open_storage
+from .storage import open_storage
+from .study import SAMPLERS
 
 __all__ = [
     "CONSTRAINTS",
     "LOCK_MEASURES",
     "OBJECTIVES",
     "SAMPLERS",
+    "DaskClient",
     "DesignEvaluation",
     "DesignProblem",
     "DesignResult",

@@ -35,6 +35,7 @@ A design is *feasible* when every constraint is satisfied.
 
 from __future__ import annotations
 
+import contextlib
 import time
 from dataclasses import dataclass, field
 
@@ -48,6 +49,7 @@ __all__ = [
     "OBJECTIVES",
     "LOCK_MEASURES",
     "CONSTRAINTS",
+    "DaskClient",
     "DesignProblem",
     "DesignEvaluation",
     "make_problem",
@@ -194,11 +196,15 @@ class DesignProblem:
             characteristic_length=settings["characteristic_length"],
         )
 
-    def workspace(self, robot: Robot):
+    def workspace(self, robot: Robot, *, client=None):
         """The WFW of a design on the problem's grid at its loads (mask and reasons only).
 
-        With a ``scheduler``, the chunks go to one Dask client per process, opened at the
-        first call and kept for the process's life (a cluster per trial would cost seconds).
+        Parameters
+        ----------
+        robot : Robot
+        client : dask.distributed.Client, optional
+            Where the grid's chunks go (a :class:`DaskClient`'s ``client``); None: in this
+            process.
         """
         from ..workspace import evaluate_workspace
 
@@ -210,7 +216,7 @@ class DesignProblem:
             wrench_box=self.wrench_box,
             characteristic_length=self.characteristic_length,
             margins=False,
-            client=None if self.scheduler is None else _dask_client(self.scheduler),
+            client=client,
             progress=False,
         )
 
@@ -261,20 +267,43 @@ def _check_boxes(robot: Robot, bounds: np.ndarray, task_box: np.ndarray | None) 
         )
 
 
-_CLIENTS: dict = {}
+class DaskClient:
+    """The Dask client of a problem's ``scheduler``: an explicit resource.
 
+    A cluster costs seconds to start, so a study opens one client per worker process and
+    passes it to every :func:`evaluate_design`; :meth:`close` (or leaving a ``with`` block)
+    shuts it down. Without a scheduler it holds no client (``client`` is None).
 
-def _dask_client(scheduler: str):
-    """This process's Dask client for a scheduler string (closed when the process ends)."""
-    if scheduler not in _CLIENTS:
-        import atexit
+    Parameters
+    ----------
+    scheduler : str or None
+        ``local:N`` or ``tcp://HOST:PORT``.
 
+    Examples
+    --------
+    >>> with DaskClient(problem.scheduler) as dask:  # doctest: +SKIP
+    ...     scores = [evaluate_design(problem, u, client=dask.client) for u in designs]
+    """
+
+    def __init__(self, scheduler: str | None):
         from ..workspace.backends import open_client
 
-        ctx = open_client(scheduler)
-        _CLIENTS[scheduler] = ctx.__enter__()
-        atexit.register(ctx.__exit__, None, None, None)
-    return _CLIENTS[scheduler]
+        self.scheduler = scheduler
+        self._stack = contextlib.ExitStack()
+        self.client = None
+        if scheduler is not None:
+            self.client = self._stack.enter_context(open_client(scheduler))
+
+    def close(self) -> None:
+        """Close the client (and a ``local:N`` cluster); idempotent."""
+        self.client = None
+        self._stack.close()
+
+    def __enter__(self) -> DaskClient:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
 
 def _box(value, name: str) -> np.ndarray | None:
@@ -462,7 +491,7 @@ def margin_floor(robot: Robot) -> float:
     return -float(np.sum(robot.tension_limits[:, 1]))
 
 
-def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = None):
+def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = None, client=None):
     """Score a design: its objectives, constraints and metrics.
 
     Parameters
@@ -472,6 +501,9 @@ def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = Non
         Unit parameters of ``problem.space``; default the base design.
     robot : Robot, optional
         Score this robot instead (a variant of the base with other exit points/anchors).
+    client : dask.distributed.Client, optional
+        The client of ``problem.scheduler`` (:class:`DaskClient`), reused over many
+        evaluations. With a scheduler and no client, one is opened for this call alone.
 
     Returns
     -------
@@ -482,7 +514,10 @@ def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = Non
     t0 = time.perf_counter()
     if robot is None:
         robot = problem.space.robot_for(problem.space.encode() if u is None else u)
-    ws = problem.workspace(robot)
+    if problem.scheduler is not None and client is None:
+        with DaskClient(problem.scheduler) as dask:
+            return evaluate_design(problem, robot=robot, client=dask.client)
+    ws = problem.workspace(robot, client=client)
     P = problem.task_points
     task = evaluate_positions(_workspace_problem(problem, robot), P, margins=True)
     outside = float(np.mean(task["reason"] != 0))

@@ -3,7 +3,8 @@
 The output folder holds::
 
     OUT/design.json     what the study is (base robot, storage, study name, problem); written first
-    OUT/study.db        the default SQLite storage
+    OUT/study.journal   the default storage (an Optuna journal file; OUT/study.db, an SQLite
+                        file, in folders made by earlier versions, which resume there)
     OUT/best.yaml       the best feasible design as a robot file (reloads as a valid robot)
     OUT/pareto/trial-N.yaml   the feasible Pareto front's designs (several objectives)
     OUT/summary.json    the result (the CLI's --json output)
@@ -18,14 +19,23 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import CablekitError, InputError
 from ..fileio import atomic_write, to_jsonable
 from ..model.robot import Robot
-from .objectives import DesignProblem, evaluate_design, make_problem
+from .objectives import DaskClient, DesignProblem, evaluate_design, make_problem
 from .space import DesignSpace, compile_space, default_space, load_space
-from .study import SAMPLERS, StudyConfig, absolute_storage, counted, create_or_load, run_study
+from .storage import GRACE_PERIOD, HEARTBEAT_INTERVAL, absolute_storage, default_storage
+from .study import SAMPLERS, StudyConfig, counted, create_or_load
+from .workers import run_study
 
-__all__ = ["DesignResult", "optimize_design", "load_result", "design_robot_yaml", "pareto_front"]
+__all__ = [
+    "DesignResult",
+    "design_robot_yaml",
+    "design_spec",
+    "load_result",
+    "optimize_design",
+    "pareto_front",
+]
 
 MANIFEST = "design.json"
 SUMMARY = "summary.json"
@@ -115,15 +125,27 @@ def _base_yaml(robot: Robot) -> tuple[str, str]:
     return Path(src).read_text(encoding="utf-8"), src
 
 
-def design_robot_yaml(base_yaml: str, exit_points, anchors, *, name: str, note: str) -> str:
-    """A robot file: the base robot's with new exit points and anchors.
+def design_spec(base_yaml: str, exit_points, anchors, *, name: str, note: str):
+    """The base robot's spec with new exit points and anchors, a name and a note.
 
-    The file is validated by loading it (parallelogram conditions included).
+    Parameters
+    ----------
+    base_yaml : str
+        The base robot file.
+    exit_points, anchors : array_like, shape (m, 3)
+        The design's points (m), rounded to 1e-9 m.
+    name : str
+        The design's name.
+    note : str
+        Appended to the base's description.
+
+    Returns
+    -------
+    RobotSpec
     """
-    from ..model.io import _parse_text, parse_spec, spec_to_yaml
+    from ..model.io import parse_spec, yaml_load
 
-    data = _parse_text(base_yaml, "base", False)
-    spec = parse_spec(data, "base")
+    spec = parse_spec(yaml_load(base_yaml), "base")
     A = np.asarray(exit_points, dtype=float)
     B = np.asarray(anchors, dtype=float)
     cables = [
@@ -136,13 +158,34 @@ def design_robot_yaml(base_yaml: str, exit_points, anchors, *, name: str, note: 
         for i, c in enumerate(spec.cables)
     ]
     desc = (spec.description + " " if spec.description else "") + note
-    new = spec.model_copy(update={"cables": cables, "name": name, "description": desc})
-    text = spec_to_yaml(new)
-    # Reload through the full validation: a design must be a valid robot file.
-    spec2 = parse_spec(_parse_text(text, name, False), name)
-    Robot.from_spec(spec2, source=name)
-    header = f"# {name}: {note}\n"
-    return header + text
+    return spec.model_copy(update={"cables": cables, "name": name, "description": desc})
+
+
+def design_robot_yaml(base_yaml: str, exit_points, anchors, *, name: str, note: str) -> str:
+    """A robot file: the base robot's with new exit points and anchors (see
+    :func:`design_spec`).
+
+    Every text the user gave (names, descriptions) goes through the YAML writer's own
+    quoting; the file has no comments. It is reloaded through the full validation
+    (parallelogram conditions included) and must give back the spec it was written from.
+
+    Raises
+    ------
+    CablekitError
+        The written file would not reload to the same spec.
+    """
+    from ..model.io import parse_spec, spec_to_yaml, yaml_load
+
+    spec = design_spec(base_yaml, exit_points, anchors, name=name, note=note)
+    text = spec_to_yaml(spec)
+    again = parse_spec(yaml_load(text), "design")
+    if again != spec:
+        raise CablekitError(
+            "design: the robot file written for a design does not reload to the same "
+            "robot; nothing written"
+        )
+    Robot.from_spec(again, source="design")
+    return text
 
 
 def pareto_front(values: np.ndarray) -> np.ndarray:
@@ -205,7 +248,9 @@ def optimize_design(
     workers : int
         Worker processes on this machine.
     storage : str, optional
-        Optuna storage URL; default ``sqlite:///OUT/study.db``.
+        Storage URL (:mod:`cablekit.design.storage`): default the journal file
+        ``journal:///OUT/study.journal`` (or ``OUT/study.db`` where an earlier version made
+        one); ``postgresql+psycopg://...`` to share the study between machines.
     study : str, optional
         Study name; default ``BASE-OBJECTIVES``.
     sampler : {'cmaes', 'tpe', 'nsga2', 'random'}, optional
@@ -217,6 +262,9 @@ def optimize_design(
         The problem (:func:`cablekit.design.objectives.make_problem`).
     progress : bool
         Progress bar on stderr.
+    heartbeat_interval, grace_period : int, optional
+        Seconds between a running trial's heartbeats, and without one before the trial is
+        stale and queued again (RDB storages; default 10 and 60).
 
     Returns
     -------
@@ -277,12 +325,13 @@ def optimize_design(
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"out: cannot create the folder {str(out)!r}: {exc.strerror}") from None
-    if storage is None:
-        storage = f"sqlite:///{(out / 'study.db').resolve()}"
-    storage = absolute_storage(storage)
+    for what, value in (("heartbeat_interval", heartbeat_interval), ("grace_period", grace_period)):
+        if value is not None and (
+            not isinstance(value, int | np.integer) or isinstance(value, bool) or value < 1
+        ):
+            raise InputError(f"{what}: expected an integer >= 1 (s), got {value!r}")
+    storage = absolute_storage(default_storage(out) if storage is None else storage)
     name = study or _default_study_name(robot.name, problem.objectives)
-    from .study import GRACE_PERIOD, HEARTBEAT_INTERVAL
-
     config = StudyConfig(
         problem=problem,
         storage=storage,
@@ -293,24 +342,29 @@ def optimize_design(
         heartbeat_interval=heartbeat_interval or HEARTBEAT_INTERVAL,
         grace_period=grace_period or GRACE_PERIOD,
     )
-    create_or_load(config, base_yaml=base_yaml, base_source=base_source)
+    with DaskClient(problem.scheduler) as dask:
+        _run(config, out, base_yaml, base_source, sampler, int(workers), progress, dask.client)
+    return collect(out, config=config, base_yaml=base_yaml)
+
+
+def _run(config, out, base_yaml, base_source, sampler, workers, progress, client) -> None:
+    create_or_load(config, base_yaml=base_yaml, base_source=base_source, client=client)
     atomic_write(
         out / MANIFEST,
         json.dumps(
             to_jsonable(
                 {
                     "base_source": base_source,
-                    "storage": storage,
-                    "study": name,
+                    "storage": config.storage,
+                    "study": config.study,
                     "sampler": sampler,
-                    "problem": problem.settings(),
+                    "problem": config.problem.settings(),
                 }
             ),
             indent=2,
         ),
     )
-    run_study(config, workers=int(workers), progress=progress)
-    return collect(out, config=config, base_yaml=base_yaml)
+    run_study(config, workers=workers, progress=progress, client=client)
 
 
 def _trial_rows(study) -> list[dict]:
@@ -343,7 +397,7 @@ def collect(
     out, *, config: StudyConfig | None = None, base_yaml: str | None = None, write: bool = True
 ) -> DesignResult:
     """Read a study's trials, write the best design(s) and ``summary.json``."""
-    from .study import load_stored_study
+    from .storage import load_stored_study
 
     out = Path(out)
     if config is None:
@@ -436,9 +490,9 @@ def collect(
 
 
 def _write_design(path: Path, base_yaml: str, row: dict, objectives, meta) -> Path:
-    from ..model.io import _parse_text, parse_spec
+    from ..model.io import parse_spec, yaml_load
 
-    stem = parse_spec(_parse_text(base_yaml, "base", False), "base").name
+    stem = parse_spec(yaml_load(base_yaml), "base").name
     vals = ", ".join(f"{o} {row['values'][o]:.6g}" for o in objectives)
     note = f"optimised design (trial {row['number']}: {vals})."
     text = design_robot_yaml(

@@ -315,7 +315,7 @@ def _load_base(man: dict, result):
     """The base robot, from the study's stored file text (the original may have moved)."""
     from ..model.io import _parse_text, load_robot, parse_spec
     from ..model.robot import Robot
-    from .study import load_stored_study
+    from .storage import load_stored_study
 
     src = man.get("base_source", "")
     if src.startswith("builtin:"):

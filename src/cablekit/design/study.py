@@ -1,16 +1,20 @@
-"""Persistent, parallel design studies on Optuna.
+"""Persistent, parallel design studies on Optuna (public API only).
 
-A study lives in an Optuna storage: by default the SQLite file ``OUT/study.db``, so an
-interrupted run continues where it stopped when the same command runs again, and no
-finished trial is lost. Several worker processes on one machine share that file
-(``workers=K``); workers on several machines share one database URL (PostgreSQL, MySQL):
-run the same command, with the same ``storage`` and ``study``, on each machine.
+A study lives in an Optuna storage (:mod:`cablekit.design.storage`): by default the journal
+file ``OUT/study.journal``, so an interrupted run continues where it stopped when the same
+command runs again, and no finished trial is lost. Several worker processes on one machine
+share that file (``workers=K``, :func:`cablekit.design.workers.run_study`); workers on
+several machines share one database URL (PostgreSQL, MySQL): run the same command, with the
+same ``storage`` and ``study``, on each machine.
 
-``trials=N`` is the size of the study: a run stops once the study holds N trials that have
-finished (complete, or failed in their evaluation) or are running. A trial interrupted by
-Ctrl-C, or left running by a killed worker (noticed from its missing heartbeat after the
-grace period), is not counted and is tried again. With K workers up to K - 1 trials more
-may be started in the instant the N-th starts.
+``trials=N`` is the size of the study: a run stops once the study holds N *counted* trials:
+finished (complete, or failed in their evaluation) or running under a worker's tag. Each
+worker writes its tag ``HOST:PID:W`` (user attribute ``worker``) as the first thing a trial
+does, before any parameter is drawn. A trial interrupted by Ctrl-C is failed without a
+reason (not counted: a new trial takes its place); a trial left running by a worker that
+died is failed the same way and queued again with its parameters (:func:`retry_orphans`,
+:func:`cablekit.design.storage.retry_trial`). With K workers up to K - 1 trials more may
+be started in the instant the N-th starts.
 
 Samplers: ``cmaes`` (default for one objective; starts from the base design), ``tpe``
 (multivariate; default for several objectives), ``nsga2``, ``random``. TPE and NSGA-II take the
@@ -21,11 +25,14 @@ except a margin, which is >= 0 whenever its task box is feasible).
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import logging
 import os
-import re
-import sys
+import signal
+import socket
+import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -34,20 +41,26 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CablekitError, InputError, require
-from .objectives import DesignProblem, evaluate_design
+from . import objectives
+from .objectives import DaskClient, DesignProblem, evaluate_design
+from .storage import GRACE_PERIOD, HEARTBEAT_INTERVAL, open_storage, redact, retry_trial
 
 __all__ = [
     "SAMPLERS",
     "StudyConfig",
-    "open_storage",
-    "run_study",
+    "counted",
+    "create_or_load",
+    "retry_orphans",
+    "run_worker",
     "study_fingerprint",
+    "worker_tag",
 ]
+
+log = logging.getLogger("cablekit.design")
 
 SAMPLERS = ("cmaes", "tpe", "nsga2", "random")
 ATTR = "cablekit"  # study user attribute holding the settings
-HEARTBEAT_INTERVAL = 10  # s
-GRACE_PERIOD = 60  # s
+PROCESS_ATTR = "process "  # + worker tag: study user attribute naming that worker's process
 POPULATION = 24  # NSGA-II population; also the seeded start of TPE and NSGA-II
 START_SPREAD = 0.1  # std of the seeded start around the base design (unit parameters)
 
@@ -64,7 +77,7 @@ class StudyConfig:
     ----------
     problem : DesignProblem
     storage : str
-        Optuna storage URL.
+        Storage URL (:func:`cablekit.design.storage.open_storage`).
     study : str
         Study name.
     trials : int
@@ -73,7 +86,7 @@ class StudyConfig:
     seed : int
         Worker w seeds its sampler with ``seed + 7919 w``.
     heartbeat_interval, grace_period : int
-        Seconds (RDB storages).
+        Seconds (RDB storages; a journal file has no heartbeat).
     """
 
     problem: DesignProblem
@@ -85,157 +98,15 @@ class StudyConfig:
     heartbeat_interval: int = HEARTBEAT_INTERVAL
     grace_period: int = GRACE_PERIOD
 
+    def open(self):
+        """This study's storage."""
+        return open_storage(
+            self.storage, heartbeat_interval=self.heartbeat_interval, grace_period=self.grace_period
+        )
+
 
 def _optuna():
-    optuna = require("optuna", feature="design optimisation", extra="design")
-    # Optuna logs every failed or interrupted trial with its traceback; the study records
-    # the reason with the trial, and the command line shows no tracebacks.
-    optuna.logging.set_verbosity(optuna.logging.ERROR)
-    return optuna
-
-
-def open_storage(url: str, *, heartbeat_interval=HEARTBEAT_INTERVAL, grace_period=GRACE_PERIOD):
-    """Open an Optuna storage URL, failing early with a clear message.
-
-    SQLite files get a long lock timeout (several worker processes write to one file); a
-    missing parent folder of an SQLite file is an error, not created silently elsewhere.
-
-    Raises
-    ------
-    InputError
-        The URL cannot be opened (bad form, missing driver, unreachable server, unwritable
-        file); the message names ``storage`` and the URL without its password.
-    """
-    optuna = _optuna()
-    shown = _redact(url)
-    if not isinstance(url, str) or "://" not in url:
-        raise InputError(
-            f"storage: expected a database URL such as sqlite:///study.db or "
-            f"postgresql://user@host/db, got {shown!r}"
-        )
-    engine_kwargs = {}
-    if url.startswith("sqlite:"):
-        path = _sqlite_path(url)
-        if path in ("", ":memory:"):
-            # Each connection (and each worker process) would get its own empty database,
-            # and nothing would be left for a resumed run or the report.
-            raise InputError(
-                f"storage: {shown} is an in-memory SQLite database, which keeps no trials; "
-                "give a file, e.g. sqlite:///study.db"
-            )
-        parent = Path(path).parent
-        if not parent.is_dir():
-            raise InputError(f"storage: folder {str(parent)!r} of {shown} does not exist")
-        engine_kwargs = {"connect_args": {"timeout": 120}}
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-            storage = optuna.storages.RDBStorage(
-                url,
-                engine_kwargs=engine_kwargs,
-                heartbeat_interval=heartbeat_interval,
-                grace_period=grace_period,
-                heartbeat_stale_trial_callback=(
-                    optuna.storages.RetryHeartbeatStaleTrialCallback(max_retry=3)
-                ),
-            )
-        if url.startswith("sqlite:"):
-            _sqlite_pragmas(storage.engine)
-        return storage
-    except ImportError as exc:
-        raise InputError(
-            f"storage: cannot open {shown}: its database driver is not installed ({exc})"
-        ) from None
-    except Exception as exc:  # SQLAlchemy's errors: bad URL, refused connection, ...
-        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        raise InputError(f"storage: cannot open {shown}: {msg}") from None
-
-
-def _sqlite_path(url: str) -> str:
-    """The file of an SQLite URL (``sqlite:///rel.db``, ``sqlite:////abs.db``), without its
-    query; ``''`` for ``sqlite://``."""
-    rest = url.split("://", 1)[1] if "://" in url else ""
-    return rest[1:].partition("?")[0] if rest.startswith("/") else rest.partition("?")[0]
-
-
-def absolute_storage(url: str) -> str:
-    """An SQLite URL with its file made absolute (other URLs unchanged).
-
-    The URL is stored with the study folder: a relative file would be looked for in the
-    folder the report (or the next run) is started from.
-    """
-    if not isinstance(url, str) or not url.startswith("sqlite:") or "://" not in url:
-        return url
-    path = _sqlite_path(url)
-    if path in ("", ":memory:") or Path(path).is_absolute():
-        return url
-    query = url.partition("?")[2]
-    return f"sqlite:///{Path(path).resolve()}" + (f"?{query}" if query else "")
-
-
-def load_stored_study(url: str, name: str):
-    """An existing study, for reading (reports, results); a clear error when it is not there.
-
-    A missing SQLite file is an error, not an empty database created in its place.
-    """
-    optuna = _optuna()
-    if isinstance(url, str) and url.startswith("sqlite:"):
-        path = _sqlite_path(url)
-        if path not in ("", ":memory:") and not Path(path).is_file():
-            raise InputError(f"storage: the study database {path!r} does not exist")
-    storage = open_storage(url)
-    try:
-        return optuna.load_study(study_name=name, storage=storage)
-    except KeyError:
-        raise InputError(f"study: no study {name!r} in {_redact(url)}") from None
-
-
-def _sqlite_pragmas(engine) -> None:
-    """Serialised transactions, write-ahead logging and no fsync per commit for SQLite.
-
-    - Python's sqlite3 module starts a transaction only at the first write, so Optuna's
-      "read the trial, check it is WAITING, mark it RUNNING" runs its read outside the
-      transaction: two workers may both take the same queued trial (the base design, a
-      retry) and evaluate it twice, and the second then fails to report it. Every
-      transaction here starts with ``BEGIN IMMEDIATE`` instead (the write lock first), so
-      such a check and its update are atomic between processes.
-    - Optuna commits once per suggested parameter; with SQLite's default rollback journal
-      each commit waits for the disk (6 ms here, 70 ms a trial). In WAL mode with
-      ``synchronous=NORMAL`` a commit is durable against a crash of the process (a finished
-      trial is never lost when a worker dies).
-    """
-    from sqlalchemy import event
-
-    def on_connect(dbapi_connection, _record):
-        # The driver's own transaction handling off: SQLAlchemy's "begin" event below
-        # issues the BEGIN.
-        dbapi_connection.isolation_level = None
-        cur = dbapi_connection.cursor()
-        cur.execute("PRAGMA journal_mode=WAL")
-        cur.execute("PRAGMA synchronous=NORMAL")
-        cur.close()
-
-    def on_begin(conn):
-        conn.exec_driver_sql("BEGIN IMMEDIATE")
-
-    event.listen(engine, "connect", on_connect)
-    event.listen(engine, "begin", on_begin)
-    engine.dispose()  # connections made before the listeners get them when reopened
-
-
-def _redact(url) -> str:
-    """The URL with its password hidden (``user:***@host``, ``?password=***``)."""
-    s = str(url)
-    if "://" in s:
-        scheme, rest = s.split("://", 1)
-        head, sep, query = rest.partition("?")
-        if "@" in head:
-            cred, host = head.rsplit("@", 1)
-            if ":" in cred:
-                head = f"{cred.split(':', 1)[0]}:***@{host}"
-        query = re.sub(r"(?i)\b(password|passwd|pwd)=[^&]*", r"\1=***", query)
-        s = f"{scheme}://{head}{sep}{query}"
-    return s
+    return require("optuna", feature="design optimisation", extra="design")
 
 
 def study_fingerprint(problem: DesignProblem, base_yaml: str) -> str:
@@ -244,88 +115,119 @@ def study_fingerprint(problem: DesignProblem, base_yaml: str) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def _directions(problem: DesignProblem):
-    return ["maximize"] * len(problem.objectives)
+def _jsonable_evaluation(ev) -> dict:
+    return {
+        "values": {k: float(v) for k, v in ev.values.items()},
+        "constraints": {k: float(v) for k, v in ev.constraints.items()},
+        "feasible": bool(ev.feasible),
+        "metrics": {
+            k: (v if isinstance(v, bool | int) else float(v)) for k, v in ev.metrics.items()
+        },
+    }
 
 
-def create_or_load(config: StudyConfig, *, base_yaml: str, base_source: str):
-    """Create the study, or load it and check it was made with the same settings."""
+def create_or_load(config: StudyConfig, *, base_yaml: str, base_source: str, client=None):
+    """Create the study, or load it and check it was made with the same settings.
+
+    Parameters
+    ----------
+    config : StudyConfig
+    base_yaml, base_source : str
+        The base robot's file text and where it came from.
+    client : dask.distributed.Client, optional
+        For the base design's score (``problem.scheduler``).
+
+    Returns
+    -------
+    (optuna.Study, bool)
+        The study and whether it was created now.
+    """
     optuna = _optuna()
-    storage = open_storage(
-        config.storage,
-        heartbeat_interval=config.heartbeat_interval,
-        grace_period=config.grace_period,
-    )
+    storage = config.open()
     fp = study_fingerprint(config.problem, base_yaml)
-    names = optuna.study.get_all_study_names(storage)
-    if config.study in names:
-        study = optuna.load_study(study_name=config.study, storage=storage)
-        meta = study.user_attrs.get(ATTR)
-        if meta is None:
-            raise InputError(
-                f"study: {config.study!r} in {_redact(config.storage)} is not a cablekit design "
-                "study; choose another --study name"
-            )
-        if meta.get("fingerprint") != fp:
-            raise InputError(
-                f"study: {config.study!r} in {_redact(config.storage)} was made with other "
-                f"settings ({_differences(meta, config.problem.settings(), base_yaml)}); "
-                "resume it with the same options, or choose another --study or --out"
-            )
-        return study, False
-    study = optuna.create_study(
-        study_name=config.study,
-        storage=storage,
-        directions=_directions(config.problem),
-        load_if_exists=True,
-    )
-    if ATTR not in study.user_attrs:
+    if config.study not in optuna.study.get_all_study_names(storage):
         space = config.problem.space
-        x0 = space.encode()
         # The base robot as given is scored once and stored with the study: the numbers a
-        # design is compared with. When the base lies in the space it is also trial 0 (then
-        # the study knows what it improves on); when it does not (a space that excludes
-        # it), trial 0 is the nearest design of the space, marked ``start``.
-        from . import objectives  # not a trial: scored apart from the trials' evaluation
+        # design is compared with. Not a trial: scored apart from the trials' evaluation.
+        base_ev = objectives.evaluate_design(config.problem, robot=space.robot, client=client)
+        try:
+            study = optuna.create_study(
+                study_name=config.study,
+                storage=storage,
+                directions=["maximize"] * len(config.problem.objectives),
+            )
+        except optuna.exceptions.DuplicatedStudyError:
+            pass  # made meanwhile by a worker of another machine: load it below
+        else:
+            _initialise(study, config, fp, base_yaml, base_source, base_ev)
+            return study, True
+    study = optuna.load_study(study_name=config.study, storage=storage)
+    meta = _settings_of(study, config)
+    if meta.get("fingerprint") != fp:
+        raise InputError(
+            f"study: {config.study!r} in {redact(config.storage)} was made with other "
+            f"settings ({_differences(meta, config.problem.settings(), base_yaml)}); "
+            "resume it with the same options, or choose another --study or --out"
+        )
+    return study, False
 
-        base_ev = objectives.evaluate_design(config.problem, robot=space.robot)
-        A, B = space.decode(x0)
-        inside = bool(
-            np.allclose(A, space.robot.exit_points, atol=1e-9)
-            and np.allclose(B, space.robot.anchors, atol=1e-9)
+
+def _initialise(study, config: StudyConfig, fp, base_yaml, base_source, base_ev) -> None:
+    """A new study's settings (first: a worker of another machine loading the study a moment
+    later needs them), then its queue."""
+    space = config.problem.space
+    x0 = space.encode()
+    # When the base lies in the space it is also trial 0 (then the study knows what it
+    # improves on); when it does not (a space that excludes it), trial 0 is the nearest
+    # design of the space, marked ``start``.
+    A, B = space.decode(x0)
+    inside = bool(
+        np.allclose(A, space.robot.exit_points, atol=1e-9)
+        and np.allclose(B, space.robot.anchors, atol=1e-9)
+    )
+    study.set_user_attr(
+        ATTR,
+        {
+            "fingerprint": fp,
+            "settings": config.problem.settings(),
+            "base_yaml": base_yaml,
+            "base_source": base_source,
+            "base_in_space": inside,
+            "base_evaluation": _jsonable_evaluation(base_ev),
+            "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        },
+    )
+    study.enqueue_trial(
+        dict(zip(space.names, x0.tolist(), strict=True)),
+        user_attrs={"base": True} if inside else {"start": True},
+    )
+    if config.sampler in ("tpe", "nsga2"):
+        # A start population around the base design instead of uniform draws over the
+        # whole space, where a CDSMG is rarely feasible (CMA-ES starts there by itself).
+        rng = np.random.default_rng(config.seed)
+        for _ in range(POPULATION - 1):
+            u = np.clip(x0 + START_SPREAD * rng.standard_normal(len(x0)), 0.0, 1.0)
+            study.enqueue_trial(dict(zip(space.names, u.tolist(), strict=True)))
+
+
+def _settings_of(study, config: StudyConfig) -> dict:
+    """The cablekit settings of a stored study.
+
+    A study that another machine's worker has just made gets them with its next storage
+    write: an empty study without them is read again for a second before it is called
+    foreign.
+    """
+    for _ in range(10):
+        meta = study.user_attrs.get(ATTR)
+        if meta is not None or study.get_trials(deepcopy=False):
+            break
+        time.sleep(0.1)
+    if meta is None:
+        raise InputError(
+            f"study: {config.study!r} in {redact(config.storage)} is not a cablekit design "
+            "study; choose another --study name"
         )
-        study.set_user_attr(
-            ATTR,
-            {
-                "fingerprint": fp,
-                "settings": config.problem.settings(),
-                "base_yaml": base_yaml,
-                "base_source": base_source,
-                "base_in_space": inside,
-                "base_evaluation": {
-                    "values": {k: float(v) for k, v in base_ev.values.items()},
-                    "constraints": {k: float(v) for k, v in base_ev.constraints.items()},
-                    "feasible": bool(base_ev.feasible),
-                    "metrics": {
-                        k: (v if isinstance(v, bool | int) else float(v))
-                        for k, v in base_ev.metrics.items()
-                    },
-                },
-                "created": time.strftime("%Y-%m-%dT%H:%M:%S"),
-            },
-        )
-        study.enqueue_trial(
-            dict(zip(space.names, x0.tolist(), strict=True)),
-            user_attrs={"base": True} if inside else {"start": True},
-        )
-        if config.sampler in ("tpe", "nsga2"):
-            # A start population around the base design instead of uniform draws over the
-            # whole space, where a CDSMG is rarely feasible (CMA-ES starts there by itself).
-            rng = np.random.default_rng(config.seed)
-            for _ in range(POPULATION - 1):
-                u = np.clip(x0 + START_SPREAD * rng.standard_normal(len(x0)), 0.0, 1.0)
-                study.enqueue_trial(dict(zip(space.names, u.tolist(), strict=True)))
-    return study, True
+    return meta
 
 
 def _differences(meta: dict, settings: dict, base_yaml: str) -> str:
@@ -370,16 +272,20 @@ def _sampler(config: StudyConfig, worker: int):
     return optuna.samplers.RandomSampler(seed=seed)
 
 
+# ---------------------------------------------------------------------------- counting
 def counted(trial) -> bool:
     """Whether a trial counts towards the study's size (see the module docstring).
 
     Queued (``WAITING``) trials do not count: a start population larger than a small study
-    waits for a later, larger run, and a queued retry replaces a stale trial that is no
-    longer counted.
+    waits for a later, larger run, and a queued retry replaces a dead worker's trial that
+    no longer counts. A ``RUNNING`` trial counts once its worker has tagged it: an untagged
+    one is a trial whose worker died before it drew a parameter (nothing to lose or retry).
     """
     s = trial.state.name
-    if s in ("COMPLETE", "RUNNING", "PRUNED"):
+    if s in ("COMPLETE", "PRUNED"):
         return True
+    if s == "RUNNING":
+        return "worker" in trial.user_attrs
     return s == "FAIL" and "failure" in trial.user_attrs
 
 
@@ -387,14 +293,156 @@ def _count(study) -> int:
     return sum(counted(t) for t in study.get_trials(deepcopy=False))
 
 
+# ---------------------------------------------------------------------------- workers
 def worker_tag(worker: int) -> str:
     """``HOST:PID:W``, stored with each trial (which process of which machine ran it)."""
-    import socket
-
     return f"{socket.gethostname()}:{os.getpid()}:{worker}"
 
 
-def _objective(config: StudyConfig, tag: str):
+def _pid_space() -> str:
+    """Where a process id means one process: this host, its boot and PID namespace.
+
+    Two containers may share a host name but not a PID namespace; a reboot restarts the
+    ids.
+    """
+    host = socket.gethostname()
+    try:
+        boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+        ns = os.stat("/proc/self/ns/pid").st_ino
+    except OSError:
+        return host
+    return f"{host}/{boot}/{ns}"
+
+
+def _start_time(pid: int) -> str | None:
+    """The start time of process ``pid`` (clock ticks since boot, from /proc); ``'?'``
+    where it cannot be read but the process exists; None when there is no such process
+    (or it is a zombie: dead, not yet reaped)."""
+    try:
+        stat = Path(f"/proc/{int(pid)}/stat").read_text()
+    except FileNotFoundError:
+        return None
+    except OSError:
+        try:
+            os.kill(int(pid), 0)
+        except ProcessLookupError:
+            return None
+        except OSError:
+            pass
+        return "?"
+    fields = stat.rsplit(")", 1)[1].split()
+    if fields[0] in ("Z", "X"):
+        return None
+    return fields[19]  # field 22 of proc(5); fields[0] is field 3
+
+
+def _this_process() -> dict:
+    pid = os.getpid()
+    return {"space": _pid_space(), "pid": pid, "start": _start_time(pid)}
+
+
+def _process_alive(ident: dict) -> bool | None:
+    """Whether the process a worker registered still runs: None when this process cannot
+    tell (another machine or PID namespace)."""
+    if ident.get("space") != _pid_space():
+        return None
+    now = _start_time(ident["pid"])
+    if now is None:
+        return False
+    start = ident.get("start")
+    return now == "?" or start in (None, "?") or now == start
+
+
+def retry_orphans(study) -> list[int]:
+    """Fail and queue again the running trials of workers of this machine that have died.
+
+    A trial's tag names its worker; each worker registered its process (id, start time,
+    PID namespace) with the study when it started. A trial whose process no longer exists
+    is failed without a reason (not counted) and a copy with its parameters is queued
+    (:func:`cablekit.design.storage.retry_trial`). Workers of other machines are left to
+    their heartbeat (RDB storages). Two processes sweeping at once retry a trial once: the
+    storage refuses the second failure.
+
+    Returns
+    -------
+    list of int
+        The numbers of the trials failed and queued again.
+    """
+    optuna = _optuna()
+    from optuna.trial import TrialState
+
+    running = study.get_trials(deepcopy=False, states=(TrialState.RUNNING,))
+    if not running:
+        return []
+    registry = study.user_attrs
+    retried = []
+    for t in running:
+        tag = t.user_attrs.get("worker")
+        ident = registry.get(PROCESS_ATTR + tag) if tag else None
+        if ident is None or _process_alive(ident) is not False:
+            continue
+        try:
+            study.tell(t.number, state=TrialState.FAIL)
+        except (ValueError, optuna.exceptions.UpdateFinishedTrialError):
+            continue  # finished meanwhile, or failed by another sweep
+        retry_trial(study, t)
+        retried.append(t.number)
+        log.warning(
+            "trial %d was left running by a stopped worker (%s); queued again", t.number, tag
+        )
+    return retried
+
+
+class _Interrupts:
+    """Ctrl-C while trials run, taken where it leaves no trial half-written.
+
+    Python raises KeyboardInterrupt wherever the main thread is, also inside Optuna's storage
+    writes, which then leave a trial running. While this guard is active (main thread,
+    Python's default SIGINT handler), a SIGINT raises at once only inside an evaluation
+    (computation alone); elsewhere it is noted and raised at the next safe point: the start
+    of a trial's objective (Optuna then fails that trial) or after a trial is stored.
+    """
+
+    def __init__(self):
+        self.pending = False
+        self.evaluating = False
+        self._previous = None
+
+    def __enter__(self):
+        if (
+            threading.current_thread() is threading.main_thread()
+            and signal.getsignal(signal.SIGINT) is signal.default_int_handler
+        ):
+            self._previous = signal.signal(signal.SIGINT, self._handler)
+        return self
+
+    def __exit__(self, *exc):
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
+        return False
+
+    def _handler(self, signum, frame):
+        if self.evaluating:
+            self.evaluating = False
+            raise KeyboardInterrupt
+        self.pending = True
+
+    def check(self):
+        if self.pending:
+            raise KeyboardInterrupt
+
+    @contextlib.contextmanager
+    def evaluation(self):
+        self.check()
+        self.evaluating = True
+        try:
+            yield
+        finally:
+            self.evaluating = False
+
+
+def _objective(config: StudyConfig, tag: str, interrupts: _Interrupts, client):
     problem = config.problem
     space = problem.space
     penalise = config.sampler in ("cmaes", "random")
@@ -404,6 +452,9 @@ def _objective(config: StudyConfig, tag: str):
     dedupe = config.sampler == "nsga2"
 
     def objective(trial):
+        # The tag first, before any parameter is drawn: a trial that counts names its worker.
+        trial.set_user_attr("worker", tag)
+        interrupts.check()
         u = [trial.suggest_float(n, 0.0, 1.0) for n in space.names]
         same = _evaluated_before(trial) if dedupe else None
         if same is not None:
@@ -417,7 +468,8 @@ def _objective(config: StudyConfig, tag: str):
                     trial.set_constraint(name, c)
             return same.values[0] if len(same.values) == 1 else tuple(same.values)
         try:
-            ev = evaluate_design(problem, np.array(u))
+            with interrupts.evaluation():
+                ev = evaluate_design(problem, np.array(u), client=client)
         except (CablekitError, ArithmeticError, ValueError, np.linalg.LinAlgError) as exc:
             trial.set_user_attr("failure", f"{type(exc).__name__}: {exc}")
             raise _EvaluationFailed(str(exc)) from exc
@@ -437,9 +489,7 @@ def _objective(config: StudyConfig, tag: str):
                 "values": dict(zip(problem.objectives, values, strict=True)),
                 "constraint_values": cons,
                 "feasible": bool(ev.feasible),
-                "metrics": {
-                    k: (v if isinstance(v, bool | int) else float(v)) for k, v in ev.metrics.items()
-                },
+                "metrics": _jsonable_evaluation(ev)["metrics"],
                 "exit_points": np.round(ev.exit_points, 12).tolist(),
                 "anchors": np.round(ev.anchors, 12).tolist(),
             },
@@ -475,7 +525,12 @@ def _penalty(cons, task_margin: float, problem: DesignProblem) -> float:
 
 
 def run_worker(
-    config: StudyConfig, worker: int = 0, *, threads: int | None = None, on_trial=None
+    config: StudyConfig,
+    worker: int = 0,
+    *,
+    threads: int | None = None,
+    on_trial=None,
+    client=None,
 ) -> int:
     """Run trials of a study until it holds ``config.trials`` counted trials.
 
@@ -488,11 +543,18 @@ def run_worker(
         Numba threads for this process (K workers on one machine share its cores).
     on_trial : callable, optional
         Called after each trial (progress display).
+    client : dask.distributed.Client, optional
+        For ``config.problem.scheduler``; default one opened for this call and closed after.
 
     Returns
     -------
     int
         The number of trials this worker ran.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        On Ctrl-C, with no trial of this worker left running.
     """
     optuna = _optuna()
     if threads is not None:
@@ -502,227 +564,68 @@ def run_worker(
             numba.set_num_threads(max(1, min(int(threads), numba.config.NUMBA_NUM_THREADS)))
         except Exception:  # noqa: BLE001 - threads are a speed hint only
             pass
-    storage = open_storage(
-        config.storage,
-        heartbeat_interval=config.heartbeat_interval,
-        grace_period=config.grace_period,
-    )
     tag = worker_tag(worker)
-    sampler = _sampler(config, worker)
-    before = sampler.before_trial
+    study = optuna.load_study(
+        study_name=config.study, storage=config.open(), sampler=_sampler(config, worker)
+    )
+    study.set_user_attr(PROCESS_ATTR + tag, _this_process())
+    with contextlib.ExitStack() as stack:
+        if client is None and config.problem.scheduler is not None:
+            client = stack.enter_context(DaskClient(config.problem.scheduler)).client
+        interrupts = stack.enter_context(_Interrupts())
+        objective = _objective(config, tag, interrupts, client)
 
-    def before_trial(study, trial):
-        # Tag the trial as soon as it exists (before its parameters are drawn), so that an
-        # interruption at any point finds the trials this worker left running.
-        study._storage.set_trial_user_attr(trial._trial_id, "worker", tag)
-        before(study, trial)
+        def after_trial(study, trial):
+            if on_trial is not None:
+                on_trial()
+            # Trial numbers run 0, 1, ... over the study, so the study cannot be full before
+            # number N - 1: the exact count (a read of every trial) is only needed from there.
+            if interrupts.pending or (
+                trial.number + 1 >= config.trials and _count(study) >= config.trials
+            ):
+                study.stop()
 
-    sampler.before_trial = before_trial
-    study = optuna.load_study(study_name=config.study, storage=storage, sampler=sampler)
-    objective = _objective(config, tag)
-
-    def after_trial(study, trial):
-        if on_trial is not None:
-            on_trial()
-        # Trial numbers run 0, 1, ... over the study, so the study cannot be full before
-        # number N - 1: the exact count (a read of every trial) is only needed from there.
-        if trial.number + 1 >= config.trials and _count(study) >= config.trials:
-            study.stop()
-
-    # Trials left running by a killed worker (no heartbeat for the grace period) fail here
-    # and are queued again by the retry callback.
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
-        optuna.storages.fail_stale_trials(study)
-    try:
-        while _count(study) < config.trials:
-            study.optimize(
-                objective,
-                n_trials=max(1, config.trials - _count(study)),
-                catch=(_EvaluationFailed,),
-                callbacks=[after_trial],
-                gc_after_trial=False,
-                show_progress_bar=False,
-            )
-    except BaseException as exc:
-        # Ctrl-C may land inside Optuna's own storage write, which then fails with another
-        # error (raised while handling the KeyboardInterrupt) and leaves the trial RUNNING,
-        # counted until its heartbeat goes stale. Fail this worker's running trials now (not
-        # counted, so the next run tries them again at once) and report an interruption.
-        interrupted = isinstance(exc, KeyboardInterrupt) or isinstance(
-            exc.__context__, KeyboardInterrupt
-        )
-        if not interrupted:
-            raise
-        _fail_running(study, tag)
-        raise KeyboardInterrupt from None
+        # Trials left by dead workers: of this machine at once; of others (RDB storages)
+        # once their heartbeat is stale (Optuna then queues them through retry_trial).
+        retry_orphans(study)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", optuna.exceptions.ExperimentalWarning)
+            optuna.storages.fail_stale_trials(study)
+        try:
+            while _count(study) < config.trials:
+                interrupts.check()
+                study.optimize(
+                    objective,
+                    n_trials=max(1, config.trials - _count(study)),
+                    catch=(_EvaluationFailed,),
+                    callbacks=[after_trial],
+                    gc_after_trial=False,
+                    show_progress_bar=False,
+                )
+            interrupts.check()
+        except BaseException as exc:
+            # Without the guard (another thread, a handler of the caller's), Ctrl-C may land
+            # inside Optuna's own storage write, which then fails with another error (raised
+            # while handling the KeyboardInterrupt) and leaves the trial running. Fail this
+            # worker's running trials (not counted: the next run tries them again).
+            if not (
+                isinstance(exc, KeyboardInterrupt) or isinstance(exc.__context__, KeyboardInterrupt)
+            ):
+                raise
+            _fail_running(study, tag)
+            raise KeyboardInterrupt from None
     return sum(1 for t in study.get_trials(deepcopy=False) if t.user_attrs.get("worker") == tag)
 
 
 def _fail_running(study, tag: str) -> None:
-    """Mark the RUNNING trials that worker ``tag`` started as FAIL (an interruption)."""
+    """Fail the running trials of worker ``tag`` (an interruption): not counted."""
+    optuna = _optuna()
     from optuna.trial import TrialState
 
     try:
         for t in study.get_trials(deepcopy=False, states=(TrialState.RUNNING,)):
             if t.user_attrs.get("worker") == tag:
-                try:
-                    study._storage.set_trial_state_values(t._trial_id, TrialState.FAIL)
-                except Exception:  # noqa: BLE001 - finished in the meantime
-                    pass
-    except Exception:  # noqa: BLE001 - the heartbeat fails it later anyway
-        pass
-
-
-def run_study(config: StudyConfig, *, workers: int = 1, progress: bool = False) -> None:
-    """Run a study with ``workers`` processes (1: in this process).
-
-    A worker that dies (killed, out of memory) does not stop the others: its running trial
-    is failed and tried again once its heartbeat is stale (see the module docstring), and a
-    warning names it at the end. An error in a worker (a storage that stops answering) is
-    raised here once every worker has stopped.
-    """
-    if workers < 1:
-        raise InputError(f"workers: expected >= 1, got {workers}")
-    if workers == 1:
-        with _Progress(progress, config) as bar:
-            run_worker(config, 0, on_trial=bar.update)
-        return
-    import multiprocessing as mp
-
-    threads = max(1, (os.cpu_count() or 1) // workers)
-    ctx = mp.get_context("spawn")  # no fork of Numba threads or SQLite connections
-    queue = ctx.Queue()
-    procs = [
-        ctx.Process(target=_worker_main, args=(config, w, threads, queue)) for w in range(workers)
-    ]
-    for proc in procs:
-        proc.start()
-    reports: dict[int, tuple] = {}
-    try:
-        with _Progress(progress, config) as bar:
-            while any(proc.is_alive() for proc in procs):
-                bar.update()
-                _drain(queue, reports)
-                time.sleep(0.5)
-            bar.update()
-    except KeyboardInterrupt:
-        _interrupt_workers(procs)
-        raise
-    for proc in procs:
-        proc.join()
-    _drain(queue, reports, wait=1.0, expect=len(procs))
-    errors = [r[1] for r in reports.values() if r[0] == "error"]
-    if errors:
-        raise errors[0]
-    died = [
-        (w, proc.exitcode)
-        for w, proc in enumerate(procs)
-        if w not in reports and proc.exitcode not in (0, None)
-    ]
-    for w, code in died:
-        print(
-            f"warning: design worker {w} stopped abruptly (exit code {code}); its running trial "
-            "is tried again once its heartbeat is stale (next run after the grace period)",
-            file=sys.stderr,
-        )
-
-
-def _worker_main(config: StudyConfig, worker: int, threads: int, queue) -> None:
-    """A worker process: run trials, then report how it ended on ``queue``."""
-    try:
-        n = run_worker(config, worker, threads=threads)
-        queue.put((worker, "done", n))
-    except KeyboardInterrupt:
-        queue.put((worker, "interrupted", None))
-    except CablekitError as exc:
-        queue.put((worker, "error", exc))
-    except Exception as exc:  # noqa: BLE001 - reported to the parent as one line
-        err = CablekitError(f"design worker {worker} stopped: {type(exc).__name__}: {exc}")
-        queue.put((worker, "error", err))
-
-
-def _drain(queue, reports: dict, wait: float = 0.0, expect: int = 0) -> None:
-    import queue as q
-
-    deadline = time.monotonic() + wait
-    while True:
-        try:
-            worker, kind, value = queue.get(timeout=max(deadline - time.monotonic(), 0.01))
-        except q.Empty:
-            if len(reports) >= expect or time.monotonic() >= deadline:
-                return
-            continue
-        reports[worker] = (kind, value)
-
-
-def _interrupt_workers(procs, wait: float = 2.0) -> None:
-    """Pass an interruption on to the worker processes and wait for them to stop.
-
-    Ctrl-C in a terminal reaches every process of the group; a SIGINT sent to this process
-    alone (``kill -INT``, an IDE's stop button) does not, and the workers would go on with
-    the whole study. Workers still running after ``wait`` seconds get a SIGINT of their own
-    (they fail their running trial and stop), then a SIGTERM.
-    """
-    import signal
-
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        for proc in procs:
-            proc.join(timeout=max(wait / len(procs), 0.05))
-        alive = [proc for proc in procs if proc.is_alive()]
-        if not alive:
-            return
-        for proc in alive:
-            try:
-                os.kill(proc.pid, sig)
-            except OSError:  # exited in the meantime
-                pass
-    for proc in procs:
-        proc.join(timeout=wait)
-
-
-class _Progress:
-    """A Rich progress bar on stderr fed from the storage's trial count."""
-
-    def __init__(self, show: bool, config: StudyConfig):
-        self.show = show
-        self.config = config
-        self.progress = None
-        self.study = None
-
-    def __enter__(self):
-        if not self.show:
-            return self
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-        optuna = _optuna()
-        self.study = optuna.load_study(
-            study_name=self.config.study, storage=open_storage(self.config.storage)
-        )
-        self.progress = Progress(
-            TextColumn("design trials"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            console=Console(stderr=True),
-            transient=True,
-        )
-        self.task = self.progress.add_task("trials", total=self.config.trials)
-        self.progress.__enter__()
-        self.update()
-        return self
-
-    def update(self):
-        if self.progress is None:
-            return
-        done = sum(
-            1
-            for t in self.study.get_trials(deepcopy=False)
-            if t.state.name in ("COMPLETE", "FAIL", "PRUNED")
-        )
-        self.progress.update(self.task, completed=min(done, self.config.trials))
-
-    def __exit__(self, *exc):
-        if self.progress is not None:
-            self.progress.__exit__(*exc)
-        return False
+                with contextlib.suppress(ValueError, optuna.exceptions.UpdateFinishedTrialError):
+                    study.tell(t.number, state=TrialState.FAIL)
+    except Exception:  # noqa: BLE001 - a storage that stopped answering: retried on resume
+        log.debug("could not fail the running trials of %s", tag, exc_info=True)
