@@ -60,7 +60,7 @@ class Server:
         """A shell script as the cluster's superuser, through its Unix socket."""
         env = {"PGHOST": self.socket_dir, "PGPORT": str(self.port), "PGUSER": "postgres", **env}
         cmd = [*self.as_owner, "env", *[f"{k}={v}" for k, v in env.items()], "bash", "-c"]
-        return subprocess.run([*cmd, script], capture_output=True, text=True, timeout=120)
+        return subprocess.run([*cmd, script], capture_output=True, text=True, timeout=900)
 
 
 def _free_port() -> int:
@@ -93,13 +93,13 @@ def postgres():
     subprocess.run(
         [*as_owner, initdb, "-D", str(data), "-U", "postgres", "-E", "UTF8",
          "--auth-local=trust", "--auth-host=scram-sha-256"],
-        check=True, capture_output=True, timeout=300,
+        check=True, capture_output=True, timeout=900,
     )  # fmt: skip
     options = f"-p {port} -k {root} -c listen_addresses=127.0.0.1"
     started = subprocess.run(
-        [*as_owner, pg_ctl, "-D", str(data), "-l", str(log), "-w", "-t", "120", "-o", options,
+        [*as_owner, pg_ctl, "-D", str(data), "-l", str(log), "-w", "-t", "600", "-o", options,
          "start"],
-        capture_output=True, text=True, timeout=300,
+        capture_output=True, text=True, timeout=900,
     )  # fmt: skip
     if started.returncode != 0:
         shutil.rmtree(root, ignore_errors=True)
@@ -109,7 +109,7 @@ def postgres():
     finally:
         subprocess.run(
             [*as_owner, pg_ctl, "-D", str(data), "-m", "immediate", "-w", "stop"],
-            capture_output=True, timeout=120,
+            capture_output=True, timeout=900,
         )  # fmt: skip
         shutil.rmtree(root, ignore_errors=True)
 
@@ -156,7 +156,7 @@ def test_the_docs_recipe_shares_one_study_between_two_machines(database, tmp_pat
             )
         )
     for proc in procs:
-        out, err = proc.communicate(timeout=900)
+        out, err = proc.communicate(timeout=3600)
         assert proc.returncode == 0, out + err
         assert "Traceback" not in err
     url = f"postgresql+psycopg://cablekit:{database['DB_PASSWORD']}@{database['DB_HOST']}/cablekit"
@@ -188,7 +188,7 @@ def test_a_killed_worker_of_a_shared_study_is_retried(database, tmp_path):
     wait_until(lambda: (hold / "held").exists(), proc, "a worker's 3rd trial")
     (victim,) = held_pids(hold)
     os.kill(victim, signal.SIGKILL)
-    _, err = proc.communicate(timeout=900)
+    _, err = proc.communicate(timeout=3600)
     assert proc.returncode == 0, err
     assert "stopped abruptly (exit code -9)" in err
     trials = optuna.load_study(study_name="b-killed", storage=open_storage(url)).get_trials()

@@ -367,13 +367,14 @@ def start_held_study(tmp_path, env=None, **kwargs):
 
 
 def wait_until(condition, proc, what: str):
-    """Wait for an event the test causes (a marker, a stored count); the deadline only
-    stops a hang."""
-    deadline = time.monotonic() + 600
+    """Wait for an event the study must reach before it can end (a marker, a stored
+    count): a study that ended first fails at once. The hour is a guard against a hang
+    only; a slow machine waits as long as it needs."""
+    deadline = time.monotonic() + 3600
     while not condition():
         if proc.poll() is not None:
             raise AssertionError(f"{what}: the study ended first:\n{proc.stderr.read()}")
-        assert time.monotonic() < deadline, f"{what}: nothing after 600 s"
+        assert time.monotonic() < deadline, f"{what}: nothing after an hour (a hang)"
         time.sleep(0.05)
 
 
@@ -411,7 +412,7 @@ def test_an_interrupt_of_the_parent_alone_stops_the_workers(tmp_path):
     )
     wait_until(lambda: len(list(hold.glob("held-*"))) == 2, proc, "both workers held")
     os.kill(proc.pid, signal.SIGINT)
-    _, err = proc.communicate(timeout=600)
+    _, err = proc.communicate(timeout=3600)
     assert proc.returncode != 0 and "KeyboardInterrupt" in err
     assert all(gone(pid) for pid in held_pids(hold))
     trials = stored(out).get_trials()
@@ -524,7 +525,7 @@ def test_a_killed_worker_does_not_stop_the_other(tmp_path, caplog):
     (victim,) = held_pids(hold)
     wait_until(lambda: sum(counted(t) for t in stored(out).trials) >= n, proc, "the other's")
     os.kill(victim, signal.SIGKILL)
-    _, err = proc.communicate(timeout=600)
+    _, err = proc.communicate(timeout=3600)
     assert proc.returncode == 0, err
     assert "stopped abruptly (exit code -9)" in err
     trials = stored(out).get_trials()

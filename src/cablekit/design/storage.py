@@ -42,7 +42,6 @@ __all__ = [
     "absolute_storage",
     "default_storage",
     "file_of",
-    "has_heartbeat",
     "load_stored_study",
     "open_storage",
     "redact",
@@ -116,11 +115,6 @@ def redact(url) -> str:
             if at and ":" in cred.split("/", 1)[0]:
                 s = f"{head}{sep}{cred.split(':', 1)[0]}:***@{host}"
     return re.sub(r"(?i)\b(password|passwd|pwd)=[^&]*", r"\1=***", s)
-
-
-def has_heartbeat(storage) -> bool:
-    """Whether the storage records Optuna heartbeats (RDB storages)."""
-    return getattr(storage, "heartbeat_interval", None) is not None
 
 
 def retry_trial(study, trial) -> None:
