@@ -29,6 +29,7 @@ pytest.importorskip("psycopg", reason="the PostgreSQL driver (psycopg) is not in
 from cablekit.design.storage import open_storage  # noqa: E402
 from cablekit.design.study import counted  # noqa: E402
 from test_design_study import (  # noqa: E402
+    _no_held_study_left,  # noqa: F401 - the fixture that kills a held study left behind
     held_pids,
     retried_from,
     start_held_study,

@@ -315,9 +315,13 @@ def test_an_interrupt_raised_inside_the_storage_write_leaves_no_running_trial(
 # then waits until it is killed or interrupted.
 HELD_STUDY = textwrap.dedent(
     """
-    import json, os, sys, threading
+    import json, os, signal, sys, threading
     from pathlib import Path
     import cablekit.design.study as S
+
+    # Ctrl-C as in a terminal: a background job of a non-interactive shell (CI, a test
+    # runner started with &) starts with SIGINT ignored, and its processes inherit that.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
     HOLD = Path(os.environ["CABLEKIT_TEST_HOLD"])
     AT = int(os.environ.get("CABLEKIT_TEST_HOLD_AT", "3"))
@@ -325,8 +329,16 @@ HELD_STUDY = textwrap.dedent(
     real = S.evaluate_design
     calls = []
 
+    BARRIER = int(os.environ.get("CABLEKIT_TEST_BARRIER", "0"))
+
     def held(problem, u=None, **kw):
         calls.append(1)
+        if BARRIER and len(calls) == 1:
+            # Every worker evaluates at least once: each waits at its first evaluation
+            # until BARRIER processes are there.
+            (HOLD / f"ready-{os.getpid()}").write_text("")
+            while len(list(HOLD.glob("ready-*"))) < BARRIER:
+                threading.Event().wait(0.05)
         if len(calls) == AT:
             tmp = HOLD / f".{os.getpid()}"
             tmp.write_text(str(os.getpid()))
@@ -350,6 +362,26 @@ HELD_STUDY = textwrap.dedent(
 )
 
 
+_STARTED: list = []  # (process, marker folder) of the held studies of the running test
+
+
+@pytest.fixture(autouse=True)
+def _no_held_study_left():
+    """A test that fails while a study is held leaves no process behind."""
+    yield
+    while _STARTED:
+        proc, hold = _STARTED.pop()
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+        for pid in held_pids(hold):  # a held worker, only if it is still that process
+            try:
+                if b"multiprocessing" in Path(f"/proc/{pid}/cmdline").read_bytes():
+                    os.kill(pid, signal.SIGKILL)
+            except OSError:
+                pass
+
+
 def start_held_study(tmp_path, env=None, **kwargs):
     """The held study in a subprocess; returns the process and the marker folder."""
     script = tmp_path / "held_study.py"
@@ -363,6 +395,7 @@ def start_held_study(tmp_path, env=None, **kwargs):
         text=True,
         env={**os.environ, "CABLEKIT_TEST_HOLD": str(hold), **(env or {})},
     )
+    _STARTED.append((proc, hold))
     return proc, hold
 
 
@@ -427,11 +460,17 @@ def test_an_interrupt_of_the_parent_alone_stops_the_workers(tmp_path):
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["journal", "sqlite"])
 def test_two_workers_share_one_study(tmp_path, kind):
+    # Both workers evaluate (each waits for the other at its first evaluation), however
+    # long one takes to start.
     n = 40
     out = tmp_path / "two"
     url = _storage_url(out, kind)
-    res = optimize_design("cdsmg-b", out=out, trials=n, workers=2, step=STEP, storage=url)
-    trials = load_study(res).get_trials()
+    kwargs = dict(base="cdsmg-b", out=str(out), trials=n, workers=2, step=STEP, storage=url)
+    env = {"CABLEKIT_TEST_BARRIER": "2", "CABLEKIT_TEST_HOLD_AT": "0"}
+    proc, _ = start_held_study(tmp_path, env, **kwargs)
+    _, err = proc.communicate(timeout=3600)
+    assert proc.returncode == 0, err
+    trials = optuna.load_study(study_name="cdsmg-b-volume", storage=open_storage(url)).get_trials()
     numbers = [t.number for t in trials]
     assert len(numbers) == len(set(numbers)) and sorted(numbers) == list(range(len(trials)))
     # Each design evaluated once; a repeated proposal is marked and reuses the stored result.

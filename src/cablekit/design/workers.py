@@ -179,44 +179,32 @@ def _interrupt_workers(procs, wait: float = 2.0) -> None:
 
 
 class _Progress:
-    """A Rich progress bar on stderr fed from the storage's trial count."""
+    """The progress bar (:class:`cablekit.progress.ProgressBar`) fed from the storage's
+    count of finished trials: every worker's trials, wherever they run."""
 
     def __init__(self, show: bool, config: StudyConfig):
-        self.show = show
+        from ..progress import ProgressBar
+
         self.config = config
-        self.progress = None
+        self.bar = ProgressBar("design trials", config.trials, unit="trials", enabled=show)
         self.study = None
+        if self.bar.enabled:
+            self.study = _optuna().load_study(study_name=config.study, storage=config.open())
 
     def __enter__(self):
-        if not self.show:
-            return self
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
-
-        self.study = _optuna().load_study(study_name=self.config.study, storage=self.config.open())
-        self.progress = Progress(
-            TextColumn("design trials"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            console=Console(stderr=True),
-            transient=True,
-        )
-        self.task = self.progress.add_task("trials", total=self.config.trials)
-        self.progress.__enter__()
+        self.bar.__enter__()
         self.update()
         return self
 
     def update(self):
-        if self.progress is None:
+        if self.study is None:
             return
         done = sum(
             1
             for t in self.study.get_trials(deepcopy=False)
             if t.state.name in ("COMPLETE", "FAIL", "PRUNED")
         )
-        self.progress.update(self.task, completed=min(done, self.config.trials))
+        self.bar.update(completed=min(done, self.config.trials))
 
     def __exit__(self, *exc):
-        if self.progress is not None:
-            self.progress.__exit__(*exc)
-        return False
+        return self.bar.__exit__(*exc)
