@@ -13,11 +13,13 @@ from hypothesis import strategies as st
 import cablekit as ck
 from cablekit.errors import InputError
 from cablekit.kernels import reference
-from cablekit.kernels.candidates import qp_candidates
 from cablekit.kernels.linalg import qr_wt, qr_wt_solve, rcond_r
 from cablekit.kernels.solve import (
     CLOSED_FORM,
     EXACT,
+    MAX_MARGIN,
+    MIN_1_NORM,
+    MIN_INF_NORM,
     QP,
     finish_pose,
     iwork_size,
@@ -122,11 +124,11 @@ def test_solve_one_exact_is_the_inverse():
     lo, hi = np.full(4, -100.0), np.full(4, 100.0)
     tau = np.empty(4)
     work, iw = _buffers(4, 4)
-    st_ = solve_one(W, w, lo, hi, EXACT, tau, work, iw, np.zeros((1, 4), np.int8))
+    st_ = solve_one(W, w, lo, hi, EXACT, tau, work, iw)
     assert st_ == Status.OK
     np.testing.assert_allclose(W @ tau, -w, atol=1e-12)
     tight = np.full(4, 1e-6)
-    st_ = solve_one(W, w, -tight, tight, EXACT, tau, work, iw, np.zeros((1, 4), np.int8))
+    st_ = solve_one(W, w, -tight, tight, EXACT, tau, work, iw)
     assert st_ == Status.OUT_OF_BOUNDS
 
 
@@ -135,14 +137,13 @@ def test_solve_one_qp_is_the_minimum_norm_within_bounds():
 
     rng = np.random.default_rng(5)
     n, m = 3, 5
-    table = qp_candidates(m, m - n)
     for _ in range(20):
         W = rng.normal(size=(n, m))
         w = W @ rng.uniform(2.0, 8.0, m) * -1.0
         lo, hi = np.full(m, 1.0), np.full(m, 10.0)
         tau = np.empty(m)
         work, iw = _buffers(n, m)
-        code = solve_one(W, w, lo, hi, QP, tau, work, iw, table)
+        code = solve_one(W, w, lo, hi, QP, tau, work, iw)
         assert code == Status.OK
         ref = minimize(
             lambda t: t @ t,
@@ -163,15 +164,14 @@ def test_solve_one_non_finite_and_singular_inputs():
     lo, hi = np.zeros(m), np.full(m, 10.0)
     tau = np.empty(m)
     work, iw = _buffers(n, m)
-    table = qp_candidates(m, 1)
     W = np.random.default_rng(0).normal(size=(n, m))
-    for method in (CLOSED_FORM, QP):
+    for method in (CLOSED_FORM, QP, MIN_1_NORM, MIN_INF_NORM, MAX_MARGIN):
         w = np.array([1.0, np.inf, 0.0])
-        assert solve_one(W, w, lo, hi, method, tau, work, iw, table) == Status.NON_FINITE
+        assert solve_one(W, w, lo, hi, method, tau, work, iw) == Status.NON_FINITE
         assert np.all(tau == 0)
         Ws = W.copy()
         Ws[2] = Ws[1]
-        assert solve_one(Ws, np.ones(n), lo, hi, method, tau, work, iw, table) == Status.SINGULAR
+        assert solve_one(Ws, np.ones(n), lo, hi, method, tau, work, iw) == Status.SINGULAR
         assert np.all(tau == 0)
 
 

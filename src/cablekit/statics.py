@@ -15,9 +15,17 @@ Tension solvers, all with one signature and a :class:`TensionResult`:
 - ``closed-form``: Pott, Bruckmann, Mikelsons (2009) improved closed form,
   ``tau = tau_mean - W^+ (w_e + W tau_mean)``, for redundant W;
 - ``qp``: the minimum-norm tensions within bounds, min ||tau||^2 s.t. W tau = -w_e,
-  tau_min <= tau <= tau_max (an exact active-set solve per pose in the compiled kernel;
-  SciPy SLSQP in the NumPy reference);
+  tau_min <= tau <= tau_max (unique; exact: the Goldfarb-Idnani dual active-set method in
+  the compiled kernel, a primal active-set method from a HiGHS start in the NumPy
+  reference);
+- ``min-1-norm``, ``min-inf-norm``, ``max-margin``: the least total tension, the least
+  largest tension, the largest smallest margin to the limits (LPs: a bounded simplex in the
+  kernel, HiGHS in the reference), each with the minimum 2-norm tie-break on the LP's
+  optimal face, so that the tensions are unique;
 - ``auto``: ``exact`` for square W, ``qp`` otherwise.
+
+The criteria are stated in :mod:`cablekit.distributions` (with their optimality checkers);
+docs/tensions.md compares them.
 
 Every per-pose solve goes through :func:`cablekit.kernels.solve.solve_one` (compiled) or its
 NumPy twin here, with the statuses of :class:`cablekit.kernels.status.Status`.
@@ -33,8 +41,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .distributions import lp_reference, min_norm_reference
 from .errors import InputError, ShapeError
-from .kernels.candidates import qp_candidates
 from .kernels.geometry import coordinate_extent
 from .kernels.reference import coordinate_floor, finish_poses, wrench_from_jacobian
 from .kernels.reference import reciprocal_condition as _rcond
@@ -56,6 +64,7 @@ from .transmission import motor_torques_from_tensions, torque_matrix
 
 __all__ = [
     "SINGULAR_TOLERANCE",
+    "TENSION_METHODS",
     "TensionResult",
     "wrench_matrix",
     "external_wrench",
@@ -64,6 +73,9 @@ __all__ = [
     "tension_violations",
     "reciprocal_condition",
 ]
+
+TENSION_METHODS = ("auto", "exact", "closed-form", "qp", "min-1-norm", "min-inf-norm", "max-margin")
+"""The ``method`` values of :func:`solve_tensions` (criteria in :mod:`cablekit.distributions`)."""
 
 SINGULAR_TOLERANCE = SINGULAR_RCOND
 """Reciprocal condition number below which W is singular
@@ -244,50 +256,6 @@ def reciprocal_condition(W) -> np.ndarray:
     return _rcond(W)
 
 
-def _qp_one(W, w, lo, hi):
-    """min ||tau||^2 s.t. W tau = -w, lo <= tau <= hi: the NumPy reference of the QP.
-
-    Returns (tau, ok). The problem is a projection of the origin onto the polytope, solved
-    with SciPy's SLSQP on the null-space parametrisation tau = tau_p + N z (tau_p the
-    least-norm particular solution), started from a bounded least-squares guess. When no
-    tensions within the limits balance the wrench, the least-norm equilibrium tau_p is
-    returned (as the compiled kernel does).
-    """
-    n, m = W.shape
-    try:
-        U, s, Vt = np.linalg.svd(W)
-    except np.linalg.LinAlgError:
-        return np.zeros(m), False
-    rank = int(np.sum(s > s[0] * SINGULAR_TOLERANCE)) if s.size else 0
-    if rank < n:
-        return np.zeros(m), False
-    tau_p = -Vt[:rank].T @ ((U[:, :rank].T @ w) / s[:rank])
-    N = Vt[rank:].T
-    if N.shape[1] == 0:
-        return tau_p, bool(np.all(tau_p >= lo - 1e-9) and np.all(tau_p <= hi + 1e-9))
-    # Minimise ||tau_p + N z||^2 subject to lo <= tau_p + N z <= hi: a small convex QP.
-    # SciPy is imported here, not at module level: it doubles `import cablekit`'s time.
-    from scipy.optimize import lsq_linear, minimize
-
-    def fun(z):
-        t = tau_p + N @ z
-        return 0.5 * t @ t, N.T @ t
-
-    cons = [
-        {"type": "ineq", "fun": lambda z: tau_p + N @ z - lo, "jac": lambda z: N},
-        {"type": "ineq", "fun": lambda z: hi - tau_p - N @ z, "jac": lambda z: -N},
-    ]
-    z0 = lsq_linear(N, np.clip(tau_p, lo, hi) - tau_p).x
-    res = minimize(
-        fun, z0, jac=True, constraints=cons, method="SLSQP", options={"ftol": 1e-14, "maxiter": 200}
-    )
-    t = tau_p + N @ res.x
-    ok = bool(np.all(t >= lo - 1e-7) and np.all(t <= hi + 1e-7))
-    # Within 1e-7 N of the limits SLSQP's point is snapped onto them (the equilibrium moves
-    # by at most that much, far below the residual test of solve_tensions).
-    return (np.clip(t, lo, hi), True) if ok else (tau_p, False)
-
-
 def _closed_form_one(W, w, lo, hi, tol):
     """Improved closed-form method (Pott, Bruckmann, Mikelsons 2009), one pose.
 
@@ -353,11 +321,16 @@ def _numpy_tensions(flatW, flatw, lo, hi, method, todo):
             if not good:
                 status[k] = Status.OUT_OF_BOUNDS
     else:
+        # The QP and the LP distributions: statuses 0 ok, 1 infeasible, 2 singular, 3 the
+        # iteration limit (cablekit.distributions).
+        verdict = (Status.OK, Status.INFEASIBLE, Status.SINGULAR, Status.NOT_CONVERGED)
         for k in np.flatnonzero(todo):
-            t, good = _qp_one(flatW[k], flatw[k], lo, hi)
+            if method == "qp":
+                t, _, _, code = min_norm_reference(flatW[k], flatw[k], lo, hi)
+            else:
+                t, _, code = lp_reference(method, flatW[k], flatw[k], lo, hi)
             tau[k] = t
-            if not good:
-                status[k] = Status.INFEASIBLE
+            status[k] = verdict[code]
     bad = todo & ~np.isfinite(tau).all(axis=-1)
     status[bad] = Status.NON_FINITE
     tau[bad] = 0.0
@@ -390,20 +363,25 @@ def solve_tensions(
         Added external force and moment about P (N, N m).
     pulley_load : {'platform', 'environment'}, optional
     model : {'full', 'translational'}, optional
-    method : {'auto', 'exact', 'closed-form', 'qp'}
-        ``auto``: ``exact`` for a square W, ``qp`` otherwise.
+    method : {'auto', 'exact', 'closed-form', 'qp', 'min-1-norm', 'min-inf-norm', 'max-margin'}
+        The tension distribution (module docstring; criteria in
+        :mod:`cablekit.distributions`). ``auto``: ``exact`` for a square W, ``qp`` (the
+        unique minimum-norm tensions within the limits) otherwise.
     backend : {'auto', 'numba', 'numpy'}
         ``numba``: the compiled kernel (:mod:`cablekit.kernels.tensions`), parallel over
-        poses; ``numpy``: the reference implementation (SciPy SLSQP per pose for ``qp``);
-        ``auto``: numba for batches of at least :data:`NUMBA_MIN_BATCH` poses.
+        poses (the QP of each pose warm-started from the previous pose's active set);
+        ``numpy``: the reference implementation (per pose: HiGHS and a primal active-set
+        QP for ``qp`` and the LP distributions); ``auto``: numba for batches of at least
+        :data:`NUMBA_MIN_BATCH` poses.
 
     Returns
     -------
     TensionResult
         ``status`` is ``ok``, ``out-of-bounds`` (exact / closed-form: the equilibrium
         tensions leave the limits, or a motor torque exceeds its limit), ``infeasible``
-        (qp: no tensions within the limits balance the wrench; the least-norm equilibrium
-        is returned), ``singular`` or ``non-finite`` (a number overflowed: zero tensions);
+        (qp and the LP distributions: no tensions within the limits balance the wrench; the
+        least-norm equilibrium is returned), ``singular`` or ``non-finite`` (a number
+        overflowed: zero tensions), ``not-converged`` (an iteration limit; not seen);
         ``feasible`` is ``status == 'ok'`` (see :class:`cablekit.kernels.status.Status`).
 
     Notes
@@ -421,8 +399,8 @@ def solve_tensions(
     """
     if backend not in _BACKENDS:
         raise InputError(f"backend: expected one of {list(_BACKENDS)}, got {backend!r}")
-    if method not in ("auto", "exact", "closed-form", "qp"):
-        raise InputError(f"method: expected 'auto', 'exact', 'closed-form' or 'qp', got {method!r}")
+    if method not in TENSION_METHODS:
+        raise InputError(f"method: expected one of {list(TENSION_METHODS)}, got {method!r}")
     p = check_position(robot, position)
     R = pose_rotation(robot, rotation, rpy)
     rows = list(robot.wrench_rows(model))
@@ -461,10 +439,6 @@ def solve_tensions(
     G = torque_matrix(robot)
     N = int(np.prod(batch))
     use_numba = backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH)
-    table = np.zeros((1, m), dtype=np.int8)
-    if use_numba and method == "qp":
-        table = qp_candidates(m, m - n)
-        use_numba = table is not None
     flatp = _flat(p, batch + (3,)).reshape(N, 3)
     flatR = None if R is None else _flat(R, batch + (3, 3)).reshape(N, 3, 3)
     if use_numba:
@@ -488,7 +462,6 @@ def solve_tensions(
             _c(lo),
             _c(hi),
             METHODS[method],
-            table,
             max(1, min(4096, -(-N // 16))),
             _c(G),
             _c(robot.motor_torque_limit),

@@ -316,7 +316,12 @@ def register(app: typer.Typer) -> None:
             None, "--pulley-load", help="platform (paper's form) or environment."
         ),
         model: str | None = typer.Option(None, "--model", help="full or translational."),
-        method: str = typer.Option("auto", "--method", help="auto, exact, closed-form or qp."),
+        method: str = typer.Option(
+            "auto",
+            "--method",
+            help="auto, exact, closed-form, qp, min-1-norm, min-inf-norm or max-margin "
+            "(criteria: docs/tensions.md).",
+        ),
         poses: Path | None = typer.Option(
             None, "--poses", help="CSV of poses (x,y,z[,gamma,...])."
         ),

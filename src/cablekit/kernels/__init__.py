@@ -9,7 +9,9 @@
   condition number, solves, LU);
 - :mod:`.solve`: :func:`~.solve.solve_one`, the per-pose tension solve every engine calls,
   and :func:`~.solve.finish_pose`, the verdicts that follow it;
-- :mod:`.candidates`: the exact minimum-norm QP by candidate active sets;
+- :mod:`.qp`: the exact minimum-norm tensions within limits (Goldfarb-Idnani dual active
+  set); :mod:`.lp`: the LP distributions (minimum 1-norm, minimum inf-norm, maximum margin)
+  by a bounded simplex with a 2-norm tie-break;
 - :mod:`.tensions`, :mod:`.ik`: the batched kernels of :func:`cablekit.solve_tensions` and
   :func:`cablekit.inverse_kinematics`.
 

@@ -8,13 +8,16 @@ are in :mod:`cablekit.kernels.lanes`.
 - :func:`qr_wt`: Householder QR of ``W^T`` (m x n, n <= m), ``W^T = Q R``; :func:`rcond_r`
   the singularity measure of :mod:`cablekit.kernels.tolerances`; :func:`qr_wt_solve` the
   least-norm solution of ``W x = b`` (the solution when W is square).
-- :func:`lu_factor` / :func:`lu_solve`: LU with partial pivoting (Gram matrices).
+- :func:`lu_factor` / :func:`lu_solve`: LU with partial pivoting (Gram matrices);
+  :func:`gram_solve` the Gram system of a subset of W's columns (closed form).
 """
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit
+
+from .tolerances import GRAM_PIVOT_RTOL, GRAM_RESIDUAL_RTOL
 
 
 @njit(cache=True)
@@ -153,3 +156,43 @@ def lu_solve(A, n, piv, b):
         for j in range(i + 1, n):
             acc -= A[i, j] * b[j]
         b[i] = acc / A[i, i]
+
+
+@njit(cache=True)
+def gram_solve(W, n, m, free, rhs, G, piv, lam):
+    """lam = (W_F W_F^T)^-1 rhs over the free columns (``free[i] != 0``); False when W_F is
+    numerically rank-deficient (:data:`GRAM_PIVOT_RTOL`, :data:`GRAM_RESIDUAL_RTOL`)."""
+    for a in range(n):
+        for b in range(a, n):
+            acc = 0.0
+            for i in range(m):
+                if free[i]:
+                    acc += W[a, i] * W[b, i]
+            G[a, b] = acc
+            G[b, a] = acc
+    big = 0.0
+    for a in range(n):
+        if G[a, a] > big:
+            big = G[a, a]
+    if not lu_factor(G, n, piv):
+        return False
+    for a in range(n):
+        if abs(G[a, a]) <= GRAM_PIVOT_RTOL * big:
+            return False
+    for a in range(n):
+        lam[a] = rhs[a]
+    lu_solve(G, n, piv, lam)
+    scale = 1.0
+    for a in range(n):
+        scale = max(scale, abs(rhs[a]))
+    for a in range(n):
+        acc = -rhs[a]
+        for b in range(n):
+            g = 0.0
+            for i in range(m):
+                if free[i]:
+                    g += W[a, i] * W[b, i]
+            acc += g * lam[b]
+        if abs(acc) > GRAM_RESIDUAL_RTOL * scale:
+            return False
+    return True

@@ -26,14 +26,15 @@ import numpy as np
 from numba import njit, prange
 
 from .qp import QP_MAX_ITER, QP_OK, QP_SINGULAR, gi_solve, qp_carve, qp_iwork_size, qp_work_size
+from .tolerances import LP_COST_ATOL, LP_FACE_RTOL, LP_FEASIBILITY_RTOL, LP_PIVOT_ATOL
 
 LP_OK, LP_INFEASIBLE, LP_UNBOUNDED, LP_MAX_ITER = 0, 1, 2, 3
 KIND_CODES = {"min-1-norm": 0, "min-inf-norm": 1, "max-margin": 2}
-FACE_TOL = 1e-12
-"""Relative widening of the LP's optimal face for the 2-norm tie-break."""
-_PIV_TOL = 1e-11
-_COST_TOL = 1e-12
-_FEAS_TOL = 1e-11
+# Tolerances (reasons in cablekit.kernels.tolerances).
+FACE_TOL = LP_FACE_RTOL
+_PIV_TOL = LP_PIVOT_ATOL
+_COST_TOL = LP_COST_ATOL
+_FEAS_TOL = LP_FEASIBILITY_RTOL
 
 
 @njit(cache=True)

@@ -45,17 +45,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from .tolerances import QP_DEPENDENT_RTOL, QP_FEASIBILITY_RTOL, QP_RANK_RTOL
+
 QP_OK, QP_INFEASIBLE, QP_SINGULAR, QP_MAX_ITER = 0, 1, 2, 3
 QP_STATUS = ("ok", "infeasible", "singular", "max-iter")
 
-RANK_TOL = 1e-10
-"""An equality row whose distance to the span of the previous (unit) rows is below this
-makes W rank-deficient (``QP_SINGULAR``)."""
-DEP_TOL = 1e-12
-"""A unit constraint normal closer than this to the span of the active ones is dependent."""
-FEAS_TOL = 1e-12
-"""Violations below ``FEAS_TOL * scale`` (scale: the largest finite bound or right-hand
-side) are not violations."""
+# Tolerances (reasons in cablekit.kernels.tolerances).
+RANK_TOL = QP_RANK_RTOL
+DEP_TOL = QP_DEPENDENT_RTOL
+FEAS_TOL = QP_FEASIBILITY_RTOL
 
 
 @njit(cache=True)

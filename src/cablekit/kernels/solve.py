@@ -15,16 +15,23 @@ Method codes (:data:`METHODS`):
   (2009): ``tau = tau_m - W^+ (w + W tau_m)`` with ``tau_m`` the mid-range tensions; while
   a tension is out of its limits and redundancy is left, the most violated one is fixed at
   its limit and the rest are recomputed; ``out-of-bounds`` when it ends outside;
-- ``QP`` (2): the minimum-norm tensions within the limits, exact, by candidate active sets
-  (:mod:`cablekit.kernels.candidates`; needs the ``table`` of
-  :func:`~cablekit.kernels.candidates.qp_candidates`); ``infeasible`` when no tensions
-  within the limits balance the wrench (``tau`` is then the least-norm equilibrium).
+- ``QP`` (2): the minimum-norm tensions within the limits, exact, by the Goldfarb-Idnani
+  dual active-set method (:mod:`cablekit.kernels.qp`), warm-started from the previous
+  pose's active set; ``infeasible`` when no tensions within the limits balance the wrench
+  (``tau`` is then the least-norm equilibrium);
+- ``MIN_1_NORM`` (3), ``MIN_INF_NORM`` (4), ``MAX_MARGIN`` (5): the LP distributions of
+  :mod:`cablekit.kernels.lp` (least total tension, least largest tension, largest smallest
+  margin to the limits), each with the minimum 2-norm tie-break; ``infeasible`` as for QP.
+
+Every method's criterion is stated in :mod:`cablekit.distributions`. A QP or LP solve that
+reaches its iteration limit (never seen; the limits are generous) is ``not-converged``.
 
 Buffers: ``work`` (float64) and ``iwork`` (int64), 1-D, of at least :func:`work_size` and
 :func:`iwork_size` entries, allocated once per thread. The first :func:`state_size` entries
 of ``iwork`` are the method's state carried from one pose to the next (the QP's last active
-set: warm start along a trajectory or a grid row); :func:`reset_state` clears them before
-the first pose of a sequence. The rest is scratch.
+set, ``iwork[:m]``, valid when ``iwork[m] == 1``: the warm start along a trajectory or a
+grid row); :func:`reset_state` clears them before the first pose of a sequence. The rest is
+scratch.
 """
 
 from __future__ import annotations
@@ -32,8 +39,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .candidates import candidate_qp, gram_solve
-from .linalg import qr_wt, qr_wt_solve, rcond_r
+from .linalg import gram_solve, qr_wt, qr_wt_solve, rcond_r
+from .lp import distribution_carve, lp_iwork_size, lp_tensions, lp_work_size
+from .qp import (
+    QP_INFEASIBLE,
+    QP_OK,
+    QP_SINGULAR,
+    min_norm_tensions,
+    qp_carve,
+    qp_iwork_size,
+    qp_work_size,
+)
 from .status import Status
 from .tolerances import BOUND_ATOL, BOUND_RTOL, RESIDUAL_RTOL, SINGULAR_RCOND
 
@@ -41,6 +57,9 @@ __all__ = [
     "EXACT",
     "CLOSED_FORM",
     "QP",
+    "MIN_1_NORM",
+    "MIN_INF_NORM",
+    "MAX_MARGIN",
     "METHODS",
     "work_size",
     "iwork_size",
@@ -52,14 +71,23 @@ __all__ = [
     "finish_pose",
 ]
 
-EXACT, CLOSED_FORM, QP = 0, 1, 2
-METHODS = {"exact": EXACT, "closed-form": CLOSED_FORM, "qp": QP}
+EXACT, CLOSED_FORM, QP, MIN_1_NORM, MIN_INF_NORM, MAX_MARGIN = range(6)
+METHODS = {
+    "exact": EXACT,
+    "closed-form": CLOSED_FORM,
+    "qp": QP,
+    "min-1-norm": MIN_1_NORM,
+    "min-inf-norm": MIN_INF_NORM,
+    "max-margin": MAX_MARGIN,
+}
 """Method names of :func:`cablekit.solve_tensions` and their codes."""
 
 OK = int(Status.OK)
 SINGULAR = int(Status.SINGULAR)
 OUT_OF_BOUNDS = int(Status.OUT_OF_BOUNDS)
+INFEASIBLE = int(Status.INFEASIBLE)
 NON_FINITE = int(Status.NON_FINITE)
+NOT_CONVERGED = int(Status.NOT_CONVERGED)
 
 
 @njit(cache=True)
@@ -69,15 +97,23 @@ def state_size(n, m):
 
 
 @njit(cache=True)
+def _head(n, m):
+    """Entries of ``work`` holding the QR factors of W^T (and R^-1) after the singularity test."""
+    return m * n + 2 * n + n * n
+
+
+@njit(cache=True)
 def work_size(n, m):
     """Length of the float64 ``work`` buffer for a W of shape (n, m), every method."""
-    return m * n + 2 * n * n + 5 * n + 2 * m
+    closed = n * n + 4 * n + m
+    qp = n + m + qp_work_size(m, n, 0)
+    return _head(n, m) + max(closed, qp, lp_work_size(n, m))
 
 
 @njit(cache=True)
 def iwork_size(n, m):
     """Length of the int64 ``iwork`` buffer for a W of shape (n, m), every method."""
-    return state_size(n, m) + n + m
+    return state_size(n, m) + max(n + m, qp_iwork_size(m, n, 0), lp_iwork_size(n, m))
 
 
 @njit(cache=True)
@@ -168,8 +204,20 @@ def _closed_form(W, w, lo, hi, tau, best, col, rhs, lam, free, G, piv, tol):
     return st
 
 
+@njit(cache=True, inline="always")
+def _status(code):
+    """The Status of a QP_* code of :mod:`cablekit.kernels.qp`."""
+    if code == QP_OK:
+        return OK
+    if code == QP_INFEASIBLE:
+        return INFEASIBLE
+    if code == QP_SINGULAR:
+        return SINGULAR
+    return NOT_CONVERGED
+
+
 @njit(cache=True)
-def solve_one(W, w, lo, hi, method, tau, work, iwork, table):
+def solve_one(W, w, lo, hi, method, tau, work, iwork):
     """Tensions of one pose: ``W tau + w = 0``, within ``[lo, hi]`` as the method allows.
 
     Parameters
@@ -181,21 +229,20 @@ def solve_one(W, w, lo, hi, method, tau, work, iwork, table):
     lo, hi : ndarray (m,)
         Tension limits (N).
     method : int
-        :data:`EXACT`, :data:`CLOSED_FORM` or :data:`QP`.
+        A code of :data:`METHODS`.
     tau : ndarray (m,)
         Output tensions (N); zeros when singular or not finite.
     work, iwork : ndarray, float64 (:func:`work_size`,), int64 (:func:`iwork_size`,)
         Buffers (module docstring); the first entries of ``work`` keep the QR factors of
         W^T on return.
-    table : ndarray (C, m) of int8
-        The QP's candidate active sets; any (1, m) array for the other methods.
 
     Returns
     -------
     int
         A :class:`~cablekit.kernels.status.Status`: OK, SINGULAR (a non-finite number
         aside, by the criterion of :mod:`cablekit.kernels.tolerances`), OUT_OF_BOUNDS
-        (exact, closed-form), INFEASIBLE (QP) or NON_FINITE (W, w or the tensions).
+        (exact, closed-form), INFEASIBLE (QP and LP distributions), NOT_CONVERGED (their
+        iteration limit) or NON_FINITE (W, w or the tensions).
     """
     n, m = W.shape
     for a in range(n):
@@ -239,7 +286,21 @@ def solve_one(W, w, lo, hi, method, tau, work, iwork, table):
     elif method == CLOSED_FORM:
         st = _closed_form(W, w, lo, hi, tau, best, col, rhs, lam, free, G, piv, tol)
     elif method == QP:
-        st = candidate_qp(W, w, lo, hi, table, state, tau, best, free, rhs, G, piv, lam)
+        o = _head(n, m)
+        lam = work[o : o + n]
+        mu = work[o + n : o + n + m]
+        qw = qp_carve(work[o + n + m :], iwork[ns:], m, n, 0)
+        warm = state[0:m]
+        if state[m] != 1:
+            for i in range(m):
+                warm[i] = 0
+        code = min_norm_tensions(W, w, lo, hi, warm, tau, lam, mu, warm, qw)
+        state[m] = 1 if code == QP_OK else -1
+        st = _status(code)
+    elif method >= MIN_1_NORM and method <= MAX_MARGIN:
+        kind = method - MIN_1_NORM
+        dw = distribution_carve(kind, work[_head(n, m) :], iwork[ns:], n, m, lo, hi)
+        st = _status(lp_tensions(kind, W, w, lo, hi, tau, dw))
     else:
         raise ValueError("solve_one: unknown method code")
     for i in range(m):

@@ -11,7 +11,8 @@ Which engine gives which status:
   (:func:`cablekit.trajectory.joint_space_profile`): ``ok``, ``singular``, ``out-of-bounds``
   (``exact`` / ``closed-form``: the equilibrium found leaves the tension limits, or a motor
   torque exceeds its limit), ``infeasible`` (``qp``: no tensions within the limits balance
-  the wrench), ``non-finite``;
+  the wrench; also the LP distributions), ``not-converged`` (a QP or LP solve reached its
+  iteration limit), ``non-finite``;
 - workspaces (:func:`cablekit.workspace.evaluate_workspace`, the ``reason`` array): ``ok``,
   ``singular``, ``tension-limits`` (no tensions within the limits balance every wrench of
   the set), ``motor-torque``, ``interference``, ``non-finite``;
@@ -52,6 +53,7 @@ class Status(IntEnum):
     ENERGY = 11
     FREE_FALL = 12
     NO_EQUILIBRIUM = 13
+    NOT_CONVERGED = 14
 
     @property
     def label(self) -> str:

@@ -35,7 +35,6 @@ def tensions_kernel(
     lo,
     hi,
     method,
-    table,
     chunk,
     G,
     torque_limit,
@@ -80,7 +79,7 @@ def tensions_kernel(
             elif flag == BRANCH_DEGENERATE:
                 st = SINGULAR
             else:
-                st = solve_one(W, wv, lo, hi, method, tau, work, iwork, table)
+                st = solve_one(W, wv, lo, hi, method, tau, work, iwork)
             st, res, marg = finish_pose(W, wv, tau, lo, hi, G, torque_limit, st, torque)
             for i in range(m):
                 tau_out[s, i] = tau[i]

@@ -37,7 +37,13 @@ __all__ = [
     "REACHABILITY_RTOL",
     "GRAM_PIVOT_RTOL",
     "GRAM_RESIDUAL_RTOL",
-    "KKT_RTOL",
+    "QP_RANK_RTOL",
+    "QP_DEPENDENT_RTOL",
+    "QP_FEASIBILITY_RTOL",
+    "LP_FACE_RTOL",
+    "LP_PIVOT_ATOL",
+    "LP_COST_ATOL",
+    "LP_FEASIBILITY_RTOL",
     "FACET_RANK_RTOL",
     "ZERO_NORM_RTOL",
     "CLOSURE_TOLERANCE",
@@ -87,15 +93,44 @@ over from :data:`REACHABILITY_ATOL` beyond 1000 km): the slip is a difference of
 
 GRAM_PIVOT_RTOL = 1e-15
 """A pivot of the Gram matrix ``W_F W_F^T`` of the free columns this small relative to its
-largest diagonal means W_F is rank-deficient (closed-form and candidate QP)."""
+largest diagonal means W_F is rank-deficient (closed form)."""
 
 GRAM_RESIDUAL_RTOL = 1e-7
 """LU is backward stable, so on a numerically rank-deficient W_F the Gram solve still
 "succeeds" with a huge multiplier; a residual of the normal equations above this (relative
 to max(1, |rhs|)) exposes it (it grows like eps cond(G) |rhs|)."""
 
-KKT_RTOL = 1e-9
-"""Relative slack of the KKT tests of the candidate QP (primal bounds, multiplier signs)."""
+QP_RANK_RTOL = 1e-10
+"""Tension QP (:mod:`cablekit.kernels.qp`): a row of W (scaled to unit length) closer than
+this to the span of the rows before it (the diagonal of R in the QR of the unit W^T) makes
+W rank-deficient: status singular. In the dispatch W has passed the singularity criterion
+already; this is the QP's own guard (standalone calls, the LP tie-breaks' extra rows), so
+that it never divides by a vanishing pivot."""
+
+QP_DEPENDENT_RTOL = 1e-12
+"""Tension QP: a unit constraint normal closer than this to the span of the active ones is
+linearly dependent on them (Goldfarb-Idnani's step without a primal part), and a tension
+whose null-space row is shorter than this is fixed by the equilibrium alone."""
+
+QP_FEASIBILITY_RTOL = 1e-12
+"""Tension QP: violations of a limit below this times the problem's scale (its largest
+limit or right-hand side) are not violations (the final tensions are clipped to the limits;
+the equilibrium moves by at most this)."""
+
+LP_FACE_RTOL = 1e-12
+"""LP tension distributions (:mod:`cablekit.kernels.lp`): the optimal face handed to the
+2-norm tie-break is widened by this times the problem's scale, so that the rounding of the
+LP's optimum cannot leave it empty; the tensions are LP-optimal to within that."""
+
+LP_PIVOT_ATOL = 1e-11
+"""Bounded simplex: tableau entries below this (rows scaled to unit length) are no pivot."""
+
+LP_COST_ATOL = 1e-12
+"""Bounded simplex: reduced costs (unit costs) within this of zero are optimal."""
+
+LP_FEASIBILITY_RTOL = 1e-11
+"""Bounded simplex: step and feasibility tolerance relative to the largest bound or
+right-hand side; phase 1 ends infeasible above 10 nr times it."""
 
 FACET_RANK_RTOL = 1e-10
 """Hyperplane shifting: a subset of n - 1 columns whose smallest singular value (a diagonal

@@ -46,7 +46,6 @@ def joint_space_kernel(
     hi,
     solve,
     method,
-    table,
     branch_of_drum,
     drum_radius,
     home_paid_out,
@@ -67,7 +66,8 @@ def joint_space_kernel(
     rows : (n,) int, rows of the full 7-wrench kept by the static model.
     wrench : (T, n) external wrench on those rows.
     lo, hi : (m,) tension bounds (N).
-    solve : bool, compute tensions; method, table: as :func:`~cablekit.kernels.solve.solve_one`.
+    solve : bool, compute tensions; method: as :func:`~cablekit.kernels.solve.solve_one` (the
+      QP is warm-started from the previous sample's active set).
     branch_of_drum : (d,) int; drum_radius : (d,) (m); home_paid_out : (m,) (m).
     motor_from_drum : (k, d); drum_from_motor : (d, k).
     G : (k, m) motor torque per tension; torque_limit : (k,) (N m), inf when none.
@@ -174,7 +174,7 @@ def joint_space_kernel(
             elif bad:
                 st = SINGULAR
             else:
-                st = solve_one(W, wrench[t], lo, hi, method, tau[t], work, iwork, table)
+                st = solve_one(W, wrench[t], lo, hi, method, tau[t], work, iwork)
             st, _, _ = finish_pose(W, wrench[t], tau[t], lo, hi, G, torque_limit, st, torque[t])
             status[t] = st
     return (

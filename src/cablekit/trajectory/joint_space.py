@@ -35,13 +35,12 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import InputError, ShapeError
-from ..kernels.candidates import qp_candidates
 from ..kernels.geometry import coordinate_extent
 from ..kernels.solve import METHODS
 from ..kernels.status import codes, labels
 from ..kernels.tolerances import reachability_tolerance
 from ..model.robot import Robot
-from ..statics import external_wrench, solve_tensions
+from ..statics import TENSION_METHODS, external_wrench, solve_tensions
 from ..transmission import torque_matrix
 from . import limits as _limits
 from ._kernels import joint_space_kernel
@@ -298,11 +297,11 @@ def joint_space_profile(
         Solve tensions (and motor torques); without them only kinematic limits are checked.
     model : {'full', 'translational'}, optional
         Static model; default the robot's (cdsmg-b: full 7 x 7, cdsmg-a: translational).
-    method : {'auto', 'exact', 'qp', 'closed-form'}
+    method : {'auto', 'exact', 'qp', 'closed-form', 'min-1-norm', 'min-inf-norm', 'max-margin'}
         As :func:`cablekit.solve_tensions` (``auto``: ``exact`` for a square W, ``qp``
-        otherwise), solved in the compiled pass by the same per-pose dispatch; a QP with
-        more candidate active sets than the kernel enumerates goes through
-        :func:`cablekit.solve_tensions` (its NumPy reference: slower).
+        otherwise; the criteria in :mod:`cablekit.distributions`), solved in the compiled
+        pass by the same per-pose dispatch; the QP is warm-started along time from the
+        previous sample's active set.
     backend : {'numba', 'numpy'}
         ``numpy`` uses the core functions throughout (the reference the kernel is tested
         against).
@@ -323,8 +322,8 @@ def joint_space_profile(
         raise InputError(f"dynamics: expected one of {list(DYNAMICS)}, got {dynamics!r}")
     if backend not in BACKENDS:
         raise InputError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
-    if method not in ("auto", "exact", "qp", "closed-form"):
-        raise InputError(f"method: expected 'auto', 'exact', 'qp' or 'closed-form', got {method!r}")
+    if method not in TENSION_METHODS:
+        raise InputError(f"method: expected one of {list(TENSION_METHODS)}, got {method!r}")
     s = _as_sample(trajectory, rate, times)
     T = len(s.t)
     if T == 0:
@@ -355,12 +354,8 @@ def joint_space_profile(
         )
     if method == "auto":
         method = "exact" if n == m else "qp"
-    table = np.zeros((1, m), dtype=np.int8)
-    if method == "qp":
-        table = qp_candidates(m, m - n)
-    compiled = bool(tensions) and table is not None
     if backend == "numba":
-        arrays = _profile_kernel(robot, s, rows, we, compiled, method, table)
+        arrays = _profile_kernel(robot, s, rows, we, bool(tensions), method)
     else:
         arrays = _profile_numpy(robot, s)
     if tensions and "tensions" not in arrays:
@@ -368,7 +363,7 @@ def joint_space_profile(
     return _assemble(robot, s, arrays, we, dynamics, model)
 
 
-def _profile_kernel(robot, s, rows, we, solve, method, table):
+def _profile_kernel(robot, s, rows, we, solve, method):
     """Everything in one compiled pass over the samples."""
     f64 = np.ascontiguousarray
     T = len(s.t)
@@ -389,7 +384,6 @@ def _profile_kernel(robot, s, rows, we, solve, method, table):
         f64(robot.tension_limits[:, 1]),
         solve,
         METHODS[method],
-        table if table is not None else np.zeros((1, robot.n_cables), dtype=np.int8),
         f64(robot.branch_of_drum, dtype=np.int64),
         f64(robot.drum_radius),
         f64(robot.home_paid_out),
