@@ -10,7 +10,7 @@ Rows:
   NumPy implementation (``cablekit.statics.wrench_matrix`` + ``numpy.linalg.solve`` over the
   stack), measured in the same run;
 - the 8-cable 6-DOF robot (``examples/robots/spatial-8.yaml``) with a 64-vertex wrench box,
-  by hyperplane shifting;
+  by hyperplane shifting, with the margins and with the mask (tension margin) only;
 - the CLI's start-up cost: ``cablekit workspace cdsmg-b --step 0.5 --json`` with an empty
   Numba cache (cold: import plus compilation) and with the cache filled;
 - peak resident memory of a 100-million-point grid (the default box at a 6.5 mm step,
@@ -148,6 +148,7 @@ def main():
     P8 = rng.uniform(lo8, hi8, size=(n_hp, 3))
     evaluate_positions(p8, P8[:100])
     t_hp = best_of(lambda: evaluate_positions(p8, P8))
+    t_hm = best_of(lambda: evaluate_positions(p8, P8, margins=False))
     row(
         f"spatial-8, 64-vertex box, hyperplane shifting ({len(p8.combos)} subsets)",
         n_hp,
@@ -155,6 +156,7 @@ def main():
         ">= 2e5 /s",
         base=False,
     )
+    row("spatial-8, 64-vertex box, hyperplane shifting, mask", n_hp, t_hm, "", base=False)
 
     print(
         f"cablekit workspace benchmark  ({os.cpu_count()} cores, numba threads: "

@@ -6,7 +6,8 @@
 - :mod:`.geometry` (compiled) and :mod:`.reference` (NumPy): branch and unit vectors,
   Jacobian rows and wrench matrices, the only place they are assembled;
 - :mod:`.linalg`: the small dense factorisations used inside parallel loops (QR of W^T,
-  condition number, solves, LU);
+  condition number, solves, LU); :mod:`.lanes`: their lane-parallel twins (64 poses at a
+  time) and the lane-wise wrench assembly, for the workspace kernels;
 - :mod:`.solve`: :func:`~.solve.solve_one`, the per-pose tension solve every engine calls,
   and :func:`~.solve.finish_pose`, the verdicts that follow it;
 - :mod:`.qp`: the exact minimum-norm tensions within limits (Goldfarb-Idnani dual active

@@ -66,14 +66,18 @@ def branch(px, py, pz, rx, ry, rz, ax, ay, az, floor):
 
 
 @njit(cache=True, inline="always")
+def moment_arm(rx, ry, rz, ux, uy, uz):
+    """``r x u``: the moment part of a Jacobian row (lever ``r = R b``, direction ``u``)."""
+    return ry * uz - rz * uy, rz * ux - rx * uz, rx * uy - ry * ux
+
+
+@njit(cache=True, inline="always")
 def jacobian_row(rx, ry, rz, ux, uy, uz, e, J):
     """``J[:] = [u, r x u, e]`` (7,): the Jacobian row of a branch with lever ``r = R b``."""
     J[0] = ux
     J[1] = uy
     J[2] = uz
-    J[3] = ry * uz - rz * uy
-    J[4] = rz * ux - rx * uz
-    J[5] = rx * uy - ry * ux
+    J[3], J[4], J[5] = moment_arm(rx, ry, rz, ux, uy, uz)
     J[6] = e
 
 

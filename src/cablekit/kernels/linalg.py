@@ -59,7 +59,7 @@ def rcond_r(QA, rdiag, n, Rinv):
 
     ``Rinv`` (n, n) receives R^-1 (upper triangular), computed column by column by back
     substitution (n^3 / 6 flops: exact, so the compiled value equals the NumPy one to
-    round-off).
+    round-off; the same operations as :func:`cablekit.kernels.lanes.r_inverse`).
     """
     norm_r = 0.0
     for j in range(n):
@@ -77,7 +77,7 @@ def rcond_r(QA, rdiag, n, Rinv):
             acc = 0.0
             for k in range(i + 1, j + 1):
                 acc += QA[i, k] * Rinv[k, j]
-            Rinv[i, j] = -acc / rdiag[i]
+            Rinv[i, j] = -acc * Rinv[i, i]
             s += abs(Rinv[i, j])
         norm_inv = max(norm_inv, s)
     c = norm_r * norm_inv

@@ -8,14 +8,14 @@ renormalised after every step. RK4 is stable for purely oscillatory modes with
 ``omega_max h <= 0.25`` so the fastest mode (the pulley, ~150 Hz) is resolved with about 25
 steps per period and an amplitude error per period below 1e-5.
 
-Blow-up checks after every step (status codes):
+Blow-up checks after every step (codes of :class:`cablekit.kernels.status.Status`):
 
-- 1 ``non-finite``: a NaN or infinity in the state;
-- 2 ``constraint-drift``: the quaternion's norm drifted by more than 1e-6 within one step
+- ``non-finite``: a NaN or infinity in the state;
+- ``constraint-drift``: the quaternion's norm drifted by more than 1e-6 within one step
   (it stays within ~1e-12 for a resolved motion);
-- 3 ``energy``: a speed beyond :data:`SPEED_LIMIT` or a strain beyond
+- ``energy``: a speed beyond :data:`SPEED_LIMIT` or a strain beyond
   :data:`STRAIN_LIMIT`, which no cable robot survives (the integration is unstable);
-- 4 ``free-fall``: every branch slack for longer than the allowed free-fall time.
+- ``free-fall``: every branch slack for longer than the allowed free-fall time.
 
 Integration stops at the first of these; the caller turns the code into a status and advice.
 """
@@ -25,9 +25,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["rhs_kernel", "integrate_kernel", "STATUS_NAMES", "SPEED_LIMIT", "STRAIN_LIMIT"]
+from ..kernels.status import Status
 
-STATUS_NAMES = ("ok", "non-finite", "constraint-drift", "energy", "free-fall")
+__all__ = ["rhs_kernel", "integrate_kernel", "SPEED_LIMIT", "STRAIN_LIMIT"]
+
+OK = int(Status.OK)
+NON_FINITE = int(Status.NON_FINITE)
+CONSTRAINT_DRIFT = int(Status.CONSTRAINT_DRIFT)
+ENERGY = int(Status.ENERGY)
+FREE_FALL = int(Status.FREE_FALL)
 SPEED_LIMIT = 50.0
 """m/s of the centre of mass, or rad/s x 0.1 m of the platform or pulley, beyond which the
 integration is declared unstable."""
@@ -267,7 +273,7 @@ def integrate_kernel(
     Returns
     -------
     status : int
-        See the module docstring.
+        A :class:`~cablekit.kernels.status.Status` code (module docstring).
     n_recorded : int
     steps_done : int
     free_fall_time : float
@@ -315,7 +321,7 @@ def integrate_kernel(
     out_y[0, :] = y
     out_tau[0, :] = tau
     rec = 1
-    status = 0
+    status = OK
     fall = 0.0
     fall_run = 0.0
     step = 0
@@ -410,10 +416,10 @@ def integrate_kernel(
             if not np.isfinite(y[j]):
                 finite = False
         if not finite:
-            status = 1
+            status = NON_FINITE
             break
         if abs(nq - 1.0) > 1e-6:
-            status = 2
+            status = CONSTRAINT_DRIFT
             break
         for j in range(4):
             y[3 + j] /= nq
@@ -444,7 +450,7 @@ def integrate_kernel(
         speed = np.sqrt(y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
         spin = 0.1 * np.sqrt(y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
         if speed > SPEED_LIMIT or spin > SPEED_LIMIT or 0.04 * abs(y[14]) > SPEED_LIMIT:
-            status = 3
+            status = ENERGY
             break
         over = False
         for i in range(m):
@@ -455,21 +461,21 @@ def integrate_kernel(
                 slack_events[i] += 1
             was_slack[i] = sl
         if over:
-            status = 3
+            status = ENERGY
             break
         if taut == 0:
             fall += h
             fall_run += h
             if fall_run > free_fall_limit:
-                status = 4
+                status = FREE_FALL
         else:
             fall_run = 0.0
-        if step % record_every == 0 or status != 0:
+        if step % record_every == 0 or status != OK:
             if rec < out_t.shape[0]:
                 out_t[rec] = t
                 out_y[rec, :] = y
                 out_tau[rec, :] = tau
                 rec += 1
-        if status != 0:
+        if status != OK:
             break
     return status, rec, step, fall

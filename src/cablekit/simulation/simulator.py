@@ -22,6 +22,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ..errors import InputError, ShapeError
+from ..kernels.status import Status
 from ..kinematics import inverse_kinematics
 from ..model.robot import Robot
 from ..spatial import rpy_from_rotation
@@ -337,18 +338,18 @@ def simulate(
             record_every += 1
             h = 1.0 / (output_rate * record_every)
     n_steps = int(np.ceil((t_end - t0) / h - 1e-9))
-    status_name = "ok"
+    status_name = Status.OK.label
     message = ""
     fall = 0.0
     slack_events = np.zeros(actual.n_cables, dtype=np.int64)
     if not eq.success:
-        status_name = "no-equilibrium"
+        status_name = Status.NO_EQUILIBRIUM.label
         message = (
             f"no static equilibrium found for the first drum position ({eq.status}); the run "
             "starts from the best pose found"
         )
     if engine == "numba":
-        from .kernels import STATUS_NAMES, integrate_kernel
+        from .kernels import integrate_kernel
 
         # Compile (or load from Numba's cache) outside the timing: a zero-step call.
         integrate_kernel(
@@ -382,10 +383,10 @@ def simulate(
         t_out, y_out, tau_out = out_t[:rec], out_y[:rec], out_tau[:rec]
         steps = int(done)
         code = int(code)
-        if code != 0:
-            status_name = STATUS_NAMES[code]
+        if code != Status.OK:
+            status_name = Status(code).label
             t_stop = t0 + done * h
-            if code == 4:
+            if code == Status.FREE_FALL:
                 message = (
                     f"free fall from t = {t_stop - FREE_FALL_LIMIT:.4g} s: every cable slack for "
                     f"more than {FREE_FALL_LIMIT} s (the drums pay out more cable than the pose "
@@ -417,7 +418,7 @@ def simulate(
         steps = int(sol.nfev)
         h = float("nan")
         if not sol.success:
-            status_name, message = "non-finite", f"solve_ivp failed: {sol.message}"
+            status_name, message = Status.NON_FINITE.label, f"solve_ivp failed: {sol.message}"
         sl = tau_out <= 0
         slack_events = np.sum(sl[1:] & ~sl[:-1], axis=0)
     wall = time.perf_counter() - start
@@ -426,7 +427,7 @@ def simulate(
     t_s = np.asarray(sample.t, dtype=float)
     ref_pos = np.stack([np.interp(t_out, t_s, ref[:, k]) for k in range(3)], axis=-1)
     ref_alpha = np.interp(t_out, t_s, np.asarray(sample.alpha, dtype=float))
-    if status_name == "ok":
+    if status_name == Status.OK.label:
         message = f"simulated {t_out[-1] - t0:.4g} s in {wall:.3g} s"
         if eq.slack.any():
             names = [actual.cable_names[i] for i in np.flatnonzero(eq.slack)]

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, ShapeError
+from ..kernels import reference as core
 from ..model.robot import Robot
 from ..spatial import as_vectors, skew
 
@@ -203,10 +204,8 @@ def stiffness_matrix(
         factor = np.ones_like(length)
     batch = length.shape[:-1]
     R = _rotation(rotation, batch)
-    J = np.empty(batch + (robot.n_cables, 7))
-    J[..., 0:3] = u
-    J[..., 3:6] = np.cross(lever, u)
-    J[..., 6] = robot.loop_sign * robot.pulley_radius * factor
+    # J~: the core's Jacobian rows with the alpha column scaled by l_i / L_i.
+    J = core.jacobian_rows(u, lever, robot.loop_sign * robot.pulley_radius * factor)
     K = np.einsum("...mi,...m,...mj->...ij", J, k, J)
     # geometric term
     P = np.eye(3) - u[..., :, None] * u[..., None, :]

@@ -20,9 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, ShapeError, require
+from ..kernels.geometry import coordinate_extent
+from ..kernels.status import Status
+from ..kernels.tolerances import CLOSURE_TOLERANCE
 from .conditions import WorkspaceProblem, reference_wrench_matrix
 from .grid import Grid
-from .kernels import TORQUE, hyperplane_kernel, square_kernel
+from .hyperplane import lp_feasible
+from .kernels import complements, hyperplane_kernel, square_kernel
 from .result import field_dtype
 
 __all__ = [
@@ -36,7 +40,7 @@ __all__ = [
 ]
 
 MARGIN_NAMES = ("margin", "force_margin", "moment_margin", "tension_margin")
-INTERFERENCE = 4  # reason code: interference (when interfering poses are excluded)
+INTERFERENCE = int(Status.INTERFERENCE)  # reason code when interfering poses are excluded
 
 
 def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = True) -> dict:
@@ -52,7 +56,8 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
     Returns
     -------
     dict
-        ``reason`` (N,) int8 (0 inside, see :data:`cablekit.workspace.kernels.REASONS`),
+        ``reason`` (N,) int8 (0 inside; a :class:`~cablekit.kernels.status.Status` code,
+        see :data:`cablekit.workspace.kernels.REASONS`),
         ``mask`` (N,) bool, and ``margin``, ``force_margin``, ``moment_margin`` (when
         ``margins``) and ``tension_margin``, each (N,) float64.
 
@@ -70,6 +75,7 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
     reason = np.empty(N, dtype=np.int8)
     out = np.empty((N, 4))
     pr = problem
+    extent = coordinate_extent(pr.exit_points, pr.anchors)
     if pr.square:
         square_kernel(
             P,
@@ -84,6 +90,7 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
             pr.torque_matrix,
             pr.torque_limit,
             pr.length,
+            extent,
             margins,
             reason,
             out,
@@ -103,7 +110,10 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
             pr.box_center,
             pr.box_radius,
             pr.combos,
+            complements(pr.combos, pr.n_cables),
             pr.length,
+            extent,
+            margins,
             reason,
             out,
         )
@@ -111,9 +121,7 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
             _torque_check_lp(pr, P, reason)
     if pr.condition == "closure":
         # Closure needs a strictly positive margin of the unit tension box.
-        from .conditions import CLOSURE_TOLERANCE
-
-        reason[(reason == 0) & (out[:, 3] <= CLOSURE_TOLERANCE)] = 2
+        reason[(reason == 0) & (out[:, 3] <= CLOSURE_TOLERANCE)] = Status.TENSION_LIMITS
     res = {"reason": reason, "mask": reason == 0}
     names = MARGIN_NAMES if margins else MARGIN_NAMES[3:]
     for name in names:
@@ -123,8 +131,6 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
 
 def _torque_check_lp(pr: WorkspaceProblem, P, reason) -> None:
     """Motor-torque limits for redundant W: an LP per pose that passed the tension test."""
-    from .hyperplane import lp_feasible
-
     idx = np.flatnonzero(reason == 0)
     for s in range(0, len(idx), 4096):
         sel = idx[s : s + 4096]
@@ -138,7 +144,7 @@ def _torque_check_lp(pr: WorkspaceProblem, P, reason) -> None:
                 torque_matrix=pr.torque_matrix,
                 torque_limit=pr.torque_limit,
             ):
-                reason[k] = TORQUE
+                reason[k] = Status.MOTOR_TORQUE
 
 
 @dataclass(frozen=True, eq=False)

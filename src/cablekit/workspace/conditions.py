@@ -26,15 +26,22 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, ShapeError
+from ..kernels import reference as core
+from ..kernels.geometry import coordinate_extent
+from ..kernels.tolerances import CLOSURE_TOLERANCE
 from ..model.robot import Robot
 from ..transmission import torque_matrix
 
-__all__ = ["CONDITIONS", "WorkspaceProblem", "build_problem", "torque_matrix"]
+__all__ = [
+    "CONDITIONS",
+    "CLOSURE_TOLERANCE",
+    "WorkspaceProblem",
+    "build_problem",
+    "torque_matrix",
+    "reference_wrench_matrix",
+]
 
 CONDITIONS = ("feasible", "static", "closure")
-
-CLOSURE_TOLERANCE = 1e-9
-"""Smallest tension margin of the unit box that counts as wrench closure."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -259,15 +266,18 @@ def build_problem(
             g = np.unique(g)
             added = _wrench_vertices(wrench_box, wrench_vertices)
         G, A = np.meshgrid(np.arange(len(g)), np.arange(len(added)), indexing="ij")
-        we = external_wrench(
-            robot,
-            R,
-            gamma=g[G.ravel()],
-            wrench=added[A.ravel()],
-            pulley_load=pulley_load,
-            model=model,
-        )
-        required = -np.unique(we, axis=0)
+        # A weight that overflows (a platform of 1e308 kg) is not an error here: the kernels
+        # give every pose the status non-finite.
+        with np.errstate(over="ignore", invalid="ignore"):
+            we = external_wrench(
+                robot,
+                R,
+                gamma=g[G.ravel()],
+                wrench=added[A.ravel()],
+                pulley_load=pulley_load,
+                model=model,
+            )
+            required = -np.unique(we, axis=0)
     is_box, blo, bhi = _as_box(required)
     moment_rows = rows >= 3
     n = len(rows)
@@ -309,13 +319,12 @@ def build_problem(
 
 
 def reference_wrench_matrix(problem: WorkspaceProblem, positions) -> np.ndarray:
-    """W for positions (N, 3) -> (N, n, m), by NumPy (``W = -J^T`` on the model's rows)."""
+    """W for positions (N, 3) -> (N, n, m), by NumPy (the core's
+    :func:`cablekit.kernels.reference.wrench_matrix`; zero force columns for degenerate
+    branches)."""
     p = np.asarray(positions, dtype=float)
-    v = p[:, None, :] + problem.anchors[None] - problem.exit_points[None]
-    length = np.linalg.norm(v, axis=-1)
-    u = v / np.where(length > 0, length, 1.0)[..., None]
-    J = np.empty(u.shape[:-1] + (7,))
-    J[..., 0:3] = u
-    J[..., 3:6] = np.cross(problem.anchors[None], u)
-    J[..., 6] = problem.loop_term
-    return -np.swapaxes(J[..., problem.rows], -1, -2)
+    floor = core.coordinate_floor(p, coordinate_extent(problem.exit_points, problem.anchors))
+    W, _, _ = core.wrench_matrix(
+        p, None, problem.anchors, problem.exit_points, problem.loop_term, problem.rows, floor
+    )
+    return W

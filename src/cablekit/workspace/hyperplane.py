@@ -10,7 +10,9 @@ of rank n - 1, the normal c of the hyperplane they span is a facet normal of Z (
 the facet offsets are ``d(c) = sum_{j not in S} max(c.w_j lo_j, c.w_j hi_j)`` and
 ``Z = {w : c.w <= d(c) for every such c}``. Subsets of lower rank span no facet and are
 skipped; columns parallel to the hyperplane (c.w_j = 0) add nothing to the offset, so
-parallel columns need no special case. A W of rank < n makes Z flat: the pose is *singular*.
+parallel columns need no special case. A W of rank < n makes Z flat: the pose is *singular*,
+by the criterion of every engine (:mod:`cablekit.kernels.tolerances`: the reciprocal
+condition number of R, ``W^T = Q R``, below 1e-9).
 
 Capacity margin (Guay, Cardou, Cruz-Ruiz, Caro 2014): ``min_k min_c (d(c) - c.w^(k)) / |c|``,
 the distance from the wrench vertices to the nearest facet, positive inside. Forces (N) and
@@ -30,6 +32,14 @@ from itertools import combinations
 
 import numpy as np
 
+from ..kernels.reference import reciprocal_condition
+from ..kernels.tolerances import (
+    FACET_RANK_RTOL,
+    SINGULAR_RCOND,
+    ZERO_NORM_RTOL,
+    bound_tolerance,
+)
+
 __all__ = [
     "RANK_TOLERANCE",
     "facets",
@@ -38,10 +48,11 @@ __all__ = [
     "lp_feasible",
 ]
 
-RANK_TOLERANCE = 1e-10
-"""Relative size below which a singular value (a diagonal of R, in the kernels) is zero."""
+RANK_TOLERANCE = FACET_RANK_RTOL
+"""Relative size (to max|W|) below which the smallest singular value of a column subset is
+zero: the subset spans no facet."""
 
-ZERO_NORM = 1e-12
+ZERO_NORM = ZERO_NORM_RTOL
 """Relative size below which the force or moment part of a facet normal is zero."""
 
 
@@ -126,7 +137,7 @@ def hyperplane_margins(W, lo, hi, required, *, moment_rows, length: float = 1.0)
         ``moment_margin`` (N m), ``tension_margin`` (N).
     """
     normals, offsets, sums, full_rank = facets(W, lo, hi)
-    if not full_rank:
+    if not full_rank or reciprocal_condition(W) < SINGULAR_RCOND:
         return {
             "feasible": False,
             "singular": True,
@@ -142,7 +153,7 @@ def hyperplane_margins(W, lo, hi, required, *, moment_rows, length: float = 1.0)
     tm = _ratio(s, sums, tot * np.linalg.norm(W, axis=0).max()).min()
     tm = min(tm, 0.5 * float(np.min(np.asarray(hi) - np.asarray(lo))))
     return {
-        "feasible": bool(tm >= -1e-9),
+        "feasible": bool(tm >= -bound_tolerance(lo, hi)),
         "singular": False,
         "margin": float((s / ns).min()),
         "force_margin": float(_ratio(s, nf, tot).min()),
@@ -168,8 +179,7 @@ def vertex_margins(W, lo, hi, required, *, moment_rows, length: float = 1.0):
     W = np.asarray(W, dtype=float)
     req = np.asarray(required, dtype=float)
     N, n, _ = W.shape
-    sv = np.linalg.svd(W, compute_uv=False)
-    singular = sv[:, -1] <= RANK_TOLERANCE * np.abs(W).max(axis=(1, 2))
+    singular = reciprocal_condition(W) < SINGULAR_RCOND
     Wg = np.where(singular[:, None, None], np.eye(n), W)
     inv = np.linalg.inv(Wg)  # (N, n, n): rows are the facet normals
     tau = np.einsum("Nij,kj->Nki", inv, req)  # (N, K, n)
@@ -181,7 +191,7 @@ def vertex_margins(W, lo, hi, required, *, moment_rows, length: float = 1.0):
     tm = np.minimum(s.min(axis=1), 0.5 * np.min(hi - lo))
     tot = np.linalg.norm(inv, axis=-1)
     out = {
-        "feasible": (tm >= -1e-9) & ~singular,
+        "feasible": (tm >= -bound_tolerance(lo, hi)) & ~singular,
         "singular": singular,
         "margin": (s / ns).min(axis=1),
         "force_margin": _ratio(s, nf, tot).min(axis=1),

@@ -1,26 +1,29 @@
 """Compiled kernels (Numba): wrench feasibility and margins over a chunk of positions.
 
-Each kernel builds W for its positions from the exit points, the rotated anchors and the
-loop term (``W = -J^T`` on the model's rows, ``J_i = [u_i, (R b_i) x u_i, e_i r_p]``,
-design section 5) in a small scratch buffer, so no (N, n, m) array is ever materialised.
+Both kernels build ``W^T`` for a block of :data:`~cablekit.kernels.lanes.LANES` positions with
+the core geometry (:func:`cablekit.kernels.lanes.build_wt`), factor it ``W^T = Q R``
+(Householder) and apply the singularity test of :mod:`cablekit.kernels.tolerances` (the one
+of :func:`cablekit.solve_tensions`): a degenerate branch or ``rcond(R) < SINGULAR_RCOND``
+makes the pose singular. Lanes are processed with the pose index innermost, so that every
+arithmetic loop is vectorised; ``prange`` spreads groups of blocks over the cores.
 
-Layout: poses are processed :data:`LANES` at a time with the pose index innermost
-(structure of arrays, ``W[r, j, lane]``), so that every arithmetic loop runs over lanes and
-is vectorised by LLVM; ``prange`` spreads groups of lanes over the cores. The
-factorisations are Householder QR (backward stable without pivoting, hence branch-free over
-lanes):
+- square W (the vertex test): ``W^-1 = Q R^-T``; tensions ``tau^(k) = W^-1 w^(k)`` for
+  every required wrench (with the explicit inverse when the margins are wanted: its rows
+  are the facet normals);
+- redundant W (hyperplane shifting): the facets of the zonotope ``W [lo, hi]`` are normal to
+  n - 1 columns S. With ``N`` (m x r) an orthonormal basis of the null space of W (the last
+  r columns of Q) and T the r + 1 other columns, the projections ``p = W^T c`` of a facet
+  normal c vanish on S and satisfy ``N_T^T p_T = 0``: p_T is the generalised cross product
+  of the columns of ``N_T`` (r + 1 numbers), and ``c = R^-1 Q_1^T p`` with
+  ``Q_1 = W^T R^-1``. The facet offset needs only the r + 1 columns of T, so a subset costs
+  O(n^2 + r^3) instead of a QR of ``W_S``. ``|p_T|`` (the product of the singular values of
+  ``N_T``) below :data:`~cablekit.kernels.tolerances.FACET_RANK_RTOL` means ``rank W_S < n - 1``:
+  the subset spans no facet and is skipped.
 
-- square W (the vertex test): ``W = QR``, ``tau^(k) = R^-1 Q^T w^(k)``; the facet normals
-  for the margins are the rows of ``W^-1 = R^-1 Q^T``;
-- redundant W (hyperplane shifting): for each column subset S of size n - 1, QR of
-  ``W[:, S]`` gives the normal of the hyperplane they span as the last column of Q (the
-  QR of a common prefix of subsets is computed once, depth first); a diagonal entry of R
-  below ``RANK_TOL * max|W|`` means rank < n - 1 and the subset is skipped.
-
-Outputs per pose: a reason code (:data:`REASONS`) and four margins: the capacity margin in
-the metric with characteristic length L (N), its force (N) and moment (N m) parts, and the
-tension margin (N) (see :mod:`cablekit.workspace.hyperplane`). Both kernels are tested
-against the NumPy reference on random inputs.
+Outputs per pose: a :class:`~cablekit.kernels.status.Status` code (:data:`REASONS`) and four
+margins: the capacity margin in the metric with characteristic length L (N), its force (N)
+and moment (N m) parts, and the tension margin (N) (see :mod:`cablekit.workspace.hyperplane`).
+Both kernels are tested against the NumPy reference on random inputs.
 """
 
 from __future__ import annotations
@@ -28,156 +31,74 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["REASONS", "LANES", "square_kernel", "hyperplane_kernel"]
+from ..kernels.lanes import (
+    FASTMATH,
+    LANE_NON_FINITE,
+    LANE_SINGULAR,
+    LANES,
+    apply_q,
+    build_wt,
+    householder,
+    r_inverse,
+)
+from ..kernels.solve import bound_tol
+from ..kernels.status import Status
+from ..kernels.tolerances import BOUND_ATOL, BOUND_RTOL, FACET_RANK_RTOL, ZERO_NORM_RTOL
 
-REASONS = {0: "ok", 1: "singular", 2: "tension-limits", 3: "motor-torque", 4: "interference"}
-"""Reason codes: why a pose is not in the workspace (0: it is)."""
+__all__ = ["REASONS", "LANES", "square_kernel", "hyperplane_kernel", "complements"]
 
-OK, SINGULAR, TENSION, TORQUE = 0, 1, 2, 3
+REASONS = {
+    int(s): s.label
+    for s in (
+        Status.OK,
+        Status.SINGULAR,
+        Status.TENSION_LIMITS,
+        Status.MOTOR_TORQUE,
+        Status.INTERFERENCE,
+        Status.NON_FINITE,
+    )
+}
+"""Reason codes (:class:`~cablekit.kernels.status.Status`): why a pose is not in the
+workspace (0: it is)."""
 
-LANES = 64  # poses per vector block
+OK = int(Status.OK)
+SINGULAR = int(Status.SINGULAR)
+TENSION = int(Status.TENSION_LIMITS)
+TORQUE = int(Status.MOTOR_TORQUE)
+NON_FINITE = int(Status.NON_FINITE)
+
 GROUP = 4  # lane blocks per parallel task (one scratch allocation per task)
-MIN_LENGTH = 1e-9  # as cablekit.kinematics.MIN_LENGTH: shorter branches have no direction
-RANK_TOL = 1e-10  # as cablekit.workspace.hyperplane.RANK_TOLERANCE
-FEAS_TOL = 1e-9  # N: a tension margin above -FEAS_TOL counts as feasible
-ZERO_NORM = 1e-12  # relative: a normal's force or moment part below this is zero
-
-# IEEE infinities are kept (no 'nnan'/'ninf'): infeasible margins are -inf.
-_FM = {"contract", "arcp", "nsz"}
 
 
-@njit(cache=True, fastmath=_FM, inline="always")
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
 def _ratio(s, d, total):
-    if d > ZERO_NORM * total:
-        return s / d
-    if s >= 0.0:
-        return np.inf
-    return -np.inf
+    """s / d, or +-inf (the sign of s) where d is zero relative to ``total``; branch-free
+    (selects), so that loops over lanes stay vectorised."""
+    inf = np.inf if s >= 0.0 else -np.inf
+    return s / d if d > ZERO_NORM_RTOL * total else inf
 
 
-@njit(cache=True, fastmath=_FM)
-def _build_w(P, i0, N, A, B, E, rows, W, bad, scale, colmax):
-    """W[r, j, lane] for poses i0 .. i0 + LANES - 1 (lanes past N repeat pose N - 1)."""
-    m = A.shape[0]
-    n = rows.shape[0]
-    J = np.empty((7, LANES))
-    px = np.empty(LANES)
-    py = np.empty(LANES)
-    pz = np.empty(LANES)
-    for b in range(LANES):
-        i = min(i0 + b, N - 1)
-        px[b] = P[i, 0]
-        py[b] = P[i, 1]
-        pz[b] = P[i, 2]
-        bad[b] = False
-        scale[b] = 0.0
-        colmax[b] = 0.0
-    for j in range(m):
-        ax, ay, az = A[j, 0], A[j, 1], A[j, 2]
-        bx, by, bz = B[j, 0], B[j, 1], B[j, 2]
-        e = E[j]
-        for b in range(LANES):
-            vx = px[b] + bx - ax
-            vy = py[b] + by - ay
-            vz = pz[b] + bz - az
-            ln = np.sqrt(vx * vx + vy * vy + vz * vz)
-            bad[b] = bad[b] or (ln < MIN_LENGTH)
-            il = 1.0 / max(ln, MIN_LENGTH)
-            ux = vx * il
-            uy = vy * il
-            uz = vz * il
-            J[0, b] = ux
-            J[1, b] = uy
-            J[2, b] = uz
-            J[3, b] = by * uz - bz * uy
-            J[4, b] = bz * ux - bx * uz
-            J[5, b] = bx * uy - by * ux
-            J[6, b] = e
-        for r in range(n):
-            rr = rows[r]
-            for b in range(LANES):
-                W[r, j, b] = -J[rr, b]
-        for b in range(LANES):
-            cn = 0.0
-            for r in range(n):
-                cn += W[r, j, b] * W[r, j, b]
-                scale[b] = max(scale[b], abs(W[r, j, b]))
-            colmax[b] = max(colmax[b], np.sqrt(cn))
+@njit(cache=True)
+def _torque_tol(tlim):
+    t = BOUND_ATOL
+    for q in range(tlim.shape[0]):
+        if tlim[q] < np.inf:
+            t = max(t, BOUND_RTOL * abs(tlim[q]))
+    return t
 
 
-@njit(cache=True, fastmath=_FM)
-def _householder(M, ncols, V, beta, diag):
-    """In-place Householder QR of M[:, :ncols, lane] (rows = M.shape[0]).
-
-    On return the strict upper part of M holds R (diagonal in ``diag``), V[r, k, lane] the
-    reflector vectors (v_r = 0 for r < k) and beta[k, lane] their scale: H_k = I - beta v v^T.
-    """
-    nr = M.shape[0]
-    nrm = np.empty(LANES)
-    for k in range(ncols):
-        for b in range(LANES):
-            nrm[b] = 0.0
-        for r in range(k, nr):
-            for b in range(LANES):
-                nrm[b] += M[r, k, b] * M[r, k, b]
-        for b in range(LANES):
-            x0 = M[k, k, b]
-            nv = np.sqrt(nrm[b])
-            alpha = -nv if x0 >= 0.0 else nv
-            v0 = x0 - alpha
-            vn = nrm[b] - x0 * x0 + v0 * v0
-            beta[k, b] = 2.0 / vn if vn > 0.0 else 0.0
-            diag[k, b] = alpha
-            V[k, k, b] = v0
-        for r in range(k + 1, nr):
-            for b in range(LANES):
-                V[r, k, b] = M[r, k, b]
-        for q in range(k + 1, ncols):
-            for b in range(LANES):
-                nrm[b] = 0.0
-            for r in range(k, nr):
-                for b in range(LANES):
-                    nrm[b] += V[r, k, b] * M[r, q, b]
-            for b in range(LANES):
-                nrm[b] *= beta[k, b]
-            for r in range(k, nr):
-                for b in range(LANES):
-                    M[r, q, b] -= nrm[b] * V[r, k, b]
+def complements(combos: np.ndarray, m: int) -> np.ndarray:
+    """The columns not in each subset: (C, n - 1) -> (C, m - n + 1), increasing."""
+    C = combos.shape[0]
+    keep = np.ones((C, m), dtype=bool)
+    if combos.size:
+        keep[np.arange(C)[:, None], combos] = False
+    return np.ascontiguousarray(np.nonzero(keep)[1].reshape(C, -1), dtype=np.int64)
 
 
-@njit(cache=True, fastmath=_FM)
-def _apply_qt(V, beta, ncols, x):
-    """x <- Q^T x (x[r, lane])."""
-    nr = x.shape[0]
-    s = np.empty(LANES)
-    for k in range(ncols):
-        for b in range(LANES):
-            s[b] = 0.0
-        for r in range(k, nr):
-            for b in range(LANES):
-                s[b] += V[r, k, b] * x[r, b]
-        for b in range(LANES):
-            s[b] *= beta[k, b]
-        for r in range(k, nr):
-            for b in range(LANES):
-                x[r, b] -= s[b] * V[r, k, b]
-
-
-@njit(cache=True, fastmath=_FM)
-def _back_substitute(M, diag, x):
-    """x <- R^-1 x with R = strict upper part of M plus diag."""
-    n = x.shape[0]
-    for r in range(n - 1, -1, -1):
-        for q in range(r + 1, n):
-            for b in range(LANES):
-                x[r, b] -= M[r, q, b] * x[q, b]
-        for b in range(LANES):
-            x[r, b] /= diag[r, b]
-
-
-@njit(cache=True, parallel=True, fastmath=_FM)
+@njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def square_kernel(
-    P, A, B, E, rows, mom, lo, hi, req, G, tlim, L, want_margins, out_reason, out_margins
+    P, A, B, E, rows, mom, lo, hi, req, G, tlim, L, extent, want_margins, out_reason, out_margins
 ):
     """Vertex test for square W at positions P (N, 3).
 
@@ -195,154 +116,264 @@ def square_kernel(
     half = np.inf
     for j in range(n):
         half = min(half, 0.5 * (hi[j] - lo[j]))
+    btol = bound_tol(lo, hi)
+    ttol = _torque_tol(tlim)
     nlane = (N + LANES - 1) // LANES
     ngroup = (nlane + GROUP - 1) // GROUP
     for g in prange(ngroup):
-        W = np.empty((n, n, LANES))
-        V = np.empty((n, n, LANES))
+        M = np.empty((n, n, LANES))
+        J = np.empty((7, LANES))
+        pw = np.empty((6, LANES))
+        rdiag = np.empty((n, LANES))
         beta = np.empty((n, LANES))
-        diag = np.empty((n, LANES))
+        Rinv = np.empty((n, n, LANES))
         x = np.empty((n, LANES))
         X = np.empty((n, n, LANES))
         smin = np.empty((n, LANES))
-        bad = np.empty(LANES, dtype=np.bool_)
-        scale = np.empty(LANES)
+        flag = np.empty(LANES, dtype=np.int8)
         colmax = np.empty(LANES)
-        reason = np.empty(LANES, dtype=np.int8)
-        tm = np.empty(LANES)
+        # Flags as numbers, updated without branches (vectorised): the worst torque excess,
+        # and a finiteness probe (x * 0 is NaN exactly when x is inf or NaN).
+        torque_bad = np.empty(LANES)
+        fin = np.empty(LANES)
+        tmp = np.empty(LANES)
+        acc = np.empty(LANES)
+        nr = np.empty(LANES)
+        ni = np.empty(LANES)
         ms = np.empty(LANES)
         mf = np.empty(LANES)
         mm = np.empty(LANES)
+        nf = np.empty(LANES)
+        nm = np.empty(LANES)
         for lb in range(g * GROUP, min(nlane, (g + 1) * GROUP)):
             i0 = lb * LANES
-            _build_w(P, i0, N, A, B, E, rows, W, bad, scale, colmax)
-            _householder(W, n, V, beta, diag)
+            build_wt(P, i0, N, A, B, E, rows, extent, M, J, flag, colmax, pw)
+            householder(M, n, rdiag, beta, tmp)
+            r_inverse(M, rdiag, n, Rinv, flag, acc, nr, ni)
             for b in range(LANES):
-                reason[b] = OK
-                tm[b] = half
+                torque_bad[b] = -np.inf
+                fin[b] = 0.0
             for r in range(n):
                 for b in range(LANES):
-                    if abs(diag[r, b]) <= RANK_TOL * scale[b] or bad[b]:
-                        reason[b] = SINGULAR
                     smin[r, b] = np.inf
-            for b in range(LANES):
-                if reason[b] == SINGULAR:
-                    # Keep the solves finite for singular lanes; their results are discarded.
+            if want_margins:
+                # W^-1 = Q R^-T: column c is Q times row c of R^-1.
+                for c in range(n):
                     for r in range(n):
-                        diag[r, b] = 1.0
+                        for b in range(LANES):
+                            x[r, b] = Rinv[c, r, b] if r >= c else 0.0
+                    apply_q(M, beta, n, x, tmp)
+                    for r in range(n):
+                        for b in range(LANES):
+                            X[r, c, b] = x[r, b]
             for k in range(K):
-                for r in range(n):
-                    v = req[k, r]
-                    for b in range(LANES):
-                        x[r, b] = v
-                _apply_qt(V, beta, n, x)
-                _back_substitute(W, diag, x)
+                if want_margins:
+                    for j in range(n):
+                        for b in range(LANES):
+                            tmp[b] = 0.0
+                        for c in range(n):
+                            v = req[k, c]
+                            for b in range(LANES):
+                                tmp[b] += X[j, c, b] * v
+                        for b in range(LANES):
+                            x[j, b] = tmp[b]
+                else:
+                    # tau = Q (R^-T w): forward part with the explicit R^-1.
+                    for i in range(n):
+                        for b in range(LANES):
+                            tmp[b] = 0.0
+                        for c in range(i + 1):
+                            v = req[k, c]
+                            for b in range(LANES):
+                                tmp[b] += Rinv[c, i, b] * v
+                        for b in range(LANES):
+                            x[i, b] = tmp[b]
+                    apply_q(M, beta, n, x, tmp)
                 for j in range(n):
                     lj = lo[j]
                     hj = hi[j]
                     for b in range(LANES):
-                        s = min(x[j, b] - lj, hj - x[j, b])
-                        smin[j, b] = min(smin[j, b], s)
+                        xv = x[j, b]
+                        fin[b] += xv * 0.0
+                        smin[j, b] = min(smin[j, b], min(xv - lj, hj - xv))
                 if limited:
                     for q in range(km):
-                        lim = tlim[q] + 1e-9
+                        lim = tlim[q] + ttol
                         for b in range(LANES):
-                            acc = 0.0
-                            for j in range(n):
-                                acc += G[q, j] * x[j, b]
-                            if abs(acc) > lim and reason[b] == OK:
-                                reason[b] = TORQUE
-            for j in range(n):
-                for b in range(LANES):
-                    tm[b] = min(tm[b], smin[j, b])
+                            tmp[b] = 0.0
+                        for j in range(n):
+                            gq = G[q, j]
+                            for b in range(LANES):
+                                tmp[b] += gq * x[j, b]
+                        for b in range(LANES):
+                            torque_bad[b] = max(torque_bad[b], abs(tmp[b]) - lim)
             if want_margins:
-                # Rows of W^-1 = R^-1 Q^T: X[:, c] = R^-1 Q^T e_c.
-                for c in range(n):
-                    for r in range(n):
-                        for b in range(LANES):
-                            x[r, b] = 1.0 if r == c else 0.0
-                    _apply_qt(V, beta, n, x)
-                    _back_substitute(W, diag, x)
-                    for r in range(n):
-                        for b in range(LANES):
-                            X[r, c, b] = x[r, b]
                 for b in range(LANES):
                     ms[b] = np.inf
                     mf[b] = np.inf
                     mm[b] = np.inf
                 for j in range(n):
                     for b in range(LANES):
-                        nf = 0.0
-                        nm = 0.0
-                        for c in range(n):
-                            v = X[j, c, b] * X[j, c, b]
-                            if mom[c]:
-                                nm += v
-                            else:
-                                nf += v
-                        tot = np.sqrt(nf + nm)
-                        ms[b] = min(ms[b], smin[j, b] / np.sqrt(nf + L * L * nm))
-                        mf[b] = min(mf[b], _ratio(smin[j, b], np.sqrt(nf), tot))
-                        mm[b] = min(mm[b], _ratio(smin[j, b], np.sqrt(nm), tot))
+                        nf[b] = 0.0
+                        nm[b] = 0.0
+                    for c in range(n):
+                        if mom[c]:
+                            for b in range(LANES):
+                                nm[b] += X[j, c, b] * X[j, c, b]
+                        else:
+                            for b in range(LANES):
+                                nf[b] += X[j, c, b] * X[j, c, b]
+                    for b in range(LANES):
+                        sj = smin[j, b]
+                        tot = np.sqrt(nf[b] + nm[b])
+                        ms[b] = min(ms[b], sj / np.sqrt(nf[b] + L * L * nm[b]))
+                        mf[b] = min(mf[b], _ratio(sj, np.sqrt(nf[b]), tot))
+                        mm[b] = min(mm[b], _ratio(sj, np.sqrt(nm[b]), tot))
             for b in range(LANES):
                 i = i0 + b
                 if i >= N:
                     break
-                if reason[b] == SINGULAR:
-                    out_reason[i] = SINGULAR
+                if flag[b] == LANE_NON_FINITE:
+                    st = NON_FINITE
+                elif flag[b] == LANE_SINGULAR:
+                    st = SINGULAR
+                elif fin[b] != 0.0:
+                    st = NON_FINITE
+                else:
+                    st = OK
+                if st != OK:
+                    out_reason[i] = st
                     for q in range(4):
                         out_margins[i, q] = -np.inf
                     continue
-                if tm[b] < -FEAS_TOL:
-                    reason[b] = TENSION
-                out_reason[i] = reason[b]
-                out_margins[i, 3] = tm[b]
+                tm = half
+                for j in range(n):
+                    tm = min(tm, smin[j, b])
+                if tm < -btol:
+                    st = TENSION
+                elif torque_bad[b] > 0.0:
+                    st = TORQUE
+                out_reason[i] = st
+                out_margins[i, 3] = tm
                 if want_margins:
                     out_margins[i, 0] = ms[b]
                     out_margins[i, 1] = mf[b]
                     out_margins[i, 2] = mm[b]
 
 
-@njit(cache=True, parallel=True, fastmath=_FM)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _null_cross(Nn, T, r, p, Ns, sd, sb, tmp):
+    """p (r + 1, lane): the generalised cross product of the columns of ``N_T`` (rows T of
+    the null basis Nn (m, r, lane)): orthogonal to them, of norm the product of their
+    singular values. Closed forms for r = 1, 2; a Householder QR of N_T otherwise."""
+    if r == 1:
+        t0 = T[0]
+        t1 = T[1]
+        for b in range(LANES):
+            p[0, b] = Nn[t1, 0, b]
+            p[1, b] = -Nn[t0, 0, b]
+        return
+    if r == 2:
+        t0 = T[0]
+        t1 = T[1]
+        t2 = T[2]
+        for b in range(LANES):
+            a0, a1, a2 = Nn[t0, 0, b], Nn[t1, 0, b], Nn[t2, 0, b]
+            c0, c1, c2 = Nn[t0, 1, b], Nn[t1, 1, b], Nn[t2, 1, b]
+            p[0, b] = a1 * c2 - a2 * c1
+            p[1, b] = a2 * c0 - a0 * c2
+            p[2, b] = a0 * c1 - a1 * c0
+        return
+    for i in range(r + 1):
+        for c in range(r):
+            for b in range(LANES):
+                Ns[i, c, b] = Nn[T[i], c, b]
+    householder(Ns, r, sd, sb, tmp)
+    # The last column of Q is Q e_r; scaled by prod |R_kk| (the cross product's norm).
+    for i in range(r + 1):
+        for b in range(LANES):
+            p[i, b] = 1.0 if i == r else 0.0
+    apply_q(Ns, sb, r, p, tmp)
+    for b in range(LANES):
+        tmp[b] = 1.0
+    for k in range(r):
+        for b in range(LANES):
+            tmp[b] *= abs(sd[k, b])
+    for i in range(r + 1):
+        for b in range(LANES):
+            p[i, b] *= tmp[b]
+
+
+@njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def hyperplane_kernel(
-    P, A, B, E, rows, mom, lo, hi, req, is_box, bc, br, combos, L, out_reason, out_margins
+    P,
+    A,
+    B,
+    E,
+    rows,
+    mom,
+    lo,
+    hi,
+    req,
+    is_box,
+    bc,
+    br,
+    combos,
+    comps,
+    L,
+    extent,
+    want_margins,
+    out_reason,
+    out_margins,
 ):
     """Hyperplane shifting for redundant W (n < m) at positions P (N, 3).
 
-    The (n - 1)-subsets of columns are enumerated depth first in lexicographic order, and the
-    Householder QR of a subset's first k columns is shared by all subsets with that prefix:
-    level k holds ``Q_k^T W`` for all m columns. At a leaf the projections ``c.w_j`` are the
-    last row of ``Q^T W`` and the normal is ``c = Q e_n``. A prefix whose new diagonal entry
-    of R is below ``RANK_TOL * max|W|`` has rank < k: its whole subtree is skipped.
-    ``combos`` is unused (kept for a uniform call signature). Motor-torque limits are not
-    applied here (the caller checks those poses by LP).
+    ``combos`` (C, n - 1) are the column subsets S, ``comps`` (C, m - n + 1) their
+    complements T (:func:`complements`). With ``want_margins`` False only the tension
+    margin (column 3 of out_margins) is written. Motor-torque limits are not applied here
+    (the caller checks those poses by LP).
     """
     N = P.shape[0]
     n = rows.shape[0]
     m = A.shape[0]
     K = req.shape[0]
-    s1 = n - 1
+    r = m - n
+    C = combos.shape[0]
     half = np.inf
     for j in range(m):
         half = min(half, 0.5 * (hi[j] - lo[j]))
+    btol = bound_tol(lo, hi)
     nlane = (N + LANES - 1) // LANES
     ngroup = (nlane + GROUP - 1) // GROUP
     for g in prange(ngroup):
-        S = np.empty((s1 + 1, n, m, LANES))
-        V = np.empty((s1, n, LANES))
-        beta = np.empty((s1, LANES))
-        dead = np.empty((s1 + 1, LANES), dtype=np.bool_)
-        choice = np.empty(s1 + 1, dtype=np.int64)
+        WT = np.empty((m, n, LANES))
+        M = np.empty((m, n, LANES))
+        J = np.empty((7, LANES))
+        pw = np.empty((6, LANES))
+        rdiag = np.empty((n, LANES))
+        beta = np.empty((n, LANES))
+        Rinv = np.empty((n, n, LANES))
+        Q1 = np.empty((m, n, LANES))
+        Nn = np.empty((m, max(r, 1), LANES))
+        x = np.empty((m, LANES))
+        p = np.empty((r + 1, LANES))
+        z = np.empty((n, LANES))
         c = np.empty((n, LANES))
-        bad = np.empty(LANES, dtype=np.bool_)
-        scale = np.empty(LANES)
+        Ns = np.empty((r + 1, max(r, 1), LANES))
+        sd = np.empty((max(r, 1), LANES))
+        sb = np.empty((max(r, 1), LANES))
+        flag = np.empty(LANES, dtype=np.int8)
         colmax = np.empty(LANES)
-        full = np.empty(LANES, dtype=np.bool_)
+        fin = np.empty(LANES)  # finiteness probe, as in square_kernel
+        tmp = np.empty(LANES)
+        acc = np.empty(LANES)
+        nr = np.empty(LANES)
+        ni = np.empty(LANES)
         ms = np.empty(LANES)
         mf = np.empty(LANES)
         mm = np.empty(LANES)
         tm = np.empty(LANES)
-        tmp = np.empty(LANES)
+        pn = np.empty(LANES)
         dp = np.empty(LANES)
         dm = np.empty(LANES)
         asum = np.empty(LANES)
@@ -352,105 +383,84 @@ def hyperplane_kernel(
         nm = np.empty(LANES)
         for lb in range(g * GROUP, min(nlane, (g + 1) * GROUP)):
             i0 = lb * LANES
-            _build_w(P, i0, N, A, B, E, rows, S[0], bad, scale, colmax)
+            build_wt(P, i0, N, A, B, E, rows, extent, WT, J, flag, colmax, pw)
+            for i in range(m):
+                for k in range(n):
+                    for b in range(LANES):
+                        M[i, k, b] = WT[i, k, b]
+            householder(M, n, rdiag, beta, tmp)
+            r_inverse(M, rdiag, n, Rinv, flag, acc, nr, ni)
+            # Q_1 = W^T R^-1 (m x n): the range of W^T, orthonormal.
+            for i in range(m):
+                for k in range(n):
+                    for b in range(LANES):
+                        tmp[b] = 0.0
+                    for q in range(k + 1):
+                        for b in range(LANES):
+                            tmp[b] += WT[i, q, b] * Rinv[q, k, b]
+                    for b in range(LANES):
+                        Q1[i, k, b] = tmp[b]
+            # N = Q [0; I_r] (m x r): the null space of W, orthonormal.
+            for cc in range(r):
+                for i in range(m):
+                    for b in range(LANES):
+                        x[i, b] = 1.0 if i == n + cc else 0.0
+                apply_q(M, beta, n, x, tmp)
+                for i in range(m):
+                    for b in range(LANES):
+                        Nn[i, cc, b] = x[i, b]
             for b in range(LANES):
-                full[b] = False
-                dead[0, b] = False
                 ms[b] = np.inf
                 mf[b] = np.inf
                 mm[b] = np.inf
                 tm[b] = np.inf
-            k = 0
-            choice[0] = -1
-            while k >= 0:
-                choice[k] += 1
-                j = choice[k]
-                if j > m - (s1 - k):
-                    k -= 1
-                    continue
-                # Reflector from column j of level k (rows k..n-1).
-                alive = False
+                fin[b] = 0.0
+            for ci in range(C):
+                T = comps[ci]
+                _null_cross(Nn, T, r, p, Ns, sd, sb, tmp)
                 for b in range(LANES):
-                    tmp[b] = 0.0
-                for r in range(k, n):
-                    for b in range(LANES):
-                        tmp[b] += S[k, r, j, b] * S[k, r, j, b]
-                for b in range(LANES):
-                    x0 = S[k, k, j, b]
-                    nv = np.sqrt(tmp[b])
-                    alpha = -nv if x0 >= 0.0 else nv
-                    v0 = x0 - alpha
-                    vn = tmp[b] - x0 * x0 + v0 * v0
-                    beta[k, b] = 2.0 / vn if vn > 0.0 else 0.0
-                    V[k, k, b] = v0
-                    d = dead[k, b] or nv <= RANK_TOL * scale[b]
-                    dead[k + 1, b] = d
-                    alive = alive or not d
-                if not alive:
-                    continue
-                for r in range(k + 1, n):
-                    for b in range(LANES):
-                        V[k, r, b] = S[k, r, j, b]
-                # Level k + 1: rows k+1..n-1 of H_k (level k), every column.
-                for q in range(m):
-                    for b in range(LANES):
-                        tmp[b] = 0.0
-                    for r in range(k, n):
-                        for b in range(LANES):
-                            tmp[b] += V[k, r, b] * S[k, r, q, b]
-                    for b in range(LANES):
-                        tmp[b] *= beta[k, b]
-                    for r in range(k + 1, n):
-                        for b in range(LANES):
-                            S[k + 1, r, q, b] = S[k, r, q, b] - tmp[b] * V[k, r, b]
-                if k + 1 < s1:
-                    k += 1
-                    choice[k] = j
-                    continue
-                # Leaf: the subset choice[0..s1-1]; projections are the last row.
-                for b in range(LANES):
+                    pn[b] = 0.0
                     dp[b] = 0.0
                     dm[b] = 0.0
                     asum[b] = 0.0
-                for q in range(m):
-                    member = False
-                    for a in range(s1):
-                        if choice[a] == q:
-                            member = True
-                    if member:
-                        continue
+                for t in range(r + 1):
+                    q = T[t]
                     lq = lo[q]
                     hq = hi[q]
                     for b in range(LANES):
-                        v = S[s1, n - 1, q, b]
+                        v = p[t, b]
+                        pn[b] += v * v
                         dp[b] += max(v * hq, v * lq)
                         dm[b] += max(-v * lq, -v * hq)
                         asum[b] += abs(v)
-                # Normal c = Q e_n = H_0 ... H_{s1-1} e_n.
-                for r in range(n):
-                    for b in range(LANES):
-                        c[r, b] = 1.0 if r == n - 1 else 0.0
-                for kk in range(s1 - 1, -1, -1):
+                # c = R^-1 Q_1^T p (p vanishes outside T).
+                for k in range(n):
                     for b in range(LANES):
                         tmp[b] = 0.0
-                    for r in range(kk, n):
+                    for t in range(r + 1):
+                        q = T[t]
                         for b in range(LANES):
-                            tmp[b] += V[kk, r, b] * c[r, b]
+                            tmp[b] += Q1[q, k, b] * p[t, b]
                     for b in range(LANES):
-                        tmp[b] *= beta[kk, b]
-                    for r in range(kk, n):
+                        z[k, b] = tmp[b]
+                for i in range(n):
+                    for b in range(LANES):
+                        tmp[b] = 0.0
+                    for k in range(i, n):
                         for b in range(LANES):
-                            c[r, b] -= tmp[b] * V[kk, r, b]
+                            tmp[b] += Rinv[i, k, b] * z[k, b]
+                    for b in range(LANES):
+                        c[i, b] = tmp[b]
                 if is_box:
                     for b in range(LANES):
                         hp[b] = 0.0
                         hm[b] = 0.0
-                    for r in range(n):
-                        cr = bc[r]
-                        rr = br[r]
+                    for i in range(n):
+                        ci_ = bc[i]
+                        ri_ = br[i]
                         for b in range(LANES):
-                            hp[b] += c[r, b] * cr
-                            hm[b] += abs(c[r, b]) * rr
+                            hp[b] += c[i, b] * ci_
+                            hm[b] += abs(c[i, b]) * ri_
                     for b in range(LANES):
                         t0 = hp[b]
                         hp[b] = t0 + hm[b]
@@ -462,46 +472,68 @@ def hyperplane_kernel(
                     for kv in range(K):
                         for b in range(LANES):
                             tmp[b] = 0.0
-                        for r in range(n):
-                            v = req[kv, r]
+                        for i in range(n):
+                            v = req[kv, i]
                             for b in range(LANES):
-                                tmp[b] += c[r, b] * v
+                                tmp[b] += c[i, b] * v
                         for b in range(LANES):
                             hp[b] = max(hp[b], tmp[b])
                             hm[b] = max(hm[b], -tmp[b])
                 for b in range(LANES):
                     nf[b] = 0.0
                     nm[b] = 0.0
-                for r in range(n):
-                    if mom[r]:
+                if want_margins:
+                    for i in range(n):
+                        if mom[i]:
+                            for b in range(LANES):
+                                nm[b] += c[i, b] * c[i, b]
+                        else:
+                            for b in range(LANES):
+                                nf[b] += c[i, b] * c[i, b]
+                else:
+                    for i in range(n):
                         for b in range(LANES):
-                            nm[b] += c[r, b] * c[r, b]
-                    else:
-                        for b in range(LANES):
-                            nf[b] += c[r, b] * c[r, b]
+                            nf[b] += c[i, b] * c[i, b]
+                # Branch-free over lanes: a subset of rank < n - 1 contributes +inf.
                 for b in range(LANES):
-                    if dead[s1, b]:
-                        continue
-                    tot = np.sqrt(nf[b] + nm[b])
-                    if asum[b] > 1e-9 * tot * colmax[b]:
-                        full[b] = True
+                    live = pn[b] > FACET_RANK_RTOL * FACET_RANK_RTOL
                     sv = min(dp[b] - hp[b], dm[b] - hm[b])
-                    ms[b] = min(ms[b], sv / np.sqrt(nf[b] + L * L * nm[b]))
-                    mf[b] = min(mf[b], _ratio(sv, np.sqrt(nf[b]), tot))
-                    mm[b] = min(mm[b], _ratio(sv, np.sqrt(nm[b]), tot))
-                    tm[b] = min(tm[b], _ratio(sv, asum[b], tot * colmax[b]))
+                    fin[b] += (sv if live else 0.0) * 0.0
+                    tot = np.sqrt(nf[b] + nm[b])
+                    t = _ratio(sv, asum[b], tot * colmax[b])
+                    tm[b] = min(tm[b], t if live else np.inf)
+                if want_margins:
+                    for b in range(LANES):
+                        live = pn[b] > FACET_RANK_RTOL * FACET_RANK_RTOL
+                        sv = min(dp[b] - hp[b], dm[b] - hm[b])
+                        tot = np.sqrt(nf[b] + nm[b])
+                        a = sv / np.sqrt(nf[b] + L * L * nm[b])
+                        f = _ratio(sv, np.sqrt(nf[b]), tot)
+                        q = _ratio(sv, np.sqrt(nm[b]), tot)
+                        ms[b] = min(ms[b], a if live else np.inf)
+                        mf[b] = min(mf[b], f if live else np.inf)
+                        mm[b] = min(mm[b], q if live else np.inf)
             for b in range(LANES):
                 i = i0 + b
                 if i >= N:
                     break
-                if bad[b] or not full[b]:
-                    out_reason[i] = SINGULAR
+                if flag[b] == LANE_NON_FINITE:
+                    st = NON_FINITE
+                elif flag[b] == LANE_SINGULAR:
+                    st = SINGULAR
+                elif fin[b] != 0.0:
+                    st = NON_FINITE
+                else:
+                    st = OK
+                if st != OK:
+                    out_reason[i] = st
                     for q in range(4):
                         out_margins[i, q] = -np.inf
                     continue
                 t1 = min(tm[b], half)
-                out_reason[i] = OK if t1 >= -FEAS_TOL else TENSION
-                out_margins[i, 0] = ms[b]
-                out_margins[i, 1] = mf[b]
-                out_margins[i, 2] = mm[b]
+                out_reason[i] = OK if t1 >= -btol else TENSION
                 out_margins[i, 3] = t1
+                if want_margins:
+                    out_margins[i, 0] = ms[b]
+                    out_margins[i, 1] = mf[b]
+                    out_margins[i, 2] = mm[b]

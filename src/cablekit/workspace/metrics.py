@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import InputError, ShapeError
+from ..kernels import reference as core
 from ..model.robot import Robot
 from .conditions import WorkspaceProblem, reference_wrench_matrix
 
@@ -17,8 +18,6 @@ __all__ = [
     "home_component",
     "LOCK_TOLERANCE",
 ]
-
-MIN_LENGTH = 1e-9  # m, as cablekit.kinematics.MIN_LENGTH
 
 LOCK_TOLERANCE = 1e-6
 """Relative singular value below which a row of the orientation-lock matrix is dependent."""
@@ -78,10 +77,9 @@ def orientation_lock_singular_values(robot: Robot, positions) -> np.ndarray:
         bb = robot.anchors[b].mean(axis=0)
         aa = robot.exit_points[a].mean(axis=0)
         v = P + ba - aa
-        ln = np.linalg.norm(v, axis=-1, keepdims=True)
         # A side of zero length has no direction: its row is zero (the rank drops).
-        u = np.where(ln > MIN_LENGTH, v, 0.0) / np.where(ln > MIN_LENGTH, ln, 1.0)
-        rows.append(np.cross(bb - ba, u))
+        u, _, _ = core.unit_vectors(v[:, None, :])
+        rows.append(np.cross(bb - ba, u[:, 0]))
     M = np.stack(rows, axis=1)  # (N, r, 3)
     return np.linalg.svd(M, compute_uv=False)
 

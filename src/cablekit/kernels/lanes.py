@@ -1,0 +1,194 @@
+"""Lane-parallel twins of :mod:`cablekit.kernels.linalg` and of the wrench assembly.
+
+The workspace kernels process :data:`LANES` poses at once with the pose index innermost
+(structure of arrays, ``M[i, j, lane]``), so that every arithmetic loop runs over lanes and
+is vectorised by LLVM; the factorisations are branch-free over lanes. Same algorithms, same
+operation order as the scalar versions (Householder QR of W^T, the explicit R^-1 of the
+singularity test), so the two agree to round-off (the lane kernels allow fused multiply-adds).
+
+:data:`LANES` = 64: every inner loop then runs 16 AVX2 operations, which amortises the
+vectoriser's per-loop overhead (a Householder QR of 7 x 7 blocks takes 2.5 times longer per
+pose with 16 or 32 lanes on the benchmark machine, although their blocks fit in L1).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .geometry import branch, length_floor, moment_arm
+from .tolerances import SINGULAR_RCOND
+
+__all__ = [
+    "LANES",
+    "FASTMATH",
+    "build_wt",
+    "householder",
+    "r_inverse",
+    "apply_q",
+]
+
+LANES = 64
+
+FASTMATH = {"contract", "arcp", "nsz"}
+"""IEEE infinities and NaNs are kept (no 'nnan'/'ninf'): infeasible margins are -inf and
+overflow is detected; contraction (FMA) and reciprocals are allowed. The lane functions are
+also compiled with ``error_model="numpy"``: a float division by zero gives inf (IEEE) instead
+of a Python ZeroDivisionError check, whose branch would stop LLVM from vectorising the loop
+(the callers test singular and non-finite lanes explicitly)."""
+
+LANE_OK, LANE_SINGULAR, LANE_NON_FINITE = 0, 1, 2
+"""Per-lane verdict of :func:`build_wt` and :func:`r_inverse`."""
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def build_wt(P, i0, N, A, B, E, rows, extent, M, J, flag, colmax, pw):
+    """``M[j, r, lane] = W[r, j]`` (W^T, m x n) for poses i0 .. i0 + LANES - 1.
+
+    Lanes past N repeat pose N - 1. ``flag[lane]``: LANE_SINGULAR for a degenerate branch,
+    LANE_NON_FINITE for a length that overflowed, else LANE_OK. ``colmax[lane]``: the
+    largest column norm of W. J (7, LANES) and pw (6, LANES) are scratch. Geometry of
+    :mod:`cablekit.kernels.geometry` (``B`` holds the rotated anchors R b_i).
+    """
+    m = A.shape[0]
+    n = rows.shape[0]
+    for b in range(LANES):
+        i = min(i0 + b, N - 1)
+        pw[0, b] = P[i, 0]
+        pw[1, b] = P[i, 1]
+        pw[2, b] = P[i, 2]
+        pw[3, b] = length_floor(P[i, 0], P[i, 1], P[i, 2], extent)
+        pw[4, b] = 0.0  # a degenerate branch
+        pw[5, b] = 0.0  # a length that is not finite
+        colmax[b] = 0.0
+    for j in range(m):
+        ax, ay, az = A[j, 0], A[j, 1], A[j, 2]
+        bx, by, bz = B[j, 0], B[j, 1], B[j, 2]
+        e = E[j]
+        for b in range(LANES):
+            ln, ux, uy, uz, deg = branch(
+                pw[0, b], pw[1, b], pw[2, b], bx, by, bz, ax, ay, az, pw[3, b]
+            )
+            J[0, b] = ux
+            J[1, b] = uy
+            J[2, b] = uz
+            J[3, b], J[4, b], J[5, b] = moment_arm(bx, by, bz, ux, uy, uz)
+            J[6, b] = e
+            pw[4, b] = max(pw[4, b], 1.0 if deg else 0.0)
+            pw[5, b] = max(pw[5, b], 0.0 if ln < np.inf else 1.0)
+        for r in range(n):
+            rr = rows[r]
+            for b in range(LANES):
+                M[j, r, b] = -J[rr, b]
+        for b in range(LANES):
+            cn = 0.0
+            for r in range(n):
+                cn += M[j, r, b] * M[j, r, b]
+            colmax[b] = max(colmax[b], np.sqrt(cn))
+    for b in range(LANES):
+        if pw[5, b] != 0.0:
+            flag[b] = LANE_NON_FINITE
+        elif pw[4, b] != 0.0:
+            flag[b] = LANE_SINGULAR
+        else:
+            flag[b] = LANE_OK
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def householder(M, nc, rdiag, beta, tmp):
+    """In-place Householder QR of M[:, :nc, lane] (rows = M.shape[0]), as
+    :func:`cablekit.kernels.linalg.qr_wt`: reflector ``v_k`` in ``M[k:, k]``, R's strict
+    upper part in ``M[k, j > k]``, its diagonal in ``rdiag[k]``; ``beta[k]`` the scales.
+    ``tmp`` (LANES,) is scratch."""
+    nr = M.shape[0]
+    for k in range(nc):
+        for b in range(LANES):
+            tmp[b] = 0.0
+        for r in range(k, nr):
+            for b in range(LANES):
+                tmp[b] += M[r, k, b] * M[r, k, b]
+        for b in range(LANES):
+            s = tmp[b]
+            x0 = M[k, k, b]
+            nv = np.sqrt(s)
+            alpha = -nv if x0 >= 0.0 else nv
+            v0 = x0 - alpha
+            vv = s - x0 * x0 + v0 * v0
+            M[k, k, b] = v0
+            beta[k, b] = 2.0 / vv if vv > 0.0 else 0.0
+            rdiag[k, b] = alpha
+        for q in range(k + 1, nc):
+            for b in range(LANES):
+                tmp[b] = 0.0
+            for r in range(k, nr):
+                for b in range(LANES):
+                    tmp[b] += M[r, k, b] * M[r, q, b]
+            for b in range(LANES):
+                tmp[b] *= beta[k, b]
+            for r in range(k, nr):
+                for b in range(LANES):
+                    M[r, q, b] -= tmp[b] * M[r, k, b]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def r_inverse(M, rdiag, n, Rinv, flag, acc, nr, ni):
+    """R^-1 into Rinv (n, n, lane) and the singularity test of
+    :mod:`cablekit.kernels.tolerances` (``1 / (|R|_1 |R^-1|_1) < SINGULAR_RCOND``): sets
+    ``flag[lane]`` to LANE_SINGULAR where it holds, LANE_NON_FINITE where R is not finite
+    (flags already set are kept). ``acc``, ``nr``, ``ni`` (LANES,) are scratch."""
+    for b in range(LANES):
+        nr[b] = 0.0
+        ni[b] = 0.0
+    for j in range(n):
+        for b in range(LANES):
+            acc[b] = abs(rdiag[j, b])
+        for i in range(j):
+            for b in range(LANES):
+                acc[b] += abs(M[i, j, b])
+        for b in range(LANES):
+            # max that propagates NaN (a NaN norm must end up singular, not be dropped)
+            nr[b] = nr[b] if acc[b] <= nr[b] else acc[b]
+    for j in range(n):
+        for b in range(LANES):
+            # A zero diagonal makes R^-1 infinite: the NaN or inf norm below marks it.
+            Rinv[j, j, b] = 1.0 / rdiag[j, b]
+        for i in range(j - 1, -1, -1):
+            for b in range(LANES):
+                acc[b] = 0.0
+            for k in range(i + 1, j + 1):
+                for b in range(LANES):
+                    acc[b] += M[i, k, b] * Rinv[k, j, b]
+            for b in range(LANES):
+                Rinv[i, j, b] = -acc[b] * Rinv[i, i, b]
+        for b in range(LANES):
+            acc[b] = 0.0
+        for i in range(j + 1):
+            for b in range(LANES):
+                acc[b] += abs(Rinv[i, j, b])
+        for b in range(LANES):
+            ni[b] = ni[b] if acc[b] <= ni[b] else acc[b]
+    for b in range(LANES):
+        c = nr[b] * ni[b]
+        if flag[b] == LANE_OK:
+            if not nr[b] < np.inf:
+                flag[b] = LANE_NON_FINITE
+            elif not c < np.inf or c == 0.0 or 1.0 / c < SINGULAR_RCOND:
+                flag[b] = LANE_SINGULAR
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def apply_q(M, beta, nc, x, tmp):
+    """``x <- Q x`` (x[r, lane], r < M.shape[0]) with Q = H_0 ... H_{nc-1} from
+    :func:`householder`."""
+    nr = M.shape[0]
+    for k in range(nc - 1, -1, -1):
+        for b in range(LANES):
+            tmp[b] = 0.0
+        for r in range(k, nr):
+            for b in range(LANES):
+                tmp[b] += M[r, k, b] * x[r, b]
+        for b in range(LANES):
+            tmp[b] *= beta[k, b]
+        for r in range(k, nr):
+            for b in range(LANES):
+                x[r, b] -= tmp[b] * M[r, k, b]
