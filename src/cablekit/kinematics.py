@@ -24,8 +24,7 @@ import numpy as np
 
 from .errors import InputError, ShapeError
 from .kernels import reference as core
-from .kernels.geometry import coordinate_extent
-from .kernels.ik import inverse_kinematics_kernel
+from .kernels.reference import coordinate_extent
 from .kernels.status import Status
 from .kernels.status import labels as status_labels
 from .kernels.tolerances import MIN_LENGTH, REACHABILITY_ATOL, reachability_tolerance
@@ -415,6 +414,10 @@ def _flat(a, shape) -> np.ndarray:
 
 
 def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinematicsResult:
+    # Imported here: Numba's import (~0.5 s) is paid by the first compiled call, not by
+    # `import cablekit` (the NumPy-only modules of the core are imported at the top).
+    from .kernels.ik import inverse_kinematics_kernel
+
     N = int(np.prod(batch))
     m, d, k = robot.n_cables, robot.n_drums, robot.n_motors
     flatp = _flat(p, batch + (3,)).reshape(N, 3)

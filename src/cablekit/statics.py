@@ -43,15 +43,18 @@ import numpy as np
 
 from .distributions import lp_reference, min_norm_reference
 from .errors import InputError, ShapeError
-from .kernels.geometry import coordinate_extent
-from .kernels.reference import coordinate_floor, finish_poses, wrench_from_jacobian
+from .kernels.reference import (
+    coordinate_extent,
+    coordinate_floor,
+    finish_poses,
+    wrench_from_jacobian,
+)
 from .kernels.reference import reciprocal_condition as _rcond
 from .kernels.reference import wrench_matrix as core_wrench_matrix
-from .kernels.solve import METHODS
 from .kernels.status import Status
 from .kernels.status import labels as status_labels
-from .kernels.tensions import tensions_kernel
 from .kernels.tolerances import (
+    BOUND_ATOL,
     GRAM_PIVOT_RTOL,
     GRAM_RESIDUAL_RTOL,
     SINGULAR_RCOND,
@@ -194,7 +197,7 @@ class TensionResult:
     message: str = field(default="")
 
 
-def tension_violations(robot: Robot, tensions, *, atol: float = 1e-9) -> list[dict]:
+def tension_violations(robot: Robot, tensions, *, atol: float = BOUND_ATOL) -> list[dict]:
     """The violated tension and motor-torque bounds of one pose.
 
     Parameters
@@ -442,6 +445,11 @@ def solve_tensions(
     flatp = _flat(p, batch + (3,)).reshape(N, 3)
     flatR = None if R is None else _flat(R, batch + (3, 3)).reshape(N, 3, 3)
     if use_numba:
+        # Imported here: Numba's import (~0.5 s) is paid by the first compiled call, not by
+        # `import cablekit`.
+        from .kernels.solve import METHODS
+        from .kernels.tensions import tensions_kernel
+
         tau = np.empty((N, m))
         code = np.empty(N, dtype=np.int8)
         residual = np.empty(N)

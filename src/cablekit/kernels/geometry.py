@@ -44,7 +44,7 @@ def rotated_anchor(R, use_rotation, anchors, s, i):
 @njit(cache=True, inline="always")
 def length_floor(px, py, pz, extent):
     """Degenerate-branch length (m) at position p, for a robot of coordinate extent
-    ``max|a|_inf + max|b|_2`` (see :func:`coordinate_extent`)."""
+    ``max|a|_inf + max|b|_2`` (:func:`cablekit.kernels.reference.coordinate_extent`)."""
     s = max(abs(px), abs(py), abs(pz)) + extent
     return max(MIN_LENGTH, LENGTH_RTOL * s)
 
@@ -111,13 +111,3 @@ def wrench_matrix_at(p, R, use_rotation, anchors, exits, loop_term, rows, extent
         jacobian_row(rx, ry, rz, ux, uy, uz, loop_term[i], J)
         wrench_column(W, i, rows, J)
     return flag
-
-
-def coordinate_extent(exit_points, anchors) -> float:
-    """``max_i |a_i|_inf + max_i |b_i|_2`` (m): the size of the numbers a branch is made of
-    (rotation-invariant in b), the scale of :func:`length_floor`."""
-    a = np.abs(np.asarray(exit_points, dtype=float))
-    b = np.asarray(anchors, dtype=float)
-    ea = float(a.max()) if a.size else 0.0
-    eb = float(np.sqrt((b * b).sum(axis=-1)).max()) if b.size else 0.0
-    return ea + eb

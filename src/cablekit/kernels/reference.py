@@ -14,6 +14,7 @@ from .status import Status
 from .tolerances import RESIDUAL_RTOL, bound_tolerance, length_floor
 
 __all__ = [
+    "coordinate_extent",
     "lever_arms",
     "branch_vectors",
     "coordinate_floor",
@@ -161,3 +162,14 @@ def finish_poses(W, w, tau, status, lo, hi, G, torque_limit):
         r = np.where(dead, np.linalg.norm(w, axis=-1), r)
         margin = np.where(dead, -np.inf, np.minimum(tau - lo, hi - tau).min(axis=-1))
     return tau, status, r, margin, torque
+
+
+def coordinate_extent(exit_points, anchors) -> float:
+    """``max_i |a_i|_inf + max_i |b_i|_2`` (m): the size of the numbers a branch is made of
+    (rotation-invariant in b), the scale of the degenerate-branch floor
+    (:func:`cablekit.kernels.tolerances.length_floor`)."""
+    a = np.abs(np.asarray(exit_points, dtype=float))
+    b = np.asarray(anchors, dtype=float)
+    ea = float(a.max()) if a.size else 0.0
+    eb = float(np.sqrt((b * b).sum(axis=-1)).max()) if b.size else 0.0
+    return ea + eb

@@ -35,7 +35,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import InputError, ShapeError
-from ..kernels.geometry import coordinate_extent
+from ..kernels.reference import coordinate_extent
 from ..kernels.solve import METHODS
 from ..kernels.status import codes, labels
 from ..kernels.tolerances import reachability_tolerance

@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..kernels.tolerances import BOUND_ATOL
+
 __all__ = ["QUANTITIES", "LIMIT_TOLERANCE", "violations_above", "violations_below", "flag"]
 
 QUANTITIES = {
@@ -37,8 +39,9 @@ QUANTITIES = {
 }
 """The quantities checked, with their units and meaning."""
 
-LIMIT_TOLERANCE = 1e-9
-"""Values within this of a limit are not violations (round-off of exact solves)."""
+LIMIT_TOLERANCE = BOUND_ATOL
+"""Values within this of a limit are not violations (round-off of exact solves;
+:data:`cablekit.kernels.tolerances.BOUND_ATOL`)."""
 
 
 def _records(quantity, names, t, excess, values, limits):

@@ -20,7 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, ShapeError, require
-from ..kernels.geometry import coordinate_extent
+from ..kernels.reference import coordinate_extent
 from ..kernels.status import Status
 from ..kernels.tolerances import CLOSURE_TOLERANCE
 from .conditions import WorkspaceProblem, reference_wrench_matrix

@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import InputError, ShapeError
 from ..kernels import reference as core
-from ..kernels.geometry import coordinate_extent
+from ..kernels.reference import coordinate_extent
 from ..kernels.tolerances import CLOSURE_TOLERANCE
 from ..model.robot import Robot
 from ..transmission import torque_matrix
