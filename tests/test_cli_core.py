@@ -342,7 +342,7 @@ def test_bad_poses_file(capsys, tmp_path, text, message):
 
 def test_missing_poses_file(capsys, tmp_path):
     code, _, err = run(capsys, "ik", "cdsmg-b", "--poses", str(tmp_path / "none.csv"))
-    assert code == 1 and "cannot read the file" in err
+    assert code == 1 and "none.csv: no such file" in err
 
 
 def test_usage_error_exit_code(capsys):

@@ -394,7 +394,7 @@ def test_load_space_files(tmp_path):
         load_space(tmp_path / "missing.yaml")
     bad = tmp_path / "bad.yaml"
     bad.write_text("exits: [1, 2\n")
-    with pytest.raises(InputError, match=r"bad\.yaml: cannot read"):
+    with pytest.raises(InputError, match=r"bad\.yaml: YAML syntax error"):
         load_space(bad)
     dup = tmp_path / "dup.yaml"
     dup.write_text("exits: default\nanchors: default\nexits: fixed\n")

@@ -176,7 +176,9 @@ def test_replace_checks_its_changes(cdsmg_b):
 def test_yaml_syntax_error(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text("name: x\ncables: [a, b\n")
-    with pytest.raises(RobotDefinitionError, match=r"bad\.yaml: YAML syntax error at line \d+"):
+    with pytest.raises(
+        RobotDefinitionError, match=r"bad\.yaml: YAML syntax error: .* \(line \d+, column \d+\)"
+    ):
         ck.load_robot(path)
 
 
@@ -186,21 +188,21 @@ def test_yaml_duplicate_key(tmp_path):
     path = tmp_path / "dup.yaml"
     path.write_text(text)
     line = text.splitlines().index("  mass: 80.0") + 1
-    with pytest.raises(RobotDefinitionError, match=rf"line {line}, .*duplicate key 'mass'"):
+    with pytest.raises(RobotDefinitionError, match=rf"duplicate key 'mass' .*\(line {line}, "):
         ck.load_robot(path)
 
 
 def test_json_duplicate_key(tmp_path):
     path = tmp_path / "dup.json"
     path.write_text('{"name": "a", "name": "b"}')
-    with pytest.raises(RobotDefinitionError, match=r"dup.json: JSON error: duplicate key 'name'"):
+    with pytest.raises(RobotDefinitionError, match=r"dup.json: duplicate key 'name' in an object"):
         ck.load_robot(path)
 
 
 def test_json_syntax_error(tmp_path):
     path = tmp_path / "bad.json"
     path.write_text('{"name": "x",')
-    with pytest.raises(RobotDefinitionError, match="JSON syntax error at line 1"):
+    with pytest.raises(RobotDefinitionError, match=r"JSON syntax error: .* \(line 1, column \d+\)"):
         ck.load_robot(path)
 
 

@@ -298,7 +298,7 @@ def test_read_workspace_npz(tmp_path):
     with pytest.raises(InputError, match="missing array"):
         read_workspace(f)
     f.write_bytes(b"not a zip")
-    with pytest.raises(InputError, match="--workspace: .*cannot read"):
+    with pytest.raises(InputError, match="--workspace: .*: not a cablekit workspace file"):
         read_workspace(f)
     with pytest.raises(InputError, match="--workspace: no such file"):
         read_workspace(tmp_path / "nope.nc")
@@ -306,7 +306,7 @@ def test_read_workspace_npz(tmp_path):
     with pytest.raises(InputError, match=r"expected a saved workspace \(\.nc, \.zarr, \.npz\)"):
         read_workspace(tmp_path / "ws.txt")
     (tmp_path / "bad.nc").write_text("not netcdf")
-    with pytest.raises(InputError, match="--workspace: .*bad.nc: cannot read a saved workspace"):
+    with pytest.raises(InputError, match="--workspace: .*bad.nc: not a cablekit workspace file"):
         read_workspace(tmp_path / "bad.nc")
 
 

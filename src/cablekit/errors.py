@@ -48,6 +48,53 @@ class InputError(CablekitError, ValueError):
     """An argument or an input file is invalid (not a robot description)."""
 
 
+class InputFileError(InputError):
+    """An input file cannot be read or parsed.
+
+    Raised by :mod:`cablekit.inputs`; the message names the file, the field (when the
+    problem is inside a document), the reason and the place in the file.
+
+    Parameters
+    ----------
+    reason : str
+        What is wrong (``integer of 400 digits is beyond the range of a float``).
+    source : str, optional
+        The file.
+    field : str, optional
+        The field path inside the document (``cables[3].anchor``).
+    line, column : int, optional
+        1-based position in the file.
+    """
+
+    def __init__(
+        self,
+        reason: str,
+        source: str | None = None,
+        *,
+        field: str | None = None,
+        line: int | None = None,
+        column: int | None = None,
+    ):
+        self.reason = reason
+        self.source = source
+        self.field = field or None
+        self.line = line
+        self.column = column
+        super().__init__(self._format())
+
+    @property
+    def detail(self) -> str:
+        """The reason with its place in the file, without the file and the field."""
+        if self.line is None:
+            return self.reason
+        where = f"line {self.line}" + (f", column {self.column}" if self.column else "")
+        return f"{self.reason} ({where})"
+
+    def _format(self) -> str:
+        parts = [p for p in (self.source, self.field) if p]
+        return ": ".join([*parts, self.detail])
+
+
 class MissingExtraError(CablekitError, ImportError):
     """An optional dependency needed by a feature is not installed."""
 

@@ -18,8 +18,9 @@ from pathlib import Path
 import numpy as np
 
 from .errors import InputError
+from .inputs import DATA_MAX_BYTES, input_path, printable, read_text, text_problem
 
-__all__ = ["atomic_write", "atomic_path", "read_csv_table", "to_jsonable"]
+__all__ = ["atomic_write", "atomic_path", "csv_header", "read_csv_table", "to_jsonable"]
 
 
 @contextlib.contextmanager
@@ -85,16 +86,10 @@ def read_csv_table(
     InputError
         Naming the file, the row and the column of the first problem.
     """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8-sig")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read the file: {exc}") from None
-    rows = list(csv.reader(io.StringIO(text)))
-    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    rows, path = _csv_rows(path)
     if not rows:
         raise InputError(f"{path}: empty file, expected a header row")
-    header = [h.strip() for h in rows[0]]
+    header = [h.strip() for h in rows[0][1]]
     allowed = set(required) | set(optional) | set(ignore)
     for h in header:
         if any_of is None and h not in allowed:
@@ -111,7 +106,7 @@ def read_csv_table(
         raise InputError(f"{path}: no data rows after the header")
     skip = set(ignore) - set(required) - set(optional)
     cols: dict[str, list[float]] = {h: [] for h in header}
-    for n, r in enumerate(rows[1:], start=2):
+    for n, r in rows[1:]:
         if len(r) != len(header):
             raise InputError(f"{path}: line {n} has {len(r)} fields, the header has {len(header)}")
         for h, c in zip(header, r, strict=True):
@@ -120,13 +115,42 @@ def read_csv_table(
             try:
                 v = float(c)
             except ValueError:
-                raise InputError(f"{path}: line {n}, column {h!r}: not a number: {c!r}") from None
+                raise InputError(
+                    f"{path}: line {n}, column {h!r}: not a number: {printable(repr(c), 40)}"
+                ) from None
             if not math.isfinite(v):
                 raise InputError(
-                    f"{path}: line {n}, column {h!r}: expected a finite number, got {c!r}"
+                    f"{path}: line {n}, column {h!r}: expected a finite number, got "
+                    f"{printable(repr(c), 40)}"
                 )
             cols[h].append(v)
     return {h: np.asarray(v) for h, v in cols.items() if h not in skip}
+
+
+def _csv_rows(path) -> tuple[list[tuple[int, list[str]]], str]:
+    """The non-blank rows of a CSV file, each with its line number, read with
+    :func:`cablekit.inputs.read_text`; and the file's name for messages."""
+    path = input_path(path, "table")
+    source = printable(path, 300)
+    text = read_text(path, what="table", default=DATA_MAX_BYTES)
+    bad = text_problem(text)
+    if bad:
+        raise InputError(f"{source}: a {bad} in the table: expected numbers and names")
+    rows = []
+    reader = csv.reader(io.StringIO(text))
+    try:
+        for r in reader:
+            if r and any(c.strip() for c in r):
+                rows.append((reader.line_num, r))
+    except csv.Error as exc:  # a field over the csv module's limit, a stray quote
+        raise InputError(f"{source}: line {reader.line_num}: not a CSV table: {exc}") from None
+    return rows, source
+
+
+def csv_header(path) -> list[str]:
+    """The header row of a CSV file (stripped names; empty for an empty file)."""
+    rows, _ = _csv_rows(path)
+    return [c.strip() for c in rows[0][1]] if rows else []
 
 
 def to_jsonable(obj):

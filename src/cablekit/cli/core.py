@@ -18,10 +18,10 @@ FK_OUTPUT_COLUMNS = ("success", "status", "residual", "iterations")
 def _motor_angles_from_file(path: Path, robot) -> np.ndarray:
     """Motor angles from a CSV: one column per motor named by the motor (``A,B,C,D``), or
     the ``motor_angles_<name>`` columns of a table written by ``cablekit ik --csv``."""
-    from ..fileio import read_csv_table
+    from ..fileio import csv_header, read_csv_table
 
     prefixed = [f"motor_angles_{n}" for n in robot.motor_names]
-    header = _csv_header(path)
+    header = csv_header(path)
     if any(h in prefixed for h in header):
         cols = read_csv_table(path, required=prefixed, any_of=True, ignore=IK_OUTPUT_IGNORED)
         return np.stack([cols[n] for n in prefixed], axis=-1)
@@ -30,19 +30,6 @@ def _motor_angles_from_file(path: Path, robot) -> np.ndarray:
 
 
 IK_OUTPUT_IGNORED = ("reachable", "degenerate", "status")
-
-
-def _csv_header(path: Path) -> list[str]:
-    import csv
-
-    try:
-        with open(path, encoding="utf-8-sig", newline="") as f:
-            for row in csv.reader(f):
-                if row and any(c.strip() for c in row):
-                    return [c.strip() for c in row]
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{path}: cannot read the file: {exc}") from None
-    return []
 
 
 def _flatten(record: dict, robot) -> dict:

@@ -26,19 +26,18 @@ def load_trajectory_file(path: Path):
     motion layer's export; sparser rows are waypoints joined by quintic segments (at rest
     at each waypoint unless velocities and accelerations are given).
     """
-    import json
-
     from ..fileio import read_csv_table
+    from ..inputs import DATA_MAX_BYTES, read_json
     from ..trajectory.waypoints import load_waypoints
 
     suffix = path.suffix.lower()
     if suffix in (".yaml", ".yml"):
         return load_waypoints(path)
     if suffix == ".json":
+        doc = read_json(path, what="trajectory file", default=DATA_MAX_BYTES)
         try:
-            doc = json.loads(path.read_text(encoding="utf-8"))
             cols = {k: np.asarray(v, dtype=float) for k, v in doc["data"].items()}
-        except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
             raise InputError(
                 f"{path}: expected an exported profile with a 'data' table: {exc}"
             ) from None

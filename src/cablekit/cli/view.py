@@ -69,9 +69,10 @@ def register(app: typer.Typer) -> None:
         elif trajectory is not None:
             traj = read_trajectory(trajectory, r)
         elif waypoints is not None:
+            from ..inputs import path_kind
             from ..trajectory.waypoints import load_waypoints
 
-            if not waypoints.is_file():
+            if path_kind(waypoints) == "missing":
                 raise InputError(f"--waypoints: no such file: {waypoints}")
             traj = load_waypoints(waypoints)
         ws = read_workspace(workspace) if workspace is not None else None

@@ -137,15 +137,12 @@ def parse_space(data, source: str = "design space") -> DesignSpaceSpec:
 
 def load_space(path) -> DesignSpaceSpec:
     """Read a design-space file (YAML or JSON)."""
-    from ..model.io import yaml_load
+    from ..inputs import path_kind, read_yaml
 
     p = Path(path)
-    if not p.is_file():
+    if path_kind(p) == "missing":
         raise InputError(f"--space: no such design-space file {str(path)!r}")
-    try:
-        data = yaml_load(p.read_text(encoding="utf-8"))
-    except Exception as exc:  # YAML syntax, duplicate key, encoding
-        raise InputError(f"{p}: cannot read the design space: {exc}") from None
+    data = read_yaml(p, what="design-space file")  # regular file, no tags, bounded aliases
     return parse_space(data, str(p))
 
 

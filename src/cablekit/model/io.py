@@ -8,16 +8,21 @@ did-you-mean for unknown keys.
 from __future__ import annotations
 
 import difflib
-import json
-import re
 import typing
 from importlib import resources
-from pathlib import Path
 
-import yaml
 from pydantic import BaseModel, ValidationError
 
-from ..errors import RobotDefinitionError
+from ..errors import InputFileError, RobotDefinitionError
+from ..inputs import (
+    dump_yaml,
+    input_path,
+    parse_json,
+    parse_yaml,
+    path_kind,
+    printable,
+    read_document,
+)
 from .robot import Robot
 from .spec import RobotSpec
 
@@ -33,55 +38,15 @@ __all__ = [
 _LIBRARY = "cablekit.model.library"
 
 
-class _Loader(yaml.SafeLoader):
-    """SafeLoader that reads YAML 1.2 floats (``1e5``, ``2.0e-4``) as numbers.
-
-    PyYAML follows YAML 1.1, where a float needs a dot and a signed exponent; robot files
-    are written by people who type ``1e5``. A subclass, so the global loader is untouched.
-    """
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(
-        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-        |[-+]?\.(?:inf|Inf|INF)
-        |\.(?:nan|NaN|NAN))$""",
-        re.X,
-    ),
-    list("-+0123456789."),
-)
-
-
-class DuplicateKeyError(yaml.MarkedYAMLError):
-    """A mapping repeats a key (YAML would silently keep the last value)."""
-
-
-def _construct_mapping(loader, node, deep=False):
-    seen: dict = {}
-    for key_node, _ in node.value:
-        key = loader.construct_object(key_node, deep=True)
-        try:
-            hash(key)
-        except TypeError:
-            continue  # let the base constructor report an unhashable key
-        if key in seen:
-            raise DuplicateKeyError(
-                problem=f"duplicate key {key!r} (first at line {seen[key] + 1})",
-                problem_mark=key_node.start_mark,
-            )
-        seen[key] = key_node.start_mark.line
-    return loader.construct_mapping(node, deep=deep)
-
-
-_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_mapping)
-
-
 def yaml_load(text: str):
-    """Parse YAML text with YAML 1.2 float syntax."""
-    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    """Parse YAML text with the safe loader of :mod:`cablekit.inputs` (YAML 1.2 floats).
+
+    Raises
+    ------
+    InputFileError
+        With the field path, the line and the column.
+    """
+    return parse_yaml(text)
 
 
 def builtin_names() -> list[str]:
@@ -105,7 +70,7 @@ def _path(loc) -> str:
         if isinstance(item, int):
             out += f"[{item}]"
         else:
-            out += ("." if out else "") + str(item)
+            out += ("." if out else "") + printable(item, 40)
     return out
 
 
@@ -169,15 +134,21 @@ def _resolve(loc) -> tuple[list, type | None]:
     return clean, None
 
 
+MAX_PROBLEMS = 50
+"""Most problems listed for one file; the rest are counted (a file of 100,000 unknown keys
+gives 50 lines and a count)."""
+
+
 def _problems_from_validation(err: ValidationError) -> list[tuple[str, str]]:
     problems = []
-    for e in err.errors(include_url=False):
+    errors = err.errors(include_url=False)
+    for e in errors[:MAX_PROBLEMS]:
         loc, parent = _resolve(e["loc"])
         path = _path(loc)
         kind = e["type"]
         if kind == "extra_forbidden":
             key = str(loc[-1]) if loc else ""
-            msg = f"unknown key {key!r}"
+            msg = f"unknown key {printable(repr(key), 60)}"
             if parent is not None:
                 close = difflib.get_close_matches(key, list(parent.model_fields), n=1)
                 if close:
@@ -204,16 +175,32 @@ def _problems_from_validation(err: ValidationError) -> list[tuple[str, str]]:
                 and kind not in ("value_error",)
                 and not isinstance(e["input"], dict | list)
             ):
-                msg += f" (got {e['input']!r})"
+                msg += f" (got {shown(e['input'])})"
         problems.append((path, msg))
+    if len(errors) > MAX_PROBLEMS:
+        problems.append(("", f"... and {len(errors) - MAX_PROBLEMS} more problems"))
     return problems
+
+
+def shown(value, limit: int = 80) -> str:
+    """A short, printable repr of a user's value for a message (any size, any characters)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 1000:
+        return f"an integer of about {int(value.bit_length() * 0.30103) + 1} digits"
+    return printable(repr(value), limit)
+
+
+def _kind_of(data) -> str:
+    words = {list: "a list", str: "a string", int: "an integer", float: "a number"}
+    word = words.get(type(data), f"a {type(data).__name__}")
+    return f"{word} {shown(data, 40)}" if isinstance(data, str | int | float) else word
 
 
 def parse_spec(data, source: str | None = None) -> RobotSpec:
     """Validate a mapping (parsed YAML/JSON) into a :class:`RobotSpec`."""
     if not isinstance(data, dict):
         raise RobotDefinitionError(
-            f"expected a mapping of robot fields at the top level, got {type(data).__name__}",
+            "expected a mapping of robot fields (name, platform, home, cables, ...) at the "
+            f"top level, got {_kind_of(data)}",
             source,
         )
     try:
@@ -222,61 +209,60 @@ def parse_spec(data, source: str | None = None) -> RobotSpec:
         raise RobotDefinitionError(_problems_from_validation(err), source) from None
 
 
-def _json_object(pairs):
-    out = {}
-    for k, v in pairs:
-        if k in out:
-            raise RobotDefinitionError(f"JSON error: duplicate key {k!r} in an object")
-        out[k] = v
-    return out
+def _definition_error(exc: InputFileError, source: str) -> RobotDefinitionError:
+    return RobotDefinitionError([(exc.field or "", exc.detail)], source)
 
 
 def _parse_text(text: str, source: str, is_json: bool):
+    """Parse robot-file text (JSON or YAML); problems as a :class:`RobotDefinitionError`."""
     try:
-        if is_json:
-            return json.loads(text, object_pairs_hook=_json_object)
-        return yaml_load(text)
-    except RobotDefinitionError as exc:  # a duplicate JSON key, without the source yet
-        raise RobotDefinitionError(exc.problems, source) from None
-    except json.JSONDecodeError as exc:
-        raise RobotDefinitionError(
-            f"JSON syntax error at line {exc.lineno}, column {exc.colno}: {exc.msg}", source
-        ) from None
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        what = getattr(exc, "problem", None) or str(exc)
-        kind = "YAML error" if isinstance(exc, DuplicateKeyError) else "YAML syntax error"
-        raise RobotDefinitionError(f"{kind}{where}: {what}", source) from None
+        return parse_json(text, source) if is_json else parse_yaml(text, source)
+    except InputFileError as exc:
+        raise _definition_error(exc, source) from None
 
 
 def load_spec(path_or_name) -> tuple[RobotSpec, str]:
     """Read and validate a robot file or a built-in robot name.
+
+    The file is read with the safe loader of :mod:`cablekit.inputs` (regular files only,
+    at most :data:`~cablekit.inputs.DOCUMENT_MAX_BYTES`, no YAML tags, bounded aliases and
+    nesting, integers within the float range).
 
     Returns
     -------
     spec : RobotSpec
     source : str
         The file path or ``builtin:NAME``.
+
+    Raises
+    ------
+    RobotDefinitionError
+        A missing or unreadable file, or every problem in it with its field path.
+    InputError
+        ``path_or_name`` is not a path or a name (an ``int``, ``None`` ...).
     """
     if isinstance(path_or_name, str) and path_or_name in builtin_names():
         source = f"builtin:{path_or_name}"
         data = _parse_text(builtin_text(path_or_name), source, False)
         return parse_spec(data, source), source
-    path = Path(path_or_name)
-    source = str(path)
-    if not path.exists():
+    path = input_path(path_or_name, "robot")
+    source = printable(path, 300)
+    kind = path_kind(path)
+    if kind in ("missing", "broken symbolic link"):
         raise RobotDefinitionError(
-            f"no such robot file or built-in robot {str(path_or_name)!r}; built-in robots "
-            f"are {builtin_names()}"
+            f"no such robot file or built-in robot {source!r}; built-in robots are "
+            f"{builtin_names()}"
         )
-    if path.is_dir():
-        raise RobotDefinitionError(f"{source} is a directory, expected a robot file")
     try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as exc:
-        raise RobotDefinitionError(f"cannot read the file: {exc}", source) from None
-    data = _parse_text(text, source, path.suffix.lower() == ".json")
+        data = read_document(path, what="robot file")
+    except InputFileError as exc:
+        raise _definition_error(exc, source) from None
+    if data is None:
+        raise RobotDefinitionError(
+            "the file is empty; expected a mapping of robot fields (name, platform, home, "
+            "cables, ...)",
+            source,
+        )
     return parse_spec(data, source), source
 
 
@@ -308,4 +294,5 @@ def load_robot(path_or_name) -> Robot:
 def spec_to_yaml(spec: RobotSpec) -> str:
     """A robot file (YAML) for a spec; loading it gives the same robot."""
     data = spec.model_dump(mode="json", exclude_defaults=True)
-    return yaml.safe_dump(data, sort_keys=False, default_flow_style=None, width=100)
+    # The dumper quotes every string the loader would read as something else (1e5, 0x10).
+    return dump_yaml(data, sort_keys=False, default_flow_style=None, width=100)

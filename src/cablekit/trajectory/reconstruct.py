@@ -15,12 +15,12 @@ the home pose). Other columns are ignored, so an exported trajectory is a valid 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import InputError, ShapeError
 from ..fileio import read_csv_table
+from ..inputs import input_path
 from ..kinematics import (
     coordinate_jacobian,
     coordinates_from_pose,
@@ -94,7 +94,7 @@ def read_motor_log(path, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     t : ndarray (T,)
     motor_angles : ndarray (T, k)
     """
-    path = Path(path)
+    path = input_path(path, "motor log")
     cols = read_csv_table(path, required=("t",), any_of=True)
     angles = []
     for n in robot.motor_names:

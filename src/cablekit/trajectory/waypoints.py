@@ -37,6 +37,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..fileio import read_csv_table
+from ..inputs import input_path, path_kind, printable, read_yaml, text_problem
 from .polynomial import Trajectory
 
 __all__ = ["CSV_REQUIRED", "CSV_OPTIONAL", "load_waypoints", "waypoints_from_table"]
@@ -62,9 +63,9 @@ def load_waypoints(path) -> Trajectory:
         A missing column or field, a value that is not a finite number, times that do not
         strictly increase, fewer than two waypoints; naming the file and the place.
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"{path}: no such waypoint file")
+    path = input_path(path, "waypoint file")
+    if path_kind(path) in ("missing", "broken symbolic link"):
+        raise InputError(f"{printable(path, 300)}: no such waypoint file")
     suffix = path.suffix.lower()
     if suffix == ".csv":
         cols = read_csv_table(path, required=CSV_REQUIRED, optional=CSV_OPTIONAL)
@@ -125,10 +126,10 @@ def waypoints_from_table(
 
 def _number(value, where: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise InputError(f"{where}: expected a number, got {value!r}")
+        raise InputError(f"{where}: expected a number, got {printable(repr(value), 60)}")
     v = float(value)
     if not math.isfinite(v):
-        raise InputError(f"{where}: expected a finite number, got {value!r}")
+        raise InputError(f"{where}: expected a finite number, got {printable(repr(value), 60)}")
     return v
 
 
@@ -140,17 +141,15 @@ def _vector(value, where: str) -> list[float]:
 
 
 def _from_yaml(path: Path) -> Trajectory:
-    import yaml
-
-    try:
-        doc = yaml.safe_load(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, yaml.YAMLError) as exc:
-        raise InputError(f"{path}: cannot read the YAML file: {exc}") from None
+    # The safe loader: no tags, no dates (2021-02-30 is text, refused below as a time),
+    # bounded aliases and nesting, integers within the float range.
+    doc = read_yaml(path, what="waypoint file")
+    stem, path = path.stem, printable(path, 300)
     if not isinstance(doc, dict) or "waypoints" not in doc:
         raise InputError(f"{path}: expected a mapping with a 'waypoints' list")
     unknown = set(doc) - {"name", "description", "waypoints"}
     if unknown:
-        raise InputError(f"{path}: unknown key(s) {sorted(unknown)}")
+        raise InputError(f"{path}: unknown key(s) {sorted(unknown, key=str)}")
     wps = doc["waypoints"]
     if not isinstance(wps, list):
         raise InputError(f"{path}: waypoints: expected a list, got {type(wps).__name__}")
@@ -160,10 +159,12 @@ def _from_yaml(path: Path) -> Trajectory:
     for k, wp in enumerate(wps):
         at = f"{path}: waypoints[{k}]"
         if not isinstance(wp, dict):
-            raise InputError(f"{at}: expected a mapping, got {wp!r}")
+            raise InputError(f"{at}: expected a mapping, got {printable(repr(wp), 60)}")
         extra = set(wp) - allowed
         if extra:
-            raise InputError(f"{at}: unknown field(s) {sorted(extra)}; expected {sorted(allowed)}")
+            raise InputError(
+                f"{at}: unknown field(s) {sorted(extra, key=str)}; expected {sorted(allowed)}"
+            )
         for req in ("t", "position", "alpha"):
             if req not in wp:
                 raise InputError(f"{at}: missing field {req!r}")
@@ -183,7 +184,13 @@ def _from_yaml(path: Path) -> Trajectory:
         cols["alpha_acceleration"].append(
             _number(wp.get("alpha_acceleration", 0.0), f"{at}.alpha_acceleration")
         )
-    name = str(doc.get("name", "") or path.stem)
+    name = doc.get("name", "") or stem
+    if not isinstance(name, str | int) or isinstance(name, bool):
+        raise InputError(f"{path}: name: expected a name, got {printable(repr(name), 60)}")
+    name = str(name)
+    bad = text_problem(name, name=True)
+    if bad:
+        raise InputError(f"{path}: name: a name may not contain a {bad}")
     return waypoints_from_table(
         {c: np.asarray(v) for c, v in cols.items()}, source=f"{path}: waypoints", name=name
     )

@@ -3,11 +3,21 @@ workspaces (the workspace module's files or a NumPy ``.npz`` with the grid array
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import CablekitError, InputError, InputFileError
+from ..inputs import (
+    DATA_MAX_BYTES,
+    MAX_BYTES_ENV,
+    input_limit,
+    input_path,
+    open_input,
+    path_kind,
+    printable,
+)
 
 __all__ = ["read_trajectory", "read_workspace"]
 
@@ -30,9 +40,9 @@ def read_trajectory(path, robot=None) -> dict:
     what of the table was not used, and why) and, when present, ``rotation`` (T, 3, 3) and
     ``tensions`` (T, m)
     """
-    path = Path(path)
-    if not path.is_file():
-        raise InputError(f"--trajectory: no such file: {path}")
+    path = input_path(path, "--trajectory")
+    if path_kind(path) in ("missing", "broken symbolic link"):
+        raise InputError(f"--trajectory: no such file: {printable(path, 300)}")
     if path.suffix.lower() != ".csv":
         raise InputError(
             f"--trajectory: {path}: expected a CSV table with columns t, x, y, z (and "
@@ -85,6 +95,22 @@ WORKSPACE_SUFFIXES = (".nc", ".zarr", ".npz")
 
 
 def read_workspace(path):
+    """Read a saved workspace (see :func:`_read_workspace`); errors start with --workspace."""
+    try:
+        return _read_workspace(path)
+    except InputFileError as exc:
+        if exc.source is None or exc.source.startswith("--workspace"):
+            raise
+        raise InputFileError(
+            exc.reason,
+            f"--workspace: {exc.source}",
+            field=exc.field,
+            line=exc.line,
+            column=exc.column,
+        ) from None
+
+
+def _read_workspace(path):
     """Read a saved workspace.
 
     Parameters
@@ -99,30 +125,37 @@ def read_workspace(path):
     -------
     WorkspaceResult or dict
         Either is accepted by :func:`cablekit.viewer.workspace_samples`.
+
+    Raises
+    ------
+    InputError
+        A missing file or a wrong suffix; a FIFO, device or other non-file (a Zarr store is
+        a folder), a file over the size limit, and a truncated, damaged or foreign file
+        ("not a cablekit workspace file") are :class:`~cablekit.errors.InputFileError`.
     """
-    path = Path(path)
-    if not path.exists():
-        raise InputError(f"--workspace: no such file: {path}")
+    path = input_path(path, "--workspace")
+    source = printable(path, 300)
+    kind = path_kind(path)
+    if kind in ("missing", "broken symbolic link"):
+        raise InputError(f"--workspace: no such file: {source}")
     suffix = path.suffix.lower()
     if suffix not in WORKSPACE_SUFFIXES:
         raise InputError(
-            f"--workspace: {path}: expected a saved workspace ({', '.join(WORKSPACE_SUFFIXES)}), "
+            f"--workspace: {source}: expected a saved workspace ({', '.join(WORKSPACE_SUFFIXES)}), "
             f"got a {suffix or 'suffix-less'} file"
         )
     if suffix == ".npz":
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                d = {k: data[k] for k in data.files}
-        except (OSError, ValueError) as exc:
-            raise InputError(f"--workspace: {path}: cannot read the file: {exc}") from None
-        missing = [k for k in ("x", "y", "z", "mask") if k not in d]
-        if missing:
-            raise InputError(
-                f"--workspace: {path}: missing array(s) {missing}; expected x, y, z, mask "
-                f"and margin; the file has {sorted(d)}"
+        return _read_npz(path, source)
+    if suffix == ".zarr":
+        if kind != "directory" or not any((path / m).is_file() for m in ZARR_MARKERS):
+            raise InputFileError(
+                f"not a cablekit workspace file (a Zarr store is a folder holding "
+                f"{' or '.join(ZARR_MARKERS)}; this is a {kind})",
+                source,
             )
-        return d
-    from ..errors import CablekitError
+    else:
+        with open_input(path, what="workspace file"):
+            pass  # a regular file within the size limit: the NetCDF reader opens it by name
     from ..workspace import WorkspaceResult
 
     try:
@@ -130,5 +163,69 @@ def read_workspace(path):
     except CablekitError:
         raise
     except Exception as exc:  # xarray/zarr/scipy raise many types for a damaged file
-        msg = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise InputError(f"--workspace: {path}: cannot read a saved workspace: {msg}") from None
+        raise InputFileError(f"not a cablekit workspace file ({_reason(exc)})", source) from None
+
+
+ZARR_MARKERS = ("zarr.json", ".zgroup")
+
+
+def _reason(exc: BaseException) -> str:
+    text = str(exc).strip()
+    first = text.splitlines()[0] if text else type(exc).__name__
+    return printable(first, 160)
+
+
+def _read_npz(path: Path, source: str) -> dict:
+    limit = input_limit(None, DATA_MAX_BYTES)
+    with open_input(path, what="workspace file") as f:
+        try:
+            with zipfile.ZipFile(f) as zf:
+                unpacked = sum(m.file_size for m in zf.infolist())
+            if unpacked > limit:  # a small file that unpacks to a huge one
+                raise InputFileError(
+                    f"unpacks to {unpacked / 2**20:.1f} MiB, over the {limit / 2**20:.1f} MiB "
+                    f"limit; set {MAX_BYTES_ENV} to read it",
+                    source,
+                )
+            f.seek(0)
+            with np.load(f, allow_pickle=False) as data:
+                d = {k: data[k] for k in data.files}
+        except CablekitError:
+            raise
+        except zipfile.BadZipFile:
+            raise InputFileError(
+                "not a cablekit workspace file (not a zip archive, or a truncated one)", source
+            ) from None
+        except Exception as exc:  # a damaged member: zlib, CRC, header, reshape errors
+            raise InputFileError(
+                f"not a cablekit workspace file ({_reason(exc)})", source
+            ) from None
+    missing = [k for k in ("x", "y", "z", "mask") if k not in d]
+    if missing:
+        raise InputFileError(
+            f"not a cablekit workspace file: missing array(s) {missing}; expected x, y, z, "
+            f"mask and margin; the file has {sorted(printable(k, 40) for k in d)}",
+            source,
+        )
+    for a in ("x", "y", "z"):
+        v = d[a]
+        if v.ndim != 1 or v.size == 0 or not _numeric(v) or not np.all(np.isfinite(v)):
+            raise InputFileError(
+                f"not a cablekit workspace file: {a}: expected a 1-D array of finite numbers "
+                f"(m), got shape {v.shape} {v.dtype}",
+                source,
+            )
+    shape = (d["x"].size, d["y"].size, d["z"].size)
+    for a in ("mask", "margin"):
+        v = d.get(a)
+        if v is not None and (v.shape != shape or not (_numeric(v) or v.dtype == bool)):
+            raise InputFileError(
+                f"not a cablekit workspace file: {a}: expected shape {shape} (the grid axes) "
+                f"of numbers, got shape {v.shape} {v.dtype}",
+                source,
+            )
+    return d
+
+
+def _numeric(a: np.ndarray) -> bool:
+    return np.issubdtype(a.dtype, np.integer) or np.issubdtype(a.dtype, np.floating)
