@@ -364,7 +364,7 @@ def test_parallelogram_unknown_cable(base, tmp_path):
         (
             lambda d: d["motors"].append({"name": "E"}),
             "transmission",
-            "rank 4 < 5 motors",
+            "motor(s) ['E'] drive no drum",
         ),
         # A zero ratio would disconnect the drum: an error, never a silent default.
         (

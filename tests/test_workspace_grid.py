@@ -243,6 +243,11 @@ cable_defaults: {tension_limits: [1.0, 100.0], stiffness: 1.0e4, drum_radius: 0.
 cables:
   - {name: a, exit: [-1.0, 0.0, 0.0], anchor: [2.0, 0.0, 0.0]}
   - {name: b, exit: [0.0, -1.0, 0.0], anchor: [0.0, 2.0, 0.005]}
+  # Four cables far above the two (z >= 1) so that statics has the 6 it needs.
+  - {name: c, exit: [1.0, 1.0, 3.0], anchor: [0.1, 0.1, 1.0]}
+  - {name: d, exit: [-1.0, 1.0, 3.0], anchor: [-0.1, 0.3, 1.0]}
+  - {name: e, exit: [-1.0, -1.0, 3.0], anchor: [-0.3, -0.1, 1.0]}
+  - {name: f, exit: [1.0, -1.0, 3.0], anchor: [0.1, -0.1, 1.2]}
 """
     robot = robot_from_text(text)
 

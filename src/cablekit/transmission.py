@@ -102,15 +102,32 @@ def drum_matrix_from_parts(parts, drum_names, motor_names) -> tuple[np.ndarray, 
     missing = [drum_names[j] for j in range(d) if j not in defined]
     if missing:
         problems.append(("transmission", f"drums not driven by any part: {missing}"))
-    if not problems and np.linalg.matrix_rank(T) < k:
-        problems.append(
-            (
-                "transmission",
-                f"the drum-from-motor matrix has rank {np.linalg.matrix_rank(T)} < {k} "
-                "motors: some motor combination moves no drum",
-            )
-        )
+    if not problems:
+        problems.extend(_rank_problems(T, motor_names))
     return T, problems
+
+
+def _rank_problems(T: np.ndarray, motor_names) -> list:
+    """Every motor must move the drums in its own way (T of full column rank)."""
+    k = T.shape[1]
+    idle = [motor_names[j] for j in range(k) if not np.any(T[:, j])]
+    if idle:
+        return [("transmission", f"motor(s) {idle} drive no drum")]
+    # Scale each motor's column first: a gear ratio (1e-6 or 1e6) does not change the rank.
+    Ts = T / np.abs(T).max(axis=0)
+    rank = np.linalg.matrix_rank(Ts)
+    if rank == k:
+        return []
+    x = np.linalg.svd(Ts)[2][-1] / np.abs(T).max(axis=0)  # T x = 0: moves no drum
+    x = x / x[np.argmax(np.abs(x))]
+    terms = [f"{c:+.3g} {motor_names[j]}" for j, c in enumerate(x) if abs(c) > 1e-9]
+    return [
+        (
+            "transmission",
+            f"the drum-from-motor matrix has rank {rank} < {k} motors: the motor combination "
+            f"{' '.join(terms)} moves no drum",
+        )
+    ]
 
 
 def left_inverse(T) -> np.ndarray:

@@ -1,25 +1,40 @@
-"""Cross-field validation and compilation of a :class:`RobotSpec` into a :class:`Robot`."""
+"""Cross-field validation and compilation of a :class:`RobotSpec` into a :class:`Robot`.
+
+:func:`compile_spec` runs one small check-and-build step per part of the file (cables,
+motion, loop, drums, motors and transmission, parallelograms, platform, home, statics,
+bounds), each adding its problems, with their field paths, to one list; then, on the built
+robot, the checks that need its geometry (branch lengths and the static model's rank at
+the home pose). Every problem of a file is reported at once.
+"""
 
 from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import RobotDefinitionError
+from ..spatial import rotation_from_rpy
+from ..statics import SINGULAR_TOLERANCE, wrench_matrix
 from ..transmission import drum_matrix_from_parts
-from .robot import Parallelogram, Pulley, Robot
+from .robot import STATIC_MODELS, Parallelogram, Pulley, Robot
 from .spec import RobotSpec
 
+Problems = list[tuple[str, str]]
 
-def _duplicates(names):
-    seen, dup = set(), []
-    for n in names:
-        if n in seen and n not in dup:
-            dup.append(n)
-        seen.add(n)
-    return dup
+NO_LIMIT = np.inf
+"""The value of a speed or torque limit that the file does not give."""
+
+ZERO_LENGTH = 1e-9
+"""A branch shorter than this at the home pose (m) has no direction: the file is refused."""
+
+RIGID_MOTIONS = ("spatial", "translational", "planar")
+PLANAR_MOTIONS = ("planar", "planar-point")
+POINT_MOTIONS = ("point", "planar-point")
 
 
-def _duplicate_problems(names, where: str, what: str) -> list[tuple[str, str]]:
+def _duplicate_problems(names, where: str, what: str) -> Problems:
     """One problem per repeated name, at the path of the repeat (``cables[1].name``)."""
     first: dict = {}
     out = []
@@ -55,54 +70,81 @@ def parallelogram_residual(exit_points, anchors, side_a, side_b) -> float:
     return float(np.linalg.norm((aj - ai) - (bj - bi)))
 
 
-def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
-    """Check cross-references and geometry, then build the frozen :class:`Robot`.
+def unit_vector(v) -> np.ndarray | None:
+    """``v / |v|`` computed without overflow or underflow (scaled first); None for zero.
 
-    Raises
-    ------
-    RobotDefinitionError
-        With every problem found, each with its field path.
+    ``[1e308, 1e308, 0]`` gives ``[0.7071, 0.7071, 0]``: its norm alone would overflow.
     """
-    problems: list[tuple[str, str]] = []
-    d = spec.cable_defaults
-    cables = spec.cables
-    names = [c.name for c in cables]
+    v = np.asarray(v, dtype=float)
+    scale = np.max(np.abs(v))
+    if not scale > 0 or not np.isfinite(scale):
+        return None
+    v = v / scale
+    return v / np.linalg.norm(v)
+
+
+# --------------------------------------------------------------------------- cables
+@dataclass(frozen=True)
+class _Cables:
+    names: list
+    exits: np.ndarray
+    anchors: np.ndarray
+    tension_limits: np.ndarray
+    stiffness: np.ndarray
+    damping: np.ndarray
+    diameter: np.ndarray
+    linear_density: np.ndarray
+    max_speed: np.ndarray
+
+    @property
+    def index(self) -> dict:
+        return {n: i for i, n in enumerate(self.names)}
+
+
+def _inherited(spec: RobotSpec, attr: str, unit: str | None, problems: Problems) -> list:
+    """Each cable's ``attr``, else ``cable_defaults.attr``; a problem where ``unit`` is given
+    (the value is required) and neither has it. A missing value is None."""
+    default = getattr(spec.cable_defaults, attr)
+    out = []
+    for i, c in enumerate(spec.cables):
+        v = getattr(c, attr)
+        v = default if v is None else v
+        if v is None and unit is not None:
+            problems.append(
+                (
+                    f"cables[{i}].{attr}",
+                    f"missing ({unit}); give it here or in cable_defaults.{attr}",
+                )
+            )
+        out.append(v)
+    return out
+
+
+def _cables(spec: RobotSpec, problems: Problems) -> _Cables:
+    names = [c.name for c in spec.cables]
     problems.extend(_duplicate_problems(names, "cables", "cable"))
-    index = {n: i for i, n in enumerate(names)}
-    m = len(cables)
+    limits = _inherited(spec, "tension_limits", "[tau_min, tau_max] N", problems)
+    stiffness = _inherited(spec, "stiffness", "EA in N", problems)
+    speed = _inherited(spec, "max_speed", None, problems)
+    return _Cables(
+        names=names,
+        exits=np.array([c.exit for c in spec.cables], dtype=float),
+        anchors=np.array([c.anchor for c in spec.cables], dtype=float),
+        tension_limits=np.array([v or [np.nan, np.nan] for v in limits], dtype=float),
+        stiffness=np.array([np.nan if v is None else v for v in stiffness], dtype=float),
+        # damping, diameter and linear density have defaults in cable_defaults (0).
+        damping=np.array(_inherited(spec, "damping", None, problems), dtype=float),
+        diameter=np.array(_inherited(spec, "diameter", None, problems), dtype=float),
+        linear_density=np.array(_inherited(spec, "linear_density", None, problems), dtype=float),
+        max_speed=np.array([NO_LIMIT if v is None else v for v in speed], dtype=float),
+    )
 
-    def per_cable(attr, default, required, unit):
-        out = []
-        for i, c in enumerate(cables):
-            v = getattr(c, attr)
-            if v is None:
-                v = default
-            if v is None:
-                if required:
-                    problems.append(
-                        (
-                            f"cables[{i}].{attr}",
-                            f"missing ({unit}); give it here or in cable_defaults.{attr}",
-                        )
-                    )
-                v = np.nan if not isinstance(default, list) else [np.nan, np.nan]
-            out.append(v)
-        return out
 
-    limits = np.array(per_cable("tension_limits", d.tension_limits, True, "[tau_min, tau_max] N"))
-    stiffness = np.array(per_cable("stiffness", d.stiffness, True, "EA in N"), dtype=float)
-    damping = np.array(per_cable("damping", d.damping, False, "N s"), dtype=float)
-    diameter = np.array(per_cable("diameter", d.diameter, False, "m"), dtype=float)
-    density = np.array(per_cable("linear_density", d.linear_density, False, "kg/m"), dtype=float)
-    speed = np.array(per_cable("max_speed", d.max_speed, False, "m/s"), dtype=float)
-    speed = np.where(np.isnan(speed), np.inf, speed)
-    exits = np.array([c.exit for c in cables], dtype=float)
-    anchors = np.array([c.anchor for c in cables], dtype=float)
-
-    # ---------------------------------------------------------------- motion and planarity
+def _check_motion(spec: RobotSpec, problems: Problems) -> None:
+    """Planar robots live in the x-y plane; point masses have every anchor at P."""
     motion = spec.platform.motion
-    if motion in ("planar", "planar-point"):
-        for i, c in enumerate(cables):
+    if motion in PLANAR_MOTIONS:
+        for i, c in enumerate(spec.cables):
             if c.exit[2] != 0.0 or c.anchor[2] != 0.0:
                 problems.append(
                     (
@@ -115,8 +157,8 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
             problems.append(("home.position", "a planar robot needs z = 0"))
         if spec.gravity[2] != 0.0:
             problems.append(("gravity", "a planar robot needs gravity in the x-y plane (z = 0)"))
-    if motion in ("point", "planar-point"):
-        for i, c in enumerate(cables):
+    if motion in POINT_MOTIONS:
+        for i, c in enumerate(spec.cables):
             if any(c.anchor):
                 problems.append(
                     (
@@ -125,51 +167,62 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
                     )
                 )
 
-    # ---------------------------------------------------------------- loop
-    loop_sign = np.zeros(m)
+
+# --------------------------------------------------------------------------- loop
+def _loop(spec: RobotSpec, index: dict, problems: Problems) -> tuple[np.ndarray, Pulley | None]:
+    """The loop signs e_i (0 off the loop) and the pulley (the spec allows one loop)."""
+    loop_sign = np.zeros(len(spec.cables))
     pulley = None
+    motion = spec.platform.motion
     for li, loop in enumerate(spec.loops):
-        if motion not in ("spatial", "translational", "planar"):
-            problems.append((f"loops[{li}]", f"a {motion} platform cannot carry a pulley"))
+        at = f"loops[{li}]"
+        if motion not in RIGID_MOTIONS:
+            problems.append((at, f"a {motion} platform cannot carry a pulley"))
         for k, b in enumerate(loop.branches):
             if b not in index:
                 problems.append(
-                    (f"loops[{li}].branches[{k}]", f"unknown cable {b!r}; cables are {names}")
+                    (f"{at}.branches[{k}]", f"unknown cable {b!r}; cables are {list(index)}")
                 )
             else:
                 loop_sign[index[b]] = loop.signs[k]
         if len(set(loop.branches)) != 2:
-            problems.append((f"loops[{li}].branches", "expected two different cables"))
+            problems.append((f"{at}.branches", "expected two different cables"))
         if loop.signs[0] == loop.signs[1]:
             problems.append(
-                (
-                    f"loops[{li}].signs",
-                    "the two branches must wind opposite ways: [-1, 1] or [1, -1]",
-                )
+                (f"{at}.signs", "the two branches must wind opposite ways: [-1, 1] or [1, -1]")
             )
-        axis = np.array(loop.pulley.axis, dtype=float)
-        na = np.linalg.norm(axis)
-        if na == 0:
-            problems.append((f"loops[{li}].pulley.axis", "expected a non-zero vector"))
-            na = 1.0
+        axis = unit_vector(loop.pulley.axis)
+        if axis is None:
+            problems.append((f"{at}.pulley.axis", "expected a non-zero vector"))
+            axis = np.array([0.0, 0.0, 1.0])
         pulley = Pulley(
             center=np.array(loop.pulley.center, dtype=float),
-            axis=axis / na,
+            axis=axis,
             radius=loop.pulley.radius,
             inertia=loop.pulley.inertia,
             friction=loop.pulley.friction,
         )
+    return loop_sign, pulley
 
-    # ---------------------------------------------------------------- drums
-    drum_of_cable = [c.drum if c.drum is not None else c.name for c in cables]
-    for n in _duplicates(drum_of_cable):
-        problems.append(
-            (
-                "cables",
-                f"drum {n!r} is wound by more than one cable; give each "
-                "branch its own drum (drums on one shaft are separate drums)",
+
+# --------------------------------------------------------------------------- drums, motors
+def _drums(spec: RobotSpec, problems: Problems) -> tuple[list, np.ndarray, np.ndarray]:
+    """Drum names, radii (m) and the branch each winds. Without a ``drums`` list, one drum
+    per cable, named after it, of radius ``cable_defaults.drum_radius``."""
+    drum_of_cable = [c.drum if c.drum is not None else c.name for c in spec.cables]
+    seen: set = set()
+    reported: set = set()
+    for n in drum_of_cable:
+        if n in seen and n not in reported:
+            reported.add(n)
+            problems.append(
+                (
+                    "cables",
+                    f"drum {n!r} is wound by more than one cable; give each "
+                    "branch its own drum (drums on one shaft are separate drums)",
+                )
             )
-        )
+        seen.add(n)
     if spec.drums:
         drum_names = [dr.name for dr in spec.drums]
         problems.extend(_duplicate_problems(drum_names, "drums", "drum"))
@@ -179,58 +232,78 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
                 problems.append(
                     (f"cables[{i}].drum", f"unknown drum {n!r}; drums are {drum_names}")
                 )
-        wound = set(drum_of_cable)
         for j, n in enumerate(drum_names):
-            if n not in wound:
+            if n not in seen:
                 problems.append((f"drums[{j}]", f"drum {n!r} winds no cable"))
     else:
-        drum_names = list(drum_of_cable)
-        if d.drum_radius is None:
+        drum_names = list(dict.fromkeys(drum_of_cable))
+        r = spec.cable_defaults.drum_radius
+        if r is None:
             problems.append(
                 (
                     "drums",
                     "missing: list the drums with their radii, or give cable_defaults.drum_radius",
                 )
             )
-        radius = {n: (d.drum_radius or np.nan) for n in drum_names}
-    drum_index = {n: j for j, n in enumerate(drum_names)}
+        radius = {n: r for n in drum_names}
     branch_of_drum = np.full(len(drum_names), -1, dtype=int)
+    drum_index = {n: j for j, n in enumerate(drum_names)}
     for i, n in enumerate(drum_of_cable):
         if n in drum_index:
             branch_of_drum[drum_index[n]] = i
-    drum_radius = np.array([radius.get(n, np.nan) for n in drum_names], dtype=float)
+    radii = [radius.get(n) for n in drum_names]
+    drum_radius = np.array([np.nan if v is None else v for v in radii], dtype=float)
+    return drum_names, drum_radius, branch_of_drum
 
-    # ---------------------------------------------------------------- motors, transmission
+
+@dataclass(frozen=True)
+class _Motors:
+    names: list
+    torque_limit: np.ndarray
+    speed_limit: np.ndarray
+    drum_from_motor: np.ndarray
+
+
+def _motors(spec: RobotSpec, drum_names: list, problems: Problems) -> _Motors:
+    """Motors and the drum-from-motor matrix. Without a ``motors`` list, one motor per drum,
+    named after it, without limits; without a ``transmission``, each drum on its own motor."""
     if spec.motors:
-        motor_names = [mo.name for mo in spec.motors]
-        problems.extend(_duplicate_problems(motor_names, "motors", "motor"))
-        torque = np.array([mo.torque_limit or np.inf for mo in spec.motors], dtype=float)
-        mspeed = np.array([mo.speed_limit or np.inf for mo in spec.motors], dtype=float)
+        names = [mo.name for mo in spec.motors]
+        problems.extend(_duplicate_problems(names, "motors", "motor"))
+        torque = [mo.torque_limit for mo in spec.motors]
+        speed = [mo.speed_limit for mo in spec.motors]
     else:
-        motor_names = list(drum_names)
-        torque = np.full(len(motor_names), np.inf)
-        mspeed = np.full(len(motor_names), np.inf)
+        names = list(drum_names)
+        torque = speed = [None] * len(names)
     if spec.transmission:
         parts = [p.model_dump() for p in spec.transmission]
-        T, tprob = drum_matrix_from_parts(parts, drum_names, motor_names)
+        T, tprob = drum_matrix_from_parts(parts, drum_names, names)
         problems.extend(tprob)
+    elif len(names) == len(drum_names):
+        T = np.eye(len(drum_names))
     else:
-        if len(motor_names) != len(drum_names):
-            problems.append(
-                (
-                    "transmission",
-                    f"missing: {len(motor_names)} motors for {len(drum_names)} "
-                    "drums need a transmission (direct, shaft, differential parts)",
-                )
+        problems.append(
+            (
+                "transmission",
+                f"missing: {len(names)} motors for {len(drum_names)} drums need a "
+                "transmission (direct, shaft, differential parts)",
             )
-            T = np.zeros((len(drum_names), len(motor_names)))
-        else:
-            # No transmission: each drum on its own motor, in order.
-            T = np.eye(len(drum_names))
+        )
+        T = np.zeros((len(drum_names), len(names)))
+    return _Motors(
+        names=names,
+        torque_limit=np.array([NO_LIMIT if v is None else v for v in torque], dtype=float),
+        speed_limit=np.array([NO_LIMIT if v is None else v for v in speed], dtype=float),
+        drum_from_motor=T,
+    )
 
-    # ---------------------------------------------------------------- parallelograms
-    pgrams = []
+
+# --------------------------------------------------------------------------- parallelograms
+def _parallelograms(spec: RobotSpec, cables: _Cables, problems: Problems) -> tuple:
+    index = cables.index
+    out = []
     for pi, pg in enumerate(spec.parallelograms):
+        at = f"parallelograms[{pi}]"
         sides = []
         for si, side in enumerate(pg.sides):
             idx = []
@@ -238,101 +311,220 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
                 if b not in index:
                     problems.append(
                         (
-                            f"parallelograms[{pi}].sides[{si}][{k}]",
-                            f"unknown cable {b!r}; cables are {names}",
+                            f"{at}.sides[{si}][{k}]",
+                            f"unknown cable {b!r}; cables are {cables.names}",
                         )
                     )
                 else:
                     idx.append(index[b])
             sides.append(tuple(idx))
         name = pg.name or f"{'+'.join(pg.sides[0])}|{'+'.join(pg.sides[1])}"
-        if all(sides) and len(sides) == 2:
-            if set(sides[0]) & set(sides[1]):
-                problems.append((f"parallelograms[{pi}].sides", "the two sides share a cable"))
-            else:
-                res = parallelogram_residual(exits, anchors, sides[0], sides[1])
-                if not res <= spec.parallelogram_tolerance:
-                    problems.append(
-                        (
-                            f"parallelograms[{pi}]",
-                            f"{name} is not a parallelogram: (a_j - a_i) - (b_j - b_i) has norm "
-                            f"{res * 1e3:.3f} mm > tolerance "
-                            f"{spec.parallelogram_tolerance * 1e3:g} mm",
-                        )
+        if not all(sides):
+            continue
+        if set(sides[0]) & set(sides[1]):
+            problems.append((f"{at}.sides", "the two sides share a cable"))
+        else:
+            res = parallelogram_residual(cables.exits, cables.anchors, sides[0], sides[1])
+            tol = spec.parallelogram_tolerance
+            if not res <= tol:
+                problems.append(
+                    (
+                        at,
+                        f"{name} is not a parallelogram: (a_j - a_i) - (b_j - b_i) has norm "
+                        f"{res * 1e3:.3f} mm > tolerance {tol * 1e3:g} mm",
                     )
-            pgrams.append(Parallelogram(name=name, side_a=sides[0], side_b=sides[1]))
+                )
+        out.append(Parallelogram(name=name, side_a=sides[0], side_b=sides[1]))
+    return tuple(out)
 
-    # ---------------------------------------------------------------- platform, home
-    size = np.array(spec.platform.size, dtype=float)
-    if any(s < 0 for s in size):
+
+# --------------------------------------------------------------------------- platform, home
+def _platform(spec: RobotSpec, problems: Problems) -> tuple[np.ndarray, np.ndarray]:
+    """Box size (m) and inertia (kg m^2); the inertia defaults to the uniform box's."""
+    platform = spec.platform
+    size = np.array(platform.size, dtype=float)
+    if np.any(size < 0):
         problems.append(("platform.size", f"expected edges >= 0, got {list(size)}"))
-    if spec.platform.inertia is not None:
-        inertia = np.array(spec.platform.inertia, dtype=float)
+    if platform.inertia is None:
+        inertia = box_inertia(platform.mass, size)
+        if platform.motion in RIGID_MOTIONS and not size.any():
+            problems.append(("platform", "a rigid-body platform needs `inertia` or a box `size`"))
+    else:
+        inertia = np.array(platform.inertia, dtype=float)
         ev = np.linalg.eigvalsh(inertia)
-        if ev.min() < -1e-12:
+        if ev.min() < -1e-12 * max(1.0, float(np.abs(ev).max())):
             problems.append(
                 ("platform.inertia", f"expected positive semi-definite, eigenvalues {ev}")
             )
-    else:
-        inertia = box_inertia(spec.platform.mass, size)
-    if (
-        motion in ("spatial", "translational", "planar")
-        and spec.platform.inertia is None
-        and not size.any()
-    ):
-        problems.append(("platform", "a rigid-body platform needs `inertia` or a box `size`"))
-    rpy = spec.home.rpy
+    return size, inertia
+
+
+def _check_home(spec: RobotSpec, problems: Problems) -> None:
+    motion, rpy = spec.platform.motion, spec.home.rpy
     if motion == "planar" and (rpy[0] or rpy[1]):
         problems.append(("home.rpy", f"a planar robot turns about z only; got {rpy}"))
     elif motion not in ("spatial", "planar") and any(rpy):
         problems.append(("home.rpy", f"a {motion} robot has a fixed orientation; got {rpy}"))
 
-    if spec.statics.model not in spec.statics.models:
-        problems.append(
-            (
-                "statics.model",
-                f"{spec.statics.model!r} is not in statics.models {spec.statics.models}",
-            )
-        )
 
-    def bounds(b):
-        if b is None:
-            return None
-        arr = np.array([b.x, b.y, b.z], dtype=float)
-        return arr
+def _check_statics(spec: RobotSpec, problems: Problems) -> None:
+    st = spec.statics
+    if st.model not in st.models:
+        problems.append(("statics.model", f"{st.model!r} is not in statics.models {st.models}"))
 
-    frame = bounds(spec.frame)
-    ws = bounds(spec.workspace)
-    for nm, arr in (("frame", frame), ("workspace", ws)):
+
+def _bounds(spec: RobotSpec, problems: Problems) -> tuple:
+    """The frame and workspace boxes, (3, 2) [min, max] per axis (m), or None."""
+    out = []
+    for name in ("frame", "workspace"):
+        b = getattr(spec, name)
+        arr = None if b is None else np.array([b.x, b.y, b.z], dtype=float)
         if arr is not None and np.any(arr[:, 0] > arr[:, 1]):
-            problems.append((nm, f"expected [min, max] per axis, got {arr.tolist()}"))
+            problems.append((name, f"expected [min, max] per axis, got {arr.tolist()}"))
+        out.append(arr)
+    return tuple(out)
 
+
+# --------------------------------------------------------------------------- on the robot
+def _zero_branch_problems(robot: Robot) -> Problems:
+    zero = np.flatnonzero(robot.home_branch_lengths < ZERO_LENGTH)
+    return [(f"cables[{i}]", "zero branch length at the home pose") for i in zero]
+
+
+def _probe_poses(robot: Robot):
+    """The home pose and three poses near it (a few % of the robot's size away), to tell a
+    structural rank loss (every pose) from a singular home pose."""
+    span = float(np.ptp(robot.exit_points, axis=0).max()) if robot.n_cables > 1 else 1.0
+    step = 0.05 * max(span, 1e-3)
+    offsets = step * np.array([[0, 0, 0], [1, 0.5, 0.25], [-0.5, 1, -0.75], [0.25, -0.75, 1]])
+    turns = 0.05 * np.array([[0, 0, 0], [1, -0.5, 0.7], [-0.3, 0.8, -1], [0.6, 0.4, 0.5]])
+    if robot.is_planar:
+        offsets[:, 2] = 0.0
+    if robot.motion == "planar":
+        turns[:, :2] = 0.0
+    elif robot.motion != "spatial":
+        turns[:] = 0.0
+    position = robot.home_position + offsets
+    rotation = rotation_from_rpy(robot.home_rpy + turns)
+    return position, rotation
+
+
+def _ranks(robot: Robot, model: str) -> tuple[int, int]:
+    """The rank of the model's wrench matrix at the home pose, and the largest over the
+    probe poses.
+
+    Rows are scaled to a common size first (forces in N and moments in N m), so the rank
+    does not depend on the units or the size of the robot.
+    """
+    W = wrench_matrix(robot, *_probe_poses(robot), model=model)
+    ranks = []
+    for w in W:
+        if not np.all(np.isfinite(w)):
+            ranks.append(0)
+            continue
+        scale = np.abs(w).max(axis=1, keepdims=True)
+        w = np.divide(w, scale, out=np.zeros_like(w), where=scale > 0)
+        s = np.linalg.svd(w, compute_uv=False)
+        ranks.append(int(np.sum(s > SINGULAR_TOLERANCE * s[0])) if s[0] > 0 else 0)
+    return ranks[0], max(ranks)
+
+
+def _static_model_problems(robot: Robot, spec: RobotSpec) -> Problems:
+    """Each static model of ``statics.models`` must be balanced by the cables: at least as
+    many branches as wrench rows (cables >= rows) and a wrench matrix of full row rank
+    (at the home pose or near it: a singular home pose alone is a result of statics, a
+    rank lost everywhere is a property of the robot)."""
+    probe = dataclasses.replace(robot, static_models=STATIC_MODELS)
+    m = robot.n_cables
+    rows = {mo: probe.wrench_row_names(mo) for mo in STATIC_MODELS}
+    ranks = {mo: _ranks(probe, mo) for mo in STATIC_MODELS}
+    out = []
+    given = "models" in spec.statics.model_fields_set
+    path = "statics.models" if given else "statics"
+    for model in robot.static_models:
+        n = len(rows[model])
+        if m >= n and ranks[model][1] == n:
+            continue
+        if m < n:
+            why = (
+                f"the {model} static model has {n} wrench rows ({', '.join(rows[model])}): "
+                f"{m} cable branches cannot balance them (it needs cables >= rows)"
+            )
+        else:
+            why = (
+                f"the {model} static model's wrench matrix has rank {ranks[model][1]} < {n} "
+                f"rows ({', '.join(rows[model])}) at and near the home pose: the cables "
+                "cannot balance every wrench component"
+            )
+        if not given:
+            why += f" (statics.models defaults to {list(STATIC_MODELS)})"
+        # A model that balances the home pose itself is the one to suggest.
+        ok = [mo for mo in STATIC_MODELS if ranks[mo][0] == len(rows[mo]) <= m]
+        out.append((path, f"{why}; fix: {_static_fix(robot, ok)}"))
+    return out
+
+
+def _static_fix(robot: Robot, ok: list) -> str:
+    fixes = []
+    in_plane = (
+        not np.any(robot.exit_points[:, 2])
+        and not np.any(robot.anchors[:, 2])
+        and not robot.home_position[2]
+        and not robot.gravity[2]
+    )
+    if in_plane and robot.motion not in PLANAR_MOTIONS:
+        fixes.append("give platform.motion: planar (the robot lies in the x-y plane)")
+    if ok:
+        fixes.append(f"give statics: {{model: {ok[0]}, models: [{', '.join(ok)}]}}")
+    fixes.append("add cables")
+    return ", or ".join(fixes)
+
+
+# --------------------------------------------------------------------------- compile
+def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
+    """Check cross-references and geometry, then build the frozen :class:`Robot`.
+
+    Raises
+    ------
+    RobotDefinitionError
+        With every problem found, each with its field path.
+    """
+    problems: Problems = []
+    cables = _cables(spec, problems)
+    _check_motion(spec, problems)
+    loop_sign, pulley = _loop(spec, cables.index, problems)
+    drum_names, drum_radius, branch_of_drum = _drums(spec, problems)
+    motors = _motors(spec, drum_names, problems)
+    parallelograms = _parallelograms(spec, cables, problems)
+    size, inertia = _platform(spec, problems)
+    _check_home(spec, problems)
+    _check_statics(spec, problems)
+    frame, workspace = _bounds(spec, problems)
     if problems:
         raise RobotDefinitionError(problems, source=source)
-
     robot = Robot(
         name=spec.name,
         description=spec.description,
-        motion=motion,
-        cable_names=tuple(names),
-        exit_points=exits,
-        anchors=anchors,
-        tension_limits=limits.astype(float),
-        stiffness=stiffness,
-        damping=damping,
-        cable_diameter=diameter,
-        linear_density=density,
-        max_cable_speed=speed,
+        motion=spec.platform.motion,
+        cable_names=tuple(cables.names),
+        exit_points=cables.exits,
+        anchors=cables.anchors,
+        tension_limits=cables.tension_limits,
+        stiffness=cables.stiffness,
+        damping=cables.damping,
+        cable_diameter=cables.diameter,
+        linear_density=cables.linear_density,
+        max_cable_speed=cables.max_speed,
         loop_sign=loop_sign,
         pulley=pulley,
         drum_names=tuple(drum_names),
         drum_radius=drum_radius,
         branch_of_drum=branch_of_drum,
-        motor_names=tuple(motor_names),
-        motor_torque_limit=torque,
-        motor_speed_limit=mspeed,
-        drum_from_motor=T,
-        parallelograms=tuple(pgrams),
+        motor_names=tuple(motors.names),
+        motor_torque_limit=motors.torque_limit,
+        motor_speed_limit=motors.speed_limit,
+        drum_from_motor=motors.drum_from_motor,
+        parallelograms=parallelograms,
         parallelogram_tolerance=spec.parallelogram_tolerance,
         mass=spec.platform.mass,
         center_of_mass=np.array(spec.platform.center_of_mass, dtype=float),
@@ -346,12 +538,12 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
         home_alpha=float(spec.home.alpha),
         home_rpy=np.array(spec.home.rpy, dtype=float),
         frame_bounds=frame,
-        workspace_bounds=ws,
+        workspace_bounds=workspace,
         source=source,
     )
-    zero = np.flatnonzero(robot.home_branch_lengths < 1e-9)
-    if zero.size:
-        raise RobotDefinitionError(
-            [(f"cables[{i}]", "zero branch length at the home pose") for i in zero], source
-        )
+    problems = _zero_branch_problems(robot)
+    if not problems:  # the wrench matrix needs a direction for every branch
+        problems = _static_model_problems(robot, spec)
+    if problems:
+        raise RobotDefinitionError(problems, source)
     return robot

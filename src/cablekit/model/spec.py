@@ -11,9 +11,13 @@ happen when the spec is compiled into a :class:`cablekit.model.robot.Robot`.
 from __future__ import annotations
 
 import math
+import numbers
+import sys
 from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, WithJsonSchema
+
+from ..inputs import printable, text_problem
 
 __all__ = [
     "RobotSpec",
@@ -33,31 +37,69 @@ __all__ = [
 ]
 
 
-def _number(x: Any, what: str = "a number") -> float:
-    if isinstance(x, bool) or not isinstance(x, int | float):
-        raise ValueError(f"expected {what}, got {type(x).__name__} {x!r}")
-    v = float(x)
+MAX_MAGNITUDE = 1e12
+"""Largest magnitude of any number in a robot file, in SI units (m, kg, N, rad, ...).
+
+Far beyond any cable robot (1e12 m is seven times the Sun's distance), and small enough
+that products and squares of such numbers (weights, moments, norms) stay finite.
+"""
+
+MIN_POSITIVE = 1e-12
+"""Smallest value of a quantity that must be positive (a radius, a mass, a stiffness)."""
+
+MAX_CABLES = 64
+"""Most cable branches a robot may have (and most drums, motors, transmission parts and
+parallelograms). Real robots have up to about 16; statics and the transmission's inverse
+grow steeply with the count."""
+
+
+def _number(x: Any, what: str = "a number", bound: float | None = MAX_MAGNITUDE) -> float:
+    if isinstance(x, bool) or not isinstance(x, numbers.Real):
+        raise ValueError(f"expected {what}, got {type(x).__name__} {_shown(x)}")
+    try:
+        v = float(x)
+    except OverflowError:  # an int beyond the float range
+        raise ValueError(
+            f"expected a number of magnitude at most {bound or sys.float_info.max:g}, got "
+            f"{_shown(x)}"
+        ) from None
     if not math.isfinite(v):
-        raise ValueError(f"expected a finite number, got {x!r}")
+        raise ValueError(f"expected a finite number, got {_shown(x)}")
+    if bound is not None and abs(v) > bound:
+        raise ValueError(
+            f"expected a number of magnitude at most {bound:g} (SI units), got {_shown(x)}"
+        )
     return v
 
 
-def _check_vector(x: Any, n: int) -> list[float]:
+def _shown(x: Any) -> str:
+    if isinstance(x, int) and not isinstance(x, bool) and x.bit_length() > 1000:
+        return f"an integer of about {int(x.bit_length() * 0.30103) + 1} digits"
+    return printable(repr(x), 60)
+
+
+def _check_vector(x: Any, n: int, bound: float | None = MAX_MAGNITUDE) -> list[float]:
     if not isinstance(x, list | tuple):
-        raise ValueError(f"expected {n} numbers, got {type(x).__name__} {x!r}")
+        raise ValueError(f"expected {n} numbers, got {type(x).__name__} {_shown(x)}")
     if len(x) != n:
         raise ValueError(f"expected {n} numbers, got {len(x)}")
-    return [_number(v) for v in x]
+    return [_number(v, bound=bound) for v in x]
+
+
+_NUMBER_SCHEMA = {"type": "number", "minimum": -MAX_MAGNITUDE, "maximum": MAX_MAGNITUDE}
 
 
 def _vector(n: int):
     return Annotated[
         list[float],
         BeforeValidator(lambda x: _check_vector(x, n)),
-        WithJsonSchema(
-            {"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n}
-        ),
+        WithJsonSchema({"type": "array", "items": _NUMBER_SCHEMA, "minItems": n, "maxItems": n}),
     ]
+
+
+def _direction(x: Any) -> list[float]:
+    # A direction has no unit and no size limit: it is normalised (scaled first) on load.
+    return _check_vector(x, 3, bound=None)
 
 
 def _finite(x: Any) -> float:
@@ -66,38 +108,56 @@ def _finite(x: Any) -> float:
 
 Vec3 = _vector(3)
 Vec2 = _vector(2)
-Finite = Annotated[float, BeforeValidator(_finite), WithJsonSchema({"type": "number"})]
+Direction = Annotated[
+    list[float],
+    BeforeValidator(_direction),
+    WithJsonSchema({"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3}),
+]
+Finite = Annotated[float, BeforeValidator(_finite), WithJsonSchema(_NUMBER_SCHEMA)]
 
 
 def _positive(x: Any) -> float:
     v = _number(x)
-    if v <= 0:
-        raise ValueError(f"expected a positive number, got {x!r}")
+    if v < MIN_POSITIVE:
+        raise ValueError(f"expected a positive number >= {MIN_POSITIVE:g}, got {_shown(x)}")
     return v
 
 
 def _non_negative(x: Any) -> float:
     v = _number(x)
     if v < 0:
-        raise ValueError(f"expected a number >= 0, got {x!r}")
+        raise ValueError(f"expected a number >= 0, got {_shown(x)}")
     return v
 
 
 def _non_zero(x: Any) -> float:
     v = _number(x)
-    if v == 0:
-        raise ValueError(f"expected a non-zero number, got {x!r}")
+    if abs(v) < MIN_POSITIVE:
+        raise ValueError(
+            f"expected a non-zero number (magnitude >= {MIN_POSITIVE:g}), got {_shown(x)}"
+        )
     return v
 
 
 NonZero = Annotated[
-    float, BeforeValidator(_non_zero), WithJsonSchema({"type": "number", "not": {"const": 0}})
+    float,
+    BeforeValidator(_non_zero),
+    WithJsonSchema(
+        {
+            **_NUMBER_SCHEMA,
+            "not": {"exclusiveMinimum": -MIN_POSITIVE, "exclusiveMaximum": MIN_POSITIVE},
+        }
+    ),
 ]
 Positive = Annotated[
-    float, BeforeValidator(_positive), WithJsonSchema({"type": "number", "exclusiveMinimum": 0})
+    float,
+    BeforeValidator(_positive),
+    WithJsonSchema({"type": "number", "minimum": MIN_POSITIVE, "maximum": MAX_MAGNITUDE}),
 ]
 NonNegative = Annotated[
-    float, BeforeValidator(_non_negative), WithJsonSchema({"type": "number", "minimum": 0})
+    float,
+    BeforeValidator(_non_negative),
+    WithJsonSchema({"type": "number", "minimum": 0, "maximum": MAX_MAGNITUDE}),
 ]
 
 
@@ -118,7 +178,7 @@ TensionLimits = Annotated[
     WithJsonSchema(
         {
             "type": "array",
-            "items": {"type": "number", "minimum": 0},
+            "items": {"type": "number", "minimum": 0, "maximum": MAX_MAGNITUDE},
             "minItems": 2,
             "maxItems": 2,
             "description": "[tau_min, tau_max] in N",
@@ -127,17 +187,63 @@ TensionLimits = Annotated[
 ]
 
 
+MAX_NAME_LENGTH = 200
+"""Longest name (of the robot, a cable, a drum, a motor ...), in characters."""
+
+
 def _name(x: Any) -> str:
     # Names may be written as numbers in YAML (cable 1); keep them as strings.
     if isinstance(x, bool) or not isinstance(x, str | int):
-        raise ValueError(f"expected a name (string), got {type(x).__name__} {x!r}")
+        raise ValueError(f"expected a name (string), got {type(x).__name__} {_shown(x)}")
+    if isinstance(x, int) and abs(x) >= 10**MAX_NAME_LENGTH:
+        raise ValueError(
+            f"expected a name of at most {MAX_NAME_LENGTH} characters, got {_shown(x)}"
+        )
     s = str(x)
     if not s.strip():
         raise ValueError("expected a non-empty name")
+    if len(s) > MAX_NAME_LENGTH:
+        raise ValueError(f"expected a name of at most {MAX_NAME_LENGTH} characters, got {len(s)}")
+    # Names reach terminals, logs and written files: no escapes or invisible characters.
+    bad = text_problem(s, name=True)
+    if bad:
+        raise ValueError(f"a name may not contain a {bad}, got {_shown(s)}")
     return s
 
 
-Name = Annotated[str, BeforeValidator(_name), WithJsonSchema({"type": ["string", "integer"]})]
+Name = Annotated[
+    str,
+    BeforeValidator(_name),
+    WithJsonSchema(
+        {
+            "anyOf": [
+                {"type": "string", "minLength": 1, "maxLength": MAX_NAME_LENGTH},
+                {"type": "integer"},
+            ]
+        }
+    ),
+]
+
+
+def _description(x: Any) -> str:
+    if not isinstance(x, str):
+        raise ValueError(f"expected text, got {type(x).__name__} {_shown(x)}")
+    bad = text_problem(x)  # tabs and line breaks are fine in free text
+    if bad:
+        raise ValueError(f"the text may not contain a {bad}")
+    return x
+
+
+Description = Annotated[str, BeforeValidator(_description), WithJsonSchema({"type": "string"})]
+
+
+def _at_most(n: int, what: str):
+    def check(x: Any) -> Any:
+        if isinstance(x, list | tuple) and len(x) > n:
+            raise ValueError(f"at most {n} {what} are supported, got {len(x)}")
+        return x
+
+    return BeforeValidator(check)
 
 
 def _inertia(x: Any) -> list[list[float]]:
@@ -145,7 +251,7 @@ def _inertia(x: Any) -> list[list[float]]:
         d = [_non_negative(v) for v in x]
         return [[d[0], 0.0, 0.0], [0.0, d[1], 0.0], [0.0, 0.0, d[2]]]
     if not isinstance(x, list | tuple) or len(x) != 3:
-        raise ValueError(f"expected 3 principal moments or a 3x3 matrix, got {x!r}")
+        raise ValueError(f"expected 3 principal moments or a 3x3 matrix, got {_shown(x)}")
     rows = [_check_vector(r, 3) for r in x]
     for i in range(3):
         for j in range(3):
@@ -162,14 +268,14 @@ Inertia = Annotated[
             "description": "kg m^2 about the centre of mass in F1: 3 principal moments "
             "(diagonal) or a symmetric 3x3 matrix",
             "oneOf": [
-                {"type": "array", "items": {"type": "number"}, "minItems": 3, "maxItems": 3},
+                {"type": "array", "items": _NUMBER_SCHEMA, "minItems": 3, "maxItems": 3},
                 {
                     "type": "array",
                     "minItems": 3,
                     "maxItems": 3,
                     "items": {
                         "type": "array",
-                        "items": {"type": "number"},
+                        "items": _NUMBER_SCHEMA,
                         "minItems": 3,
                         "maxItems": 3,
                     },
@@ -235,7 +341,9 @@ class PulleySpec(_Spec):
     """The pulley embedded in the platform."""
 
     center: Vec3 = Field(default=[0.0, 0.0, 0.0], description="in F1 (m)")
-    axis: Vec3 = Field(default=[0.0, 0.0, 1.0], description="rotation axis in F1")
+    axis: Direction = Field(
+        default=[0.0, 0.0, 1.0], description="rotation axis in F1 (normalised on load)"
+    )
     radius: Positive = Field(description="r_p (m)")
     inertia: NonNegative = Field(default=0.0, description="kg m^2 about the axis")
     friction: NonNegative = Field(default=0.0, description="viscous, N m s/rad")
@@ -340,17 +448,33 @@ class RobotSpec(_Spec):
     """A complete robot description."""
 
     name: Name
-    description: str = ""
+    description: Description = ""
     gravity: Vec3 = Field(default=[0.0, 0.0, -9.81], description="m/s^2 in F0")
     platform: PlatformSpec
     home: HomeSpec
     cable_defaults: CableDefaults = CableDefaults()
-    cables: Annotated[list[CableSpec], Field(min_length=1)]
+    cables: Annotated[
+        list[CableSpec],
+        _at_most(MAX_CABLES, "cable branches"),
+        Field(min_length=1, max_length=MAX_CABLES),
+    ]
     loops: Annotated[list[LoopSpec], Field(max_length=1)] = []
-    drums: list[DrumSpec] = []
-    motors: list[MotorSpec] = []
-    transmission: list[TransmissionPart] = []
-    parallelograms: list[ParallelogramSpec] = []
+    drums: Annotated[
+        list[DrumSpec], _at_most(MAX_CABLES, "drums"), Field(max_length=MAX_CABLES)
+    ] = []
+    motors: Annotated[
+        list[MotorSpec], _at_most(MAX_CABLES, "motors"), Field(max_length=MAX_CABLES)
+    ] = []
+    transmission: Annotated[
+        list[TransmissionPart],
+        _at_most(MAX_CABLES, "transmission parts"),
+        Field(max_length=MAX_CABLES),
+    ] = []
+    parallelograms: Annotated[
+        list[ParallelogramSpec],
+        _at_most(MAX_CABLES, "parallelograms"),
+        Field(max_length=MAX_CABLES),
+    ] = []
     parallelogram_tolerance: Positive = Field(default=1e-3, description="m")
     statics: StaticsSpec = StaticsSpec()
     frame: BoundsSpec | None = Field(default=None, description="frame box (m)")
