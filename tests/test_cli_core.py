@@ -214,7 +214,7 @@ def test_statics_violations(capsys):
         (["ik", "cdsmg-b", "--position", "nan", "0", "1.2"], "position: expected finite"),
         (["ik", "cdsmg-b", "--position", "0", "0", "1.2", "--alpha", "inf"], "alpha"),
         (["statics", "cdsmg-b", "--position", "0", "0", "1.2", "--gamma", "nan"], "gamma"),
-        (["fk", "cdsmg-b", "--motor-angles", "0", "0", "inf", "0"], "motor_angles"),
+        (["fk", "cdsmg-b", "--motor-angles", "0", "0", "inf", "0"], "--motor-angles: expected"),
     ],
 )
 def test_non_finite_numbers_exit_1(capsys, argv, text):

@@ -6,6 +6,7 @@ functions over batched arrays -> result objects. SI units, radians, batch axes f
 """
 
 from .errors import (
+    BudgetError,
     CablekitError,
     InputError,
     MissingExtraError,
@@ -36,6 +37,7 @@ from .statics import (
 __version__ = "0.1.0"
 
 __all__ = [
+    "BudgetError",
     "CablekitError",
     "ForwardKinematicsResult",
     "InputError",

@@ -149,7 +149,8 @@ def _feasible_point(E, e, lo, hi):
     res = linprog(
         np.zeros(E.shape[1]),
         A_eq=E / nrm[:, None],
-        b_eq=e / nrm / S,
+        # Divided by S first: e / nrm alone overflows for loads near the float range.
+        b_eq=e / S / nrm,
         bounds=np.c_[lo / S, hi / S],
         method="highs",
         options={"primal_feasibility_tolerance": 1e-10, "dual_feasibility_tolerance": 1e-10},

@@ -113,3 +113,9 @@ def require(module: str, *, feature: str, extra: str):
         return importlib.import_module(module)
     except ImportError as exc:  # pragma: no cover - exercised only without the extra
         raise MissingExtraError(feature, extra, module.split(".")[0]) from exc
+
+
+class BudgetError(InputError):
+    """A size argument asks for more points, samples, steps or frames (or more memory) than
+    the work budget allows (:mod:`cablekit.budget`); the message names the argument, the
+    count, the bytes and the limit."""

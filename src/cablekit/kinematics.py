@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .budget import label
 from .errors import InputError, ShapeError
 from .kernels import reference as core
 from .kernels.reference import coordinate_extent
@@ -182,6 +183,30 @@ def paid_out_from_drum_angles(robot: Robot, drum_angles) -> np.ndarray:
     """Paid-out lengths (branch order) from drum angles (drum order), shape (..., m) (m)."""
     th = _last_axis(drum_angles, robot.n_drums, "drum_angles")
     return robot.home_paid_out + (th * robot.drum_radius)[..., robot.drum_of_branch]
+
+
+def paid_out_from_motor_angles(robot: Robot, motor_angles) -> np.ndarray:
+    """Paid-out lengths (branch order) from motor angles, shape (..., m) (m).
+
+    Raises
+    ------
+    InputError
+        Naming ``motor_angles`` (as the caller knows it, see :func:`cablekit.budget.label`)
+        and the first sample whose lengths overflow the float range.
+    """
+    th = np.asarray(motor_angles, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        target = paid_out_from_drum_angles(robot, th @ robot.drum_from_motor.T)
+    bad = ~np.isfinite(target).all(axis=-1)
+    if np.any(bad):
+        k = np.unravel_index(int(np.argmax(bad)), bad.shape) if bad.ndim else ()
+        where = f" at sample {', '.join(map(str, k))}" if len(k) else ""
+        raise InputError(
+            f"{label('motor_angles')}: {th[k].tolist()} rad{where} give paid-out cable "
+            "lengths beyond the float range (the drum angles overflow); expected motor "
+            "angles of a physical motion"
+        )
+    return target
 
 
 class InverseKinematicsResult:
@@ -807,7 +832,7 @@ def forward_kinematics(
             f"{', '.join(robot.motor_names)}), got {th.shape}"
         )
     if not np.all(np.isfinite(th)):
-        raise InputError("motor_angles: expected finite numbers, got NaN or inf")
+        raise InputError(f"{label('motor_angles')}: expected finite numbers, got NaN or inf")
     for name, value in (("tolerance", tolerance), ("residual_tolerance", residual_tolerance)):
         if not (np.isfinite(value) and value > 0):
             raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
@@ -816,8 +841,7 @@ def forward_kinematics(
     if max_iterations < 1:
         raise InputError(f"max_iterations: expected an integer >= 1, got {max_iterations}")
     batch = th.shape[:-1]
-    drum = th @ robot.drum_from_motor.T
-    target = paid_out_from_drum_angles(robot, drum).reshape(-1, robot.n_cables)
+    target = paid_out_from_motor_angles(robot, th).reshape(-1, robot.n_cables)
     nq = len(robot.coordinates)
     if initial_guess is None:
         q = _initial_guess(robot, target)

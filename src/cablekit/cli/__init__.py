@@ -33,6 +33,22 @@ def _exception_classes():
 
 _EXIT, _ABORT, _CLICK = _exception_classes()
 
+CLI_NAMES = {
+    "step": "--step",
+    "bounds": "--bounds",
+    "rate": "--rate",
+    "dt": "--dt",
+    "duration": "--duration",
+    "max_frames": "--frames",
+    "n_samples": "--samples",
+    "trials": "--trials",
+    "scheduler": "--scheduler",
+    "task_step": "--task-step",
+    "task_box": "--task-box",
+    "gamma": "--gamma",
+}
+"""Library keywords and the CLI options that set them: errors name what the user typed."""
+
 VARIADIC_OPTIONS = ("--motor-angles",)
 """Options that take a variable number of numbers (``--motor-angles A B C D``)."""
 
@@ -127,6 +143,7 @@ def main(argv: list[str] | None = None) -> int:
     User errors (:class:`cablekit.CablekitError`, bad files) print one line to stderr and
     return 1; ``--debug`` re-raises them with their traceback.
     """
+    from ..budget import argument_names
     from ..errors import CablekitError
 
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -134,7 +151,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = _join_variadic(argv)
     _register_all()
     try:
-        result = app(args=argv, prog_name="cablekit", standalone_mode=False)
+        with argument_names(**CLI_NAMES):
+            result = app(args=argv, prog_name="cablekit", standalone_mode=False)
     except _EXIT as exc:
         return int(getattr(exc, "exit_code", 0) or 0)
     except _ABORT:

@@ -252,6 +252,7 @@ def register(app: typer.Typer) -> None:
         as_csv: bool = CSV_OPTION,
     ) -> None:
         """Forward kinematics: pose from motor angles (rad, from the home pose)."""
+        from ..budget import argument_names
         from ..kinematics import forward_kinematics
 
         r = load(robot)
@@ -273,7 +274,10 @@ def register(app: typer.Typer) -> None:
                     f"got {len(motor_angles)}"
                 )
             th = np.asarray(motor_angles, dtype=float)[None]
-        fk = forward_kinematics(r, th)
+        # Errors about the angles name what gave them: the option or the file.
+        given = str(poses) if poses is not None else "--motor-angles"
+        with argument_names(motor_angles=given):
+            fk = forward_kinematics(r, th)
         records = []
         for i in range(len(th)):
             rec = {"position": fk.position[i]}

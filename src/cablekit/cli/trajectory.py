@@ -119,12 +119,15 @@ def register(app: typer.Typer) -> None:
 
         Exit status 1 when some sample does not converge.
         """
+        from ..budget import argument_names
         from ..trajectory.export import write_csv
         from ..trajectory.reconstruct import read_motor_log, reconstruct_trajectory
 
         r = load(robot)
         t, th = read_motor_log(log, r)
-        rec = reconstruct_trajectory(r, t, th, block=block)
+        # Errors about the angles name the log (its samples count from the first data row).
+        with argument_names(motor_angles=f"{log}: motor angles", t=f"{log}: column t"):
+            rec = reconstruct_trajectory(r, t, th, block=block)
         summary = {"robot": r.name, **rec.summary()}
         if out is not None:
             summary["files"] = [str(write_csv(out, rec.columns(r)))]

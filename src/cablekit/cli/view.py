@@ -41,6 +41,7 @@ def register(app: typer.Typer) -> None:
         and alpha, workspace, trajectory playback) that opens offline in a browser."""
         from ..viewer import write_view
         from ..viewer.inputs import read_trajectory, read_workspace
+        from ..viewer.samples import check_frames
 
         given = [
             opt
@@ -53,8 +54,7 @@ def register(app: typer.Typer) -> None:
         ]
         if len(given) > 1:
             raise InputError(f"give one of --reference, --trajectory, --waypoints, not {given}")
-        if frames < 2:
-            raise InputError(f"--frames: expected an integer >= 2, got {frames}")
+        check_frames(frames)
         if out.is_dir():
             raise InputError(f"--out: {out} is a folder; give the HTML file to write")
         blocked = next((a for a in out.parents if a.exists() and not a.is_dir()), None)

@@ -36,13 +36,16 @@ A design is *feasible* when every constraint is satisfied.
 from __future__ import annotations
 
 import contextlib
+import math
 import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import budget as _budget
 from ..errors import InputError
 from ..model.robot import Robot
+from ..workspace.grid import grid_request, grid_shape
 from .space import DesignSpace
 
 __all__ = [
@@ -55,6 +58,9 @@ __all__ = [
     "make_problem",
     "evaluate_design",
 ]
+
+DESIGN_POINT_BYTES = 2 + 4 + 3 * 8
+"""Memory per grid point of a trial's workspace (reason, mask, tension margin, position)."""
 
 OBJECTIVES = {
     "volume": "m^3 (planar robots: m^2)",
@@ -338,8 +344,11 @@ def make_problem(
     interference: bool = True,
     characteristic_length: float = 1.0,
     scheduler: str | None = None,
+    budget=None,
 ) -> DesignProblem:
     """Check and build a :class:`DesignProblem`.
+
+    ``budget`` (:mod:`cablekit.budget`) bounds the points of the WFW and task grids.
 
     Raises
     ------
@@ -380,6 +389,18 @@ def make_problem(
     bounds = _box(bounds, "bounds")
     task_box = _box(task_box, "task_box")
     _check_boxes(robot, bounds, task_box)
+    # Every trial evaluates both grids: refuse them here, once, rather than in each trial.
+    grids = ((bounds, step, ("bounds", "step")), (task_box, task_step, ("task_box", "task_step")))
+    for box, st, names in grids:
+        if box is not None:
+            b, st, shape = grid_shape(box, st, names=names)
+            _budget.check(
+                math.prod(shape),
+                what="points",
+                given=grid_request(b, st, names),
+                bytes_each=DESIGN_POINT_BYTES,
+                budget=budget,
+            )
     if "margin" in objectives and task_box is None:
         raise InputError("objective margin: needs a task box (--task-box) to hold the margin on")
     if "lock" in objectives:

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import budget as _budget
 from ..errors import CablekitError, InputError
 from ..fileio import atomic_write, to_jsonable
 from ..model.robot import Robot
@@ -229,6 +230,7 @@ def optimize_design(
     progress: bool = False,
     heartbeat_interval: int | None = None,
     grace_period: int | None = None,
+    budget=None,
 ) -> DesignResult:
     """Optimise the cable arrangement of a robot: a persistent, resumable Optuna study.
 
@@ -265,6 +267,9 @@ def optimize_design(
     heartbeat_interval, grace_period : int, optional
         Seconds between a running trial's heartbeats, and without one before the trial is
         stale and queued again (RDB storages; default 10 and 60).
+    budget : Budget, optional
+        Limits of the work (:mod:`cablekit.budget`): the trials and the points of the WFW and
+        task grids, checked before any trial runs. Default from the environment.
 
     Returns
     -------
@@ -303,9 +308,13 @@ def optimize_design(
         interference=interference,
         characteristic_length=characteristic_length,
         scheduler=scheduler,
+        budget=budget,
     )
     if not isinstance(trials, int | np.integer) or isinstance(trials, bool) or trials < 1:
-        raise InputError(f"trials: expected an integer >= 1, got {trials!r}")
+        raise InputError(f"{_budget.label('trials')}: expected an integer >= 1, got {trials!r}")
+    _budget.check(
+        int(trials), what="trials", given=_budget.given(trials=int(trials)), budget=budget
+    )
     if not isinstance(workers, int | np.integer) or isinstance(workers, bool) or workers < 1:
         raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
     # Worker w seeds its sampler with seed + 7919 w; NumPy takes seeds in [0, 2**32).

@@ -20,8 +20,13 @@ from dataclasses import dataclass
 import numpy as np
 from joblib import Parallel, delayed
 
+from .. import budget as _budget
 from ..errors import InputError
 from ..model.robot import Robot
+
+SAMPLE_BYTES = 16 * 1024
+"""Memory per Monte Carlo sample besides its robot arrays: its seed, set-up errors and
+summary (bytes, a generous round figure)."""
 
 __all__ = [
     "ErrorModel",
@@ -267,6 +272,14 @@ def monte_carlo(
     n = int(n_samples)
     if n < 1:
         raise InputError(f"n_samples: expected at least 1, got {n_samples!r}")
+    # Each sample holds a perturbed robot and its summary while the samples run.
+    _budget.check(
+        n,
+        what="samples",
+        given=_budget.given(n_samples=n),
+        bytes_each=SAMPLE_BYTES + 64 * nominal.n_cables * 8,
+        budget=opts.budget,
+    )
     if workers is not None and (
         isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1
     ):

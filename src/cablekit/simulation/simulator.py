@@ -21,6 +21,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from .. import budget as _budget
 from ..errors import InputError, ShapeError
 from ..kernels.status import Status
 from ..kinematics import inverse_kinematics
@@ -71,6 +72,8 @@ class SimulationOptions:
     engine : {'numba', 'scipy'}
     rtol : float
         Relative tolerance of the ``scipy`` engine.
+    budget : Budget or None
+        Limits of the work (:mod:`cablekit.budget`); None: from the environment.
     """
 
     duration: float | None = None
@@ -81,12 +84,14 @@ class SimulationOptions:
     pulley_load: str | None = None
     engine: str = "numba"
     rtol: float = 1e-9
+    budget: _budget.Budget | None = None
 
     def __post_init__(self):
         _check_options(
             self.duration, self.dt, self.output_rate, self.drive_rate, self.gamma,
             self.pulley_load, self.engine, self.rtol,
         )  # fmt: skip
+        _budget.as_budget(self.budget)
 
     def as_kwargs(self) -> dict:
         """The fields as keyword arguments of :func:`simulate`."""
@@ -124,22 +129,32 @@ def _check_options(duration, dt, output_rate, drive_rate, gamma, pulley_load, en
     for name, v in (("output_rate", output_rate), ("drive_rate", drive_rate)):
         if not (isinstance(v, (int, float, np.number)) and np.isfinite(v) and v > 0):
             raise InputError(f"{name}: expected a positive rate (Hz), got {v!r}")
-    if dt is not None and not (
-        isinstance(dt, (int, float, np.number)) and np.isfinite(dt) and dt > 0
-    ):
-        raise InputError(f"dt: expected a positive step (s), got {dt!r}")
-    if duration is not None and not (
-        isinstance(duration, (int, float, np.number)) and np.isfinite(duration) and duration > 0
-    ):
-        raise InputError(f"duration: expected a positive time (s), got {duration!r}")
+    if dt is not None:
+        _budget.positive(dt, "dt", "s", what="a positive step")
+    if duration is not None:
+        _budget.positive(duration, "duration", "s", what="a positive time")
     if not (isinstance(gamma, (int, float, np.number)) and np.isfinite(gamma)):
         raise InputError(f"gamma: expected a finite pulley load (N m), got {gamma!r}")
     if not (isinstance(rtol, (int, float, np.number)) and 0 < rtol < 1):
         raise InputError(f"rtol: expected a relative tolerance in (0, 1), got {rtol!r}")
 
 
-def _as_sample(trajectory, rate: float):
+DRIVE_SAMPLE_FLOATS = 13 + 2
+"""float64 per drive sample besides the 12 per cable (the sample, the drum commands)."""
+
+
+def _as_sample(trajectory, rate: float, n_cables: int, budget=None):
     """A uniformly sampled trajectory (t, position, velocity, alpha, alpha_rate)."""
+    if hasattr(trajectory, "sample_count") and callable(trajectory.sample_count):
+        # A Trajectory: count the samples and their memory (the inverse kinematics and the
+        # drum commands: about 12 numbers per cable) before sampling.
+        trajectory.sample_count(
+            rate,
+            bytes_each=8 * (DRIVE_SAMPLE_FLOATS + 12 * n_cables),
+            budget=budget,
+            name="drive_rate",
+        )
+        return trajectory.sample(rate=rate, budget=budget)
     if hasattr(trajectory, "sample") and callable(trajectory.sample):
         return trajectory.sample(rate=rate)
     for attr in ("t", "position", "velocity", "alpha", "alpha_rate"):
@@ -158,6 +173,7 @@ def drive_from_trajectory(
     actual: Robot | None = None,
     length_offsets=None,
     rate: float = 1000.0,
+    budget: _budget.Budget | None = None,
 ):
     """Drum commands (paid-out lengths of the actual robot) for a trajectory.
 
@@ -174,6 +190,9 @@ def drive_from_trajectory(
         Initial cable-length offsets (m), added to every paid-out length.
     rate : float
         Sampling rate of the drum commands (Hz).
+    budget : Budget, optional
+        Limits of the work (:mod:`cablekit.budget`): the samples at ``rate`` and their
+        memory are checked before sampling.
 
     Returns
     -------
@@ -184,7 +203,7 @@ def drive_from_trajectory(
     actual = nominal if actual is None else actual
     if actual.n_cables != nominal.n_cables or actual.n_motors != nominal.n_motors:
         raise InputError("actual: expected the same cables and motors as the nominal robot")
-    s = _as_sample(trajectory, rate)
+    s = _as_sample(trajectory, rate, actual.n_cables, budget)
     t = np.asarray(s.t, dtype=float)
     if t.ndim != 1 or t.size < 2:
         raise ShapeError(f"trajectory times: expected shape (T,) with T >= 2, got {t.shape}")
@@ -230,6 +249,40 @@ def drive_from_trajectory(
     return drive, s, motors
 
 
+RECORD_FLOATS = 16 + 9 + 3 + 1 + 4
+"""float64 per recorded sample besides 2 per cable (state, time, rotation, rpy, alpha,
+reference; tensions and slack flags)."""
+
+
+def _check_step(span, dt, output_rate, n_cables, budget, duration) -> None:
+    """Refuse a given step longer than the simulated time, or one that does not fit."""
+    if dt > span:
+        raise InputError(
+            f"{_budget.label('dt')}: {dt:g} s is longer than the simulated time "
+            f"({span:.6g} s); expected a step that fits in it"
+        )
+    _check_run(span, dt, output_rate, n_cables, budget, duration)
+
+
+def _check_run(span, h, output_rate, n_cables, budget, duration) -> None:
+    """Refuse a run whose integration steps or recorded samples do not fit the budget."""
+    over = f"{span:.6g} s" if duration is None else _budget.given(duration=float(duration))
+    given = f"{_budget.given(dt=float(h))} over {over}"
+    with np.errstate(over="ignore"):
+        steps = span / h
+    _budget.check(steps, what="integration steps", given=given, budget=budget)
+    record_every = (
+        max(1.0, round(1.0 / (output_rate * h))) if np.isfinite(1.0 / (output_rate * h)) else 1.0
+    )
+    _budget.check(
+        steps / record_every + 2,
+        what="recorded samples",
+        given=given,
+        bytes_each=8 * (RECORD_FLOATS + 2 * n_cables),
+        budget=budget,
+    )
+
+
 def default_step(highest_angular_frequency: float, stiffening: float = 1.0) -> float:
     """The default RK4 step (s) for a highest natural frequency omega (rad/s).
 
@@ -263,6 +316,7 @@ def simulate(
     pulley_load: str | None = None,
     engine: str = "numba",
     rtol: float = 1e-9,
+    budget: _budget.Budget | None = None,
 ) -> SimulationResult:
     """Simulate the elastic robot along a trajectory.
 
@@ -294,6 +348,10 @@ def simulate(
         reference; slow).
     rtol : float
         Relative tolerance of the ``scipy`` engine.
+    budget : Budget, optional
+        Limits of the work (:mod:`cablekit.budget`): the drive samples, the integration
+        steps and the recorded samples with their memory are checked before they are made.
+        Default from the environment.
 
     Returns
     -------
@@ -303,14 +361,28 @@ def simulate(
     """
     actual = nominal if actual is None else actual
     _check_options(duration, dt, output_rate, drive_rate, gamma, pulley_load, engine, rtol)
+    budget = _budget.as_budget(budget)
+    span = getattr(trajectory, "duration", None)
+    if dt is not None and isinstance(span, float):
+        # A Trajectory: the step is checked before the drive is sampled.
+        span = span if duration is None else min(span, float(duration))
+        _check_step(span, float(dt), output_rate, actual.n_cables, budget, duration)
     model = dynamics_model(actual, gamma=gamma, pulley_load=pulley_load)
     drive, sample, _ = drive_from_trajectory(
-        nominal, trajectory, actual=actual, length_offsets=length_offsets, rate=drive_rate
+        nominal,
+        trajectory,
+        actual=actual,
+        length_offsets=length_offsets,
+        rate=drive_rate,
+        budget=budget,
     )
     t0 = drive.t0
     t_end = drive.end_time
     if duration is not None:
         t_end = min(t_end, t0 + float(duration))
+    if dt is not None:
+        # Before the equilibrium and the modes: a step that cannot fit is refused at once.
+        _check_step(t_end - t0, float(dt), output_rate, actual.n_cables, budget, duration)
     # Start at rest at the equilibrium for the drums' first position.
     rho0 = drive.rho[0]
     eq = static_equilibrium(
@@ -337,6 +409,7 @@ def simulate(
         if h * w_max * stiffening > STEP_FACTOR * 1.0001:
             record_every += 1
             h = 1.0 / (output_rate * record_every)
+    _check_run(t_end - t0, h, output_rate, actual.n_cables, budget, duration)
     n_steps = int(np.ceil((t_end - t0) / h - 1e-9))
     status_name = Status.OK.label
     message = ""

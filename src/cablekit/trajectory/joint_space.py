@@ -215,7 +215,14 @@ class JointSpaceProfile:
         return plot_profile(self, directory=directory)
 
 
-def _as_sample(trajectory, rate, times) -> TrajectorySample:
+def profile_bytes(robot: Robot) -> int:
+    """Memory of one sample of a :class:`JointSpaceProfile` (the sample, the branch, drum
+    and motor profiles, tensions, torques, the external wrench; bytes)."""
+    m, k, n = robot.n_cables, robot.n_motors, 6
+    return 8 * (13 + 6 * m + 4 * k + 2 * n + 4)
+
+
+def _as_sample(trajectory, rate, times, budget=None) -> TrajectorySample:
     if isinstance(trajectory, TrajectorySample):
         if times is not None:
             raise InputError("times: give times only with a Trajectory, not with a sample")
@@ -240,7 +247,9 @@ def _as_sample(trajectory, rate, times) -> TrajectorySample:
             raise InputError("sample.alpha_acceleration: expected finite numbers")
         return s
     if isinstance(trajectory, Trajectory):
-        return trajectory.evaluate(times) if times is not None else trajectory.sample(rate)
+        if times is not None:
+            return trajectory.evaluate(times)
+        return trajectory.sample(rate, budget=budget)
     raise InputError(
         f"trajectory: expected a Trajectory or a TrajectorySample, got {type(trajectory).__name__}"
     )
@@ -275,6 +284,7 @@ def joint_space_profile(
     model: str | None = None,
     method: str = "auto",
     backend: str = "numba",
+    budget=None,
 ) -> JointSpaceProfile:
     """Map a trajectory to branches, drums and motors; tensions, torques, limit checks.
 
@@ -305,6 +315,9 @@ def joint_space_profile(
     backend : {'numba', 'numpy'}
         ``numpy`` uses the core functions throughout (the reference the kernel is tested
         against).
+    budget : Budget, optional
+        Limits of the work (:mod:`cablekit.budget`): the number of samples at ``rate`` and
+        the memory of the profile are checked before sampling. Default from the environment.
 
     Returns
     -------
@@ -324,7 +337,9 @@ def joint_space_profile(
         raise InputError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
     if method not in TENSION_METHODS:
         raise InputError(f"method: expected one of {list(TENSION_METHODS)}, got {method!r}")
-    s = _as_sample(trajectory, rate, times)
+    if isinstance(trajectory, Trajectory) and times is None:
+        trajectory.sample_count(rate, bytes_each=profile_bytes(robot), budget=budget)
+    s = _as_sample(trajectory, rate, times, budget)
     T = len(s.t)
     if T == 0:
         raise InputError("trajectory: no samples to evaluate")

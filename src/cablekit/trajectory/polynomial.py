@@ -17,16 +17,19 @@ Units: m for x, y, z; rad for alpha; s for time.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import PPoly
 
+from .. import budget as _budget
 from ..errors import InputError, ShapeError
 
 __all__ = [
     "COORDINATES",
     "QuinticSegment",
+    "SegmentError",
     "Trajectory",
     "TrajectorySample",
     "quintic_coefficients",
@@ -37,6 +40,27 @@ COORDINATES = ("x", "y", "z", "alpha")
 
 CONTINUITY_TOLERANCE = 1e-9
 """Largest jump (m, rad) of position allowed between consecutive segments."""
+
+SAMPLE_BYTES = 13 * 8
+"""Memory of one sample of a :class:`TrajectorySample` (13 float64)."""
+
+
+class SegmentError(InputError):
+    """A segment that cannot be represented (its coefficients overflow).
+
+    Attributes
+    ----------
+    index : int or None
+        The segment's index in its trajectory (None for a lone segment).
+    reason : str
+        What is wrong, without the place.
+    """
+
+    def __init__(self, reason: str, index: int | None = None):
+        self.reason = reason
+        self.index = index
+        where = "segment times" if index is None else f"times[{index + 1}]"
+        super().__init__(f"{where}: {reason}")
 
 
 def _vec4(value, name: str) -> np.ndarray:
@@ -145,7 +169,13 @@ class QuinticSegment:
         v1 = zero if end_velocity is None else _vec4(end_velocity, "end_velocity")
         a0 = zero if start_acceleration is None else _vec4(start_acceleration, "start_acceleration")
         a1 = zero if end_acceleration is None else _vec4(end_acceleration, "end_acceleration")
-        coef = quintic_coefficients(s, e, v0, v1, a0, a1, t1 - t0)
+        with np.errstate(over="ignore", divide="ignore", invalid="ignore"):
+            coef = quintic_coefficients(s, e, v0, v1, a0, a1, t1 - t0)
+        if not np.all(np.isfinite(coef)):
+            raise SegmentError(
+                f"the segment from t = {t0:.6g} s to {t1:.6g} s is too short for its motion: "
+                f"its quintic's coefficients overflow (over {t1 - t0:.3g} s)"
+            )
         for a in (s, e, v0, v1, a0, a1, coef):
             a.setflags(write=False)
         return cls(t0, t1, s, e, v0, v1, a0, a1, coef)
@@ -358,19 +388,22 @@ class Trajectory:
             )
         v = np.zeros_like(q) if arrays["velocities"] is None else arrays["velocities"]
         a = np.zeros_like(q) if arrays["accelerations"] is None else arrays["accelerations"]
-        segs = [
-            QuinticSegment.from_boundary(
-                t[k],
-                t[k + 1],
-                q[k],
-                q[k + 1],
-                start_velocity=v[k],
-                end_velocity=v[k + 1],
-                start_acceleration=a[k],
-                end_acceleration=a[k + 1],
-            )
-            for k in range(t.size - 1)
-        ]
+        segs = []
+        for k in range(t.size - 1):
+            try:
+                seg = QuinticSegment.from_boundary(
+                    t[k],
+                    t[k + 1],
+                    q[k],
+                    q[k + 1],
+                    start_velocity=v[k],
+                    end_velocity=v[k + 1],
+                    start_acceleration=a[k],
+                    end_acceleration=a[k + 1],
+                )
+            except SegmentError as exc:
+                raise SegmentError(exc.reason, k) from None
+            segs.append(seg)
         return cls(tuple(segs), name=name)
 
     @property
@@ -445,27 +478,82 @@ class Trajectory:
             alpha_acceleration=ddq[..., 3],
         )
 
-    def sample_times(self, rate: float = 1000.0) -> np.ndarray:
+    def sample_count(
+        self,
+        rate: float = 1000.0,
+        *,
+        bytes_each: float = SAMPLE_BYTES,
+        budget=None,
+        name: str = "rate",
+    ) -> int:
+        """The number of samples at ``rate`` (Hz), checked against the work budget.
+
+        Parameters
+        ----------
+        rate : float
+            Samples per second (Hz), > 0.
+        bytes_each : float
+            Memory the caller needs per sample (bytes), for the budget.
+        budget : Budget, optional
+            See :mod:`cablekit.budget`.
+        name : str
+            The rate's argument name in messages (``drive_rate`` for a simulation).
+
+        Raises
+        ------
+        InputError
+            A rate that is not a positive number, or one that puts no sample inside a
+            moving segment (a segment shorter than two periods: its motion would go
+            unchecked between two samples).
+        BudgetError
+            More samples, or more memory, than the budget allows.
+        """
+        rate = _budget.positive(rate, name, "Hz", what="a positive sampling rate")
+        if not math.isfinite(1.0 / rate):
+            raise InputError(
+                f"{_budget.label(name)}: {rate:.3g} Hz is too small: its period overflows"
+            )
+        durations = np.diff(self._breaks)
+        moving = np.any(self._coef[:, 1:, :] != 0, axis=(1, 2))
+        with np.errstate(over="ignore"):  # inf periods per segment: not short
+            short = moving & (durations * rate < 2.0 - 1e-9)
+        if short.any():
+            k = int(np.argmax(short))
+            s = self.segments[k]
+            raise InputError(
+                f"{_budget.label(name)}: {rate:g} Hz puts no sample inside segment {k} "
+                f"(t = {s.t0:.6g} .. {s.t1:.6g} s, {s.duration:.3g} s), so its motion would go "
+                f"unchecked; give a rate of at least {2.0 / s.duration:.3g} Hz or a "
+                "longer segment"
+            )
+        # The tolerance absorbs round-off in duration * rate (e.g. 70 * 1000.0000000001).
+        n = (
+            math.floor(self.duration * rate + 1e-6) + 1
+            if math.isfinite(self.duration * rate)
+            else math.inf
+        )
+        return _budget.check(
+            n,
+            what="samples",
+            given=f"{_budget.given(**{name: rate})} over {self.duration:.6g} s",
+            bytes_each=bytes_each,
+            budget=budget,
+        )
+
+    def sample_times(self, rate: float = 1000.0, *, budget=None) -> np.ndarray:
         """Uniform sample times ``start_time + k / rate`` up to ``end_time``, shape (T,).
 
         When the duration is a whole number of periods the last time is exactly
-        ``end_time`` (70 s at 1 kHz: 70,001 samples).
+        ``end_time`` (70 s at 1 kHz: 70,001 samples). The count is checked first
+        (:meth:`sample_count`).
         """
-        try:
-            rate = float(rate)
-        except (TypeError, ValueError):
-            raise InputError(
-                f"rate: expected a number of samples per second, got {rate!r}"
-            ) from None
-        if not np.isfinite(rate) or rate <= 0:
-            raise InputError(f"rate: expected a positive sampling rate (Hz), got {rate}")
-        # The tolerance absorbs round-off in duration * rate (e.g. 70 * 1000.0000000001).
-        n = int(np.floor(self.duration * rate + 1e-6))
+        n = self.sample_count(rate, budget=budget) - 1
+        rate = float(rate)
         t = self.start_time + np.arange(n + 1) / rate
         if abs(t[-1] - self.end_time) <= 1e-6 / rate:
             t[-1] = self.end_time
         return t
 
-    def sample(self, rate: float = 1000.0) -> TrajectorySample:
+    def sample(self, rate: float = 1000.0, *, budget=None) -> TrajectorySample:
         """Evaluate at a control rate (Hz), see :meth:`sample_times`."""
-        return self.evaluate(self.sample_times(rate))
+        return self.evaluate(self.sample_times(rate, budget=budget))

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..budget import label
 from ..errors import InputError, ShapeError
 from ..fileio import read_csv_table
 from ..inputs import input_path
@@ -25,7 +26,7 @@ from ..kinematics import (
     coordinate_jacobian,
     coordinates_from_pose,
     forward_kinematics,
-    paid_out_from_drum_angles,
+    paid_out_from_motor_angles,
 )
 from ..model.robot import Robot
 
@@ -158,7 +159,7 @@ def reconstruct_trajectory(
     for name, v in (("t", t), ("motor_angles", th)):
         if not np.all(np.isfinite(v)):
             k = int(np.flatnonzero(~np.isfinite(v).reshape(t.size, -1).all(axis=-1))[0])
-            raise InputError(f"{name}: expected finite numbers, got {v[k]} at sample {k}")
+            raise InputError(f"{label(name)}: expected finite numbers, got {v[k]} at sample {k}")
     if not (np.isfinite(residual_tolerance) and residual_tolerance > 0):
         raise InputError(
             f"residual_tolerance: expected a positive length (m), got {residual_tolerance!r}"
@@ -174,7 +175,7 @@ def reconstruct_trajectory(
     iterations = np.zeros(T, dtype=int)
     residual = np.zeros(T)
     rpy = np.zeros((T, 3))
-    target = paid_out_from_drum_angles(robot, th @ robot.drum_from_motor.T)
+    target = paid_out_from_motor_angles(robot, th)
     if initial_guess is None:
         rot = robot.home_rotation if robot.motion in ("spatial", "planar") else None
         last = coordinates_from_pose(robot, robot.home_position, robot.home_alpha, rot)

@@ -38,7 +38,7 @@ import numpy as np
 from ..errors import InputError
 from ..fileio import read_csv_table
 from ..inputs import input_path, path_kind, printable, read_yaml, text_problem
-from .polynomial import Trajectory
+from .polynomial import SegmentError, Trajectory
 
 __all__ = ["CSV_REQUIRED", "CSV_OPTIONAL", "load_waypoints", "waypoints_from_table"]
 
@@ -121,7 +121,11 @@ def waypoints_from_table(
     q = stack(("x", "y", "z", "alpha"))
     v = stack(("vx", "vy", "vz", "alpha_rate"))
     a = stack(("ax", "ay", "az", "alpha_acceleration"))
-    return Trajectory.from_waypoints(t, q, velocities=v, accelerations=a, name=name)
+    try:
+        return Trajectory.from_waypoints(t, q, velocities=v, accelerations=a, name=name)
+    except SegmentError as exc:
+        k = (exc.index or 0) + 1
+        raise InputError(f"{source}: {where(k)}, column 't': {exc.reason}") from None
 
 
 def _number(value, where: str) -> float:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import budget as _budget
 from ..errors import InputError, ShapeError
 
 __all__ = [
@@ -20,8 +21,29 @@ DEFAULT_MAX_FRAMES = 300
 A few hundred frames keep the HTML file small (a few MB with plotly.js) and playback smooth.
 """
 
+FRAME_BYTES = 96 * 1024
+"""Memory per animation frame while a view is built and written (bytes): the peak that
+``tracemalloc`` measures for the cdsmg-b reference view grows by about 93 KiB per frame
+(300 frames: 97 MiB, 1,200 frames: 178 MiB; the HTML file by 8.6 KB per frame)."""
+
 MAX_WORKSPACE_POINTS = 20000
 """Largest number of workspace points drawn; denser clouds are thinned by a regular stride."""
+
+
+def check_frames(max_frames, budget=None) -> int:
+    """``max_frames`` as an int >= 2 that fits the work budget (frames and their memory)."""
+    name = _budget.label("max_frames")
+    if isinstance(max_frames, bool) or not isinstance(max_frames, int | np.integer):
+        raise InputError(f"{name}: expected an integer >= 2, got {max_frames!r}")
+    if max_frames < 2:
+        raise InputError(f"{name}: expected an integer >= 2, got {max_frames}")
+    return _budget.check(
+        int(max_frames),
+        what="frames",
+        given=_budget.given(max_frames=int(max_frames)),
+        bytes_each=FRAME_BYTES,
+        budget=budget,
+    )
 
 
 def trajectory_samples(trajectory, *, max_frames: int = DEFAULT_MAX_FRAMES):
@@ -42,8 +64,7 @@ def trajectory_samples(trajectory, *, max_frames: int = DEFAULT_MAX_FRAMES):
     position : ndarray (T, 3)
     alpha : ndarray (T,)
     """
-    if max_frames < 2:
-        raise InputError(f"max_frames: expected an integer >= 2, got {max_frames}")
+    check_frames(max_frames)
 
     def get(obj, *names):
         for n in names:

@@ -16,14 +16,32 @@ True
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from .. import budget as _budget
 from ..errors import InputError, ShapeError
 from ..model.robot import Robot
 from ..progress import ProgressBar
-from .backends import ChunkJob, evaluate_job, evaluate_positions, open_client, run_chunks
+from .backends import (
+    ChunkJob,
+    _parse_scheduler,
+    evaluate_job,
+    evaluate_positions,
+    open_client,
+    run_chunks,
+)
 from .conditions import CONDITIONS, WorkspaceProblem, build_problem
-from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP, Grid, make_grid
+from .grid import (
+    DEFAULT_CHUNK_POINTS,
+    DEFAULT_STEP,
+    Grid,
+    check_chunk_points,
+    grid_request,
+    grid_shape,
+    make_grid,
+)
 from .hyperplane import facets, hyperplane_margins, lp_feasible, vertex_margins
 from .interference import InterferenceResult, interference
 from .kernels import REASONS
@@ -121,6 +139,7 @@ def evaluate_workspace(
     progress: bool | None = None,
     keep: bool = True,
     chunk_points: int = DEFAULT_CHUNK_POINTS,
+    budget: _budget.Budget | None = None,
 ) -> WorkspaceResult:
     """Evaluate a workspace condition on a regular grid of positions.
 
@@ -180,6 +199,10 @@ def evaluate_workspace(
         fields still go to the store).
     chunk_points : int
         Target points per chunk.
+    budget : Budget, optional
+        Limits of the work (:mod:`cablekit.budget`): the points and the memory they need
+        (the kept fields, the mask and the reason codes, one chunk's scratch) are checked
+        before anything is allocated. Default from the environment.
 
     Returns
     -------
@@ -190,6 +213,8 @@ def evaluate_workspace(
     InputError, ShapeError
         Bad bounds, step, wrench set, orientation or options (the message names the
         argument). Singular poses are not errors: they are outside with reason 1.
+    BudgetError
+        A grid with more points or more memory than the budget allows.
     """
     if not isinstance(robot, Robot):
         raise InputError(f"robot: expected a Robot (see cablekit.load_robot), got {robot!r}")
@@ -197,12 +222,18 @@ def evaluate_workspace(
         raise InputError("give bounds (and step) or grid, not both")
     if grid is not None and not isinstance(grid, Grid):
         raise InputError(f"grid: expected a Grid (see make_grid), got {grid!r}")
+    chunk_points = check_chunk_points(chunk_points)
     if grid is None:
-        grid = make_grid(
-            _default_bounds(robot) if bounds is None else bounds, step, chunk_points=chunk_points
-        )
+        b, step, shape = grid_shape(_default_bounds(robot) if bounds is None else bounds, step)
+        points, request = math.prod(shape), grid_request(b, step)
+        if bounds is None:
+            box = ", ".join(f"{v:g}" for v in b.ravel())
+            request = f"{_budget.given(step=step)} over {robot.name}'s workspace box [{box}]"
+    else:
+        points, request = grid.size, _budget.given(grid=f"of {grid.size} points")
     if client is not None and scheduler is not None:
         raise InputError("give scheduler or client, not both")
+    _parse_scheduler(scheduler)  # its form, before any work
     Rs = _rotations(robot, rotation, rotations, rpy)
     kw = dict(
         condition=condition,
@@ -227,6 +258,17 @@ def evaluate_workspace(
     )
     if lock_rank and not robot.parallelograms:
         raise InputError(f"lock_rank: {robot.name} declares no parallelograms")
+    per_point = _point_bytes(job.fields, keep)
+    _budget.check(
+        points,
+        what="points",
+        given=request,
+        bytes_each=per_point,
+        fixed_bytes=min(points, chunk_points) * _point_bytes(job.fields, True, scratch=True),
+        budget=budget,
+    )
+    if grid is None:
+        grid = make_grid(b, step, chunk_points=chunk_points, budget=budget)
     model_name = model or robot.static_model
     settings = {
         "gamma": None if condition != "feasible" else _gamma_setting(robot, gamma),
@@ -322,6 +364,15 @@ def _gamma_setting(robot, gamma):
     if gamma is None:
         return [-0.5, 0.5] if robot.has_loop else [0.0, 0.0]
     return np.asarray(gamma, dtype=float).ravel().tolist()
+
+
+def _point_bytes(fields, keep: bool, *, scratch: bool = False) -> int:
+    """Memory per grid point: the reason code and the mask, plus the kept fields; a chunk's
+    scratch adds the positions (3 float64) and the kernels' per-point work arrays."""
+    n = 2 + (sum(np.dtype(field_dtype(f)).itemsize for f in fields) if keep else 0)
+    if scratch:
+        n += 3 * 8 + 8 * 8
+    return n
 
 
 def _points_in(chunks, grid: Grid) -> int:

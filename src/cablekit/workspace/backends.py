@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..budget import label
 from ..errors import InputError, ShapeError, require
 from ..kernels.reference import coordinate_extent
 from ..kernels.status import Status
@@ -243,6 +244,10 @@ def _chunk_task(job: ChunkJob, grid: Grid, k: int):
 def _parse_scheduler(scheduler: str | None):
     if scheduler is None or scheduler == "local":
         return None, None
+    if not isinstance(scheduler, str):
+        raise InputError(
+            f"{label('scheduler')}: expected 'local:N' or 'tcp://HOST:PORT', got {scheduler!r}"
+        )
     if scheduler.startswith("local:"):
         try:
             n = int(scheduler.split(":", 1)[1])
@@ -250,14 +255,35 @@ def _parse_scheduler(scheduler: str | None):
             n = 0
         if n < 1:
             raise InputError(
-                f"scheduler: expected 'local:N' with N >= 1 worker processes, got {scheduler!r}"
+                f"{label('scheduler')}: expected 'local:N' with N >= 1 worker processes, "
+                f"got {scheduler!r}"
             )
         return "local", n
     if scheduler.startswith("tcp://"):
-        return "tcp", scheduler
+        return "tcp", _tcp_address(scheduler)
     raise InputError(
-        f"scheduler: expected 'local', 'local:N' or 'tcp://HOST:PORT', got {scheduler!r}"
+        f"{label('scheduler')}: expected 'local', 'local:N' or 'tcp://HOST:PORT', got {scheduler!r}"
     )
+
+
+def _tcp_address(scheduler: str) -> str:
+    """``tcp://HOST:PORT`` checked before Dask sees it (Dask's own errors are tracebacks)."""
+    from urllib.parse import urlsplit
+
+    expected = (
+        f"{label('scheduler')}: expected 'tcp://HOST:PORT' (a port from 1 to 65535), "
+        f"got {scheduler!r}"
+    )
+    try:
+        parts = urlsplit(scheduler)
+        port = parts.port
+    except ValueError:
+        raise InputError(expected) from None
+    if not parts.hostname or port is None or not 1 <= port <= 65535:
+        raise InputError(expected)
+    if parts.path or parts.query or parts.fragment or parts.username or parts.password:
+        raise InputError(expected)
+    return scheduler
 
 
 @contextlib.contextmanager
@@ -285,7 +311,7 @@ def open_client(scheduler: str | None):
         try:
             client = dd.Client(arg, timeout=10)
         except OSError as exc:
-            raise InputError(f"scheduler: cannot connect to {arg}: {exc}") from None
+            raise InputError(f"{label('scheduler')}: cannot connect to {arg}: {exc}") from None
         try:
             yield client
         finally:

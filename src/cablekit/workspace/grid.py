@@ -18,9 +18,10 @@ from functools import cached_property
 
 import numpy as np
 
+from .. import budget as _budget
 from ..errors import InputError
 
-__all__ = ["Grid", "make_grid", "DEFAULT_STEP", "DEFAULT_CHUNK_POINTS"]
+__all__ = ["Grid", "grid_shape", "make_grid", "DEFAULT_STEP", "DEFAULT_CHUNK_POINTS"]
 
 DEFAULT_STEP = 0.1
 """Grid step of design section 8 (m)."""
@@ -31,8 +32,11 @@ DEFAULT_CHUNK_POINTS = 1 << 19
 _AXES = ("x", "y", "z")
 
 
-def _count(lo: float, hi: float, step: float) -> int:
+def _count(lo: float, hi: float, step: float) -> float:
+    """Points along one axis; inf when the count overflows (checked by the budget)."""
     q = (hi - lo) / step
+    if not math.isfinite(q):
+        return math.inf
     k = round(q)
     if abs(q - k) <= 1e-9 * max(1.0, abs(q)):
         return int(k) + 1
@@ -129,29 +133,92 @@ class Grid:
         return {"bounds": self.bounds.tolist(), "step": self.step, "shape": list(self.shape)}
 
 
-def _check_bounds(bounds) -> np.ndarray:
+def _check_bounds(bounds, name: str = "bounds") -> np.ndarray:
+    name = _budget.label(name)
     try:
         b = np.asarray(bounds, dtype=float)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InputError(
-            f"bounds: expected 6 numbers (xmin xmax ymin ymax zmin zmax), got {bounds!r}"
+            f"{name}: expected 6 numbers (xmin xmax ymin ymax zmin zmax), got {bounds!r}"
         ) from None
     if b.size != 6:
         raise InputError(
-            f"bounds: expected 6 numbers (xmin xmax ymin ymax zmin zmax), got {b.size}"
+            f"{name}: expected 6 numbers (xmin xmax ymin ymax zmin zmax), got {b.size}"
         )
     b = b.reshape(3, 2)
     if not np.all(np.isfinite(b)):
-        raise InputError(f"bounds: expected finite numbers, got {b.ravel().tolist()}")
+        raise InputError(f"{name}: expected finite numbers, got {b.ravel().tolist()}")
     for axis, (lo, hi) in zip(_AXES, b, strict=True):
         if hi < lo:
             raise InputError(
-                f"bounds: {axis} range is inverted (min {lo:g} > max {hi:g}); expected min <= max"
+                f"{name}: {axis} range is inverted (min {lo:g} > max {hi:g}); expected min <= max"
+            )
+        if not math.isfinite(float(hi) - float(lo)):
+            raise InputError(
+                f"{name}: the {axis} range {lo:g} .. {hi:g} is too wide: its length overflows"
             )
     return b
 
 
-def make_grid(bounds, step: float = DEFAULT_STEP, *, chunk_points: int = DEFAULT_CHUNK_POINTS):
+def grid_shape(
+    bounds, step: float = DEFAULT_STEP, *, names: tuple[str, str] = ("bounds", "step")
+) -> tuple[np.ndarray, float, tuple]:
+    """Check ``bounds`` and ``step`` and count the grid's points, without allocating.
+
+    ``names`` are the arguments' names in messages (``("task_box", "task_step")``).
+
+    Returns
+    -------
+    bounds : ndarray, shape (3, 2)
+    step : float
+    shape : tuple of 3 numbers
+        Points along x, y, z (``inf`` where a count overflows; :func:`make_grid` and
+        :func:`cablekit.workspace.evaluate_workspace` refuse it through the budget).
+
+    Raises
+    ------
+    InputError
+        Naming ``bounds`` or ``step``.
+    """
+    b = _check_bounds(bounds, names[0])
+    step = _budget.positive(step, names[1], "m", what="a positive grid step")
+    shape = tuple(_count(float(lo), float(hi), step) for lo, hi in b)
+    points = math.prod(float(n) for n in shape)
+    try:
+        volume = step**3 * points
+    except OverflowError:
+        volume = math.inf
+    if math.isfinite(points) and not math.isfinite(volume):
+        raise InputError(
+            f"{_budget.label(names[1])}: {step:g} m is too large: the grid's volume "
+            "(points x step^3) overflows"
+        )
+    return b, step, shape
+
+
+def check_chunk_points(chunk_points) -> int:
+    """``chunk_points`` as a positive int, or an error naming it."""
+    if (
+        isinstance(chunk_points, bool)
+        or not isinstance(chunk_points, (int, np.integer))
+        or chunk_points < 1
+    ):
+        raise InputError(f"chunk_points: expected a positive integer, got {chunk_points!r}")
+    return int(chunk_points)
+
+
+def grid_request(bounds, step, names: tuple[str, str] = ("bounds", "step")) -> str:
+    """The arguments a grid comes from, for budget messages."""
+    return _budget.given(**{names[1]: float(step), names[0]: [float(v) for v in np.ravel(bounds)]})
+
+
+def make_grid(
+    bounds,
+    step: float = DEFAULT_STEP,
+    *,
+    chunk_points: int = DEFAULT_CHUNK_POINTS,
+    budget: _budget.Budget | None = None,
+):
     """A regular grid of positions.
 
     Parameters
@@ -163,6 +230,8 @@ def make_grid(bounds, step: float = DEFAULT_STEP, *, chunk_points: int = DEFAULT
         Spacing (m), > 0.
     chunk_points : int
         Target number of points per chunk.
+    budget : Budget, optional
+        Limits of the work (:mod:`cablekit.budget`); default from the environment.
 
     Returns
     -------
@@ -172,29 +241,27 @@ def make_grid(bounds, step: float = DEFAULT_STEP, *, chunk_points: int = DEFAULT
     ------
     InputError
         Naming ``bounds`` or ``step``.
+    BudgetError
+        When the grid has more points than the budget allows.
 
     Examples
     --------
     >>> make_grid([-1.9, 1.9, -1.6, 1.6, 0.3, 2.6], 0.1).size
     30888
     """
-    b = _check_bounds(bounds)
-    try:
-        step = float(step)
-    except (TypeError, ValueError):
-        raise InputError(f"step: expected a positive number (m), got {step!r}") from None
-    if not math.isfinite(step) or step <= 0:
-        raise InputError(f"step: expected a positive number (m), got {step!r}")
-    if (
-        isinstance(chunk_points, bool)
-        or not isinstance(chunk_points, (int, np.integer))
-        or chunk_points < 1
-    ):
-        raise InputError(f"chunk_points: expected a positive integer, got {chunk_points!r}")
-    chunk_points = int(chunk_points)
+    b, step, shape = grid_shape(bounds, step)
+    # The grid holds its axes only; the per-point memory is checked by the callers that
+    # know what they store per point (evaluate_workspace).
+    _budget.check(
+        math.prod(shape),
+        what="points",
+        given=grid_request(b, step),
+        fixed_bytes=8.0 * sum(shape),
+        budget=budget,
+    )
+    chunk_points = check_chunk_points(chunk_points)
     axes = []
-    for lo, hi in b:
-        n = _count(lo, hi, step)
+    for n, (lo, _) in zip(shape, b, strict=True):
         # Rounded to 12 decimals so that printed coordinates read 0.7, not 0.6999999999999997.
         axes.append(np.round(lo + step * np.arange(n), 12))
     nx, ny, nz = (len(a) for a in axes)
