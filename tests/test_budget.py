@@ -46,7 +46,13 @@ def limits(monkeypatch, tmp_path):
 
 
 def run_cli(argv, capsys):
-    """(exit code, stdout, stderr, tracemalloc peak) of one CLI call."""
+    """(exit code, stdout, stderr, tracemalloc peak) of one CLI call.
+
+    The call is made twice and the second is measured: the first pays for importing the
+    command's modules, which is not the request's memory.
+    """
+    main(argv)
+    capsys.readouterr()
     tracemalloc.start()
     try:
         code = main(argv)
