@@ -216,11 +216,15 @@ REPRODUCTIONS = [
     ),
     (
         ["workspace", "cdsmg-b", "--bounds", "-1e154", "1e154", "-1", "1", "0.3", "2.6"],
-        r"--bounds \[-1e\+154, 1e\+154, .* gives 1e158 points",
+        r"--bounds: expected coordinates within \+-1e\+12 m",
     ),
     (
         ["workspace", "cdsmg-b", "--bounds", "-1e308", "1e308", "-1", "1", "0.3", "2.6"],
-        r"--bounds: the x range .* its length overflows",
+        r"--bounds: expected coordinates within \+-1e\+12 m",
+    ),
+    (
+        ["workspace", "cdsmg-b", "--bounds", "1e308", "1e308", "-1", "1", "0.3", "2.6"],
+        r"--bounds: expected coordinates within \+-1e\+12 m",
     ),
     (["workspace", "cdsmg-b", "--scheduler", "tcp://"], r"--scheduler: expected 'tcp://HOST:PORT'"),
     (["trajectory", "cdsmg-b", "--reference", "--rate", "1e9"], r"--rate 1e\+09 over 70 s gives"),
@@ -381,7 +385,8 @@ def test_trajectory_rate_any_number(rate, tmp_path, capsys):
 @given(dt=NUMBERS)
 def test_simulate_dt_any_number(dt, tmp_path, capsys):
     argv = ["simulate", "cdsmg-b", "--reference", "--duration", "0.02", "--dt", repr(dt)]
-    env = {budget.ENV_MEMORY: "256MiB", budget.ENV_ITEMS: "20000"}
+    # The drive samples the whole 70-s trajectory at 1 kHz: 70,001 samples.
+    env = {budget.ENV_MEMORY: "256MiB", budget.ENV_ITEMS: "100000"}
     _outcome(argv + ["--json"], tmp_path, capsys, ("--dt", "--duration"), env=env)
 
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from .. import budget as _budget
 from ..errors import InputError
+from ..model.spec import MAX_MAGNITUDE
 
 __all__ = ["Grid", "grid_shape", "make_grid", "DEFAULT_STEP", "DEFAULT_CHUNK_POINTS"]
 
@@ -148,6 +149,12 @@ def _check_bounds(bounds, name: str = "bounds") -> np.ndarray:
     b = b.reshape(3, 2)
     if not np.all(np.isfinite(b)):
         raise InputError(f"{name}: expected finite numbers, got {b.ravel().tolist()}")
+    if np.any(np.abs(b) > MAX_MAGNITUDE):
+        # The robot files' bound: beyond it the kernels' squared lengths leave the float range.
+        raise InputError(
+            f"{name}: expected coordinates within +-{MAX_MAGNITUDE:g} m (the bound of robot "
+            f"files), got {b.ravel().tolist()}"
+        )
     for axis, (lo, hi) in zip(_AXES, b, strict=True):
         if hi < lo:
             raise InputError(
