@@ -264,19 +264,25 @@ def test_space_yaml_of_a_robot_without_a_frame_box(capsys, tmp_path):
 
 
 def test_report_of_a_study_without_a_feasible_design(capsys, tmp_path):
-    # A best.yaml left by another study in the folder is not this study's best design.
+    # A best.yaml put into the folder by someone else is not this study's best design.
     pytest.importorskip("matplotlib")
     out = tmp_path / "none"
     out.mkdir()
     from cablekit.design.optimize import _base_yaml
 
-    (out / "best.yaml").write_text(_base_yaml(ck.load_robot("cdsmg-a"))[0])
+    other = _base_yaml(ck.load_robot("cdsmg-a"))[0]
+    (out / "best.yaml").write_text(other)
     corner = ["1.5", "1.9", "1.2", "1.6", "2.2", "2.6"]  # outside the WFW of every trial
-    code, stdout, err = _run(
-        capsys, "design", "optimize", "cdsmg-b", "--trials", "2", "--step", "0.4",
-        "--task-box", *corner, "--out", out, "--json",
-    )  # fmt: skip
+    args = ["design", "optimize", "cdsmg-b", "--trials", "2", "--step", "0.4"]
+    args += ["--task-box", *corner, "--out", out, "--json"]
+    # A folder of something else is no study folder: refused, the file left alone.
+    code, _, err = _run(capsys, *args)
+    assert code == 1 and "not a design-study folder written by cablekit" in err
+    assert (out / "best.yaml").read_text() == other
+    (out / "best.yaml").unlink()
+    code, stdout, err = _run(capsys, *args)
     assert code == 0, err
+    (out / "best.yaml").write_text(other)
     s = json.loads(stdout)
     assert s["best_robot"] is None and s["counts"]["feasible"] == 0
     code, stdout, err = _run(capsys, "design", "report", out, "--json")

@@ -756,9 +756,10 @@ def test_load_result_reads_a_study_folder(tmp_path):
 def test_out_must_be_a_folder(tmp_path):
     f = tmp_path / "file"
     f.write_text("x")
-    with pytest.raises(InputError, match="out: .* is not a folder"):
+    with pytest.raises(InputError, match="out: .* is a regular file .*not written by cablekit"):
         optimize_design("cdsmg-b", out=f, trials=2, step=STEP)
-    with pytest.raises(InputError, match="out: cannot create the folder .*/file/sub"):
+    assert f.read_text() == "x"
+    with pytest.raises(InputError, match="out: cannot create .*/file/sub: .*file is a regular"):
         optimize_design("cdsmg-b", out=f / "sub", trials=2, step=STEP)
 
 

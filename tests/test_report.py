@@ -198,26 +198,33 @@ _CHECKS_NUMBERS = {
 }
 
 
-def test_out_dir_not_empty_is_refused_unless_forced(tmp_path, monkeypatch, capsys):
+def test_out_dir_of_something_else_is_refused_even_with_force(tmp_path, monkeypatch, capsys):
     (tmp_path / "old.txt").write_text("x")
-    with pytest.raises(InputError, match="not empty.*--force"):
-        reproduce(tmp_path, quick=True)
-    assert main(["reproduce", "--out", str(tmp_path), "--quick"]) == 1
+    for force in (False, True):
+        with pytest.raises(InputError, match="not a reproduction folder written by cablekit"):
+            reproduce(tmp_path, quick=True, force=force)
+    assert main(["reproduce", "--out", str(tmp_path), "--quick", "--force"]) == 1
     err = capsys.readouterr().err
-    assert "not empty" in err and "Traceback" not in err
-    assert not (tmp_path / "report.html").exists()
+    assert "a folder with 1 entry (old.txt)" in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["old.txt"]
     (tmp_path / "file").write_text("x")
-    with pytest.raises(InputError, match="not a folder"):
+    with pytest.raises(InputError, match="a regular file .*not written by cablekit"):
         reproduce(tmp_path / "file")
-    with pytest.raises(InputError, match=r"--out: cannot create .*file is a file, not a folder"):
+    with pytest.raises(InputError, match=r"--out: cannot create .*file is a regular file"):
         reproduce(tmp_path / "file" / "sub")
     assert main(["reproduce", "--out", str(tmp_path / "file" / "sub"), "--quick"]) == 1
     err = capsys.readouterr().err
     assert "--out: cannot create" in err and "Traceback" not in err
-    # With --force the study runs (here: only the cheap view stage, the others replaced).
+    # A reproduction folder written earlier: refused without --force, replaced with it (here
+    # only the cheap view stage runs); a file someone put into it stays.
     monkeypatch.setattr(stages_mod, "STAGES", (stages_mod.STAGES[-1],))
-    assert main(["reproduce", "--out", str(tmp_path), "--quick", "--force"]) == 0
-    assert (tmp_path / "report.html").exists() and (tmp_path / "old.txt").exists()
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--out", str(out), "--quick"]) == 0
+    (out / "mine.txt").write_text("x")
+    assert main(["reproduce", "--out", str(out), "--quick"]) == 1
+    assert "written earlier; pass --force" in capsys.readouterr().err
+    assert main(["reproduce", "--out", str(out), "--quick", "--force"]) == 0
+    assert (out / "report.html").exists() and (out / "mine.txt").exists()
 
 
 def _boom(ctx):

@@ -325,7 +325,10 @@ def test_saved_workspace_is_shown_by_its_margins(cdsmg_b, tmp_path, capsys):
     out = tmp_path / "v.html"
     assert main(["view", "cdsmg-b", "--workspace", str(path), "-o", str(out)]) == 0
     assert out.is_file() and "computed for" not in capsys.readouterr().out
-    assert main(["view", "cdsmg-c", "--workspace", str(path), "-o", str(out)]) == 0
+    # The view written just before is cablekit's: --force replaces it.
+    assert main(["view", "cdsmg-c", "--workspace", str(path), "-o", str(out)]) == 1
+    assert "pass --force" in capsys.readouterr().err
+    assert main(["view", "cdsmg-c", "--workspace", str(path), "-o", str(out), "--force"]) == 0
     assert "the workspace was computed for cdsmg-b, not cdsmg-c" in capsys.readouterr().out
 
 
@@ -374,8 +377,8 @@ def test_cli_view(tmp_path, capsys):
     assert not (tmp_path / "x.html").exists()
     (tmp_path / "afile").write_text("x")
     for target, msg in (
-        (tmp_path, "is a folder; give the HTML file"),
-        (tmp_path / "afile" / "v.html", "afile is a file, not a folder"),
+        (tmp_path, "is a folder with"),
+        (tmp_path / "afile" / "v.html", "afile is a regular file (1 byte), not a folder"),
     ):
         assert main(["view", "cdsmg-b", "-o", str(target)]) == 1
         err = capsys.readouterr().err

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import cablekit.workspace.backends as backends
-from cablekit.errors import InputError
+from cablekit.errors import InputError, OutputPathError
 from cablekit.workspace import FIELDS, WorkspaceResult, evaluate_workspace
 from cablekit.workspace.store import partial_path
 
@@ -194,8 +194,12 @@ def test_resume_of_a_complete_store_computes_nothing(cdsmg_b, tmp_path, monkeypa
     assert computed == [] and out.is_dir() and not partial_path(out).exists()
     _same(first, again)
     _same(first, WorkspaceResult.load(out))
-    # Other settings: computed afresh, and the store replaced when whole.
-    other = evaluate_workspace(cdsmg_b, store=out, resume=True, gamma=[-2, 2], **OPTS)
+    # Other settings: resuming does not replace the store, --force does (computed afresh,
+    # and the store replaced when whole).
+    with pytest.raises(OutputPathError, match="for other settings.*--force"):
+        evaluate_workspace(cdsmg_b, store=out, resume=True, gamma=[-2, 2], **OPTS)
+    assert computed == []
+    other = evaluate_workspace(cdsmg_b, store=out, resume=True, force=True, gamma=[-2, 2], **OPTS)
     assert len(computed) == first.grid.n_chunks
     assert other.feasible_count < first.feasible_count
     _same(other, WorkspaceResult.load(out))

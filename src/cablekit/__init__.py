@@ -10,6 +10,7 @@ from .errors import (
     CablekitError,
     InputError,
     MissingExtraError,
+    OutputPathError,
     RobotDefinitionError,
     ShapeError,
 )
@@ -43,6 +44,7 @@ __all__ = [
     "InputError",
     "InverseKinematicsResult",
     "MissingExtraError",
+    "OutputPathError",
     "Robot",
     "RobotDefinitionError",
     "RobotSpec",

@@ -119,3 +119,12 @@ class BudgetError(InputError):
     """A size argument asks for more points, samples, steps or frames (or more memory) than
     the work budget allows (:mod:`cablekit.budget`); the message names the argument, the
     count, the bytes and the limit."""
+
+
+class OutputPathError(InputError):
+    """An output path cannot be written without losing something cablekit did not create.
+
+    Raised before anything is computed or written: the path is a file or folder of another
+    kind, a device, FIFO, socket or dangling link, or a cablekit output that ``force`` was
+    not given to replace.
+    """

@@ -10,11 +10,15 @@ import typer
 def register(app: typer.Typer) -> None:
     @app.command("reproduce")
     def reproduce_cmd(
-        out: Path = typer.Option(..., "--out", "-o", help="Output folder (new or empty)."),
+        out: Path = typer.Option(
+            ..., "--out", "-o", help="Output folder (new, empty, or a reproduction with --force)."
+        ),
         quick: bool = typer.Option(
             False, "--quick", help="Coarse grids and a short simulation (seconds, for tests)."
         ),
-        force: bool = typer.Option(False, "--force", help="Write into a folder that is not empty."),
+        force: bool = typer.Option(
+            False, "--force", help="Replace a reproduction folder written earlier (or interrupted)."
+        ),
         progress: bool | None = typer.Option(
             None,
             "--progress/--no-progress",

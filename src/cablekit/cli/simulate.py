@@ -125,6 +125,9 @@ def register(app: typer.Typer) -> None:
         workers: int | None = typer.Option(
             None, "--workers", help="Worker processes for --samples (default: all cores)."
         ),
+        force: bool = typer.Option(
+            False, "--force", help="Replace a simulation output folder written earlier."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     ) -> int:
         """Simulate the elastic robot along a trajectory; report the IMU angles.
@@ -151,6 +154,11 @@ def register(app: typer.Typer) -> None:
                 "--samples needs --errors SIGMA_MM > 0 (without errors every "
                 "sample is the same run)"
             )
+        if out is not None:
+            from ..fileio import check_output
+
+            kind = "simulation" if samples is None else "monte-carlo"
+            check_output(out, kind, force=force, label="--out")
         r = load(robot)
         if reference:
             from ..trajectory import reference_trajectory
@@ -173,7 +181,7 @@ def register(app: typer.Typer) -> None:
             )
             summary = mc.summary()
             if out is not None:
-                _save_monte_carlo(out, mc, summary)
+                _save_monte_carlo(out, mc, summary, force)
             failed = summary["failed"]
         else:
             if errors:
@@ -192,21 +200,22 @@ def register(app: typer.Typer) -> None:
             summary = {k: full[k] for k in SUMMARY_KEYS}
             summary.update(status=full["status"], message=full["message"])
             if out is not None:
-                res.save(out)
-                try:
-                    import matplotlib
+                from ..fileio import atomic_path, output_folder
 
-                    matplotlib.use("Agg")
-                    import matplotlib.pyplot as plt
+                with output_folder(out, "simulation", force=force, label="--out"):
+                    res.save(out)
+                    try:
+                        import matplotlib
 
-                    from ..fileio import atomic_path
+                        matplotlib.use("Agg")
+                        import matplotlib.pyplot as plt
 
-                    fig = res.plot()
-                    with atomic_path(Path(out) / "angles.png", suffix=".png") as tmp:
-                        fig.savefig(tmp, dpi=120)
-                    plt.close(fig)
-                except ImportError:
-                    pass
+                        fig = res.plot()
+                        with atomic_path(Path(out) / "angles.png", suffix=".png") as tmp:
+                            fig.savefig(tmp, dpi=120)
+                        plt.close(fig)
+                    except ImportError:
+                        pass
             failed = int(res.status != "ok")
         if as_json:
             emit_json(summary)
@@ -221,20 +230,20 @@ def register(app: typer.Typer) -> None:
         return 0
 
 
-def _save_monte_carlo(out: Path, mc, summary: dict) -> None:
+def _save_monte_carlo(out: Path, mc, summary: dict, force: bool) -> None:
     import csv
     import io
     import json
 
-    from ..fileio import atomic_write, to_jsonable
+    from ..fileio import atomic_write, output_folder, to_jsonable
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     buf = io.StringIO()
     keys = list(mc.summaries[0])
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["sample"] + keys)
     for i, s in enumerate(mc.summaries):
         w.writerow([i] + [to_jsonable(s[k]) for k in keys])
-    atomic_write(out / "samples.csv", buf.getvalue())
-    atomic_write(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")
+    with output_folder(out, "monte-carlo", force=force, label="--out"):
+        atomic_write(out / "samples.csv", buf.getvalue())
+        atomic_write(out / "summary.json", json.dumps(to_jsonable(summary), indent=2) + "\n")

@@ -62,13 +62,16 @@ def register(app: typer.Typer) -> None:
         plots: bool = typer.Option(
             True, "--plots/--no-plots", help="Write figures under --out (needs the plot extra)."
         ),
+        force: bool = typer.Option(
+            False, "--force", help="Replace a trajectory output folder written earlier."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     ) -> int:
         """Joint space, tensions and limit checks along a trajectory; export for a controller.
 
         Exit status 1 when a limit is broken (the outputs are still written).
         """
-        from ..fileio import atomic_write, to_jsonable
+        from ..fileio import atomic_write, check_output, output_folder, to_jsonable
         from ..trajectory import joint_space_profile, reference_trajectory
         from ..trajectory.export import FORMATS
         from ..trajectory.waypoints import load_waypoints
@@ -79,6 +82,8 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"--format: expected one of {list(FORMATS)}, got {fmt!r}")
         if not (math.isfinite(rate) and rate > 0):
             raise InputError(f"--rate: expected a positive sampling rate (Hz), got {rate}")
+        if out is not None:
+            check_output(out, "trajectory", force=force, label="--out")
         r = load(robot)
         traj = reference_trajectory() if reference else load_waypoints(waypoints)
         prof = joint_space_profile(r, traj, rate=rate, dynamics=dynamics, gamma=gamma)
@@ -86,19 +91,21 @@ def register(app: typer.Typer) -> None:
         summary["trajectory"] = "reference" if reference else str(waypoints)
         summary["rate_hz"] = rate
         if out is not None:
-            files = [str(prof.save(out / f"trajectory.{fmt}", format=fmt, rates=rates))]
-            if plots:
-                if importlib.util.find_spec("matplotlib") is None:
-                    summary["figures_skipped"] = "matplotlib is not installed (extra 'plot')"
-                else:
-                    figs = prof.plot(directory=out / "figures")
-                    files += [str(out / "figures" / f"{n}.png") for n in figs]
-            summary_path = out / "summary.json"
-            files.append(str(summary_path))
-            summary["files"] = files
-            atomic_write(
-                summary_path, json.dumps(to_jsonable(summary), indent=2, allow_nan=False) + "\n"
-            )
+            with output_folder(out, "trajectory", force=force, label="--out"):
+                files = [str(prof.save(out / f"trajectory.{fmt}", format=fmt, rates=rates))]
+                if plots:
+                    if importlib.util.find_spec("matplotlib") is None:
+                        summary["figures_skipped"] = "matplotlib is not installed (extra 'plot')"
+                    else:
+                        figs = prof.plot(directory=out / "figures")
+                        files += [str(out / "figures" / f"{n}.png") for n in figs]
+                summary_path = out / "summary.json"
+                files.append(str(summary_path))
+                summary["files"] = files
+                atomic_write(
+                    summary_path,
+                    json.dumps(to_jsonable(summary), indent=2, allow_nan=False) + "\n",
+                )
         if as_json:
             emit_json(summary)
         else:
@@ -113,6 +120,9 @@ def register(app: typer.Typer) -> None:
         ),
         out: Path | None = typer.Option(None, "--out", help="Write the poses to this CSV."),
         block: int = typer.Option(500, "--block", help="Samples per batched solve."),
+        force: bool = typer.Option(
+            False, "--force", help="Replace a reconstruction table written earlier."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     ) -> int:
         """Platform poses from measured motor angles (warm-started forward kinematics).
@@ -120,9 +130,12 @@ def register(app: typer.Typer) -> None:
         Exit status 1 when some sample does not converge.
         """
         from ..budget import argument_names
+        from ..fileio import check_output
         from ..trajectory.export import write_csv
         from ..trajectory.reconstruct import read_motor_log, reconstruct_trajectory
 
+        if out is not None:
+            check_output(out, "reconstruction-csv", force=force, label="--out")
         r = load(robot)
         t, th = read_motor_log(log, r)
         # Errors about the angles name the log (its samples count from the first data row).
@@ -130,7 +143,8 @@ def register(app: typer.Typer) -> None:
             rec = reconstruct_trajectory(r, t, th, block=block)
         summary = {"robot": r.name, **rec.summary()}
         if out is not None:
-            summary["files"] = [str(write_csv(out, rec.columns(r)))]
+            cols = rec.columns(r)
+            summary["files"] = [str(write_csv(out, cols, kind="reconstruction-csv", force=force))]
         if as_json:
             emit_json(summary)
         else:

@@ -36,9 +36,11 @@ def register(app: typer.Typer) -> None:
             300, "--frames", help="Largest number of animation frames (motions are resampled)."
         ),
         out: Path = typer.Option(Path("view.html"), "--out", "-o", help="The HTML file."),
+        force: bool = typer.Option(False, "--force", help="Replace a view written earlier."),
     ) -> int:
         """Write an interactive 3-D view (frame, cables coloured by tension, platform, pulley
         and alpha, workspace, trajectory playback) that opens offline in a browser."""
+        from ..fileio import check_output
         from ..viewer import write_view
         from ..viewer.inputs import read_trajectory, read_workspace
         from ..viewer.samples import check_frames
@@ -55,11 +57,7 @@ def register(app: typer.Typer) -> None:
         if len(given) > 1:
             raise InputError(f"give one of --reference, --trajectory, --waypoints, not {given}")
         check_frames(frames)
-        if out.is_dir():
-            raise InputError(f"--out: {out} is a folder; give the HTML file to write")
-        blocked = next((a for a in out.parents if a.exists() and not a.is_dir()), None)
-        if blocked is not None:
-            raise InputError(f"--out: cannot write {out}: {blocked} is a file, not a folder")
+        check_output(out, "view-html", force=force, label="--out")
         r = load(robot)
         traj = None
         if reference:
@@ -78,7 +76,7 @@ def register(app: typer.Typer) -> None:
         ws = read_workspace(workspace) if workspace is not None else None
         try:
             scene = write_view(
-                r, out, trajectory=traj, workspace=ws, gamma=gamma, max_frames=frames
+                r, out, trajectory=traj, workspace=ws, gamma=gamma, max_frames=frames, force=force
             )
         except OSError as exc:
             raise InputError(f"--out: cannot write {out}: {exc.strerror or exc}") from None

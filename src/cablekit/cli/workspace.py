@@ -88,6 +88,9 @@ def register(app: typer.Typer) -> None:
         figures: Path = typer.Option(
             Path("workspace-compare"), "--figures", help="compare: folder for the PNG figures."
         ),
+        force: bool = typer.Option(
+            False, "--force", help="Replace a store (or compare's figures) written earlier."
+        ),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
         as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     ) -> None:
@@ -119,26 +122,29 @@ def register(app: typer.Typer) -> None:
                 raise InputError("compare: --out and --resume apply to a single robot")
             if model is not None or condition != "feasible":
                 raise InputError("compare: evaluates the WFW under both static models")
-            _compare(robots[1:], figures, options, as_json)
+            _compare(robots[1:], figures, dict(options, force=force), as_json)
             return
         if len(robots) != 1:
             raise InputError(
                 f"expected one ROBOT (or `compare ROBOT...`), got {len(robots)}: {robots}"
             )
+        from ..fileio import check_output
         from ..workspace import evaluate_workspace
 
-        robot = load(robots[0])
         store = None
         nc = None
         if out is not None:
             if out.suffix == ".nc":
                 if resume:
                     raise InputError("--resume: needs a Zarr store (DIR.zarr), not a .nc file")
+                check_output(out, "workspace-netcdf", force=force, label="--out")
                 nc = out
             else:
+                check_output(out, "workspace-store", force=force, resume=resume, label="--out")
                 store = out
         elif resume:
             raise InputError("--resume: needs --out DIR.zarr")
+        robot = load(robots[0])
         # The summary needs the mask (and the interference and lock-rank fields when asked
         # for); the margins are computed for the output file and kept in memory only for
         # NetCDF (written in one piece).
@@ -148,13 +154,14 @@ def register(app: typer.Typer) -> None:
             condition=condition,
             store=store,
             resume=resume,
+            force=force,
             lock_rank=lock_rank,
             margins=out is not None,
             keep=nc is not None or interference or exclude_interference or lock_rank,
             **options,
         )
         if nc is not None:
-            res.save(nc)
+            res.save(nc, force=force)
         s = res.summary()
         if as_json:
             if out is not None:

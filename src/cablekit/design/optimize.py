@@ -21,7 +21,7 @@ import numpy as np
 
 from .. import budget as _budget
 from ..errors import CablekitError, InputError
-from ..fileio import atomic_write, to_jsonable
+from ..fileio import atomic_write, check_output, output_folder, to_jsonable
 from ..model.robot import Robot
 from .objectives import DaskClient, DesignProblem, evaluate_design, make_problem
 from .space import DesignSpace, compile_space, default_space, load_space
@@ -328,12 +328,8 @@ def optimize_design(
     if sampler == "cmaes" and len(problem.objectives) > 1:
         raise InputError("sampler: cmaes optimises one objective; use tpe or nsga2 for several")
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise InputError(f"out: {str(out)!r} exists and is not a folder")
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"out: cannot create the folder {str(out)!r}: {exc.strerror}") from None
+    # A study folder is continued, never replaced; a folder of anything else is refused.
+    check_output(out, "design-study", resume=True, label="out")
     for what, value in (("heartbeat_interval", heartbeat_interval), ("grace_period", grace_period)):
         if value is not None and (
             not isinstance(value, int | np.integer) or isinstance(value, bool) or value < 1
@@ -351,9 +347,10 @@ def optimize_design(
         heartbeat_interval=heartbeat_interval or HEARTBEAT_INTERVAL,
         grace_period=grace_period or GRACE_PERIOD,
     )
-    with DaskClient(problem.scheduler) as dask:
-        _run(config, out, base_yaml, base_source, sampler, int(workers), progress, dask.client)
-    return collect(out, config=config, base_yaml=base_yaml)
+    with output_folder(out, "design-study", resume=True, label="out"):
+        with DaskClient(problem.scheduler) as dask:
+            _run(config, out, base_yaml, base_source, sampler, int(workers), progress, dask.client)
+        return collect(out, config=config, base_yaml=base_yaml)
 
 
 def _run(config, out, base_yaml, base_source, sampler, workers, progress, client) -> None:
@@ -406,6 +403,13 @@ def collect(
     out, *, config: StudyConfig | None = None, base_yaml: str | None = None, write: bool = True
 ) -> DesignResult:
     """Read a study's trials, write the best design(s) and ``summary.json``."""
+    if not write:
+        return _collect(out, config, base_yaml, write)
+    with output_folder(out, "design-study", resume=True, label="out"):
+        return _collect(out, config, base_yaml, write)
+
+
+def _collect(out, config, base_yaml, write) -> DesignResult:
     from .storage import load_stored_study
 
     out = Path(out)

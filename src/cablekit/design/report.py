@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, require
-from ..fileio import atomic_path, atomic_write, to_jsonable
+from ..fileio import atomic_path, atomic_write, check_output, output_folder, to_jsonable
 
 __all__ = ["design_report", "plot_history", "plot_pareto", "plot_workspaces"]
 
@@ -238,7 +238,7 @@ def _save(fig, path: Path) -> Path:
     return path
 
 
-def design_report(out, *, report_dir=None) -> dict:
+def design_report(out, *, report_dir=None, force: bool = False) -> dict:
     """Write the figures of a study folder (see the module docstring).
 
     Parameters
@@ -246,7 +246,11 @@ def design_report(out, *, report_dir=None) -> dict:
     out : path-like
         The folder written by :func:`cablekit.design.optimize_design`.
     report_dir : path-like, optional
-        Default ``OUT/report``.
+        Default ``OUT/report``, part of the study folder (rewritten at each call). Another
+        folder is a design report folder of its own (see
+        :func:`cablekit.fileio.output_folder`).
+    force : bool
+        Replace a design report folder written earlier at ``report_dir``.
 
     Returns
     -------
@@ -254,15 +258,27 @@ def design_report(out, *, report_dir=None) -> dict:
         ``figures`` (name -> path), ``best_value``, ``base_values``, ``best_robot``,
         ``trials``.
     """
-    from ..model.io import load_robot
     from .optimize import load_result, read_manifest
 
-    plt = _plt()
     out = Path(out)
+    if report_dir is None:
+        rd = out / "report"
+        folder = output_folder(out, "design-study", resume=True, label="out")
+    else:
+        # Refused before the study is read: nothing is computed for a path that is taken.
+        rd = Path(report_dir)
+        check_output(rd, "design-report", force=force, label="report_dir")
+        folder = output_folder(rd, "design-report", force=force, label="report_dir")
+    plt = _plt()
     man = read_manifest(out)
     result = load_result(out)
-    rd = Path(report_dir) if report_dir is not None else out / "report"
-    rd.mkdir(parents=True, exist_ok=True)
+    with folder:
+        return _write_report(out, man, result, rd, plt)
+
+
+def _write_report(out: Path, man: dict, result, rd: Path, plt) -> dict:
+    from ..model.io import load_robot
+
     figures = {}
     if result.trials:
         fig, axes = plt.subplots(

@@ -15,8 +15,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
-from ..errors import InputError
-from ..fileio import atomic_write, to_jsonable
+from ..fileio import atomic_write, output_folder, to_jsonable
 from .runner import Context, Stage, StageResult, run_stages
 
 __all__ = ["reproduce", "ReproduceResult", "SCHEMA_PATH", "load_schema", "results_document"]
@@ -62,19 +61,6 @@ def load_schema() -> dict:
     return json.loads(SCHEMA_PATH.read_text(encoding="utf-8"))
 
 
-def _check_out(out: Path, force: bool) -> None:
-    if out.exists() and not out.is_dir():
-        raise InputError(f"--out: {out} exists and is not a folder")
-    blocked = next((a for a in out.parents if a.exists() and not a.is_dir()), None)
-    if blocked is not None:
-        raise InputError(f"--out: cannot create {out}: {blocked} is a file, not a folder")
-    if out.is_dir() and any(out.iterdir()) and not force:
-        raise InputError(
-            f"--out: {out} exists and is not empty; choose another folder or pass --force "
-            "to write over it"
-        )
-
-
 def results_document(results: list[StageResult], meta: dict) -> dict:
     """The ``results.json`` content (JSON types only)."""
     stages = {}
@@ -118,11 +104,15 @@ def reproduce(
     Parameters
     ----------
     out : path-like
-        Output folder; it must not exist or be empty unless ``force``.
+        Output folder: new or empty, or (with ``force``) a reproduction folder written
+        earlier by cablekit, complete or interrupted. A folder of anything else is refused.
+        The folder's manifest (``cablekit-output.json``) says ``complete: true`` only once
+        ``report.html`` and ``results.json`` are written.
     quick : bool
         Coarse grids, a short simulation, few frames (for tests; well under a minute).
     force : bool
-        Write into a folder that is not empty (files of the same names are replaced).
+        Replace a reproduction folder written earlier: the files its manifest lists are
+        removed first (files that someone else put there stay).
     progress : bool, optional
         Show a progress display by stage (default: when stderr is a terminal).
     stages : tuple of Stage, optional
@@ -133,16 +123,16 @@ def reproduce(
     ReproduceResult
         ``status`` is ``failed`` when a stage failed; the report is written all the same.
     """
+    out = Path(out)
+    with output_folder(out, "reproduction", force=force, label="--out") as folder:
+        folder.make_dirs("figures", "--out")
+        return _reproduce(out, quick, progress, stages)
+
+
+def _reproduce(out: Path, quick: bool, progress, stages) -> ReproduceResult:
     from .html import report_html
     from .stages import SETTINGS, STAGES
 
-    out = Path(out)
-    _check_out(out, force)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        (out / "figures").mkdir(exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"--out: cannot create the folder {out}: {exc.strerror}") from None
     mode = "quick" if quick else "default"
     settings = dict(SETTINGS[mode])
     ctx = Context(out=out, quick=quick, settings=settings)

@@ -283,7 +283,6 @@ def run_trajectory(ctx: Context) -> StageOutput:
             )
         )
         data = ctx.out / "data" / f"trajectory_{name}.csv"
-        data.parent.mkdir(parents=True, exist_ok=True)
         export_rate = ctx.settings["trajectory_export_rate_hz"]
         # The table for users is written at a lower rate than the limit checks run at.
         exported = (

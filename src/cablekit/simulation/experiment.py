@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import require
-from ..fileio import atomic_path, atomic_write, to_jsonable
+from ..fileio import atomic_path, atomic_write, output_folder, to_jsonable
 from ..model.io import load_robot
 from .errors_model import ErrorModel
 from .result import SimulationResult
@@ -104,26 +104,39 @@ class TiltExperiment:
             )
         return fig
 
-    def save(self, path) -> Path:
+    def save(self, path, *, force: bool = False) -> Path:
         """Write ``table.json``, ``<robot>_<case>/`` time series and ``fig12.png`` (when
-        matplotlib is installed) into the folder ``path``."""
-        folder = Path(path)
-        folder.mkdir(parents=True, exist_ok=True)
-        for (robot, case), res in self.runs.items():
-            res.save(folder / f"{robot}_{case}")
-        atomic_write(
-            folder / "table.json",
-            __import__("json").dumps(to_jsonable(self.table()), indent=2) + "\n",
-        )
-        try:
-            fig = self.plot()
-        except ImportError:
-            return folder
-        with atomic_path(folder / "fig12.png", suffix=".png") as tmp:
-            fig.savefig(tmp, dpi=120)
-        import matplotlib.pyplot as plt
+        matplotlib is installed) into the folder ``path``.
 
-        plt.close(fig)
+        Parameters
+        ----------
+        path : path-like
+            A tilt-experiment output folder (see :func:`cablekit.fileio.output_folder`).
+        force : bool
+            Replace such a folder written earlier by cablekit.
+
+        Returns
+        -------
+        Path
+            The folder.
+        """
+        folder = Path(path)
+        with output_folder(folder, "tilt-experiment", force=force):
+            for (robot, case), res in self.runs.items():
+                res.save(folder / f"{robot}_{case}")
+            atomic_write(
+                folder / "table.json",
+                __import__("json").dumps(to_jsonable(self.table()), indent=2) + "\n",
+            )
+            try:
+                fig = self.plot()
+            except ImportError:
+                return folder
+            with atomic_path(folder / "fig12.png", suffix=".png") as tmp:
+                fig.savefig(tmp, dpi=120)
+            import matplotlib.pyplot as plt
+
+            plt.close(fig)
         return folder
 
 

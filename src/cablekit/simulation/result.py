@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import require
-from ..fileio import atomic_path, atomic_write, to_jsonable
+from ..fileio import atomic_path, atomic_write, output_folder, to_jsonable
 
 __all__ = ["SimulationResult", "SUMMARY_KEYS"]
 
@@ -213,13 +213,16 @@ class SimulationResult:
             cols[f"slack_{n}"] = self.slack[:, i].astype(int)
         return cols
 
-    def save(self, path) -> Path:
+    def save(self, path, *, force: bool = False) -> Path:
         """Write ``<path>/timeseries.csv`` and ``<path>/summary.json`` atomically.
 
         Parameters
         ----------
         path : path-like
-            A folder (created if needed).
+            A simulation output folder (created if needed; see
+            :func:`cablekit.fileio.output_folder`).
+        force : bool
+            Replace a simulation folder written earlier by cablekit.
 
         Returns
         -------
@@ -227,14 +230,14 @@ class SimulationResult:
             The folder.
         """
         folder = Path(path)
-        folder.mkdir(parents=True, exist_ok=True)
         cols = self.to_columns()
         header = ",".join(cols)
         data = np.column_stack(list(cols.values()))
-        with atomic_path(folder / "timeseries.csv") as tmp:
-            np.savetxt(tmp, data, delimiter=",", header=header, comments="", fmt="%.9g")
-        atomic_write(
-            folder / "summary.json",
-            json.dumps(to_jsonable(self.summary()), indent=2, allow_nan=False) + "\n",
-        )
+        with output_folder(folder, "simulation", force=force):
+            with atomic_path(folder / "timeseries.csv") as tmp:
+                np.savetxt(tmp, data, delimiter=",", header=header, comments="", fmt="%.9g")
+            atomic_write(
+                folder / "summary.json",
+                json.dumps(to_jsonable(self.summary()), indent=2, allow_nan=False) + "\n",
+            )
         return folder

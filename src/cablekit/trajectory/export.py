@@ -39,13 +39,15 @@ Formats:
 - CSV: a header row with the column names, then the numbers (``%.12g``).
 - MATLAB ``.mat`` (v5, loads in MATLAB and ``scipy.io.loadmat``): a struct ``trajectory``
   with one column vector (T x 1) per column, a struct ``units`` (field -> unit string), a
-  cell ``columns`` of the original column names, and ``robot``, ``rate_hz``. Field names
+  cell ``columns`` of the original column names, ``robot``, ``rate_hz`` and ``cablekit``
+  (a string naming the file's kind and the cablekit version). Field names
   are valid MATLAB identifiers: a prime in a branch name (``4'``) becomes ``p``
   (``rho_4p``), other invalid characters ``_``.
-- JSON: ``{"robot", "columns": [names], "units": {name: unit}, "data": {name: [values]},
-  "summary": {...}}``.
+- JSON: ``{"cablekit": {"kind": "trajectory", "version"}, "robot", "columns": [names],
+  "units": {name: unit}, "data": {name: [values]}, "summary": {...}}``.
 
-Every file is written atomically.
+Every file is written atomically, and only where :func:`cablekit.fileio.check_output`
+allows (an existing table is replaced only with ``force``, when cablekit wrote it).
 """
 
 from __future__ import annotations
@@ -175,15 +177,28 @@ def _table(cols: dict) -> np.ndarray:
     return np.column_stack([np.asarray(v, dtype=float) for v in cols.values()])
 
 
-def write_csv(path, cols: dict) -> Path:
-    """Write columns as CSV (header row, ``%.12g``), atomically."""
+def write_csv(path, cols: dict, *, kind: str = "trajectory-csv", force: bool = False) -> Path:
+    """Write columns as CSV (header row, ``%.12g``), atomically.
+
+    Parameters
+    ----------
+    path : path-like
+    cols : dict of str -> ndarray (T,)
+    kind : str
+        The output kind (:data:`cablekit.fileio.KINDS`): ``trajectory-csv`` or
+        ``reconstruction-csv``.
+    force : bool
+        Replace an existing table of that kind written by cablekit.
+    """
     buf = io.StringIO()
     buf.write(",".join(cols) + "\n")
     np.savetxt(buf, _table(cols), fmt="%.12g", delimiter=",")
-    return atomic_write(path, buf.getvalue())
+    return atomic_write(path, buf.getvalue(), kind=kind, force=force)
 
 
-def write_mat(path, cols: dict, *, robot: str = "", rate_hz: float | None = None) -> Path:
+def write_mat(
+    path, cols: dict, *, robot: str = "", rate_hz: float | None = None, force: bool = False
+) -> Path:
     """Write columns as a MATLAB struct of column vectors with units, atomically."""
     from scipy.io import savemat
 
@@ -193,28 +208,44 @@ def write_mat(path, cols: dict, *, robot: str = "", rate_hz: float | None = None
     units = column_units(cols)
     struct = {names[c]: np.asarray(v, dtype=float).reshape(-1, 1) for c, v in cols.items()}
     doc = {
+        "cablekit": f"trajectory table, cablekit {_version()}",
         "trajectory": struct,
         "units": {names[c]: units[c] for c in cols},
         "columns": np.array(list(cols), dtype=object).reshape(-1, 1),
         "robot": robot,
         "rate_hz": float("nan") if rate_hz is None else float(rate_hz),
     }
-    with atomic_path(path) as tmp:
+    with atomic_path(path, kind="trajectory-mat", force=force) as tmp:
         savemat(tmp, doc, appendmat=False, do_compression=True, oned_as="column")
     return Path(path)
 
 
-def write_json(path, cols: dict, *, robot: str = "", summary: dict | None = None) -> Path:
+def write_json(
+    path, cols: dict, *, robot: str = "", summary: dict | None = None, force: bool = False
+) -> Path:
     """Write columns, units and an optional summary as JSON, atomically."""
     data = {}
     for c, v in cols.items():
         v = np.asarray(v, dtype=float)
         # tolist() is much faster than a recursive conversion; non-finite values become null.
         data[c] = v.tolist() if np.all(np.isfinite(v)) else to_jsonable(v)
-    doc = {"robot": robot, "columns": list(cols), "units": column_units(cols), "data": data}
+    # The "cablekit" entry comes first: it marks the file as cablekit's (see output_kinds).
+    doc = {
+        "cablekit": {"kind": "trajectory", "version": _version()},
+        "robot": robot,
+        "columns": list(cols),
+        "units": column_units(cols),
+        "data": data,
+    }
     if summary is not None:
         doc["summary"] = to_jsonable(summary)
-    return atomic_write(path, json.dumps(doc, allow_nan=False))
+    return atomic_write(path, json.dumps(doc, allow_nan=False), kind="trajectory-json", force=force)
+
+
+def _version() -> str:
+    from .. import __version__
+
+    return __version__
 
 
 def _rate(profile) -> float | None:
@@ -225,7 +256,9 @@ def _rate(profile) -> float | None:
     return float(1.0 / dt.mean()) if np.allclose(dt, dt[0], rtol=1e-6) else None
 
 
-def save_profile(profile, path, *, format: str | None = None, rates: bool = False) -> Path:
+def save_profile(
+    profile, path, *, format: str | None = None, rates: bool = False, force: bool = False
+) -> Path:
     """Write a profile's export table to ``path``.
 
     Parameters
@@ -236,6 +269,9 @@ def save_profile(profile, path, *, format: str | None = None, rates: bool = Fals
         Default: from the file suffix.
     rates : bool
         Add the rate, acceleration and torque columns.
+    force : bool
+        Replace an existing table of the same format written by cablekit (anything else
+        at ``path`` is refused, see :func:`cablekit.fileio.check_output`).
     """
     path = Path(path)
     fmt = format or path.suffix.lower().lstrip(".")
@@ -244,7 +280,7 @@ def save_profile(profile, path, *, format: str | None = None, rates: bool = Fals
     cols = profile_columns(profile, rates=rates)
     name = profile.robot.name
     if fmt == "csv":
-        return write_csv(path, cols)
+        return write_csv(path, cols, force=force)
     if fmt == "mat":
-        return write_mat(path, cols, robot=name, rate_hz=_rate(profile))
-    return write_json(path, cols, robot=name, summary=profile.summary())
+        return write_mat(path, cols, robot=name, rate_hz=_rate(profile), force=force)
+    return write_json(path, cols, robot=name, summary=profile.summary(), force=force)

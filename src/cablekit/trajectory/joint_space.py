@@ -202,17 +202,18 @@ class JointSpaceProfile:
 
         return profile_columns(self, rates=rates)
 
-    def save(self, path, *, format: str | None = None, rates: bool = False):
-        """Write the table to ``path`` (CSV, .mat or JSON, from the suffix or ``format``)."""
+    def save(self, path, *, format: str | None = None, rates: bool = False, force: bool = False):
+        """Write the table to ``path`` (CSV, .mat or JSON, from the suffix or ``format``);
+        see :func:`cablekit.trajectory.export.save_profile`."""
         from .export import save_profile
 
-        return save_profile(self, path, format=format, rates=rates)
+        return save_profile(self, path, format=format, rates=rates, force=force)
 
-    def plot(self, *, directory=None):
+    def plot(self, *, directory=None, force: bool = False):
         """Matplotlib figures of the profile (see :func:`cablekit.trajectory.plot.plot_profile`)."""
         from .plot import plot_profile
 
-        return plot_profile(self, directory=directory)
+        return plot_profile(self, directory=directory, force=force)
 
 
 def profile_bytes(robot: Robot) -> int:

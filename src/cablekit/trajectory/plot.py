@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import require
-from ..fileio import atomic_path
+from ..fileio import atomic_path, output_folder
 
 __all__ = ["FIGURES", "MAX_POINTS", "plot_profile"]
 
@@ -35,7 +35,7 @@ def _marks(ax, profile):
         ax.axvline(v["first_time"], color="tab:red", lw=0.6, alpha=0.5)
 
 
-def plot_profile(profile, *, directory=None, dpi: int = 120) -> dict:
+def plot_profile(profile, *, directory=None, dpi: int = 120, force: bool = False) -> dict:
     """The figures of a profile: the Cartesian path in 3-D and per axis, alpha(t), motor
     angles, paid-out cable lengths and tensions with their limits.
 
@@ -43,14 +43,30 @@ def plot_profile(profile, *, directory=None, dpi: int = 120) -> dict:
     ----------
     profile : JointSpaceProfile
     directory : path-like, optional
-        Save each figure there as ``<name>.png`` (atomically).
+        Save each figure there as ``<name>.png`` (atomically), a figure folder (see
+        :func:`cablekit.fileio.output_folder`).
     dpi : int
+    force : bool
+        Replace a figure folder written earlier by cablekit.
 
     Returns
     -------
     dict of str -> matplotlib.figure.Figure
         Keyed by the names in :data:`FIGURES`.
     """
+    if directory is None:
+        return _figures(profile)
+    d = Path(directory)
+    # The folder is checked (and refused) before any figure is drawn.
+    with output_folder(d, "figures", force=force, label="directory"):
+        figs = _figures(profile)
+        for name, f in figs.items():
+            with atomic_path(d / f"{name}.png", suffix=".png") as tmp:
+                f.savefig(tmp, dpi=dpi)
+    return figs
+
+
+def _figures(profile) -> dict:
     r = profile.robot
     s = profile.sample
     step = max(1, int(np.ceil(len(s.t) / MAX_POINTS)))
@@ -130,10 +146,4 @@ def plot_profile(profile, *, directory=None, dpi: int = 120) -> dict:
         ax.grid(alpha=0.3)
         _marks(ax, profile)
         figs["tensions"] = fig
-
-    if directory is not None:
-        d = Path(directory)
-        for name, f in figs.items():
-            with atomic_path(d / f"{name}.png", suffix=".png") as tmp:
-                f.savefig(tmp, dpi=dpi)
     return figs

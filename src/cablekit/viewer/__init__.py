@@ -42,11 +42,15 @@ def scene_html(scene: Scene) -> str:
     return _html(scene)
 
 
-def write_html(scene: Scene, path):
-    """Write the scene's HTML page atomically to ``path``; return the path."""
+def write_html(scene: Scene, path, *, force: bool = False):
+    """Write the scene's HTML page atomically to ``path``; return the path.
+
+    ``force`` replaces a view written earlier by cablekit; anything else at ``path`` is
+    refused (see :func:`cablekit.fileio.check_output`).
+    """
     from .render import write_html as _write
 
-    return _write(scene, path)
+    return _write(scene, path, force=force)
 
 
 def write_view(
@@ -58,6 +62,7 @@ def write_view(
     gamma=0.0,
     title: str | None = None,
     max_frames: int = DEFAULT_MAX_FRAMES,
+    force: bool = False,
 ):
     """Build the scene of ``robot`` (home pose, or along ``trajectory``) and write it as HTML.
 
@@ -72,12 +77,20 @@ def write_view(
         See :func:`workspace_samples`.
     gamma : float
         Pulley moment for the tensions (N m).
+    title : str, optional
+    max_frames : int
+        Largest number of animation frames (motions are resampled).
+    force : bool
+        Replace a view written earlier by cablekit (anything else at ``path`` is refused).
 
     Returns
     -------
     Scene
         The scene that was written.
     """
+    from ..fileio import check_output
+
+    check_output(path, "view-html", force=force)
     if isinstance(trajectory, dict) and ("rotation" in trajectory or "tensions" in trajectory):
         # A recorded run (orientation and/or tensions per sample): frames are picked from
         # the samples, never interpolated, so that pose and tensions stay consistent.
@@ -107,5 +120,5 @@ def write_view(
         )
     else:
         scene = build_scene(robot, gamma=gamma, workspace=workspace, title=title)
-    write_html(scene, path)
+    write_html(scene, path, force=force)
     return scene

@@ -226,6 +226,12 @@ def scene_html(scene: Scene) -> str:
         config={"displaylogo": False, "responsive": True},
         post_script=_POST_SCRIPT if scene.animated else None,
     )
+    from .. import __version__
+
+    # The generator tag marks the page as cablekit's (cablekit.output_kinds, view-html).
+    body = body.replace(
+        "<head>", f'<head>\n    <meta name="generator" content="cablekit {__version__}" />', 1
+    )
     if scene.notes:
         from html import escape
 
@@ -239,6 +245,15 @@ def scene_html(scene: Scene) -> str:
     return body
 
 
-def write_html(scene: Scene, path) -> Path:
-    """Write :func:`scene_html` to ``path`` atomically; return the path."""
-    return atomic_write(path, scene_html(scene))
+def write_html(scene: Scene, path, *, force: bool = False) -> Path:
+    """Write :func:`scene_html` to ``path`` atomically; return the path.
+
+    Parameters
+    ----------
+    scene : Scene
+    path : path-like
+        The HTML file (see :func:`cablekit.fileio.check_output`).
+    force : bool
+        Replace a view written earlier by cablekit.
+    """
+    return atomic_write(path, scene_html(scene), kind="view-html", force=force)

@@ -134,6 +134,7 @@ def evaluate_workspace(
     lock_rank: bool = False,
     store=None,
     resume: bool = False,
+    force: bool = False,
     scheduler: str | None = None,
     client=None,
     progress: bool | None = None,
@@ -187,6 +188,9 @@ def evaluate_workspace(
         Write a Zarr store chunk by chunk (see :mod:`cablekit.workspace.store`).
     resume : bool
         Continue a partial store.
+    force : bool
+        Replace a store written earlier by cablekit for other settings (anything else at
+        ``store`` is refused before computing).
     scheduler : str, optional
         ``'local:N'`` or ``'tcp://HOST:PORT'`` to compute on Dask.
     client : dask.distributed.Client, optional
@@ -319,7 +323,13 @@ def evaluate_workspace(
         from .store import ChunkStore, fingerprint
 
         chunk_store = ChunkStore(
-            store, grid, fields, meta, fingerprint(problems[0], grid, meta), resume=resume
+            store,
+            grid,
+            fields,
+            meta,
+            fingerprint(problems[0], grid, meta),
+            resume=resume,
+            force=force,
         )
         done = chunk_store.done_chunks()
         for k in sorted(done):

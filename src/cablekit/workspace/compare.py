@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, require
-from ..fileio import atomic_path
+from ..fileio import atomic_path, check_output, output_folder
 from ..model.robot import Robot
 from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP
 from .result import WorkspaceResult
@@ -168,6 +168,7 @@ def compare_workspaces(
     client=None,
     progress: bool | None = None,
     chunk_points: int = DEFAULT_CHUNK_POINTS,
+    force: bool = False,
 ) -> ComparisonResult:
     """Wrench-feasible workspaces of robots under several static models.
 
@@ -185,6 +186,9 @@ def compare_workspaces(
     progress, chunk_points
         As in :func:`cablekit.workspace.evaluate_workspace`, the same for every robot and
         model (default: each robot's workspace box, step 0.1 m, the paper's loads).
+    force : bool
+        Replace a workspace figure folder written earlier at ``figures_dir`` (anything else
+        there is refused before computing; see :func:`cablekit.fileio.check_output`).
 
     Returns
     -------
@@ -200,6 +204,8 @@ def compare_workspaces(
     bad = [m for m in models if m not in MODELS]
     if bad or not models:
         raise InputError(f"models: expected some of {list(MODELS)}, got {list(models)}")
+    if figures_dir is not None:
+        check_output(figures_dir, "workspace-figures", force=force, label="figures_dir")
     with contextlib.ExitStack() as stack:
         if client is None and scheduler is not None:
             # One cluster for every evaluation (not one per robot and model).
@@ -253,12 +259,12 @@ def compare_workspaces(
     if figures_dir is not None:
         require("matplotlib", feature="workspace figures", extra="plot")
         out = Path(figures_dir)
-        out.mkdir(parents=True, exist_ok=True)
         names = [r.name for r in robots]
-        for model in models:
-            p3 = out / f"wfw-3d-{model}.png"
-            _plot_3d(results, names, model, p3)
-            ps = out / f"wfw-slices-{model}.png"
-            _plot_slices(results, names, model, ps)
-            figures += [p3, ps]
+        with output_folder(out, "workspace-figures", force=force, label="figures_dir"):
+            for model in models:
+                p3 = out / f"wfw-3d-{model}.png"
+                _plot_3d(results, names, model, p3)
+                ps = out / f"wfw-slices-{model}.png"
+                _plot_slices(results, names, model, ps)
+                figures += [p3, ps]
     return ComparisonResult(results=results, rows=rows, figures=figures)

@@ -261,12 +261,13 @@ class WorkspaceResult:
             "complete": 1,
         }
 
-    def save(self, path) -> Path:
+    def save(self, path, *, force: bool = False) -> Path:
         """Save to a Zarr store (``*.zarr``, a folder) or a NetCDF file (``*.nc``),
-        atomically."""
+        atomically; ``force`` replaces a store or file written earlier by cablekit (anything
+        else at ``path`` is refused)."""
         from .store import save_result
 
-        return save_result(self, path)
+        return save_result(self, path, force=force)
 
     @classmethod
     def load(cls, path) -> WorkspaceResult:

@@ -28,12 +28,20 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import InputError, require
-from ..fileio import atomic_path, to_jsonable
+from ..errors import InputError, OutputPathError, require
+from ..fileio import KINDS, atomic_path, check_output, describe_path, temp_name, to_jsonable
 from .grid import Grid, make_grid
 from .result import BIT_FIELDS, FIELDS, INT_FIELDS, OPTIONAL_FIELDS, WorkspaceResult
 
-__all__ = ["ChunkStore", "fingerprint", "save_result", "load_result", "partial_path"]
+__all__ = [
+    "ChunkStore",
+    "check_replaceable",
+    "fingerprint",
+    "foreign_entries",
+    "load_result",
+    "partial_path",
+    "save_result",
+]
 
 
 def partial_path(path) -> Path:
@@ -83,17 +91,38 @@ class ChunkStore:
         Continue a matching partial store.
     """
 
-    def __init__(self, path, grid: Grid, fields, meta: dict, fp: str, *, resume: bool = False):
+    def __init__(
+        self,
+        path,
+        grid: Grid,
+        fields,
+        meta: dict,
+        fp: str,
+        *,
+        resume: bool = False,
+        force: bool = False,
+    ):
         self.zarr = require("zarr", feature="workspace stores", extra="store")
-        self.path = Path(path)
+        if Path(path).suffix == ".nc":
+            raise InputError(f"{path}: chunked stores are Zarr folders; use a .zarr name")
+        # The target and its partial store: new, or cablekit's own (never anything else).
+        target = check_output(path, "workspace-store", force=force, resume=resume, label="store")
+        self.path = target.path
+        if target.state == "own":
+            check_replaceable(self.path)
         self.tmp = partial_path(self.path)
+        self.force = force
+        _check_partial(self.tmp)
         self.grid = grid
         self.fields = [f for f in OPTIONAL_FIELDS if f in fields]
         self.meta = meta
         self.fp = fp
         self.resumed_chunks = 0
-        if self.path.suffix == ".nc":
-            raise InputError(f"{self.path}: chunked stores are Zarr folders; use a .zarr name")
+        if target.state == "own" and not force and not self._complete_match():
+            raise OutputPathError(
+                f"store: {self.path} holds a workspace store for other settings (robot, grid "
+                "or loads); pass --force to replace it, or choose another path"
+            )
         if resume and not self.tmp.exists() and self._complete_match():
             # A finished store of the same settings: reopen it as the partial store (every
             # chunk done); finish() renames it back, so nothing is recomputed.
@@ -199,20 +228,80 @@ class ChunkStore:
         if not done.all():
             raise InputError(f"{self.tmp}: {int((~done).sum())} chunks missing; not finishing")
         self.group.attrs.update({"summary": json.dumps(to_jsonable(summary)), "complete": 1})
-        if self.path.exists():
-            if self.path.is_dir():
-                shutil.rmtree(self.path)
-            else:
-                self.path.unlink()
-        os.replace(self.tmp, self.path)
-        return self.path
+        return _replace_store(self.tmp, self.path)
 
 
-def save_result(result: WorkspaceResult, path) -> Path:
-    """Write a result to ``*.zarr`` (folder) or ``*.nc`` atomically."""
+def _check_partial(tmp: Path) -> None:
+    """A partial store next to a target must be cablekit's before it is reused or removed."""
+    if os.path.lexists(tmp) and not (
+        tmp.is_dir() and not tmp.is_symlink() and KINDS["workspace-store"].owns(tmp)
+    ):
+        raise OutputPathError(
+            f"store: {tmp} is {describe_path(tmp)}, not a partial workspace store of cablekit; "
+            "move it away or choose another path"
+        )
+
+
+def foreign_entries(store: Path) -> list[str]:
+    """Entries at the top of a Zarr store that Zarr did not write (a user's notes), sorted.
+
+    A Zarr v3 group holds its ``zarr.json`` and one folder per array, each with its own
+    ``zarr.json``; anything else was put there by someone else.
+    """
+    out = []
+    for e in os.scandir(store):
+        if e.name == "zarr.json" and e.is_file(follow_symlinks=False):
+            continue
+        if e.is_dir(follow_symlinks=False) and os.path.isfile(os.path.join(e.path, "zarr.json")):
+            continue
+        out.append(e.name)
+    return sorted(out)
+
+
+def check_replaceable(path: Path, label: str = "store") -> None:
+    """Refuse to replace a store that holds files Zarr did not write (they would be lost)."""
+    if os.path.isdir(path) and not os.path.islink(path):
+        extra = foreign_entries(path)
+        if extra:
+            shown = ", ".join(extra[:3]) + (", ..." if len(extra) > 3 else "")
+            raise OutputPathError(
+                f"{label}: {path} holds files that are not part of the workspace store cablekit "
+                f"wrote ({shown}); move them away or choose another path"
+            )
+
+
+def _replace_store(new: Path, path: Path) -> Path:
+    """Rename the finished store ``new`` to ``path``; an earlier store there (cablekit's, as
+    checked before computing) goes aside under a temporary name first, then away."""
+    old = None
+    if path.is_dir() and not path.is_symlink() and not any(os.scandir(path)):
+        pass  # an empty folder (allowed by check_output): the rename takes its place
+    elif os.path.lexists(path):
+        if not KINDS["workspace-store"].owns(path) or path.is_symlink():
+            raise OutputPathError(
+                f"store: {path} is now {describe_path(path)}, not the workspace store that "
+                "was there; the new store stays at " + str(new)
+            )
+        check_replaceable(path)
+        old = path.with_name(temp_name(path.name, ".old"))
+        os.replace(path, old)
+    os.replace(new, path)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+    return path
+
+
+def save_result(result: WorkspaceResult, path, *, force: bool = False) -> Path:
+    """Write a result to ``*.zarr`` (folder) or ``*.nc`` atomically.
+
+    An existing store or NetCDF file is replaced only with ``force``, and only when cablekit
+    wrote it (see :func:`cablekit.fileio.check_output`).
+    """
     path = Path(path)
-    ds = result.to_dataset()
     if path.suffix == ".nc":
+        # Refused before the dataset is built (the write below checks again, atomically).
+        check_output(path, "workspace-netcdf", force=force)
+        ds = result.to_dataset()
         # NetCDF-3 (scipy, no extra dependency) has no bool and no 64-bit integers: the mask
         # is int8 and each uint64 bit mask is split into two int32 words.
         ds = ds.assign(mask=ds.mask.astype("i1"))
@@ -224,17 +313,20 @@ def save_result(result: WorkspaceResult, path) -> Path:
                 ds = ds.drop_vars(f).assign(
                     {f + "_lo": (("x", "y", "z"), lo), f + "_hi": (("x", "y", "z"), hi)}
                 )
-        with atomic_path(path, suffix=".nc") as tmp:
+        with atomic_path(path, suffix=".nc", kind="workspace-netcdf", force=force) as tmp:
             ds.to_netcdf(tmp, engine="scipy")
         return path
+    target = check_output(path, "workspace-store", force=force)
+    path = target.path
+    if target.state == "own":
+        check_replaceable(path)
     tmp = partial_path(path)
+    _check_partial(tmp)
+    ds = result.to_dataset()
     if tmp.exists():
         shutil.rmtree(tmp)
     ds.to_zarr(str(tmp), mode="w", consolidated=False, zarr_format=3)
-    if path.exists():
-        shutil.rmtree(path) if path.is_dir() else path.unlink()
-    os.replace(tmp, path)
-    return path
+    return _replace_store(tmp, path)
 
 
 def load_result(path) -> WorkspaceResult:
