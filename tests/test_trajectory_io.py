@@ -4,14 +4,23 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 
 import numpy as np
 import pytest
 import scipy.io
+from hypothesis import given
+from hypothesis import strategies as st
 
 from cablekit.errors import InputError, ShapeError
 from cablekit.trajectory import joint_space_profile, reference_trajectory
-from cablekit.trajectory.export import column_units, matlab_name, profile_columns
+from cablekit.trajectory.export import (
+    column_units,
+    matlab_fields,
+    matlab_name,
+    profile_columns,
+    write_mat,
+)
 from cablekit.trajectory.reconstruct import read_motor_log, reconstruct_trajectory
 from cablekit.trajectory.waypoints import load_waypoints
 
@@ -190,9 +199,13 @@ def test_mat_round_trip(tmp_path, profile_b, cdsmg_b):
     m = scipy.io.loadmat(path, simplify_cells=True)
     traj, units = m["trajectory"], m["units"]
     cols = profile_columns(profile_b, rates=True)
-    assert list(m["columns"]) == list(cols)
+    # The cell "columns" gives each column's name and its field, in order.
+    assert list(m["columns"][:, 0]) == list(cols)
+    fields = dict(m["columns"])
+    assert fields == matlab_fields(cols)
+    assert m["cablekit"].startswith("trajectory table, cablekit ")
     for name, values in cols.items():
-        field = matlab_name(name)
+        field = fields[name]
         np.testing.assert_array_equal(traj[field], values)
         assert units[field] == column_units([name])[name]
     assert m["robot"] == "cdsmg-b"
@@ -211,7 +224,79 @@ def test_matlab_names():
 def test_mat_with_primed_branch_names(tmp_path, cdsmg_a):
     prof = joint_space_profile(cdsmg_a, reference_trajectory(), rate=5.0)
     m = scipy.io.loadmat(prof.save(tmp_path / "a.mat"), simplify_cells=True)
-    assert "rho_4p" in m["trajectory"] and "rho_4'" in list(m["columns"])
+    assert "rho_4p" in m["trajectory"] and dict(m["columns"])["rho_4'"] == "rho_4p"
+
+
+def _valid_field(f: str) -> bool:
+    # MATLAB: a letter, then letters, digits or underscores; at most namelengthmax (31).
+    return re.fullmatch(r"[A-Za-z][A-Za-z0-9_]{0,30}", f) is not None
+
+
+def test_matlab_fields_of_long_clashing_and_non_ascii_names():
+    names = [
+        "t",
+        "tension_upper_left_front_cable_1",  # 32 characters: over MATLAB's 31
+        "tension_upper_left_front_cable_2",  # the same first 31 characters
+        "rho_a-b",
+        "rho_a_b",  # valid as it is: keeps its name, rho_a-b gets another
+        "tension_é",
+        "tension_e",
+        "motor_Ω",
+        "1st",
+        "x" * 200,
+    ]
+    fields = matlab_fields(names)
+    assert list(fields) == names
+    assert all(_valid_field(f) for f in fields.values()), fields
+    assert len(set(fields.values())) == len(names)
+    assert (
+        fields["t"] == "t" and fields["rho_a_b"] == "rho_a_b" and fields["tension_e"] == "tension_e"
+    )
+    assert fields["1st"] == "c_1st"
+    long1, long2 = (
+        fields["tension_upper_left_front_cable_1"],
+        fields["tension_upper_left_front_cable_2"],
+    )
+    assert long1.startswith("tension_upper_left_front_") and len(long1) == 31 and long1 != long2
+    assert fields["rho_a-b"].startswith("rho_a_b_") and fields["tension_é"].startswith("tension_e_")
+    # Deterministic: the same names give the same fields, whatever else is in the table.
+    assert matlab_fields(names) == fields
+    assert (
+        matlab_fields(["t", "tension_upper_left_front_cable_1"])["tension_upper_left_front_cable_1"]
+        == long1
+    )
+
+
+@given(
+    st.lists(
+        st.text(alphabet=st.characters(codec="utf-8", exclude_categories=("Cs",)), max_size=40),
+        min_size=1,
+        max_size=12,
+        unique=True,
+    )
+)
+def test_matlab_fields_are_valid_and_distinct(names):
+    fields = matlab_fields(names)
+    assert all(_valid_field(f) for f in fields.values()), fields
+    assert len(set(fields.values())) == len(names)
+
+
+def test_mat_export_of_a_robot_with_long_cable_names(tmp_path, profile_b):
+    # A cable "upper_left_front_cable_1" made the export fail ("Field names are restricted
+    # to 31 characters"); every column is now in the file under a valid field.
+    cols = {
+        k.replace("_1", "_upper_left_front_cable_1"): v
+        for k, v in profile_columns(profile_b, rates=True).items()
+    }
+    assert max(len(k) for k in cols) > 31
+    path = write_mat(tmp_path / "long.mat", cols, robot="cdsmg-b")
+    m = scipy.io.loadmat(path, simplify_cells=True)
+    mapping = dict(m["columns"])
+    assert list(m["columns"][:, 0]) == list(cols)
+    for name, values in cols.items():
+        np.testing.assert_array_equal(m["trajectory"][mapping[name]], values)
+    raw = scipy.io.loadmat(path)
+    assert all(len(f) <= 31 for f in raw["trajectory"].dtype.names)
 
 
 def test_json_export(tmp_path, profile_b, cdsmg_b):

@@ -39,10 +39,13 @@ Formats:
 - CSV: a header row with the column names, then the numbers (``%.12g``).
 - MATLAB ``.mat`` (v5, loads in MATLAB and ``scipy.io.loadmat``): a struct ``trajectory``
   with one column vector (T x 1) per column, a struct ``units`` (field -> unit string), a
-  cell ``columns`` of the original column names, ``robot``, ``rate_hz`` and ``cablekit``
-  (a string naming the file's kind and the cablekit version). Field names
-  are valid MATLAB identifiers: a prime in a branch name (``4'``) becomes ``p``
-  (``rho_4p``), other invalid characters ``_``.
+  cell ``columns`` (n x 2: each column's name and its field), ``robot``, ``rate_hz`` and
+  ``cablekit`` (a string naming the file's kind and the cablekit version). Field names are
+  valid MATLAB identifiers of at most 31 characters (:func:`matlab_fields`): a prime in a
+  branch name (``4'``) becomes ``p`` (``rho_4p``), accents are dropped, other invalid
+  characters become ``_``, and a longer name is cut to 24 characters plus ``_`` and a
+  6-digit hash of the whole name (``rho_upper_left_front_cab_3f2a1c``); names that would
+  clash are told apart the same way.
 - JSON: ``{"cablekit": {"kind": "trajectory", "version"}, "robot", "columns": [names],
   "units": {name: unit}, "data": {name: [values]}, "summary": {...}}``.
 
@@ -67,6 +70,8 @@ __all__ = [
     "FORMATS",
     "profile_columns",
     "column_units",
+    "MATLAB_NAME_MAX",
+    "matlab_fields",
     "matlab_name",
     "save_profile",
     "write_csv",
@@ -165,12 +170,62 @@ def profile_columns(profile, *, rates: bool = False) -> dict[str, np.ndarray]:
     return cols
 
 
+MATLAB_NAME_MAX = 31
+"""The longest field name MATLAB accepts (``namelengthmax``), and MAT v5 files store."""
+
+
 def matlab_name(name: str) -> str:
-    """A valid MATLAB identifier for a column name (``rho_4'`` -> ``rho_4p``)."""
-    out = re.sub(r"[^0-9A-Za-z_]", "_", name.replace("'", "p"))
-    if not out or not out[0].isalpha():
+    """A valid MATLAB identifier for a column name (``rho_4'`` -> ``rho_4p``), at most
+    :data:`MATLAB_NAME_MAX` characters.
+
+    A prime becomes ``p``; letters with accents lose them (``é`` -> ``e``); any other
+    character that is not an ASCII letter, digit or ``_`` becomes ``_``; a name that does not
+    start with a letter gets ``c_`` in front. A longer result keeps its first 24 characters
+    and ends with ``_`` and 6 hexadecimal digits of a hash of the whole name, so it stays
+    the same from run to run and differs between names that share their first characters.
+    """
+    import unicodedata
+
+    ascii_ = unicodedata.normalize("NFKD", name.replace("'", "p"))
+    ascii_ = "".join(ch for ch in ascii_ if not unicodedata.combining(ch))
+    out = re.sub(r"[^0-9A-Za-z_]", "_", ascii_)
+    if not out or not ("a" <= out[0].lower() <= "z"):
         out = "c_" + out
-    return out[:63]
+    if len(out) > MATLAB_NAME_MAX:
+        out = out[:24] + "_" + _digest(name)
+    return out
+
+
+def _digest(name: str, salt: int = 0) -> str:
+    import hashlib
+
+    return hashlib.sha256(f"{salt}:{name}".encode()).hexdigest()[:6]
+
+
+def matlab_fields(names) -> dict[str, str]:
+    """Valid, distinct MATLAB field names for column names, in order (see :func:`matlab_name`).
+
+    A name that is already a valid field keeps it. Two names that would map to the same
+    field (``rho_a-b`` and ``rho_a_b``, ``tension_é`` and ``tension_e``) are told apart
+    deterministically: a name that is valid as it is keeps its field, then the first in
+    order; each later one gets the hash ending of :func:`matlab_name` (salted again until
+    it is free).
+    """
+    names = list(names)
+    fields: dict[str, str] = {}
+    taken: set[str] = set()
+    valid = [n for n in names if matlab_name(n) == n]
+    for n in valid + [n for n in names if n not in set(valid)]:
+        if n in fields:
+            continue
+        f = matlab_name(n)
+        salt = 0
+        while f in taken:
+            salt += 1
+            f = matlab_name(n)[:24] + "_" + _digest(n, salt)
+        fields[n] = f
+        taken.add(f)
+    return {n: fields[n] for n in names}
 
 
 def _table(cols: dict) -> np.ndarray:
@@ -199,19 +254,24 @@ def write_csv(path, cols: dict, *, kind: str = "trajectory-csv", force: bool = F
 def write_mat(
     path, cols: dict, *, robot: str = "", rate_hz: float | None = None, force: bool = False
 ) -> Path:
-    """Write columns as a MATLAB struct of column vectors with units, atomically."""
+    """Write columns as a MATLAB struct of column vectors with units, atomically.
+
+    The field names come from :func:`matlab_fields`; the cell ``columns`` gives, row by row,
+    each column's name and its field (``{name, field}``, n x 2).
+    """
     from scipy.io import savemat
 
-    names = {c: matlab_name(c) for c in cols}
-    if len(set(names.values())) != len(names):
-        raise InputError(f"columns: names collide as MATLAB fields: {sorted(names.values())}")
+    fields = matlab_fields(cols)
     units = column_units(cols)
-    struct = {names[c]: np.asarray(v, dtype=float).reshape(-1, 1) for c, v in cols.items()}
+    struct = {fields[c]: np.asarray(v, dtype=float).reshape(-1, 1) for c, v in cols.items()}
+    columns = np.empty((len(cols), 2), dtype=object)
+    for i, c in enumerate(cols):
+        columns[i] = c, fields[c]
     doc = {
         "cablekit": f"trajectory table, cablekit {_version()}",
         "trajectory": struct,
-        "units": {names[c]: units[c] for c in cols},
-        "columns": np.array(list(cols), dtype=object).reshape(-1, 1),
+        "units": {fields[c]: units[c] for c in cols},
+        "columns": columns,
         "robot": robot,
         "rate_hz": float("nan") if rate_hz is None else float(rate_hz),
     }
