@@ -8,6 +8,7 @@ from __future__ import annotations
 import io
 import shutil
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +18,8 @@ from cablekit.viewer import write_view
 from cablekit.viewer.render import GRAPH_ID
 
 pytestmark = pytest.mark.browser
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "robots"
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 # The machine may have no network: without these flags Chromium tries to connect out.
@@ -131,3 +134,130 @@ def test_pixel_count_tells_blank_from_drawn():
     buf = io.BytesIO()
     img.save(buf, format="PNG")
     assert _non_background_pixels(buf.getvalue()) == 2500
+
+
+# ---------------------------------------------------------------------------- layout
+def _open(browser, path):
+    page = browser.new_page(viewport={"width": 1100, "height": 750})
+    page.goto(path.as_uri())
+    page.wait_for_function(
+        f"() => {{ const g = document.getElementById('{GRAPH_ID}');"
+        " return g && g._fullLayout && g.querySelector('canvas'); }",
+        timeout=60_000,
+    )
+    page.wait_for_timeout(500)
+    return page
+
+
+def _box(page, selector):
+    loc = page.locator(selector)
+    assert loc.count() >= 1, selector
+    boxes = [loc.nth(i).bounding_box() for i in range(loc.count())]
+    boxes = [b for b in boxes if b and b["width"] > 0 and b["height"] > 0]
+    assert boxes, f"{selector} is not drawn"
+    # The union of the element's boxes (a legend or a menu is several groups).
+    x0 = min(b["x"] for b in boxes)
+    y0 = min(b["y"] for b in boxes)
+    x1 = max(b["x"] + b["width"] for b in boxes)
+    y1 = max(b["y"] + b["height"] for b in boxes)
+    return x0, y0, x1, y1
+
+
+def _overlap(a, b) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def test_overlap_test_can_fail():
+    assert _overlap((0, 0, 10, 10), (5, 5, 20, 20))
+    assert not _overlap((0, 0, 10, 10), (10, 0, 20, 10))
+
+
+def test_legend_names_are_for_people(browser, view_file):
+    page = _open(browser, view_file)
+    texts = page.locator(f"#{GRAPH_ID} .legend .legendtext").all_text_contents()
+    assert {"exit points", "anchor points", "platform", "workspace"} <= set(texts), texts
+    assert not any("_" in t for t in texts), texts
+    page.close()
+
+
+@pytest.fixture(scope="module")
+def noted_view(tmp_path_factory, cdsmg_b):
+    # 500 poses shown as 60 frames: the page has a notes line (saying so) besides the menus.
+    from cablekit.viewer import build_scene, write_html
+
+    t = np.linspace(0.0, 10.0, 500)
+    s = np.sin(2 * np.pi * t / 10.0)
+    p = np.column_stack([0.3 * s, 0.2 * s, 1.2 + 0.1 * s])
+    ws = {
+        "x": np.linspace(-1.0, 1.0, 6),
+        "y": np.linspace(-1.0, 1.0, 6),
+        "z": np.linspace(0.6, 2.0, 5),
+        "mask": np.ones((6, 6, 5), bool),
+        "margin": np.linspace(0.0, 1.0, 180).reshape(6, 6, 5),
+    }
+    scene = build_scene(cdsmg_b, p, times=t, workspace=ws, max_frames=60)
+    assert scene.notes and scene.animated
+    return write_html(scene, tmp_path_factory.mktemp("noted") / "view.html")
+
+
+def test_buttons_legend_notes_and_toolbar_do_not_overlap(browser, noted_view):
+    page = _open(browser, noted_view)
+    page.get_by_text("Play", exact=True).click()
+    page.wait_for_timeout(800)
+    page.mouse.move(550, 300)  # plotly shows its toolbar while the mouse is over the graph
+    page.wait_for_timeout(300)
+    legend = _box(page, f"#{GRAPH_ID} .legend")
+    play = _box(page, f"#{GRAPH_ID} .updatemenu-container")
+    slider = _box(page, f"#{GRAPH_ID} .slider-container")
+    toolbar = _box(page, f"#{GRAPH_ID} .modebar")
+    notes = _box(page, "#cablekit-notes")
+    assert not _overlap(legend, slider), (legend, slider)
+    # The menus are the workspace toggle (top left, above the legend) and play/pause.
+    menus = page.locator(f"#{GRAPH_ID} .updatemenu-container .updatemenu-button")
+    for i in range(menus.count()):
+        b = menus.nth(i).bounding_box()
+        box = (b["x"], b["y"], b["x"] + b["width"], b["y"] + b["height"])
+        assert not _overlap(box, legend), (menus.nth(i).text_content(), box, legend)
+    assert play[3] > legend[3]  # the play buttons are below the legend
+    assert not _overlap(notes, toolbar), (notes, toolbar)
+    assert not _overlap(notes, legend), (notes, legend)
+    page.close()
+
+
+def _workspace_trace(page):
+    return page.evaluate(
+        f"""() => {{
+            const g = document.getElementById('{GRAPH_ID}');
+            const t = g.data.find(t => t.meta === 'workspace');
+            return {{visible: t.visible !== false, opacity: t.marker.opacity}};
+        }}"""
+    )
+
+
+def test_workspace_is_light_and_can_be_hidden(browser, view_file):
+    page = _open(browser, view_file)
+    w = _workspace_trace(page)
+    assert w["visible"] is True and w["opacity"] <= 0.15
+    page.get_by_text("Show / hide the workspace", exact=True).click()
+    page.wait_for_timeout(300)
+    assert _workspace_trace(page)["visible"] is False
+    page.get_by_text("Show / hide the workspace", exact=True).click()
+    page.wait_for_timeout(300)
+    assert _workspace_trace(page)["visible"] is True
+    page.close()
+
+
+def test_no_alpha_on_a_robot_without_a_pulley(browser, tmp_path):
+    import cablekit as ck
+
+    robot = ck.load_robot(EXAMPLES / "spatial-8.yaml")
+    assert robot.pulley is None
+    path = tmp_path / "v.html"
+    write_view(robot, path)
+    page = _open(browser, path)
+    title = page.evaluate(f"() => document.getElementById('{GRAPH_ID}')._fullLayout.title.text")
+    texts = page.locator(f"#{GRAPH_ID} .legend .legendtext").all_text_contents()
+    body = page.locator("body").inner_text()
+    assert "alpha" not in title and not any("alpha" in t for t in texts)
+    assert "alpha" not in body, body
+    page.close()

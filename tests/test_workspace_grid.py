@@ -298,8 +298,16 @@ def test_plot_slices(cdsmg_b):
     ws = evaluate_workspace(cdsmg_b, step=0.3)
     fig = ws.plot()
     assert len(fig.axes) == 2
+    # A mask has a legend, and the slices say they go through the home position.
+    labels = [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+    assert labels == ["in the workspace", "outside"]
+    assert fig.axes[0].get_title().endswith("(home)")
     fig2 = ws.plot(field="margin", z=1.0)
-    assert len(fig2.axes) == 4  # two slices and their colour bars
+    assert len(fig2.axes) == 3  # two slices and one colour bar: one scale for both
+    assert fig2.axes[2].get_ylabel() == "margin (N)"
+    assert not fig2.axes[0].get_title().endswith("(home)")
+    lims = {tuple(a.get_images()[0].get_clim()) for a in fig2.axes[:2]}
+    assert len(lims) == 1
     with pytest.raises(InputError, match="field"):
         ws.plot(field="nope")
     plt.close("all")

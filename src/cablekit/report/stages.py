@@ -122,15 +122,22 @@ def run_workspace(ctx: Context) -> StageOutput:
         (
             _workspace_figure(ctx, own),
             "Wrench-feasible workspace of the three arrangements, each under its own static "
-            "model: slices at the trajectory's height and through y = 0, coloured by "
-            "capacity margin.",
+            "model: slices at the trajectory's height (z = 1.40 m) and through y = 0, coloured "
+            "by capacity margin (N) on one scale.",
         )
     ]
     for f in cmp.figures:
         rel = f"figures/{f.name}"
         model = "full" if "full" in f.name else "translational"
-        kind = "boundary (3-D)" if "3d" in f.name else "slices"
-        figs.append((rel, f"Fig. 6 analogue, {model} static model: WFW {kind}."))
+        kind = (
+            "boundary (3-D)"
+            if "3d" in f.name
+            else "slices through each robot's home position (the figure above cuts at the "
+            "trajectory's height instead)"
+        )
+        missing = [r.name for r in robots if (r.name, model) not in cmp.results]
+        left_out = f" {', '.join(missing)}: no {model} model, left out." if missing else ""
+        figs.append((rel, f"Fig. 6 analogue, {model} static model: WFW {kind}.{left_out}"))
     return StageOutput(
         numbers=numbers,
         tables=[
@@ -143,7 +150,7 @@ def run_workspace(ctx: Context) -> StageOutput:
                     "translational model",
                     "default model",
                     "of the grid (default model)",
-                    "max margin",
+                    "max margin (N)",
                 ],
                 rows,
             )
@@ -206,7 +213,7 @@ def _workspace_figure(ctx, results) -> str:
                 margin[:, :, k].T,
                 (x[0] - h, x[-1] + h, y[0] - h, y[-1] + h),
                 "y (m)",
-                f"z = {z[k]:.2f} m",
+                f"z = {z[k]:.2f} m (trajectory height)",
             ),
             (
                 margin[:, i, :].T,
@@ -215,11 +222,11 @@ def _workspace_figure(ctx, results) -> str:
                 f"y = {y[i]:.2f} m",
             ),
         )
+    # One colour scale for every panel, so that arrangements and slices compare at a glance.
+    vals = np.concatenate([slices[n][row][0].ravel() for n in names for row in range(2)])
+    vals = vals[np.isfinite(vals)]
+    vmin, vmax = (float(vals.min()), float(vals.max())) if vals.size else (0.0, 1.0)
     for row in range(2):
-        # One colour scale per row, so that the arrangements compare at a glance.
-        vals = np.concatenate([slices[n][row][0].ravel() for n in names])
-        vals = vals[np.isfinite(vals)]
-        vmin, vmax = (float(vals.min()), float(vals.max())) if vals.size else (0.0, 1.0)
         for j, name in enumerate(names):
             img, ext, lab, title = slices[name][row]
             ax = axes[row, j]
@@ -236,7 +243,7 @@ def _workspace_figure(ctx, results) -> str:
             ax.set_title(f"{name}, {title}")
             ax.set_xlabel("x (m)")
             ax.set_ylabel(lab)
-        fig.colorbar(im, ax=list(axes[row]), shrink=0.8, label="capacity margin")
+    fig.colorbar(im, ax=list(axes.ravel()), shrink=0.6, label="capacity margin (N)")
     return save_figure(fig, ctx.out, "workspace_fig6.png")
 
 
@@ -402,10 +409,11 @@ def run_tilt(ctx: Context) -> StageOutput:
         "runs": table,
     }
     # The paper bounds the IMU's roll, pitch and yaw (Sec. 6): compare the largest of them.
-    tilt, worst = {}, {}
+    tilt, worst, worst_case = {}, {}, {}
     for r in table:
         imu = max(float(r[k]) for k in ("max_roll_deg", "max_pitch_deg", "max_yaw_deg"))
-        worst[r["robot"]] = max(worst.get(r["robot"], 0.0), imu)
+        if r["robot"] not in worst or imu > worst[r["robot"]]:
+            worst[r["robot"]], worst_case[r["robot"]] = imu, r["case"]
         tilt[r["robot"]] = max(tilt.get(r["robot"], 0.0), float(r["max_tilt_deg"]))
     numbers["max_imu_angle_deg"] = worst
     numbers["max_tilt_deg"] = tilt
@@ -475,16 +483,22 @@ def run_tilt(ctx: Context) -> StageOutput:
 
         plt.close(fig)
     b6, a4 = worst.get("cdsmg-b"), worst.get("cdsmg-a")
+
+    def which(robot: str) -> str:
+        # The row of the table above that the number comes from.
+        case = worst_case.get(robot)
+        return {"ideal": "ideal run", "errors": "run with set-up errors"}.get(case, f"{case} run")
+
     comparisons = [
         Comparison(
-            "Max IMU angle (|roll|, |pitch|, |yaw|), 6 cables (cdsmg-b)",
+            f"Max IMU angle (|roll|, |pitch|, |yaw|), 6 cables (cdsmg-b), {which('cdsmg-b')}",
             round(b6, 3),
             f"\u2264 {PAPER_MAX_TILT_DEG['cdsmg-b']:g}",
             "deg",
             agrees=b6 <= PAPER_MAX_TILT_DEG["cdsmg-b"],
         ),
         Comparison(
-            "Max IMU angle, 4 cables (cdsmg-a)",
+            f"Max IMU angle, 4 cables (cdsmg-a), {which('cdsmg-a')}",
             round(a4, 3),
             f"up to {PAPER_MAX_TILT_DEG['cdsmg-a']:g}",
             "deg",

@@ -15,7 +15,15 @@ from ..errors import require
 from ..fileio import atomic_write
 from .scene import Node, Scene
 
-__all__ = ["scene_figure", "scene_html", "write_html", "GRAPH_ID"]
+__all__ = [
+    "GRAPH_ID",
+    "LEGEND_NAMES",
+    "NOTES_ID",
+    "legend_name",
+    "scene_figure",
+    "scene_html",
+    "write_html",
+]
 
 GRAPH_ID = "cablekit-view"
 """The id of the plotly graph div in the generated page (scripts and tests look it up)."""
@@ -33,6 +41,29 @@ window.addEventListener('unhandledrejection', function (ev) {
 """
 
 _COLORBAR_X = {"cables": 1.0, "workspace": 1.12}
+
+LEGEND_NAMES = {
+    "frame": "frame",
+    "exit_points": "exit points",
+    "anchors": "anchor points",
+    "cables": "cables",
+    "platform": "platform",
+    "platform_edges": "platform edges",
+    "pulley": "pulley",
+    "alpha_pointer": "pulley angle alpha",
+    "alpha_arc": "alpha arc",
+    "workspace": "workspace",
+    "path": "path",
+}
+"""Legend text of each node (nodes not listed: their name with spaces for underscores)."""
+
+NOTES_ID = "cablekit-notes"
+"""The id of the notes line of the page (below plotly's toolbar, top right)."""
+
+
+def legend_name(node: Node) -> str:
+    """The legend text of a node, for people (``exit points``, not ``exit_points``)."""
+    return LEGEND_NAMES.get(node.name, node.name.replace("_", " "))
 
 
 def _xyz(points: np.ndarray) -> dict:
@@ -59,7 +90,8 @@ def _trace(go, node: Node, frame: int, *, full: bool):
                 color=node.color,
                 opacity=node.opacity,
                 flatshading=True,
-                name=node.name,
+                name=legend_name(node),
+                meta=node.name,
                 legendgroup=node.group,
                 showlegend=True,
                 hoverinfo="name",
@@ -94,7 +126,13 @@ def _trace(go, node: Node, frame: int, *, full: bool):
         # A legend entry of a line with per-vertex colours makes plotly.js warn (it cannot
         # draw an array colour as a swatch): the colour bar names those nodes instead.
         legend = not (mode == "lines" and vals is not None)
-        kw.update(mode=mode, name=node.name, legendgroup=node.group, showlegend=legend)
+        kw.update(
+            mode=mode,
+            name=legend_name(node),
+            meta=node.name,
+            legendgroup=node.group,
+            showlegend=legend,
+        )
         if vals is None and node.labels is not None:
             kw.update(text=list(node.labels), hoverinfo="text")
         elif vals is not None and node.labels is None:
@@ -113,7 +151,9 @@ def _frame_title(scene: Scene, k: int) -> str:
         parts.append(f"t = {scene.times[k]:.2f} s")
     p = scene.position[k]
     parts.append(f"P = ({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m")
-    parts.append(f"alpha = {np.degrees(scene.alpha[k]):.1f} deg")
+    if "alpha_pointer" in scene:
+        # Only a robot with a pulley has an angle alpha to show.
+        parts.append(f"alpha = {np.degrees(scene.alpha[k]):.1f} deg")
     if scene.tension_status[k] not in ("ok", "given"):
         parts.append(f"tensions: {scene.tension_status[k]}")
     return "   ".join(parts)
@@ -135,11 +175,38 @@ def scene_figure(scene: Scene):
             "aspectratio": dict(zip("xyz", (span / span.max()).tolist(), strict=True)),
             "camera": {"eye": {"x": 1.5, "y": -1.6, "z": 0.9}},
         },
-        "legend": {"x": 0.0, "y": 0.0, "bgcolor": "rgba(255,255,255,0.6)"},
+        # Top left, under the title: clear of the play/pause buttons and the slider at the
+        # bottom, of plotly's toolbar and the colour bars on the right.
+        "legend": {"x": 0.0, "y": 1.0, "yanchor": "top", "bgcolor": "rgba(255,255,255,0.6)"},
         "margin": {"l": 0, "r": 0, "t": 40, "b": 0},
         "paper_bgcolor": "white",
         "uirevision": "keep",
     }
+    menus = []
+    if "workspace" in scene:
+        # A toggle for the cloud (a click on its legend entry does the same).
+        wi = scene.names.index("workspace")
+        menus.append(
+            {
+                "type": "buttons",
+                "x": 0.0,
+                "y": 1.0,
+                "xanchor": "left",
+                "yanchor": "top",
+                "showactive": False,
+                # No button active: the first click applies args (hide), the next args2.
+                "active": -1,
+                "buttons": [
+                    {
+                        "label": "Show / hide the workspace",
+                        "method": "restyle",
+                        "args": [{"visible": False}, [wi]],
+                        "args2": [{"visible": True}, [wi]],
+                    }
+                ],
+            }
+        )
+        layout["legend"]["y"] = 0.93
     frames = []
     if scene.animated:
         dyn = [i for i, n in enumerate(scene.nodes) if n.dynamic]
@@ -158,7 +225,8 @@ def scene_figure(scene: Scene):
             "fromcurrent": True,
             "mode": "immediate",
         }
-        layout["updatemenus"] = [
+        menus.insert(
+            0,
             {
                 "type": "buttons",
                 "direction": "left",
@@ -179,8 +247,8 @@ def scene_figure(scene: Scene):
                         ],
                     },
                 ],
-            }
-        ]
+            },
+        )
         layout["sliders"] = [
             {
                 "active": 0,
@@ -208,6 +276,8 @@ def scene_figure(scene: Scene):
             }
         ]
         layout["margin"]["b"] = 90
+    if menus:
+        layout["updatemenus"] = menus
     return go.Figure(data=traces, layout=layout, frames=frames or None)
 
 
@@ -238,8 +308,9 @@ def scene_html(scene: Scene) -> str:
         notes = "; ".join(escape(n) for n in scene.notes)
         body = body.replace(
             "<body>",
-            '<body><div id="cablekit-notes" style="font:12px sans-serif;position:absolute;'
-            f'right:8px;top:4px;z-index:10;color:#555">{notes}</div>',
+            f'<body><div id="{NOTES_ID}" style="font:12px sans-serif;position:absolute;'
+            # Below plotly's toolbar (top right, in the 40-px top margin).
+            f'right:8px;top:44px;z-index:10;color:#555;text-align:right">{notes}</div>',
             1,
         )
     return body

@@ -36,6 +36,7 @@ __all__ = [
     "BOX_FACES",
     "DEFAULT_MAX_FRAMES",
     "MAX_WORKSPACE_POINTS",
+    "WORKSPACE_OPACITY",
 ]
 
 ARC_POINTS = 49
@@ -82,6 +83,10 @@ guaranteed: the renderer draws both sides)."""
 
 BOX_EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4))
 BOX_EDGES += ((0, 4), (1, 5), (2, 6), (3, 7))
+
+WORKSPACE_OPACITY = 0.12
+"""Opacity of the workspace cloud: light, so that the platform inside it shows through (the
+view has a button to hide it)."""
 
 COLORS = {
     "frame": "#7f7f7f",
@@ -652,7 +657,7 @@ def build_scene(
                     value_label="capacity margin",
                     colorscale="Viridis",
                     size=2.0,
-                    opacity=0.35,
+                    opacity=WORKSPACE_OPACITY,
                     group="workspace",
                 )
             )

@@ -42,7 +42,7 @@ class ComparisonResult:
     def table(self) -> str:
         """A plain-text table of :attr:`rows`."""
         head = (
-            f"{'robot':<10} {'model':<13} {'volume m^3':>10} {'points':>13} "
+            f"{'robot':<10} {'model':<13} {'volume m³':>10} {'points':>13} "
             f"{'x extent (m)':>15} {'y extent (m)':>15} {'z extent (m)':>15} {'home':>5}"
         )
         lines = [head, "-" * len(head)]
@@ -94,31 +94,40 @@ def boundary_mesh(result: WorkspaceResult, *, field: str = "margin", level: floa
     return verts + origin, faces
 
 
+def _available(results, robots, model) -> list[str]:
+    # A robot without this static model (cdsmg-a has no full model) is left out of the
+    # model's figures; the table says "model not available".
+    return [n for n in robots if results.get((n, model)) is not None]
+
+
 def _plot_3d(results, robots, model, path):
     import matplotlib
 
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
-    fig = plt.figure(figsize=(5 * len(robots), 4.8), constrained_layout=True)
-    for i, name in enumerate(robots):
-        ax = fig.add_subplot(1, len(robots), i + 1, projection="3d")
-        res = results.get((name, model))
+    names = _available(results, robots, model)
+    fig = plt.figure(figsize=(5 * len(names), 4.8), constrained_layout=True)
+    for i, name in enumerate(names):
+        ax = fig.add_subplot(1, len(names), i + 1, projection="3d")
+        res = results[(name, model)]
         ax.set_title(f"{name}, {model} model")
-        if res is None:
-            ax.text2D(0.2, 0.5, "model not available", transform=ax.transAxes)
-        else:
-            v, f = boundary_mesh(res)
-            if len(f):
-                ax.plot_trisurf(
-                    v[:, 0], v[:, 1], v[:, 2], triangles=f, color="tab:green", alpha=0.6, lw=0
-                )
-            b = res.grid.bounds
-            ax.set_xlim(*b[0])
-            ax.set_ylim(*b[1])
-            ax.set_zlim(*b[2])
-            ax.set_box_aspect(tuple(np.ptp(b, axis=1)))
-            ax.text2D(0.02, 0.95, f"{res.volume_m3:.2f} m^3", transform=ax.transAxes)
+        v, f = boundary_mesh(res)
+        if len(f):
+            ax.plot_trisurf(
+                v[:, 0], v[:, 1], v[:, 2], triangles=f, color="tab:green", alpha=0.6, lw=0
+            )
+        b = res.grid.bounds
+        ax.set_xlim(*b[0])
+        ax.set_ylim(*b[1])
+        ax.set_zlim(*b[2])
+        ax.set_box_aspect(tuple(np.ptp(b, axis=1)))
+        ax.text2D(
+            0.02,
+            0.95,
+            f"{res.volume_m3:.2f} m³ (grid step {res.grid.step:g} m)",
+            transform=ax.transAxes,
+        )
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zlabel("z (m)")
@@ -133,17 +142,13 @@ def _plot_slices(results, robots, model, path):
     matplotlib.use("Agg", force=False)
     import matplotlib.pyplot as plt
 
+    names = _available(results, robots, model)
     fig, axes = plt.subplots(
-        len(robots), 2, figsize=(11, 4.2 * len(robots)), constrained_layout=True, squeeze=False
+        len(names), 2, figsize=(11, 4.2 * len(names)), constrained_layout=True, squeeze=False
     )
-    for i, name in enumerate(robots):
-        res = results.get((name, model))
-        if res is None:
-            for a in axes[i]:
-                a.set_axis_off()
-                a.text(0.3, 0.5, f"{name}: {model} model not available", transform=a.transAxes)
-            continue
-        res.plot(ax=axes[i])
+    for i, name in enumerate(names):
+        # Each robot is cut through its home position (the slice titles say so).
+        results[(name, model)].plot(ax=axes[i])
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
@@ -262,6 +267,8 @@ def compare_workspaces(
         names = [r.name for r in robots]
         with output_folder(out, "workspace-figures", force=force, label="figures_dir"):
             for model in models:
+                if not _available(results, names, model):
+                    continue  # no robot has this model: no figure of empty panels
                 p3 = out / f"wfw-3d-{model}.png"
                 _plot_3d(results, names, model, p3)
                 ps = out / f"wfw-slices-{model}.png"

@@ -19,6 +19,7 @@ __all__ = [
     "BIT_FIELDS",
     "INT_FIELDS",
     "OPTIONAL_FIELDS",
+    "FIELD_UNITS",
     "field_dtype",
 ]
 
@@ -33,6 +34,17 @@ INT_FIELDS = ("lock_rank",)
 
 
 OPTIONAL_FIELDS = FIELDS + BIT_FIELDS + INT_FIELDS
+
+FIELD_UNITS = {
+    "margin": "N",
+    "force_margin": "N",
+    "moment_margin": "N m",
+    "tension_margin": "N",
+    "condition_number": "",
+    "lock_rank": "",
+    "reason": "",
+}
+"""The unit of each per-point field (empty: a number without unit), for plots."""
 
 
 def field_dtype(name: str):
@@ -285,8 +297,13 @@ class WorkspaceResult:
         field : str
             ``mask`` or one of the float fields (e.g. ``margin``).
         z, y : float, optional
-            Slice positions (m).
+            Slice positions (m); by default the home position's, and the titles say
+            "(home)".
         ax : sequence of 2 matplotlib Axes, optional
+
+        A mask is drawn in two colours with a legend (inside, outside the workspace); a
+        field has a colour bar with its unit (:data:`FIELD_UNITS`), one scale for both
+        slices.
 
         Returns
         -------
@@ -298,6 +315,8 @@ class WorkspaceResult:
         data = self.fields().get(field)
         if data is None:
             raise InputError(f"field: expected one of {list(self.fields())}, got {field!r}")
+        zwhy = " (home)" if z is None else ""
+        ywhy = " (home)" if y is None else ""
         z = float(self.home_position[2] if z is None else z)
         y = float(self.home_position[1] if y is None else y)
         iz = int(np.argmin(np.abs(self.z - z)))
@@ -307,26 +326,60 @@ class WorkspaceResult:
         else:
             fig = ax[0].figure
         d = np.asarray(data, dtype=float)
-        if field != "mask":
+        mask = field == "mask"
+        if not mask:
             d = np.where(np.isfinite(d), d, np.nan)
+        cuts = (
+            (
+                ax[0],
+                d[:, :, iz],
+                (self.x, self.y),
+                ("x (m)", "y (m)", f"z = {self.z[iz]:.2f} m{zwhy}"),
+            ),
+            (
+                ax[1],
+                d[:, iy, :],
+                (self.x, self.z),
+                ("x (m)", "z (m)", f"y = {self.y[iy]:.2f} m{ywhy}"),
+            ),
+        )
+        if mask:
+            from matplotlib.colors import ListedColormap
+            from matplotlib.patches import Patch
+
+            colours = ("#eeeeee", "tab:green")
+            cmap, vmin, vmax = ListedColormap(colours), 0, 1
+        else:
+            cmap = "viridis"
+            both = np.concatenate([c[1].ravel() for c in cuts])
+            both = both[np.isfinite(both)]
+            vmin, vmax = (float(both.min()), float(both.max())) if both.size else (0.0, 1.0)
         h = 0.5 * self.grid.step
-        for a, sl, (c1, c2), lab in (
-            (ax[0], d[:, :, iz], (self.x, self.y), ("x (m)", "y (m)", f"z = {self.z[iz]:.2f} m")),
-            (ax[1], d[:, iy, :], (self.x, self.z), ("x (m)", "z (m)", f"y = {self.y[iy]:.2f} m")),
-        ):
+        for a, sl, (c1, c2), lab in cuts:
             im = a.imshow(
                 sl.T,
                 origin="lower",
                 extent=(c1[0] - h, c1[-1] + h, c2[0] - h, c2[-1] + h),
-                cmap="Greens" if field == "mask" else "viridis",
-                vmin=0 if field == "mask" else None,
-                vmax=1 if field == "mask" else None,
+                cmap=cmap,
+                vmin=vmin,
+                vmax=vmax,
                 interpolation="nearest",
                 aspect="equal",
             )
             a.set_xlabel(lab[0])
             a.set_ylabel(lab[1])
-            a.set_title(f"{self.robot} ({self.model}): {field}, {lab[2]}")
-            if field != "mask":
-                fig.colorbar(im, ax=a, shrink=0.8)
+            a.set_title(f"{self.robot} ({self.model}): {field.replace('_', ' ')}, {lab[2]}")
+        if mask:
+            ax[1].legend(
+                handles=[
+                    Patch(color=colours[1], label="in the workspace"),
+                    Patch(color=colours[0], label="outside"),
+                ],
+                loc="upper right",
+                fontsize="small",
+            )
+        else:
+            unit = FIELD_UNITS.get(field, "")
+            label = field.replace("_", " ") + (f" ({unit})" if unit else "")
+            fig.colorbar(im, ax=list(ax), shrink=0.8, label=label)
         return fig
