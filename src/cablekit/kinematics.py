@@ -29,10 +29,11 @@ from .kernels.reference import coordinate_extent
 from .kernels.status import Status
 from .kernels.status import labels as status_labels
 from .kernels.tolerances import MIN_LENGTH, REACHABILITY_ATOL, reachability_tolerance
-from .model.robot import Robot
+from .model.robot import ANGLE_ABOUT, Robot
 from .spatial import (
     angular_velocity_matrix_rpy,
     as_vectors,
+    planar_angle,
     require_finite,
     rotation_from_rpy,
     rpy_from_rotation,
@@ -83,8 +84,15 @@ def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.n
             # Identity fast path for one zero rpy only: a batch of zeros keeps its batch
             # shape in the results (the output shape never depends on the values).
             return None
-        if robot.motion == "planar" and np.any(rpy[..., :2]):
-            raise InputError("rpy: a planar robot turns about z only (roll = pitch = 0)")
+        if robot.motion == "planar":
+            k = robot.plane_normal
+            off = [a for a in range(3) if a != k]
+            if np.any(rpy[..., off]):
+                names = " = ".join(ANGLE_ABOUT[a] for a in off)
+                raise InputError(
+                    f"rpy: a planar robot in the {robot.plane} plane turns about "
+                    f"{'xyz'[k]} only ({names} = 0)"
+                )
         return rotation_from_rpy(rpy)
     if rotation is None:
         return None
@@ -95,18 +103,20 @@ def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.n
 
 
 def check_position(robot: Robot, position) -> np.ndarray:
-    """``position`` as a float array (..., 3), checked: finite, and z = 0 for planar robots.
+    """``position`` as a float array (..., 3), checked: finite, and 0 along the normal of a
+    planar robot's plane (z = 0 in the x-y plane).
 
     Raises
     ------
     ShapeError, InputError
     """
     p = require_finite(as_vectors(position, "position"), "position")
-    if robot.is_planar and np.any(p[..., 2]):
-        z = p[..., 2]
+    if robot.is_planar and np.any(p[..., robot.plane_normal]):
+        z = p[..., robot.plane_normal]
+        axis = "xyz"[robot.plane_normal]
         raise InputError(
-            f"position: {robot.name} is planar (x-y plane), expected z = 0, got z = "
-            f"{float(z.flat[np.flatnonzero(z)[0]])!r}"
+            f"position: {robot.name} is planar ({robot.plane} plane), expected {axis} = 0, "
+            f"got {axis} = {float(z.flat[np.flatnonzero(z)[0]])!r}"
         )
     return p
 
@@ -545,8 +555,10 @@ def pose_from_coordinates(robot: Robot, q) -> tuple[np.ndarray, np.ndarray | Non
     if robot.motion == "spatial":
         rot = rotation_from_rpy(q[..., [col["roll"], col["pitch"], col["yaw"]]])
     elif robot.motion == "planar":
-        z = np.zeros(q.shape[:-1])
-        rot = rotation_from_rpy(np.stack([z, z, q[..., col["yaw"]]], axis=-1))
+        k = robot.plane_normal
+        rpy = np.zeros(q.shape[:-1] + (3,))
+        rpy[..., k] = q[..., col[ANGLE_ABOUT[k]]]
+        rot = rotation_from_rpy(rpy)
     alpha = q[..., col["alpha"]] if "alpha" in col else np.zeros(q.shape[:-1])
     return p, rot, alpha
 
@@ -558,7 +570,12 @@ def coordinates_from_pose(robot: Robot, position, alpha=0.0, rotation=None) -> n
     shape = np.broadcast_shapes(p.shape[:-1], a.shape)
     cols = []
     rpy = None
-    if rotation is not None:
+    if rotation is not None and robot.motion == "planar":
+        # The angle about the plane's normal, in (-pi, pi]: not through roll-pitch-yaw,
+        # whose pitch is confined to [-pi/2, pi/2].
+        rpy = np.zeros(np.shape(rotation)[:-2] + (3,))
+        rpy[..., robot.plane_normal] = planar_angle(rotation, robot.plane_normal)
+    elif rotation is not None:
         rpy = rpy_from_rotation(rotation)
     for n in robot.coordinates:
         if n in "xyz":
@@ -602,7 +619,9 @@ def coordinate_jacobian(robot: Robot, q, *, full_jacobian=None) -> np.ndarray:
             "...mi,...ij->...mj", J[..., 3:6], E
         )
     elif robot.motion == "planar":
-        out[..., col["yaw"]] = J[..., 5]
+        # A turn about a fixed axis e_k: omega = theta_dot e_k.
+        k = robot.plane_normal
+        out[..., col[ANGLE_ABOUT[k]]] = J[..., 3 + k]
     return out
 
 
@@ -902,7 +921,15 @@ def forward_kinematics(
     if rot is None:
         rot = np.broadcast_to(np.eye(3), q.shape[:-1] + (3, 3)).copy()
     rpy = rpy_from_rotation(rot)
-    if robot.motion in ("spatial", "planar"):
+    if robot.motion == "planar":
+        # The angle about the normal in (-pi, pi]; the others are 0 (pitch beyond pi/2 in
+        # the x-z plane is not rewritten as roll = yaw = pi).
+        k = robot.plane_normal
+        angle = planar_angle(rot, k)
+        rpy = np.zeros_like(rpy)
+        rpy[:, k] = angle
+        q[:, robot.coordinates.index(ANGLE_ABOUT[k])] = angle
+    elif robot.motion == "spatial":
         # Report the canonical angles (pitch in [-pi/2, pi/2], the others in (-pi, pi]):
         # LM may converge to the same orientation written with angles 2 pi apart.
         col = {c: i for i, c in enumerate(robot.coordinates)}

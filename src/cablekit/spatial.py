@@ -17,6 +17,7 @@ __all__ = [
     "rotation_from_rpy",
     "rpy_from_rotation",
     "rotation_about_z",
+    "planar_angle",
     "angular_velocity_matrix_rpy",
     "tilt_angle",
 ]
@@ -153,6 +154,26 @@ def rotation_about_z(angle) -> np.ndarray:
     out[..., 1, 1] = c
     out[..., 2, 2] = 1.0
     return out
+
+
+def planar_angle(R, axis: int) -> np.ndarray:
+    """The angle (rad, in (-pi, pi]) of rotations about a coordinate axis.
+
+    Parameters
+    ----------
+    R : array_like, shape (..., 3, 3)
+        Rotations about axis ``axis`` (x, y, z = 0, 1, 2), e.g. ``Ry(theta)``.
+    axis : int
+
+    Returns
+    -------
+    ndarray, shape (...)
+        theta with ``R = R_axis(theta)``; for the y axis, ``atan2(R[0, 2], R[2, 2])``.
+    """
+    R = np.asarray(R, dtype=float)
+    i, j = ((1, 2), (2, 0), (0, 1))[axis]
+    # R_axis(theta) maps e_i to cos e_i + sin e_j (i, j, axis cyclic).
+    return np.arctan2(R[..., j, i], R[..., i, i])
 
 
 def angular_velocity_matrix_rpy(rpy) -> np.ndarray:

@@ -170,8 +170,13 @@ def register(app: typer.Typer) -> None:
             return
         ext = s["extents"]
         typer.echo(f"{s['robot']}: {s['condition']} workspace, {s['model']} model ({s['method']})")
+        size = (
+            f"volume {s['volume_m3']:.3f} m³"
+            if s["area_m2"] is None
+            else f"area {s['area_m2']:.3f} m²"
+        )
         typer.echo(
-            f"  volume {s['volume_m3']:.3f} m^3: {s['feasible_count']} of {s['total_count']} "
+            f"  {size}: {s['feasible_count']} of {s['total_count']} "
             f"points ({100 * s['fraction']:.1f} %), step {s['step']:g} m"
         )
         if ext is not None:

@@ -241,13 +241,14 @@ def _check_boxes(robot: Robot, bounds: np.ndarray, task_box: np.ndarray | None) 
     lies inside it, where the volume is counted (and inside the frame, if declared)."""
     tol = 1e-9
     if robot.is_planar:
-        z = float(robot.home_position[2])
-        if np.any(np.abs(bounds[2] - z) > tol):
+        k = robot.plane_normal
+        n, z = "xyz"[k], float(robot.home_position[k])
+        if np.any(np.abs(bounds[k] - z) > tol):
             raise InputError(
-                f"bounds: {robot.name} is planar (z = {z:g}); expected z from {z:g} to {z:g}, "
-                f"got {_fmt(bounds)}"
+                f"bounds: {robot.name} is planar ({n} = {z:g}); expected {n} from {z:g} to "
+                f"{z:g}, got {_fmt(bounds)}"
             )
-        flat = [k for k in range(2) if bounds[k, 1] - bounds[k, 0] <= 0]
+        flat = [k for k in robot.plane_axes if bounds[k, 1] - bounds[k, 0] <= 0]
     else:
         flat = [k for k in range(3) if bounds[k, 1] - bounds[k, 0] <= 0]
     if flat:
@@ -597,8 +598,8 @@ def lock_stiffness(robot: Robot, positions) -> float:
     free to follow, the drums held). Returns the smallest eigenvalue of ``K_eff`` over the
     positions; 0 where the equilibrium needs tensions outside the limits or K is singular
     (the orientation is not held there). A planar robot is held in its plane by its
-    mechanism, not by the cables: K is taken on its coordinates (x, y, yaw), and ``K_eff``
-    is the stiffness of the yaw rotation.
+    mechanism, not by the cables: K is taken on its coordinates (x, y, yaw in the x-y
+    plane), and ``K_eff`` is the stiffness of the rotation about the plane's normal.
     """
     from ..simulation.stiffness import stiffness_matrix
     from ..statics import solve_tensions
@@ -609,7 +610,10 @@ def lock_stiffness(robot: Robot, positions) -> float:
     K = stiffness_matrix(robot, P, tensions=np.maximum(T, 0.0))
     # Rows/columns x, y, z, three rotations, alpha: keep the robot's own coordinates (the
     # pulley only with a loop); ``rot`` are the rotations among them.
-    keep = [0, 1, 5] if robot.is_planar else [0, 1, 2, 3, 4, 5]
+    if robot.is_planar:
+        keep = [*robot.plane_axes, 3 + robot.plane_normal]
+    else:
+        keep = [0, 1, 2, 3, 4, 5]
     if robot.has_loop:
         keep.append(6)
     rot = [keep.index(k) for k in (3, 4, 5) if k in keep]

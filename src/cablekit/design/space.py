@@ -108,10 +108,10 @@ def _default_exit_regions(robot: Robot, where: str = "") -> np.ndarray:
     frame = np.asarray(robot.frame_bounds, dtype=float)
     m = robot.n_cables
     ex = np.repeat(frame[None], m, axis=0)
-    order = (0, 1) if robot.is_planar else (2, 0, 1)
+    order = robot.plane_axes if robot.is_planar else (2, 0, 1)
     for i in range(m):
         if robot.is_planar:
-            ex[i, 2] = robot.exit_points[i, 2]
+            ex[i, robot.plane_normal] = robot.exit_points[i, robot.plane_normal]
         for k in order:
             v = robot.exit_points[i, k]
             if _lies_on(v, *frame[k]):
@@ -130,12 +130,12 @@ def _default_anchor_regions(robot: Robot) -> np.ndarray:
     box = np.stack([-half, half], axis=1)
     m = robot.n_cables
     an = np.repeat(box[None], m, axis=0)
-    # A planar robot stays in its plane z = 0: z is pinned, and the faces are the
-    # platform's edges in x and y.
-    order = (0, 1) if robot.is_planar else (2, 0, 1)
+    # A planar robot stays in its plane: the normal coordinate is pinned, and the faces
+    # are the platform's edges along the two in-plane axes.
+    order = robot.plane_axes if robot.is_planar else (2, 0, 1)
     for i in range(m):
         if robot.is_planar:
-            an[i, 2] = robot.anchors[i, 2]
+            an[i, robot.plane_normal] = robot.anchors[i, robot.plane_normal]
         for k in order:
             v = robot.anchors[i, k]
             if half[k] > 0 and _lies_on(v, *box[k]):

@@ -18,7 +18,7 @@ from ..errors import RobotDefinitionError
 from ..spatial import rotation_from_rpy
 from ..statics import SINGULAR_TOLERANCE, wrench_matrix
 from ..transmission import drum_matrix_from_parts
-from .robot import STATIC_MODELS, Parallelogram, Pulley, Robot
+from .robot import ANGLE_ABOUT, PLANE_AXES, STATIC_MODELS, Parallelogram, Pulley, Robot
 from .spec import RobotSpec
 
 Problems = list[tuple[str, str]]
@@ -140,23 +140,41 @@ def _cables(spec: RobotSpec, problems: Problems) -> _Cables:
     )
 
 
-def _check_motion(spec: RobotSpec, problems: Problems) -> None:
-    """Planar robots live in the x-y plane; point masses have every anchor at P."""
+def _plane(spec: RobotSpec, problems: Problems) -> str | None:
+    """The plane of a planar robot (default x-y); None for the others."""
+    motion, plane = spec.platform.motion, spec.platform.plane
+    if motion in PLANAR_MOTIONS:
+        return plane or "xy"
+    if plane is not None:
+        problems.append(
+            (
+                "platform.plane",
+                f"only planar and planar-point robots have a plane; this one is {motion}",
+            )
+        )
+    return None
+
+
+def _check_motion(spec: RobotSpec, plane: str | None, problems: Problems) -> None:
+    """Planar robots live in their plane; point masses have every anchor at P."""
     motion = spec.platform.motion
     if motion in PLANAR_MOTIONS:
+        k = PLANE_AXES[plane][2]
+        axis = "xyz"[k]
+        where = f"the {plane[0]}-{plane[1]} plane"
         for i, c in enumerate(spec.cables):
-            if c.exit[2] != 0.0 or c.anchor[2] != 0.0:
+            if c.exit[k] != 0.0 or c.anchor[k] != 0.0:
                 problems.append(
                     (
                         f"cables[{i}]",
-                        f"a {motion} robot lives in the x-y plane: exit and "
-                        f"anchor need z = 0, got {c.exit[2]} and {c.anchor[2]}",
+                        f"a {motion} robot lives in {where}: exit and anchor need "
+                        f"{axis} = 0, got {c.exit[k]} and {c.anchor[k]}",
                     )
                 )
-        if spec.home.position[2] != 0.0:
-            problems.append(("home.position", "a planar robot needs z = 0"))
-        if spec.gravity[2] != 0.0:
-            problems.append(("gravity", "a planar robot needs gravity in the x-y plane (z = 0)"))
+        if spec.home.position[k] != 0.0:
+            problems.append(("home.position", f"a planar robot in {where} needs {axis} = 0"))
+        if spec.gravity[k] != 0.0:
+            problems.append(("gravity", f"a planar robot needs gravity in {where} ({axis} = 0)"))
     if motion in POINT_MOTIONS:
         for i, c in enumerate(spec.cables):
             if any(c.anchor):
@@ -359,10 +377,18 @@ def _platform(spec: RobotSpec, problems: Problems) -> tuple[np.ndarray, np.ndarr
     return size, inertia
 
 
-def _check_home(spec: RobotSpec, problems: Problems) -> None:
+def _check_home(spec: RobotSpec, plane: str | None, problems: Problems) -> None:
     motion, rpy = spec.platform.motion, spec.home.rpy
-    if motion == "planar" and (rpy[0] or rpy[1]):
-        problems.append(("home.rpy", f"a planar robot turns about z only; got {rpy}"))
+    if motion == "planar":
+        k = PLANE_AXES[plane][2]
+        if any(rpy[a] for a in range(3) if a != k):
+            problems.append(
+                (
+                    "home.rpy",
+                    f"a planar robot in the {plane[0]}-{plane[1]} plane turns about "
+                    f"{'xyz'[k]} only (give {ANGLE_ABOUT[k]} alone); got {rpy}",
+                )
+            )
     elif motion not in ("spatial", "planar") and any(rpy):
         problems.append(("home.rpy", f"a {motion} robot has a fixed orientation; got {rpy}"))
 
@@ -399,9 +425,11 @@ def _probe_poses(robot: Robot):
     offsets = step * np.array([[0, 0, 0], [1, 0.5, 0.25], [-0.5, 1, -0.75], [0.25, -0.75, 1]])
     turns = 0.05 * np.array([[0, 0, 0], [1, -0.5, 0.7], [-0.3, 0.8, -1], [0.6, 0.4, 0.5]])
     if robot.is_planar:
-        offsets[:, 2] = 0.0
+        offsets[:, robot.plane_normal] = 0.0
     if robot.motion == "planar":
-        turns[:, :2] = 0.0
+        keep = turns[:, robot.plane_normal].copy()
+        turns[:] = 0.0
+        turns[:, robot.plane_normal] = keep
     elif robot.motion != "spatial":
         turns[:] = 0.0
     position = robot.home_position + offsets
@@ -466,14 +494,21 @@ def _static_model_problems(robot: Robot, spec: RobotSpec) -> Problems:
 
 def _static_fix(robot: Robot, ok: list) -> str:
     fixes = []
-    in_plane = (
-        not np.any(robot.exit_points[:, 2])
-        and not np.any(robot.anchors[:, 2])
-        and not robot.home_position[2]
-        and not robot.gravity[2]
-    )
-    if in_plane and robot.motion not in PLANAR_MOTIONS:
-        fixes.append("give platform.motion: planar (the robot lies in the x-y plane)")
+    if robot.motion not in PLANAR_MOTIONS:
+        for plane, (_, _, k) in PLANE_AXES.items():
+            in_plane = (
+                not np.any(robot.exit_points[:, k])
+                and not np.any(robot.anchors[:, k])
+                and not robot.home_position[k]
+                and not robot.gravity[k]
+            )
+            if in_plane:
+                more = "" if plane == "xy" else f", plane: {plane}"
+                fixes.append(
+                    f"give platform.motion: planar{more} (the robot lies in the "
+                    f"{plane[0]}-{plane[1]} plane)"
+                )
+                break
     if ok:
         fixes.append(f"give statics: {{model: {ok[0]}, models: [{', '.join(ok)}]}}")
     fixes.append("add cables")
@@ -491,13 +526,14 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
     """
     problems: Problems = []
     cables = _cables(spec, problems)
-    _check_motion(spec, problems)
+    plane = _plane(spec, problems)
+    _check_motion(spec, plane, problems)
     loop_sign, pulley = _loop(spec, cables.index, problems)
     drum_names, drum_radius, branch_of_drum = _drums(spec, problems)
     motors = _motors(spec, drum_names, problems)
     parallelograms = _parallelograms(spec, cables, problems)
     size, inertia = _platform(spec, problems)
-    _check_home(spec, problems)
+    _check_home(spec, plane, problems)
     _check_statics(spec, problems)
     frame, workspace = _bounds(spec, problems)
     if problems:
@@ -537,6 +573,7 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
         home_position=np.array(spec.home.position, dtype=float),
         home_alpha=float(spec.home.alpha),
         home_rpy=np.array(spec.home.rpy, dtype=float),
+        plane=plane,
         frame_bounds=frame,
         workspace_bounds=workspace,
         source=source,

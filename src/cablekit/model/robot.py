@@ -34,10 +34,24 @@ MOTIONS = ("spatial", "translational", "planar", "planar-point", "point")
 - ``spatial``: 6-DOF rigid body, coordinates x, y, z, roll, pitch, yaw.
 - ``translational``: rigid body whose orientation is held at the identity by the mechanism
   (parallelograms), coordinates x, y, z (plus alpha with a loop). The CDSMG.
-- ``planar``: rigid body in the x-y plane, coordinates x, y, yaw.
-- ``planar-point``: point mass in the x-y plane, coordinates x, y.
+- ``planar``: rigid body in a coordinate plane (:data:`PLANES`, x-y by default), coordinates
+  the two in-plane positions and the angle about the plane's normal (x, y, yaw in x-y;
+  x, z, pitch in x-z; y, z, roll in y-z).
+- ``planar-point``: point mass in a coordinate plane, coordinates the two in-plane positions.
 - ``point``: point mass in space, coordinates x, y, z.
 """
+
+PLANES = ("xy", "xz", "yz")
+"""The coordinate planes a planar robot may live in (through the origin of F0: the normal
+coordinate of every exit point, anchor and pose is 0)."""
+
+PLANE_AXES = {"xy": (0, 1, 2), "xz": (0, 2, 1), "yz": (1, 2, 0)}
+"""Per plane: the two in-plane axes and the normal axis (indices into x, y, z)."""
+
+ANGLE_ABOUT = ("roll", "pitch", "yaw")
+"""The name of the angle about x, y, z: a planar body in the x-z plane turns by ``pitch``
+about +y (``R = Ry(pitch)``), in the y-z plane by ``roll`` about +x, in the x-y plane by
+``yaw`` about +z."""
 
 # Coordinates of each motion type (without the pulley angle).
 MOTION_COORDINATES = {
@@ -64,6 +78,28 @@ _TRANSLATIONAL_ROWS = {
     "planar-point": (0, 1),
     "point": (0, 1, 2),
 }
+
+
+def motion_coordinates(motion: str, plane: str | None = None) -> tuple[str, ...]:
+    """The generalised coordinates of a motion type (without the pulley angle), in the
+    given plane for the planar motions (default x-y)."""
+    if motion not in ("planar", "planar-point"):
+        return MOTION_COORDINATES[motion]
+    i, j, k = PLANE_AXES[plane or "xy"]
+    c = ("xyz"[i], "xyz"[j])
+    return c + (ANGLE_ABOUT[k],) if motion == "planar" else c
+
+
+def motion_rows(motion: str, plane: str | None, model: str) -> tuple[int, ...]:
+    """Rows of the full 7-wrench [f; m; pulley] kept by a static model (``full`` or
+    ``translational``) of a motion type, without the pulley row."""
+    if motion not in ("planar", "planar-point"):
+        return (_FULL_ROWS if model == "full" else _TRANSLATIONAL_ROWS)[motion]
+    i, j, k = PLANE_AXES[plane or "xy"]
+    if motion == "planar" and model == "full":
+        return (i, j, 3 + k)
+    return (i, j)
+
 
 STATIC_MODELS = ("full", "translational")
 PULLEY_LOADS = ("platform", "environment")
@@ -183,6 +219,8 @@ class Robot:
         The frame's box [min, max] per axis (m), for views and default grids.
     workspace_bounds : ndarray (3, 2) or None
         Default workspace grid bounds (m).
+    plane : {'xy', 'xz', 'yz'} or None
+        The plane of a planar robot (``planar``, ``planar-point``); None for the others.
     """
 
     name: str
@@ -221,6 +259,7 @@ class Robot:
     home_rpy: np.ndarray
     frame_bounds: np.ndarray | None = None
     workspace_bounds: np.ndarray | None = None
+    plane: str | None = None
     source: str | None = field(default=None, compare=False)
 
     def __post_init__(self):
@@ -342,6 +381,19 @@ class Robot:
         return self.motion in ("planar", "planar-point")
 
     @property
+    def plane_axes(self) -> tuple[int, ...]:
+        """The axes a position moves along (indices into x, y, z): the two in-plane axes of a
+        planar robot, all three for the others."""
+        if not self.is_planar:
+            return (0, 1, 2)
+        return PLANE_AXES[self.plane or "xy"][:2]
+
+    @property
+    def plane_normal(self) -> int | None:
+        """The normal axis of a planar robot's plane (0, 1, 2 for x, y, z), None otherwise."""
+        return PLANE_AXES[self.plane or "xy"][2] if self.is_planar else None
+
+    @property
     def orientation_locked(self) -> bool:
         """True when the kinematic model holds R = I (motion ``translational``)."""
         return self.motion == "translational"
@@ -349,7 +401,7 @@ class Robot:
     @property
     def coordinates(self) -> tuple[str, ...]:
         """Names of the generalised coordinates q used by forward kinematics."""
-        c = MOTION_COORDINATES[self.motion]
+        c = motion_coordinates(self.motion, self.plane)
         return c + ("alpha",) if self.has_loop else c
 
     @property
@@ -408,7 +460,7 @@ class Robot:
             raise InputError(
                 f"model: expected one of {list(self.static_models)} for {self.name}, got {model!r}"
             )
-        rows = (_FULL_ROWS if model == "full" else _TRANSLATIONAL_ROWS)[self.motion]
+        rows = motion_rows(self.motion, self.plane, model)
         return rows + ((6,) if self.has_loop else ())
 
     def wrench_row_names(self, model: str | None = None) -> tuple[str, ...]:

@@ -295,7 +295,14 @@ class PlatformSpec(_Spec):
 
     motion: Literal["spatial", "translational", "planar", "planar-point", "point"] = Field(
         description="spatial: 6 DOF; translational: orientation held at I by the mechanism "
-        "(CDSMG); planar: x, y, yaw in the x-y plane; planar-point / point: point masses."
+        "(CDSMG); planar: a rigid body in a coordinate plane (see `plane`); planar-point: "
+        "a point mass in a coordinate plane; point: a point mass in space."
+    )
+    plane: Literal["xy", "xz", "yz"] | None = Field(
+        default=None,
+        description="planar and planar-point robots only: the coordinate plane they live in "
+        "(default xy). Coordinates: x, y, yaw (xy); x, z, pitch (xz); y, z, roll (yz); "
+        "every exit point, anchor, home position and gravity has 0 along the normal axis.",
     )
     mass: Positive = Field(description="kg")
     center_of_mass: Vec3 = Field(default=[0.0, 0.0, 0.0], description="c in F1 (m)")

@@ -242,7 +242,14 @@ def build_problem(
             raise InputError("rotation: expected finite numbers, got NaN or inf")
         if not np.allclose(R.T @ R, np.eye(3), atol=1e-9) or np.linalg.det(R) < 0:
             raise InputError("rotation: expected a rotation matrix (orthonormal, det +1)")
-        if robot.motion not in ("spatial", "planar") and not np.allclose(R, np.eye(3)):
+        if robot.motion == "planar":
+            k = robot.plane_normal
+            if not np.allclose(R[:, k], np.eye(3)[k], atol=1e-9):
+                raise InputError(
+                    f"rotation: {robot.name} is planar ({robot.plane} plane) and turns about "
+                    f"{'xyz'[k]} only, got a rotation that moves the {'xyz'[k]} axis"
+                )
+        elif robot.motion != "spatial" and not np.allclose(R, np.eye(3)):
             raise InputError(
                 f"rotation: {robot.name} has a fixed orientation (motion {robot.motion!r})"
             )

@@ -76,9 +76,22 @@ class Grid:
         return len(self.x) * len(self.y) * len(self.z)
 
     @property
+    def dimension(self) -> int:
+        """Number of axes the grid box extends along (``min < max``): 3 for a box, 2 for
+        the one-layer grid of a planar robot (or a slice)."""
+        return int(np.count_nonzero(self.bounds[:, 1] > self.bounds[:, 0]))
+
+    @property
     def cell_volume(self) -> float:
-        """Volume each grid point stands for, ``step**3`` (m^3)."""
-        return self.step**3
+        """Volume each grid point stands for, ``step**3`` (m^3); 0 for a grid of fewer than
+        three dimensions (a plane has no volume: see :attr:`cell_area`)."""
+        return self.step**3 if self.dimension == 3 else 0.0
+
+    @property
+    def cell_area(self) -> float | None:
+        """Area each point of a two-dimensional grid stands for, ``step**2`` (m^2); None
+        for grids of other dimensions."""
+        return self.step**2 if self.dimension == 2 else None
 
     @cached_property
     def chunk_grid(self) -> tuple[int, int]:

@@ -145,8 +145,16 @@ class WorkspaceResult:
 
     @property
     def volume_m3(self) -> float:
-        """Number of points inside times ``step**3`` (m^3)."""
+        """Number of points inside times ``step**3`` (m^3); 0 for a planar grid (see
+        :attr:`area_m2`)."""
         return self.feasible_count * self.grid.cell_volume
+
+    @property
+    def area_m2(self) -> float | None:
+        """For a two-dimensional grid (a planar robot's plane): number of points inside
+        times ``step**2`` (m^2); None for other grids."""
+        a = self.grid.cell_area
+        return None if a is None else self.feasible_count * a
 
     @property
     def fraction(self) -> float:
@@ -192,6 +200,7 @@ class WorkspaceResult:
             "model": self.model,
             "method": self.method,
             "volume_m3": self.volume_m3,
+            "area_m2": self.area_m2,
             "feasible_count": self.feasible_count,
             "total_count": self.total_count,
             "fraction": self.fraction,
@@ -201,6 +210,9 @@ class WorkspaceResult:
             "extents": None if bb is None else bb.tolist(),
             "home_feasible": self.home_feasible,
             "home_component_volume_m3": self.home_component_volume_m3,
+            "home_component_area_m2": None
+            if self.area_m2 is None
+            else int(np.count_nonzero(self.home_component)) * self.grid.cell_area,
             "reasons": self.reason_counts(),
             "interference": self.interference_counts(),
             "lock_rank": None
