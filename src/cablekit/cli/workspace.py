@@ -209,6 +209,7 @@ def register(app: typer.Typer) -> None:
 
 def _compare(names, figures, options, as_json):
     from ..workspace.compare import compare_workspaces
+    from ..workspace.options import PAPER_GAMMA
 
     if not names:
         raise InputError("compare: expected one or more ROBOTs, e.g. cdsmg-a cdsmg-b cdsmg-c")
@@ -217,7 +218,7 @@ def _compare(names, figures, options, as_json):
     if as_json:
         emit_json({"rows": cmp.rows, "figures": [str(p) for p in cmp.figures]})
         return
-    g = options.get("gamma") or (-0.5, 0.5)
+    g = options.get("gamma") or PAPER_GAMMA
     typer.echo(
         f"Wrench-feasible workspace, gamma in [{g[0]:g}, {g[1]:g}] N m, step "
         f"{options['step']:g} m, the robots' tension limits and masses"

@@ -15,6 +15,7 @@ so a Monte Carlo is reproducible whatever the number of worker processes.
 from __future__ import annotations
 
 import os
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,6 +24,7 @@ from joblib import Parallel, delayed
 from .. import budget as _budget
 from ..errors import InputError
 from ..model.robot import Robot
+from .simulator import SimulationOptions, run_simulation
 
 SAMPLE_BYTES = 16 * 1024
 """Memory per Monte Carlo sample besides its robot arrays: its seed, set-up errors and
@@ -205,15 +207,12 @@ class MonteCarloResult:
 
 def _run_one(args):
     nominal, trajectory, sample, options = args
-    from .simulator import simulate
-
-    actual = sample.apply(nominal)
-    res = simulate(
+    res = run_simulation(
         nominal,
         trajectory,
-        actual=actual,
+        options,
+        actual=sample.apply(nominal),
         length_offsets=sample.length_offsets,
-        **options.as_kwargs(),
     )
     return res.summary()
 
@@ -257,11 +256,7 @@ def monte_carlo(
     -------
     MonteCarloResult
     """
-    import time
-
-    from .simulator import merge_options
-
-    opts = merge_options(
+    opts = SimulationOptions.resolve(
         options, duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate,
         engine=engine,
     )  # fmt: skip

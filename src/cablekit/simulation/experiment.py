@@ -20,7 +20,7 @@ from ..fileio import atomic_path, atomic_write, output_folder, to_jsonable
 from ..model.io import load_robot
 from .errors_model import ErrorModel
 from .result import SimulationResult
-from .simulator import SimulationOptions, merge_options, simulate
+from .simulator import SimulationOptions, run_simulation
 
 __all__ = ["DEFAULT_ERRORS", "PAPER_MAX_TILT_DEG", "TiltExperiment", "run_tilt_experiment"]
 
@@ -176,7 +176,7 @@ def run_tilt_experiment(
     """
     from ..trajectory import reference_trajectory
 
-    opts = merge_options(
+    opts = SimulationOptions.resolve(
         options, duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate,
         engine=engine,
     )  # fmt: skip
@@ -184,15 +184,15 @@ def run_tilt_experiment(
     runs: dict[tuple[str, str], SimulationResult] = {}
     for k, r in enumerate(robots):
         robot = load_robot(r) if isinstance(r, str) else r
-        runs[(robot.name, "ideal")] = simulate(robot, traj, **opts.as_kwargs())
+        runs[(robot.name, "ideal")] = run_simulation(robot, traj, opts)
         if not errors.is_zero:
             rng = np.random.default_rng(np.random.SeedSequence([seed, k]))
             sample = errors.sample(robot, rng)
-            runs[(robot.name, "errors")] = simulate(
+            runs[(robot.name, "errors")] = run_simulation(
                 robot,
                 traj,
+                opts,
                 actual=sample.apply(robot),
                 length_offsets=sample.length_offsets,
-                **opts.as_kwargs(),
             )
     return TiltExperiment(runs, errors, seed)

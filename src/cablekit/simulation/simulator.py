@@ -34,9 +34,9 @@ from .stiffness import modal_analysis
 
 __all__ = [
     "SimulationOptions",
-    "merge_options",
     "drive_from_trajectory",
     "simulate",
+    "run_simulation",
     "default_step",
 ]
 
@@ -97,25 +97,27 @@ class SimulationOptions:
         """The fields as keyword arguments of :func:`simulate`."""
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
+    @classmethod
+    def resolve(cls, options: SimulationOptions | None, **keywords) -> SimulationOptions:
+        """The options of one call: ``options``, or one built from the call's keywords.
 
-def merge_options(options: SimulationOptions | None, **keywords) -> SimulationOptions:
-    """``options`` or, when None, a :class:`SimulationOptions` from ``keywords``.
-
-    Keywords left at the field defaults do not conflict with ``options``; any other value
-    together with ``options`` is refused (two sources for one setting).
-    """
-    if options is None:
-        return SimulationOptions(**keywords)
-    if not isinstance(options, SimulationOptions):
-        raise InputError(f"options: expected a SimulationOptions, got {type(options).__name__}")
-    defaults = SimulationOptions()
-    given = [k for k, v in keywords.items() if v != getattr(defaults, k)]
-    if given:
-        raise InputError(
-            f"options: given together with {', '.join(given)}; set them in the "
-            "SimulationOptions instead"
-        )
-    return options
+        The one place where :func:`simulate`, :func:`~cablekit.simulation.monte_carlo` and
+        :func:`~cablekit.simulation.run_tilt_experiment` turn their keywords into options.
+        A keyword away from its default together with ``options`` would be ignored, so it
+        is refused.
+        """
+        if options is None:
+            return cls(**keywords)
+        if not isinstance(options, cls):
+            raise InputError(f"options: expected a SimulationOptions, got {type(options).__name__}")
+        defaults = cls()
+        given = [k for k, v in keywords.items() if v != getattr(defaults, k)]
+        if given:
+            raise InputError(
+                f"options: given together with {', '.join(given)}; set them in the "
+                "SimulationOptions instead"
+            )
+        return options
 
 
 def _check_options(duration, dt, output_rate, drive_rate, gamma, pulley_load, engine, rtol):
@@ -317,6 +319,7 @@ def simulate(
     engine: str = "numba",
     rtol: float = 1e-9,
     budget: _budget.Budget | None = None,
+    options: SimulationOptions | None = None,
 ) -> SimulationResult:
     """Simulate the elastic robot along a trajectory.
 
@@ -352,6 +355,9 @@ def simulate(
         Limits of the work (:mod:`cablekit.budget`): the drive samples, the integration
         steps and the recorded samples with their memory are checked before they are made.
         Default from the environment.
+    options : SimulationOptions, optional
+        All the settings above (from ``duration`` to ``budget``) as one value; the keywords
+        are then left at their defaults (see :meth:`SimulationOptions.resolve`).
 
     Returns
     -------
@@ -359,9 +365,30 @@ def simulate(
         With ``status`` ``ok``, a blow-up status and advice, ``free-fall`` or
         ``no-equilibrium``.
     """
+    opts = SimulationOptions.resolve(
+        options, duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate,
+        gamma=gamma, pulley_load=pulley_load, engine=engine, rtol=rtol, budget=budget,
+    )  # fmt: skip
+    return run_simulation(nominal, trajectory, opts, actual=actual, length_offsets=length_offsets)
+
+
+def run_simulation(
+    nominal: Robot,
+    trajectory,
+    options: SimulationOptions,
+    *,
+    actual: Robot | None = None,
+    length_offsets=None,
+) -> SimulationResult:
+    """:func:`simulate` with its settings as one :class:`SimulationOptions` (checked on
+    construction): the path every simulation takes."""
+    if not isinstance(options, SimulationOptions):
+        raise InputError(f"options: expected a SimulationOptions, got {options!r}")
     actual = nominal if actual is None else actual
-    _check_options(duration, dt, output_rate, drive_rate, gamma, pulley_load, engine, rtol)
-    budget = _budget.as_budget(budget)
+    duration, dt, output_rate = options.duration, options.dt, options.output_rate
+    drive_rate, gamma, pulley_load = options.drive_rate, options.gamma, options.pulley_load
+    engine, rtol = options.engine, options.rtol
+    budget = _budget.as_budget(options.budget)
     span = getattr(trajectory, "duration", None)
     if dt is not None and isinstance(span, float):
         # A Trajectory: the step is checked before the drive is sampled.

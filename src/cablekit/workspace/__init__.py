@@ -23,33 +23,29 @@ import numpy as np
 from .. import budget as _budget
 from ..errors import InputError, ShapeError
 from ..model.robot import Robot
-from ..progress import ProgressBar
-from .backends import (
-    ChunkJob,
-    _parse_scheduler,
-    evaluate_job,
-    evaluate_positions,
-    open_client,
-    run_chunks,
-)
+from ..spatial import rotation_from_rpy
+from .backends import ChunkJob, evaluate_job, evaluate_positions, open_client, run_chunks
 from .conditions import CONDITIONS, WorkspaceProblem, build_problem
-from .grid import (
-    DEFAULT_CHUNK_POINTS,
-    DEFAULT_STEP,
-    Grid,
-    check_chunk_points,
-    grid_request,
-    grid_shape,
-    make_grid,
-)
+from .execution import DaskExecutor, InProcess, ZarrStore, executor_for, progress_factory
+from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP, Grid, grid_request, grid_shape, make_grid
 from .hyperplane import facets, hyperplane_margins, lp_feasible, vertex_margins
 from .interference import InterferenceResult, interference
 from .kernels import REASONS
 from .metrics import condition_numbers, orientation_lock_rank
+from .options import PAPER_GAMMA, WorkspaceOptions, WrenchSet, default_gamma
 from .result import BIT_FIELDS, FIELDS, OPTIONAL_FIELDS, WorkspaceResult, field_dtype
+from .store import fingerprint
 
 __all__ = [
     "CONDITIONS",
+    "PAPER_GAMMA",
+    "DaskExecutor",
+    "InProcess",
+    "WorkspaceOptions",
+    "WrenchSet",
+    "ZarrStore",
+    "compute_workspace",
+    "default_gamma",
     "REASONS",
     "Grid",
     "InterferenceResult",
@@ -86,8 +82,6 @@ def _default_bounds(robot: Robot):
 
 
 def _rotations(robot: Robot, rotation, rotations, rpy):
-    from ..spatial import rotation_from_rpy
-
     given = [a is not None for a in (rotation, rotations, rpy)]
     if sum(given) > 1:
         raise InputError("give one of rotation, rotations or rpy")
@@ -117,14 +111,22 @@ def evaluate_workspace(
     bounds=None,
     step: float = DEFAULT_STEP,
     grid: Grid | None = None,
+    wrenches: WrenchSet | None = None,
+    options: WorkspaceOptions | None = None,
+    executor=None,
+    store=None,
+    progress=None,
+    keep: bool = True,
+    chunk_points: int = DEFAULT_CHUNK_POINTS,
+    budget: _budget.Budget | None = None,
+    rotation=None,
+    rotations=None,
+    rpy=None,
     condition: str = "feasible",
     model: str | None = None,
     gamma=None,
     wrench_box=None,
     wrench_vertices=None,
-    rotation=None,
-    rotations=None,
-    rpy=None,
     pulley_load: str | None = None,
     characteristic_length: float = 1.0,
     margins: bool = True,
@@ -132,17 +134,17 @@ def evaluate_workspace(
     check_interference: bool = False,
     exclude_interference: bool = False,
     lock_rank: bool = False,
-    store=None,
     resume: bool = False,
     force: bool = False,
     scheduler: str | None = None,
     client=None,
-    progress: bool | None = None,
-    keep: bool = True,
-    chunk_points: int = DEFAULT_CHUNK_POINTS,
-    budget: _budget.Budget | None = None,
 ) -> WorkspaceResult:
     """Evaluate a workspace condition on a regular grid of positions.
+
+    The evaluation takes its settings as option objects (``wrenches``, ``options``) and its
+    collaborators as objects (``executor``, ``store``, ``progress``); the keywords after
+    ``rpy`` are the same settings one by one (each builds the matching object; giving both
+    a keyword and its object is an error).
 
     Parameters
     ----------
@@ -153,50 +155,20 @@ def evaluate_workspace(
     step : float
         Grid step (m), default 0.1. Points at ``min + k * step``.
     grid : Grid, optional
-        A prepared grid (instead of bounds and step; not both).
-    condition : {'feasible', 'static', 'closure'}
-    model : {'full', 'translational'}, optional
-        Static model (default the robot's).
-    gamma : array_like, shape (2,), optional
-        Pulley moment interval (N m); default the paper's [-0.5, 0.5] with a loop, 0
-        without. ``gamma``, ``wrench_box`` and ``wrench_vertices`` apply to the
-        ``feasible`` condition only (an error with the others).
-    wrench_box : array_like, shape (2, 6), optional
-        Bounds of an added wrench [fx, fy, fz, mx, my, mz] in F0 (N, N m).
-    wrench_vertices : array_like, shape (K, 6), optional
-        Vertices of an added wrench polytope.
-    rotation : array_like, shape (3, 3), optional
-        Fixed orientation (robots without an orientation lock).
-    rotations : array_like, shape (r, 3, 3), optional
-        A set of orientations: a position is inside when it is inside for all of them.
-    rpy : array_like, shape (3,) or (r, 3), optional
-        The same, as roll-pitch-yaw angles (rad).
-    pulley_load : {'platform', 'environment'}, optional
-    characteristic_length : float
-        L (m) of the capacity margin (default 1 m).
-    margins : bool
-        Compute the capacity margins (the tension margin is always computed).
-    condition_number : bool
-        Also compute the condition number of W.
-    check_interference : bool
-        Also check cable-cable and cable-platform interference.
-    exclude_interference : bool
-        Remove interfering positions from the mask (reason 4); implies the check.
-    lock_rank : bool
-        Also compute the orientation-lock rank of the parallelograms (design section 4).
-    store : path-like, optional
-        Write a Zarr store chunk by chunk (see :mod:`cablekit.workspace.store`).
-    resume : bool
-        Continue a partial store.
-    force : bool
-        Replace a store written earlier by cablekit for other settings (anything else at
-        ``store`` is refused before computing).
-    scheduler : str, optional
-        ``'local:N'`` or ``'tcp://HOST:PORT'`` to compute on Dask.
-    client : dask.distributed.Client, optional
-        An existing client (instead of ``scheduler``; not both).
-    progress : bool, optional
-        Show a progress bar on stderr (default: when stderr is a terminal).
+        A prepared grid (instead of bounds, step and chunk_points; not with them).
+    wrenches : WrenchSet, optional
+        The added wrenches of the ``feasible`` condition (default: the paper's pulley
+        moments for a robot with a loop, :data:`~cablekit.workspace.options.PAPER_GAMMA`).
+    options : WorkspaceOptions, optional
+        The condition, the static model and what is computed per point.
+    executor : InProcess or DaskExecutor, optional
+        Where the chunks run (default in this process).
+    store : path-like or ZarrStore, optional
+        Write a Zarr store chunk by chunk (see :mod:`cablekit.workspace.store`); a path is
+        ``ZarrStore(path, resume=resume)``.
+    progress : bool, callable or None
+        A progress bar on stderr (None: when stderr is a terminal), or a factory
+        ``total -> bar`` (see :func:`~cablekit.workspace.execution.progress_factory`).
     keep : bool
         Keep the per-point fields in memory. With False the result holds the mask and the
         reason codes only (1 byte per point each, for grids too large for memory; the
@@ -207,6 +179,28 @@ def evaluate_workspace(
         Limits of the work (:mod:`cablekit.budget`): the points and the memory they need
         (the kept fields, the mask and the reason codes, one chunk's scratch) are checked
         before anything is allocated. Default from the environment.
+    rotation : array_like, shape (3, 3), optional
+        Fixed orientation (robots without an orientation lock).
+    rotations : array_like, shape (r, 3, 3), optional
+        A set of orientations: a position is inside when it is inside for all of them.
+    rpy : array_like, shape (3,) or (r, 3), optional
+        The same, as roll-pitch-yaw angles (rad).
+    condition, model, characteristic_length, margins, condition_number : optional
+        The fields of :class:`WorkspaceOptions` (``check_interference`` is its
+        ``interference``; ``exclude_interference`` and ``lock_rank`` likewise).
+    gamma, wrench_box, wrench_vertices, pulley_load : optional
+        The fields of :class:`WrenchSet` (``gamma``: shape (2,) (N m); ``wrench_box``:
+        shape (2, 6); ``wrench_vertices``: shape (K, 6), in F0 (N, N m)); the
+        ``feasible`` condition only (an error with the others).
+    resume : bool
+        Continue a partial store (with a path as ``store``).
+    force : bool
+        Replace a store written earlier by cablekit for other settings (with a path as
+        ``store``; anything else at the path is refused before computing).
+    scheduler : str, optional
+        ``'local:N'`` or ``'tcp://HOST:PORT'``: a :class:`DaskExecutor` for the run.
+    client : dask.distributed.Client, optional
+        An existing client: ``DaskExecutor(client)``.
 
     Returns
     -------
@@ -215,86 +209,178 @@ def evaluate_workspace(
     Raises
     ------
     InputError, ShapeError
-        Bad bounds, step, wrench set, orientation or options (the message names the
-        argument). Singular poses are not errors: they are outside with reason 1.
+        Bad bounds, step, wrench set, orientation or options, or a keyword that would be
+        ignored (the message names the argument). Singular poses are not errors: they are
+        outside with reason 1.
     BudgetError
         A grid with more points or more memory than the budget allows.
     """
     if not isinstance(robot, Robot):
         raise InputError(f"robot: expected a Robot (see cablekit.load_robot), got {robot!r}")
-    if grid is not None and bounds is not None:
-        raise InputError("give bounds (and step) or grid, not both")
-    if grid is not None and not isinstance(grid, Grid):
-        raise InputError(f"grid: expected a Grid (see make_grid), got {grid!r}")
-    chunk_points = check_chunk_points(chunk_points)
-    if grid is None:
-        b, step, shape = grid_shape(_default_bounds(robot) if bounds is None else bounds, step)
-        points, request = math.prod(shape), grid_request(b, step)
+    wrenches = _one_source(
+        wrenches,
+        WrenchSet,
+        "wrenches",
+        {"gamma": gamma, "box": wrench_box, "vertices": wrench_vertices,
+         "pulley_load": pulley_load},
+        {"box": "wrench_box", "vertices": "wrench_vertices"},
+    )  # fmt: skip
+    options = _one_source(
+        options,
+        WorkspaceOptions,
+        "options",
+        {"condition": condition, "model": model, "characteristic_length": characteristic_length,
+         "margins": margins, "condition_number": condition_number,
+         "interference": check_interference, "exclude_interference": exclude_interference,
+         "lock_rank": lock_rank},
+        {"interference": "check_interference"},
+    )  # fmt: skip
+    if executor is not None and (scheduler is not None or client is not None):
+        raise InputError("give executor, or scheduler / client, not both")
+    executor = executor_for(scheduler, client) if executor is None else executor
+    if not (hasattr(executor, "run") and hasattr(executor, "__enter__")):
+        raise InputError(f"executor: expected InProcess() or DaskExecutor(...), got {executor!r}")
+    if isinstance(store, ZarrStore):
+        if resume:
+            raise InputError("resume: give it to the ZarrStore (ZarrStore(path, resume=True))")
+        if force:
+            raise InputError("force: give it to the ZarrStore (ZarrStore(path, force=True))")
+    elif store is not None:
+        store = ZarrStore(store, resume=bool(resume), force=bool(force))
+    elif resume:
+        raise InputError("resume: needs a store (--out) to resume from")
+    elif force:
+        raise InputError("force: replaces a store (--out); none was given")
+    Rs = _rotations(robot, rotation, rotations, rpy)
+    request = None
+    if grid is not None:
+        if not isinstance(grid, Grid):
+            raise InputError(f"grid: expected a Grid (see make_grid), got {grid!r}")
+        ignored = [
+            name
+            for name, given in (
+                ("bounds", bounds is not None),
+                ("step", step != DEFAULT_STEP),
+                ("chunk_points", chunk_points != DEFAULT_CHUNK_POINTS),
+            )
+            if given
+        ]
+        if ignored:
+            raise InputError(
+                f"grid: given with {', '.join(ignored)}, which the grid already fixes; "
+                "give one or the other"
+            )
+    else:
+        b, step, _ = grid_shape(_default_bounds(robot) if bounds is None else bounds, step)
         if bounds is None:
             box = ", ".join(f"{v:g}" for v in b.ravel())
             request = f"{_budget.given(step=step)} over {robot.name}'s workspace box [{box}]"
-    else:
-        points, request = grid.size, _budget.given(grid=f"of {grid.size} points")
-    if client is not None and scheduler is not None:
-        raise InputError("give scheduler or client, not both")
-    _parse_scheduler(scheduler)  # its form, before any work
-    Rs = _rotations(robot, rotation, rotations, rpy)
-    kw = dict(
-        condition=condition,
-        model=model,
-        gamma=gamma,
-        wrench_box=wrench_box,
-        wrench_vertices=wrench_vertices,
-        pulley_load=pulley_load,
-        characteristic_length=characteristic_length,
+        grid = make_grid(b, step, chunk_points=chunk_points, budget=budget)
+    return compute_workspace(
+        robot,
+        grid,
+        wrenches=wrenches,
+        options=options,
+        rotations=Rs,
+        executor=executor,
+        store=store,
+        progress=progress,
+        keep=keep,
+        budget=budget,
+        request=request,
     )
-    problems = tuple(build_problem(robot, rotation=R, **kw) for R in (Rs or [None]))
-    exclude_interference = bool(exclude_interference)
+
+
+def _one_source(obj, cls, name: str, keywords: dict, spelling: dict):
+    """``obj``, or a ``cls`` built from ``keywords``; refuse keywords given with ``obj``."""
+    if obj is None:
+        return cls(**keywords)
+    if not isinstance(obj, cls):
+        raise InputError(f"{name}: expected a {cls.__name__}, got {obj!r}")
+    defaults = cls()
+    given = [
+        spelling.get(k, k)
+        for k, v in keywords.items()
+        if v is not getattr(defaults, k)
+        and not (np.ndim(v) == 0 and np.ndim(getattr(defaults, k)) == 0
+                 and v == getattr(defaults, k))
+    ]  # fmt: skip
+    if given:
+        raise InputError(
+            f"{name}: given together with {', '.join(given)}; set them in the "
+            f"{cls.__name__} instead"
+        )
+    return obj
+
+
+def compute_workspace(
+    robot: Robot,
+    grid: Grid,
+    *,
+    wrenches: WrenchSet | None = None,
+    options: WorkspaceOptions | None = None,
+    rotations=None,
+    executor=None,
+    store: ZarrStore | None = None,
+    progress=None,
+    keep: bool = True,
+    budget: _budget.Budget | None = None,
+    request: str | None = None,
+) -> WorkspaceResult:
+    """The workspace of ``robot`` on ``grid`` from option objects and collaborators.
+
+    See :func:`evaluate_workspace` for the arguments; ``rotations`` is a list of (3, 3)
+    arrays or None, ``executor`` an :class:`InProcess` or :class:`DaskExecutor` (default in
+    this process), ``store`` a :class:`ZarrStore` or None, ``request`` how the grid was
+    asked for (for the budget's message).
+    """
+    wrenches = WrenchSet() if wrenches is None else wrenches
+    options = WorkspaceOptions() if options is None else options
+    executor = InProcess() if executor is None else executor
+    bar_for = progress_factory(progress)
+    o = options
+    problems = tuple(
+        build_problem(
+            robot,
+            condition=o.condition,
+            model=o.model,
+            rotation=R,
+            characteristic_length=o.characteristic_length,
+            **wrenches.problem_keywords(),
+        )
+        for R in (rotations or [None])
+    )
     job = ChunkJob(
         problems=problems,
-        margins=bool(margins),
-        condition_number=bool(condition_number),
+        margins=o.margins,
+        condition_number=o.condition_number,
         robot=robot,
-        rotations=None if Rs is None else tuple(Rs),
-        interference=bool(check_interference or exclude_interference),
-        exclude_interference=exclude_interference,
-        lock_rank=bool(lock_rank),
+        rotations=None if rotations is None else tuple(rotations),
+        interference=o.interference,
+        exclude_interference=o.exclude_interference,
+        lock_rank=o.lock_rank,
     )
-    if lock_rank and not robot.parallelograms:
+    if o.lock_rank and not robot.parallelograms:
         raise InputError(f"lock_rank: {robot.name} declares no parallelograms")
-    per_point = _point_bytes(job.fields, keep)
+    points = grid.size
     _budget.check(
         points,
         what="points",
-        given=request,
-        bytes_each=per_point,
-        fixed_bytes=min(points, chunk_points) * _point_bytes(job.fields, True, scratch=True),
+        given=request or grid_request(grid.bounds, grid.step),
+        bytes_each=_point_bytes(job.fields, keep),
+        fixed_bytes=min(points, math.prod(grid.chunk_shape))
+        * _point_bytes(job.fields, True, scratch=True),
         budget=budget,
     )
-    if grid is None:
-        grid = make_grid(b, step, chunk_points=chunk_points, budget=budget)
-    model_name = model or robot.static_model
-    settings = {
-        "gamma": None if condition != "feasible" else _gamma_setting(robot, gamma),
-        "wrench_box": None if wrench_box is None else np.asarray(wrench_box).tolist(),
-        "wrench_vertices": None
-        if wrench_vertices is None
-        else np.asarray(wrench_vertices).tolist(),
-        "rotations": None if Rs is None else [R.tolist() for R in Rs],
-        "pulley_load": pulley_load or robot.pulley_load,
-        "characteristic_length": float(characteristic_length),
-        "tension_limits": robot.tension_limits.tolist(),
-        "motor_torque_limit": robot.motor_torque_limit.tolist(),
-        "exclude_interference": exclude_interference,
-    }
+    settings = _settings(robot, wrenches, o, rotations)
     if job.interference:
-        from .interference import interference as _itf
-
-        settings["pair_index"] = _itf(robot, robot.home_position[None]).pair_index.tolist()
+        home = robot.home_position[None]
+        settings["pair_index"] = interference(robot, home).pair_index.tolist()
         settings["cable_names"] = list(robot.cable_names)
+    model_name = o.model or robot.static_model
     meta = {
         "robot": robot.name,
-        "condition": condition,
+        "condition": o.condition,
         "model": model_name,
         "method": problems[0].method,
         "bounds": grid.bounds.tolist(),
@@ -305,10 +391,9 @@ def evaluate_workspace(
         # leave the chunks of one run without the other run's fields.
         "fields": list(job.fields),
     }
-    fields = job.fields
     arrays = {"reason": np.empty(grid.shape, dtype=np.int8)}
     if keep:
-        for f in fields:
+        for f in job.fields:
             arrays[f] = np.empty(grid.shape, dtype=field_dtype(f))
 
     def put(k, a):
@@ -320,25 +405,13 @@ def evaluate_workspace(
     chunk_store = None
     todo = list(range(grid.n_chunks))
     if store is not None:
-        from .store import ChunkStore, fingerprint
-
-        chunk_store = ChunkStore(
-            store,
-            grid,
-            fields,
-            meta,
-            fingerprint(problems[0], grid, meta),
-            resume=resume,
-            force=force,
-        )
+        chunk_store = store.open(grid, job.fields, meta, fingerprint(problems[0], grid, meta))
         done = chunk_store.done_chunks()
         for k in sorted(done):
             put(k, chunk_store.read_chunk(k))
         todo = [k for k in todo if k not in done]
-    elif resume:
-        raise InputError("resume: needs a store (--out) to resume from")
 
-    bar = ProgressBar("workspace", _points_in(todo, grid), unit="points", enabled=progress)
+    bar = bar_for(_points_in(todo, grid))
 
     def on_chunk(k, a):
         if chunk_store is not None:
@@ -346,16 +419,12 @@ def evaluate_workspace(
         put(k, a)
         bar.advance(len(a["reason"].reshape(-1)))
 
-    with bar:
-        if client is not None:
-            run_chunks(job, grid, todo, on_chunk, client=client)
-        else:
-            with open_client(scheduler) as cl:
-                run_chunks(job, grid, todo, on_chunk, client=cl)
+    with bar, executor as ex:
+        ex.run(job, grid, todo, on_chunk)
     reason = arrays["reason"]
     result = WorkspaceResult(
         robot=robot.name,
-        condition=condition,
+        condition=o.condition,
         model=model_name,
         method=problems[0].method,
         grid=grid,
@@ -370,10 +439,19 @@ def evaluate_workspace(
     return result
 
 
-def _gamma_setting(robot, gamma):
-    if gamma is None:
-        return [-0.5, 0.5] if robot.has_loop else [0.0, 0.0]
-    return np.asarray(gamma, dtype=float).ravel().tolist()
+def _settings(robot, wrenches: WrenchSet, o: WorkspaceOptions, rotations) -> dict:
+    """The settings a result and a store record (part of a store's fingerprint)."""
+    return {
+        "gamma": None if o.condition != "feasible" else wrenches.gamma_interval(robot),
+        "wrench_box": None if wrenches.box is None else wrenches.box.tolist(),
+        "wrench_vertices": None if wrenches.vertices is None else wrenches.vertices.tolist(),
+        "rotations": None if rotations is None else [R.tolist() for R in rotations],
+        "pulley_load": wrenches.pulley_load or robot.pulley_load,
+        "characteristic_length": float(o.characteristic_length),
+        "tension_limits": robot.tension_limits.tolist(),
+        "motor_torque_limit": robot.motor_torque_limit.tolist(),
+        "exclude_interference": o.exclude_interference,
+    }
 
 
 def _point_bytes(fields, keep: bool, *, scratch: bool = False) -> int:

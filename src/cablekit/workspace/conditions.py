@@ -31,6 +31,7 @@ from ..kernels.reference import coordinate_extent
 from ..kernels.tolerances import CLOSURE_TOLERANCE
 from ..model.robot import Robot
 from ..transmission import torque_matrix
+from .options import default_gamma
 
 __all__ = [
     "CONDITIONS",
@@ -194,8 +195,9 @@ def build_problem(
     model : {'full', 'translational'}, optional
         Static model; default the robot's.
     gamma : array_like, shape (2,), optional
-        Interval of pulley moments [min, max] (N m); default [-0.5, 0.5] for robots with a
-        loop (the paper's load), 0 otherwise. Only with ``feasible`` (as the added
+        Interval of pulley moments [min, max] (N m); default
+        :func:`~cablekit.workspace.options.default_gamma` ([-0.5, 0.5] for robots with a
+        loop, the paper's load; 0 otherwise). Only with ``feasible`` (as the added
         wrenches): ``static`` balances the weight alone, ``closure`` the origin.
     wrench_box : array_like, shape (2, 6), optional
         Lower and upper bounds of an added wrench [fx, fy, fz, mx, my, mz] in F0.
@@ -265,7 +267,7 @@ def build_problem(
             added = np.zeros((1, 6))
         else:
             if gamma is None:
-                g = np.array([-0.5, 0.5]) if robot.has_loop else np.zeros(2)
+                g = np.array(default_gamma(robot))
             else:
                 g = _interval(gamma, "gamma")
             if not robot.has_loop and np.any(g != 0):

@@ -1,0 +1,140 @@
+"""Option objects of a workspace evaluation: the added wrenches and the solver's settings.
+
+Each default is decided here once: :data:`PAPER_GAMMA` (the pulley moments of the paper's
+wrench set, used for robots with a cable loop) and the fields' defaults below.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from ..errors import InputError
+
+__all__ = ["PAPER_GAMMA", "WorkspaceOptions", "WrenchSet", "default_gamma"]
+
+PAPER_GAMMA = (-0.5, 0.5)
+"""Pulley moment interval of the paper's wrench set (N m), for robots with a cable loop."""
+
+CONDITIONS = ("feasible", "static", "closure")
+
+
+def default_gamma(robot) -> tuple[float, float]:
+    """The pulley moment interval used when none is given: :data:`PAPER_GAMMA` for a robot
+    with a cable loop, ``(0, 0)`` without one (N m)."""
+    return PAPER_GAMMA if robot.has_loop else (0.0, 0.0)
+
+
+def _frozen_array(value):
+    """A read-only float copy of ``value`` (as given when it is not numeric: the problem's
+    builder names what is wrong)."""
+    if value is None:
+        return None
+    try:
+        a = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        return value
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class WrenchSet:
+    """The added wrenches a wrench-feasible workspace must balance (with the weight).
+
+    Attributes
+    ----------
+    gamma : ndarray, shape (2,), or None
+        Pulley moment interval (N m); None: :func:`default_gamma` of the robot.
+    box : ndarray, shape (2, 6), or None
+        Bounds of an added wrench [fx, fy, fz, mx, my, mz] in F0 (N, N m).
+    vertices : ndarray, shape (K, 6), or None
+        Vertices of an added wrench polytope (N, N m).
+    pulley_load : {'platform', 'environment'} or None
+        How the pulley's load acts; None: the robot's.
+
+    The values are checked against the robot by
+    :func:`cablekit.workspace.conditions.build_problem`.
+    """
+
+    gamma: np.ndarray | None = None
+    box: np.ndarray | None = None
+    vertices: np.ndarray | None = None
+    pulley_load: str | None = None
+
+    def __post_init__(self):
+        for name in ("gamma", "box", "vertices"):
+            object.__setattr__(self, name, _frozen_array(getattr(self, name)))
+        if self.pulley_load not in (None, "platform", "environment"):
+            raise InputError(
+                f"pulley_load: expected 'platform', 'environment' or None, got {self.pulley_load!r}"
+            )
+
+    @property
+    def is_default(self) -> bool:
+        """No added wrench given (the robot's defaults apply)."""
+        return all(getattr(self, f.name) is None for f in fields(self))
+
+    def gamma_interval(self, robot) -> list[float]:
+        """The pulley moment interval this set uses for ``robot`` (N m)."""
+        if self.gamma is None:
+            return list(default_gamma(robot))
+        return np.asarray(self.gamma, dtype=float).ravel().tolist()
+
+    def problem_keywords(self) -> dict:
+        """The keywords of :func:`cablekit.workspace.conditions.build_problem`."""
+        return {
+            "gamma": self.gamma,
+            "wrench_box": self.box,
+            "wrench_vertices": self.vertices,
+            "pulley_load": self.pulley_load,
+        }
+
+
+@dataclass(frozen=True)
+class WorkspaceOptions:
+    """What a workspace evaluation computes at each grid point.
+
+    Attributes
+    ----------
+    condition : {'feasible', 'static', 'closure'}
+    model : {'full', 'translational'} or None
+        Static model; None: the robot's.
+    characteristic_length : float
+        L (m) of the capacity margin's metric ``|f|^2 + (|m| / L)^2``.
+    margins : bool
+        Compute the capacity margins (the tension margin is always computed).
+    condition_number : bool
+        Also compute the condition number of W.
+    interference : bool
+        Also check cable-cable and cable-platform interference.
+    exclude_interference : bool
+        Remove interfering positions from the mask (reason 4); implies ``interference``.
+    lock_rank : bool
+        Also compute the orientation-lock rank of the parallelograms.
+    """
+
+    condition: str = "feasible"
+    model: str | None = None
+    characteristic_length: float = 1.0
+    margins: bool = True
+    condition_number: bool = False
+    interference: bool = False
+    exclude_interference: bool = False
+    lock_rank: bool = False
+    _flags: tuple = field(default=(), init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        if self.condition not in CONDITIONS:
+            raise InputError(
+                f"condition: expected one of {list(CONDITIONS)}, got {self.condition!r}"
+            )
+        for name in ("margins", "condition_number", "interference", "exclude_interference",
+                     "lock_rank"):  # fmt: skip
+            v = getattr(self, name)
+            if not isinstance(v, bool | np.bool_):
+                raise InputError(f"{name}: expected True or False, got {v!r}")
+            object.__setattr__(self, name, bool(v))
+        if self.exclude_interference:
+            object.__setattr__(self, "interference", True)
