@@ -927,9 +927,9 @@ def test_a_written_design_reloads_to_the_spec_it_was_written_from(name, tmp_path
     try:
         parse_spec(data, "hostile base")
     except CablekitError:
-        # The loader may refuse such a name (control characters): then no design of it
-        # can be written either.
-        assert any(not c.isprintable() and c not in "\t\n\r" for c in name)
+        # The loader refuses names with control, format or line-separator characters
+        # (line breaks included): then no design of it can be written either.
+        assert any(not c.isprintable() for c in name)
         return
     base_yaml = yaml.safe_dump(data, sort_keys=False, allow_unicode=True)
     b = ck.load_robot("cdsmg-b")
@@ -951,22 +951,29 @@ def test_a_written_design_reloads_to_the_spec_it_was_written_from(name, tmp_path
     assert not path.read_text(encoding="utf-8").lstrip().startswith("#")  # no comment
 
 
-def test_the_newline_name_of_the_reliability_report_keeps_the_static_model(tmp_path):
+def test_the_newline_name_of_the_reliability_report_is_refused_before_any_trial(tmp_path):
     # A base named "b\nstatics: {model: translational}\n#" wrote its name into the comment
-    # heading best.yaml, and the reloaded design had the translational static model.
+    # heading best.yaml, and the reloaded design had the translational static model. Such a
+    # name is now refused on load (a line break in a name), before a study is created; a
+    # YAML-looking name that is allowed keeps the static model through the study.
     import yaml
 
+    from cablekit.errors import CablekitError
     from cablekit.model.io import builtin_text, yaml_load
 
     data = yaml_load(builtin_text("cdsmg-b"))
     data["name"] = "b\nstatics: {model: translational}\n#"
     base = tmp_path / "base.yaml"
     base.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
-    res = optimize_design(base, out=tmp_path / "o", trials=2, step=STEP)
+    with pytest.raises(CablekitError, match="name"):
+        optimize_design(base, out=tmp_path / "o", trials=2, step=STEP)
+    assert not (tmp_path / "o").exists()
+    data["name"] = "b # statics: {model: translational}"
+    base.write_text(yaml.safe_dump(data, sort_keys=False), encoding="utf-8")
+    res = optimize_design(base, out=tmp_path / "o2", trials=2, step=STEP)
     best = ck.load_robot(res.best_robot)
     assert best.name == f"{data['name']}-opt-{res.best_trial}"
-    want = ck.load_robot("cdsmg-b")
-    assert best.static_model == want.static_model
+    assert best.static_model == ck.load_robot("cdsmg-b").static_model
 
 
 def test_a_study_folder_of_an_earlier_version_resumes_in_its_sqlite_file(tmp_path):
