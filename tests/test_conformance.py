@@ -61,9 +61,6 @@ def random_robot(rng, motion: str, m: int, *, duplicate: float | None = None) ->
             exit_ = [2.0 * np.cos(ang), 1.5 * np.sin(ang), z]
             anchor = list(rng.uniform(-0.15, 0.15, 3)) if body else [0.0, 0.0, 0.0]
         cables.append({"name": f"c{i}", "exit": exit_, "anchor": anchor})
-    if duplicate is not None:
-        cables[1] = dict(cables[0], name="c1")
-        cables[1]["exit"] = list(np.add(cables[0]["exit"], [0.0, duplicate, 0.0]))
     spec = {
         "name": f"random-{motion}-{m}",
         "gravity": [0.0, -9.81, 0.0] if planar else [0.0, 0.0, -9.81],
@@ -78,7 +75,17 @@ def random_robot(rng, motion: str, m: int, *, duplicate: float | None = None) ->
     }
     if body:
         spec["platform"]["size"] = [0.3, 0.3, 0.0 if planar else 0.2]
-    return Robot.from_spec(parse_spec(spec, source="<conformance>"))
+    robot = Robot.from_spec(parse_spec(spec, source="<conformance>"))
+    if duplicate is None:
+        return robot
+    # A nearly duplicated cable makes a square W singular at and near home, which a robot
+    # file may not declare (the loader checks the static model's rank): the pair is made on
+    # the compiled robot instead.
+    exits = robot.exit_points.copy()
+    anchors = robot.anchors.copy()
+    exits[1] = exits[0] + [0.0, duplicate, 0.0]
+    anchors[1] = anchors[0]
+    return robot.replace(exit_points=exits, anchors=anchors)
 
 
 def random_poses(rng, robot: Robot, n: int):

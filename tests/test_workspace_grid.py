@@ -108,7 +108,7 @@ def test_loads_only_with_the_feasible_condition(cdsmg_b):
         ):
             with pytest.raises(InputError, match=f"{name}: applies to condition 'feasible'"):
                 evaluate_workspace(cdsmg_b, step=0.5, condition=condition, **kw)
-    with pytest.raises(InputError, match="bounds .* or grid"):
+    with pytest.raises(InputError, match="grid: given with bounds"):
         evaluate_workspace(cdsmg_b, grid=make_grid([0, 1, 0, 1, 1, 2], 0.5), bounds=[0] * 6)
     with pytest.raises(InputError, match="grid: expected a Grid"):
         evaluate_workspace(cdsmg_b, grid=[0, 1, 0, 1, 1, 2])
