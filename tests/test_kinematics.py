@@ -201,7 +201,7 @@ def test_fk_inconsistent_motor_angles_flagged():
     motors[:, 0] = [5.0, -3.0]
     fk = ck.forward_kinematics(robot, motors)
     assert not fk.success.any()
-    assert set(fk.status) <= {"inconsistent", "max-iterations"}
+    assert set(fk.status) <= {"inconsistent", "not-converged"}
     assert np.all(np.isfinite(fk.coordinates)) and np.all(fk.residual > 1e-4)
     assert "0 of 2" in fk.message
 

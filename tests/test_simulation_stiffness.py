@@ -195,7 +195,7 @@ def test_equilibrium_from_motor_angles_at_home(cdsmg_b):
     unloaded = equilibrium_from_motor_angles(cdsmg_b, th)
     assert abs(loaded.alpha - unloaded.alpha) > 1e-6
     stopped = equilibrium_from_motor_angles(cdsmg_b, th, max_iterations=1)
-    assert not stopped.success and stopped.status == "max-iterations"
+    assert not stopped.success and stopped.status == "not-converged"
 
 
 def test_equilibrium_bad_input(cdsmg_b):

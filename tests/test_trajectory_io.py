@@ -372,9 +372,9 @@ def test_inconsistent_motor_angles_are_reported(cdsmg_b):
 
 def test_figures(tmp_path, profile_b):
     pytest.importorskip("matplotlib")
-    from cablekit.trajectory.plot import FIGURES
+    from cablekit.trajectory.plot import FIGURES, plot_profile
 
-    figs = profile_b.plot(directory=tmp_path)
+    figs = plot_profile(profile_b, directory=tmp_path)
     assert set(figs) == set(FIGURES)
     for name in FIGURES:
         assert (tmp_path / f"{name}.png").stat().st_size > 1000

@@ -30,6 +30,7 @@ from .kernels.status import Status
 from .kernels.status import labels as status_labels
 from .kernels.tolerances import MIN_LENGTH, REACHABILITY_ATOL, reachability_tolerance
 from .model.robot import ANGLE_ABOUT, Robot
+from .results import Result, batch_records, jsonable, new_axes, readonly
 from .spatial import (
     angular_velocity_matrix_rpy,
     as_vectors,
@@ -72,6 +73,7 @@ def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.n
 
     Parameters
     ----------
+    robot : Robot
     rotation : array_like, shape (..., 3, 3), optional
     rpy : array_like, shape (..., 3), optional
         Roll, pitch, yaw (rad); exclusive with ``rotation``.
@@ -157,7 +159,16 @@ def _unit(v, position=None, robot=None):
 
 
 def branch_lengths(robot: Robot, position, rotation=None) -> np.ndarray:
-    """Branch lengths l_i, shape (..., m) (m)."""
+    """Branch lengths l_i, shape (..., m) (m).
+
+    Parameters
+    ----------
+    robot : Robot
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    rotation : array_like, shape (..., 3, 3), optional
+        Platform orientation (default: the robot's fixed orientation).
+    """
     v = branch_vectors(robot, position, rotation)
     return np.sqrt(np.einsum("...i,...i->...", v, v))
 
@@ -167,6 +178,7 @@ def paid_out_lengths(robot: Robot, lengths, alpha=0.0) -> np.ndarray:
 
     Parameters
     ----------
+    robot : Robot
     lengths : array_like, shape (..., m) (m)
     alpha : array_like, shape (...) (rad)
 
@@ -219,8 +231,10 @@ def paid_out_from_motor_angles(robot: Robot, motor_angles) -> np.ndarray:
     return target
 
 
-class InverseKinematicsResult:
+class InverseKinematicsResult(Result):
     """Inverse kinematics of a batch of poses (shapes with batch shape ``...``).
+
+    Follows the result protocol of :mod:`cablekit.results`; ``ok`` is ``reachable``.
 
     Attributes
     ----------
@@ -248,6 +262,8 @@ class InverseKinematicsResult:
         ``ok``, ``unreachable`` (residual too large), ``degenerate`` or ``non-finite``
         (a length, angle or residual overflowed); see
         :class:`cablekit.kernels.status.Status`.
+    cable_names : tuple of str
+        Branch names (labels of tables and plots; empty when not known).
 
     Notes
     -----
@@ -268,6 +284,7 @@ class InverseKinematicsResult:
         "reachable",
         "degenerate",
         "status",
+        "cable_names",
     )
 
     def __init__(
@@ -282,6 +299,7 @@ class InverseKinematicsResult:
         reachable=None,
         degenerate=None,
         status=None,
+        cable_names=(),
         *,
         pose=None,
     ):
@@ -299,12 +317,81 @@ class InverseKinematicsResult:
             reachable=reachable,
             degenerate=degenerate,
             status=status,
+            cable_names=tuple(cable_names),
         )
         for k, v in values.items():
-            object.__setattr__(self, k, v)
+            object.__setattr__(self, k, readonly(v))
 
     def __setattr__(self, name, value):
         raise AttributeError(f"InverseKinematicsResult is immutable: cannot set {name!r}")
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Per pose: reachable, not degenerate, finite (``status == 'ok'``), shape (...)."""
+        return self.reachable
+
+    @property
+    def message(self) -> str:
+        n = self.reachable.size
+        bad = {
+            str(k): int(c)
+            for k, c in zip(*np.unique(self.status, return_counts=True), strict=True)
+            if k != "ok"
+        }
+        why = "".join(f", {c} {k}" for k, c in bad.items())
+        return f"{n - sum(bad.values())} of {n} poses reachable{why}"
+
+    def _data(self) -> dict:
+        return {
+            "branch_lengths": self.branch_lengths,
+            "cable_lengths": self.cable_lengths,
+            "drum_angles": self.drum_angles,
+            "motor_angles": self.motor_angles,
+            "reachable": self.reachable,
+            "ok": self.reachable,
+            "reachability_residual": np.abs(self.reachability_residual).max(axis=-1),
+            "degenerate": self.degenerate,
+            "status": self.status,
+            "message": self.message,
+        }
+
+    def to_dict(self) -> dict:
+        """Batched arrays as nested lists: ``branch_lengths``, ``cable_lengths`` (m),
+        ``drum_angles``, ``motor_angles`` (rad), ``reachable``, ``ok``,
+        ``reachability_residual`` (largest drum slip per pose, m), ``degenerate``,
+        ``status``, ``message``. The branch vectors are left out (derived from the poses)."""
+        return jsonable(self._data())
+
+    def records(self) -> list[dict]:
+        """One JSON-ready dict per pose (C order), the keys of :meth:`to_dict`."""
+        return batch_records(self._data(), self.reachable.shape)
+
+    def plot(self, ax=None):
+        """Paid-out cable lengths (m): bars for one pose, one line per branch over poses.
+
+        Parameters
+        ----------
+        robot : Robot
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="InverseKinematicsResult.plot")
+        rho = self.cable_lengths.reshape(-1, self.cable_lengths.shape[-1])
+        names = self.cable_names or tuple(str(i) for i in range(rho.shape[-1]))
+        if len(rho) == 1:
+            ax.bar(names, rho[0])
+            ax.set_xlabel("cable")
+        else:
+            for i, n in enumerate(names):
+                ax.plot(rho[:, i], label=n)
+            ax.set_xlabel("pose")
+            ax.legend(fontsize="small", ncol=2)
+        ax.set_ylabel("paid-out length (m)")
+        ax.set_title(self.message)
+        return ax
 
     def _derive(self):
         robot, p, R, batch = self._pose
@@ -317,8 +404,8 @@ class InverseKinematicsResult:
         with np.errstate(invalid="ignore"):
             degenerate = length < floor[..., None]
             u = v / np.where(degenerate, np.inf, length)[..., None]
-        object.__setattr__(self, "_branch_vectors", v)
-        object.__setattr__(self, "_unit_vectors", u)
+        object.__setattr__(self, "_branch_vectors", readonly(v))
+        object.__setattr__(self, "_unit_vectors", readonly(u))
 
     @property
     def branch_vectors(self) -> np.ndarray:
@@ -346,6 +433,7 @@ class InverseKinematicsResult:
                 self.reachable,
                 self.degenerate,
                 self.status,
+                self.cable_names,
             ),
         )
 
@@ -428,6 +516,7 @@ def inverse_kinematics(
         reachable=code == Status.OK,
         degenerate=bad,
         status=status_labels(code),
+        cable_names=robot.cable_names,
     )
 
 
@@ -496,6 +585,7 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
         reachable=(code == Status.OK).reshape(batch),
         degenerate=degenerate.reshape(batch),
         status=status_labels(code).reshape(batch),
+        cable_names=robot.cable_names,
         # Copies: the vectors are derived later, after the caller may have reused its arrays.
         pose=(robot, np.array(p), None if R is None else np.array(R), batch),
     )
@@ -509,7 +599,9 @@ def jacobian(robot: Robot, position, rotation=None, *, unit_vectors=None) -> np.
 
     Parameters
     ----------
+    robot : Robot
     position : array_like, shape (..., 3)
+        P in F0 (m).
     rotation : array_like, shape (..., 3, 3), optional
     unit_vectors : array_like, shape (..., m, 3), optional
         Reuse u_i from :func:`inverse_kinematics`.
@@ -533,6 +625,7 @@ def pose_from_coordinates(robot: Robot, q) -> tuple[np.ndarray, np.ndarray | Non
 
     Parameters
     ----------
+    robot : Robot
     q : array_like, shape (..., n_q)
         In the order of ``robot.coordinates``.
 
@@ -593,6 +686,7 @@ def coordinate_jacobian(robot: Robot, q, *, full_jacobian=None) -> np.ndarray:
 
     Parameters
     ----------
+    robot : Robot
     q : array_like, shape (..., n_q)
     full_jacobian : array_like, shape (..., m, 7), optional
         J at that pose, if already computed.
@@ -635,7 +729,9 @@ def paper_jacobians(robot: Robot, position) -> tuple[np.ndarray, np.ndarray, np.
 
     Parameters
     ----------
+    robot : Robot
     position : array_like, shape (..., 3)
+        P in F0 (m).
 
     Returns
     -------
@@ -669,23 +765,28 @@ def paper_jacobians(robot: Robot, position) -> tuple[np.ndarray, np.ndarray, np.
 
 
 @dataclass(frozen=True)
-class ForwardKinematicsResult:
+class ForwardKinematicsResult(Result):
     """Forward kinematics of a batch (batch shape ``...``).
+
+    Follows the result protocol of :mod:`cablekit.results`; ``ok`` is ``success``.
 
     Attributes
     ----------
     coordinates : ndarray (..., n_q)
         q in the order of ``robot.coordinates``.
     position : ndarray (..., 3)
+        P (m).
     alpha : ndarray (...)
+        Pulley angle (rad).
     rotation : ndarray (..., 3, 3)
     rpy : ndarray (..., 3)
+        Roll, pitch, yaw (rad).
     success : ndarray (...) of bool
-        Converged with a residual within ``residual_tolerance``.
+        Converged with a residual within ``residual_tolerance``: ``status == 'ok'``.
     status : ndarray (...) of str
-        ``converged``, ``inconsistent`` (a least-squares solution whose residual is too large:
+        ``ok``, ``inconsistent`` (a least-squares solution whose residual is too large:
         motor angles the transmission and geometry cannot produce together) or
-        ``max-iterations``.
+        ``not-converged`` (the iteration limit); see :class:`cablekit.kernels.status.Status`.
     iterations : ndarray (...) of int
     residual : ndarray (...)
         Largest |rho(q) - rho_target| (m).
@@ -702,10 +803,63 @@ class ForwardKinematicsResult:
     residual: np.ndarray
 
     @property
+    def ok(self) -> np.ndarray:
+        """Per solve: converged within the residual tolerance, shape (...)."""
+        return self.success
+
+    @property
     def message(self) -> str:
         n = self.success.size
         ok = int(np.count_nonzero(self.success))
-        return f"{ok} of {n} solves converged; worst residual {float(np.max(self.residual)):.3g} m"
+        worst = float(np.max(self.residual)) if n else 0.0
+        return f"{ok} of {n} solves converged; worst residual {worst:.3g} m"
+
+    def _data(self) -> dict:
+        return {
+            "position": self.position,
+            "alpha": self.alpha,
+            "rpy": self.rpy,
+            "coordinates": self.coordinates,
+            "success": self.success,
+            "ok": self.success,
+            "status": self.status,
+            "residual": self.residual,
+            "iterations": self.iterations,
+            "message": self.message,
+        }
+
+    def to_dict(self) -> dict:
+        """Batched arrays as nested lists: ``position`` (m), ``alpha``, ``rpy`` (rad),
+        ``coordinates``, ``success``, ``ok``, ``status``, ``residual`` (m), ``iterations``,
+        ``message``."""
+        return jsonable(self._data())
+
+    def records(self) -> list[dict]:
+        """One JSON-ready dict per solve (C order), the keys of :meth:`to_dict`."""
+        return batch_records(self._data(), self.success.shape)
+
+    def plot(self, ax=None):
+        """Positions found in the x-y plane (m), converged ones in blue, others in red.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="ForwardKinematicsResult.plot")
+        p = self.position.reshape(-1, 3)
+        ok = self.success.reshape(-1)
+        ax.plot(p[ok, 0], p[ok, 1], "o", color="C0", label="converged")
+        if not ok.all():
+            ax.plot(p[~ok, 0], p[~ok, 1], "x", color="C3", label="not converged")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title(self.message)
+        ax.legend(fontsize="small")
+        return ax
 
 
 def _initial_guess(robot: Robot, rho_target):
@@ -830,6 +984,7 @@ def forward_kinematics(
 
     Parameters
     ----------
+    robot : Robot
     motor_angles : array_like, shape (..., k) (rad, from the home pose)
     initial_guess : array_like, shape (..., n_q), optional
         Warm start (e.g. the previous sample of a log); default: one linearised step from
@@ -916,7 +1071,11 @@ def forward_kinematics(
         residual = np.abs(r).max(axis=1)
     residual = np.abs(r).max(axis=1)
     success = residual <= residual_tolerance
-    status = np.where(success, "converged", np.where(active, "max-iterations", "inconsistent"))
+    status = np.where(
+        success,
+        Status.OK.label,
+        np.where(active, Status.NOT_CONVERGED.label, Status.INCONSISTENT.label),
+    )
     p, rot, alpha = pose_from_coordinates(robot, q)
     if rot is None:
         rot = np.broadcast_to(np.eye(3), q.shape[:-1] + (3, 3)).copy()

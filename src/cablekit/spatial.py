@@ -79,7 +79,7 @@ def rotation_from_rpy(rpy) -> np.ndarray:
     Parameters
     ----------
     rpy : array_like, shape (..., 3)
-        Roll, pitch, yaw in rad.
+        Roll, pitch, yaw (rad).
 
     Returns
     -------
@@ -182,6 +182,7 @@ def angular_velocity_matrix_rpy(rpy) -> np.ndarray:
     Parameters
     ----------
     rpy : array_like, shape (..., 3)
+        Roll, pitch, yaw (rad).
 
     Returns
     -------

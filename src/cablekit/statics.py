@@ -62,6 +62,7 @@ from .kernels.tolerances import (
 )
 from .kinematics import _flat, check_position, jacobian, pose_rotation
 from .model.robot import Robot
+from .results import Result, batch_records, jsonable, new_axes
 from .spatial import as_vectors, require_finite
 from .transmission import motor_torques_from_tensions, torque_matrix
 
@@ -90,7 +91,9 @@ def wrench_matrix(robot: Robot, position, rotation=None, *, model: str | None = 
 
     Parameters
     ----------
+    robot : Robot
     position : array_like, shape (..., 3)
+        P in F0 (m).
     rotation : array_like, shape (..., 3, 3), optional
     model : {'full', 'translational'}, optional
         Default: the robot's static model.
@@ -117,6 +120,7 @@ def external_wrench(
 
     Parameters
     ----------
+    robot : Robot
     rotation : array_like, shape (..., 3, 3), optional
         Platform orientation (moves the centre of mass and the pulley axis).
     gamma : array_like, shape (...), optional
@@ -164,8 +168,10 @@ def external_wrench(
 
 
 @dataclass(frozen=True)
-class TensionResult:
+class TensionResult(Result):
     """Cable tensions for a batch of poses (batch shape ``...``).
+
+    Follows the result protocol of :mod:`cablekit.results`.
 
     Attributes
     ----------
@@ -173,6 +179,7 @@ class TensionResult:
         N, branch order (zeros where singular or non-finite).
     feasible : ndarray (...) of bool
         Equilibrium reached with every tension within its limits: ``status == 'ok'``.
+        The protocol's ``ok`` under its statics name (``ok`` is the same array).
     status : ndarray (...) of str
         Labels of :class:`cablekit.kernels.status.Status`: ``ok``, ``out-of-bounds``
         (equilibrium only outside the limits), ``singular`` (W rank-deficient or a branch
@@ -185,6 +192,9 @@ class TensionResult:
     method : str
     motor_torques : ndarray (..., k)
         Gamma = T^T (r_w tau) (N m).
+    message : str
+    cable_names, motor_names : tuple of str
+        Branch and motor names (labels of tables and plots; empty when not known).
     """
 
     tensions: np.ndarray
@@ -195,6 +205,67 @@ class TensionResult:
     method: str
     motor_torques: np.ndarray
     message: str = field(default="")
+    cable_names: tuple[str, ...] = ()
+    motor_names: tuple[str, ...] = ()
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Per pose: equilibrium within every limit (``status == 'ok'``), shape (...)."""
+        return self.feasible
+
+    def to_dict(self) -> dict:
+        """Batched arrays as nested lists: ``tensions`` (N), ``motor_torques`` (N m),
+        ``feasible``, ``ok``, ``status``, ``margin`` (N), ``residual``, ``method``,
+        ``message``, ``cable_names``, ``motor_names``."""
+        return jsonable(self._data())
+
+    def _data(self) -> dict:
+        return {
+            "tensions": self.tensions,
+            "motor_torques": self.motor_torques,
+            "feasible": self.feasible,
+            "ok": self.ok,
+            "status": self.status,
+            "margin": self.margin,
+            "residual": self.residual,
+            "method": self.method,
+            "message": self.message,
+            "cable_names": list(self.cable_names),
+            "motor_names": list(self.motor_names),
+        }
+
+    def records(self) -> list[dict]:
+        """One JSON-ready dict per pose (C order), the keys of :meth:`to_dict` less the
+        names."""
+        data = self._data()
+        del data["cable_names"], data["motor_names"]
+        return batch_records(data, self.feasible.shape)
+
+    def plot(self, ax=None):
+        """Tensions per branch (N): bars for one pose, one line per branch over the poses.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="TensionResult.plot")
+        t = self.tensions.reshape(-1, self.tensions.shape[-1])
+        names = self.cable_names or tuple(str(i) for i in range(t.shape[-1]))
+        if len(t) == 1:
+            ax.bar(names, t[0], color=["C0" if self.feasible.reshape(-1)[0] else "C3"])
+            ax.set_xlabel("cable")
+        else:
+            for i, n in enumerate(names):
+                ax.plot(t[:, i], label=n)
+            ax.set_xlabel("pose")
+            ax.legend(fontsize="small", ncol=2)
+        ax.set_ylabel("tension (N)")
+        ax.set_title(f"tensions ({self.method}): {self.message}")
+        return ax
 
 
 def tension_violations(robot: Robot, tensions, *, atol: float = BOUND_ATOL) -> list[dict]:
@@ -202,7 +273,11 @@ def tension_violations(robot: Robot, tensions, *, atol: float = BOUND_ATOL) -> l
 
     Parameters
     ----------
+    robot : Robot
     tensions : array_like, shape (m,)
+        Branch tensions (N).
+    atol : float
+        Tolerance (N, N m) within which a bound counts as met.
 
     Returns
     -------
@@ -357,9 +432,11 @@ def solve_tensions(
 
     Parameters
     ----------
+    robot : Robot
     position : array_like, shape (..., 3) (m)
     rotation : array_like, shape (..., 3, 3), optional
     rpy : array_like, shape (..., 3), optional
+        Roll, pitch, yaw (rad).
     gamma : array_like, shape (...), optional
         Pulley moment gamma_e (N m).
     wrench : array_like, shape (..., 6), optional
@@ -520,6 +597,8 @@ def solve_tensions(
         method=method,
         motor_torques=torques.reshape(batch + (robot.n_motors,)),
         message=f"{nfeas} of {N} poses feasible",
+        cable_names=robot.cable_names,
+        motor_names=robot.motor_names,
     )
 
 
@@ -527,5 +606,11 @@ def motor_torques(robot: Robot, tensions) -> np.ndarray:
     """Motor torques of the ideal transmission, shape (..., k) (N m).
 
     See :func:`cablekit.transmission.motor_torques_from_tensions`.
+
+    Parameters
+    ----------
+    robot : Robot
+    tensions : array_like, shape (..., m)
+        Branch tensions (N).
     """
     return motor_torques_from_tensions(robot, tensions)

@@ -164,6 +164,7 @@ def drum_angles_from_motor_angles(robot, motor_angles) -> np.ndarray:
 
     Parameters
     ----------
+    robot : Robot
     motor_angles : array_like, shape (..., k) (rad)
 
     Returns
@@ -181,6 +182,7 @@ def motor_angles_from_drum_angles(robot, drum_angles) -> np.ndarray:
 
     Parameters
     ----------
+    robot : Robot
     drum_angles : array_like, shape (..., d) (rad)
 
     Returns
@@ -202,6 +204,7 @@ def reachability_residual(robot, drum_angles) -> np.ndarray:
 
     Parameters
     ----------
+    robot : Robot
     drum_angles : array_like, shape (..., d) (rad)
 
     Returns
@@ -223,6 +226,7 @@ def motor_torques_from_tensions(robot, tensions) -> np.ndarray:
 
     Parameters
     ----------
+    robot : Robot
     tensions : array_like, shape (..., m) (N), in branch order
 
     Returns

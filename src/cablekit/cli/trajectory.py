@@ -97,7 +97,9 @@ def register(app: typer.Typer) -> None:
                     if importlib.util.find_spec("matplotlib") is None:
                         summary["figures_skipped"] = "matplotlib is not installed (extra 'plot')"
                     else:
-                        figs = prof.plot(directory=out / "figures")
+                        from ..trajectory.plot import plot_profile
+
+                        figs = plot_profile(prof, directory=out / "figures")
                         files += [str(out / "figures" / f"{n}.png") for n in figs]
                 summary_path = out / "summary.json"
                 files.append(str(summary_path))

@@ -44,7 +44,9 @@ import numpy as np
 
 from .. import budget as _budget
 from ..errors import InputError
+from ..kernels.status import Status
 from ..model.robot import Robot
+from ..results import Result, jsonable, new_axes
 from ..workspace.grid import grid_request, grid_shape
 from .space import DesignSpace
 
@@ -463,8 +465,11 @@ def make_problem(
 
 
 @dataclass(frozen=True)
-class DesignEvaluation:
+class DesignEvaluation(Result):
     """The score of one design.
+
+    Follows the result protocol of :mod:`cablekit.results`: ``ok`` is ``feasible`` (every
+    constraint <= 0), ``status`` ``ok`` or ``infeasible``.
 
     Attributes
     ----------
@@ -489,7 +494,61 @@ class DesignEvaluation:
 
     @property
     def feasible(self) -> bool:
+        """Every constraint satisfied (<= 0)."""
         return all(v <= 0 for v in self.constraints.values())
+
+    @property
+    def ok(self) -> bool:
+        """``feasible`` under the protocol's name."""
+        return self.feasible
+
+    @property
+    def status(self) -> str:
+        """``ok`` or ``infeasible``."""
+        return Status.OK.label if self.feasible else Status.INFEASIBLE.label
+
+    @property
+    def message(self) -> str:
+        vals = ", ".join(f"{k} {v:.4g}" for k, v in self.values.items())
+        broken = [k for k, v in self.constraints.items() if v > 0]
+        return vals + ("" if not broken else f"; constraints broken: {', '.join(broken)}")
+
+    def to_dict(self) -> dict:
+        """``values``, ``constraints``, ``metrics``, ``exit_points`` and ``anchors`` (m),
+        ``ok``, ``status``, ``message``."""
+        return jsonable(
+            {
+                "values": self.values,
+                "constraints": self.constraints,
+                "metrics": self.metrics,
+                "exit_points": self.exit_points,
+                "anchors": self.anchors,
+                "ok": self.ok,
+                "status": self.status,
+                "message": self.message,
+            }
+        )
+
+    def plot(self, ax=None):
+        """The design's exit points (x) and anchors (o) in the x-y plane (m).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="DesignEvaluation.plot")
+        ax.plot(self.exit_points[:, 0], self.exit_points[:, 1], "x", label="exit points")
+        ax.plot(self.anchors[:, 0], self.anchors[:, 1], "o", label="anchors (F1)")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_aspect("equal")
+        ax.legend(fontsize="small")
+        ax.set_title(self.message)
+        return ax
 
     def value_tuple(self, objectives) -> tuple[float, ...]:
         return tuple(float(self.values[o]) for o in objectives)

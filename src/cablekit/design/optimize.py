@@ -22,7 +22,9 @@ import numpy as np
 from .. import budget as _budget
 from ..errors import CablekitError, InputError
 from ..fileio import atomic_write, check_output, output_folder, to_jsonable
+from ..kernels.status import Status
 from ..model.robot import Robot
+from ..results import Result, jsonable
 from .objectives import DaskClient, DesignProblem, evaluate_design, make_problem
 from .space import DesignSpace, compile_space, default_space, load_space
 from .storage import GRACE_PERIOD, HEARTBEAT_INTERVAL, absolute_storage, default_storage
@@ -43,8 +45,11 @@ SUMMARY = "summary.json"
 
 
 @dataclass(frozen=True)
-class DesignResult:
+class DesignResult(Result):
     """The state of a design study after a run.
+
+    Follows the result protocol of :mod:`cablekit.results`: ``ok`` when some trial is
+    feasible (``status`` ``ok``, else ``infeasible``); :meth:`to_dict` is :meth:`summary`.
 
     Attributes
     ----------
@@ -105,8 +110,41 @@ class DesignResult:
             }
         )
 
+    @property
+    def ok(self) -> bool:
+        """Some trial is feasible (there is a best design)."""
+        return self.best_trial is not None
+
+    @property
+    def status(self) -> str:
+        """``ok``, or ``infeasible`` when no trial satisfies the constraints."""
+        return Status.OK.label if self.ok else Status.INFEASIBLE.label
+
+    @property
+    def message(self) -> str:
+        c = self.counts
+        head = f"{c.get('complete', 0)} trials complete, {c.get('feasible', 0)} feasible"
+        if not self.ok:
+            return head + "; no feasible design"
+        return head + f"; best trial {self.best_trial}: {self.best_robot}"
+
+    def to_dict(self) -> dict:
+        """:meth:`summary` with ``ok``, ``status`` and ``message``."""
+        return jsonable(
+            {**self.summary(), "ok": self.ok, "status": self.status, "message": self.message}
+        )
+
     def plot(self, ax=None):
-        """Objective value per trial with the running best (first objective)."""
+        """Objective value per trial with the running best (first objective).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
         from .report import plot_history
 
         return plot_history(self, ax=ax)

@@ -167,7 +167,15 @@ def finish_poses(W, w, tau, status, lo, hi, G, torque_limit):
 def coordinate_extent(exit_points, anchors) -> float:
     """``max_i |a_i|_inf + max_i |b_i|_2`` (m): the size of the numbers a branch is made of
     (rotation-invariant in b), the scale of the degenerate-branch floor
-    (:func:`cablekit.kernels.tolerances.length_floor`)."""
+    (:func:`cablekit.kernels.tolerances.length_floor`).
+
+    Parameters
+    ----------
+    exit_points : array_like, shape (m, 3)
+        a_i in F0 (m).
+    anchors : array_like, shape (m, 3)
+        b_i in F1 (m).
+    """
     a = np.abs(np.asarray(exit_points, dtype=float))
     b = np.asarray(anchors, dtype=float)
     ea = float(a.max()) if a.size else 0.0

@@ -17,8 +17,16 @@ Which engine gives which status:
   ``singular``, ``tension-limits`` (no tensions within the limits balance every wrench of
   the set), ``motor-torque``, ``interference``, ``non-finite``;
 - inverse kinematics: ``ok``, ``unreachable``, ``degenerate``, ``non-finite``;
+- forward kinematics and reconstructions from motor logs: ``ok``, ``not-converged``
+  (iteration limit), ``inconsistent`` (the least-squares pose leaves a residual: motor
+  angles the transmission and geometry cannot produce together);
+- equilibria: ``ok``, ``not-converged``; vibration modes: ``ok``, ``unstable`` (a
+  direction of negative stiffness);
 - simulations: ``ok``, ``non-finite``, ``constraint-drift``, ``energy``, ``free-fall``,
-  ``no-equilibrium``.
+  ``no-equilibrium``;
+- collections of runs (tilt experiment, workspace comparison, design study,
+  reproduction): ``ok``, ``failed`` (a run or stage raised, or none succeeded),
+  ``unsupported`` (a robot without the asked-for static model).
 
 ``singular`` and ``non-finite`` mean the same everywhere (see
 :mod:`cablekit.kernels.tolerances` for the singularity test); a pose is feasible exactly
@@ -54,6 +62,10 @@ class Status(IntEnum):
     FREE_FALL = 12
     NO_EQUILIBRIUM = 13
     NOT_CONVERGED = 14
+    INCONSISTENT = 15
+    FAILED = 16
+    UNSUPPORTED = 17
+    UNSTABLE = 18
 
     @property
     def label(self) -> str:

@@ -275,6 +275,11 @@ def load_robot(path_or_name) -> Robot:
     A :class:`Robot` passes through unchanged. Built-in robots are compiled once and cached
     (they are immutable).
 
+    Parameters
+    ----------
+    path_or_name : str, path-like or Robot
+        A robot file (YAML or JSON), a built-in name (:func:`builtin_names`) or a robot.
+
     Raises
     ------
     RobotDefinitionError

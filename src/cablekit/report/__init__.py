@@ -16,6 +16,7 @@ from datetime import UTC, datetime
 from pathlib import Path
 
 from ..fileio import atomic_write, output_folder, to_jsonable
+from ..results import Result, jsonable, new_axes
 from .runner import Context, Stage, StageResult, run_stages
 
 __all__ = ["reproduce", "ReproduceResult", "SCHEMA_PATH", "load_schema", "results_document"]
@@ -27,8 +28,11 @@ SCHEMA_ID = "cablekit-reproduce/1"
 
 
 @dataclass(frozen=True)
-class ReproduceResult:
+class ReproduceResult(Result):
     """What :func:`reproduce` wrote.
+
+    Follows the result protocol of :mod:`cablekit.results` (``ok``: every stage
+    completed); the files are already written, so :meth:`save` is not needed.
 
     Attributes
     ----------
@@ -53,7 +57,54 @@ class ReproduceResult:
 
     @property
     def failed(self) -> tuple[str, ...]:
+        """Names of the stages that failed."""
         return tuple(s.name for s in self.stages if s.status != "ok")
+
+    @property
+    def message(self) -> str:
+        n = len(self.stages)
+        if self.ok:
+            return f"{n} stages complete; report {self.report}"
+        return f"{len(self.failed)} of {n} stages failed ({', '.join(self.failed)})"
+
+    def to_dict(self) -> dict:
+        """``out``, ``report``, ``ok``, ``status``, ``stages`` (name, status, seconds,
+        error), ``failed`` and ``message``."""
+        return jsonable(
+            {
+                "out": self.out,
+                "report": self.report,
+                "ok": self.ok,
+                "status": self.status,
+                "stages": [
+                    {"name": s.name, "status": s.status, "seconds": s.seconds, "error": s.error}
+                    for s in self.stages
+                ],
+                "failed": self.failed,
+                "message": self.message,
+            }
+        )
+
+    def plot(self, ax=None):
+        """Seconds per stage (bars; failed stages in red).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="ReproduceResult.plot")
+        ax.barh(
+            [s.name for s in self.stages],
+            [s.seconds for s in self.stages],
+            color=["C0" if s.status == "ok" else "C3" for s in self.stages],
+        )
+        ax.set_xlabel("seconds")
+        ax.set_title(self.message)
+        return ax
 
 
 def load_schema() -> dict:

@@ -25,8 +25,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from ..errors import InputError, ShapeError
+from ..kernels.status import Status
 from ..kinematics import paid_out_from_drum_angles
 from ..model.robot import Robot
+from ..results import Result, jsonable, new_axes
 from ..spatial import rpy_from_rotation
 from .stiffness import branch_forces, generalized_forces, stiffness_matrix
 
@@ -51,8 +53,10 @@ def potential_energy(robot: Robot, position, rotation, alpha, *, paid_out, gamma
 
 
 @dataclass(frozen=True)
-class EquilibriumResult:
+class EquilibriumResult(Result):
     """A static equilibrium.
+
+    Follows the result protocol of :mod:`cablekit.results`; ``ok`` is ``success``.
 
     Attributes
     ----------
@@ -62,6 +66,7 @@ class EquilibriumResult:
     rpy : ndarray (3,)
         Roll, pitch, yaw (rad).
     alpha : float
+        Pulley angle (rad).
     tensions : ndarray (m,)
         (N).
     slack : ndarray (m,) of bool
@@ -72,8 +77,10 @@ class EquilibriumResult:
     energy : float
         (J).
     success : bool
+        ``status == 'ok'``.
     status : str
-        ``converged``, ``max-iterations`` or ``stalled``.
+        ``ok`` or ``not-converged`` (the iteration limit, or no step lowers the merit
+        function any more).
     iterations : int
     paid_out : ndarray (m,)
     """
@@ -96,6 +103,61 @@ class EquilibriumResult:
     def tilt(self) -> float:
         """Angle between the platform's z axis and the vertical (rad)."""
         return float(np.arccos(np.clip(self.rotation[2, 2], -1.0, 1.0)))
+
+    @property
+    def ok(self) -> bool:
+        """Converged (``status == 'ok'``)."""
+        return self.success
+
+    @property
+    def message(self) -> str:
+        verdict = "equilibrium found" if self.success else "no equilibrium within the iterations"
+        return (
+            f"{verdict} after {self.iterations} iterations; tilt "
+            f"{np.degrees(self.tilt):.3g} deg, {int(np.count_nonzero(self.slack))} slack"
+        )
+
+    def to_dict(self) -> dict:
+        """Every attribute (rad, m, N, J), ``ok`` and ``message``, JSON-ready."""
+        return jsonable(
+            {
+                "position": self.position,
+                "rotation": self.rotation,
+                "rpy": self.rpy,
+                "alpha": self.alpha,
+                "tensions": self.tensions,
+                "slack": self.slack,
+                "stiffness": self.stiffness,
+                "residual": self.residual,
+                "energy": self.energy,
+                "success": self.success,
+                "ok": self.ok,
+                "status": self.status,
+                "iterations": self.iterations,
+                "paid_out": self.paid_out,
+                "message": self.message,
+            }
+        )
+
+    def plot(self, ax=None):
+        """Branch tensions at the equilibrium (N), slack branches in red.
+
+        Parameters
+        ----------
+        robot : Robot
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="EquilibriumResult.plot")
+        idx = np.arange(len(self.tensions))
+        ax.bar(idx, self.tensions, color=np.where(self.slack, "C3", "C0"))
+        ax.set_xlabel("branch")
+        ax.set_ylabel("tension (N)")
+        ax.set_title(self.message)
+        return ax
 
 
 def _scale(robot: Robot) -> np.ndarray:
@@ -176,11 +238,11 @@ def static_equilibrium(
     d = np.clip(np.diag(D)[:n], 1e-12, None)
     d = d + 1e-9 * d.max()
     lam = 1.0
-    status = "max-iterations"
+    status = Status.NOT_CONVERGED.label
     it = 0
     for it in range(1, max_iterations + 1):  # noqa: B007
         if np.max(np.abs(w[:n] / scale[:n])) < tolerance:
-            status = "converged"
+            status = Status.OK.label
             it -= 1
             break
         K = stiffness_matrix(robot, p, R, a, paid_out=rho, gamma=gamma, pulley_load=load)
@@ -212,9 +274,9 @@ def static_equilibrium(
                 break
             lam *= 4.0
         if not accepted:
-            status = (
-                "converged" if np.max(np.abs(w[:n] / scale[:n])) < 1e3 * tolerance else ("stalled")
-            )
+            # No step lowers the merit function: converged if close enough, else stalled.
+            near = np.max(np.abs(w[:n] / scale[:n])) < 1e3 * tolerance
+            status = Status.OK.label if near else Status.NOT_CONVERGED.label
             break
     # re-orthonormalise the rotation
     U, _, Vt = np.linalg.svd(R)
@@ -231,7 +293,7 @@ def static_equilibrium(
         stiffness=K,
         residual=w,
         energy=float(potential_energy(robot, p, R, a, paid_out=rho, gamma=gamma)),
-        success=status == "converged",
+        success=status == Status.OK.label,
         status=status,
         iterations=it,
         paid_out=rho,
@@ -276,8 +338,11 @@ def equilibrium_from_motor_angles(
 
 
 @dataclass(frozen=True)
-class TiltCompliance:
+class TiltCompliance(Result):
     """Linear response of the platform to a pulley load at an equilibrium.
+
+    Follows the result protocol of :mod:`cablekit.results`: ``ok`` and ``status`` are the
+    equilibrium's.
 
     Attributes
     ----------
@@ -301,8 +366,62 @@ class TiltCompliance:
     equilibrium: EquilibriumResult
 
     def tilt_deg(self, gamma: float) -> float:
-        """Tilt (degrees) under a load gamma (N m)."""
+        """Tilt (degrees) under a load gamma (N m).
+
+        Parameters
+        ----------
+        robot : Robot
+        gamma : float
+            Pulley load (N m).
+        """
         return float(np.degrees(abs(gamma) * self.tilt))
+
+    @property
+    def ok(self) -> bool:
+        """The equilibrium converged."""
+        return self.equilibrium.ok
+
+    @property
+    def status(self) -> str:
+        """The equilibrium's status label."""
+        return self.equilibrium.status
+
+    @property
+    def message(self) -> str:
+        return f"tilt {np.degrees(self.tilt):.4g} deg per N m of pulley load"
+
+    def to_dict(self) -> dict:
+        """``rotation`` (rad/(N m)), ``translation`` (m/(N m)), ``alpha``, ``tilt``,
+        ``ok``, ``status``, ``message`` and the ``equilibrium``."""
+        return jsonable(
+            {
+                "rotation": self.rotation,
+                "translation": self.translation,
+                "alpha": self.alpha,
+                "tilt": self.tilt,
+                "ok": self.ok,
+                "status": self.status,
+                "message": self.message,
+                "equilibrium": self.equilibrium.to_dict(),
+            }
+        )
+
+    def plot(self, ax=None):
+        """Rotation per N m of pulley load about x, y, z (deg/(N m)), as bars.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="TiltCompliance.plot")
+        ax.bar(["x", "y", "z"], np.degrees(self.rotation))
+        ax.set_ylabel("rotation per pulley load (deg / (N m))")
+        ax.set_title(self.message)
+        return ax
 
 
 def tilt_compliance(
@@ -317,8 +436,11 @@ def tilt_compliance(
 
     Parameters
     ----------
+    robot : Robot
     position : array_like, shape (3,)
+        P in F0 (m).
     alpha : float
+        Pulley angle (rad).
     pulley_load : {'platform', 'environment'}, optional
     """
     from ..kinematics import inverse_kinematics

@@ -24,6 +24,7 @@ from joblib import Parallel, delayed
 from .. import budget as _budget
 from ..errors import InputError
 from ..model.robot import Robot
+from ..results import Result, jsonable, new_axes
 from .simulator import SimulationOptions, run_simulation
 
 SAMPLE_BYTES = 16 * 1024
@@ -130,6 +131,7 @@ def perturb_robot(
 
     Parameters
     ----------
+    robot : Robot
     exit_offsets, anchor_offsets : array_like, shape (m, 3), optional
         (m).
     drum_radius_scale : array_like, shape (d,), optional
@@ -166,12 +168,15 @@ def distribution(values) -> dict:
 
 
 @dataclass(frozen=True)
-class MonteCarloResult:
+class MonteCarloResult(Result):
     """Summaries of N perturbed runs.
+
+    Follows the result protocol of :mod:`cablekit.results`: ``ok`` and ``status`` per
+    sample; :meth:`to_dict` is :meth:`summary` with ``message``.
 
     Attributes
     ----------
-    summaries : list of dict
+    summaries : tuple of dict
         :meth:`SimulationResult.summary` of each sample, in sample order.
     errors : ErrorModel
     seed : int
@@ -187,7 +192,50 @@ class MonteCarloResult:
     wall_s: float
     workers: int
 
+    @property
+    def status(self) -> np.ndarray:
+        """Per sample: the run's status label, (N,) of str."""
+        return np.array([str(s["status"]) for s in self.summaries], dtype=str)
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Per sample: the run completed (``status == 'ok'``), (N,) of bool."""
+        return self.status == "ok"
+
+    @property
+    def message(self) -> str:
+        n = len(self.summaries)
+        tilt = distribution(self.values("max_tilt_deg"))["max"]
+        worst = "" if tilt is None else f"; worst tilt {tilt:.3g} deg"
+        return f"{int(self.ok.sum())} of {n} perturbed runs completed{worst}"
+
+    def to_dict(self) -> dict:
+        """:meth:`summary` with ``status`` (per sample) and ``message``."""
+        return jsonable({**self.summary(), "status": self.status, "message": self.message})
+
+    def plot(self, ax=None, *, key: str = "max_tilt_deg"):
+        """Histogram of one summary key over the samples (default the largest tilt, deg).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+        key : str
+            One of :data:`cablekit.simulation.result.SUMMARY_KEYS`.
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="MonteCarloResult.plot")
+        v = self.values(key)
+        ax.hist(v[np.isfinite(v)], bins=max(5, min(50, len(v) // 4)))
+        ax.set_xlabel(key)
+        ax.set_ylabel("samples")
+        ax.set_title(self.message)
+        return ax
+
     def values(self, key: str) -> np.ndarray:
+        """One summary key over the samples, (N,) (NaN where a run gave none)."""
         return np.array(
             [s[key] if s[key] is not None else np.nan for s in self.summaries], dtype=float
         )
@@ -296,4 +344,4 @@ def monte_carlo(
         summaries = Parallel(n_jobs=workers, backend="loky")(delayed(_run_one)(j) for j in jobs)
     # With seed=None, the fresh entropy drawn is recorded: the run can still be repeated.
     used = seed if seed is not None else int(root.entropy)
-    return MonteCarloResult(summaries, errors, used, time.perf_counter() - start, workers)
+    return MonteCarloResult(tuple(summaries), errors, used, time.perf_counter() - start, workers)

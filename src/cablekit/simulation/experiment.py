@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import require
 from ..fileio import atomic_path, atomic_write, output_folder, to_jsonable
 from ..model.io import load_robot
+from ..results import Result, jsonable, new_axes
 from .errors_model import ErrorModel
 from .result import SimulationResult
 from .simulator import SimulationOptions, run_simulation
@@ -33,8 +33,11 @@ PAPER_MAX_TILT_DEG = {"cdsmg-b": 3.0, "cdsmg-a": 10.0}
 
 
 @dataclass(frozen=True, eq=False)
-class TiltExperiment:
+class TiltExperiment(Result):
     """Runs of the tilt experiment, keyed ``(robot name, 'ideal' | 'errors')``.
+
+    Follows the result protocol of :mod:`cablekit.results`: ``ok`` and ``status`` per run
+    (in the order of ``runs``); :meth:`to_dict` gives the :meth:`table`.
 
     Attributes
     ----------
@@ -47,6 +50,26 @@ class TiltExperiment:
     runs: dict = field(repr=False)
     errors: ErrorModel
     seed: int
+
+    @property
+    def status(self) -> np.ndarray:
+        """Per run: its status label, (runs,) of str."""
+        return np.array([str(r.status) for r in self.runs.values()], dtype=str)
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Per run: completed (``status == 'ok'``), (runs,) of bool."""
+        return self.status == "ok"
+
+    @property
+    def message(self) -> str:
+        rows = self.table()
+        worst = max((r["max_tilt_deg"] for r in rows), default=0.0)
+        return f"{int(self.ok.sum())} of {len(rows)} runs completed; largest tilt {worst:.3g} deg"
+
+    def to_dict(self) -> dict:
+        """``table`` (:meth:`table`), ``seed`` and ``message``."""
+        return jsonable({"table": self.table(), "seed": self.seed, "message": self.message})
 
     def table(self) -> list[dict]:
         """One row per run: robot, case, max |roll|, |pitch|, |yaw|, tilt (deg), status."""
@@ -80,19 +103,30 @@ class TiltExperiment:
             )
         return "\n".join(lines) + "\n(max |angle| in degrees over the run)"
 
-    def plot(self):
+    def plot(self, ax=None):
         """A Fig. 12-like figure: roll, pitch, yaw (deg) against time, one column per set-up,
-        ideal and with errors overlaid. Returns the matplotlib Figure."""
-        plt = require("matplotlib.pyplot", feature="TiltExperiment.plot", extra="plot")
+        ideal and with errors overlaid.
+
+        Parameters
+        ----------
+        ax : array of matplotlib Axes, shape (3, robots), optional
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
         robots = list(dict.fromkeys(r for r, _ in self.runs))
-        fig, axes = plt.subplots(
-            3,
-            len(robots),
+        axes = new_axes(
+            ax,
+            feature="TiltExperiment.plot",
+            nrows=3,
+            ncols=len(robots),
             sharex=True,
             figsize=(5 * len(robots), 6),
             squeeze=False,
-            constrained_layout=True,
         )
+        axes = np.asarray(axes, dtype=object).reshape(3, len(robots))
+        fig = axes[0, 0].figure
         for j, robot in enumerate(robots):
             for (rb, case), res in self.runs.items():
                 if rb == robot:

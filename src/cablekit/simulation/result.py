@@ -8,8 +8,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import require
 from ..fileio import atomic_path, atomic_write, output_folder, to_jsonable
+from ..results import Result, jsonable, new_axes
 
 __all__ = ["SimulationResult", "SUMMARY_KEYS"]
 
@@ -27,8 +27,11 @@ SUMMARY_KEYS = (
 
 
 @dataclass(frozen=True, eq=False)
-class SimulationResult:
+class SimulationResult(Result):
     """A simulated run (time axis first).
+
+    Follows the result protocol of :mod:`cablekit.results`: one ``status`` for the run,
+    ``ok`` (alias ``success``) when it is ``ok``; :meth:`to_dict` is :meth:`summary`.
 
     Attributes
     ----------
@@ -98,8 +101,14 @@ class SimulationResult:
 
     # ------------------------------------------------------------------ metrics
     @property
-    def success(self) -> bool:
+    def ok(self) -> bool:
+        """The run completed without a blow-up (``status == 'ok'``)."""
         return self.status == "ok"
+
+    @property
+    def success(self) -> bool:
+        """``ok`` under its earlier name."""
+        return self.ok
 
     @property
     def simulated_s(self) -> float:
@@ -170,13 +179,17 @@ class SimulationResult:
             out["max_tracking_error_m"] = float(err.max())
         return out
 
+    def to_dict(self) -> dict:
+        """:meth:`summary`, JSON-ready."""
+        return jsonable(self.summary())
+
     # ------------------------------------------------------------------ output
-    def plot(self, axes=None, *, label: str | None = None):
+    def plot(self, ax=None, *, label: str | None = None):
         """Roll, pitch, yaw (degrees) against time, one panel each (like the paper's Fig. 12).
 
         Parameters
         ----------
-        axes : sequence of 3 matplotlib Axes, optional
+        ax : sequence of 3 matplotlib Axes, optional
             Draw into these (e.g. to overlay several runs); a new figure otherwise.
         label : str, optional
             Legend label (default: the robot name).
@@ -185,11 +198,8 @@ class SimulationResult:
         -------
         matplotlib.figure.Figure
         """
-        plt = require("matplotlib.pyplot", feature="SimulationResult.plot", extra="plot")
-        if axes is None:
-            fig, axes = plt.subplots(3, 1, sharex=True, figsize=(8, 6), constrained_layout=True)
-        else:
-            fig = axes[0].figure
+        axes = new_axes(ax, feature="SimulationResult.plot", nrows=3, sharex=True, figsize=(8, 6))
+        fig = axes[0].figure
         deg = np.degrees(self.rpy)
         for k, name in enumerate(("roll", "pitch", "yaw")):
             axes[k].plot(self.t, deg[:, k], lw=1.0, label=label or self.robot_name)

@@ -335,7 +335,7 @@ def simulate(
     length_offsets : array_like, shape (m,), optional
         Initial cable-length offsets (m).
     duration : float, optional
-        Simulate only the first ``duration`` seconds of the trajectory.
+        Simulate only the first ``duration`` seconds of the trajectory (s).
     dt : float, optional
         Integration step (s) of the ``numba`` engine; default from the highest natural
         frequency (:func:`default_step`).

@@ -28,7 +28,9 @@ import numpy as np
 
 from ..errors import InputError, ShapeError
 from ..kernels import reference as core
+from ..kernels.status import Status
 from ..model.robot import Robot
+from ..results import Result, jsonable, new_axes
 from ..spatial import as_vectors, skew
 
 __all__ = [
@@ -75,10 +77,12 @@ def branch_forces(robot: Robot, position, rotation=None, alpha=0.0, *, paid_out)
 
     Parameters
     ----------
+    robot : Robot
     position : array_like, shape (..., 3)
         P (m).
     rotation : array_like, shape (..., 3, 3), optional
     alpha : array_like, shape (...)
+        Pulley angle (rad).
     paid_out : array_like, shape (..., m)
         Paid-out lengths rho_i commanded by the drums (m); the free lengths are
         ``L_i = rho_i - e_i r_p alpha``.
@@ -118,6 +122,7 @@ def generalized_forces(
 
     Parameters
     ----------
+    robot : Robot
     position, rotation, alpha, paid_out
         See :func:`branch_forces`.
     gamma : float
@@ -165,9 +170,12 @@ def stiffness_matrix(
 
     Parameters
     ----------
+    robot : Robot
     position : array_like, shape (..., 3)
+        P in F0 (m).
     rotation : array_like, shape (..., 3, 3), optional
     alpha : array_like, shape (...)
+        Pulley angle (rad).
     paid_out : array_like, shape (..., m), optional
     tensions : array_like, shape (..., m), optional
         (N).
@@ -262,8 +270,11 @@ def mass_matrix(robot: Robot, rotation=None) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class ModalResult:
+class ModalResult(Result):
     """Small-amplitude vibration modes about a pose.
+
+    Follows the result protocol of :mod:`cablekit.results`: ``ok`` is ``stable``,
+    ``status`` ``ok`` or ``unstable``.
 
     Attributes
     ----------
@@ -294,6 +305,59 @@ class ModalResult:
         """Largest omega (rad/s)."""
         return float(np.sqrt(max(self.eigenvalues.max(), 0.0)))
 
+    @property
+    def ok(self) -> bool:
+        """Every mode stable."""
+        return self.stable
+
+    @property
+    def status(self) -> str:
+        """``ok`` or ``unstable`` (a direction of negative stiffness)."""
+        return Status.OK.label if self.stable else Status.UNSTABLE.label
+
+    @property
+    def message(self) -> str:
+        f = self.frequencies
+        text = f"{len(f)} modes, {f.min():.4g} to {f.max():.4g} Hz" if f.size else "no modes"
+        return text + ("" if self.stable else "; unstable")
+
+    def to_dict(self) -> dict:
+        """Every attribute (Hz, rad^2/s^2), ``ok``, ``status`` and ``message``."""
+        return jsonable(
+            {
+                "frequencies": self.frequencies,
+                "eigenvalues": self.eigenvalues,
+                "modes": self.modes,
+                "stiffness": self.stiffness,
+                "mass": self.mass,
+                "asymmetry": self.asymmetry,
+                "stable": self.stable,
+                "ok": self.ok,
+                "status": self.status,
+                "message": self.message,
+            }
+        )
+
+    def plot(self, ax=None):
+        """Natural frequencies (Hz) by mode number, unstable ones in red.
+
+        Parameters
+        ----------
+        robot : Robot
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="ModalResult.plot")
+        f = self.frequencies
+        ax.bar(np.arange(1, len(f) + 1), f, color=np.where(f < 0, "C3", "C0"))
+        ax.set_xlabel("mode")
+        ax.set_ylabel("frequency (Hz)")
+        ax.set_title(self.message)
+        return ax
+
 
 def modal_analysis(
     robot: Robot, position, rotation=None, alpha=0.0, *, paid_out=None, tensions=None
@@ -305,9 +369,12 @@ def modal_analysis(
 
     Parameters
     ----------
+    robot : Robot
     position : array_like, shape (3,)
+        P in F0 (m).
     rotation : array_like, shape (3, 3), optional
     alpha : float
+        Pulley angle (rad).
     paid_out, tensions : array_like, shape (m,)
         See :func:`stiffness_matrix`.
     """

@@ -40,6 +40,7 @@ from ..kernels.solve import METHODS
 from ..kernels.status import codes, labels
 from ..kernels.tolerances import reachability_tolerance
 from ..model.robot import Robot
+from ..results import Result, jsonable, readonly
 from ..statics import TENSION_METHODS, external_wrench, solve_tensions
 from ..transmission import torque_matrix
 from . import limits as _limits
@@ -56,8 +57,13 @@ or for ``infeasible`` the least-norm equilibrium outside the limits)."""
 
 
 @dataclass(frozen=True, eq=False)
-class JointSpaceProfile:
+class JointSpaceProfile(Result):
     """A trajectory mapped to every branch, drum and motor, with tensions and limit checks.
+
+    Follows the result protocol of :mod:`cablekit.results`: ``ok`` and ``status`` per
+    sample (the pose-wise verdict: reachable, not degenerate, an equilibrium within the
+    tension limits); ``feasible`` is the whole trajectory's verdict (no limit broken
+    anywhere, speeds and torques included), and :meth:`to_dict` gives it as ``ok``.
 
     Shapes: T samples, m branches (``robot.cable_names``), d drums, k motors. Time first.
 
@@ -155,6 +161,46 @@ class JointSpaceProfile:
         """No limit is broken anywhere along the trajectory."""
         return not self.violations
 
+    @cached_property
+    def status(self) -> np.ndarray:
+        """Per sample (T,) of str: ``degenerate``, ``unreachable``, else the tension status
+        (``ok`` without tensions)."""
+        T = len(self.sample.t)
+        st = np.full(T, "ok", dtype=object)
+        if self.tension_status is not None:
+            st[:] = self.tension_status
+        st[~self.reachable] = "unreachable"
+        if self.degenerate is not None:
+            st[np.asarray(self.degenerate, dtype=bool).reshape(T, -1).any(axis=-1)] = "degenerate"
+        return readonly(st.astype(str))
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Per sample: ``status == 'ok'``, (T,) of bool."""
+        return self.status == "ok"
+
+    @property
+    def message(self) -> str:
+        n = len(self.sample.t)
+        if self.feasible:
+            return f"{self.robot.name}: every limit held over {n} samples"
+        names = sorted({v["quantity"] for v in self.violations})
+        first = min(v["first_time"] for v in self.violations)
+        return (
+            f"{self.robot.name}: {len(self.violations)} limits broken "
+            f"({', '.join(names)}), first at t = {first:.6g} s"
+        )
+
+    def to_dict(self) -> dict:
+        """:meth:`summary` with ``ok`` (the trajectory's ``feasible``), ``status`` (the first
+        broken pose-wise status, ``out-of-bounds`` for a broken speed or torque limit, or
+        ``ok``) and ``message``."""
+        bad = self.status[self.status != "ok"]
+        status = str(bad[0]) if bad.size else ("ok" if self.feasible else "out-of-bounds")
+        return jsonable(
+            {**self.summary(), "ok": self.feasible, "status": status, "message": self.message}
+        )
+
     @property
     def reachable(self) -> np.ndarray:
         """Per sample: the transmission reaches the pose (T,) of bool."""
@@ -209,11 +255,22 @@ class JointSpaceProfile:
 
         return save_profile(self, path, format=format, rates=rates, force=force)
 
-    def plot(self, *, directory=None, force: bool = False):
-        """Matplotlib figures of the profile (see :func:`cablekit.trajectory.plot.plot_profile`)."""
-        from .plot import plot_profile
+    def plot(self, ax=None):
+        """Position, motor angles, paid-out lengths and (when computed) tensions against
+        time, one panel each. The separate figures, saved as PNG files, come from
+        :func:`cablekit.trajectory.plot.plot_profile`.
 
-        return plot_profile(self, directory=directory, force=force)
+        Parameters
+        ----------
+        ax : sequence of 4 matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.figure.Figure
+        """
+        from .plot import plot_panels
+
+        return plot_panels(self, ax)
 
 
 def profile_bytes(robot: Robot) -> int:

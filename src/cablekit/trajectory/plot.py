@@ -14,7 +14,7 @@ import numpy as np
 from ..errors import require
 from ..fileio import atomic_path, output_folder
 
-__all__ = ["FIGURES", "MAX_POINTS", "plot_profile"]
+__all__ = ["FIGURES", "MAX_POINTS", "plot_profile", "plot_panels"]
 
 FIGURES = ("path3d", "position", "alpha", "motor_angles", "cable_lengths", "tensions")
 """Names of the figures :func:`plot_profile` makes (``tensions`` only with tensions)."""
@@ -27,6 +27,63 @@ def _figure(size=(8.0, 4.5)):
     from matplotlib.figure import Figure
 
     return Figure(figsize=size, layout="constrained")
+
+
+def _limit_lines(ax, levels, **style):
+    """Dashed lines at limit levels that leave the axis range to the data: a limit far
+    from the data would otherwise squash the curves into a flat band."""
+    ylim = ax.get_ylim()
+    for k, b in enumerate(levels):
+        ax.axhline(b, **(style if k == 0 else {**style, "label": None}))
+    ax.set_ylim(ylim)
+
+
+def plot_panels(profile, ax=None):
+    """Position, motor angles, paid-out lengths and tensions against time in one figure.
+
+    Parameters
+    ----------
+    profile : JointSpaceProfile
+    ax : sequence of 4 matplotlib Axes, optional
+        Draw into these; a new figure otherwise.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    r = profile.robot
+    s = profile.sample
+    step = max(1, int(np.ceil(len(s.t) / MAX_POINTS)))
+    sl = slice(None, None, step)
+    t = s.t[sl]
+    if ax is None:
+        fig = _figure((9.0, 8.0))
+        ax = fig.subplots(4, 1, sharex=True)
+    else:
+        fig = ax[0].figure
+    for i, c in enumerate("xyz"):
+        ax[0].plot(t, s.position[sl, i], label=c)
+    ax[0].set_ylabel("position (m)")
+    ax[0].legend(fontsize="small", ncol=3)
+    for k, n in enumerate(r.motor_names):
+        ax[1].plot(t, profile.motor_angles[sl, k], label=n)
+    ax[1].set_ylabel("motor angle (rad)")
+    ax[1].legend(fontsize="small", ncol=len(r.motor_names))
+    for i, n in enumerate(r.cable_names):
+        ax[2].plot(t, profile.cable_lengths[sl, i], label=n)
+    ax[2].set_ylabel("rho (m)")
+    if profile.tensions is not None:
+        for i, n in enumerate(r.cable_names):
+            ax[3].plot(t, profile.tensions[sl, i], label=n)
+        ax[3].set_ylabel("tension (N)")
+    else:
+        ax[3].text(0.3, 0.5, "tensions not computed", transform=ax[3].transAxes)
+    for a in ax:
+        a.grid(alpha=0.3)
+        _marks(a, profile)
+    ax[-1].set_xlabel("t (s)")
+    ax[0].set_title(profile.message)
+    return fig
 
 
 def _marks(ax, profile):
@@ -97,8 +154,7 @@ def _figures(profile) -> dict:
         ax.set_ylabel(f"{c} (m)")
         ax.grid(alpha=0.3)
         if r.workspace_bounds is not None:
-            for b in r.workspace_bounds[i]:
-                ax.axhline(b, color="tab:gray", ls="--", lw=0.8)
+            _limit_lines(ax, r.workspace_bounds[i], color="tab:gray", ls="--", lw=0.8)
     axes[-1].set_xlabel("t (s)")
     axes[0].set_title("Position of P")
     figs["position"] = fig
@@ -135,8 +191,7 @@ def _figures(profile) -> dict:
         for i, n in enumerate(r.cable_names):
             ax.plot(t, profile.tensions[sl, i], label=n)
         lo, hi = r.tension_limits[:, 0].min(), r.tension_limits[:, 1].max()
-        ax.axhline(lo, color="tab:red", ls="--", lw=0.8, label="limits")
-        ax.axhline(hi, color="tab:red", ls="--", lw=0.8)
+        _limit_lines(ax, (lo, hi), color="tab:red", ls="--", lw=0.8, label="limits")
         ax.set(
             xlabel="t (s)",
             ylabel="tension (N)",

@@ -29,13 +29,16 @@ from ..kinematics import (
     paid_out_from_motor_angles,
 )
 from ..model.robot import Robot
+from ..results import Result, jsonable, new_axes
 
 __all__ = ["Reconstruction", "read_motor_log", "reconstruct_trajectory"]
 
 
 @dataclass(frozen=True)
-class Reconstruction:
+class Reconstruction(Result):
     """Poses recovered from motor angles (time first).
+
+    Follows the result protocol of :mod:`cablekit.results`; ``ok`` is ``success``.
 
     Attributes
     ----------
@@ -50,8 +53,10 @@ class Reconstruction:
     rpy : ndarray (T, 3)
         rad (zero for an orientation-locked robot).
     success : ndarray (T,) of bool
+        ``status == 'ok'``.
     status : ndarray (T,) of str
-        As :class:`cablekit.ForwardKinematicsResult`.
+        As :class:`cablekit.ForwardKinematicsResult`: ``ok``, ``not-converged``,
+        ``inconsistent``.
     iterations : ndarray (T,) of int
     residual : ndarray (T,)
         Largest paid-out length mismatch (m).
@@ -76,6 +81,56 @@ class Reconstruction:
             "max_residual": float(self.residual.max()) if self.t.size else 0.0,
             "first_failure_time": float(self.t[np.argmax(bad)]) if bad.any() else None,
         }
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Per sample: the pose was recovered (``status == 'ok'``), shape (T,)."""
+        return self.success
+
+    @property
+    def message(self) -> str:
+        s = self.summary()
+        text = f"{s['converged']} of {s['samples']} samples recovered"
+        if s["first_failure_time"] is not None:
+            text += f"; first failure at t = {s['first_failure_time']:.6g} s"
+        return text
+
+    def to_dict(self) -> dict:
+        """:meth:`summary` with ``status`` (``ok`` when every sample converged, else
+        ``not-converged`` or ``inconsistent``, the first failure's), ``ok`` and ``message``;
+        the time series are in :meth:`columns`."""
+        bad = self.status[self.status != "ok"]
+        return jsonable(
+            {
+                **self.summary(),
+                "ok": bool(self.success.all()),
+                "status": str(bad[0]) if bad.size else "ok",
+                "message": self.message,
+            }
+        )
+
+    def plot(self, ax=None):
+        """Recovered position (m) against time, x, y and z on one panel.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="Reconstruction.plot")
+        for k, n in enumerate("xyz"):
+            ax.plot(self.t, self.position[:, k], label=n)
+        bad = ~self.success
+        if bad.any():
+            ax.plot(self.t[bad], self.position[bad, 0], "x", color="C3", label="not recovered")
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel("position (m)")
+        ax.set_title(self.message)
+        ax.legend(fontsize="small")
+        return ax
 
     def columns(self, robot: Robot) -> dict[str, np.ndarray]:
         """``t``, the coordinates by name, ``success`` (0/1) and ``residual``."""

@@ -307,6 +307,7 @@ def box_corners(size, position=None, rotation=None) -> np.ndarray:
     size : array_like (3,)
         Edge lengths along the box axes (m).
     position : array_like (..., 3), optional
+        P in F0 (m).
     rotation : array_like (..., 3, 3), optional
 
     Returns

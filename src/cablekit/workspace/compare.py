@@ -11,7 +11,9 @@ import numpy as np
 
 from ..errors import InputError, require
 from ..fileio import atomic_path, check_output, output_folder
+from ..kernels.status import Status
 from ..model.robot import Robot
+from ..results import Result, jsonable, new_axes
 from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP
 from .result import WorkspaceResult
 
@@ -21,23 +23,78 @@ MODELS = ("full", "translational")
 
 
 @dataclass(frozen=True)
-class ComparisonResult:
+class ComparisonResult(Result):
     """Workspaces of several robots under several static models.
+
+    Follows the result protocol of :mod:`cablekit.results`: ``ok`` and ``status`` are per
+    row (``ok`` or ``unsupported``: the robot has no such static model).
 
     Attributes
     ----------
     results : dict of (robot name, model) -> WorkspaceResult
         Only the models a robot supports.
-    rows : list of dict
+    rows : tuple of dict
         One per (robot, model): robot, model, available, volume_m3, feasible_count,
         total_count, fraction, extents, home_feasible, home_component_volume_m3.
-    figures : list of Path
+    figures : tuple of Path
         PNG files written.
     """
 
     results: dict
     rows: list
     figures: list
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Per row: the workspace was evaluated (the robot has the model), (rows,) bool."""
+        return np.array([bool(r["available"]) for r in self.rows], dtype=bool)
+
+    @property
+    def status(self) -> np.ndarray:
+        """Per row: ``ok`` or ``unsupported``, (rows,) str."""
+        return np.where(self.ok, Status.OK.label, Status.UNSUPPORTED.label)
+
+    @property
+    def message(self) -> str:
+        best = max(
+            (r for r in self.rows if r["available"]), key=lambda r: r["volume_m3"], default=None
+        )
+        if best is None:
+            return "no robot has any of the asked-for static models"
+        return (
+            f"{len(self.results)} workspaces; largest {best['robot']} ({best['model']}), "
+            f"{best['volume_m3']:.4g} m^3"
+        )
+
+    def to_dict(self) -> dict:
+        """``rows`` (each with its ``status``), ``figures`` (paths) and ``message``."""
+        rows = [{**r, "status": str(st)} for r, st in zip(self.rows, self.status, strict=True)]
+        return jsonable({"rows": rows, "figures": self.figures, "message": self.message})
+
+    def plot(self, ax=None):
+        """Volume (m^3) per robot, one bar per static model.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="ComparisonResult.plot")
+        robots = list(dict.fromkeys(r["robot"] for r in self.rows))
+        models = list(dict.fromkeys(r["model"] for r in self.rows))
+        width = 0.8 / max(len(models), 1)
+        for j, model in enumerate(models):
+            vol = {r["robot"]: r.get("volume_m3") for r in self.rows if r["model"] == model}
+            vals = [vol.get(rb) or 0.0 for rb in robots]
+            ax.bar(np.arange(len(robots)) + j * width, vals, width, label=model)
+        ax.set_xticks(np.arange(len(robots)) + 0.4 - width / 2, robots)
+        ax.set_ylabel("volume (m^3)")
+        ax.set_title("wrench-feasible workspace")
+        ax.legend(fontsize="small")
+        return ax
 
     def table(self) -> str:
         """A plain-text table of :attr:`rows`."""
@@ -274,4 +331,4 @@ def compare_workspaces(
                 ps = out / f"wfw-slices-{model}.png"
                 _plot_slices(results, names, model, ps)
                 figures += [p3, ps]
-    return ComparisonResult(results=results, rows=rows, figures=figures)
+    return ComparisonResult(results=results, rows=tuple(rows), figures=tuple(figures))

@@ -330,7 +330,14 @@ def build_problem(
 def reference_wrench_matrix(problem: WorkspaceProblem, positions) -> np.ndarray:
     """W for positions (N, 3) -> (N, n, m), by NumPy (the core's
     :func:`cablekit.kernels.reference.wrench_matrix`; zero force columns for degenerate
-    branches)."""
+    branches).
+
+    Parameters
+    ----------
+    problem : WorkspaceProblem
+    positions : array_like, shape (N, 3)
+        P in F0 (m).
+    """
     p = np.asarray(positions, dtype=float)
     floor = core.coordinate_floor(p, coordinate_extent(problem.exit_points, problem.anchors))
     W, _, _ = core.wrench_matrix(

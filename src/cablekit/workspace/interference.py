@@ -19,7 +19,9 @@ from itertools import combinations
 import numpy as np
 
 from ..errors import InputError
+from ..kernels.status import Status
 from ..model.robot import Robot
+from ..results import Result, jsonable, new_axes
 
 __all__ = ["InterferenceResult", "interference", "segment_distance", "INSIDE_TOLERANCE"]
 
@@ -28,8 +30,11 @@ INSIDE_TOLERANCE = 1e-6
 
 
 @dataclass(frozen=True)
-class InterferenceResult:
+class InterferenceResult(Result):
     """Interference at N positions.
+
+    Follows the result protocol of :mod:`cablekit.results`: ``ok`` is "no contact",
+    ``status`` ``ok`` or ``interference`` per position.
 
     Attributes
     ----------
@@ -53,7 +58,76 @@ class InterferenceResult:
 
     @property
     def any(self) -> np.ndarray:
+        """Per position: some contact, (N,) of bool."""
         return self.cable_cable | self.cable_platform
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Per position: no contact, (N,) of bool."""
+        return ~self.any
+
+    @property
+    def status(self) -> np.ndarray:
+        """Per position: ``ok`` or ``interference``, (N,) of str."""
+        return np.where(self.any, Status.INTERFERENCE.label, Status.OK.label)
+
+    @property
+    def message(self) -> str:
+        return (
+            f"{int(np.count_nonzero(self.any))} of {self.any.size} positions interfere "
+            f"({int(np.count_nonzero(self.cable_cable))} cable-cable, "
+            f"{int(np.count_nonzero(self.cable_platform))} cable-platform)"
+        )
+
+    def counts(self) -> dict:
+        """Positions with each colliding pair (``"a-b"``) and each branch through the
+        platform (its name)."""
+        pairs, branches = {}, {}
+        for p, (i, j) in enumerate(self.pair_index):
+            n = int(np.count_nonzero((self.pairs >> np.uint64(p)) & np.uint64(1)))
+            if n:
+                pairs[f"{self.cable_names[i]}-{self.cable_names[j]}"] = n
+        for i, name in enumerate(self.cable_names):
+            n = int(np.count_nonzero((self.platform >> np.uint64(i)) & np.uint64(1)))
+            if n:
+                branches[name] = n
+        return {"pairs": pairs, "platform_branches": branches}
+
+    def to_dict(self) -> dict:
+        """Per position ``cable_cable``, ``cable_platform``, ``ok``, ``status``; the
+        :meth:`counts`, ``cable_names`` and ``message``."""
+        return jsonable(
+            {
+                "cable_cable": self.cable_cable,
+                "cable_platform": self.cable_platform,
+                "ok": self.ok,
+                "status": self.status,
+                **self.counts(),
+                "cable_names": list(self.cable_names),
+                "message": self.message,
+            }
+        )
+
+    def plot(self, ax=None):
+        """Positions per colliding pair and per branch through the platform (bars).
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="InterferenceResult.plot")
+        c = self.counts()
+        names = list(c["pairs"]) + [f"{n} / platform" for n in c["platform_branches"]]
+        vals = list(c["pairs"].values()) + list(c["platform_branches"].values())
+        ax.bar(names, vals)
+        ax.set_ylabel("positions")
+        ax.set_title(self.message)
+        ax.tick_params(axis="x", labelrotation=45)
+        return ax
 
     def colliding_pairs(self, k: int) -> list[tuple[str, str]]:
         """Names of the colliding branch pairs at position k."""

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, require
+from ..results import Result, jsonable, status_labels
 from .grid import Grid
 from .kernels import REASONS
 from .metrics import bounding_box, home_component
@@ -57,8 +58,12 @@ def field_dtype(name: str):
 
 
 @dataclass(frozen=True, eq=False)
-class WorkspaceResult:
+class WorkspaceResult(Result):
     """A workspace on a regular grid of positions.
+
+    Follows the result protocol of :mod:`cablekit.results`: ``ok`` is ``mask``,
+    ``status`` the labels of ``reason``; :meth:`to_dict` is :meth:`summary` (the per-point
+    arrays go to files through :meth:`save`).
 
     The fields below are a stable interface (the viewer reads them): arrays are indexed
     ``[ix, iy, iz]`` over the grid coordinates ``x``, ``y``, ``z`` (all in metres, F0).
@@ -121,6 +126,28 @@ class WorkspaceResult:
     lock_rank: np.ndarray | None = None
     settings: dict = field(default_factory=dict)
     home_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+
+    # ------------------------------------------------------------------ protocol
+    @property
+    def ok(self) -> np.ndarray:
+        """``mask`` under the protocol's name, (nx, ny, nz) of bool."""
+        return self.mask
+
+    @property
+    def status(self) -> np.ndarray:
+        """Labels of ``reason`` (:class:`cablekit.kernels.status.Status`), (nx, ny, nz)."""
+        return status_labels(self.reason)
+
+    @property
+    def message(self) -> str:
+        return (
+            f"{self.robot}: {self.feasible_count} of {self.total_count} grid points inside "
+            f"({self.condition}, {self.model}); volume {self.volume_m3:.4g} m^3"
+        )
+
+    def to_dict(self) -> dict:
+        """:meth:`summary` and ``message``, JSON-ready."""
+        return jsonable({**self.summary(), "message": self.message})
 
     # ------------------------------------------------------------------ numbers
     @property
@@ -301,7 +328,7 @@ class WorkspaceResult:
         return load_result(path)
 
     # ------------------------------------------------------------------ plots
-    def plot(self, *, field: str = "mask", z=None, y=None, ax=None):
+    def plot(self, ax=None, *, field: str = "mask", z=None, y=None):
         """Slices of the workspace: x-y at height ``z`` and x-z at ``y`` (default: home).
 
         Parameters
