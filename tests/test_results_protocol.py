@@ -30,6 +30,16 @@ from cablekit.results import Result
 LABELS = {s.label for s in Status}
 
 NOT_RESULTS = {
+    # Collaborators, budgets and output targets (no verdict to report).
+    "cablekit.budget.Budget": "a work budget (limits), checked before allocating",
+    "cablekit.fileio.OutputFolder": "an output folder being written",
+    "cablekit.fileio.OutputTarget": "an output path, checked",
+    "cablekit.output_kinds.OutputKind": "a kind of output and how it is recognised",
+    "cablekit.workspace.execution.DaskExecutor": "an executor (collaborator)",
+    "cablekit.workspace.execution.InProcess": "an executor (collaborator)",
+    "cablekit.workspace.execution.ZarrStore": "a store (collaborator)",
+    "cablekit.workspace.options.WorkspaceOptions": "options",
+    "cablekit.workspace.options.WrenchSet": "options: the added wrench set",
     # Descriptions, options and inputs (frozen, but with no verdict to report).
     "cablekit.model.robot.Robot": "the compiled robot",
     "cablekit.model.robot.Pulley": "part of Robot",
@@ -382,7 +392,6 @@ UNDOCUMENTED = frozenset(
         "cablekit.design.study.worker_tag",
         "cablekit.distributions.lp_certificate",
         "cablekit.distributions.lp_objective",
-        "cablekit.fileio.atomic_path",
         "cablekit.fileio.atomic_write",
         "cablekit.fileio.to_jsonable",
         "cablekit.kernels.reference.branch_vectors",
@@ -397,7 +406,6 @@ UNDOCUMENTED = frozenset(
         "cablekit.kernels.tolerances.length_floor",
         "cablekit.kernels.tolerances.reachability_tolerance",
         "cablekit.kinematics.check_position",
-        "cablekit.kinematics.coordinates_from_pose",
         "cablekit.kinematics.drum_angles_from_paid_out",
         "cablekit.kinematics.paid_out_from_drum_angles",
         "cablekit.kinematics.pose_rotation",
@@ -428,7 +436,6 @@ UNDOCUMENTED = frozenset(
         "cablekit.trajectory.export.column_units",
         "cablekit.trajectory.export.matlab_name",
         "cablekit.trajectory.export.profile_columns",
-        "cablekit.trajectory.export.write_csv",
         "cablekit.trajectory.export.write_json",
         "cablekit.trajectory.export.write_mat",
         "cablekit.trajectory.joint_space.inertial_wrench",
@@ -440,10 +447,8 @@ UNDOCUMENTED = frozenset(
         "cablekit.viewer.inputs.read_trajectory",
         "cablekit.viewer.render.scene_figure",
         "cablekit.viewer.render.scene_html",
-        "cablekit.viewer.render.write_html",
         "cablekit.viewer.scene_html",
         "cablekit.viewer.write_html",
-        "cablekit.viewer.write_view",
         "cablekit.workspace.backends.evaluate_job",
         "cablekit.workspace.backends.open_client",
         "cablekit.workspace.compare.boundary_mesh",
@@ -460,6 +465,27 @@ UNDOCUMENTED = frozenset(
         "cablekit.workspace.store.load_result",
         "cablekit.workspace.store.partial_path",
         "cablekit.workspace.store.save_result",
+        "cablekit.budget.argument_names",
+        "cablekit.budget.format_bytes",
+        "cablekit.budget.format_count",
+        "cablekit.budget.label",
+        "cablekit.budget.parse_bytes",
+        "cablekit.budget.positive",
+        "cablekit.fileio.describe_path",
+        "cablekit.fileio.temp_name",
+        "cablekit.output_kinds.kind",
+        "cablekit.output_kinds.read_manifest",
+        "cablekit.simulation.simulator.run_simulation",
+        "cablekit.trajectory.export.matlab_fields",
+        "cablekit.viewer.render.legend_name",
+        "cablekit.workspace.compute_workspace",
+        "cablekit.workspace.evaluate_workspace",
+        "cablekit.workspace.execution.executor_for",
+        "cablekit.workspace.execution.progress_factory",
+        "cablekit.workspace.grid.grid_shape",
+        "cablekit.workspace.options.default_gamma",
+        "cablekit.workspace.store.check_replaceable",
+        "cablekit.workspace.store.foreign_entries",
     )
 )
 """Public functions whose Parameters sections are still incomplete (strict xfail: a fixed
@@ -467,8 +493,8 @@ one must leave this list). The top-level API (``cablekit.__all__``) is not in it
 
 KWARGS_ALLOWED = {
     "cablekit.inputs.yaml_safe.dump_yaml": "passes **options to yaml.dump: to be made explicit",
-    "cablekit.simulation.simulator.merge_options": (
-        "forwards the keywords of simulate(); SimulationOptions is to replace it"
+    "cablekit.budget.argument_names": (
+        "a context manager mapping keyword names to the labels errors use (--step for step)"
     ),
 }
 

@@ -657,7 +657,23 @@ def pose_from_coordinates(robot: Robot, q) -> tuple[np.ndarray, np.ndarray | Non
 
 
 def coordinates_from_pose(robot: Robot, position, alpha=0.0, rotation=None) -> np.ndarray:
-    """Generalised coordinates q (order ``robot.coordinates``) of poses, shape (..., n_q)."""
+    """Generalised coordinates q (order ``robot.coordinates``) of poses.
+
+    Parameters
+    ----------
+    robot : Robot
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    alpha : array_like, shape (...)
+        Pulley angle (rad); ignored without a loop.
+    rotation : array_like, shape (..., 3, 3), optional
+        Platform orientation; None for the identity. A planar body's angle is read about
+        its plane's normal, in (-pi, pi].
+
+    Returns
+    -------
+    ndarray, shape (..., n_q)
+    """
     p = as_vectors(position, "position")
     a = np.asarray(alpha, dtype=float)
     shape = np.broadcast_shapes(p.shape[:-1], a.shape)
