@@ -358,3 +358,9 @@ def test_python_dash_m():
         [sys.executable, "-m", "cablekit", "robots", "--json"], capture_output=True, text=True
     )
     assert res.returncode == 0 and "cdsmg-b" in res.stdout
+
+
+def test_bare_cablekit_prints_the_help_and_succeeds(capsys):
+    assert main([]) == 0
+    out = capsys.readouterr().out
+    assert "Usage" in out and "workspace" in out

@@ -147,6 +147,9 @@ def main(argv: list[str] | None = None) -> int:
     from ..errors import CablekitError
 
     argv = list(sys.argv[1:] if argv is None else argv)
+    if not argv:
+        # A bare `cablekit` asks what it can do: the help, and success.
+        argv = ["--help"]
     debug = "--debug" in argv
     argv = _join_variadic(argv)
     _register_all()
