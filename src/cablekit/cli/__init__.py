@@ -153,8 +153,11 @@ def main(argv: list[str] | None = None) -> int:
     debug = "--debug" in argv
     argv = _join_variadic(argv)
     _register_all()
+    from ..compile_notice import compile_notice
+
     try:
-        with argument_names(**CLI_NAMES):
+        # The first run of a new installation compiles kernels for seconds: say so.
+        with argument_names(**CLI_NAMES), compile_notice():
             result = app(args=argv, prog_name="cablekit", standalone_mode=False)
     except _EXIT as exc:
         return int(getattr(exc, "exit_code", 0) or 0)

@@ -1,0 +1,115 @@
+"""First-run times of the CLI commands: kernels compiled into an empty Numba cache.
+
+Each command runs in a fresh process with ``NUMBA_CACHE_DIR`` set to an empty folder (the
+first run of a new installation), then again with that cache filled (every later run); the
+difference is the compile time. ``--together`` also runs the commands one after another on
+one empty cache, as a new user does (later commands reuse the kernels earlier ones compiled).
+
+    python benchmarks/bench_first_run.py                 # this source tree
+    python benchmarks/bench_first_run.py --src OLD/src   # and another tree, same run
+
+Prints a table with the machine, its load before and after, and the Numba version. The
+machine is often shared: compare trees only within one run of this script.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parents[1]
+
+COMMANDS = {
+    "workspace": ["workspace", "cdsmg-b", "--quiet", "--json"],
+    "trajectory": ["trajectory", "cdsmg-b", "--reference", "--json"],
+    "simulate": ["simulate", "cdsmg-b", "--reference", "--duration", "2", "--json"],
+    "reproduce --quick": ["reproduce", "--quick", "--no-progress", "--out", "{tmp}/rep"],
+}
+
+
+def _machine() -> str:
+    model = platform.processor() or platform.machine()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
+
+
+def _run(src: Path, argv, cache: Path, tmp: Path) -> float:
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(src))
+    args = [a.replace("{tmp}", str(tmp)) for a in argv]
+    t0 = time.perf_counter()
+    r = subprocess.run(
+        [sys.executable, "-m", "cablekit", *args],
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    dt = time.perf_counter() - t0
+    if r.returncode not in (0, 1):
+        raise SystemExit(f"{' '.join(args)} failed ({r.returncode}):\n{r.stderr}")
+    return dt
+
+
+def measure(src: Path, names, together: bool) -> list[tuple]:
+    rows = []
+    for name in names:
+        with tempfile.TemporaryDirectory() as d:
+            d = Path(d)
+            cache = d / "numba-cache"
+            cache.mkdir()
+            first = _run(src, COMMANDS[name], cache, d / "a")
+            warm = _run(src, COMMANDS[name], cache, d / "b")
+            rows.append((name, first, warm, first - warm))
+    if together:
+        with tempfile.TemporaryDirectory() as d:
+            d = Path(d)
+            cache = d / "numba-cache"
+            cache.mkdir()
+            total_first = sum(_run(src, COMMANDS[n], cache, d / f"a{i}") for i, n in
+                              enumerate(names))  # fmt: skip
+            total_warm = sum(_run(src, COMMANDS[n], cache, d / f"b{i}") for i, n in
+                             enumerate(names))  # fmt: skip
+            rows.append(
+                ("all, one after another", total_first, total_warm, total_first - total_warm)
+            )
+    return rows
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--src", action="append", type=Path, default=[], help="Another src/ tree.")
+    ap.add_argument("--only", action="append", choices=sorted(COMMANDS), help="Some commands.")
+    ap.add_argument("--together", action="store_true", help="Also all on one empty cache.")
+    opts = ap.parse_args()
+    names = opts.only or list(COMMANDS)
+    trees = [HERE / "src", *opts.src]
+    import numba
+
+    load0 = os.getloadavg()
+    results = {str(t): measure(t, names, opts.together) for t in trees}
+    load1 = os.getloadavg()
+    print(f"machine: {_machine()}; Python {platform.python_version()}, Numba {numba.__version__}")
+    print(f"load average (1, 5, 15 min): before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
+          f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")  # fmt: skip
+    print()
+    print("| tree | command | first run (s) | cached (s) | compile (s) |")
+    print("|---|---|---|---|---|")
+    for tree, rows in results.items():
+        for name, first, warm, comp in rows:
+            print(f"| {tree} | `{name}` | {first:.1f} | {warm:.1f} | {comp:.1f} |")
+
+
+if __name__ == "__main__":
+    main()
