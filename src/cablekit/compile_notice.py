@@ -102,6 +102,15 @@ def compile_notice(stream=None) -> _Notice:
     """A context manager: while open, the first compilation of a kernel writes
     :data:`MESSAGE` to ``stream`` (default: ``sys.stderr`` at that moment), once.
 
+    Parameters
+    ----------
+    stream : file-like, optional
+        Where the notice goes; None for ``sys.stderr`` when a compilation starts.
+
+    Returns
+    -------
+    context manager
+
     Examples
     --------
     >>> with compile_notice():  # doctest: +SKIP
