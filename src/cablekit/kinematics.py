@@ -371,7 +371,6 @@ class InverseKinematicsResult(Result):
 
         Parameters
         ----------
-        robot : Robot
         ax : matplotlib Axes, optional
 
         Returns

@@ -144,7 +144,6 @@ class EquilibriumResult(Result):
 
         Parameters
         ----------
-        robot : Robot
         ax : matplotlib Axes, optional
 
         Returns

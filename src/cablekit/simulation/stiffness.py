@@ -343,7 +343,6 @@ class ModalResult(Result):
 
         Parameters
         ----------
-        robot : Robot
         ax : matplotlib Axes, optional
 
         Returns
