@@ -4,8 +4,10 @@
 cablekit output of the same kind. Folders carry a manifest (:data:`MANIFEST`); single files
 carry a mark of their format: the ``cablekit_workspace`` attribute of a workspace store or
 NetCDF file, a ``cablekit`` variable in a MAT file, a leading ``"cablekit"`` entry in a JSON
-table, a ``generator`` meta tag in a view, and for CSV tables their header (the column names
-cablekit writes, with the columns only cablekit writes).
+table, a ``generator`` meta tag in a view, a first comment line in an imported robot file,
+and for CSV
+tables their header (the column names cablekit writes, with the columns only cablekit
+writes).
 """
 
 from __future__ import annotations
@@ -103,6 +105,10 @@ def _html(path: Path) -> bool:
     return b'<meta name="generator" content="cablekit' in _head(path, 4096)
 
 
+def _robot_file(path: Path) -> bool:
+    return _head(path, 64).startswith(b"# robot file written by cablekit")
+
+
 # The column names the CSV tables carry: a table is cablekit's when its header is made of
 # these only and has the columns that only cablekit writes.
 _CSV_NAMES = re.compile(
@@ -160,6 +166,7 @@ KINDS: dict[str, OutputKind] = {
             _csv_table("success", "residual"),
         ),
         OutputKind("view-html", "a cablekit view (HTML)", False, _html),
+        OutputKind("robot-file", "an imported robot file", False, _robot_file),
     )
 }
 """Every kind of output cablekit writes, by name."""

@@ -60,6 +60,7 @@ COMMAND_MODULES = (
     "view",
     "reproduce",
     "design",
+    "interop",
 )
 
 app = typer.Typer(

@@ -24,6 +24,8 @@ Every file cablekit reads goes through this module:
   ``RecursionError``); ``NaN`` and ``Infinity`` are not JSON numbers and are refused.
 - **Integers beyond the range of a float** (about 1.8e308, and so Python's 4,300-digit limit
   too) are refused with the field path: every number cablekit reads becomes a float.
+- **XML** (CASPR and WireX models) is read with ``defusedxml``: no entity declarations (no
+  expansion bombs, no external entities), no DTD fetched, the same depth limit.
 - **Strings** hold no control characters other than tab, line feed and carriage return,
   and no lone surrogates.
 
@@ -48,6 +50,7 @@ from .files import (
 )
 from .json_safe import parse_json
 from .text import printable, text_problem
+from .xml_safe import parse_xml, read_xml
 from .yaml_safe import MAX_ALIAS_NODES, MAX_DEPTH, dump_yaml, parse_yaml
 
 __all__ = [
@@ -62,6 +65,7 @@ __all__ = [
     "input_path",
     "open_input",
     "parse_json",
+    "parse_xml",
     "parse_yaml",
     "path_kind",
     "printable",
@@ -69,6 +73,7 @@ __all__ = [
     "read_document",
     "read_json",
     "read_text",
+    "read_xml",
     "read_yaml",
     "text_problem",
 ]

@@ -1,0 +1,483 @@
+"""WireX / WireCenter robot files (WCRFX, the "XML file format for cable robots" v0.32).
+
+The format is specified in WireX's ``doc/XmlFormat.tex`` (A. Pott, version 0.32 of
+27.04.2016) and written by WireX's reference implementation (``WireLib/RobotData.cpp``,
+``CRobotData::setXmlNode`` and ``CCableParameter::setXmlNode``); cdpyr reads the same files.
+The parts cablekit maps::
+
+    <models version="0.32">
+      <robot name=".." motionpattern="3R3T|3T|1R2T|2T" ...>
+        <geometry>
+          <chain id="1" [cable_type=".." | cable_id="1"] [winch_type=".."]>
+            <base x= y= z= [a11..a33] [radius=]/>      exit point a_i (world frame)
+            <platform x= y= z= [a11..a33]/>             anchor b_i (platform frame)
+          </chain> ...
+        </geometry>
+        <platform name= mass=>                          (the spec's <end_effector>)
+          <inertiatensor Ixx= Iyy= Izz= Ixy= Ixz= Iyz=/>  (the spec's <inertia>)
+          <centerofgravity x= y= z=/>                     (the spec's <centre_of_gravity>)
+        </platform>
+      </robot>
+      <cable name= elasticity= radius= weight= damping= minimum_load= .../>
+      <winch name=><cable f_max= max_velocity=/><drum r_drum=/></winch>
+    </models>
+
+``elasticity`` is read as WireX's reference implementation writes it, the Young modulus of
+the cable (N/m^2, ``CCableParameter::E_wire``, default 1.1e11), so EA = E pi r^2 with the
+cable ``radius``; the spec's table calls it a "specific elasticity [1/N]", which WireX's own
+writer does not follow. cablekit also writes ``stiffness`` (EA in N) on ``<cable>``, an extra
+attribute WireX ignores, so that a robot with no cable diameter keeps its stiffness. See
+``docs/interop.md`` for the mapping table and what is lost.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+
+from .. import __version__
+from ..errors import InputFileError, RobotDefinitionError
+from ..inputs import input_path, printable, read_xml
+from ..model.io import parse_spec
+from ..model.robot import Robot
+from ..model.spec import RobotSpec
+from ._xml import XmlProblem, attr_number, element_label
+
+__all__ = ["WCRFX_VERSION", "import_wcrfx", "wcrfx_text", "MOTION_PATTERNS"]
+
+WCRFX_VERSION = "0.32"
+
+MOTION_PATTERNS = {
+    "3R3T": ("spatial", None),
+    "3T": ("point", None),
+    "1R2T": ("planar", "xy"),
+    "2T": ("planar-point", "xy"),
+}
+"""WireX motion patterns and the cablekit motion (and plane) each is read as. ``3T`` with
+anchors off the platform's origin is read as ``translational``."""
+
+_PATTERN_OF = {
+    "spatial": "3R3T",
+    "translational": "3T",
+    "point": "3T",
+    "planar": "1R2T",
+    "planar-point": "2T",
+}
+
+
+def _vec(el, where, err, keys=("x", "y", "z")) -> list[float]:
+    return [attr_number(el, k, where, err, default=0.0) for k in keys]
+
+
+def _resolve(chain, models, tag: str, where: str, err: XmlProblem):
+    """The ``<cable>`` or ``<winch>`` of a chain: by ``cable_type``/``winch_type`` (its name,
+    the spec), by ``cable_id``/``winch_id`` (1-based, cdpyr), else the first one."""
+    items = models.findall(tag)
+    if not items:
+        return None
+    name = chain.attrib.get(f"{tag}_type")
+    if name is not None and tag == "winch" and name == "IPAnema-Winch" and len(items) == 1:
+        return items[0]  # WireX writes this winch_type whatever the winch is called
+    if name is not None:
+        for it in items:
+            if it.attrib.get("name") == name:
+                return it
+        names = [it.attrib.get("name", "") for it in items]
+        raise err(where, f"{tag}_type {name!r} names no <{tag}>; the {tag}s are {names}")
+    ident = chain.attrib.get(f"{tag}_id")
+    if ident is not None:
+        try:
+            k = int(ident)
+        except ValueError:
+            raise err(where, f"{tag}_id: expected an integer, got {ident!r}") from None
+        by_id = [it for it in items if it.attrib.get("id") == str(k)]
+        if by_id:
+            return by_id[0]
+        if 1 <= k <= len(items):
+            return items[k - 1]
+        raise err(where, f"{tag}_id {k} references an undefined <{tag}> ({len(items)} defined)")
+    return items[0]
+
+
+def import_wcrfx(
+    path,
+    *,
+    drum_radius: float | None = None,
+    home=None,
+    name: str | None = None,
+) -> RobotSpec:
+    """Read a WireX robot file (WCRFX) as a robot description.
+
+    Parameters
+    ----------
+    path : path-like
+    drum_radius : float, optional
+        Radius of every drum (m) when the file's ``<winch>`` gives no ``<drum r_drum>``.
+    home : array_like, shape (3,), optional
+        The home position (m); WCRFX has no home pose. Default: the centre of the exit
+        points' bounding box.
+    name : str, optional
+        Default: the ``<robot name>``.
+
+    Returns
+    -------
+    RobotSpec
+
+    Raises
+    ------
+    InputFileError
+        Malformed or unsafe XML, a motion pattern cablekit has no motion for, a chain that
+        references an undefined cable or winch, a platform without mass, naming the element.
+    RobotDefinitionError
+        Missing tension limits, stiffness or drum radius, or a robot cablekit refuses.
+    """
+    p = input_path(path, "WCRFX file")
+    src = printable(p, 300)
+    err = XmlProblem(src)
+    root = read_xml(p, what="WCRFX file")
+    if root.tag != "models":
+        raise err(f"<{root.tag}>", "expected <models> at the top: not a WCRFX file")
+    robots = root.findall("robot")
+    if not robots:
+        raise err("<models>", "no <robot>")
+    robot = robots[0]
+    rw = element_label(robot, "name")
+    geometry = robot.find("geometry")
+    if geometry is None:
+        raise err(rw, "missing <geometry>")
+    chains = geometry.findall("chain")
+    if not chains:
+        raise err(f"{rw}/<geometry>", "no <chain>: the robot has no cables")
+    plat = robot.find("platform")
+    if plat is None:
+        plat = robot.find("end_effector")
+    pattern = robot.attrib.get("motionpattern") or robot.attrib.get("motion_pattern")
+    if plat is not None and not pattern:
+        pattern = plat.attrib.get("motionpattern")
+    pattern = (pattern or "3R3T").strip()
+    if pattern not in MOTION_PATTERNS:
+        raise err(
+            rw,
+            f"motion pattern {printable(pattern, 20)!r} has no cablekit motion; supported: "
+            + ", ".join(f"{k} ({v[0]})" for k, v in MOTION_PATTERNS.items()),
+        )
+    motion, plane = MOTION_PATTERNS[pattern]
+
+    cables, notes = [], []
+    for k, chain in enumerate(chains):
+        cw = f"{rw}/<geometry>/{element_label(chain, 'id')}"
+        base, tip = chain.find("base"), chain.find("platform")
+        if base is None or tip is None:
+            raise err(cw, f"missing <{'base' if base is None else 'platform'}>")
+        entry = {
+            # cablekit writes the cable's name on the chain (an attribute WireX ignores).
+            "name": chain.attrib.get("name") or chain.attrib.get("id") or str(k + 1),
+            "exit": _vec(base, f"{cw}/<base>", err),
+            "anchor": _vec(tip, f"{cw}/<platform>", err),
+        }
+        r_pulley = attr_number(base, "radius", f"{cw}/<base>", err, default=0.0)
+        if r_pulley > 0:
+            notes.append(r_pulley)
+        cab = _resolve(chain, root, "cable", cw, err)
+        win = _resolve(chain, root, "winch", cw, err)
+        tmin = 0.0
+        tmax = None
+        if cab is not None:
+            aw = element_label(cab, "name", "id")
+            radius = attr_number(cab, "radius", aw, err, default=0.0)
+            if "stiffness" in cab.attrib:
+                entry["stiffness"] = attr_number(cab, "stiffness", aw, err)
+            elif "elasticity" in cab.attrib and radius > 0:
+                e_mod = attr_number(cab, "elasticity", aw, err)
+                entry["stiffness"] = e_mod * math.pi * radius * radius
+            if radius > 0:
+                entry["diameter"] = 2.0 * radius
+            for key, field in (("weight", "linear_density"), ("damping", "damping")):
+                v = attr_number(cab, key, aw, err, default=0.0)
+                if v > 0:
+                    entry[field] = v
+            tmin = attr_number(cab, "minimum_load", aw, err, default=0.0)
+        if win is not None:
+            ww = element_label(win, "name", "id")
+            wc = win.find("cable")
+            if wc is not None:
+                f_max = attr_number(wc, "f_max", f"{ww}/<cable>", err, default=0.0)
+                tmax = f_max if f_max > 0 else None
+                v_max = attr_number(wc, "max_velocity", f"{ww}/<cable>", err, default=0.0)
+                if v_max > 0:
+                    entry["max_speed"] = v_max
+            dr = win.find("drum")
+            if dr is not None:
+                r = attr_number(dr, "r_drum", f"{ww}/<drum>", err, default=0.0)
+                if r > 0:
+                    entry["_drum_radius"] = r
+        app = robot.find("application")
+        if tmax is None and app is not None:
+            v = attr_number(app, "max_cable_load", f"{rw}/<application>", err, default=0.0)
+            tmax = v if v > 0 else None
+            tmin = max(tmin, attr_number(app, "min_cable_load", f"{rw}/<application>", err, 0.0))
+        if tmax is None:
+            raise RobotDefinitionError(
+                f"{src}: {cw}: no maximum cable force: give f_max in the winch's <cable> "
+                "(or max_cable_load in <application>)"
+            )
+        entry["tension_limits"] = [tmin, tmax]
+        cables.append(entry)
+
+    # Drums: every cable on its own drum of the winch's radius (or the given one).
+    radii = {c.pop("_drum_radius", None) for c in cables}
+    if radii == {None}:
+        if drum_radius is None:
+            raise RobotDefinitionError(
+                f"{src}: no <winch><drum r_drum=...>: give the drums' radius "
+                "(drum_radius=..., --drum-radius M)"
+            )
+        radius = float(drum_radius)
+    elif len(radii) == 1:
+        radius = radii.pop()
+    else:
+        radius = None
+    exits = np.array([c["exit"] for c in cables])
+    anchors = np.array([c["anchor"] for c in cables])
+    platform: dict = {"motion": motion}
+    if plane is not None:
+        platform["plane"] = plane
+    if plat is None:
+        raise err(rw, "missing <platform> (the spec's <end_effector>): the platform's mass")
+    pw = element_label(plat, "name")
+    mass = attr_number(plat, "mass", pw, err)
+    platform["mass"] = mass
+    if motion == "point" and np.any(anchors):
+        platform["motion"] = motion = "translational"
+    cog = plat.find("centerofgravity")
+    if cog is None:
+        cog = plat.find("centre_of_gravity")
+    com = [0.0, 0.0, 0.0] if cog is None else _vec(cog, f"{pw}/<{cog.tag}>", err)
+    inert = plat.find("inertiatensor")
+    if inert is None:
+        inert = plat.find("inertia")
+    if motion not in ("point", "planar-point"):
+        platform["center_of_mass"] = com
+        if inert is None:
+            raise err(pw, f"missing <inertiatensor>: a {motion} platform needs its inertia")
+        iw = f"{pw}/<{inert.tag}>"
+        v = {
+            k: attr_number(inert, k, iw, err, default=0.0)
+            for k in ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
+        }
+        platform["inertia"] = [
+            [v["Ixx"], v["Ixy"], v["Ixz"]],
+            [v["Ixy"], v["Iyy"], v["Iyz"]],
+            [v["Ixz"], v["Iyz"], v["Izz"]],
+        ]
+    user = _user_data(robot, err)
+    if plane is not None and "plane" in user:
+        plane = platform["plane"] = user["plane"]
+    rpy = None
+    if home is not None:
+        home_pos = [float(x) for x in np.asarray(home, dtype=float).reshape(3)]
+    elif "home" in user:
+        home_pos, rpy = user["home"]
+    else:
+        home_pos = default_home(exits, plane)
+    # WireX's gravity: -9.81 m/s^2 along -z (CRobotDocument's applied wrench); planar robots
+    # of WireX move in the x-y plane, normal to it.
+    gravity = [0.0, 0.0, 0.0] if plane == "xy" else [0.0, 0.0, -9.81]
+    gravity = user.get("gravity", gravity)
+    description = f"Imported from the WCRFX file {p.name} (motion pattern {pattern})."
+    if notes:
+        description += (
+            f" Its exit pulleys (radius {min(notes):g} to {max(notes):g} m, WireX's pulley "
+            "kinematics) are modelled as fixed exit points."
+        )
+    data = {
+        "name": name or robot.attrib.get("name") or p.stem,
+        "description": description,
+        "gravity": gravity,
+        "platform": platform,
+        "home": {"position": home_pos, **({"rpy": rpy} if rpy is not None else {})},
+        "cable_defaults": {"drum_radius": radius} if radius is not None else {},
+        "cables": cables,
+    }
+    if radius is None:
+        raise RobotDefinitionError(f"{src}: winches of different drum radii are not supported")
+    spec = parse_spec(data, src)
+    Robot.from_spec(spec, source=src)
+    return spec
+
+
+def default_home(exits: np.ndarray, plane: str | None) -> list[float]:
+    """A home position for a file without one: the middle of the exit points' box, and for
+    a robot whose exits all lie at one height (a suspended robot), half the box's width
+    below them.
+
+    Parameters
+    ----------
+    exits : ndarray, shape (m, 3)
+        Exit points (m).
+    plane : str or None
+        The plane of a planar robot (its home lies in it).
+    """
+    lo, hi = exits.min(axis=0), exits.max(axis=0)
+    home = (lo + hi) / 2
+    if plane is None and hi[2] - lo[2] < 1e-9:
+        home[2] = lo[2] - 0.5 * max(hi[0] - lo[0], hi[1] - lo[1])
+    if plane == "xy":
+        home[2] = 0.0
+    return home.tolist()
+
+
+def _user_data(robot, err) -> dict:
+    """What cablekit writes in ``<User-Data>`` (the spec's tag for the data of one
+    application): the home pose, gravity and the plane of a planar robot."""
+    ud = robot.find("User-Data")
+    out: dict = {}
+    if ud is None:
+        return out
+    w = f"{element_label(robot, 'name')}/<User-Data>"
+    h = ud.find("home")
+    if h is not None:
+        out["home"] = (_vec(h, f"{w}/<home>", err),
+                       _vec(h, f"{w}/<home>", err, keys=("roll", "pitch", "yaw")))  # fmt: skip
+    g = ud.find("gravity")
+    if g is not None:
+        out["gravity"] = _vec(g, f"{w}/<gravity>", err)
+    pl = ud.find("plane")
+    if pl is not None:
+        name = pl.attrib.get("name")
+        if name not in ("xy", "xz", "yz"):
+            raise err(f"{w}/<plane>", f"name: expected xy, xz or yz, got {name!r}")
+        out["plane"] = name
+    return out
+
+
+def _fmt(v: float) -> str:
+    return repr(float(v))
+
+
+def wcrfx_text(robot: Robot) -> tuple[str, list[str]]:
+    """A robot as a WCRFX document, and what the format cannot hold.
+
+    Parameters
+    ----------
+    robot : Robot
+
+    Returns
+    -------
+    text : str
+        The XML document (WCRFX version :data:`WCRFX_VERSION`).
+    lost : list of str
+        What the file does not carry (the cable loop, the transmission, parallelograms,
+        motor limits, the home pose, ...), one phrase each.
+    """
+    lost = []
+    if robot.has_loop:
+        lost.append("the cable loop and its embedded pulley")
+    if robot.n_motors != robot.n_cables or not np.allclose(
+        robot.drum_from_motor, np.eye(robot.n_cables)
+    ):
+        lost.append(f"the transmission ({robot.n_motors} motors for {robot.n_drums} drums)")
+    if robot.parallelograms:
+        lost.append(f"{len(robot.parallelograms)} declared parallelograms")
+    if len(set(np.round(robot.drum_radius, 15))) > 1:
+        lost.append("different drum radii (the first winch's radius is written)")
+    if np.any(np.isfinite(robot.motor_torque_limit)) or np.any(
+        np.isfinite(robot.motor_speed_limit)
+    ):
+        lost.append("motor torque and speed limits")
+    lost.append("the static model, frame and workspace bounds")
+    if robot.motion == "translational":
+        lost.append("that the orientation is held at R = I (WireX's 3T has no orientation)")
+    pattern = _PATTERN_OF[robot.motion]
+
+    root = ET.Element("models", version=WCRFX_VERSION)
+    rob = ET.SubElement(
+        root,
+        "robot",
+        name=robot.name,
+        id="",
+        author="cablekit",
+        description=robot.description,
+        generator=f"cablekit {__version__}",
+        motionpattern=pattern,
+    )
+    geo = ET.SubElement(rob, "geometry")
+    # One <cable> element per distinct set of cable properties.
+    props = []
+    kinds: list[int] = []
+    for i in range(robot.n_cables):
+        key = (
+            float(robot.stiffness[i]),
+            float(robot.cable_diameter[i]),
+            float(robot.linear_density[i]),
+            float(robot.damping[i]),
+            float(robot.tension_limits[i, 0]),
+            float(robot.tension_limits[i, 1]),
+            float(robot.max_cable_speed[i]),
+        )
+        if key not in props:
+            props.append(key)
+        kinds.append(props.index(key))
+    r_drum = float(robot.drum_radius[robot.drum_of_branch[0]])
+    for i, name in enumerate(robot.cable_names):
+        ch = ET.SubElement(
+            geo,
+            "chain",
+            id=str(i + 1),
+            cable_type=f"cable-{kinds[i] + 1}",
+            winch_type=f"winch-{kinds[i] + 1}",
+        )
+        if name != str(i + 1):
+            ch.set("name", name)
+        a, b = robot.exit_points[i], robot.anchors[i]
+        ET.SubElement(ch, "base", x=_fmt(a[0]), y=_fmt(a[1]), z=_fmt(a[2]))
+        ET.SubElement(ch, "platform", x=_fmt(b[0]), y=_fmt(b[1]), z=_fmt(b[2]))
+    plat = ET.SubElement(rob, "platform", name=robot.name, mass=_fmt(robot.mass))
+    I = robot.inertia
+    ET.SubElement(
+        plat,
+        "inertiatensor",
+        Ixx=_fmt(I[0, 0]), Iyy=_fmt(I[1, 1]), Izz=_fmt(I[2, 2]),
+        Ixy=_fmt(I[0, 1]), Ixz=_fmt(I[0, 2]), Iyz=_fmt(I[1, 2]),
+    )  # fmt: skip
+    c = robot.center_of_mass
+    ET.SubElement(plat, "centerofgravity", x=_fmt(c[0]), y=_fmt(c[1]), z=_fmt(c[2]))
+    ud = ET.SubElement(rob, "User-Data", generator="cablekit")
+    hp, hr = robot.home_position, robot.home_rpy
+    ET.SubElement(
+        ud, "home", x=_fmt(hp[0]), y=_fmt(hp[1]), z=_fmt(hp[2]),
+        roll=_fmt(hr[0]), pitch=_fmt(hr[1]), yaw=_fmt(hr[2]),
+    )  # fmt: skip
+    g = robot.gravity
+    ET.SubElement(ud, "gravity", x=_fmt(g[0]), y=_fmt(g[1]), z=_fmt(g[2]))
+    if robot.plane is not None:
+        # WireX's planar patterns move in x-y; the plane is cablekit's (User-Data).
+        ET.SubElement(ud, "plane", name=robot.plane)
+    for k, (ea, dia, rho, damp, tmin, _tmax, _vmax) in enumerate(props):
+        attrs = {"id": str(k + 1), "name": f"cable-{k + 1}", "stiffness": _fmt(ea)}
+        if dia > 0:
+            r = dia / 2
+            attrs.update(radius=_fmt(r), elasticity=_fmt(ea / (math.pi * r * r)))
+        attrs.update(weight=_fmt(rho), damping=_fmt(damp), minimum_load=_fmt(tmin))
+        ET.SubElement(root, "cable", attrs)
+    for k, (_, _, _, _, _, tmax, vmax) in enumerate(props):
+        w = ET.SubElement(root, "winch", id=str(k + 1), name=f"winch-{k + 1}")
+        wc = {"nr_cables": "1", "f_max": _fmt(tmax)}
+        if math.isfinite(vmax):
+            wc["max_velocity"] = _fmt(vmax)
+        ET.SubElement(w, "cable", wc)
+        ET.SubElement(w, "drum", r_drum=_fmt(r_drum))
+    ET.indent(root)
+    text = '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode")
+    return text + "\n", list(dict.fromkeys(lost))
+
+
+def check_wcrfx_text(text: str) -> None:
+    """Raise when ``text`` is not a WCRFX document (used on what cablekit writes)."""
+    from ..inputs import parse_xml
+
+    root = parse_xml(text, "WCRFX")
+    if root.tag != "models":
+        raise InputFileError("expected <models> at the top", "WCRFX")

@@ -1,0 +1,17 @@
+"""Robot files of other tools: import CASPR and WireX models, export MuJoCo and WireX files.
+
+The functions of :mod:`cablekit.interop`, under a short name::
+
+    from cablekit.io import import_caspr, import_wcrfx
+
+See ``docs/interop.md``.
+"""
+
+from .interop import import_caspr, import_wcrfx, wcrfx_text, write_robot_file
+
+__all__ = [
+    "import_caspr",
+    "import_wcrfx",
+    "wcrfx_text",
+    "write_robot_file",
+]
