@@ -2,16 +2,27 @@
 
 The functions of :mod:`cablekit.interop`, under a short name::
 
-    from cablekit.io import import_caspr, import_wcrfx
+    from cablekit.io import import_caspr, import_wcrfx, export_mjcf, export_wcrfx
 
 See ``docs/interop.md``.
 """
 
-from .interop import import_caspr, import_wcrfx, wcrfx_text, write_robot_file
+from .interop import (
+    export_mjcf,
+    export_wcrfx,
+    import_caspr,
+    import_wcrfx,
+    mjcf_text,
+    wcrfx_text,
+    write_robot_file,
+)
 
 __all__ = [
+    "export_mjcf",
+    "export_wcrfx",
     "import_caspr",
     "import_wcrfx",
+    "mjcf_text",
     "wcrfx_text",
     "write_robot_file",
 ]

@@ -1,4 +1,4 @@
-"""``cablekit import caspr|wcrfx``: robots from other tools' files."""
+"""``cablekit import caspr|wcrfx`` and ``cablekit export mjcf|wcrfx``: other tools' files."""
 
 from __future__ import annotations
 
@@ -6,6 +6,8 @@ import sys
 from pathlib import Path
 
 import typer
+
+from ._common import ROBOT_HELP, load
 
 OUT_HELP = "The file to write; without it the document is printed."
 FORCE_HELP = "Replace a file of the same kind that cablekit wrote earlier."
@@ -27,7 +29,15 @@ def register(app: typer.Typer) -> None:
         add_completion=False,
         pretty_exceptions_enable=False,
     )
+    exp = typer.Typer(
+        name="export",
+        help="Write a robot for another tool: a MuJoCo model (MJCF) or a WireX file (WCRFX).",
+        no_args_is_help=True,
+        add_completion=False,
+        pretty_exceptions_enable=False,
+    )
     app.add_typer(imp, name="import")
+    app.add_typer(exp, name="export")
 
     @imp.command("caspr", help="A CASPR model: its bodies and cables XML files.")
     def caspr_cmd(
@@ -85,3 +95,42 @@ def register(app: typer.Typer) -> None:
         else:
             write_robot_file(spec, out, origin=origin, force=force)
             typer.echo(f"wrote {out} ({spec.name}, {len(spec.cables)} cables)", err=True)
+
+    @exp.command("mjcf", help="A MuJoCo model (MJCF) of ROBOT.")
+    def mjcf_cmd(
+        robot: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
+        joints: str = typer.Option(
+            "physical",
+            "--joints",
+            metavar="physical|motion",
+            help="physical: a free joint for rigid platforms; motion: the joints of the motion.",
+        ),  # fmt: skip
+        timestep: float = typer.Option(1e-4, "--timestep", metavar="S", help="MuJoCo's step (s)."),
+        out: Path | None = typer.Option(None, "--out", metavar="FILE", help=OUT_HELP),
+        force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+    ) -> None:
+        from ..interop import export_mjcf
+
+        _check_target(out, "mjcf", force)
+        text = export_mjcf(load(robot), out, joints=joints, timestep=timestep, force=force)
+        if out is None:
+            sys.stdout.write(text)
+        else:
+            typer.echo(f"wrote {out}", err=True)
+
+    @exp.command("wcrfx", help="A WireX robot file (WCRFX) of ROBOT.")
+    def wcrfx_export_cmd(
+        robot: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
+        out: Path | None = typer.Option(None, "--out", metavar="FILE", help=OUT_HELP),
+        force: bool = typer.Option(False, "--force", help=FORCE_HELP),
+    ) -> None:
+        from ..interop import export_wcrfx
+
+        _check_target(out, "wcrfx", force)
+        text, lost = export_wcrfx(load(robot), out, force=force)
+        if out is None:
+            sys.stdout.write(text)
+        else:
+            typer.echo(f"wrote {out}", err=True)
+        if lost:
+            typer.echo("not in WCRFX: " + "; ".join(lost), err=True)

@@ -2,18 +2,24 @@
 
 - :mod:`.caspr`: :func:`import_caspr` (``*_bodies.xml`` + ``*_cables.xml``);
 - :mod:`.wcrfx`: :func:`import_wcrfx` and the WCRFX writer;
-- :mod:`.files`: :func:`write_robot_file`, atomic and behind cablekit's output checks.
+- :mod:`.mjcf`: the MuJoCo model of a robot;
+- :mod:`.files`: the writers (:func:`export_mjcf`, :func:`export_wcrfx`,
+  :func:`write_robot_file`), atomic and behind cablekit's output checks.
 
 ``docs/interop.md`` has the mapping tables, the conventions and what each format loses.
 """
 
 from .caspr import import_caspr
-from .files import write_robot_file
+from .files import export_mjcf, export_wcrfx, write_robot_file
+from .mjcf import mjcf_text
 from .wcrfx import import_wcrfx, wcrfx_text
 
 __all__ = [
+    "export_mjcf",
+    "export_wcrfx",
     "import_caspr",
     "import_wcrfx",
+    "mjcf_text",
     "wcrfx_text",
     "write_robot_file",
 ]

@@ -13,10 +13,13 @@ from pathlib import Path
 
 from .. import __version__
 from ..fileio import atomic_write
-from ..model.io import spec_to_yaml
+from ..model.io import load_robot, spec_to_yaml
+from ..model.robot import Robot
 from ..model.spec import RobotSpec
+from .mjcf import mjcf_text
+from .wcrfx import wcrfx_text
 
-__all__ = ["ROBOT_FILE_MARK", "write_robot_file", "robot_yaml"]
+__all__ = ["ROBOT_FILE_MARK", "export_mjcf", "export_wcrfx", "write_robot_file", "robot_yaml"]
 
 ROBOT_FILE_MARK = "# robot file written by cablekit"
 """First line of every robot file that ``cablekit import`` writes."""
@@ -56,3 +59,63 @@ def write_robot_file(spec: RobotSpec, path, *, origin: str = "", force: bool = F
         path, robot_yaml(spec, origin or spec.name), kind="robot-file", force=force,
         label="--out",
     )  # fmt: skip
+
+
+def export_mjcf(
+    robot,
+    path=None,
+    *,
+    joints: str = "physical",
+    timestep: float = 1e-4,
+    force: bool = False,
+) -> str:
+    """The MuJoCo model (MJCF) of a robot; written to ``path`` when given.
+
+    Parameters
+    ----------
+    robot : Robot, str or path-like
+        A robot, a robot file or a built-in name.
+    path : path-like, optional
+        The file to write (a new one, or an MJCF file cablekit wrote, with ``force``).
+    joints : {'physical', 'motion'}
+        See :data:`cablekit.interop.mjcf.JOINT_MODES`.
+    timestep : float
+        MuJoCo's step (s).
+    force : bool
+        Replace an MJCF file cablekit wrote earlier.
+
+    Returns
+    -------
+    str
+        The MJCF document.
+    """
+    r = robot if isinstance(robot, Robot) else load_robot(robot)
+    text = mjcf_text(r, joints=joints, timestep=timestep)
+    if path is not None:
+        atomic_write(path, text, kind="mjcf", force=force, label="--out")
+    return text
+
+
+def export_wcrfx(robot, path=None, *, force: bool = False) -> tuple[str, list[str]]:
+    """The WireX robot file (WCRFX) of a robot; written to ``path`` when given.
+
+    Parameters
+    ----------
+    robot : Robot, str or path-like
+        A robot, a robot file or a built-in name.
+    path : path-like, optional
+        The file to write (a new one, or a WCRFX file cablekit wrote, with ``force``).
+    force : bool
+        Replace a WCRFX file cablekit wrote earlier.
+
+    Returns
+    -------
+    text : str
+    lost : list of str
+        What the format does not hold (see :func:`cablekit.interop.wcrfx.wcrfx_text`).
+    """
+    r = robot if isinstance(robot, Robot) else load_robot(robot)
+    text, lost = wcrfx_text(r)
+    if path is not None:
+        atomic_write(path, text, kind="wcrfx", force=force, label="--out")
+    return text, lost
