@@ -129,6 +129,7 @@ def test_every_public_class_is_a_result_or_says_why_not():
 def instances(cdsmg_b):
     from cablekit.design import default_space, evaluate_design, make_problem
     from cablekit.design.optimize import DesignResult
+    from cablekit.interop.mujoco_sim import compare_simulation, static_check
     from cablekit.report import ReproduceResult
     from cablekit.report.runner import StageOutput, StageResult
     from cablekit.simulation import simulate
@@ -191,6 +192,8 @@ def instances(cdsmg_b):
         "ReproduceResult": ReproduceResult(
             out=Path("results"), status="ok", stages=stages, results={}, report=Path("r.html")
         ),
+        "StaticCheck": static_check(r, pos[0]),
+        "MujocoComparison": compare_simulation(r, traj, duration=0.05),
     }
     return out
 
@@ -220,6 +223,8 @@ CASES = [
     "DesignEvaluation",
     "DesignResult",
     "ReproduceResult",
+    "StaticCheck",
+    "MujocoComparison",
 ]
 
 

@@ -3,6 +3,8 @@
 - :mod:`.caspr`: :func:`import_caspr` (``*_bodies.xml`` + ``*_cables.xml``);
 - :mod:`.wcrfx`: :func:`import_wcrfx` and the WCRFX writer;
 - :mod:`.mjcf`: the MuJoCo model of a robot;
+- :mod:`.mujoco_sim`: the exported model checked in MuJoCo (static equilibrium, driven
+  trajectories against cablekit's elastic simulation); needs the ``mujoco`` extra;
 - :mod:`.files`: the writers (:func:`export_mjcf`, :func:`export_wcrfx`,
   :func:`write_robot_file`), atomic and behind cablekit's output checks.
 
