@@ -95,6 +95,25 @@ def _register_all() -> None:
     _registered = True
 
 
+def _flags_without_metavar(command) -> None:
+    """Show boolean flags in the help as they are typed (``--json``), not as ``--json <bool>``
+    (a value they do not take), in every command and subcommand."""
+    ctx = typer.Context(command, help_option_names=["-h", "--help"])
+    help_option = command.get_help_option(ctx)  # built once per command, then reused
+    for p in [*command.params, *([help_option] if help_option is not None else [])]:
+        if getattr(p, "is_flag", False) and p.metavar is None:
+            p.metavar = ""
+    for sub in getattr(command, "commands", {}).values():
+        _flags_without_metavar(sub)
+
+
+def _command():
+    """The click command of :data:`app`, built once per :func:`main` call."""
+    cmd = typer.main.get_command(app)
+    _flags_without_metavar(cmd)
+    return cmd
+
+
 def _is_number(token: str) -> bool:
     try:
         float(token)
@@ -159,7 +178,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         # The first run of a new installation compiles kernels for seconds: say so.
         with argument_names(**CLI_NAMES), compile_notice():
-            result = app(args=argv, prog_name="cablekit", standalone_mode=False)
+            result = _command().main(args=argv, prog_name="cablekit", standalone_mode=False)
     except _EXIT as exc:
         return int(getattr(exc, "exit_code", 0) or 0)
     except _ABORT:

@@ -11,8 +11,9 @@ import typer
 
 from ..errors import InputError
 from ._common import ROBOT_HELP, emit_csv, emit_json, load
+from ._tables import print_fk, print_ik, print_statics
 
-FK_OUTPUT_COLUMNS = ("success", "status", "residual", "iterations")
+FK_OUTPUT_COLUMNS = ("success", "ok", "status", "residual", "iterations")
 
 
 def _motor_angles_from_file(path: Path, robot) -> np.ndarray:
@@ -29,7 +30,7 @@ def _motor_angles_from_file(path: Path, robot) -> np.ndarray:
     return np.stack([cols[n] for n in robot.motor_names], axis=-1)
 
 
-IK_OUTPUT_IGNORED = ("reachable", "degenerate", "status")
+IK_OUTPUT_IGNORED = ("reachable", "ok", "degenerate", "status")
 
 
 def _flatten(record: dict, robot) -> dict:
@@ -56,17 +57,16 @@ def _flatten(record: dict, robot) -> dict:
     return out
 
 
-def _print(records, robot, *, as_json: bool, as_csv: bool, many: bool) -> None:
+def _print(records, robot, *, as_json: bool, as_csv: bool, many: bool, human) -> None:
+    """CSV (one row per pose, without the repeated ``message``), JSON, or for one pose the
+    tables of ``human(record, robot)``."""
     if as_csv:
-        emit_csv([_flatten(r, robot) for r in records])
+        emit_csv([_flatten({k: v for k, v in r.items() if k != "message"}, robot) for r in records])
     elif as_json or many:
         emit_json(records if many else records[0])
     else:
         for r in records:
-            for k, v in r.items():
-                typer.echo(f"{k:>22}: {v}")
-            if len(records) > 1:
-                typer.echo("")
+            human(r, robot)
 
 
 def _poses_from_file(path: Path, robot):
@@ -222,20 +222,9 @@ def register(app: typer.Typer) -> None:
             pos, al, rp, _ = _single_pose(position, alpha, rpy, 0.0)
         _check_rpy(r, rp)
         ik = inverse_kinematics(r, pos, alpha=al, rpy=rp)
-        records = [
-            {
-                "branch_lengths": ik.branch_lengths[i],
-                "cable_lengths": ik.cable_lengths[i],
-                "drum_angles": ik.drum_angles[i],
-                "motor_angles": ik.motor_angles[i],
-                "reachable": bool(ik.reachable[i]),
-                "reachability_residual": float(np.abs(ik.reachability_residual[i]).max()),
-                "degenerate": bool(ik.degenerate[i]),
-                "status": str(ik.status[i]),
-            }
-            for i in range(len(pos))
-        ]
-        _print(records, r, as_json=as_json, as_csv=as_csv, many=poses is not None)
+        _print(
+            ik.records(), r, as_json=as_json, as_csv=as_csv, many=poses is not None, human=print_ik
+        )
 
     @app.command("fk")
     def fk_cmd(
@@ -278,21 +267,16 @@ def register(app: typer.Typer) -> None:
         given = str(poses) if poses is not None else "--motor-angles"
         with argument_names(motor_angles=given):
             fk = forward_kinematics(r, th)
-        records = []
-        for i in range(len(th)):
-            rec = {"position": fk.position[i]}
-            if r.has_loop:
-                rec["alpha"] = float(fk.alpha[i])
-            if r.motion in ("spatial", "planar"):
-                rec["rpy"] = fk.rpy[i]
-            rec.update(
-                success=bool(fk.success[i]),
-                status=str(fk.status[i]),
-                residual=float(fk.residual[i]),
-                iterations=int(fk.iterations[i]),
-            )
-            records.append(rec)
-        _print(records, r, as_json=as_json, as_csv=as_csv, many=poses is not None)
+        records = fk.records()
+        for rec in records:
+            # The pose in the robot's own terms: no pulley angle without a pulley, no
+            # orientation for a platform whose orientation is fixed.
+            del rec["coordinates"]
+            if not r.has_loop:
+                del rec["alpha"]
+            if r.motion not in ("spatial", "planar"):
+                del rec["rpy"]
+        _print(records, r, as_json=as_json, as_csv=as_csv, many=poses is not None, human=print_fk)
 
     @app.command("statics")
     def statics_cmd(
@@ -333,18 +317,12 @@ def register(app: typer.Typer) -> None:
             r, pos, rpy=rp, gamma=gm, pulley_load=pulley_load, model=model, method=method
         )
         records = []
-        for i in range(len(pos)):
-            viol = [] if res.status[i] == "singular" else tension_violations(r, res.tensions[i])
-            records.append(
-                {
-                    "tensions": res.tensions[i],
-                    "motor_torques": res.motor_torques[i],
-                    "feasible": bool(res.feasible[i]),
-                    "status": str(res.status[i]),
-                    "violations": viol,
-                    "margin": float(res.margin[i]),
-                    "residual": float(res.residual[i]),
-                    "method": res.method,
-                }
-            )
-        _print(records, r, as_json=as_json, as_csv=as_csv, many=poses is not None)
+        for i, rec in enumerate(res.records()):
+            # Without an equilibrium (singular, non-finite) the placeholder tensions break
+            # no bound: there is nothing to list.
+            bad = res.status[i] in ("singular", "non-finite")
+            viol = [] if bad else tension_violations(r, res.tensions[i])
+            records.append({**rec, "violations": viol})
+        _print(
+            records, r, as_json=as_json, as_csv=as_csv, many=poses is not None, human=print_statics
+        )

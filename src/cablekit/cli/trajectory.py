@@ -14,6 +14,22 @@ from ..errors import InputError
 from ._common import ROBOT_HELP, emit_json, load
 
 
+def violation_text(v: dict) -> str:
+    """A violation record in words, with its unit; the worst value and the limit only when
+    both are numbers (an equilibrium or a degenerate branch has neither)."""
+    from ..trajectory.limits import QUANTITIES
+    from ._tables import number
+
+    head, _, _ = QUANTITIES.get(v["quantity"], "").partition(",")
+    unit = head if head in ("m", "m/s", "N", "N m", "rad/s") else ""
+    name = f" {v['name']}" if v["name"] else ""
+    text = f"{v['quantity']}{name} from t = {number(v['first_time'], 's')} ({v['count']} samples)"
+    worst, limit = number(v["value"], unit), number(v["limit"], unit)
+    if "n/a" not in (worst, limit):
+        text += f", worst {worst} vs limit {limit}"
+    return text
+
+
 def _print_summary(summary: dict) -> None:
     def fmt(v, unit=""):
         return "n/a" if v is None else f"{v:.6g}{unit}"
@@ -28,11 +44,7 @@ def _print_summary(summary: dict) -> None:
     typer.echo(f"max motor torque {fmt(summary['max_motor_torque'], ' N m')}")
     typer.echo(f"feasible         {'yes' if summary['feasible'] else 'no'}")
     for v in summary["violations"]:
-        name = f" {v['name']}" if v["name"] else ""
-        typer.echo(
-            f"  violation: {v['quantity']}{name} from t = {v['first_time']:.6g} s "
-            f"({v['count']} samples), worst {v['value']:.6g} vs limit {v['limit']:.6g}"
-        )
+        typer.echo(f"  violation: {violation_text(v)}")
     for f in summary.get("files", []):
         typer.echo(f"wrote            {f}")
     if summary.get("figures_skipped"):

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import typer
 
-from ..errors import InputError
+from ..errors import InputError, require
 from ._common import ROBOT_HELP, emit_json, load
 
 HELP = (
@@ -85,11 +85,15 @@ def register(app: typer.Typer) -> None:
             metavar="local:N|tcp://HOST:PORT",
             help="Compute on Dask: a LocalCluster of N processes, or a running scheduler.",
         ),
-        figures: Path = typer.Option(
-            Path("workspace-compare"), "--figures", help="compare: folder for the PNG figures."
+        figures: Path | None = typer.Option(
+            None,
+            "--figures",
+            metavar="DIR",
+            help="Write the PNG figures (3-D boundary, slices) into DIR; compare: default "
+            "workspace-compare.",
         ),
         force: bool = typer.Option(
-            False, "--force", help="Replace a store (or compare's figures) written earlier."
+            False, "--force", help="Replace a store or figures written earlier."
         ),
         quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bar."),
         as_json: bool = typer.Option(False, "--json", help="Print JSON."),
@@ -122,6 +126,7 @@ def register(app: typer.Typer) -> None:
                 raise InputError("compare: --out and --resume apply to a single robot")
             if model is not None or condition != "feasible":
                 raise InputError("compare: evaluates the WFW under both static models")
+            figures = figures or Path("workspace-compare")
             _compare(robots[1:], figures, dict(options, force=force), as_json)
             return
         if len(robots) != 1:
@@ -144,6 +149,10 @@ def register(app: typer.Typer) -> None:
                 store = out
         elif resume:
             raise InputError("--resume: needs --out DIR.zarr")
+        if figures is not None:
+            # Refused before computing, like --out: nothing is computed for nothing.
+            check_output(figures, "workspace-figures", force=force, label="--figures")
+            require("matplotlib", feature="workspace figures", extra="plot")
         robot = load(robots[0])
         # The summary needs the mask (and the interference and lock-rank fields when asked
         # for); the margins are computed for the output file and kept in memory only for
@@ -156,13 +165,32 @@ def register(app: typer.Typer) -> None:
             resume=resume,
             force=force,
             lock_rank=lock_rank,
-            margins=out is not None,
-            keep=nc is not None or interference or exclude_interference or lock_rank,
+            # The 3-D figure draws the boundary as the zero level of the margin.
+            margins=out is not None or figures is not None,
+            keep=nc is not None
+            or figures is not None
+            or interference
+            or exclude_interference
+            or lock_rank,
             **options,
         )
         if nc is not None:
             res.save(nc, force=force)
-        s = res.summary()
+        written = []
+        if figures is not None:
+            from ..workspace.compare import save_figures
+
+            written = save_figures(
+                {(robot.name, res.model): res},
+                figures,
+                robots=[robot.name],
+                models=[res.model],
+                force=force,
+                label="--figures",
+            )
+        s = res.to_dict()
+        if written:
+            s["figures"] = [str(p) for p in written]
         if as_json:
             if out is not None:
                 s["out"] = str(out)
@@ -205,6 +233,8 @@ def register(app: typer.Typer) -> None:
             )
         if out is not None:
             typer.echo(f"  saved {out}")
+        for p in written:
+            typer.echo(f"  saved {p}")
 
 
 def _compare(names, figures, options, as_json):
@@ -216,7 +246,7 @@ def _compare(names, figures, options, as_json):
     robots = [load(n) for n in names]
     cmp = compare_workspaces(robots, figures_dir=figures, **options)
     if as_json:
-        emit_json({"rows": cmp.rows, "figures": [str(p) for p in cmp.figures]})
+        emit_json(cmp.to_dict())
         return
     g = options.get("gamma") or PAPER_GAMMA
     typer.echo(

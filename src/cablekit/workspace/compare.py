@@ -17,7 +17,14 @@ from ..results import Result, jsonable, new_axes
 from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP
 from .result import WorkspaceResult
 
-__all__ = ["ComparisonResult", "compare_workspaces", "boundary_mesh", "MODELS"]
+__all__ = [
+    "ComparisonResult",
+    "compare_workspaces",
+    "boundary_mesh",
+    "boundary_figure",
+    "save_figures",
+    "MODELS",
+]
 
 MODELS = ("full", "translational")
 
@@ -157,14 +164,26 @@ def _available(results, robots, model) -> list[str]:
     return [n for n in robots if results.get((n, model)) is not None]
 
 
-def _plot_3d(results, robots, model, path):
-    import matplotlib
+def boundary_figure(results: dict, robots, model: str):
+    """The workspace boundaries of ``robots`` under ``model`` in 3-D, one panel each; the
+    axes span each workspace found (one grid step around it), not the grid box.
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    Parameters
+    ----------
+    results : dict of (robot name, model) -> WorkspaceResult
+    robots : sequence of str
+    model : str
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+        One panel per robot that has ``model`` (the others are left out).
+    """
+    require("matplotlib", feature="workspace figures", extra="plot")
+    from matplotlib.figure import Figure
 
     names = _available(results, robots, model)
-    fig = plt.figure(figsize=(5 * len(names), 4.8), constrained_layout=True)
+    fig = Figure(figsize=(5 * max(len(names), 1), 4.8), layout="constrained")
     for i, name in enumerate(names):
         ax = fig.add_subplot(1, len(names), i + 1, projection="3d")
         res = results[(name, model)]
@@ -174,11 +193,13 @@ def _plot_3d(results, robots, model, path):
             ax.plot_trisurf(
                 v[:, 0], v[:, 1], v[:, 2], triangles=f, color="tab:green", alpha=0.6, lw=0
             )
-        b = res.grid.bounds
+        # A small workspace would be a speck in the frame of the grid box.
+        b = res.bounding_box
+        b = res.grid.bounds if b is None else b + np.array([-1.0, 1.0]) * res.grid.step
         ax.set_xlim(*b[0])
         ax.set_ylim(*b[1])
         ax.set_zlim(*b[2])
-        ax.set_box_aspect(tuple(np.ptp(b, axis=1)))
+        ax.set_box_aspect(tuple(np.maximum(np.ptp(b, axis=1), res.grid.step)))
         ax.text2D(
             0.02,
             0.95,
@@ -188,9 +209,13 @@ def _plot_3d(results, robots, model, path):
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zlabel("z (m)")
+    return fig
+
+
+def _plot_3d(results, robots, model, path):
+    fig = boundary_figure(results, robots, model)
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110, format="png")
-    plt.close(fig)
 
 
 def _plot_slices(results, robots, model, path):
@@ -209,6 +234,57 @@ def _plot_slices(results, robots, model, path):
     with atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=100, format="png")
     plt.close(fig)
+
+
+def save_figures(
+    results: dict, directory, *, robots, models, force: bool = False, label: str = "directory"
+) -> list[Path]:
+    """Write ``wfw-3d-<model>.png`` (the boundary, an iso-surface of the capacity margin, or
+    of the mask without margins) and ``wfw-slices-<model>.png`` (x-y at the home height,
+    x-z through the home y) into the output folder ``directory``, one panel per robot.
+
+    Parameters
+    ----------
+    results : dict of (robot name, model) -> WorkspaceResult
+        A robot without a model is left out of that model's figures; a model no robot has
+        gets no figures.
+    directory : path-like
+        An output folder of kind ``workspace-figures`` (created, with its manifest; see
+        :func:`cablekit.fileio.output_folder`).
+    robots : sequence of str
+        Robot names, one panel each, in this order.
+    models : sequence of str
+        One pair of figures per model.
+    force : bool
+        Replace a workspace figure folder written earlier at ``directory``.
+    label : str
+        The argument's name in messages (``"--figures"``).
+
+    Returns
+    -------
+    list of Path
+        The files written.
+
+    Raises
+    ------
+    cablekit.errors.OutputPathError
+        ``directory`` holds something cablekit did not write (or, without ``force``, a
+        figure folder written earlier).
+    """
+    require("matplotlib", feature="workspace figures", extra="plot")
+    out = Path(directory)
+    names = list(robots)
+    figures = []
+    with output_folder(out, "workspace-figures", force=force, label=label):
+        for model in models:
+            if not _available(results, names, model):
+                continue  # no robot has this model: no figure of empty panels
+            p3 = out / f"wfw-3d-{model}.png"
+            _plot_3d(results, names, model, p3)
+            ps = out / f"wfw-slices-{model}.png"
+            _plot_slices(results, names, model, ps)
+            figures += [p3, ps]
+    return figures
 
 
 def compare_workspaces(
@@ -319,16 +395,12 @@ def compare_workspaces(
                 )
     figures = []
     if figures_dir is not None:
-        require("matplotlib", feature="workspace figures", extra="plot")
-        out = Path(figures_dir)
-        names = [r.name for r in robots]
-        with output_folder(out, "workspace-figures", force=force, label="figures_dir"):
-            for model in models:
-                if not _available(results, names, model):
-                    continue  # no robot has this model: no figure of empty panels
-                p3 = out / f"wfw-3d-{model}.png"
-                _plot_3d(results, names, model, p3)
-                ps = out / f"wfw-slices-{model}.png"
-                _plot_slices(results, names, model, ps)
-                figures += [p3, ps]
+        figures = save_figures(
+            results,
+            figures_dir,
+            robots=[r.name for r in robots],
+            models=models,
+            force=force,
+            label="figures_dir",
+        )
     return ComparisonResult(results=results, rows=tuple(rows), figures=tuple(figures))
