@@ -24,6 +24,7 @@ import hashlib
 import json
 import os
 import shutil
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -228,7 +229,21 @@ class ChunkStore:
         if not done.all():
             raise InputError(f"{self.tmp}: {int((~done).sum())} chunks missing; not finishing")
         self.group.attrs.update({"summary": json.dumps(to_jsonable(summary)), "complete": 1})
+        _consolidate(self.zarr, self.tmp)
         return _replace_store(self.tmp, self.path)
+
+
+def _consolidate(zarr, path) -> None:
+    """Write the consolidated metadata of a finished store, so that ``xarray.open_zarr``
+    opens it in one read and without its "no consolidated metadata" warning.
+
+    Zarr notes that consolidated metadata is an extension of format 3, not yet in its
+    specification; cablekit reads its stores either way (``load_result`` does not need it),
+    so that notice is not shown to the user.
+    """
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message="Consolidated metadata is currently not part")
+        zarr.consolidate_metadata(str(path))
 
 
 def _check_partial(tmp: Path) -> None:
@@ -326,6 +341,7 @@ def save_result(result: WorkspaceResult, path, *, force: bool = False) -> Path:
     if tmp.exists():
         shutil.rmtree(tmp)
     ds.to_zarr(str(tmp), mode="w", consolidated=False, zarr_format=3)
+    _consolidate(require("zarr", feature="workspace stores", extra="store"), tmp)
     return _replace_store(tmp, path)
 
 
