@@ -111,9 +111,35 @@ def test_workspace_figures_for_one_robot(capsys, tmp_path):
     assert code == 0
     data = json.loads(out)
     names = sorted(p.name for p in fig.iterdir())
-    assert names == ["wfw-3d-full.png", "wfw-slices-full.png"]
-    assert sorted(data["figures"]) == sorted(str(fig / n) for n in names)
+    assert names == ["cablekit-output.json", "wfw-3d-full.png", "wfw-slices-full.png"]
+    manifest = json.loads((fig / "cablekit-output.json").read_text())
+    assert manifest["cablekit_output"] == "workspace-figures" and manifest["complete"] is True
+    assert sorted(data["figures"]) == sorted(str(fig / n) for n in names[1:])
     assert data["volume_m3"] > 0 and data["message"].startswith("cdsmg-b:")
+
+
+def test_workspace_figures_go_through_the_output_check(capsys, tmp_path):
+    pytest.importorskip("matplotlib")
+    pytest.importorskip("skimage")
+    notes = tmp_path / "notes"
+    notes.mkdir()
+    (notes / "mine.txt").write_text("my notes")
+    # A folder cablekit did not write is refused before anything is computed.
+    code, out, err = run(capsys, "workspace", "cdsmg-b", "--figures", notes, "--force")
+    assert code == 1 and out == ""
+    assert err.startswith("error: --figures:") and len(err.strip().splitlines()) == 1
+    assert sorted(p.name for p in notes.iterdir()) == ["mine.txt"]
+    # Figures written earlier are replaced only with --force.
+    fig = tmp_path / "fig"
+    assert run(capsys, "workspace", "cdsmg-b", "--step", "0.3", "--figures", fig)[0] == 0
+    code, _, err = run(capsys, "workspace", "cdsmg-b", "--step", "0.3", "--figures", fig)
+    assert code == 1 and "written earlier" in err and "--force" in err
+    assert run(capsys, "workspace", "cdsmg-b", "--step", "0.3", "--figures", fig, "--force")[0] == 0
+    # The same --force replaces a NetCDF file written earlier (no store is involved).
+    nc = tmp_path / "w.nc"
+    assert run(capsys, "workspace", "cdsmg-b", "--step", "0.3", "--out", nc)[0] == 0
+    assert run(capsys, "workspace", "cdsmg-b", "--step", "0.3", "--out", nc)[0] == 1
+    assert run(capsys, "workspace", "cdsmg-b", "--step", "0.3", "--out", nc, "--force")[0] == 0
 
 
 def test_boundary_figure_spans_the_workspace_not_the_grid(cdsmg_b):

@@ -163,7 +163,8 @@ def register(app: typer.Typer) -> None:
             condition=condition,
             store=store,
             resume=resume,
-            force=force,
+            # --force also replaces a NetCDF file or figures, written here after computing.
+            force=force and store is not None,
             lock_rank=lock_rank,
             # The 3-D figure draws the boundary as the zero level of the margin.
             margins=out is not None or figures is not None,
