@@ -49,7 +49,9 @@ def test_every_robot_exports_a_model_that_hangs_still_at_home(mujoco, name):
     # cablekit's tensions at home (where the statics are feasible): the platform is static.
     res = ck.solve_tensions(r, r.home_position, rotation=r.home_rotation)
     if np.all(res.feasible) and r.static_model == "full":
-        np.testing.assert_allclose(-d.actuator_force, res.tensions, rtol=1e-9, atol=1e-9)
+        # The actuators are the drums: their force is the drum torque, tau r_w.
+        r_w = r.drum_radius[r.drum_of_branch]
+        np.testing.assert_allclose(-d.actuator_force / r_w, res.tensions, rtol=1e-9, atol=1e-9)
         assert np.abs(d.qacc).max() < 1e-8, d.qacc
 
 
@@ -189,3 +191,24 @@ def test_cli_exports(mujoco, tmp_path, capsys):
     code, out, _ = run(capsys, "export", "mjcf", str(EXAMPLES / "spatial-8.yaml"))
     assert code == 0 and out.startswith("<?xml") and "<freejoint" in out
     assert export_mjcf("cdsmg-b") == mjcf_text(ck.load_robot("cdsmg-b"))
+
+
+def test_drum_actuators_hold_the_platform_at_another_pose(mujoco):
+    # Drum angles theta = (L - L0) / r_w at a new pose, with the free lengths L that pull
+    # with cablekit's tensions under the file's stiffness k = EA / L0 (L = l - tau / k):
+    # MuJoCo's drums hold the platform still there (the actuators' control is the drum
+    # angle).
+    r = ck.load_robot(EXAMPLES / "spatial-8.yaml")
+    m, d = _model(mujoco, r)
+    p = np.array([0.3, -0.2, 1.3])
+    R = ck.rotation_from_rpy([0.05, -0.03, 0.1])
+    l = np.linalg.norm(p + r.anchors @ R.T - r.exit_points, axis=1)
+    tau = ck.solve_tensions(r, p, rotation=R).tensions
+    L0 = home_free_lengths(r)
+    L = l - tau * L0 / r.stiffness
+    d.ctrl[:] = (L - L0) / r.drum_radius[r.drum_of_branch]
+    from cablekit.interop.mjcf import _quat
+
+    d.qpos[:3], d.qpos[3:7] = p, _quat(R)
+    mujoco.mj_forward(m, d)
+    assert np.abs(d.qacc).max() < 1e-8, d.qacc

@@ -8,22 +8,24 @@ What the file holds (``docs/interop.md`` has the table):
   two slides and a hinge about the plane's normal for ``planar``), its mass, centre of mass
   and inertia, and a box geom of its size;
 - each **cable branch**: a site at the exit point (world), a site at the anchor (platform),
-  a spatial tendon between them, and a tendon actuator ``general`` whose control is the
-  branch's free (unstretched) length ``L`` (m): force ``-k (l - L) - d dl/dt`` with
-  ``k = EA / L0`` and ``d = c / L0`` at the home pose, the pose that sets ``L0``; its force
-  range ``[-F, 0]`` makes the cable pull only;
+  a spatial tendon between them, and its **drum** as a position actuator (``general``, gear
+  ``1 / r_w`` on the tendon) whose control is the drum angle ``theta`` (rad, 0 at home,
+  positive paying out) and whose force is the drum torque (N m): the branch pulls with
+  ``k (l - L) + d dl/dt``, ``L = L0 + r_w theta``, ``k = EA / L0`` and ``d = c / L0`` at
+  the home pose, the pose that sets ``L0``; its force range ``[-F r_w, 0]`` makes the cable
+  pull only;
 - the **embedded pulley**: a child body of the platform with a hinge about the pulley's axis
   (its axial inertia, its bearing friction as joint damping);
-- a **keyframe** ``home``: the home pose and the free lengths that hold the platform
-  still there (:func:`home_free_lengths`).
+- a **keyframe** ``home``: the home pose, drums at 0; the free lengths at home
+  (:func:`home_free_lengths`) hold the platform still there.
 
 What MJCF cannot hold, and is approximated: a spatial tendon's rest length cannot depend on
 a hinge, so the loop's two branches are two tendons of their own and the pulley, in this
 file, turns freely; the rigid-loop law (``L_i = rho_i - e_i r_p alpha`` and the pulley
 torque ``r_p (tau_1 - tau_2)``) is applied by :mod:`cablekit.interop.mujoco_sim` at every step.
-Actuators act on the drums' paid-out lengths (one per branch); the motor-to-drum map of the
-transmission (a differential, shared shafts) is not an MJCF element: controls are
-``L0 + r_w (J_DD theta)`` per drum, computed by the controller.
+The actuators are the drums (one per branch); where a motor drives its drum directly they are
+the motors (times the belt ratio). The motor-to-drum map of a differential or shared shafts
+is not an MJCF element: the controller sets each drum to ``J_DD theta_motors``.
 """
 
 from __future__ import annotations
@@ -190,8 +192,9 @@ def mjcf_text(
     d = robot.damping / L0
     root = ET.Element("mujoco", model=robot.name)
     root.append(ET.Comment(
-        f" {MJCF_MARK} {__version__} from the robot {robot.name!r}. Cables: tendon actuators "
-        "whose control is the free length L (m). The cable loop and the transmission are "
+        f" {MJCF_MARK} {__version__} from the robot {robot.name!r}. Drums: tendon actuators "
+        "whose control is the drum angle (rad, 0 at home) and force the drum torque (N m). "
+        "The cable loop and the motors of a differential or shared shafts are "
         "applied by cablekit.interop.mujoco_sim (see docs/interop.md). "
     ))  # fmt: skip
     ET.SubElement(root, "compiler", angle="radian", autolimits="true")
@@ -253,22 +256,33 @@ def mjcf_text(
         ET.SubElement(t, "site", site=f"exit_{name}")
         ET.SubElement(t, "site", site=f"anchor_{name}")
     acts = ET.SubElement(root, "actuator")
-    span = float(np.ptp(robot.exit_points, axis=0).max()) if robot.n_cables > 1 else 1.0
+    # Actuator length = l / r_w, force = the drum torque; with gain k r_w^2 and bias
+    # (k r_w L0, -k r_w^2, -d r_w^2) the tendon pulls with k (L0 + r_w theta - l) - d dl/dt.
+    r_w = np.asarray(robot.drum_radius, dtype=float)[robot.drum_of_branch]
+    drums = [robot.drum_names[j] for j in robot.drum_of_branch]
     for i, name in enumerate(robot.cable_names):
         ET.SubElement(
-            acts, "general", name=f"cable_{name}", tendon=f"cable_{name}",
-            gainprm=repr(float(k[i])), biastype="affine",
-            biasprm=_f([0.0, -k[i], -d[i]]),
-            ctrlrange=_f([0.0, 10.0 * max(span, float(L0[i]))]),
-            forcerange=_f([-FORCE_RANGE, 0.0]),
+            acts, "general", name=f"drum_{drums[i]}", tendon=f"cable_{name}",
+            gear=repr(float(1.0 / r_w[i])),
+            gainprm=repr(float(k[i] * r_w[i] ** 2)), biastype="affine",
+            biasprm=_f([k[i] * r_w[i] * L0[i], -k[i] * r_w[i] ** 2, -d[i] * r_w[i] ** 2]),
+            forcerange=_f([-FORCE_RANGE * r_w[i], 0.0]),
         )  # fmt: skip
     sensors = ET.SubElement(root, "sensor")
-    for name in robot.cable_names:
+    for i, name in enumerate(robot.cable_names):
         ET.SubElement(sensors, "tendonpos", name=f"length_{name}", tendon=f"cable_{name}")
-        ET.SubElement(sensors, "actuatorfrc", name=f"force_{name}", actuator=f"cable_{name}")
+        ET.SubElement(
+            sensors, "actuatorfrc", name=f"torque_{drums[i]}", actuator=f"drum_{drums[i]}"
+        )
     ET.SubElement(sensors, "framepos", name="platform_pos", objtype="body", objname="platform")
     ET.SubElement(sensors, "framequat", name="platform_quat", objtype="body", objname="platform")
     keys = ET.SubElement(root, "keyframe")
-    ET.SubElement(keys, "key", name="home", qpos=_f(home_qpos(robot, joints)), ctrl=_f(L0))
+    ET.SubElement(
+        keys,
+        "key",
+        name="home",
+        qpos=_f(home_qpos(robot, joints)),
+        ctrl=_f(np.zeros(robot.n_cables)),
+    )
     ET.indent(root)
     return '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
