@@ -437,7 +437,6 @@ UNDOCUMENTED = frozenset(
         "cablekit.spatial.as_vectors",
         "cablekit.spatial.require_finite",
         "cablekit.spatial.rotation_about_z",
-        "cablekit.spatial.tilt_angle",
         "cablekit.trajectory.export.column_units",
         "cablekit.trajectory.export.matlab_name",
         "cablekit.trajectory.export.profile_columns",

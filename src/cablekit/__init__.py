@@ -29,7 +29,16 @@ from .kinematics import (
     pose_from_coordinates,
 )
 from .model import Robot, RobotSpec, builtin_names, load_robot
-from .spatial import planar_angle, rotation_from_rpy, rpy_from_rotation
+from .spatial import (
+    euler_from_rotation,
+    planar_angle,
+    quaternion_from_rotation,
+    rotation_from_euler,
+    rotation_from_quaternion,
+    rotation_from_rpy,
+    rpy_from_rotation,
+    tilt_angle,
+)
 from .statics import (
     TensionResult,
     external_wrench,
@@ -59,6 +68,7 @@ __all__ = [
     "builtin_names",
     "coordinate_jacobian",
     "coordinates_from_pose",
+    "euler_from_rotation",
     "external_wrench",
     "forward_kinematics",
     "inverse_kinematics",
@@ -69,9 +79,13 @@ __all__ = [
     "paper_jacobians",
     "planar_angle",
     "pose_from_coordinates",
+    "quaternion_from_rotation",
+    "rotation_from_euler",
+    "rotation_from_quaternion",
     "rotation_from_rpy",
     "rpy_from_rotation",
     "solve_tensions",
     "tension_violations",
+    "tilt_angle",
     "wrench_matrix",
 ]

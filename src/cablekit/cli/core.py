@@ -69,25 +69,26 @@ def _print(records, robot, *, as_json: bool, as_csv: bool, many: bool, human) ->
             human(r, robot)
 
 
-def _poses_from_file(path: Path, robot):
+def _poses_from_file(path: Path, robot, euler=None, degrees=False):
     from ..fileio import read_csv_table
+    from ..orientation import ORIENTATION_COLUMNS, check_robot_rotation, rotations_from_columns
 
     cols = read_csv_table(
         path,
         required=("x", "y", "z"),
-        optional=("alpha", "roll", "pitch", "yaw", "gamma"),
+        optional=("alpha", "gamma") + ORIENTATION_COLUMNS,
         # The other columns of `cablekit fk --csv`, so its output can be fed back.
         ignore=FK_OUTPUT_COLUMNS,
     )
     n = len(cols["x"])
     pos = np.stack([cols["x"], cols["y"], cols["z"]], axis=-1)
     alpha = cols.get("alpha", np.zeros(n))
-    has_rpy = [c in cols for c in ("roll", "pitch", "yaw")]
-    if any(has_rpy) and not all(has_rpy):
-        raise InputError(f"{path}: give all of roll, pitch, yaw or none of them")
-    rpy = np.stack([cols["roll"], cols["pitch"], cols["yaw"]], axis=-1) if all(has_rpy) else None
+    # The robot's motion is checked below with the reason (an fk table of a CDSMG has no
+    # orientation columns; one of a spatial robot has roll, pitch, yaw).
+    R, _ = rotations_from_columns(cols, n, None, source=str(path), euler=euler, degrees=degrees)
+    R = check_robot_rotation(robot, R, str(path))
     gamma = cols.get("gamma", np.zeros(n))
-    return pos, alpha, rpy, gamma
+    return pos, alpha, R, gamma
 
 
 def _not_with_poses(**given) -> None:
@@ -100,28 +101,45 @@ def _not_with_poses(**given) -> None:
         )
 
 
-def _single_pose(position, alpha, rpy, gamma):
+def _single_pose(position, alpha, rotation, gamma):
     if position is None:
         raise InputError("give --position X Y Z or --poses FILE.csv")
     pos = np.asarray(position, dtype=float)[None]
-    rp = None if rpy is None else np.asarray(rpy, dtype=float)[None]
+    R = None if rotation is None else np.asarray(rotation, dtype=float)[None]
     alpha = 0.0 if alpha is None else alpha
     gamma = 0.0 if gamma is None else gamma
-    return pos, np.array([alpha]), rp, np.array([gamma])
+    return pos, np.array([alpha]), R, np.array([gamma])
 
 
-def _check_rpy(robot, rpy):
-    if rpy is not None and robot.motion not in ("spatial", "planar") and np.any(rpy):
-        raise InputError(
-            f"--rpy: {robot.name} has a fixed orientation (motion {robot.motion!r}); "
-            "rpy must be 0 (the tilt of a real platform is the simulation's business)"
-        )
+def _pose_rotation(robot, rpy, quaternion, rotation, euler, degrees):
+    from ..orientation import rotation_from_options
+
+    return rotation_from_options(
+        robot, rpy=rpy, quaternion=quaternion, rotation=rotation, euler=euler, degrees=degrees
+    )
 
 
 # Options shared by ik, fk and statics (one definition, one help text).
 POSITION_OPTION = typer.Option(None, "--position", help="X Y Z of P in F0 (m).")
 ALPHA_OPTION = typer.Option(None, "--alpha", help="Pulley angle (rad), default 0.")
-RPY_OPTION = typer.Option(None, "--rpy", help="Roll pitch yaw (rad); spatial/planar robots.")
+RPY_OPTION = typer.Option(
+    None,
+    "--rpy",
+    help="Roll pitch yaw (rad; the three angles of --euler when given); spatial/planar robots.",
+)
+QUATERNION_OPTION = typer.Option(
+    None, "--quaternion", help="Orientation as a unit quaternion W X Y Z (scalar first)."
+)
+ROTATION_OPTION = typer.Option(
+    None, "--rotation", help="Orientation as a rotation matrix, 9 numbers row by row."
+)
+EULER_OPTION = typer.Option(
+    None,
+    "--euler",
+    help="Euler sequence of --rpy and of a pose file's euler1..3 columns: xyz (roll-pitch-yaw, "
+    "the default), zyx, zxz, ... extrinsic; XYZ, ZYX, ... intrinsic (docs/conventions.md).",
+)
+DEGREES_OPTION = typer.Option(False, "--degrees", help="Orientation angles in degrees.")
 JSON_OPTION = typer.Option(False, "--json", help="Print JSON.")
 CSV_OPTION = typer.Option(False, "--csv", help="Print CSV.")
 
@@ -205,6 +223,11 @@ def register(app: typer.Typer) -> None:
         position: tuple[float, float, float] | None = POSITION_OPTION,
         alpha: float | None = ALPHA_OPTION,
         rpy: tuple[float, float, float] | None = RPY_OPTION,
+        quaternion: tuple[float, float, float, float] | None = QUATERNION_OPTION,
+        rotation: tuple[float, float, float, float, float, float, float, float, float]
+        | None = ROTATION_OPTION,
+        euler: str | None = EULER_OPTION,
+        degrees: bool = DEGREES_OPTION,
         poses: Path | None = typer.Option(
             None, "--poses", help="CSV of poses (x,y,z[,alpha,...])."
         ),
@@ -216,12 +239,14 @@ def register(app: typer.Typer) -> None:
 
         r = load(robot)
         if poses is not None:
-            _not_with_poses(position=position, alpha=alpha, rpy=rpy)
-            pos, al, rp, _ = _poses_from_file(poses, r)
+            _not_with_poses(
+                position=position, alpha=alpha, rpy=rpy, quaternion=quaternion, rotation=rotation
+            )
+            pos, al, rot, _ = _poses_from_file(poses, r, euler, degrees)
         else:
-            pos, al, rp, _ = _single_pose(position, alpha, rpy, 0.0)
-        _check_rpy(r, rp)
-        ik = inverse_kinematics(r, pos, alpha=al, rpy=rp)
+            R = _pose_rotation(r, rpy, quaternion, rotation, euler, degrees)
+            pos, al, rot, _ = _single_pose(position, alpha, R, 0.0)
+        ik = inverse_kinematics(r, pos, alpha=al, rotation=rot)
         _print(
             ik.records(), r, as_json=as_json, as_csv=as_csv, many=poses is not None, human=print_ik
         )
@@ -284,6 +309,11 @@ def register(app: typer.Typer) -> None:
         position: tuple[float, float, float] | None = POSITION_OPTION,
         alpha: float | None = ALPHA_OPTION,
         rpy: tuple[float, float, float] | None = RPY_OPTION,
+        quaternion: tuple[float, float, float, float] | None = QUATERNION_OPTION,
+        rotation: tuple[float, float, float, float, float, float, float, float, float]
+        | None = ROTATION_OPTION,
+        euler: str | None = EULER_OPTION,
+        degrees: bool = DEGREES_OPTION,
         gamma: float | None = typer.Option(
             None, "--gamma", help="Moment on the pulley (N m), default 0."
         ),
@@ -308,13 +338,20 @@ def register(app: typer.Typer) -> None:
 
         r = load(robot)
         if poses is not None:
-            _not_with_poses(position=position, alpha=alpha, rpy=rpy, gamma=gamma)
-            pos, al, rp, gm = _poses_from_file(poses, r)
+            _not_with_poses(
+                position=position,
+                alpha=alpha,
+                rpy=rpy,
+                quaternion=quaternion,
+                rotation=rotation,
+                gamma=gamma,
+            )
+            pos, al, rot, gm = _poses_from_file(poses, r, euler, degrees)
         else:
-            pos, al, rp, gm = _single_pose(position, alpha, rpy, gamma)
-        _check_rpy(r, rp)
+            R = _pose_rotation(r, rpy, quaternion, rotation, euler, degrees)
+            pos, al, rot, gm = _single_pose(position, alpha, R, gamma)
         res = solve_tensions(
-            r, pos, rpy=rp, gamma=gm, pulley_load=pulley_load, model=model, method=method
+            r, pos, rotation=rot, gamma=gm, pulley_load=pulley_load, model=model, method=method
         )
         records = []
         for i, rec in enumerate(res.records()):

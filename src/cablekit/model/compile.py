@@ -124,7 +124,9 @@ def _cables(spec: RobotSpec, problems: Problems) -> _Cables:
     names = [c.name for c in spec.cables]
     problems.extend(_duplicate_problems(names, "cables", "cable"))
     limits = _inherited(spec, "tension_limits", "[tau_min, tau_max] N", problems)
-    stiffness = _inherited(spec, "stiffness", "EA in N", problems)
+    # Stiffness is needed only by the elastic analyses (simulation, stiffness, modes), which
+    # ask for it by name (Robot.require); kinematics, statics and workspaces do without.
+    stiffness = _inherited(spec, "stiffness", None, problems)
     speed = _inherited(spec, "max_speed", None, problems)
     return _Cables(
         names=names,
@@ -366,7 +368,8 @@ def _platform(spec: RobotSpec, problems: Problems) -> tuple[np.ndarray, np.ndarr
     if platform.inertia is None:
         inertia = box_inertia(platform.mass, size)
         if platform.motion in RIGID_MOTIONS and not size.any():
-            problems.append(("platform", "a rigid-body platform needs `inertia` or a box `size`"))
+            # Needed only by the dynamic analyses (Robot.require names it there).
+            inertia = np.full((3, 3), np.nan)
     else:
         inertia = np.array(platform.inertia, dtype=float)
         ev = np.linalg.eigvalsh(inertia)
@@ -377,8 +380,53 @@ def _platform(spec: RobotSpec, problems: Problems) -> tuple[np.ndarray, np.ndarr
     return size, inertia
 
 
-def _check_home(spec: RobotSpec, plane: str | None, problems: Problems) -> None:
-    motion, rpy = spec.platform.motion, spec.home.rpy
+def _home_rpy(spec: RobotSpec, problems: Problems) -> list:
+    """The home orientation as roll, pitch, yaw (rad), from whichever form the file gives
+    (``rpy``, ``quaternion``, ``rotation``, ``euler``; docs/conventions.md)."""
+    from ..errors import InputError
+    from ..orientation import check_angles, quaternion_rotations
+    from ..spatial import check_rotation, rotation_from_euler, rpy_from_rotation
+
+    home = spec.home
+    forms = [n for n in ("quaternion", "rotation", "euler") if getattr(home, n) is not None]
+    if any(home.rpy):
+        forms.insert(0, "rpy")
+    if len(forms) > 1:
+        problems.append(("home", f"give one orientation, not {' and '.join(forms)}"))
+        return [0.0, 0.0, 0.0]
+    try:
+        if home.quaternion is not None:
+            R = quaternion_rotations(home.quaternion, "home.quaternion")
+        elif home.rotation is not None:
+            R = check_rotation(home.rotation, "home.rotation")
+        elif home.euler is not None:
+            seq = home.euler.sequence
+            ang = check_angles(home.euler.angles, "home.euler.angles", degrees=home.degrees)
+            R = rotation_from_euler(ang, seq)
+        else:
+            rpy = check_angles(home.rpy, "home.rpy", degrees=home.degrees)
+            return [float(x) for x in rpy]
+    except InputError as exc:
+        path, _, msg = str(exc).partition(": ")
+        if not msg:
+            path, msg = "home", path
+        problems.append((path.replace("sequence", "home.euler.sequence"), msg))
+        return [0.0, 0.0, 0.0]
+    if spec.platform.motion == "planar":
+        from ..spatial import planar_angle
+
+        # The angle about the normal, in (-pi, pi] (not through pitch in [-pi/2, pi/2]);
+        # a tilt off the plane is left in the angles for _check_home to refuse.
+        k = PLANE_AXES[spec.platform.plane or "xy"][2]
+        if np.abs(np.delete(R[:, k], k)).max() <= 1e-9:
+            out = [0.0, 0.0, 0.0]
+            out[k] = float(planar_angle(R, k))
+            return out
+    return [float(x) for x in rpy_from_rotation(R)]
+
+
+def _check_home(spec: RobotSpec, plane: str | None, rpy: list, problems: Problems) -> None:
+    motion = spec.platform.motion
     if motion == "planar":
         k = PLANE_AXES[plane][2]
         if any(rpy[a] for a in range(3) if a != k):
@@ -533,7 +581,8 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
     motors = _motors(spec, drum_names, problems)
     parallelograms = _parallelograms(spec, cables, problems)
     size, inertia = _platform(spec, problems)
-    _check_home(spec, plane, problems)
+    home_rpy = _home_rpy(spec, problems)
+    _check_home(spec, plane, home_rpy, problems)
     _check_statics(spec, problems)
     frame, workspace = _bounds(spec, problems)
     if problems:
@@ -572,7 +621,7 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
         static_models=tuple(spec.statics.models),
         home_position=np.array(spec.home.position, dtype=float),
         home_alpha=float(spec.home.alpha),
-        home_rpy=np.array(spec.home.rpy, dtype=float),
+        home_rpy=np.array(home_rpy, dtype=float),
         plane=plane,
         frame_bounds=frame,
         workspace_bounds=workspace,

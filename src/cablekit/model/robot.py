@@ -353,6 +353,47 @@ class Robot:
             if np.any(bad):
                 raise InputError(f"Robot.replace: {name}: expected finite numbers, got {a}")
 
+    # ------------------------------------------------------------------ optional fields
+    def require(self, analysis: str, *fields: str) -> None:
+        """Refuse an analysis that needs a field the robot file does not give.
+
+        Stiffness (``cable_defaults.stiffness`` or per cable) and the platform's inertia
+        (``platform.inertia`` or a box ``size``) are needed only by the analyses that use
+        them (simulation, stiffness, modes, equilibrium on elastic cables); kinematics,
+        statics and workspaces do without.
+
+        Parameters
+        ----------
+        analysis : str
+            Named in the error (``simulation``, ``stiffness matrix``, ...).
+        fields : {'stiffness', 'inertia'}
+
+        Raises
+        ------
+        InputError
+        """
+        from ..errors import InputError
+
+        for f in fields:
+            if f == "stiffness":
+                missing = np.flatnonzero(np.isnan(self.stiffness))
+                if missing.size:
+                    names = ", ".join(self.cable_names[i] for i in missing[:5])
+                    raise InputError(
+                        f"{self.name}: {analysis} needs the cables' stiffness EA (N), which the "
+                        f"robot file does not give for cable(s) {names}: add "
+                        "cable_defaults.stiffness (or stiffness per cable)"
+                    )
+            elif f == "inertia":
+                if np.isnan(self.inertia).any():
+                    raise InputError(
+                        f"{self.name}: {analysis} needs the platform's inertia (kg m^2), which "
+                        "the robot file does not give: add platform.inertia or a box "
+                        "platform.size"
+                    )
+            else:
+                raise ValueError(f"require: unknown field {f!r}")
+
     # ------------------------------------------------------------------ sizes
     @property
     def n_cables(self) -> int:

@@ -108,6 +108,7 @@ def _finite(x: Any) -> float:
 
 Vec3 = _vector(3)
 Vec2 = _vector(2)
+Vec4 = _vector(4)
 Direction = Annotated[
     list[float],
     BeforeValidator(_direction),
@@ -439,10 +440,23 @@ class StaticsSpec(_Spec):
     )
 
 
+class EulerSpec(_Spec):
+    """Orientation as Euler angles in a sequence (docs/conventions.md)."""
+
+    sequence: str = Field(description="e.g. xyz (extrinsic, roll-pitch-yaw) or ZYX (intrinsic)")
+    angles: Vec3 = Field(description="the three angles, in the sequence's order")
+
+
 class HomeSpec(_Spec):
     position: Vec3
     alpha: Finite = 0.0
-    rpy: Vec3 = [0.0, 0.0, 0.0]
+    rpy: Vec3 = Field(default=[0.0, 0.0, 0.0], description="roll, pitch, yaw")
+    quaternion: Vec4 | None = Field(default=None, description="[w, x, y, z], unit")
+    rotation: Annotated[list[Vec3], Field(min_length=3, max_length=3)] | None = Field(
+        default=None, description="rotation matrix F1 in F0, 3 rows"
+    )
+    euler: EulerSpec | None = None
+    degrees: bool = Field(default=False, description="rpy and euler angles in degrees")
 
 
 class BoundsSpec(_Spec):

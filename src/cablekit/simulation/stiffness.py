@@ -87,6 +87,7 @@ def branch_forces(robot: Robot, position, rotation=None, alpha=0.0, *, paid_out)
         Paid-out lengths rho_i commanded by the drums (m); the free lengths are
         ``L_i = rho_i - e_i r_p alpha``.
     """
+    robot.require("the elastic cable model", "stiffness")
     p = as_vectors(position, "position")
     rho = np.asarray(paid_out, dtype=float)
     if rho.shape[-1:] != (robot.n_cables,):
@@ -190,6 +191,7 @@ def stiffness_matrix(
     ndarray, shape (..., 7, 7)
         Rows/columns x, y, z (N/m), rotation (N m/rad), alpha.
     """
+    robot.require("the stiffness matrix", "stiffness")
     if (paid_out is None) == (tensions is None):
         raise InputError("give exactly one of paid_out (elastic model) or tensions")
     p = as_vectors(position, "position")
@@ -248,6 +250,7 @@ def mass_matrix(robot: Robot, rotation=None) -> np.ndarray:
     + I_p (n . omega + alpha_dot)^2 / 2``; without a pulley the last row and column hold
     only a unit on the diagonal (alpha is then not a degree of freedom).
     """
+    robot.require("the mass matrix (modes, dynamics)", "inertia")
     R = _rotation(rotation, ())
     batch = R.shape[:-2]
     c = R @ robot.center_of_mass
