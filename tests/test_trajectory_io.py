@@ -66,7 +66,7 @@ def test_yaml_waypoints(tmp_path):
     "text, match",
     [
         ("t,x,y,alpha\n0,0,0,0\n1,0,0,0\n", r"missing column.*'z'"),
-        ("t,x,y,z\n0,0,0,1\n1,0,0,1\n", r"missing column.*'alpha'"),
+        ("t,x,y,alpha\n0,0,0,0\n1,0,0,0\n", r"missing column.*'z'"),
         ("t,x,y,z,alpha\n0,0,0,1,0\n0,0,0,1.2,0\n", r"line 3, column 't'.*strictly increase"),
         ("t,x,y,z,alpha\n0,0,0,1,0\n2,0,0,1.2,0\n1,0,0,1,0\n", r"line 4, column 't'"),
         ("t,x,y,z,alpha\n0,0,0,1,0\n1,0,nan,1.2,0\n", r"line 3, column 'y'.*finite"),
@@ -91,7 +91,7 @@ def test_bad_csv_waypoints(tmp_path, text, match):
         ),
         (
             WP + "{t: 0, position: [0, 0, 1]}" + WP_END,
-            r"waypoints\[0\]: missing field 'alpha'",
+            r"waypoints\[1\]: expected the pose fields of waypoints\[0\] \[\]",
         ),
         (
             WP + "{t: 0, position: [0, 0, 1], alpha: .nan}" + WP_END,
@@ -375,8 +375,9 @@ def test_figures(tmp_path, profile_b):
     from cablekit.trajectory.plot import FIGURES, plot_profile
 
     figs = plot_profile(profile_b, directory=tmp_path)
-    assert set(figs) == set(FIGURES)
-    for name in FIGURES:
+    # The CDSMG has a pulley and a fixed orientation: every figure but the orientation's.
+    assert set(figs) == set(FIGURES) - {"orientation"}
+    for name in figs:
         assert (tmp_path / f"{name}.png").stat().st_size > 1000
     ax = figs["tensions"].axes[0]
     levels = {line.get_ydata()[0] for line in ax.lines if line.get_linestyle() == "--"}

@@ -14,7 +14,7 @@ WAYPOINT_SPACING = 0.05
 """A trajectory file whose rows are further apart than this (s) is read as waypoints."""
 
 
-def load_trajectory_file(path: Path):
+def load_trajectory_file(path: Path, robot=None):
     """A trajectory from a file of the motion layer's formats.
 
     - ``.yaml`` / ``.yml``: a waypoint file (:func:`cablekit.trajectory.waypoints.load_waypoints`);
@@ -32,7 +32,7 @@ def load_trajectory_file(path: Path):
 
     suffix = path.suffix.lower()
     if suffix in (".yaml", ".yml"):
-        return load_waypoints(path)
+        return load_waypoints(path, robot)
     if suffix == ".json":
         doc = read_json(path, what="trajectory file", default=DATA_MAX_BYTES)
         try:
@@ -46,10 +46,10 @@ def load_trajectory_file(path: Path):
             raise InputError(f"{path}: missing column(s) {missing} in 'data'")
     else:
         cols = read_csv_table(path, required=("t", "x", "y", "z"), any_of=True)
-    return _trajectory_from_columns(cols, path)
+    return _trajectory_from_columns(cols, path, robot)
 
 
-def _trajectory_from_columns(cols: dict, path: Path):
+def _trajectory_from_columns(cols: dict, path: Path, robot=None):
     from types import SimpleNamespace
 
     from ..trajectory.waypoints import waypoints_from_table
@@ -67,18 +67,54 @@ def _trajectory_from_columns(cols: dict, path: Path):
     pos = np.stack([cols["x"], cols["y"], cols["z"]], axis=-1)
     alpha = np.asarray(cols.get("alpha", np.zeros(t.size)), dtype=float)
     uniform = np.ptp(steps) <= 1e-6 * steps.mean()
+    from ..orientation import ORIENTATION_COLUMNS
+    from ..trajectory.waypoints import RATE_COLUMNS
+
     if uniform and steps.mean() <= WAYPOINT_SPACING and t.size >= 3:
+        from ..orientation import rotations_from_columns
+
+        if robot is not None and not robot.has_loop and "alpha" in cols and np.any(alpha):
+            raise InputError(f"{path}: column 'alpha': {robot.name} has no pulley")
         if all(c in cols for c in ("vx", "vy", "vz")):
             vel = np.stack([cols["vx"], cols["vy"], cols["vz"]], axis=-1)
         else:
             vel = np.gradient(pos, t, axis=0)
         rate = cols["alpha_rate"] if "alpha_rate" in cols else np.gradient(alpha, t)
-        return SimpleNamespace(t=t, position=pos, velocity=vel, alpha=alpha, alpha_rate=rate)
-    known = ("t", "x", "y", "z", "vx", "vy", "vz", "alpha_rate", "ax", "ay", "az",
-             "alpha_acceleration")  # fmt: skip
+        # An exported profile gives the orientation twice (quaternion and angles): the
+        # quaternion is exact, the angles are for reading.
+        ocols = {c: cols[c] for c in ORIENTATION_COLUMNS if c in cols}
+        if all(c in ocols for c in ("qw", "qx", "qy", "qz")):
+            ocols = {c: ocols[c] for c in ("qw", "qx", "qy", "qz")}
+        R, _ = rotations_from_columns(ocols, t.size, robot, source=str(path), turns=True)
+        extra = {}
+        if R is not None:
+            if all(c in cols for c in RATE_COLUMNS[:3]):
+                w = np.stack([cols[c] for c in RATE_COLUMNS[:3]], axis=-1)
+            else:
+                w = _angular_velocity(R, t)
+            extra = {"rotation": R, "angular_velocity": w}
+        return SimpleNamespace(
+            t=t, position=pos, velocity=vel, alpha=alpha, alpha_rate=rate, **extra
+        )
+    known = ("t", "x", "y", "z", "vx", "vy", "vz", "alpha", "alpha_rate", "ax", "ay", "az",
+             "alpha_acceleration") + ORIENTATION_COLUMNS + RATE_COLUMNS  # fmt: skip
     table = {c: cols[c] for c in known if c in cols}
-    table["alpha"] = alpha
-    return waypoints_from_table(table, source=str(path), first_line=2, name=path.stem)
+    if all(c in table for c in ("qw", "qx", "qy", "qz")):
+        for c in ("roll", "pitch", "yaw"):
+            table.pop(c, None)
+    return waypoints_from_table(table, source=str(path), first_line=2, name=path.stem, robot=robot)
+
+
+def _angular_velocity(R, t):
+    """omega (T, 3) in F0 of sampled rotations, by central differences on SO(3)."""
+    from ..spatial import vector_from_rotation
+
+    d = vector_from_rotation(np.einsum("tij,tkj->tik", R[1:], R[:-1]))  # R_{k+1} R_k^T
+    w_mid = d / np.diff(t)[:, None]
+    w = np.empty_like(R[:, :, 0])
+    w[0], w[-1] = w_mid[0], w_mid[-1]
+    w[1:-1] = 0.5 * (w_mid[1:] + w_mid[:-1])
+    return w
 
 
 def _print_summary(summary: dict) -> None:
@@ -162,12 +198,14 @@ def register(app: typer.Typer) -> None:
         r = load(robot)
         if reference:
             from ..trajectory import reference_trajectory
+            from ..trajectory.reference import check_reference_robot
 
+            check_reference_robot(r)
             traj = reference_trajectory()
         else:
             if not trajectory.exists():
                 raise InputError(f"--trajectory: no such file: {trajectory}")
-            traj = load_trajectory_file(trajectory)
+            traj = load_trajectory_file(trajectory, r)
         if samples is not None:
             mc = monte_carlo(
                 r,

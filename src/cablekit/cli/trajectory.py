@@ -59,7 +59,9 @@ def register(app: typer.Typer) -> None:
             False, "--reference", help="The paper's 7-segment, 70-s test trajectory."
         ),
         waypoints: Path | None = typer.Option(
-            None, "--waypoints", help="A waypoint file (CSV or YAML: t, x, y, z, alpha)."
+            None,
+            "--waypoints",
+            help="A waypoint file (CSV or YAML: t, x, y, z[, alpha][, orientation]).",
         ),
         rate: float = typer.Option(1000.0, "--rate", help="Samples per second (Hz)."),
         out: Path | None = typer.Option(None, "--out", help="Folder for the output files."),
@@ -77,6 +79,15 @@ def register(app: typer.Typer) -> None:
         force: bool = typer.Option(
             False, "--force", help="Replace a trajectory output folder written earlier."
         ),
+        euler: str | None = typer.Option(
+            None,
+            "--euler",
+            help="Euler sequence of the waypoints' euler1..3 columns: xyz (roll-pitch-yaw), "
+            "zyx, ... extrinsic; XYZ, ZYX, ... intrinsic (docs/conventions.md).",
+        ),
+        degrees: bool = typer.Option(
+            False, "--degrees", help="The waypoints' orientation angles are in degrees."
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     ) -> int:
         """Joint space, tensions and limit checks along a trajectory; export for a controller.
@@ -84,8 +95,10 @@ def register(app: typer.Typer) -> None:
         Exit status 1 when a limit is broken (the outputs are still written).
         """
         from ..fileio import atomic_write, check_output, output_folder, to_jsonable
+        from ..spatial import check_euler_sequence
         from ..trajectory import joint_space_profile, reference_trajectory
         from ..trajectory.export import FORMATS
+        from ..trajectory.reference import check_reference_robot
         from ..trajectory.waypoints import load_waypoints
 
         if reference == (waypoints is not None):
@@ -94,10 +107,16 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"--format: expected one of {list(FORMATS)}, got {fmt!r}")
         if not (math.isfinite(rate) and rate > 0):
             raise InputError(f"--rate: expected a positive sampling rate (Hz), got {rate}")
+        if euler is not None:
+            check_euler_sequence(euler, "--euler")
         if out is not None:
             check_output(out, "trajectory", force=force, label="--out")
         r = load(robot)
-        traj = reference_trajectory() if reference else load_waypoints(waypoints)
+        if reference:
+            check_reference_robot(r)
+            traj = reference_trajectory()
+        else:
+            traj = load_waypoints(waypoints, r, euler=euler, degrees=degrees)
         prof = joint_space_profile(r, traj, rate=rate, dynamics=dynamics, gamma=gamma)
         summary = prof.summary()
         summary["trajectory"] = "reference" if reference else str(waypoints)

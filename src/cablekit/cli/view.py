@@ -62,7 +62,9 @@ def register(app: typer.Typer) -> None:
         traj = None
         if reference:
             from ..trajectory import reference_trajectory
+            from ..trajectory.reference import check_reference_robot
 
+            check_reference_robot(r)
             traj = reference_trajectory()
         elif trajectory is not None:
             traj = read_trajectory(trajectory, r)
@@ -72,7 +74,15 @@ def register(app: typer.Typer) -> None:
 
             if path_kind(waypoints) == "missing":
                 raise InputError(f"--waypoints: no such file: {waypoints}")
-            traj = load_waypoints(waypoints)
+            traj = load_waypoints(waypoints, r)
+        if getattr(traj, "has_orientation", False):
+            # A trajectory that turns the platform: frames with their rotations (the
+            # scene solves the tensions at each).
+            import numpy as np
+
+            times = np.linspace(traj.start_time, traj.end_time, frames)
+            s = traj.evaluate(times)
+            traj = {"t": times, "position": s.position, "alpha": s.alpha, "rotation": s.rotation}
         ws = read_workspace(workspace) if workspace is not None else None
         try:
             scene = write_view(

@@ -74,6 +74,10 @@ class SimulationResult(Result):
         ``numba`` (fixed-step RK4) or ``scipy`` (adaptive DOP853).
     initial_equilibrium : object
         The :class:`~cablekit.simulation.equilibrium.EquilibriumResult` the run started from.
+    reference_rotation : ndarray (T, 3, 3) or None
+        The commanded orientation at the same times (a trajectory with orientation).
+    has_pulley : bool
+        The robot has a pulley (else ``alpha`` is 0 and left out of the tables).
     """
 
     robot_name: str
@@ -98,6 +102,8 @@ class SimulationResult(Result):
     highest_frequency_hz: float
     engine: str
     initial_equilibrium: object = field(default=None, repr=False)
+    reference_rotation: np.ndarray | None = field(default=None, repr=False)
+    has_pulley: bool = True
 
     # ------------------------------------------------------------------ metrics
     @property
@@ -216,7 +222,8 @@ class SimulationResult(Result):
             cols[n] = self.position[:, k]
         for k, n in enumerate(("roll", "pitch", "yaw")):
             cols[n] = self.rpy[:, k]
-        cols["alpha"] = self.alpha
+        if self.has_pulley:
+            cols["alpha"] = self.alpha
         for i, n in enumerate(self.cable_names):
             cols[f"tension_{n}"] = self.tensions[:, i]
         for i, n in enumerate(self.cable_names):

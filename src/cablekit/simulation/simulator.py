@@ -2,7 +2,8 @@
 
 The drums follow the motor angles the controller computes on the **nominal** robot:
 
-    motor angles = inverse kinematics of the trajectory on the nominal robot (R = I),
+    motor angles = inverse kinematics of the trajectory on the nominal robot (its rotation
+                   for a trajectory with orientation, else R = I),
     drum angles  = drum_from_motor @ motor angles            (the actual transmission),
     rho_i(t)     = rho_home,i + delta_i + r_w,i theta_i(t)   (the actual drum radii),
 
@@ -168,6 +169,28 @@ def _as_sample(trajectory, rate: float, n_cables: int, budget=None):
     return trajectory
 
 
+def _sample_rotation(robot: Robot, s, T: int):
+    """The sample's rotations (T, 3, 3), checked, or None without orientation."""
+    R = getattr(s, "rotation", None)
+    if R is None:
+        return None
+    from ..orientation import robot_rotates
+
+    if not robot_rotates(robot):
+        raise InputError(
+            f"trajectory: {robot.name} has a fixed orientation (motion {robot.motion!r}), "
+            "but the trajectory gives the platform's rotation"
+        )
+    R = np.asarray(R, dtype=float)
+    w = getattr(s, "angular_velocity", None)
+    if R.shape != (T, 3, 3) or w is None or np.shape(w) != (T, 3):
+        raise ShapeError(
+            f"trajectory: expected rotation ({T}, 3, 3) and angular_velocity ({T}, 3), got "
+            f"{R.shape} and {np.shape(w)}"
+        )
+    return R
+
+
 def drive_from_trajectory(
     nominal: Robot,
     trajectory,
@@ -185,7 +208,9 @@ def drive_from_trajectory(
         The robot the controller believes in (its inverse kinematics give the motor angles).
     trajectory : Trajectory or TrajectorySample
         A :class:`cablekit.trajectory.Trajectory` (sampled at ``rate``) or a sample with
-        uniform times and attributes t, position, velocity, alpha, alpha_rate.
+        uniform times and attributes t, position, velocity, alpha, alpha_rate, and for a
+        trajectory with orientation (a platform that rotates) rotation (T, 3, 3) and
+        angular_velocity (T, 3) in F0.
     actual : Robot, optional
         The robot that is driven (perturbed geometry, drum radii); default ``nominal``.
     length_offsets : array_like, shape (m,), optional
@@ -219,13 +244,20 @@ def drive_from_trajectory(
             f"trajectory: {nominal.name} has no pulley, so alpha must stay 0; it is "
             f"{float(s.alpha[k]):.6g} rad at t = {float(t[k]):.6g} s"
         )
-    ik = inverse_kinematics(nominal, pos, alpha=s.alpha)
+    R = _sample_rotation(nominal, s, t.size)
+    ik = inverse_kinematics(nominal, pos, alpha=s.alpha, rotation=R)
     if np.any(ik.degenerate):
         raise InputError("trajectory: a pose puts an anchor on its exit point")
-    # rho_dot = J [v; omega; alpha_dot] with omega = 0 (the commanded motion is a translation
-    # with the pulley's rotation): u_i . v + e_i r_p alpha_dot.
+    # rho_dot = J [v; omega; alpha_dot]: u_i . (v + omega x R b_i) + e_i r_p alpha_dot
+    # (omega = 0 for a trajectory without orientation).
     vel = np.asarray(s.velocity, dtype=float)
-    rho_dot = np.einsum("tmi,ti->tm", ik.unit_vectors, vel)
+    if R is not None:
+        r = np.einsum("tij,mj->tmi", R, nominal.anchors)
+        w = np.asarray(s.angular_velocity, dtype=float)
+        vel = vel[:, None, :] + np.cross(w[:, None, :], r)
+        rho_dot = np.einsum("tmi,tmi->tm", ik.unit_vectors, vel)
+    else:
+        rho_dot = np.einsum("tmi,ti->tm", ik.unit_vectors, vel)
     rho_dot = (
         rho_dot
         + (nominal.loop_sign * nominal.pulley_radius)
@@ -328,7 +360,8 @@ def simulate(
     nominal : Robot
         The robot the motor angles are computed for.
     trajectory : Trajectory or TrajectorySample
-        The commanded motion (x, y, z, alpha), see :func:`drive_from_trajectory`.
+        The commanded motion (x, y, z, alpha, and the orientation when it has one), see
+        :func:`drive_from_trajectory`.
     actual : Robot, optional
         The robot that is driven (default ``nominal``), e.g. from
         :func:`cablekit.simulation.perturb_robot`.
@@ -412,10 +445,12 @@ def run_simulation(
         _check_step(t_end - t0, float(dt), output_rate, actual.n_cables, budget, duration)
     # Start at rest at the equilibrium for the drums' first position.
     rho0 = drive.rho[0]
+    ref_rot = getattr(sample, "rotation", None)
     eq = static_equilibrium(
         actual,
         rho0,
         initial_position=np.asarray(sample.position[0]),
+        initial_rotation=None if ref_rot is None else np.asarray(ref_rot[0]),
         initial_alpha=float(sample.alpha[0]),
         gamma=gamma,
         pulley_load=pulley_load,
@@ -527,6 +562,12 @@ def run_simulation(
     t_s = np.asarray(sample.t, dtype=float)
     ref_pos = np.stack([np.interp(t_out, t_s, ref[:, k]) for k in range(3)], axis=-1)
     ref_alpha = np.interp(t_out, t_s, np.asarray(sample.alpha, dtype=float))
+    ref_R = None
+    if ref_rot is not None:
+        # The commanded orientation at the recorded times (nearest drive sample: the drive
+        # rate is at least the output rate).
+        k = np.clip(np.searchsorted(t_s, t_out - 0.5 * drive.dt), 0, t_s.size - 1)
+        ref_R = np.asarray(ref_rot, dtype=float)[k]
     if status_name == Status.OK.label:
         message = f"simulated {t_out[-1] - t0:.4g} s in {wall:.3g} s"
         if eq.slack.any():
@@ -555,4 +596,6 @@ def run_simulation(
         highest_frequency_hz=float(f_max),
         engine=engine,
         initial_equilibrium=eq,
+        reference_rotation=ref_R,
+        has_pulley=actual.has_loop,
     )

@@ -8,7 +8,14 @@ column              unit    meaning
 ==================  ======  =====================================================
 t                   s       time
 x, y, z             m       position of P in F0
-alpha               rad     pulley angle (counter-clockwise about z1)
+alpha               rad     pulley angle (counter-clockwise about z1), only for a
+                            robot with a pulley
+qw, qx, qy, qz      1       platform orientation as a unit quaternion (w >= 0 on the
+                            first sample, then continuous), spatial robots with a
+                            trajectory with orientation
+roll, pitch, yaw    rad     the same orientation, R = Rz(yaw) Ry(pitch) Rx(roll);
+                            a planar robot has its one angle only (continuous, not
+                            wrapped)
 motor_<motor>       rad     motor angle from the home pose
 rho_<branch>        m       paid-out cable length (positive paying out)
 tension_<branch>    N       cable tension (when tensions were solved)
@@ -25,8 +32,11 @@ With ``rates=True`` these follow:
 ==========================  ========  ==========================================
 vx, vy, vz                  m/s       velocity of P
 ax, ay, az                  m/s^2     acceleration of P
-alpha_rate                  rad/s     pulley rate
-alpha_acceleration          rad/s^2   pulley acceleration
+alpha_rate                  rad/s     pulley rate (with a pulley)
+alpha_acceleration          rad/s^2   pulley acceleration (with a pulley)
+omega_x, omega_y, omega_z   rad/s     platform angular velocity in F0 (with
+                                      orientation; a planar robot: the normal one)
+omega_dot_x, ..._z          rad/s^2   platform angular acceleration in F0
 motor_rate_<motor>          rad/s     motor rate
 motor_acceleration_<motor>  rad/s^2   motor acceleration
 rho_rate_<branch>           m/s       cable speed
@@ -95,6 +105,19 @@ _UNITS = {
     "az": "m/s^2",
     "alpha_rate": "rad/s",
     "alpha_acceleration": "rad/s^2",
+    "qw": "1",
+    "qx": "1",
+    "qy": "1",
+    "qz": "1",
+    "roll": "rad",
+    "pitch": "rad",
+    "yaw": "rad",
+    "omega_x": "rad/s",
+    "omega_y": "rad/s",
+    "omega_z": "rad/s",
+    "omega_dot_x": "rad/s^2",
+    "omega_dot_y": "rad/s^2",
+    "omega_dot_z": "rad/s^2",
     "equilibrium": "code (0 ok, 1 singular, 5 out-of-bounds, 6 infeasible, 7 non-finite)",
 }
 
@@ -139,7 +162,9 @@ def profile_columns(profile, *, rates: bool = False) -> dict[str, np.ndarray]:
     cols: dict[str, np.ndarray] = {"t": s.t}
     for i, c in enumerate("xyz"):
         cols[c] = s.position[:, i]
-    cols["alpha"] = s.alpha
+    if r.has_loop:
+        cols["alpha"] = s.alpha
+    cols.update(orientation_columns(r, s))
     for k, n in enumerate(r.motor_names):
         cols[f"motor_{n}"] = profile.motor_angles[:, k]
     for i, n in enumerate(r.cable_names):
@@ -154,8 +179,15 @@ def profile_columns(profile, *, rates: bool = False) -> dict[str, np.ndarray]:
             cols[f"v{c}"] = s.velocity[:, i]
         for i, c in enumerate("xyz"):
             cols[f"a{c}"] = s.acceleration[:, i]
-        cols["alpha_rate"] = s.alpha_rate
-        cols["alpha_acceleration"] = s.alpha_acceleration
+        if r.has_loop:
+            cols["alpha_rate"] = s.alpha_rate
+            cols["alpha_acceleration"] = s.alpha_acceleration
+        if s.rotation is not None:
+            axes = (r.plane_normal,) if r.motion == "planar" else (0, 1, 2)
+            for j in axes:
+                cols[f"omega_{'xyz'[j]}"] = s.angular_velocity[:, j]
+            for j in axes:
+                cols[f"omega_dot_{'xyz'[j]}"] = s.angular_acceleration[:, j]
         for k, n in enumerate(r.motor_names):
             cols[f"motor_rate_{n}"] = profile.motor_rates[:, k]
         for k, n in enumerate(r.motor_names):
@@ -168,6 +200,30 @@ def profile_columns(profile, *, rates: bool = False) -> dict[str, np.ndarray]:
             for k, n in enumerate(r.motor_names):
                 cols[f"torque_{n}"] = profile.motor_torques[:, k]
     return cols
+
+
+def orientation_columns(robot, sample) -> dict[str, np.ndarray]:
+    """The orientation columns of a sample with rotation (none without): ``qw, qx, qy, qz``
+    and ``roll, pitch, yaw`` for a spatial robot, the one angle of a planar one (unwrapped
+    along time, so a turn of several revolutions reads as such)."""
+    from ..spatial import planar_angle, quaternion_from_rotation, rpy_from_rotation
+
+    R = sample.rotation
+    if R is None:
+        return {}
+    from ..model.robot import ANGLE_ABOUT
+
+    if robot.motion == "planar":
+        k = robot.plane_normal
+        return {ANGLE_ABOUT[k]: np.unwrap(planar_angle(R, k))}
+    q = quaternion_from_rotation(R)
+    # One sign along time (q and -q are the same rotation): no jumps for a controller.
+    flip = np.cumsum(np.r_[0, np.einsum("ti,ti->t", q[1:], q[:-1]) < 0]) % 2 == 1
+    q = np.where(flip[:, None], -q, q)
+    rpy = rpy_from_rotation(R)
+    out = {n: q[:, i] for i, n in enumerate(("qw", "qx", "qy", "qz"))}
+    out.update({n: rpy[:, i] for i, n in enumerate(("roll", "pitch", "yaw"))})
+    return out
 
 
 MATLAB_NAME_MAX = 31

@@ -25,6 +25,23 @@ inertial load opposes the acceleration):
   internal moment between pulley and platform, so it is on the pulley row only).
 
 With ``dynamics='static'`` only gravity and the given pulley moment ``gamma`` act.
+
+Platforms that rotate (motion ``spatial`` or ``planar``, a trajectory with orientation):
+the twist is ``t = [p_dot; omega; alpha_dot]`` with ``omega`` the angular velocity in F0.
+With ``r_i = R b_i`` and the anchor's velocity ``w_i = p_dot + omega x r_i``:
+
+- ``rho_dot_i = u_i . w_i + e_i r_p alpha_dot`` (``= J_i t``);
+- ``rho_ddot_i = u_i . (p_ddot + omega_dot x r_i + omega x (omega x r_i))
+  + (|w_i|^2 - (u_i . w_i)^2) / l_i + e_i r_p alpha_ddot`` (the exact second derivative);
+- d'Alembert loads with ``r_c = R c`` and ``a_c = p_ddot + omega_dot x r_c +
+  omega x (omega x r_c)`` the acceleration of the centre of mass: force ``- m a_c``; moment
+  about P ``- r_c x m a_c - (I_w omega_dot + omega x I_w omega)`` with ``I_w = R I R^T`` the
+  platform's inertia about its centre of mass in F0; a pulley of axis ``n = R n_1`` adds
+  ``- d/dt [I_p (n . omega + alpha_dot) n]`` to the moment and
+  ``- I_p (n . omega_dot + alpha_ddot) - f alpha_dot`` to its row.
+
+These run through the core functions (:func:`cablekit.inverse_kinematics` with the
+rotations, :func:`cablekit.solve_tensions` with the d'Alembert wrench), both compiled.
 """
 
 from __future__ import annotations
@@ -277,7 +294,9 @@ def profile_bytes(robot: Robot) -> int:
     """Memory of one sample of a :class:`JointSpaceProfile` (the sample, the branch, drum
     and motor profiles, tensions, torques, the external wrench; bytes)."""
     m, k, n = robot.n_cables, robot.n_motors, 6
-    return 8 * (13 + 6 * m + 4 * k + 2 * n + 4)
+    # A rotating platform: the rotation and its rates, and the (T, m, 3) anchor motions.
+    rotating = 15 + 9 * m if robot.motion in ("spatial", "planar") else 0
+    return 8 * (13 + 6 * m + 4 * k + 2 * n + 4 + rotating)
 
 
 def _as_sample(trajectory, rate, times, budget=None) -> TrajectorySample:
@@ -317,8 +336,12 @@ def inertial_wrench(robot: Robot, sample: TrajectorySample) -> np.ndarray:
     """d'Alembert loads of the platform and the pulley on the full 7-wrench, shape (T, 7).
 
     ``[-m a; -m c x a - I_p alpha_ddot axis; -I_p alpha_ddot - f alpha_dot]`` (N, N m),
-    with the orientation locked at R = I (see the module docstring for the signs).
+    with the orientation locked at R = I (see the module docstring for the signs); with
+    the sample's rotation, angular velocity and acceleration when it has them (the rotating
+    platform's force and moment, module docstring).
     """
+    if sample.rotation is not None:
+        return _rotating_inertial_wrench(robot, sample)
     a = np.asarray(sample.acceleration, dtype=float)
     out = np.zeros(a.shape[:-1] + (7,))
     out[..., 0:3] = -robot.mass * a
@@ -328,6 +351,71 @@ def inertial_wrench(robot: Robot, sample: TrajectorySample) -> np.ndarray:
         out[..., 3:6] -= ip[..., None] * robot.pulley.axis
         out[..., 6] = -ip - robot.pulley.friction * np.asarray(sample.alpha_rate, dtype=float)
     return out
+
+
+def _rotating_inertial_wrench(robot: Robot, sample: TrajectorySample) -> np.ndarray:
+    robot.require("the quasi-static tensions of a rotating platform", "inertia")
+    R = np.asarray(sample.rotation, dtype=float)
+    w = np.asarray(sample.angular_velocity, dtype=float)
+    dw = np.asarray(sample.angular_acceleration, dtype=float)
+    rc = R @ robot.center_of_mass
+    ac = (
+        np.asarray(sample.acceleration, dtype=float)
+        + np.cross(dw, rc)
+        + np.cross(w, np.cross(w, rc))
+    )
+    Iw = R @ robot.inertia @ np.swapaxes(R, -1, -2)
+    out = np.zeros(ac.shape[:-1] + (7,))
+    out[..., 0:3] = -robot.mass * ac
+    out[..., 3:6] = np.cross(rc, out[..., 0:3])
+    out[..., 3:6] -= np.einsum("...ij,...j->...i", Iw, dw) + np.cross(
+        w, np.einsum("...ij,...j->...i", Iw, w)
+    )
+    if robot.has_loop:
+        n = R @ robot.pulley.axis
+        ad = np.asarray(sample.alpha_rate, dtype=float)
+        add = np.asarray(sample.alpha_acceleration, dtype=float)
+        ip = robot.pulley.inertia
+        spin = np.einsum("...i,...i->...", n, w) + ad
+        spin_rate = np.einsum("...i,...i->...", n, dw) + add
+        # d/dt [I_p spin n] = I_p (spin_rate n + spin omega x n)
+        out[..., 3:6] -= ip * (spin_rate[..., None] * n + spin[..., None] * np.cross(w, n))
+        out[..., 6] = -ip * spin_rate - robot.pulley.friction * ad
+    return out
+
+
+def _check_orientation(robot: Robot, s: TrajectorySample) -> None:
+    if s.rotation is None:
+        return
+    from ..orientation import robot_rotates
+
+    if not robot_rotates(robot):
+        raise InputError(
+            f"trajectory: {robot.name} has a fixed orientation (motion {robot.motion!r}), "
+            "but the trajectory gives the platform's rotation"
+        )
+    T = len(s.t)
+    for name, shape in (
+        ("rotation", (T, 3, 3)),
+        ("angular_velocity", (T, 3)),
+        ("angular_acceleration", (T, 3)),
+    ):
+        a = getattr(s, name)
+        if a is None or np.shape(a) != shape:
+            raise ShapeError(f"sample.{name}: expected shape {shape}, got {np.shape(a)}")
+        if not np.all(np.isfinite(a)):
+            raise InputError(f"sample.{name}: expected finite numbers, got NaN or infinity")
+    if robot.motion == "planar":
+        k = robot.plane_normal
+        off = [j for j in range(3) if j != k]
+        axis = np.asarray(s.rotation)[:, :, k]
+        tilt = np.abs(axis[:, off]).max() if T else 0.0
+        rates = np.abs(np.asarray(s.angular_velocity)[:, off]).max() if T else 0.0
+        if tilt > 1e-9 or rates > 1e-9:
+            raise InputError(
+                f"trajectory: {robot.name} is planar ({robot.plane} plane) and turns about "
+                f"{'xyz'[k]} only; the trajectory turns it about another axis"
+            )
 
 
 def joint_space_profile(
@@ -349,9 +437,12 @@ def joint_space_profile(
     Parameters
     ----------
     robot : Robot
-        Its orientation is taken as locked (R = I) along the trajectory.
+        Without an orientation in the trajectory, the platform's is taken as locked
+        (R = I).
     trajectory : Trajectory or TrajectorySample
-        A trajectory is sampled at ``rate`` (or at ``times``).
+        A trajectory is sampled at ``rate`` (or at ``times``). With orientation (a robot
+        whose platform rotates), its rotation, angular velocity and acceleration enter the
+        kinematics and the d'Alembert wrench.
     rate : float
         Samples per second (Hz), > 0.
     times : array_like, shape (T,), optional
@@ -405,6 +496,8 @@ def joint_space_profile(
         raise InputError(
             f"trajectory: {robot.name} has no pulley, so alpha must stay 0 along the trajectory"
         )
+    _check_orientation(robot, s)
+    R = None if s.rotation is None else np.asarray(s.rotation, dtype=float)
     model = robot.static_model if model is None else model
     rows = np.array(robot.wrench_rows(model), dtype=np.int64)
     g = np.asarray(gamma, dtype=float)
@@ -415,7 +508,7 @@ def joint_space_profile(
     we = None
     inert = None
     if tensions:
-        we = np.broadcast_to(external_wrench(robot, gamma=g, model=model), (T, rows.size)).copy()
+        we = np.broadcast_to(external_wrench(robot, R, gamma=g, model=model), (T, rows.size)).copy()
         if dynamics == "quasi-static":
             inert = inertial_wrench(robot, s)
             we += inert[:, rows]
@@ -427,7 +520,10 @@ def joint_space_profile(
         )
     if method == "auto":
         method = "exact" if n == m else "qp"
-    if backend == "numba":
+    if R is not None:
+        # A rotating platform: the core functions (compiled IK and tension solves).
+        arrays = _profile_rotating(robot, s)
+    elif backend == "numba":
         arrays = _profile_kernel(robot, s, rows, we, bool(tensions), method)
     else:
         arrays = _profile_numpy(robot, s)
@@ -523,6 +619,46 @@ def _profile_numpy(robot, s):
     }
 
 
+def _profile_rotating(robot, s):
+    """Branch, drum and motor profiles of a rotating platform (module docstring)."""
+    from ..kinematics import inverse_kinematics
+
+    R = np.asarray(s.rotation, dtype=float)
+    w = np.asarray(s.angular_velocity, dtype=float)
+    dw = np.asarray(s.angular_acceleration, dtype=float)
+    ik = inverse_kinematics(robot, s.position, alpha=s.alpha, rotation=R)
+    u = ik.unit_vectors
+    r = np.einsum("tij,mj->tmi", R, robot.anchors)  # R b_i, (T, m, 3)
+    wv = np.asarray(s.velocity)[:, None, :] + np.cross(w[:, None, :], r)
+    acc = (
+        np.asarray(s.acceleration)[:, None, :]
+        + np.cross(dw[:, None, :], r)
+        + np.cross(w[:, None, :], np.cross(w[:, None, :], r))
+    )
+    ud = np.einsum("tmi,tmi->tm", u, wv)
+    vv = np.einsum("tmi,tmi->tm", wv, wv)
+    length = ik.branch_lengths
+    safe = np.where(length > 0, length, 1.0)
+    curv = np.where(ik.degenerate[:, None] | (length <= 0), 0.0, (vv - ud**2) / safe)
+    e = robot.loop_sign * robot.pulley_radius
+    rhod = ud + e * np.asarray(s.alpha_rate)[:, None]
+    rhodd = np.einsum("tmi,tmi->tm", u, acc) + curv + e * np.asarray(s.alpha_acceleration)[:, None]
+    bod = robot.branch_of_drum
+    rw = robot.drum_radius
+    L = robot.motor_from_drum.T
+    return {
+        "branch_lengths": length,
+        "cable_lengths": ik.cable_lengths,
+        "cable_speeds": rhod,
+        "cable_accelerations": rhodd,
+        "degenerate": ik.degenerate,
+        "reachability_residual": ik.reachability_residual,
+        "motor_angles": ik.motor_angles,
+        "motor_rates": (rhod[:, bod] / rw) @ L,
+        "motor_accelerations": (rhodd[:, bod] / rw) @ L,
+    }
+
+
 def _tensions_core(robot, s, gamma, inert, model, method):
     """Tensions through :func:`cablekit.statics.solve_tensions` (reference and general path)."""
     T = len(s.t)
@@ -534,10 +670,12 @@ def _tensions_core(robot, s, gamma, inert, model, method):
         if robot.pulley_load == "environment" and robot.has_loop:
             # solve_tensions adds gamma along the pulley axis to the moment rows in this
             # mode; the pulley-row inertial terms must stay on the pulley row only.
-            wrench[:, 3:6] -= inert[:, 6, None] * robot.pulley.axis
+            axis = robot.pulley.axis if s.rotation is None else s.rotation @ robot.pulley.axis
+            wrench[:, 3:6] -= inert[:, 6, None] * axis
     res = solve_tensions(
         robot,
         s.position,
+        rotation=s.rotation,
         gamma=g if robot.has_loop else 0.0,
         wrench=wrench,
         model=model,

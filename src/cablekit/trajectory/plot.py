@@ -16,7 +16,17 @@ from ..fileio import atomic_path, output_folder
 
 __all__ = ["FIGURES", "MAX_POINTS", "plot_profile", "plot_panels"]
 
-FIGURES = ("path3d", "position", "alpha", "motor_angles", "cable_lengths", "tensions")
+FIGURES = (
+    "path3d",
+    "position",
+    "alpha",
+    "orientation",
+    "motor_angles",
+    "cable_lengths",
+    "tensions",
+)
+"""Every figure name; a profile draws those that exist for its robot: ``alpha`` only with a
+pulley, ``orientation`` only for a trajectory with orientation."""
 """Names of the figures :func:`plot_profile` makes (``tensions`` only with tensions)."""
 
 MAX_POINTS = 4000
@@ -93,8 +103,9 @@ def _marks(ax, profile):
 
 
 def plot_profile(profile, *, directory=None, dpi: int = 120, force: bool = False) -> dict:
-    """The figures of a profile: the Cartesian path in 3-D and per axis, alpha(t), motor
-    angles, paid-out cable lengths and tensions with their limits.
+    """The figures of a profile: the Cartesian path in 3-D and per axis, the pulley angle
+    (with a pulley), the platform's orientation (with orientation), motor angles, paid-out
+    cable lengths and tensions with their limits.
 
     Parameters
     ----------
@@ -159,12 +170,26 @@ def _figures(profile) -> dict:
     axes[0].set_title("Position of P")
     figs["position"] = fig
 
-    fig = _figure()
-    ax = fig.subplots()
-    ax.plot(t, s.alpha[sl])
-    ax.set(xlabel="t (s)", ylabel="alpha (rad)", title="Pulley angle")
-    ax.grid(alpha=0.3)
-    figs["alpha"] = fig
+    if r.has_loop:
+        fig = _figure()
+        ax = fig.subplots()
+        ax.plot(t, s.alpha[sl])
+        ax.set(xlabel="t (s)", ylabel="alpha (rad)", title="Pulley angle")
+        ax.grid(alpha=0.3)
+        figs["alpha"] = fig
+
+    if s.rotation is not None:
+        from .export import orientation_columns
+
+        fig = _figure()
+        ax = fig.subplots()
+        for name, v in orientation_columns(r, s).items():
+            if name in ("roll", "pitch", "yaw"):
+                ax.plot(t, v[sl], label=name)
+        ax.set(xlabel="t (s)", ylabel="angle (rad)", title=f"{r.name}: orientation")
+        ax.legend(fontsize="small")
+        ax.grid(alpha=0.3)
+        figs["orientation"] = fig
 
     fig = _figure()
     ax = fig.subplots()

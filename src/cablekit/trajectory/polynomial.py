@@ -12,7 +12,29 @@ over time, as a SciPy :class:`~scipy.interpolate.PPoly` built from the closed-fo
 coefficients (with its exact derivatives), so an instant at a junction belongs to the later
 segment.
 
-Units: m for x, y, z; rad for alpha; s for time.
+Orientation (platforms that rotate). A segment may also carry the platform's rotation,
+interpolated on SO(3) with the same quintic time law. Per segment, from ``R_a`` at t0 to
+``R_b`` at t1::
+
+    R(t) = R_a exp([theta(t)]x),   theta(t0) = 0,   theta(t1) = theta_1 = log(R_a^T R_b),
+
+where ``theta`` (3,) is a quintic in time meeting six conditions per component. At rest
+(zero angular velocity and acceleration at both ends) ``theta(t) = s(t) theta_1`` with
+``s = 10 u^3 - 15 u^4 + 6 u^5`` the translation's time law: the platform turns about the
+fixed axis ``R_a theta_1`` by the smaller angle (at most pi). With angular velocities
+``omega`` and accelerations ``omega_dot`` at a via point (F0), the boundary values of
+``theta`` are the exact ones: ``theta_dot(t0) = R_a^T omega_a``,
+``theta_ddot(t0) = R_a^T omega_dot_a`` (``J_r(0) = I``) and
+``theta_dot(t1) = J_r(theta_1)^-1 R_b^T omega_b``,
+``theta_ddot(t1) = J_r(theta_1)^-1 (R_b^T omega_dot_b - J_r_dot theta_dot)``, with ``J_r``
+the right Jacobian of SO(3) (:func:`cablekit.spatial.right_jacobian_apply`). So rotation,
+angular velocity and angular acceleration are exactly those given at every waypoint, and
+continuous across them. Angular velocity and acceleration are analytic:
+``omega = R J_r(theta) theta_dot``, ``omega_dot = R (J_r theta_ddot + J_r_dot theta_dot)``.
+A planar body turns about its plane's normal, by the angle given (a turn of more than pi
+between two waypoints is kept, not taken the short way).
+
+Units: m for x, y, z; rad for alpha and angles; s for time.
 """
 
 from __future__ import annotations
@@ -25,6 +47,9 @@ from scipy.interpolate import PPoly
 
 from .. import budget as _budget
 from ..errors import InputError, ShapeError
+from ..spatial import right_jacobian_apply, right_jacobian_rate_apply, rotation_from_vector
+from .rotation import rotation_boundary as _rotation_boundary
+from .rotation import waypoint_rotations as _waypoint_rotations
 
 __all__ = [
     "COORDINATES",
@@ -43,6 +68,9 @@ CONTINUITY_TOLERANCE = 1e-9
 
 SAMPLE_BYTES = 13 * 8
 """Memory of one sample of a :class:`TrajectorySample` (13 float64)."""
+
+ORIENTED_SAMPLE_BYTES = (13 + 9 + 6) * 8
+"""Memory of one sample of a :class:`TrajectorySample` with orientation."""
 
 
 class SegmentError(InputError):
@@ -120,6 +148,12 @@ class QuinticSegment:
         (m/s^2, rad/s^2); zero for rest-to-rest.
     coefficients : ndarray, shape (6, 4)
         ``q(t) = sum_k coefficients[k] (t - t0)**k``.
+    start_rotation, end_rotation : ndarray, shape (3, 3), or None
+        The platform's orientation at t0 and t1 (F1 in F0); None for a segment without
+        orientation.
+    rotation_coefficients : ndarray, shape (6, 3), or None
+        ``theta(t) = sum_k rotation_coefficients[k] (t - t0)**k`` with
+        ``R(t) = start_rotation @ exp([theta(t)]x)`` (module docstring).
     """
 
     t0: float
@@ -131,6 +165,9 @@ class QuinticSegment:
     start_acceleration: np.ndarray
     end_acceleration: np.ndarray
     coefficients: np.ndarray = field(repr=False)
+    start_rotation: np.ndarray | None = field(default=None, repr=False)
+    end_rotation: np.ndarray | None = field(default=None, repr=False)
+    rotation_coefficients: np.ndarray | None = field(default=None, repr=False)
 
     @classmethod
     def from_boundary(
@@ -144,6 +181,13 @@ class QuinticSegment:
         end_velocity=None,
         start_acceleration=None,
         end_acceleration=None,
+        start_rotation=None,
+        end_rotation=None,
+        start_angular_velocity=None,
+        end_angular_velocity=None,
+        start_angular_acceleration=None,
+        end_angular_acceleration=None,
+        rotation_change=None,
     ) -> QuinticSegment:
         """A segment meeting positions, velocities and accelerations at both ends.
 
@@ -157,6 +201,16 @@ class QuinticSegment:
             Default zero (m/s, rad/s).
         start_acceleration, end_acceleration : array_like, shape (4,), optional
             Default zero (m/s^2, rad/s^2).
+        start_rotation, end_rotation : array_like, shape (3, 3), optional
+            The platform's orientation at both ends (both or neither).
+        start_angular_velocity, end_angular_velocity : array_like, shape (3,), optional
+            omega in F0 (rad/s); default zero.
+        start_angular_acceleration, end_angular_acceleration : array_like, shape (3,), optional
+            omega_dot in F0 (rad/s^2); default zero.
+        rotation_change : array_like, shape (3,), optional
+            theta_1, the rotation vector from ``start_rotation`` to ``end_rotation`` in the
+            start frame (``exp([theta_1]x) = R_a^T R_b``); default ``log(R_a^T R_b)``, the
+            smaller turn. Give it for a turn of more than pi about a fixed axis.
         """
         t0, t1 = float(t0), float(t1)
         if not (np.isfinite(t0) and np.isfinite(t1)):
@@ -176,13 +230,36 @@ class QuinticSegment:
                 f"the segment from t = {t0:.6g} s to {t1:.6g} s is too short for its motion: "
                 f"its quintic's coefficients overflow (over {t1 - t0:.3g} s)"
             )
-        for a in (s, e, v0, v1, a0, a1, coef):
+        rot = _rotation_boundary(
+            t1 - t0,
+            start_rotation,
+            end_rotation,
+            (start_angular_velocity, end_angular_velocity),
+            (start_angular_acceleration, end_angular_acceleration),
+            rotation_change,
+            (t0, t1),
+        )
+        for a in (s, e, v0, v1, a0, a1, coef) + tuple(x for x in rot if x is not None):
             a.setflags(write=False)
-        return cls(t0, t1, s, e, v0, v1, a0, a1, coef)
+        return cls(t0, t1, s, e, v0, v1, a0, a1, coef, *rot)
+
+    @property
+    def has_orientation(self) -> bool:
+        """True when the segment carries the platform's rotation."""
+        return self.rotation_coefficients is not None
 
     @classmethod
     def rest_to_rest(
-        cls, t0: float, t1: float, start_position, end_position, start_alpha=0.0, end_alpha=None
+        cls,
+        t0: float,
+        t1: float,
+        start_position,
+        end_position,
+        start_alpha=0.0,
+        end_alpha=None,
+        *,
+        start_rotation=None,
+        end_rotation=None,
     ) -> QuinticSegment:
         """A rest-to-rest segment (zero velocity and acceleration at both ends).
 
@@ -196,6 +273,9 @@ class QuinticSegment:
             (rad).
         end_alpha : float, optional
             (rad). Default: ``start_alpha`` (no rotation).
+        start_rotation, end_rotation : array_like, shape (3, 3), optional
+            The platform's orientation; ``R(t) = R_a exp(s(t) log(R_a^T R_b))`` with ``s`` the
+            quintic time law. ``end_rotation`` defaults to ``start_rotation``.
         """
         p0 = np.asarray(start_position, dtype=float)
         p1 = np.asarray(end_position, dtype=float)
@@ -203,7 +283,18 @@ class QuinticSegment:
             if p.shape != (3,):
                 raise ShapeError(f"{name}: expected shape (3,), got {p.shape}")
         a1 = start_alpha if end_alpha is None else end_alpha
-        return cls.from_boundary(t0, t1, np.append(p0, start_alpha), np.append(p1, a1))
+        if end_rotation is not None and start_rotation is None:
+            raise InputError("start_rotation: expected a rotation with end_rotation, got none")
+        if start_rotation is not None and end_rotation is None:
+            end_rotation = start_rotation
+        return cls.from_boundary(
+            t0,
+            t1,
+            np.append(p0, start_alpha),
+            np.append(p1, a1),
+            start_rotation=start_rotation,
+            end_rotation=end_rotation,
+        )
 
     @property
     def duration(self) -> float:
@@ -257,6 +348,11 @@ class TrajectorySample:
         P in F0 and its derivatives (m, m/s, m/s^2).
     alpha, alpha_rate, alpha_acceleration : ndarray (T,)
         Pulley angle and its derivatives (rad, rad/s, rad/s^2).
+    rotation : ndarray (T, 3, 3) or None
+        The platform's orientation (F1 in F0); None when the trajectory has none (the
+        orientation is the robot's fixed one, R = I).
+    angular_velocity, angular_acceleration : ndarray (T, 3) or None
+        omega and omega_dot of the platform in F0 (rad/s, rad/s^2), with ``rotation``.
 
     For a scalar time every array loses its leading axis.
     """
@@ -268,6 +364,14 @@ class TrajectorySample:
     alpha: np.ndarray
     alpha_rate: np.ndarray
     alpha_acceleration: np.ndarray
+    rotation: np.ndarray | None = None
+    angular_velocity: np.ndarray | None = None
+    angular_acceleration: np.ndarray | None = None
+
+    @property
+    def has_orientation(self) -> bool:
+        """True when the sample carries the platform's rotation."""
+        return self.rotation is not None
 
     @property
     def coordinates(self) -> np.ndarray:
@@ -314,6 +418,8 @@ class Trajectory:
     _breaks: np.ndarray = field(init=False, repr=False, compare=False)
     _coef: np.ndarray = field(init=False, repr=False, compare=False)
     _pp: tuple[PPoly, PPoly, PPoly] = field(init=False, repr=False, compare=False)
+    _rot_pp: tuple | None = field(init=False, repr=False, compare=False, default=None)
+    _rot_start: np.ndarray | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self):
         segs = tuple(self.segments)
@@ -336,6 +442,21 @@ class Trajectory:
                     f"segments[{k}].start: expected {a.end.tolist()} (the end of segment "
                     f"{k - 1}), got {b.start.tolist()}"
                 )
+        oriented = [s.has_orientation for s in segs]
+        if any(oriented) and not all(oriented):
+            k = oriented.index(not oriented[0])
+            raise InputError(
+                f"segments[{k}]: every segment must carry a rotation, or none; segment 0 "
+                f"{'does' if oriented[0] else 'does not'}, segment {k} "
+                f"{'does' if oriented[k] else 'does not'}"
+            )
+        for k in range(1, len(segs) if all(oriented) else 0):
+            jump = np.abs(segs[k].start_rotation - segs[k - 1].end_rotation).max()
+            if jump > CONTINUITY_TOLERANCE:
+                raise InputError(
+                    f"segments[{k}].start_rotation: expected the end rotation of segment "
+                    f"{k - 1}, differs by {jump:.3g}"
+                )
         object.__setattr__(self, "segments", segs)
         breaks = np.array([s.t0 for s in segs] + [segs[-1].t1])
         coef = np.stack([s.coefficients for s in segs])  # (S, 6, 4)
@@ -346,10 +467,32 @@ class Trajectory:
         # PPoly wants the highest power first: c[k, i, j] multiplies (t - t_i)**(5 - k).
         pp = PPoly(np.ascontiguousarray(coef[:, ::-1, :].transpose(1, 0, 2)), breaks)
         object.__setattr__(self, "_pp", (pp, pp.derivative(1), pp.derivative(2)))
+        if all(oriented):
+            rc = np.stack([s.rotation_coefficients for s in segs])  # (S, 6, 3)
+            rpp = PPoly(np.ascontiguousarray(rc[:, ::-1, :].transpose(1, 0, 2)), breaks)
+            object.__setattr__(self, "_rot_pp", (rpp, rpp.derivative(1), rpp.derivative(2)))
+            starts = np.stack([s.start_rotation for s in segs])
+            starts.setflags(write=False)
+            object.__setattr__(self, "_rot_start", starts)
+
+    @property
+    def has_orientation(self) -> bool:
+        """True when the trajectory carries the platform's rotation."""
+        return self._rot_pp is not None
 
     @classmethod
     def from_waypoints(
-        cls, times, coordinates, *, velocities=None, accelerations=None, name: str = ""
+        cls,
+        times,
+        coordinates,
+        *,
+        velocities=None,
+        accelerations=None,
+        rotations=None,
+        angular_velocities=None,
+        angular_accelerations=None,
+        rotation_changes=None,
+        name: str = "",
     ) -> Trajectory:
         """Quintic segments through waypoints.
 
@@ -361,6 +504,14 @@ class Trajectory:
             (x, y, z, alpha) at each waypoint (m, rad).
         velocities, accelerations : array_like, shape (N, 4), optional
             At each waypoint; default zero (the robot stops at every waypoint).
+        rotations : array_like, shape (N, 3, 3), optional
+            The platform's orientation at each waypoint (interpolated on SO(3), see the
+            module docstring).
+        angular_velocities, angular_accelerations : array_like, shape (N, 3), optional
+            omega, omega_dot in F0 at each waypoint (rad/s, rad/s^2); default zero.
+        rotation_changes : array_like, shape (N - 1, 3), optional
+            The rotation vector of each segment (see :meth:`QuinticSegment.from_boundary`);
+            default the smaller turn between consecutive rotations.
         name : str, optional
         """
         t = np.asarray(times, dtype=float)
@@ -388,8 +539,23 @@ class Trajectory:
             )
         v = np.zeros_like(q) if arrays["velocities"] is None else arrays["velocities"]
         a = np.zeros_like(q) if arrays["accelerations"] is None else arrays["accelerations"]
+        rot = _waypoint_rotations(
+            t.size, rotations, angular_velocities, angular_accelerations, rotation_changes
+        )
         segs = []
         for k in range(t.size - 1):
+            extra = {}
+            if rot is not None:
+                R, w, dw, ch = rot
+                extra = dict(
+                    start_rotation=R[k],
+                    end_rotation=R[k + 1],
+                    start_angular_velocity=w[k],
+                    end_angular_velocity=w[k + 1],
+                    start_angular_acceleration=dw[k],
+                    end_angular_acceleration=dw[k + 1],
+                    rotation_change=None if ch is None else ch[k],
+                )
             try:
                 seg = QuinticSegment.from_boundary(
                     t[k],
@@ -400,6 +566,7 @@ class Trajectory:
                     end_velocity=v[k + 1],
                     start_acceleration=a[k],
                     end_acceleration=a[k + 1],
+                    **extra,
                 )
             except SegmentError as exc:
                 raise SegmentError(exc.reason, k) from None
@@ -466,8 +633,10 @@ class Trajectory:
         scalar = t.ndim == 0
         tt = np.atleast_1d(t)
         q, dq, ddq = (f(tt) for f in self._pp)
+        rot = self._rotations(tt) if self.has_orientation else (None, None, None)
         if scalar:
             tt, q, dq, ddq = tt[0], q[0], dq[0], ddq[0]
+            rot = tuple(None if x is None else x[0] for x in rot)
         return TrajectorySample(
             t=tt,
             position=q[..., :3],
@@ -476,7 +645,19 @@ class Trajectory:
             alpha=q[..., 3],
             alpha_rate=dq[..., 3],
             alpha_acceleration=ddq[..., 3],
+            rotation=rot[0],
+            angular_velocity=rot[1],
+            angular_acceleration=rot[2],
         )
+
+    def _rotations(self, t):
+        """R (T, 3, 3), omega and omega_dot (T, 3) in F0 at times ``t`` (T,)."""
+        th, thd, thdd = (f(t) for f in self._rot_pp)
+        Rs = self._rot_start[self.segment_index(t)] @ rotation_from_vector(th)
+        wb = right_jacobian_apply(th, thd)
+        dwb = right_jacobian_apply(th, thdd) + right_jacobian_rate_apply(th, thd, thd)
+        # omega = R omega_body; omega_dot = R omega_body_dot (the omega x omega term is 0).
+        return Rs, np.einsum("tij,tj->ti", Rs, wb), np.einsum("tij,tj->ti", Rs, dwb)
 
     def sample_count(
         self,

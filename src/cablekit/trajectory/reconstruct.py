@@ -60,6 +60,8 @@ class Reconstruction(Result):
     iterations : ndarray (T,) of int
     residual : ndarray (T,)
         Largest paid-out length mismatch (m).
+    rotation : ndarray (T, 3, 3) or None
+        The platform's orientation (F1 in F0) for a robot whose platform rotates.
     """
 
     t: np.ndarray
@@ -71,6 +73,7 @@ class Reconstruction(Result):
     status: np.ndarray
     iterations: np.ndarray
     residual: np.ndarray
+    rotation: np.ndarray | None = None
 
     def summary(self) -> dict:
         """Sample count, success count, worst residual (m), first failed time (s)."""
@@ -256,8 +259,9 @@ def reconstruct_trajectory(
             last = res.coordinates[ok[-1]]
     from ..kinematics import pose_from_coordinates
 
-    position, _, alpha = pose_from_coordinates(robot, q)
+    position, rot, alpha = pose_from_coordinates(robot, q)
     return Reconstruction(
+        rotation=rot,
         t=t,
         coordinates=q,
         position=position,

@@ -20,7 +20,12 @@ import numpy as np
 from ..errors import InputError
 from .polynomial import QuinticSegment, Trajectory
 
-__all__ = ["REFERENCE_POINTS", "REFERENCE_SEGMENTS", "reference_trajectory"]
+__all__ = [
+    "REFERENCE_POINTS",
+    "REFERENCE_SEGMENTS",
+    "check_reference_robot",
+    "reference_trajectory",
+]
 
 REFERENCE_POINTS = {
     "P0": (0.0, 0.0, 1.0),
@@ -82,3 +87,33 @@ def reference_trajectory(segment_duration: float = 10.0, start_time: float = 0.0
             )
         )
     return Trajectory(tuple(segs), name="reference")
+
+
+def check_reference_robot(robot, option: str = "--reference") -> None:
+    """Refuse a robot the reference trajectory is not for, with the reason.
+
+    The trajectory turns the CDSMG's embedded pulley (segments 6 and 7, alpha 0 -> 2 pi)
+    and moves P through points of the CDSMG's frame: it needs a robot with a pulley whose
+    platform moves in space. ``cablekit trajectory``, ``simulate`` and ``view`` accept the
+    same robots through this one check.
+
+    Parameters
+    ----------
+    robot : Robot
+    option : str
+        The option named in the error.
+
+    Raises
+    ------
+    InputError
+    """
+    if not robot.has_loop:
+        raise InputError(
+            f"{option}: the paper's reference trajectory turns the CDSMG's embedded pulley "
+            f"(alpha 0 -> 2 pi); {robot.name} has no pulley: give a waypoint file instead"
+        )
+    if robot.is_planar:
+        raise InputError(
+            f"{option}: the paper's reference trajectory moves in space; {robot.name} is "
+            f"planar ({robot.plane} plane): give a waypoint file instead"
+        )
