@@ -420,3 +420,35 @@ def test_trajectory_simulate_and_view_take_the_same_waypoints(tmp_path, capsys):
     table = tmp_path / "t" / "trajectory.csv"
     assert main(["simulate", str(SPATIAL_8), "--trajectory", str(table), "--duration", "0.2"]) == 0
     capsys.readouterr()
+
+
+def test_planar_body_turning_in_its_plane(tmp_path):
+    """The planar 4-cable body: its one angle interpolated, exported unwrapped, the exact
+    tensions on (fx, fy, mz) against a solve of the d'Alembert wrench written here, and the
+    angle back from the motor log."""
+    robot = ck.load_robot(PLANAR_4)
+    f = tmp_path / "p.csv"
+    f.write_text("t,x,y,z,yaw,omega_z\n0,0,0,0,0,0\n2,0.2,0.1,0,0.3,0.1\n4,0,0,0,-0.2,0\n")
+    prof = joint_space_profile(robot, load_waypoints(f, robot), rate=100)
+    s = prof.sample
+    assert prof.feasible
+    yaw = np.arctan2(s.rotation[:, 1, 0], s.rotation[:, 0, 0])
+    cols = prof.columns(rates=True)
+    np.testing.assert_allclose(cols["yaw"], yaw, atol=1e-14)
+    assert "roll" not in cols and "omega_x" not in cols and "alpha" not in cols
+    for k in range(0, len(s.t), 50):
+        R, w, dw = s.rotation[k], s.angular_velocity[k], s.angular_acceleration[k]
+        rc = R @ robot.center_of_mass
+        ac = s.acceleration[k] + np.cross(dw, rc) + np.cross(w, np.cross(w, rc))
+        f_in = robot.mass * (robot.gravity - ac)
+        m_in = np.cross(rc, f_in) - (R @ robot.inertia @ R.T) @ dw
+        r = R @ robot.anchors.T
+        v = s.position[k][:, None] + r - robot.exit_points.T
+        u = v / np.linalg.norm(v, axis=0)
+        W = -np.vstack([u[:2], np.cross(r.T, u.T).T[2:]])
+        we = np.array([f_in[0], f_in[1], m_in[2]])
+        np.testing.assert_allclose(W @ prof.tensions[k] + we, 0.0, atol=1e-9)
+    t, motors = read_motor_log(prof.save(tmp_path / "p-out.csv"), robot)
+    rec = reconstruct_trajectory(robot, t, motors)
+    assert rec.success.all()
+    np.testing.assert_allclose(rec.rotation, s.rotation, atol=1e-9)
