@@ -330,3 +330,62 @@ def test_bad_wcrfx_files(tmp_path, capsys, replace, match):
     out = tmp_path / "r.yaml"
     code, _, err = run(capsys, "import", "wcrfx", path, "--out", out)
     assert code == 1 and err.count("\n") == 1 and str(path) in err and not out.exists()
+
+
+def _caspr_pair(tmp_path, com, ref, inertia_ref, anchors, q):
+    I_G = np.diag([0.2, 0.3, 0.4])
+    c = np.asarray(com)
+    I = I_G + 2.0 * (c @ c * np.eye(3) - np.outer(c, c)) if inertia_ref == "joint" else I_G
+    fmt = lambda v: " ".join(f"{float(x):.17g}" for x in v)  # noqa: E731
+    bodies = f"""<bodies_system><links><link_rigid num="1" name="p">
+      <joint type="SPATIAL_EULER_XYZ" q_initial="{fmt(q)}"/>
+      <physical><mass>2.0</mass><com_location>{fmt(c)}</com_location>
+        <end_location>0 0 0</end_location><inertia ref="{inertia_ref}">
+        <Ixx>{I[0, 0]:.17g}</Ixx><Iyy>{I[1, 1]:.17g}</Iyy><Izz>{I[2, 2]:.17g}</Izz>
+        <Ixy>{I[0, 1]:.17g}</Ixy><Ixz>{I[0, 2]:.17g}</Ixz><Iyz>{I[1, 2]:.17g}</Iyz></inertia>
+      </physical><parent><num>0</num><location>0 0 0</location></parent>
+    </link_rigid></links></bodies_system>"""
+    exits = [[-2, -2, 3], [2, -2, 3], [2, 2, 3], [-2, 2, 3], [-2, -2, 0], [2, -2, 0], [2, 2, 0]]
+    cables = ['<cables default_cable_set="s"><cable_set id="s">']
+    for i, (a, b) in enumerate(zip(exits, anchors, strict=True)):
+        loc = np.asarray(b) - (c if ref == "com" else 0.0)
+        cables.append(
+            f'<cable_ideal name="{i}" attachment_reference="{ref}"><properties>'
+            "<force_min>1</force_min><force_max>100</force_max></properties><attachments>"
+            f"<attachment><link>0</link><location>{fmt(a)}</location></attachment>"
+            f"<attachment><link>1</link><location>{fmt(loc)}</location></attachment>"
+            "</attachments></cable_ideal>"
+        )
+    cables.append("</cable_set></cables>")
+    tag = f"{ref}-{inertia_ref}"
+    return (
+        _write(tmp_path, f"{tag}_bodies.xml", bodies),
+        _write(tmp_path, f"{tag}_cables.xml", "\n".join(cables)),
+    )
+
+
+@settings(max_examples=15, deadline=None)
+@given(
+    st.lists(st.floats(-0.05, 0.05), min_size=3, max_size=3),
+    st.lists(st.lists(st.floats(-0.2, 0.2), min_size=3, max_size=3), min_size=7, max_size=7),
+    st.lists(st.floats(-0.5, 0.5), min_size=3, max_size=3),
+)
+def test_attachment_and_inertia_references_describe_the_same_robot(
+    tmp_path_factory, com, anchors, angles
+):
+    # The same robot written with joint- and com-referenced attachments and inertias about
+    # the joint or the centre of mass: one robot on import.
+    tmp = tmp_path_factory.mktemp("refs")
+    q = [0.1, 0.2, 1.5, *angles]
+    robots = []
+    for ref, iref in (("joint", "com"), ("com", "joint")):
+        b, c = _caspr_pair(tmp, com, ref, iref, anchors, q)
+        try:
+            robots.append(Robot.from_spec(import_caspr(b, c, stiffness=1e5, drum_radius=0.05)))
+        except RobotDefinitionError:  # a rank-deficient draw: not a robot
+            return
+    a, b = robots
+    np.testing.assert_allclose(a.anchors, b.anchors, atol=1e-15)
+    np.testing.assert_allclose(a.anchors, anchors, atol=1e-15)
+    np.testing.assert_allclose(a.inertia, b.inertia, atol=1e-14)
+    np.testing.assert_allclose(a.home_rotation, b.home_rotation, atol=0)
