@@ -191,6 +191,10 @@ def test_only_the_analyses_that_need_them_ask_for_stiffness_and_inertia(tmp_path
         simulate(bare, Trajectory([seg]))
     with pytest.raises(InputError, match="stiffness matrix needs the cables' stiffness"):
         stiffness_matrix(bare, p, tensions=np.ones(8))
+    from cablekit.interop.wcrfx import wcrfx_text
+
+    with pytest.raises(InputError, match="a WireX file needs the cables' stiffness"):
+        wcrfx_text(bare)
     no_inertia = bare.replace(stiffness=full.stiffness)
     with pytest.raises(InputError, match="needs the platform's inertia.*platform.size"):
         simulate(no_inertia, Trajectory([seg]))

@@ -452,3 +452,47 @@ def test_planar_body_turning_in_its_plane(tmp_path):
     rec = reconstruct_trajectory(robot, t, motors)
     assert rec.success.all()
     np.testing.assert_allclose(rec.rotation, s.rotation, atol=1e-9)
+
+
+def test_yaml_waypoints_in_every_form_give_the_csv_trajectory(tmp_path, spatial8):
+    csv_file = tmp_path / "wp.csv"
+    csv_file.write_text(WAYPOINTS_8)
+    ref = load_waypoints(csv_file, spatial8).evaluate(np.linspace(0, 3, 13))
+    R1 = _rot("z", 0.3) @ _rot("y", -0.05) @ _rot("x", 0.1)
+    R2 = _rot("z", -0.2) @ _rot("y", 0.06) @ _rot("x", -0.08)
+    q1 = ck.quaternion_from_rotation(R1).tolist()
+    forms = {
+        "rpy": (
+            "rpy: [0, 0, 0]",
+            "rpy: [0.1, -0.05, 0.3], angular_velocity: [0, 0, 0.2]",
+            "rpy: [-0.08, 0.06, -0.2]",
+        ),
+        "quaternion": (
+            "quaternion: [1, 0, 0, 0]",
+            f"quaternion: {q1}, angular_velocity: [0, 0, 0.2]",
+            f"quaternion: {ck.quaternion_from_rotation(R2).tolist()}",
+        ),
+        "rotation": (
+            "rotation: [[1, 0, 0], [0, 1, 0], [0, 0, 1]]",
+            f"rotation: {R1.tolist()}, angular_velocity: [0, 0, 0.2]",
+            f"rotation: {R2.tolist()}",
+        ),
+        "euler": (
+            "euler: [0, 0, 0]",
+            "euler: [17.188733853924695, -2.864788975654116, 5.729577951308232], "
+            "angular_velocity: [0, 0, 0.2]",
+            "euler: [-11.459155902616464, 3.437746770784939, -4.583662361046586]",
+        ),
+    }
+    for name, (a, b, c) in forms.items():
+        head = "euler: ZYX\ndegrees: true\n" if name == "euler" else ""
+        f = tmp_path / f"{name}.yaml"
+        f.write_text(
+            f"{head}waypoints:\n"
+            f"  - {{t: 0, position: [0, 0, 1.5], {a}}}\n"
+            f"  - {{t: 1.5, position: [0.25, 0.1, 1.6], {b}}}\n"
+            f"  - {{t: 3, position: [0.0, -0.1, 1.45], {c}}}\n"
+        )
+        got = load_waypoints(f, spatial8).evaluate(np.linspace(0, 3, 13))
+        np.testing.assert_allclose(got.rotation, ref.rotation, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(got.angular_velocity, ref.angular_velocity, atol=1e-12)

@@ -185,8 +185,9 @@ def mjcf_text(
     """
     if not (math.isfinite(timestep) and timestep > 0):
         raise InputError(f"timestep: expected a positive step (s), got {timestep!r}")
-    if np.any(~np.isfinite(robot.stiffness)):
-        raise InputError(f"{robot.name}: every cable needs a stiffness EA for an MJCF model")
+    robot.require("an MJCF model", "stiffness")
+    if robot.is_rigid_body:
+        robot.require("an MJCF model", "inertia")
     L0 = home_free_lengths(robot)
     k = robot.stiffness / L0
     d = robot.damping / L0

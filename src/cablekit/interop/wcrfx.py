@@ -372,6 +372,9 @@ def wcrfx_text(robot: Robot) -> tuple[str, list[str]]:
         What the file does not carry (the cable loop, the transmission, parallelograms,
         motor limits, the home pose, ...), one phrase each.
     """
+    # The format has the cables' stiffness and the platform's inertia as numbers: a robot
+    # file that leaves them out is refused by name rather than written with NaN.
+    robot.require("a WireX file", "stiffness", "inertia")
     lost = []
     if robot.has_loop:
         lost.append("the cable loop and its embedded pulley")
