@@ -310,12 +310,17 @@ def test_simulation_energy_balance_and_rest(spatial8):
     work = np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(res.t))])
     scale = np.abs(power).max() * (res.t[-1] - res.t[0])
     assert scale > 1.0
-    np.testing.assert_allclose(E - E[0], work, atol=2e-3 * scale)
+    # The trapezoid rule on 2 kHz samples leaves ~2e-6 of the scale.
+    np.testing.assert_allclose(E - E[0], work, atol=2e-5 * scale)
+    # The drum rates given at the drive samples (u_i . (v + omega x R b_i)) are the
+    # derivatives of the drum lengths (IK with the rotation): central differences at 4 kHz.
+    fd = (drive.rho[2:] - drive.rho[:-2]) / (2 * drive.dt)
+    np.testing.assert_allclose(drive.rho_rate[1:-1], fd, atol=1e-6)
     # The platform follows the commanded orientation within the cables' stretch.
     from cablekit.spatial import vector_from_rotation
 
     err = vector_from_rotation(np.swapaxes(res.reference_rotation, -1, -2) @ res.rotation)
-    assert np.abs(err).max() < 0.05
+    assert np.abs(err).max() < 0.02
     assert "alpha" not in res.to_columns()
 
 
