@@ -17,10 +17,11 @@ import tempfile
 from pathlib import Path
 
 import numba
+import numpy as np
 
 import cablekit as ck
 from _timing import best  # the scripts' folder is on sys.path when they run
-from cablekit.trajectory import joint_space_profile, reference_trajectory
+from cablekit.trajectory import Trajectory, joint_space_profile, reference_trajectory
 from cablekit.trajectory.reconstruct import reconstruct_trajectory
 
 
@@ -56,18 +57,34 @@ def main() -> None:
         lambda: joint_space_profile(robot, traj, rate=args.rate, tensions=False),
     )
     sample = traj.sample(args.rate)
-    short = type(sample)(**{k: getattr(sample, k)[:: max(1, n // 7000)] for k in sample.__dict__})
+    every = max(1, n // 7000)
+    short = type(sample)(
+        **{k: None if v is None else v[::every] for k, v in sample.__dict__.items()}
+    )
     add(
         f"cdsmg-b: NumPy/core reference path ({len(short.t)} samples)",
         lambda: joint_space_profile(robot, short, backend="numpy"),
         repeat=2,
+    )
+    # A platform that turns: the 8-cable example along 70 s of waypoints with orientation
+    # (rotation on SO(3); kinematics and tensions through the core functions).
+    spatial = ck.load_robot(Path(__file__).resolve().parents[1] / "examples/robots/spatial-8.yaml")
+    times = np.linspace(0.0, 70.0, 8)
+    coords = np.zeros((8, 4))
+    coords[:, 0] = 0.2 * np.sin(times)
+    coords[:, 2] = 1.5
+    angles = np.stack([0.1 * np.sin(times), 0.05 * np.cos(times), 0.3 * np.sin(0.5 * times)], -1)
+    turning = Trajectory.from_waypoints(times, coords, rotations=ck.rotation_from_rpy(angles))
+    add(
+        "spatial-8 turning: joint space + tensions + limits (quasi-static)",
+        lambda: joint_space_profile(spatial, turning, rate=args.rate),
     )
     prof = joint_space_profile(robot, traj, rate=args.rate)
     with tempfile.TemporaryDirectory() as d:
         for fmt in ("csv", "mat", "json"):
             add(
                 f"export {fmt}",
-                lambda fmt=fmt: prof.save(Path(d) / f"out.{fmt}"),
+                lambda fmt=fmt: prof.save(Path(d) / f"out.{fmt}", force=True),
                 repeat=2,
             )
     add(
