@@ -3,8 +3,8 @@
 Runs :func:`cablekit.interop.mujoco_sim.compare_simulation` on
 
 - ``cdsmg-b`` along the paper's reference trajectory (70 s, design section 9), and
-- the spatial example (``spatial-8``, with 40 N s cable damping) along a rest-to-rest
-  translation tour (12 s; trajectories with orientation are not yet part of cablekit),
+- the spatial example (``spatial-8``, with 40 N s cable damping) along a rest-to-rest tour
+  that moves and turns the platform (12 s, ``tests/test_interop_mujoco.spatial_tour``),
 
 prints the agreement and the wall-clock times as a table (with the machine and its load)
 and, with ``--figures DIR``, writes one figure per run (position difference, tilt, pulley
@@ -31,6 +31,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--figures", type=Path, help="folder for the PNG figures")
     ap.add_argument("--duration", type=float, default=None, help="shorten every run (s)")
+    ap.add_argument("--runs", default="cdsmg-b,spatial-8", help="which runs (comma-separated)")
     args = ap.parse_args(argv)
 
     import cablekit as ck
@@ -38,23 +39,16 @@ def main(argv=None) -> int:
     from cablekit.trajectory import reference_trajectory
     from test_interop_mujoco import damped_spatial_8, spatial_tour
 
+    wanted = {r.strip() for r in args.runs.split(",") if r.strip()}
     runs = []
-    b = ck.load_robot("cdsmg-b")
-    runs.append(
-        (
-            "cdsmg-b, reference trajectory",
-            "interop-cdsmg-b.png",
-            compare_simulation(b, reference_trajectory(), duration=args.duration),
-        )
-    )
-    s = damped_spatial_8()
-    runs.append(
-        (
-            "spatial-8, translation tour",
-            "interop-spatial-8.png",
-            compare_simulation(s, spatial_tour(s), duration=args.duration),
-        )
-    )
+    if "cdsmg-b" in wanted:
+        b = ck.load_robot("cdsmg-b")
+        cmp = compare_simulation(b, reference_trajectory(), duration=args.duration)
+        runs.append(("cdsmg-b, reference trajectory", "interop-cdsmg-b.png", cmp))
+    if "spatial-8" in wanted:
+        s = damped_spatial_8()
+        cmp = compare_simulation(s, spatial_tour(s), duration=args.duration)
+        runs.append(("spatial-8, tour with orientation", "interop-spatial-8.png", cmp))
 
     import mujoco
 

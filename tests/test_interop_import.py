@@ -201,8 +201,15 @@ def test_bad_caspr_files_one_line_nothing_written(tmp_path, capsys, bodies, cabl
 
 
 def test_missing_physical_values_are_named():
-    with pytest.raises(RobotDefinitionError, match=r"ideal cables are rigid.*--stiffness"):
-        caspr_robot("spatial8", drum_radius=0.04)
+    # CASPR's ideal cables are rigid: without --stiffness they carry none, and what needs
+    # one names the field.
+    rigid = caspr_robot("spatial8", drum_radius=0.04)
+    assert np.all(np.isnan(rigid.stiffness))
+    from cablekit.errors import InputError
+    from cablekit.interop import mjcf_text
+
+    with pytest.raises(InputError, match=r"an MJCF model needs the cables' stiffness EA \(N\)"):
+        mjcf_text(rigid)
     with pytest.raises(RobotDefinitionError, match=r"no drums.*--drum-radius"):
         caspr_robot("spatial8", stiffness=2e5)
 

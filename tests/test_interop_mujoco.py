@@ -101,11 +101,25 @@ def test_pulley_turn_of_the_reference_trajectory_agrees(cdsmg_b):
 
 
 def spatial_tour(robot) -> Trajectory:
-    """A rest-to-rest translation tour of the spatial example (4 s per segment)."""
+    """A rest-to-rest tour of the spatial example that turns the platform (4 s per leg):
+    home -> (+0.5, +0.3, 0) m turned (roll 0.1, pitch -0.05, yaw 0.3) rad -> (-0.4, +0.3,
+    -0.3) m turned (-0.1, 0.08, -0.2) rad -> home."""
     h = np.asarray(robot.home_position)
     pts = [h, h + [0.5, 0.3, 0.0], h + [-0.4, 0.3, -0.3], h]
+    rots = [np.eye(3), ck.rotation_from_rpy([0.1, -0.05, 0.3]),
+            ck.rotation_from_rpy([-0.1, 0.08, -0.2]), np.eye(3)]  # fmt: skip
     return Trajectory(
-        [QuinticSegment.rest_to_rest(4.0 * k, 4.0 * (k + 1), pts[k], pts[k + 1]) for k in range(3)]
+        [
+            QuinticSegment.rest_to_rest(
+                4.0 * k,
+                4.0 * (k + 1),
+                pts[k],
+                pts[k + 1],
+                start_rotation=rots[k],
+                end_rotation=rots[k + 1],
+            )  # fmt: skip
+            for k in range(3)
+        ]
     )
 
 
@@ -126,5 +140,5 @@ def test_spatial_tour_agrees():
     cmp = compare_simulation(r, spatial_tour(r), duration=12.0)
     assert cmp.max_position_error < 1e-8  # m
     assert cmp.max_rpy_error < 1e-8  # rad
-    # The tour moves the platform and tilts it: the agreement is not on a still platform.
-    assert np.ptp(cmp.position[:, 0]) > 0.8 and np.max(cmp.tilt) > 1e-5
+    # The tour moves and turns the platform: the agreement is not on a still platform.
+    assert np.ptp(cmp.position[:, 0]) > 0.8 and np.ptp(cmp.rpy[:, 2]) > 0.4

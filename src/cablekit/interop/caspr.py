@@ -187,7 +187,9 @@ def import_caspr(
         The ``<cable_set id>`` to import; default the file's ``default_cable_set``.
     stiffness : float, optional
         Axial stiffness EA (N) of the cables CASPR models as rigid (``<cable_ideal>``);
-        required when there are such cables (``<cable_linear_spring>`` gives its own ``K``).
+        without it they carry none (the analyses that need one, the elastic simulation and
+        the MJCF export, name the missing field). ``<cable_linear_spring>`` gives its own
+        ``K``.
     drum_radius : float, optional
         Radius of every drum (m): CASPR models have no drums, cablekit's robots do.
     name : str, optional
@@ -205,7 +207,7 @@ def import_caspr(
         an unsupported joint or cable model, operational spaces, a cable set or link that
         does not exist, routing through more than two points), naming the file and element.
     RobotDefinitionError
-        Missing stiffness or drum radius, or a robot cablekit's checks refuse.
+        A missing drum radius, or a robot cablekit's checks refuse.
     """
     bpath, cpath = input_path(bodies, "CASPR bodies file"), input_path(cables, "CASPR cables file")
     bsrc, csrc = printable(bpath, 300), printable(cpath, 300)
@@ -282,11 +284,6 @@ def import_caspr(
         }
         if c.tag == "cable_linear_spring":
             entry["stiffness"] = number(child(props, "K", cw, cerr).text, f"{cw}/<K>", "K", cerr)
-        elif stiffness is None:
-            raise RobotDefinitionError(
-                f"{csrc}: {cw}: CASPR's ideal cables are rigid and carry no stiffness; give "
-                "the cables' axial stiffness EA (stiffness=..., --stiffness N)"
-            )
         atts = child(c, "attachments", cw, cerr).findall("attachment")
         if len(atts) != 2:
             raise cerr(

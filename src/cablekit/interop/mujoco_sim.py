@@ -334,7 +334,7 @@ class MujocoComparison(Result):
         return {"status": self.status, "message": self.message, **self.summary()}
 
     def plot(self, ax=None):
-        """Position error, tilt and pulley angle of both runs over time.
+        """Position difference, tilt and pulley angle (or yaw, without a pulley) over time.
 
         Parameters
         ----------
@@ -357,9 +357,13 @@ class MujocoComparison(Result):
         ax[1].plot(self.t, np.degrees(self.tilt_mujoco), "--", label="MuJoCo", lw=1.2)
         ax[1].set_ylabel("tilt (deg)")
         ax[1].legend(loc="upper right")
-        ax[2].plot(self.t, np.degrees(self.alpha), label="cablekit", lw=2.0)
-        ax[2].plot(self.t, np.degrees(self.alpha_mujoco), "--", label="MuJoCo", lw=1.2)
-        ax[2].set_ylabel("pulley angle (deg)")
+        if np.any(self.alpha) or np.any(self.alpha_mujoco):
+            ours, theirs, what = self.alpha, self.alpha_mujoco, "pulley angle (deg)"
+        else:  # no pulley: the platform's yaw in its place
+            ours, theirs, what = self.rpy[:, 2], self.rpy_mujoco[:, 2], "yaw (deg)"
+        ax[2].plot(self.t, np.degrees(ours), label="cablekit", lw=2.0)
+        ax[2].plot(self.t, np.degrees(theirs), "--", label="MuJoCo", lw=1.2)
+        ax[2].set_ylabel(what)
         ax[2].set_xlabel("t (s)")
         ax[2].legend(loc="upper right")
         for a in ax:
