@@ -176,7 +176,7 @@ def test_space_and_evaluate(capsys):
     code, out, _ = _run(capsys, "design", "evaluate", "cdsmg-b", "--json")
     assert code == 0
     d = json.loads(out)
-    assert d["volume_m3"] == pytest.approx(4.865, abs=1e-9)  # docs/workspace.md, step 0.1
+    assert d["volume_m3"] == pytest.approx(4.65375, abs=1e-9)  # docs/workspace.md, step 0.1
     assert d["feasible"] is True and d["task_points"] == 1
 
 

@@ -2,7 +2,7 @@
 
 Reference values: the WFW volume of cdsmg-b at the paper's loads (m = 8 kg, gamma in
 [-0.5, 0.5] N m, tau in [1, 150] N) on the default 0.1 m grid of design section 8 is
-4.865 m^3 (docs/workspace.md, "The paper's comparison": 4.87 m^3); the orientation-lock
+4.654 m^3 (docs/workspace.md, "The paper's comparison": 4.65 m^3 at 0.1 m); the orientation-lock
 matrix is the one of design section 4; the lock stiffness is recomputed by central finite
 differences of the elastic generalised forces (design section 7) at the static tensions.
 """
@@ -44,7 +44,7 @@ def test_base_volume_is_the_workspace_engines(cdsmg_b, space_b):
     ws = evaluate_workspace(cdsmg_b, step=0.1)
     assert ws.mask.size == 30888  # design section 8
     assert ev.values["volume"] == pytest.approx(ws.volume_m3, rel=1e-12)
-    assert ev.values["volume"] == pytest.approx(4.865, abs=5e-4)
+    assert ev.values["volume"] == pytest.approx(4.654, abs=5e-4)
     assert ev.metrics["home_feasible"] is True
     # The task region defaults to the home position, which is inside.
     assert ev.metrics["task_points"] == 1
@@ -330,7 +330,7 @@ def test_planar_volume_is_the_area_in_the_plane():
         ev = evaluate_design(make_problem(space, "volume", step=step))
         ws = evaluate_workspace(robot, step=step)
         assert ws.mask.shape[2] == 1
-        assert ev.metrics["area_m2"] == pytest.approx(ws.feasible_count * step**2, rel=1e-12)
+        assert ev.metrics["area_m2"] == pytest.approx(ws.area_m2, rel=1e-12)
         assert ev.values["volume"] == ev.metrics["area_m2"]
         values[step] = ev.values["volume"]
     assert values[0.05] == pytest.approx(values[0.1], rel=0.1)

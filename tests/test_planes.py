@@ -160,7 +160,8 @@ def test_turned_workspace_is_the_xy_workspace_with_an_area(body_xy, plane):
     ws = evaluate_workspace(r, step=0.05)
     ws_xy = evaluate_workspace(body_xy, step=0.05)
     assert ws.feasible_count == ws_xy.feasible_count > 100
-    assert ws.area_m2 == pytest.approx(ws_xy.feasible_count * 0.05**2)
+    assert ws.area_m2 == pytest.approx(ws_xy.area_m2)
+    assert ws.area_m2 <= ws_xy.feasible_count * 0.05**2  # edge points count part of a cell
     assert ws.volume_m3 == 0.0
     s = ws.summary()
     assert s["area_m2"] == ws.area_m2 and s["volume_m3"] == 0.0

@@ -139,7 +139,7 @@ def instances(cdsmg_b):
     from cablekit.simulation.stiffness import modal_analysis
     from cablekit.trajectory import joint_space_profile, reference_trajectory
     from cablekit.trajectory.reconstruct import reconstruct_trajectory
-    from cablekit.workspace import evaluate_workspace
+    from cablekit.workspace import evaluate_points, evaluate_workspace
     from cablekit.workspace.compare import compare_workspaces
     from cablekit.workspace.interference import interference
 
@@ -163,6 +163,7 @@ def instances(cdsmg_b):
         "WorkspaceResult": ws,
         "ComparisonResult": compare_workspaces([r, ck.load_robot("cdsmg-a")], **small),
         "InterferenceResult": interference(r, pos),
+        "PointsResult": evaluate_points(r, pos),
         "JointSpaceProfile": prof,
         "Reconstruction": reconstruct_trajectory(r, prof.t, prof.motor_angles),
         "SimulationResult": sim,
@@ -212,6 +213,7 @@ CASES = [
     "WorkspaceResult",
     "ComparisonResult",
     "InterferenceResult",
+    "PointsResult",
     "JointSpaceProfile",
     "Reconstruction",
     "SimulationResult",

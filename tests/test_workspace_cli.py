@@ -24,7 +24,10 @@ def test_json_keys_and_defaults(capsys):
     assert d["total_count"] == 30888 and d["step"] == 0.1  # design section 8
     assert d["bounds"] == [[-1.9, 1.9], [-1.6, 1.6], [0.3, 2.6]]
     assert d["settings"]["gamma"] == [-0.5, 0.5]
-    assert abs(d["volume_m3"] - d["feasible_count"] * 1e-3) < 1e-9
+    # docs/workspace.md (0.1 m grid); the workspace reaches the grid box, where points
+    # count part of their cell, so the volume is below points x step^3.
+    assert d["volume_m3"] == pytest.approx(4.6538, abs=1e-4)
+    assert d["volume_m3"] < d["feasible_count"] * 1e-3
     assert d["home_feasible"] is True
 
 

@@ -133,7 +133,12 @@ def test_result_metrics(cdsmg_b):
     s = ws.summary()
     assert s["feasible_count"] == int(ws.mask.sum()) > 0
     assert s["total_count"] == ws.grid.size
-    assert np.isclose(s["volume_m3"], s["feasible_count"] * 0.2**3)
+    # Each point stands for its 0.2 m cell clipped to the grid box: half a cell on a face,
+    # a quarter on an edge, an eighth on a corner.
+    ends = sum(
+        np.isin(idx, (0, n - 1)) for idx, n in zip(np.nonzero(ws.mask), ws.grid.shape, strict=True)
+    )
+    assert np.isclose(s["volume_m3"], float(np.sum(0.2**3 / 2.0**ends)))
     assert s["home_feasible"]
     bb = np.asarray(s["extents"])
     inside = ws.grid.all_positions()[ws.mask.ravel()]

@@ -35,6 +35,8 @@ _EXIT, _ABORT, _CLICK = _exception_classes()
 
 CLI_NAMES = {
     "step": "--step",
+    "points": "--points",
+    "positions": "--positions",
     "bounds": "--bounds",
     "rate": "--rate",
     "dt": "--dt",
@@ -49,8 +51,9 @@ CLI_NAMES = {
 }
 """Library keywords and the CLI options that set them: errors name what the user typed."""
 
-VARIADIC_OPTIONS = ("--motor-angles",)
-"""Options that take a variable number of numbers (``--motor-angles A B C D``)."""
+VARIADIC_OPTIONS = {"--motor-angles": None, "--step": ("workspace",)}
+"""Options that take a variable number of numbers (``--motor-angles A B C D``), and the
+commands where they do (None: every command)."""
 
 COMMAND_MODULES = (
     "core",
@@ -129,10 +132,12 @@ def _join_variadic(argv: list[str]) -> list[str]:
     options), so the values are joined before parsing and split by the command.
     """
     out: list[str] = []
+    command = next((t for t in argv if not t.startswith("-")), None)
     i = 0
     while i < len(argv):
         tok = argv[i]
-        if tok in VARIADIC_OPTIONS:
+        where = VARIADIC_OPTIONS.get(tok, ())
+        if tok in VARIADIC_OPTIONS and (where is None or command in where):
             j = i + 1
             vals = []
             while j < len(argv) and _is_number(argv[j]):

@@ -22,7 +22,24 @@ def register(app: typer.Typer) -> None:
         robots: list[str] = typer.Argument(
             ..., metavar="ROBOT | compare ROBOT...", help=ROBOT_HELP
         ),
-        step: float = typer.Option(0.1, "--step", metavar="S", help="Grid step (m)."),
+        step: str | None = typer.Option(
+            None,
+            "--step",
+            metavar="S | SX SY SZ",
+            help="Grid step (m): one for every axis or one per axis; default 0.1.",
+        ),
+        points: tuple[int, int, int] | None = typer.Option(
+            None,
+            "--points",
+            metavar="NX NY NZ",
+            help="Grid by number of points per axis, end points included (instead of --step).",
+        ),
+        positions: Path | None = typer.Option(
+            None,
+            "--positions",
+            metavar="FILE",
+            help="Evaluate at the points of a CSV file (columns x,y,z, m) instead of a grid.",
+        ),
         bounds: tuple[float, float, float, float, float, float] | None = typer.Option(
             None,
             "--bounds",
@@ -52,6 +69,12 @@ def register(app: typer.Typer) -> None:
             "--rpy",
             metavar="ROLL PITCH YAW",
             help="Fixed orientation (rad) of a robot without orientation lock.",
+        ),
+        orientations: Path | None = typer.Option(
+            None,
+            "--orientations",
+            metavar="FILE",
+            help="A set of orientations, CSV roll,pitch,yaw (rad): inside for all of them.",
         ),
         wrench_vertices: Path | None = typer.Option(
             None,
@@ -108,8 +131,13 @@ def register(app: typer.Typer) -> None:
             names = ("fx", "fy", "fz", "mx", "my", "mz")
             cols = read_csv_table(wrench_vertices, required=names)
             vertices = np.stack([cols[c] for c in names], axis=-1)
+        step_value = _step(step)
+        if orientations is not None:
+            if rpy is not None:
+                raise InputError("--orientations: give --rpy or --orientations, not both")
+            rpy = _read_orientations(orientations)
         options = dict(
-            step=step,
+            step=step_value,
             bounds=bounds,
             gamma=gamma,
             pulley_load=pulley_load,
@@ -126,6 +154,8 @@ def register(app: typer.Typer) -> None:
                 raise InputError("compare: --out and --resume apply to a single robot")
             if model is not None or condition != "feasible":
                 raise InputError("compare: evaluates the WFW under both static models")
+            if points is not None or positions is not None:
+                raise InputError("compare: --points and --positions apply to a single robot")
             figures = figures or Path("workspace-compare")
             _compare(robots[1:], figures, dict(options, force=force), as_json)
             return
@@ -136,6 +166,24 @@ def register(app: typer.Typer) -> None:
         from ..fileio import check_output
         from ..workspace import evaluate_workspace
 
+        if positions is not None:
+            grid_only = {
+                "--step": step,
+                "--points": points,
+                "--bounds": bounds,
+                "--out": out,
+                "--resume": resume or None,
+                "--figures": figures,
+                "--scheduler": scheduler,
+            }
+            _points_cmd(
+                robots[0],
+                positions,
+                dict(options, model=model, condition=condition, lock_rank=lock_rank),
+                [k for k, v in grid_only.items() if v is not None],
+                as_json,
+            )
+            return
         store = None
         nc = None
         if out is not None:
@@ -166,6 +214,7 @@ def register(app: typer.Typer) -> None:
             # --force also replaces a NetCDF file or figures, written here after computing.
             force=force and store is not None,
             lock_rank=lock_rank,
+            points=points,
             # The 3-D figure draws the boundary as the zero level of the margin.
             margins=out is not None or figures is not None,
             keep=nc is not None
@@ -206,7 +255,7 @@ def register(app: typer.Typer) -> None:
         )
         typer.echo(
             f"  {size}: {s['feasible_count']} of {s['total_count']} "
-            f"points ({100 * s['fraction']:.1f} %), step {s['step']:g} m"
+            f"points ({100 * s['fraction']:.1f} %), {res.grid.describe()}"
         )
         if ext is not None:
             typer.echo(
@@ -250,10 +299,81 @@ def _compare(names, figures, options, as_json):
         emit_json(cmp.to_dict())
         return
     g = options.get("gamma") or PAPER_GAMMA
+    grid = next(iter(cmp.results.values())).grid.describe() if cmp.results else ""
     typer.echo(
-        f"Wrench-feasible workspace, gamma in [{g[0]:g}, {g[1]:g}] N m, step "
-        f"{options['step']:g} m, the robots' tension limits and masses"
+        f"Wrench-feasible workspace, gamma in [{g[0]:g}, {g[1]:g}] N m, {grid}, the robots' "
+        "tension limits and masses"
     )
     typer.echo(cmp.table())
     for p in cmp.figures:
         typer.echo(f"saved {p}")
+
+
+def _step(text: str | None):
+    """``--step S`` or ``--step SX SY SZ`` (joined by the CLI as ``S,S,S``): a float, a tuple
+    of three, or None (the default)."""
+    if text is None:
+        return None
+    from . import parse_numbers
+
+    vals = parse_numbers(text, "--step")
+    if len(vals) == 1:
+        return vals[0]
+    if len(vals) == 3:
+        return tuple(vals)
+    raise InputError(f"--step: expected 1 step or 3 (SX SY SZ, m), got {len(vals)}: {text!r}")
+
+
+def _read_orientations(path: Path):
+    import numpy as np
+
+    from ..fileio import read_csv_table
+
+    try:
+        cols = read_csv_table(path, required=("roll", "pitch", "yaw"))
+    except InputError as exc:
+        raise InputError(f"--orientations: {exc}") from None
+    return np.stack([cols[c] for c in ("roll", "pitch", "yaw")], axis=-1)
+
+
+def _points_cmd(name, positions, o, grid_only, as_json):
+    """``workspace ROBOT --positions FILE``: the condition at a list of points."""
+    import numpy as np
+
+    from ..spatial import rotation_from_rpy
+    from ..workspace import WorkspaceOptions, WrenchSet, evaluate_points, read_positions
+
+    if grid_only:
+        raise InputError(
+            f"--positions: evaluates a list of points; {', '.join(grid_only)} apply to grids "
+            "(the result is printed, --json for every point)"
+        )
+    P = read_positions(positions, "--positions")
+    robot = load(name)
+    rpy = o["rpy"]
+    res = evaluate_points(
+        robot,
+        P,
+        wrenches=WrenchSet(
+            gamma=o["gamma"], vertices=o["wrench_vertices"], pulley_load=o["pulley_load"]
+        ),
+        options=WorkspaceOptions(
+            condition=o["condition"],
+            model=o["model"],
+            characteristic_length=o["characteristic_length"],
+            interference=o["check_interference"],
+            exclude_interference=o["exclude_interference"],
+            lock_rank=o["lock_rank"],
+        ),
+        rotations=None if rpy is None else rotation_from_rpy(np.reshape(rpy, (-1, 3))),
+    )
+    if as_json:
+        emit_json(res.to_dict())
+        return
+    s = res.summary()
+    typer.echo(f"{s['robot']}: {s['condition']} workspace, {s['model']} model ({s['method']})")
+    typer.echo(
+        f"  {s['feasible_count']} of {s['total_count']} positions inside "
+        f"({100 * s['fraction']:.1f} %), from {positions}"
+    )
+    typer.echo("  reasons: " + ", ".join(f"{k} {v}" for k, v in s["reasons"].items()))

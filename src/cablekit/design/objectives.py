@@ -613,8 +613,8 @@ def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = Non
         "task_min_margin": float(margin.min()),
     }
     if robot.is_planar:
-        # One grid layer: the WFW's area in the plane (m^2), not points x step^3.
-        metrics["area_m2"] = float(ws.feasible_count * problem.grid.step**2)
+        # One grid layer: the WFW's area in the plane (m^2), not a volume.
+        metrics["area_m2"] = float(ws.area_m2 or 0.0)
     constraints = {"task_outside": outside}
     if problem.interference:
         from ..workspace.interference import interference

@@ -185,8 +185,7 @@ def plot_workspaces(designs, *, problem, axes=None):
     h = g.step / 2.0  # pixels are centred on the grid points
     for k, (label, robot) in enumerate(designs):
         top, side = tops[k], sides[k]
-        count = int(masks[k].sum())
-        size = f"WFW {count * g.step**2:.2f} m²" if planar else f"WFW {count * g.step**3:.2f} m³"
+        size = f"WFW {g.measure(masks[k]):.2f} " + ("m²" if planar else "m³")
         ext = [g.x[0] - h, g.x[-1] + h, g.y[0] - h, g.y[-1] + h]
         ax = axes[0, k]
         im = ax.imshow(

@@ -24,20 +24,37 @@ from .. import budget as _budget
 from ..errors import InputError, ShapeError
 from ..model.robot import Robot
 from ..spatial import rotation_from_rpy
-from .backends import ChunkJob, evaluate_job, evaluate_positions, open_client, run_chunks
+from .backends import (
+    ChunkJob,
+    evaluate_job,
+    evaluate_positions,
+    job_fields,
+    open_client,
+    run_chunks,
+)
 from .conditions import CONDITIONS, WorkspaceProblem, build_problem
 from .execution import DaskExecutor, InProcess, ZarrStore, executor_for, progress_factory
-from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP, Grid, grid_request, grid_shape, make_grid
+from .grid import (
+    DEFAULT_CHUNK_POINTS,
+    DEFAULT_STEP,
+    Grid,
+    check_chunk_points,
+    grid_request,
+    grid_shape,
+    make_grid,
+)
 from .hyperplane import facets, hyperplane_margins, lp_feasible, vertex_margins
 from .interference import InterferenceResult, interference
 from .kernels import REASONS
 from .metrics import condition_numbers, orientation_lock_rank
 from .options import PAPER_GAMMA, WorkspaceOptions, WrenchSet, default_gamma
+from .points import PointsResult, evaluate_points, read_positions
 from .result import BIT_FIELDS, FIELDS, OPTIONAL_FIELDS, WorkspaceResult, field_dtype
 from .store import fingerprint
 
 __all__ = [
     "CONDITIONS",
+    "DEFAULT_STEP",
     "PAPER_GAMMA",
     "DaskExecutor",
     "InProcess",
@@ -49,6 +66,9 @@ __all__ = [
     "REASONS",
     "Grid",
     "InterferenceResult",
+    "PointsResult",
+    "evaluate_points",
+    "read_positions",
     "WorkspaceProblem",
     "WorkspaceResult",
     "build_problem",
@@ -109,7 +129,8 @@ def evaluate_workspace(
     robot: Robot,
     *,
     bounds=None,
-    step: float = DEFAULT_STEP,
+    step=None,
+    points=None,
     grid: Grid | None = None,
     wrenches: WrenchSet | None = None,
     options: WorkspaceOptions | None = None,
@@ -152,10 +173,14 @@ def evaluate_workspace(
     bounds : array_like, shape (6,) or (3, 2), optional
         ``[xmin, xmax, ymin, ymax, zmin, zmax]`` (m); default ``robot.workspace_bounds``
         (design section 8 for the CDSMG).
-    step : float
-        Grid step (m), default 0.1. Points at ``min + k * step``.
+    step : float or sequence of 3 float, optional
+        Grid step (m), one for every axis or one per axis (x, y, z); default 0.1 (unless
+        ``points`` is given). Points at ``min + k * step``.
+    points : sequence of 3 int, optional
+        Points per axis instead of a step: ``numpy.linspace(min, max, n)``, end points
+        included (see :mod:`cablekit.workspace.grid`).
     grid : Grid, optional
-        A prepared grid (instead of bounds, step and chunk_points; not with them).
+        A prepared grid (instead of bounds, step, points and chunk_points; not with them).
     wrenches : WrenchSet, optional
         The added wrenches of the ``feasible`` condition (default: the paper's pulley
         moments for a robot with a loop, :data:`~cablekit.workspace.options.PAPER_GAMMA`).
@@ -260,7 +285,8 @@ def evaluate_workspace(
             name
             for name, given in (
                 ("bounds", bounds is not None),
-                ("step", step != DEFAULT_STEP),
+                ("step", step is not None),
+                ("points", points is not None),
                 ("chunk_points", chunk_points != DEFAULT_CHUNK_POINTS),
             )
             if given
@@ -271,11 +297,34 @@ def evaluate_workspace(
                 "give one or the other"
             )
     else:
-        b, step, _ = grid_shape(_default_bounds(robot) if bounds is None else bounds, step)
+        b, step, shape = grid_shape(
+            _default_bounds(robot) if bounds is None else bounds, step, points=points
+        )
         if bounds is None:
             box = ", ".join(f"{v:g}" for v in b.ravel())
-            request = f"{_budget.given(step=step)} over {robot.name}'s workspace box [{box}]"
-        grid = make_grid(b, step, chunk_points=chunk_points, budget=budget)
+            how = (
+                _budget.given(points=list(shape))
+                if points is not None
+                else _budget.given(step=step if isinstance(step, float) else list(step))
+            )
+            request = f"{how} over {robot.name}'s workspace box [{box}]"
+        else:
+            request = grid_request(b, step, points=None if points is None else shape)
+        chunk_points = check_chunk_points(chunk_points)
+        # The points and the memory they need, refused before the grid's axes are made.
+        fields = job_fields(
+            options.margins, options.condition_number, options.interference, options.lock_rank
+        )
+        count = math.prod(float(n) for n in shape)
+        _budget.check(
+            count,
+            what="points",
+            given=request,
+            bytes_each=_point_bytes(fields, keep),
+            fixed_bytes=min(count, chunk_points) * _point_bytes(fields, True, scratch=True),
+            budget=budget,
+        )
+        grid = make_grid(b, step, points=points, chunk_points=chunk_points, budget=budget)
     return compute_workspace(
         robot,
         grid,
@@ -366,7 +415,7 @@ def compute_workspace(
     _budget.check(
         points,
         what="points",
-        given=request or grid_request(grid.bounds, grid.step),
+        given=request or grid.request(),
         bytes_each=_point_bytes(job.fields, keep),
         fixed_bytes=min(points, math.prod(grid.chunk_shape))
         * _point_bytes(job.fields, True, scratch=True),
@@ -383,8 +432,7 @@ def compute_workspace(
         "condition": o.condition,
         "model": model_name,
         "method": problems[0].method,
-        "bounds": grid.bounds.tolist(),
-        "step": grid.step,
+        **grid.definition(),
         "settings": settings,
         "home_position": np.asarray(robot.home_position).tolist(),
         # The stored fields are part of the fingerprint: resuming with other fields would

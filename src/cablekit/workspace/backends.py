@@ -179,14 +179,27 @@ class ChunkJob:
 
     @property
     def fields(self) -> tuple[str, ...]:
-        out = MARGIN_NAMES if self.margins else MARGIN_NAMES[3:]
-        if self.condition_number:
-            out = out + ("condition_number",)
-        if self.interference:
-            out = out + ("cable_pairs", "platform_branches")
-        if self.lock_rank:
-            out = out + ("lock_rank",)
-        return out
+        return job_fields(self.margins, self.condition_number, self.interference, self.lock_rank)
+
+
+def job_fields(
+    margins: bool, condition_number: bool, interference: bool, lock_rank: bool
+) -> tuple[str, ...]:
+    """The per-point fields an evaluation with these options computes, in store order.
+
+    Parameters
+    ----------
+    margins, condition_number, interference, lock_rank : bool
+        The options of :class:`~cablekit.workspace.options.WorkspaceOptions`.
+    """
+    out = MARGIN_NAMES if margins else MARGIN_NAMES[3:]
+    if condition_number:
+        out = out + ("condition_number",)
+    if interference:
+        out = out + ("cable_pairs", "platform_branches")
+    if lock_rank:
+        out = out + ("lock_rank",)
+    return out
 
 
 def evaluate_job(job: ChunkJob, positions) -> dict:

@@ -152,8 +152,9 @@ def boundary_mesh(result: WorkspaceResult, *, field: str = "margin", level: floa
     d = np.pad(d, 1, constant_values=low)
     if d.shape[2] < 2 or min(d.shape) < 2:
         return np.zeros((0, 3)), np.zeros((0, 3), dtype=int)
-    s = result.grid.step
-    verts, faces, _, _ = measure.marching_cubes(d, level=level, spacing=(s, s, s))
+    s = np.asarray(result.grid.spacing, dtype=float)
+    s = np.where(s > 0, s, 1.0)  # an axis of one point (linspace): any pad distance does
+    verts, faces, _, _ = measure.marching_cubes(d, level=level, spacing=tuple(s))
     origin = np.array([result.x[0], result.y[0], result.z[0]]) - s
     return verts + origin, faces
 
@@ -195,7 +196,7 @@ def boundary_figure(results: dict, robots, model: str):
             )
         # A small workspace would be a speck in the frame of the grid box.
         b = res.bounding_box
-        b = res.grid.bounds if b is None else b + np.array([-1.0, 1.0]) * res.grid.step
+        b = res.grid.bounds if b is None else b + np.outer(res.grid.spacing, [-1.0, 1.0])
         ax.set_xlim(*b[0])
         ax.set_ylim(*b[1])
         ax.set_zlim(*b[2])
@@ -203,7 +204,7 @@ def boundary_figure(results: dict, robots, model: str):
         ax.text2D(
             0.02,
             0.95,
-            f"{res.volume_m3:.2f} m³ (grid step {res.grid.step:g} m)",
+            f"{res.volume_m3:.2f} m³ (grid {res.grid.describe()})",
             transform=ax.transAxes,
         )
         ax.set_xlabel("x (m)")

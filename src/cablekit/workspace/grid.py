@@ -1,10 +1,23 @@
 """Regular grids of platform positions, and their split into chunks.
 
-Grid points lie at ``min + k * step`` for ``k = 0 .. n - 1`` on each axis, with
-``n = round((max - min) / step) + 1`` when ``max - min`` is a whole number of steps (within
-a relative tolerance of 1e-9, so that 3.8 / 0.1 counts as 38 steps, not 37.999...), and
-``floor((max - min) / step) + 1`` otherwise: the last point never exceeds ``max``. The default
-grid of the CDSMG (design section 8) has 39 x 33 x 24 = 30,888 points.
+A grid is the tensor product of three axes, each given one of two ways:
+
+- **by step** (one step for every axis, or one per axis): points at ``min + k * step`` for
+  ``k = 0 .. n - 1``, with ``n = round((max - min) / step) + 1`` when ``max - min`` is a whole
+  number of steps (within a relative tolerance of 1e-9, so that 3.8 / 0.1 counts as 38
+  steps, not 37.999...), and ``floor((max - min) / step) + 1`` otherwise: the last point
+  never exceeds ``max``. The default grid of the CDSMG (design section 8) has
+  39 x 33 x 24 = 30,888 points.
+- **by number of points** per axis: ``numpy.linspace(min, max, n)``, both end points
+  included (``n = 1`` for an axis with ``min == max``).
+
+Volume (area on a one-layer grid): each grid point stands for its cell, the box of one
+spacing per axis centred on it, clipped to the box of the grid's points (first to last
+point on each axis). Inner points count a whole cell, points on a face of the box half a
+cell, on an edge a quarter, on a corner an eighth. A wholly feasible grid box so reports
+the volume of that box exactly, and any feasible set within one cell layer; counting whole
+cells (``points x step^3``) would add half a layer on each face (a 5 x 3 x 2.2 m box at
+0.1 m: 36.36 m^3 instead of 33).
 
 Chunks are blocks of whole ``(x, y)`` columns: ``(cx, cy, nz)``; they are the unit of work of
 the backends and the chunk shape of the store.
@@ -22,7 +35,14 @@ from .. import budget as _budget
 from ..errors import InputError
 from ..model.spec import MAX_MAGNITUDE
 
-__all__ = ["Grid", "grid_shape", "make_grid", "DEFAULT_STEP", "DEFAULT_CHUNK_POINTS"]
+__all__ = [
+    "Grid",
+    "grid_shape",
+    "grid_from_definition",
+    "make_grid",
+    "DEFAULT_STEP",
+    "DEFAULT_CHUNK_POINTS",
+]
 
 DEFAULT_STEP = 0.1
 """Grid step of design section 8 (m)."""
@@ -53,11 +73,18 @@ class Grid:
     bounds : ndarray, shape (3, 2)
         ``[[xmin, xmax], [ymin, ymax], [zmin, zmax]]`` as requested (m).
     step : float
-        Spacing (m), the same on every axis.
+        The spacing of a uniform grid (m); with different spacings per axis, the largest
+        (see :attr:`spacing`).
     x, y, z : ndarray, shapes (nx,), (ny,), (nz,)
         Coordinates of the grid points (m).
     chunk_shape : tuple of int
         ``(cx, cy, nz)``, points per chunk along each axis.
+    spacing : tuple of 3 float
+        Spacing of the points along x, y, z (m): the step of each axis, or
+        ``(max - min) / (n - 1)`` for an axis given by its number of points (0 for one
+        point). Default ``(step, step, step)``.
+    points : tuple of 3 int or None
+        The numbers of points per axis when the grid was given by them (linspace), else None.
     """
 
     bounds: np.ndarray
@@ -66,6 +93,12 @@ class Grid:
     y: np.ndarray
     z: np.ndarray
     chunk_shape: tuple[int, int, int]
+    spacing: tuple[float, float, float] | None = None
+    points: tuple[int, int, int] | None = None
+
+    def __post_init__(self):
+        if self.spacing is None:
+            object.__setattr__(self, "spacing", (float(self.step),) * 3)
 
     @property
     def shape(self) -> tuple[int, int, int]:
@@ -76,22 +109,72 @@ class Grid:
         return len(self.x) * len(self.y) * len(self.z)
 
     @property
+    def axes(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return (self.x, self.y, self.z)
+
+    @property
     def dimension(self) -> int:
-        """Number of axes the grid box extends along (``min < max``): 3 for a box, 2 for
-        the one-layer grid of a planar robot (or a slice)."""
-        return int(np.count_nonzero(self.bounds[:, 1] > self.bounds[:, 0]))
+        """Number of axes with more than one point: 3 for a box, 2 for the one-layer grid of
+        a planar robot (or a slice)."""
+        return sum(len(a) > 1 for a in self.axes)
+
+    @property
+    def uniform(self) -> bool:
+        """The same spacing along every axis with more than one point."""
+        d = {self.spacing[i] for i in range(3) if len(self.axes[i]) > 1}
+        return len(d) <= 1
+
+    def describe(self) -> str:
+        """How the grid was asked for, in words: ``step 0.1 m``, ``steps 0.1, 0.2, 0.1 m`` or
+        ``11 x 7 x 5 points (end points included)``."""
+        if self.points is not None:
+            return " x ".join(str(n) for n in self.points) + " points (end points included)"
+        if len(set(self.spacing)) == 1:
+            return f"step {self.step:g} m"
+        return "steps " + ", ".join(f"{d:g}" for d in self.spacing) + " m"
+
+    def weights(self, axis: int) -> np.ndarray:
+        """Length each point of an axis stands for (m): the spacing, half of it at the two
+        end points; 1 (no length) on an axis of one point. Shape (n,)."""
+        n = len(self.axes[axis])
+        if n == 1:
+            return np.ones(1)
+        w = np.full(n, float(self.spacing[axis]))
+        w[0] = w[-1] = 0.5 * self.spacing[axis]
+        return w
+
+    def measure(self, mask) -> float:
+        """The volume (3-D grid, m^3) or area (one-layer grid, m^2) of the points in ``mask``:
+        each point's cell clipped to the box of the grid points (see the module docstring).
+
+        Parameters
+        ----------
+        mask : array_like of bool, shape :attr:`shape`
+        """
+        m = np.asarray(mask, dtype=bool)
+        if m.shape != self.shape:
+            raise InputError(f"mask: expected shape {self.shape}, got {m.shape}")
+        wx, wy, wz = (self.weights(i) for i in range(3))
+        # One x-slab at a time: the mask is never copied as floats as a whole.
+        total = 0.0
+        for i in range(len(wx)):
+            if m[i].any():
+                total += wx[i] * float(wy @ (m[i] @ wz))
+        return total
 
     @property
     def cell_volume(self) -> float:
-        """Volume each grid point stands for, ``step**3`` (m^3); 0 for a grid of fewer than
-        three dimensions (a plane has no volume: see :attr:`cell_area`)."""
-        return self.step**3 if self.dimension == 3 else 0.0
+        """Volume of an inner cell, the product of the spacings (m^3); 0 for a grid of fewer
+        than three dimensions (a plane has no volume: see :attr:`cell_area`)."""
+        return math.prod(self.spacing) if self.dimension == 3 else 0.0
 
     @property
     def cell_area(self) -> float | None:
-        """Area each point of a two-dimensional grid stands for, ``step**2`` (m^2); None
-        for grids of other dimensions."""
-        return self.step**2 if self.dimension == 2 else None
+        """Area of an inner cell of a two-dimensional grid, the product of its two spacings
+        (m^2); None for grids of other dimensions."""
+        if self.dimension != 2:
+            return None
+        return math.prod(d for d, a in zip(self.spacing, self.axes, strict=True) if len(a) > 1)
 
     @cached_property
     def chunk_grid(self) -> tuple[int, int]:
@@ -134,17 +217,44 @@ class Grid:
         return self.positions(self.x, self.y, self.z)
 
     def nearest_index(self, position) -> tuple[int, int, int] | None:
-        """Index of the grid point nearest to a position, or None outside the grid."""
+        """Index of the grid point nearest to a position, or None outside the grid (more
+        than half a spacing beyond its end points)."""
         p = np.asarray(position, dtype=float)
         out = []
-        for a, c in zip(p, (self.x, self.y, self.z), strict=True):
-            if a < c[0] - 0.5 * self.step or a > c[-1] + 0.5 * self.step:
+        for a, c, d in zip(p, self.axes, self.spacing, strict=True):
+            h = 0.5 * d if d > 0 else 1e-9 * max(1.0, abs(float(c[0])))
+            if a < c[0] - h or a > c[-1] + h:
                 return None
-            out.append(int(np.clip(np.rint((a - c[0]) / self.step), 0, len(c) - 1)))
+            out.append(int(np.argmin(np.abs(c - a))))
         return tuple(out)
 
+    def definition(self) -> dict:
+        """What rebuilds this grid with :func:`grid_from_definition`: ``bounds`` and
+        ``step``, with ``spacing`` for different steps per axis and ``points`` for a grid
+        given by its numbers of points (stores and files keep it)."""
+        d = {"bounds": self.bounds.tolist(), "step": self.step}
+        if self.points is not None:
+            d["points"] = list(self.points)
+        elif len(set(self.spacing)) > 1:
+            d["spacing"] = list(self.spacing)
+        return d
+
+    def request(self) -> str:
+        """The arguments this grid comes from, for budget messages."""
+        if self.points is not None:
+            return grid_request(self.bounds, None, points=self.points)
+        return grid_request(self.bounds, self.step if self.uniform else self.spacing)
+
     def to_dict(self) -> dict:
-        return {"bounds": self.bounds.tolist(), "step": self.step, "shape": list(self.shape)}
+        """``bounds``, ``step``, ``shape``, ``spacing`` and ``points`` (None for a grid by
+        step)."""
+        return {
+            "bounds": self.bounds.tolist(),
+            "step": self.step,
+            "shape": list(self.shape),
+            "spacing": list(self.spacing),
+            "points": None if self.points is None else list(self.points),
+        }
 
 
 def _check_bounds(bounds, name: str = "bounds") -> np.ndarray:
@@ -180,17 +290,81 @@ def _check_bounds(bounds, name: str = "bounds") -> np.ndarray:
     return b
 
 
+def _steps(step, name: str) -> float | tuple[float, float, float]:
+    """A positive step (m), or three of them (one per axis), or an error naming ``name``."""
+    if np.ndim(step) == 0:
+        return _budget.positive(step, name, "m", what="a positive grid step")
+    try:
+        seq = [float(v) for v in np.ravel(step)]
+    except (TypeError, ValueError):
+        raise InputError(
+            f"{_budget.label(name)}: expected one step or three (x y z, m), got {step!r}"
+        ) from None
+    if len(seq) == 1:
+        return _budget.positive(seq[0], name, "m", what="a positive grid step")
+    if len(seq) != 3:
+        raise InputError(
+            f"{_budget.label(name)}: expected one step or three (x y z, m), got {len(seq)}"
+        )
+    return tuple(_budget.positive(v, name, "m", what="positive grid steps") for v in seq)
+
+
+def _points(points, b: np.ndarray, name: str = "points") -> tuple[int, int, int]:
+    """Numbers of points per axis (linspace, end points included), checked against the box."""
+    label = _budget.label(name)
+    try:
+        seq = np.ravel(np.asarray(points, dtype=float))
+    except (TypeError, ValueError):
+        raise InputError(f"{label}: expected 3 whole numbers (nx ny nz), got {points!r}") from None
+    if seq.size != 3:
+        raise InputError(f"{label}: expected 3 whole numbers (nx ny nz), got {seq.size}")
+    if not np.all(np.isfinite(seq)) or np.any(seq != np.round(seq)) or np.any(seq < 1):
+        raise InputError(
+            f"{label}: expected whole numbers >= 1 per axis (a grid of at least one point), "
+            f"got {seq.tolist()}"
+        )
+    if np.any(seq > 2.0**62):
+        return tuple(math.inf if v > 2.0**62 else int(v) for v in seq)  # the budget refuses
+    out = tuple(int(v) for v in seq)
+    for axis, n, (lo, hi) in zip(_AXES, out, b, strict=True):
+        if n == 1 and hi > lo:
+            raise InputError(
+                f"{label}: 1 point on {axis} needs {axis}min == {axis}max, got the range "
+                f"{lo:g} .. {hi:g}; give 2 or more points, or a one-value range"
+            )
+        if n > 1 and hi == lo:
+            raise InputError(
+                f"{label}: {n} points on {axis} need {axis}min < {axis}max, got {lo:g} .. {hi:g} "
+                "(the same point repeated); give 1"
+            )
+    return out
+
+
 def grid_shape(
-    bounds, step: float = DEFAULT_STEP, *, names: tuple[str, str] = ("bounds", "step")
-) -> tuple[np.ndarray, float, tuple]:
-    """Check ``bounds`` and ``step`` and count the grid's points, without allocating.
+    bounds,
+    step=DEFAULT_STEP,
+    *,
+    points=None,
+    names: tuple[str, str] = ("bounds", "step"),
+) -> tuple[np.ndarray, float | tuple, tuple]:
+    """Check ``bounds`` and ``step`` (or ``points``) and count the grid's points, without
+    allocating.
 
     ``names`` are the arguments' names in messages (``("task_box", "task_step")``).
+
+    Parameters
+    ----------
+    bounds : array_like, shape (6,) or (3, 2)
+    step : float or sequence of 3 float
+        One step for every axis, or one per axis (m). Not with ``points``.
+    points : sequence of 3 int, optional
+        Points per axis, end points included (``numpy.linspace``).
 
     Returns
     -------
     bounds : ndarray, shape (3, 2)
-    step : float
+    step : float or tuple of 3 float
+        As given, checked (None with ``points``).
     shape : tuple of 3 numbers
         Points along x, y, z (``inf`` where a count overflows; :func:`make_grid` and
         :func:`cablekit.workspace.evaluate_workspace` refuse it through the budget).
@@ -198,22 +372,55 @@ def grid_shape(
     Raises
     ------
     InputError
-        Naming ``bounds`` or ``step``.
+        Naming ``bounds``, ``step`` or ``points``.
     """
     b = _check_bounds(bounds, names[0])
-    step = _budget.positive(step, names[1], "m", what="a positive grid step")
-    shape = tuple(_count(float(lo), float(hi), step) for lo, hi in b)
-    points = math.prod(float(n) for n in shape)
+    if points is not None:
+        if step is not None:
+            raise InputError(
+                f"{_budget.label('points')}: given with {_budget.label(names[1])}; a grid is "
+                "given by its step or by its number of points, not both"
+            )
+        shape = _points(points, b)
+        return b, None, shape
+    step = _steps(DEFAULT_STEP if step is None else step, names[1])
+    steps = (step,) * 3 if isinstance(step, float) else step
+    shape = tuple(_count(float(lo), float(hi), d) for (lo, hi), d in zip(b, steps, strict=True))
+    count = math.prod(float(n) for n in shape)
     try:
-        volume = step**3 * points
+        volume = math.prod(steps) * count
     except OverflowError:
         volume = math.inf
-    if math.isfinite(points) and not math.isfinite(volume):
+    if math.isfinite(count) and not math.isfinite(volume):
         raise InputError(
-            f"{_budget.label(names[1])}: {step:g} m is too large: the grid's volume "
+            f"{_budget.label(names[1])}: {max(steps):g} m is too large: the grid's volume "
             "(points x step^3) overflows"
         )
     return b, step, shape
+
+
+def grid_from_definition(
+    definition: dict,
+    *,
+    chunk_points: int = DEFAULT_CHUNK_POINTS,
+    budget: _budget.Budget | None = None,
+) -> Grid:
+    """The grid of :meth:`Grid.definition`.
+
+    Parameters
+    ----------
+    definition : dict
+        ``bounds`` (m) and ``step`` (m), with ``spacing`` (3 steps, m) or ``points``.
+    chunk_points : int
+        Target number of points per chunk.
+    budget : Budget, optional
+        As in :func:`make_grid`.
+    """
+    b = np.asarray(definition["bounds"], dtype=float).ravel()
+    kw = {"chunk_points": chunk_points, "budget": budget}
+    if definition.get("points") is not None:
+        return make_grid(b, points=definition["points"], **kw)
+    return make_grid(b, definition.get("spacing") or definition["step"], **kw)
 
 
 def check_chunk_points(chunk_points) -> int:
@@ -227,27 +434,36 @@ def check_chunk_points(chunk_points) -> int:
     return int(chunk_points)
 
 
-def grid_request(bounds, step, names: tuple[str, str] = ("bounds", "step")) -> str:
+def grid_request(bounds, step, names: tuple[str, str] = ("bounds", "step"), *, points=None) -> str:
     """The arguments a grid comes from, for budget messages."""
-    return _budget.given(**{names[1]: float(step), names[0]: [float(v) for v in np.ravel(bounds)]})
+    b = [float(v) for v in np.ravel(bounds)]
+    if points is not None:
+        return _budget.given(points=[float(n) for n in points], **{names[0]: b})
+    st = float(step) if np.ndim(step) == 0 else [float(v) for v in step]
+    return _budget.given(**{names[1]: st, names[0]: b})
 
 
 def make_grid(
     bounds,
-    step: float = DEFAULT_STEP,
+    step=None,
     *,
+    points=None,
     chunk_points: int = DEFAULT_CHUNK_POINTS,
     budget: _budget.Budget | None = None,
 ):
-    """A regular grid of positions.
+    """A regular grid of positions, by step or by number of points per axis.
 
     Parameters
     ----------
     bounds : array_like, shape (3, 2) or (6,)
         ``[xmin, xmax, ymin, ymax, zmin, zmax]`` (m). ``min == max`` gives one layer (for
         planar robots); ``min > max`` is an error.
-    step : float
-        Spacing (m), > 0.
+    step : float or sequence of 3 float, optional
+        Spacing (m), > 0: one for every axis or one per axis (x, y, z); points at
+        ``min + k * step``. Default :data:`DEFAULT_STEP` (0.1 m) unless ``points`` is given.
+    points : sequence of 3 int, optional
+        Points per axis, ``numpy.linspace(min, max, n)`` with both end points (``n = 1``
+        for an axis with ``min == max``). Not with ``step``.
     chunk_points : int
         Target number of points per chunk.
     budget : Budget, optional
@@ -260,7 +476,7 @@ def make_grid(
     Raises
     ------
     InputError
-        Naming ``bounds`` or ``step``.
+        Naming ``bounds``, ``step`` or ``points``.
     BudgetError
         When the grid has more points than the budget allows.
 
@@ -268,22 +484,33 @@ def make_grid(
     --------
     >>> make_grid([-1.9, 1.9, -1.6, 1.6, 0.3, 2.6], 0.1).size
     30888
+    >>> make_grid([0, 5, 0, 3, 0, 2.2], points=[51, 31, 23]).spacing
+    (0.1, 0.1, 0.1)
     """
-    b, step, shape = grid_shape(bounds, step)
+    b, step, shape = grid_shape(bounds, step, points=points)
     # The grid holds its axes only; the per-point memory is checked by the callers that
     # know what they store per point (evaluate_workspace).
     _budget.check(
         math.prod(shape),
         what="points",
-        given=grid_request(b, step),
+        given=grid_request(b, step, points=None if points is None else shape),
         fixed_bytes=8.0 * sum(shape),
         budget=budget,
     )
     chunk_points = check_chunk_points(chunk_points)
-    axes = []
-    for n, (lo, _) in zip(shape, b, strict=True):
-        # Rounded to 12 decimals so that printed coordinates read 0.7, not 0.6999999999999997.
-        axes.append(np.round(lo + step * np.arange(n), 12))
+    axes, spacing = [], []
+    for i, (n, (lo, hi)) in enumerate(zip(shape, b, strict=True)):
+        if points is None:
+            d = step if isinstance(step, float) else step[i]
+            # Rounded to 12 decimals so that printed coordinates read 0.7, not
+            # 0.6999999999999997.
+            axes.append(np.round(lo + d * np.arange(n), 12))
+        else:
+            d = 0.0 if n == 1 else (float(hi) - float(lo)) / (n - 1)
+            a = np.round(np.linspace(lo, hi, n), 12)
+            a[0], a[-1] = lo, hi  # the end points as given
+            axes.append(a)
+        spacing.append(float(d))
     nx, ny, nz = (len(a) for a in axes)
     # Chunk along x (and y, if one x-slab is already larger than the target).
     slab = ny * nz
@@ -294,4 +521,14 @@ def make_grid(
     for a in axes:
         a.setflags(write=False)
     b.setflags(write=False)
-    return Grid(bounds=b, step=step, x=axes[0], y=axes[1], z=axes[2], chunk_shape=(cx, cy, nz))
+    extended = [d for d, n in zip(spacing, shape, strict=True) if n > 1]
+    return Grid(
+        bounds=b,
+        step=float(step) if isinstance(step, float) else max(extended or spacing),
+        x=axes[0],
+        y=axes[1],
+        z=axes[2],
+        chunk_shape=(cx, cy, nz),
+        spacing=tuple(spacing),
+        points=None if points is None else tuple(shape),
+    )

@@ -172,16 +172,16 @@ class WorkspaceResult(Result):
 
     @property
     def volume_m3(self) -> float:
-        """Number of points inside times ``step**3`` (m^3); 0 for a planar grid (see
-        :attr:`area_m2`)."""
-        return self.feasible_count * self.grid.cell_volume
+        """Volume of the points inside (m^3): each point's cell clipped to the grid's box
+        (:meth:`Grid.measure`; a wholly feasible box reports its own volume); 0 for a
+        planar grid (see :attr:`area_m2`)."""
+        return self.grid.measure(self.mask) if self.grid.dimension == 3 else 0.0
 
     @property
     def area_m2(self) -> float | None:
-        """For a two-dimensional grid (a planar robot's plane): number of points inside
-        times ``step**2`` (m^2); None for other grids."""
-        a = self.grid.cell_area
-        return None if a is None else self.feasible_count * a
+        """For a two-dimensional grid (a planar robot's plane): the area of the points
+        inside, as :attr:`volume_m3` does it (m^2); None for other grids."""
+        return self.grid.measure(self.mask) if self.grid.dimension == 2 else None
 
     @property
     def fraction(self) -> float:
@@ -209,7 +209,8 @@ class WorkspaceResult(Result):
 
     @property
     def home_component_volume_m3(self) -> float:
-        return int(np.count_nonzero(self.home_component)) * self.grid.cell_volume
+        """Volume of :attr:`home_component` (m^3), as :attr:`volume_m3`."""
+        return self.grid.measure(self.home_component) if self.grid.dimension == 3 else 0.0
 
     def reason_counts(self) -> dict[str, int]:
         """Number of grid points per reason code name."""
@@ -233,13 +234,15 @@ class WorkspaceResult(Result):
             "fraction": self.fraction,
             "bounds": self.grid.bounds.tolist(),
             "step": self.grid.step,
+            "spacing": list(self.grid.spacing),
+            "points": None if self.grid.points is None else list(self.grid.points),
             "shape": list(self.grid.shape),
             "extents": None if bb is None else bb.tolist(),
             "home_feasible": self.home_feasible,
             "home_component_volume_m3": self.home_component_volume_m3,
             "home_component_area_m2": None
-            if self.area_m2 is None
-            else int(np.count_nonzero(self.home_component)) * self.grid.cell_area,
+            if self.grid.dimension != 2
+            else self.grid.measure(self.home_component),
             "reasons": self.reason_counts(),
             "interference": self.interference_counts(),
             "lock_rank": None
@@ -302,8 +305,7 @@ class WorkspaceResult(Result):
                         "condition": self.condition,
                         "model": self.model,
                         "method": self.method,
-                        "bounds": self.grid.bounds.tolist(),
-                        "step": self.grid.step,
+                        **self.grid.definition(),
                         "settings": self.settings,
                         "home_position": np.asarray(self.home_position).tolist(),
                     }
@@ -393,12 +395,12 @@ class WorkspaceResult(Result):
             both = np.concatenate([c[1].ravel() for c in cuts])
             both = both[np.isfinite(both)]
             vmin, vmax = (float(both.min()), float(both.max())) if both.size else (0.0, 1.0)
-        h = 0.5 * self.grid.step
-        for a, sl, (c1, c2), lab in cuts:
+        hx, hy, hz = (0.5 * d for d in self.grid.spacing)
+        for (a, sl, (c1, c2), lab), (h1, h2) in zip(cuts, ((hx, hy), (hx, hz)), strict=True):
             im = a.imshow(
                 sl.T,
                 origin="lower",
-                extent=(c1[0] - h, c1[-1] + h, c2[0] - h, c2[-1] + h),
+                extent=(c1[0] - h1, c1[-1] + h1, c2[0] - h2, c2[-1] + h2),
                 cmap=cmap,
                 vmin=vmin,
                 vmax=vmax,

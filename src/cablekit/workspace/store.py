@@ -31,7 +31,7 @@ import numpy as np
 
 from ..errors import InputError, OutputPathError, require
 from ..fileio import KINDS, atomic_path, check_output, describe_path, temp_name, to_jsonable
-from .grid import Grid, make_grid
+from .grid import Grid, grid_from_definition
 from .result import BIT_FIELDS, FIELDS, INT_FIELDS, OPTIONAL_FIELDS, WorkspaceResult
 
 __all__ = [
@@ -368,7 +368,7 @@ def load_result(path) -> WorkspaceResult:
         meta = json.loads(ds.attrs["cablekit_workspace"])
     except (KeyError, ValueError):
         raise InputError(f"{path}: not a cablekit workspace store") from None
-    grid = make_grid(np.asarray(meta["bounds"]).ravel(), meta["step"])
+    grid = grid_from_definition(meta)
     if grid.shape != (ds.sizes["x"], ds.sizes["y"], ds.sizes["z"]):
         raise InputError(f"{path}: the grid in the attributes does not match the data")
     kw = {}
