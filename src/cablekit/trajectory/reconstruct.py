@@ -155,6 +155,22 @@ def read_motor_log(path, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """
     path = input_path(path, "motor log")
     cols = read_csv_table(path, required=("t",), any_of=True)
+    angles = motor_columns(cols, robot, path)
+    t = cols["t"]
+    check_increasing(t, path)
+    return t, angles
+
+
+def motor_columns(cols: dict, robot: Robot, source) -> np.ndarray:
+    """The motor angles of a log's columns, shape (T, k), in the robot's motor order.
+
+    Each motor ``n`` is the column ``motor_<n>`` or ``<n>``.
+
+    Raises
+    ------
+    InputError
+        Naming the first motor without a column and the header.
+    """
     angles = []
     for n in robot.motor_names:
         for key in (f"motor_{n}", n):
@@ -163,18 +179,21 @@ def read_motor_log(path, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
                 break
         else:
             raise InputError(
-                f"{path}: missing column 'motor_{n}' (or '{n}') for motor {n!r}; the header "
+                f"{source}: missing column 'motor_{n}' (or '{n}') for motor {n!r}; the header "
                 f"is {list(cols)}"
             )
-    t = cols["t"]
+    return np.stack(angles, axis=-1)
+
+
+def check_increasing(t: np.ndarray, source) -> None:
+    """Refuse times that do not strictly increase, naming the CSV line (header = line 1)."""
     steps = np.diff(t)
     if np.any(steps <= 0):
         k = int(np.argmax(steps <= 0)) + 1
         raise InputError(
-            f"{path}: line {k + 2}, column 't': times must strictly increase, got {t[k]} "
+            f"{source}: line {k + 2}, column 't': times must strictly increase, got {t[k]} "
             f"after {t[k - 1]}"
         )
-    return t, np.stack(angles, axis=-1)
 
 
 def reconstruct_trajectory(
