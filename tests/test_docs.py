@@ -43,7 +43,7 @@ RUN = {"python", "bash", "console"}
 PARSE = {"yaml", "json", "csv"}
 LANGUAGES = RUN | PARSE | {"text"}
 # Slow pages: they run a reproduction, a Monte Carlo or a design study as written.
-SLOW = {"README.md", "design.md", "reproduce.md", "simulation.md", "workspace.md"}
+SLOW = {"README.md", "calibration.md", "design.md", "reproduce.md", "simulation.md", "workspace.md"}
 
 _FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```[ \t]*$", re.S | re.M)
 _MARK = re.compile(r"<!--\s*docs-test:\s*(file=|output-of=|skip\b)\s*(.*?)\s*-->\s*$")

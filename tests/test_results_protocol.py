@@ -50,6 +50,9 @@ NOT_RESULTS = {
     "cablekit.design.objectives.DaskClient": "a resource with close()",
     "cablekit.design.study.StudyConfig": "options",
     "cablekit.simulation.errors_model.ErrorModel": "options",
+    "cablekit.calibration.logs.RobotLog": "a calibration log (an input)",
+    "cablekit.calibration.model.Noise": "options: the sensor noise of a calibration",
+    "cablekit.calibration.model.CalibrationModel": "the compiled calibration model",
     "cablekit.simulation.errors_model.ErrorSample": "one draw of an ErrorModel (an input)",
     "cablekit.simulation.simulator.SimulationOptions": "options",
     "cablekit.simulation.dynamics.Drive": "an input of the dynamics",
@@ -195,8 +198,18 @@ def instances(cdsmg_b):
         ),
         "StaticCheck": static_check(r, pos[0]),
         "MujocoComparison": compare_simulation(r, traj, duration=0.05),
+        "CalibrationResult": _calibration(r),
     }
     return out
+
+
+def _calibration(r):
+    from cablekit.calibration import identify, twin_log
+
+    rng = np.random.default_rng(0)
+    P = np.column_stack([rng.uniform(-0.2, 0.2, 12), rng.uniform(-0.2, 0.2, 12), np.full(12, 1.2)])
+    log, _ = twin_log(r, P, seed=0)
+    return identify(r, log, params=["drum_radius", "initial_length", "imu_mount"])
 
 
 def test_every_result_class_has_an_instance(instances):
@@ -227,6 +240,7 @@ CASES = [
     "ReproduceResult",
     "StaticCheck",
     "MujocoComparison",
+    "CalibrationResult",
 ]
 
 

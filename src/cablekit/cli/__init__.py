@@ -64,6 +64,7 @@ COMMAND_MODULES = (
     "reproduce",
     "design",
     "interop",
+    "calibrate",
 )
 
 app = typer.Typer(

@@ -1,0 +1,39 @@
+"""Calibration from the robot's own logs: read logs, identify the geometric errors
+(exit points, anchors, drum radii, encoder offsets, IMU mounting) with their uncertainty,
+and write the corrected robot file.
+
+See ``docs/calibration.md``.
+"""
+
+from __future__ import annotations
+
+from .identify import CalibrationResult, identify
+from .logs import RobotLog, log_columns, read_log
+from .model import Noise
+from .parameters import parameter_names, select
+from .twin import SETUP_ERRORS, twin_log
+from .write import (
+    calibrated_robot_spec,
+    calibrated_robot_yaml,
+    write_calibrated_robot,
+    write_log,
+    write_report,
+)
+
+__all__ = [
+    "CalibrationResult",
+    "Noise",
+    "RobotLog",
+    "SETUP_ERRORS",
+    "calibrated_robot_spec",
+    "calibrated_robot_yaml",
+    "identify",
+    "log_columns",
+    "parameter_names",
+    "read_log",
+    "select",
+    "twin_log",
+    "write_calibrated_robot",
+    "write_log",
+    "write_report",
+]
