@@ -9,6 +9,10 @@ Conventions (design reference sections 2, 4, 5):
   reachability residual is what the transmission cannot produce (m of cable).
 - Exact Jacobian ``rho_dot = J t`` with ``t = [p_dot; omega; alpha_dot]`` and rows
   ``J_i = [u_i, (R b_i) x u_i, e_i r_p]``, shape (..., m, 7).
+- Over a swivel pulley at the exit (``exit_pulley`` in the robot file; docs/cable-models.md)
+  the branch length is the wrapped arc plus the free segment, ``l_i = r_i beta_i + L_i``,
+  and ``u_i`` is the unit free segment from the tangent point T_i to B_i (the gradient of
+  ``l_i``, by the envelope property): the branch vector is ``B_i - T_i``.
 
 Degenerate input policy: a branch shorter than :data:`MIN_LENGTH` has no direction; its unit
 vector is set to zero and the pose is flagged ``degenerate`` (never a NaN). A pose whose
@@ -50,6 +54,7 @@ __all__ = [
     "check_position",
     "branch_vectors",
     "branch_lengths",
+    "exit_pulley_geometry",
     "paid_out_lengths",
     "drum_angles_from_paid_out",
     "paid_out_from_drum_angles",
@@ -124,7 +129,8 @@ def check_position(robot: Robot, position) -> np.ndarray:
 
 
 def branch_vectors(robot: Robot, position, rotation=None) -> np.ndarray:
-    """Branch vectors ``l_i u_i = p + R b_i - a_i``.
+    """Branch vectors ``l_i u_i = p + R b_i - a_i``; over an exit pulley, the free segment
+    ``B_i - T_i`` from the tangent point (whose length is not ``l_i``).
 
     Parameters
     ----------
@@ -139,7 +145,65 @@ def branch_vectors(robot: Robot, position, rotation=None) -> np.ndarray:
     ndarray, shape (..., m, 3) (m)
     """
     p = as_vectors(position, "position")
+    if robot.has_exit_pulleys:
+        return _routed(robot, p, rotation, floor=False)[0]
     return core.branch_vectors(p, rotation, robot.anchors, robot.exit_points)
+
+
+def _pulleys(robot: Robot):
+    """The exit pulleys' arrays for the core, or None for straight branches only."""
+    if not robot.has_exit_pulleys:
+        return None
+    return robot.exit_pulley_radius, robot.exit_pulley_axis, robot.exit_pulley_max_wrap
+
+
+def _routed(robot: Robot, p, rotation, floor: bool = True):
+    """``(v, u, length, degenerate, status)`` at positions p (..., 3), from
+    :func:`cablekit.kernels.reference.routed_unit_vectors`; with the poses' length floor
+    when ``floor``."""
+    fl = None
+    if floor:
+        fl = core.coordinate_floor(p, coordinate_extent(robot.exit_points, robot.anchors))
+    return core.routed_unit_vectors(
+        p, rotation, robot.anchors, robot.exit_points, _pulleys(robot), fl
+    )
+
+
+def exit_pulley_geometry(robot: Robot, position, rotation=None, *, rpy=None):
+    """The routed branches over the exit pulleys: wrap and swivel angles, wheel centres,
+    tangent points, free segments and lengths (docs/cable-models.md).
+
+    Branches without a pulley are straight (wrap 0, tangent point = exit point).
+
+    Parameters
+    ----------
+    robot : Robot
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    rotation : array_like, shape (..., 3, 3), optional
+    rpy : array_like, shape (..., 3), optional
+        Alternative to ``rotation`` (rad).
+
+    Returns
+    -------
+    cablekit.kernels.pulley.PulleyGeometry
+        Per branch, with a status: ``degenerate`` (anchor on the swivel axis or inside the
+        wheel), ``unreachable`` (wrap beyond ``max_wrap``), ``non-finite``.
+    """
+    from .kernels.pulley import exit_pulley_geometry as geometry
+
+    p = check_position(robot, position)
+    R = pose_rotation(robot, rotation, rpy)
+    B = core.branch_vectors(p, R, robot.anchors, robot.exit_points) + robot.exit_points
+    floor = core.coordinate_floor(p, coordinate_extent(robot.exit_points, robot.anchors))
+    return geometry(
+        B,
+        robot.exit_points,
+        robot.exit_pulley_axis,
+        robot.exit_pulley_radius,
+        robot.exit_pulley_max_wrap,
+        floor=floor,
+    )
 
 
 def _last_axis(a, n: int, name: str) -> np.ndarray:
@@ -169,6 +233,8 @@ def branch_lengths(robot: Robot, position, rotation=None) -> np.ndarray:
     rotation : array_like, shape (..., 3, 3), optional
         Platform orientation (default: the robot's fixed orientation).
     """
+    if robot.has_exit_pulleys:
+        return _routed(robot, as_vectors(position, "position"), rotation, floor=False)[2]
     v = branch_vectors(robot, position, rotation)
     return np.sqrt(np.einsum("...i,...i->...", v, v))
 
@@ -259,7 +325,9 @@ class InverseKinematicsResult(Result):
     degenerate : ndarray (...) of bool
         Some branch has zero length.
     status : ndarray (...) of str
-        ``ok``, ``unreachable`` (residual too large), ``degenerate`` or ``non-finite``
+        ``ok``, ``unreachable`` (residual too large, or a wrap beyond an exit pulley's
+        range), ``degenerate`` (also: an anchor on a swivel axis or inside a wheel) or
+        ``non-finite``
         (a length, angle or residual overflowed); see
         :class:`cablekit.kernels.status.Status`.
     cable_names : tuple of str
@@ -486,10 +554,21 @@ def inverse_kinematics(
         raise InputError(f"alpha: {robot.name} has no pulley, so alpha must be 0")
     batch = np.broadcast_shapes(p.shape[:-1], a.shape, () if R is None else R.shape[:-2])
     N = int(np.prod(batch))
-    if backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH):
+    if robot.has_exit_pulleys and backend == "numba":
+        raise InputError(
+            f"backend: {robot.name} has exit pulleys, which the compiled inverse kinematics "
+            "does not model; use backend='numpy' or 'auto'"
+        )
+    if backend == "numba" or (
+        backend == "auto" and N >= NUMBA_MIN_BATCH and not robot.has_exit_pulleys
+    ):
         return _inverse_kinematics_numba(robot, p, a, R, batch)
-    v = branch_vectors(robot, p, R)
-    u, length, degenerate = _unit(v, p, robot)
+    v, u, length, degenerate, branch_status = _routed(robot, p, R)
+    wrap_out = (
+        np.zeros(length.shape[:-1], dtype=bool)
+        if branch_status is None
+        else (branch_status == Status.UNREACHABLE).any(axis=-1)
+    )
     with np.errstate(over="ignore", invalid="ignore"):
         rho = paid_out_lengths(robot, length, alpha)
         theta = drum_angles_from_paid_out(robot, rho)
@@ -498,7 +577,7 @@ def inverse_kinematics(
         bad = degenerate.any(axis=-1)
         finite = np.isfinite(residual).all(axis=-1) & np.isfinite(motors).all(axis=-1)
         finite &= np.isfinite(rho).all(axis=-1) & np.isfinite(theta).all(axis=-1)
-        far = ~(np.abs(residual).max(axis=-1) <= reachability_tolerance(rho))
+        far = ~(np.abs(residual).max(axis=-1) <= reachability_tolerance(rho)) | wrap_out
     code = np.where(
         ~finite,
         Status.NON_FINITE,
@@ -611,7 +690,7 @@ def jacobian(robot: Robot, position, rotation=None, *, unit_vectors=None) -> np.
     """
     p = check_position(robot, position)
     if unit_vectors is None:
-        unit_vectors, _, _ = _unit(branch_vectors(robot, p, rotation), p, robot)
+        unit_vectors = _routed(robot, p, rotation)[1]
     u = np.asarray(unit_vectors, dtype=float)
     if u.shape[-2:] != (robot.n_cables, 3):
         raise ShapeError(f"unit_vectors: expected shape (..., {robot.n_cables}, 3), got {u.shape}")
@@ -755,6 +834,7 @@ def paper_jacobians(robot: Robot, position) -> tuple[np.ndarray, np.ndarray, np.
     J_m : ndarray (..., m, 7)
         Maps the twist [p_dot; omega; alpha_dot] to rho_dot (branch order).
     """
+    robot.refuse_exit_pulleys("the paper's Jacobians")
     if not robot.has_loop or not robot.is_rigid_body:
         raise InputError(f"{robot.name}: the paper's Jacobians need a rigid platform with a loop")
     p = as_vectors(position, "position")
@@ -938,8 +1018,10 @@ def _levenberg_marquardt(robot: Robot, q, target, tolerance, max_iterations):
 
     def evaluate(qs, tgt):
         p, rot, alpha = pose_from_coordinates(robot, qs)
-        v = branch_vectors(robot, p, rot)
-        u, length, _ = _unit(v)
+        if robot.has_exit_pulleys:
+            _, u, length, _, _ = _routed(robot, p, rot, floor=False)
+        else:
+            u, length, _ = _unit(branch_vectors(robot, p, rot))
         r = paid_out_lengths(robot, length, alpha) - tgt
         return r, u
 

@@ -60,7 +60,7 @@ from .kernels.tolerances import (
     SINGULAR_RCOND,
     bound_tolerance,
 )
-from .kinematics import _flat, check_position, jacobian, pose_rotation
+from .kinematics import _flat, _pulleys, check_position, jacobian, pose_rotation
 from .model.robot import Robot
 from .results import Result, batch_records, jsonable, new_axes
 from .spatial import as_vectors, require_finite
@@ -518,7 +518,14 @@ def solve_tensions(
     lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
     G = torque_matrix(robot)
     N = int(np.prod(batch))
-    use_numba = backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH)
+    if robot.has_exit_pulleys and backend == "numba":
+        raise InputError(
+            f"backend: {robot.name} has exit pulleys, which the compiled tension solver does "
+            "not model; use backend='numpy' or 'auto'"
+        )
+    use_numba = backend == "numba" or (
+        backend == "auto" and N >= NUMBA_MIN_BATCH and not robot.has_exit_pulleys
+    )
     flatp = _flat(p, batch + (3,)).reshape(N, 3)
     flatR = None if R is None else _flat(R, batch + (3, 3)).reshape(N, 3, 3)
     if use_numba:
@@ -570,6 +577,7 @@ def solve_tensions(
             robot.loop_sign * robot.pulley_radius,
             rows,
             floor,
+            _pulleys(robot),
         )
         W = np.broadcast_to(W, (N, n, m))
         finite = (

@@ -185,6 +185,7 @@ def mjcf_text(
     """
     if not (math.isfinite(timestep) and timestep > 0):
         raise InputError(f"timestep: expected a positive step (s), got {timestep!r}")
+    robot.refuse_exit_pulleys("an MJCF model")
     robot.require("an MJCF model", "stiffness")
     if robot.is_rigid_body:
         robot.require("an MJCF model", "inertia")

@@ -374,6 +374,7 @@ def wcrfx_text(robot: Robot) -> tuple[str, list[str]]:
     """
     # The format has the cables' stiffness and the platform's inertia as numbers: a robot
     # file that leaves them out is refused by name rather than written with NaN.
+    robot.refuse_exit_pulleys("a WireX file")
     robot.require("a WireX file", "stiffness", "inertia")
     lost = []
     if robot.has_loop:

@@ -19,6 +19,7 @@ __all__ = [
     "branch_vectors",
     "coordinate_floor",
     "unit_vectors",
+    "routed_unit_vectors",
     "jacobian_rows",
     "wrench_from_jacobian",
     "wrench_matrix",
@@ -72,6 +73,46 @@ def unit_vectors(v, floor=None):
     return u, length, degenerate
 
 
+def routed_unit_vectors(position, rotation, anchors, exit_points, pulleys=None, floor=None):
+    """Branch vectors, force directions, lengths and flags of poses, over exit pulleys.
+
+    Without pulleys, :func:`branch_vectors` and :func:`unit_vectors`. With them
+    (:func:`cablekit.kernels.pulley.exit_pulley_geometry`), the vectors are the free segments
+    ``B_i - T_i`` from the tangent points, the directions their units (the gradients of the
+    lengths) and the lengths the routed ``r beta + L_f``.
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 3)
+    rotation : array_like, shape (..., 3, 3) or None
+    anchors, exit_points : array_like, shape (m, 3)
+    pulleys : tuple (radius (m,), axis (m, 3), max_wrap (m,)), optional
+    floor : array_like, shape (...), optional
+        See :func:`unit_vectors`.
+
+    Returns
+    -------
+    v : ndarray (..., m, 3)
+    u : ndarray (..., m, 3)
+    length : ndarray (..., m)
+    degenerate : ndarray (..., m) of bool
+    status : ndarray (..., m) of int8 or None
+        Per branch (``ok``, ``degenerate``, ``unreachable``: a wrap beyond the range,
+        ``non-finite``); None without pulleys.
+    """
+    v = branch_vectors(position, rotation, anchors, exit_points)
+    if pulleys is None:
+        u, length, degenerate = unit_vectors(v, floor)
+        return v, u, length, degenerate, None
+    from .pulley import exit_pulley_geometry
+
+    B = v + np.asarray(exit_points, dtype=float)
+    radius, axis, max_wrap = pulleys
+    g = exit_pulley_geometry(B, exit_points, axis, radius, max_wrap, floor=floor)
+    degenerate = g.status == Status.DEGENERATE
+    return B - g.tangent_points, g.free_unit, g.lengths, degenerate, g.status
+
+
 def jacobian_rows(u, lever, loop_term) -> np.ndarray:
     """``J_i = [u_i, (R b_i) x u_i, e_i r_p]``, shape (..., m, 7).
 
@@ -98,10 +139,14 @@ def wrench_from_jacobian(J, rows) -> np.ndarray:
     return -np.swapaxes(np.asarray(J)[..., list(rows)], -1, -2)
 
 
-def wrench_matrix(position, rotation, anchors, exit_points, loop_term, rows, floor=None):
-    """W (..., n, m) and the degenerate flags (..., m) of poses, from the robot's arrays."""
-    v = branch_vectors(position, rotation, anchors, exit_points)
-    u, length, degenerate = unit_vectors(v, floor)
+def wrench_matrix(
+    position, rotation, anchors, exit_points, loop_term, rows, floor=None, pulleys=None
+):
+    """W (..., n, m), the lengths and the degenerate flags (..., m) of poses, from the
+    robot's arrays; over exit pulleys (see :func:`routed_unit_vectors`) when given."""
+    _, u, length, degenerate, _ = routed_unit_vectors(
+        position, rotation, anchors, exit_points, pulleys, floor
+    )
     J = jacobian_rows(u, lever_arms(rotation, anchors), loop_term)
     return wrench_from_jacobian(J, rows), length, degenerate
 

@@ -95,6 +95,9 @@ class _Cables:
     diameter: np.ndarray
     linear_density: np.ndarray
     max_speed: np.ndarray
+    pulley_radius: np.ndarray
+    pulley_axis: np.ndarray
+    pulley_max_wrap: np.ndarray
 
     @property
     def index(self) -> dict:
@@ -128,6 +131,7 @@ def _cables(spec: RobotSpec, problems: Problems) -> _Cables:
     # ask for it by name (Robot.require); kinematics, statics and workspaces do without.
     stiffness = _inherited(spec, "stiffness", None, problems)
     speed = _inherited(spec, "max_speed", None, problems)
+    radius, axis, max_wrap = _exit_pulleys(spec, problems)
     return _Cables(
         names=names,
         exits=np.array([c.exit for c in spec.cables], dtype=float),
@@ -139,7 +143,50 @@ def _cables(spec: RobotSpec, problems: Problems) -> _Cables:
         diameter=np.array(_inherited(spec, "diameter", None, problems), dtype=float),
         linear_density=np.array(_inherited(spec, "linear_density", None, problems), dtype=float),
         max_speed=np.array([NO_LIMIT if v is None else v for v in speed], dtype=float),
+        pulley_radius=radius,
+        pulley_axis=axis,
+        pulley_max_wrap=max_wrap,
     )
+
+
+def _exit_pulleys(spec: RobotSpec, problems: Problems):
+    """Radius (0: none), unit swivel axis and wrap range of each cable's exit pulley, from
+    the cable's ``exit_pulley`` or else ``cable_defaults.exit_pulley``."""
+    m = len(spec.cables)
+    radius = np.zeros(m)
+    axis = np.tile([0.0, 0.0, 1.0], (m, 1))
+    max_wrap = np.full(m, np.pi)
+    default = spec.cable_defaults.exit_pulley
+    reported: set = set()
+    normal = None
+    if spec.platform.motion in PLANAR_MOTIONS:
+        normal = PLANE_AXES[spec.platform.plane or "xy"][2]
+    for i, c in enumerate(spec.cables):
+        ep = c.exit_pulley if c.exit_pulley is not None else default
+        if ep is None:
+            continue
+        own = c.exit_pulley is not None
+        at = f"cables[{i}].exit_pulley" if own else "cable_defaults.exit_pulley"
+        if at in reported:
+            continue  # the defaults' problem, once for all cables
+        u = unit_vector(ep.axis)
+        problem = None
+        if u is None:
+            problem = (f"{at}.axis", f"expected a non-zero vector, got {ep.axis}")
+        elif normal is not None and abs(u[normal]) > 1e-12:
+            problem = (
+                f"{at}.axis",
+                f"a planar robot's swivel axis lies in its plane ({'xyz'[normal]} = 0), "
+                f"got {ep.axis}",
+            )
+        elif ep.max_wrap > 2 * np.pi:
+            problem = (f"{at}.max_wrap", f"expected at most 2 pi rad, got {ep.max_wrap}")
+        if problem is not None:
+            problems.append(problem)
+            reported.add(at)
+            continue
+        radius[i], axis[i], max_wrap[i] = ep.radius, u, ep.max_wrap
+    return radius, axis, max_wrap
 
 
 def _plane(spec: RobotSpec, problems: Problems) -> str | None:
@@ -623,6 +670,9 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
         home_alpha=float(spec.home.alpha),
         home_rpy=np.array(home_rpy, dtype=float),
         plane=plane,
+        exit_pulley_radius=cables.pulley_radius,
+        exit_pulley_axis=cables.pulley_axis,
+        exit_pulley_max_wrap=cables.pulley_max_wrap,
         frame_bounds=frame,
         workspace_bounds=workspace,
         source=source,

@@ -221,6 +221,14 @@ class Robot:
         Default workspace grid bounds (m).
     plane : {'xy', 'xz', 'yz'} or None
         The plane of a planar robot (``planar``, ``planar-point``); None for the others.
+    exit_pulley_radius : ndarray (m,)
+        Radius r_i of the swivel pulley at each exit point (m); 0: no pulley, a straight
+        branch from A_i (docs/cable-models.md).
+    exit_pulley_axis : ndarray (m, 3)
+        Unit swivel axis of each pulley in F0, the way the cable travels from its winch into
+        the wheel; ``[0, 0, 1]`` where there is no pulley (unused there).
+    exit_pulley_max_wrap : ndarray (m,)
+        Largest wrap angle each pulley allows (rad); pi where there is no pulley.
     """
 
     name: str
@@ -260,9 +268,20 @@ class Robot:
     frame_bounds: np.ndarray | None = None
     workspace_bounds: np.ndarray | None = None
     plane: str | None = None
+    exit_pulley_radius: np.ndarray | None = None
+    exit_pulley_axis: np.ndarray | None = None
+    exit_pulley_max_wrap: np.ndarray | None = None
     source: str | None = field(default=None, compare=False)
 
     def __post_init__(self):
+        # No exit pulleys unless given: the straight branches of every robot built so far.
+        m = len(self.cable_names)
+        if self.exit_pulley_radius is None:
+            object.__setattr__(self, "exit_pulley_radius", np.zeros(m))
+        if self.exit_pulley_axis is None:
+            object.__setattr__(self, "exit_pulley_axis", np.tile([0.0, 0.0, 1.0], (m, 1)))
+        if self.exit_pulley_max_wrap is None:
+            object.__setattr__(self, "exit_pulley_max_wrap", np.full(m, np.pi))
         # Freeze every array so a compiled robot can be shared between threads and cached.
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
@@ -327,6 +346,9 @@ class Robot:
             "linear_density": (m,),
             "max_cable_speed": (m,),
             "loop_sign": (m,),
+            "exit_pulley_radius": (m,),
+            "exit_pulley_axis": (m, 3),
+            "exit_pulley_max_wrap": (m,),
             "drum_radius": (d,),
             "branch_of_drum": (d,),
             "motor_torque_limit": (k,),
@@ -394,6 +416,26 @@ class Robot:
             else:
                 raise ValueError(f"require: unknown field {f!r}")
 
+    def refuse_exit_pulleys(self, analysis: str) -> None:
+        """Refuse an analysis that does not model swivel pulleys at the exits yet, for a robot
+        that has some (docs/cable-models.md lists the analyses that do).
+
+        Raises
+        ------
+        InputError
+        """
+        if self.has_exit_pulleys:
+            from ..errors import InputError
+
+            names = ", ".join(
+                self.cable_names[i] for i in np.flatnonzero(self.exit_pulley_radius > 0)[:5]
+            )
+            raise InputError(
+                f"{self.name}: {analysis} does not model exit pulleys yet (cable(s) {names} "
+                "have exit_pulley): kinematics, statics and forward kinematics do "
+                "(docs/cable-models.md); remove exit_pulley for straight cables"
+            )
+
     # ------------------------------------------------------------------ sizes
     @property
     def n_cables(self) -> int:
@@ -407,6 +449,11 @@ class Robot:
     @property
     def n_motors(self) -> int:
         return len(self.motor_names)
+
+    @property
+    def has_exit_pulleys(self) -> bool:
+        """True when some branch leaves its exit over a swivel pulley (radius > 0)."""
+        return bool(np.any(self.exit_pulley_radius > 0))
 
     @property
     def has_loop(self) -> bool:
@@ -469,8 +516,19 @@ class Robot:
 
     @cached_property
     def home_branch_lengths(self) -> np.ndarray:
-        """l_i at the home pose, shape (m,) (m)."""
+        """l_i at the home pose, shape (m,) (m): over the exit pulleys where there are."""
         v = self.home_position + self.anchors @ self.home_rotation.T - self.exit_points
+        if self.has_exit_pulleys:
+            from ..kernels.pulley import exit_pulley_geometry
+
+            g = exit_pulley_geometry(
+                v + self.exit_points,
+                self.exit_points,
+                self.exit_pulley_axis,
+                self.exit_pulley_radius,
+                self.exit_pulley_max_wrap,
+            )
+            return _frozen(g.lengths)
         return _frozen(np.linalg.norm(v, axis=-1))
 
     @cached_property

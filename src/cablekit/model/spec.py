@@ -34,6 +34,7 @@ __all__ = [
     "StaticsSpec",
     "HomeSpec",
     "CableDefaults",
+    "ExitPulleySpec",
 ]
 
 
@@ -313,6 +314,26 @@ class PlatformSpec(_Spec):
     size: Vec3 = Field(default=[0.0, 0.0, 0.0], description="box edges along x1, y1, z1 (m)")
 
 
+class ExitPulleySpec(_Spec):
+    """A swivel (guide) pulley at a cable's exit point (docs/cable-models.md).
+
+    The exit point is where the cable meets the wheel, on the swivel axis; the wheel turns
+    about the axis so that its plane holds the anchor, and the cable wraps over it and
+    leaves at the tangent point towards the anchor.
+    """
+
+    radius: Positive = Field(description="wheel radius r, to the cable's centre line (m)")
+    axis: Direction = Field(
+        description="swivel axis in F0, pointing the way the cable travels from its winch "
+        "into the wheel (normalised on load)"
+    )
+    max_wrap: Positive = Field(
+        default=math.pi,
+        description="largest wrap angle the pulley allows (rad), at most 2 pi; default pi: "
+        "beyond it the cable would leave back past the incoming cable",
+    )
+
+
 class CableDefaults(_Spec):
     """Values every cable inherits unless it gives its own."""
 
@@ -327,6 +348,9 @@ class CableDefaults(_Spec):
     drum_radius: Positive | None = Field(
         default=None,
         description="radius of every drum when `drums` is not given (one drum per cable, m)",
+    )
+    exit_pulley: ExitPulleySpec | None = Field(
+        default=None, description="a swivel pulley at every exit point; default: none"
     )
 
 
@@ -343,6 +367,9 @@ class CableSpec(_Spec):
     diameter: NonNegative | None = None
     linear_density: NonNegative | None = None
     max_speed: Positive | None = None
+    exit_pulley: ExitPulleySpec | None = Field(
+        default=None, description="a swivel pulley at the exit point; default: the defaults'"
+    )
 
 
 class PulleySpec(_Spec):

@@ -188,6 +188,7 @@ def dynamics_model(robot: Robot, *, gamma: float = 0.0, pulley_load: str | None 
             f"{robot.name}: the elastic simulation needs a rigid platform (motion spatial or "
             f"translational), got motion {robot.motion!r}"
         )
+    robot.refuse_exit_pulleys("the elastic simulation")
     robot.require("the elastic simulation", "stiffness", "inertia")
     ea = _check_nonnegative(robot.stiffness, "stiffness", strict=True)
     c = _check_nonnegative(robot.damping, "damping", strict=False)

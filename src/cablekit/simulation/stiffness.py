@@ -87,6 +87,7 @@ def branch_forces(robot: Robot, position, rotation=None, alpha=0.0, *, paid_out)
         Paid-out lengths rho_i commanded by the drums (m); the free lengths are
         ``L_i = rho_i - e_i r_p alpha``.
     """
+    robot.refuse_exit_pulleys("the elastic cable model")
     robot.require("the elastic cable model", "stiffness")
     p = as_vectors(position, "position")
     rho = np.asarray(paid_out, dtype=float)
@@ -191,6 +192,7 @@ def stiffness_matrix(
     ndarray, shape (..., 7, 7)
         Rows/columns x, y, z (N/m), rotation (N m/rad), alpha.
     """
+    robot.refuse_exit_pulleys("the stiffness matrix")
     robot.require("the stiffness matrix", "stiffness")
     if (paid_out is None) == (tensions is None):
         raise InputError("give exactly one of paid_out (elastic model) or tensions")

@@ -480,6 +480,7 @@ def joint_space_profile(
     >>> prof.feasible, prof.cable_speeds.shape
     (True, (7001, 7))
     """
+    robot.refuse_exit_pulleys("the joint-space profile of a trajectory")
     if dynamics not in DYNAMICS:
         raise InputError(f"dynamics: expected one of {list(DYNAMICS)}, got {dynamics!r}")
     if backend not in BACKENDS:

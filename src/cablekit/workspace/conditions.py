@@ -215,6 +215,7 @@ def build_problem(
     -------
     WorkspaceProblem
     """
+    robot.refuse_exit_pulleys("the workspace")
     from ..statics import external_wrench
 
     if condition not in CONDITIONS:

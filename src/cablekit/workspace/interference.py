@@ -211,6 +211,7 @@ def interference(robot: Robot, positions, rotation=None, *, chunk: int = 65536):
     -------
     InterferenceResult
     """
+    robot.refuse_exit_pulleys("the interference check")
     P = np.asarray(positions, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3:
         raise InputError(f"positions: expected shape (N, 3), got {P.shape}")
