@@ -69,6 +69,8 @@ NOT_RESULTS = {
     "cablekit.viewer.scene.Node": "part of Scene",
     "cablekit.progress.ProgressBar": "a display",
     "cablekit.kernels.status.Status": "the status enum",
+    "cablekit.kernels.pulley.PulleyGeometry": "the core's geometry arrays of the routed "
+    "branches, like branch vectors (per-branch codes; inverse kinematics gives the verdict)",
     "cablekit.report.runner.Stage": "the reproduction's machinery",
     "cablekit.report.runner.Context": "the reproduction's machinery",
     "cablekit.report.runner.StageOutput": "the reproduction's machinery",

@@ -84,9 +84,12 @@ def routed_unit_vectors(position, rotation, anchors, exit_points, pulleys=None, 
     Parameters
     ----------
     position : array_like, shape (..., 3)
+        P in F0 (m).
     rotation : array_like, shape (..., 3, 3) or None
     anchors, exit_points : array_like, shape (m, 3)
-    pulleys : tuple (radius (m,), axis (m, 3), max_wrap (m,)), optional
+        b_i in F1 and a_i in F0 (m).
+    pulleys : tuple of arrays, optional
+        ``(radius (m,) (m), unit axis (m, 3), max_wrap (m,) (rad))``.
     floor : array_like, shape (...), optional
         See :func:`unit_vectors`.
 
