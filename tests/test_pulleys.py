@@ -542,3 +542,11 @@ def test_analyses_without_pulleys_refuse_them(pulley8, straight8, analysis):
     with pytest.raises(InputError, match=f"spatial-8: {analysis} does not model exit pulleys"):
         call(pulley8)
     call(straight8)  # the same analysis runs on straight cables
+
+
+def test_calibration_refuses_exit_pulleys(pulley8):
+    from cablekit.calibration.model import build_model
+
+    # Refused before the log is read: the calibration model's branches are straight.
+    with pytest.raises(InputError, match="spatial-8: calibration does not model exit pulleys"):
+        build_model(pulley8, None)

@@ -227,8 +227,10 @@ def build_model(robot: Robot, log: RobotLog, noise: Noise = Noise()) -> Calibrat
     Raises
     ------
     InputError
-        The log has no positions, or a rotating robot's log has no IMU orientation.
+        The log has no positions, or a rotating robot's log has no IMU orientation, or the
+        robot has exit pulleys (the model's branches are straight).
     """
+    robot.refuse_exit_pulleys("calibration")
     if log.position is None:
         raise InputError(
             f"{log.source}: the rigid identification needs measured platform positions "
