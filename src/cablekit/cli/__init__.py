@@ -48,6 +48,9 @@ CLI_NAMES = {
     "task_step": "--task-step",
     "task_box": "--task-box",
     "gamma": "--gamma",
+    "wrench_box": "--wrench-box",
+    "wrench_vertices": "--wrench-vertices",
+    "gravity": "--no-gravity",
 }
 """Library keywords and the CLI options that set them: errors name what the user typed."""
 

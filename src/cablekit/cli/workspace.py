@@ -81,6 +81,21 @@ def register(app: typer.Typer) -> None:
             "--wrench-vertices",
             help="CSV (fx,fy,fz,mx,my,mz) of added wrench vertices in F0 (N, N m).",
         ),
+        wrench_box: tuple[float, float, float, float, float, float] | None = typer.Option(
+            None,
+            "--wrench-box",
+            metavar="FX FY FZ MX MY MZ",
+            help="A box of added wrenches in F0: half-widths per component (N, N m).",
+        ),
+        wrench_offset: tuple[float, float, float, float, float, float] | None = typer.Option(
+            None,
+            "--wrench-offset",
+            metavar="FX FY FZ MX MY MZ",
+            help="Centre of the --wrench-box (N, N m); default 0.",
+        ),
+        no_gravity: bool = typer.Option(
+            False, "--no-gravity", help="Leave out the platform's weight (feasible only)."
+        ),
         pulley_load: str | None = typer.Option(
             None, "--pulley-load", help="platform (paper's form) or environment."
         ),
@@ -122,15 +137,8 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="Print JSON."),
     ) -> None:
         progress = (not quiet) and sys.stderr.isatty()
-        vertices = None
-        if wrench_vertices is not None:
-            import numpy as np
-
-            from ..fileio import read_csv_table
-
-            names = ("fx", "fy", "fz", "mx", "my", "mz")
-            cols = read_csv_table(wrench_vertices, required=names)
-            vertices = np.stack([cols[c] for c in names], axis=-1)
+        vertices = _read_vertices(wrench_vertices)
+        box = _wrench_box(wrench_box, wrench_offset)
         step_value = _step(step)
         if orientations is not None:
             if rpy is not None:
@@ -148,14 +156,19 @@ def register(app: typer.Typer) -> None:
             progress=progress,
             rpy=rpy,
             wrench_vertices=vertices,
+            wrench_box=box,
+            gravity=not no_gravity,
         )
         if robots[0] == "compare":
             if out is not None or resume:
                 raise InputError("compare: --out and --resume apply to a single robot")
             if model is not None or condition != "feasible":
                 raise InputError("compare: evaluates the WFW under both static models")
-            if points is not None or positions is not None:
-                raise InputError("compare: --points and --positions apply to a single robot")
+            if points is not None or positions is not None or no_gravity:
+                raise InputError(
+                    "compare: --points, --positions and --no-gravity apply to a single robot"
+                )
+            options.pop("gravity")
             figures = figures or Path("workspace-compare")
             _compare(robots[1:], figures, dict(options, force=force), as_json)
             return
@@ -309,6 +322,38 @@ def _compare(names, figures, options, as_json):
         typer.echo(f"saved {p}")
 
 
+def _read_vertices(path: Path | None):
+    if path is None:
+        return None
+    import numpy as np
+
+    from ..fileio import read_csv_table
+
+    names = ("fx", "fy", "fz", "mx", "my", "mz")
+    try:
+        cols = read_csv_table(path, required=names)
+    except InputError as exc:
+        raise InputError(f"--wrench-vertices: {exc}") from None
+    return np.stack([cols[c] for c in names], axis=-1)
+
+
+def _wrench_box(half, offset):
+    """``--wrench-box`` half-widths and ``--wrench-offset`` as the (2, 6) box."""
+    if half is None:
+        if offset is not None:
+            raise InputError("--wrench-offset: is the centre of a --wrench-box; give one")
+        return None
+    import numpy as np
+
+    h = np.asarray(half, dtype=float)
+    c = np.zeros(6) if offset is None else np.asarray(offset, dtype=float)
+    if not np.all(np.isfinite(h)) or np.any(h < 0):
+        raise InputError(f"--wrench-box: expected half-widths >= 0 (N, N m), got {h.tolist()}")
+    if not np.all(np.isfinite(c)):
+        raise InputError(f"--wrench-offset: expected finite numbers, got {c.tolist()}")
+    return np.stack([c - h, c + h])
+
+
 def _step(text: str | None):
     """``--step S`` or ``--step SX SY SZ`` (joined by the CLI as ``S,S,S``): a float, a tuple
     of three, or None (the default)."""
@@ -355,7 +400,11 @@ def _points_cmd(name, positions, o, grid_only, as_json):
         robot,
         P,
         wrenches=WrenchSet(
-            gamma=o["gamma"], vertices=o["wrench_vertices"], pulley_load=o["pulley_load"]
+            gamma=o["gamma"],
+            box=o["wrench_box"],
+            vertices=o["wrench_vertices"],
+            pulley_load=o["pulley_load"],
+            gravity=o["gravity"],
         ),
         options=WorkspaceOptions(
             condition=o["condition"],

@@ -15,7 +15,9 @@ Which engine gives which status:
   iteration limit), ``non-finite``;
 - workspaces (:func:`cablekit.workspace.evaluate_workspace`, the ``reason`` array): ``ok``,
   ``singular``, ``tension-limits`` (no tensions within the limits balance every wrench of
-  the set), ``motor-torque``, ``interference``, ``non-finite``;
+  the set), ``motor-torque``, ``interference``, ``non-finite``, and for the ``closure``
+  condition ``no-closure`` (no strictly positive tensions balance the zero wrench: the
+  cables do not positively span the wrench space);
 - inverse kinematics: ``ok``, ``unreachable``, ``degenerate``, ``non-finite``;
 - forward kinematics and reconstructions from motor logs: ``ok``, ``not-converged``
   (iteration limit), ``inconsistent`` (the least-squares pose leaves a residual: motor
@@ -66,6 +68,7 @@ class Status(IntEnum):
     FAILED = 16
     UNSUPPORTED = 17
     UNSTABLE = 18
+    NO_CLOSURE = 19
 
     @property
     def label(self) -> str:

@@ -149,6 +149,7 @@ def evaluate_workspace(
     wrench_box=None,
     wrench_vertices=None,
     pulley_load: str | None = None,
+    gravity: bool = True,
     characteristic_length: float = 1.0,
     margins: bool = True,
     condition_number: bool = False,
@@ -213,10 +214,12 @@ def evaluate_workspace(
     condition, model, characteristic_length, margins, condition_number : optional
         The fields of :class:`WorkspaceOptions` (``check_interference`` is its
         ``interference``; ``exclude_interference`` and ``lock_rank`` likewise).
-    gamma, wrench_box, wrench_vertices, pulley_load : optional
+    gamma, wrench_box, wrench_vertices, pulley_load, gravity : optional
         The fields of :class:`WrenchSet` (``gamma``: shape (2,) (N m); ``wrench_box``:
-        shape (2, 6); ``wrench_vertices``: shape (K, 6), in F0 (N, N m)); the
-        ``feasible`` condition only (an error with the others).
+        shape (2, 6); ``wrench_vertices``: shape (K, 6), in F0 (N, N m); ``gravity``:
+        include the weight); the ``feasible`` condition only (an error with the others).
+        A component outside the robot's static model (a moment on a point mass) is
+        refused.
     resume : bool
         Continue a partial store (with a path as ``store``).
     force : bool
@@ -247,7 +250,7 @@ def evaluate_workspace(
         WrenchSet,
         "wrenches",
         {"gamma": gamma, "box": wrench_box, "vertices": wrench_vertices,
-         "pulley_load": pulley_load},
+         "pulley_load": pulley_load, "gravity": gravity},
         {"box": "wrench_box", "vertices": "wrench_vertices"},
     )  # fmt: skip
     options = _one_source(
@@ -495,6 +498,7 @@ def _settings(robot, wrenches: WrenchSet, o: WorkspaceOptions, rotations) -> dic
         "wrench_vertices": None if wrenches.vertices is None else wrenches.vertices.tolist(),
         "rotations": None if rotations is None else [R.tolist() for R in rotations],
         "pulley_load": wrenches.pulley_load or robot.pulley_load,
+        **({} if wrenches.gravity else {"gravity": False}),
         "characteristic_length": float(o.characteristic_length),
         "tension_limits": robot.tension_limits.tolist(),
         "motor_torque_limit": robot.motor_torque_limit.tolist(),

@@ -121,8 +121,12 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
         if pr.torque_limited:
             _torque_check_lp(pr, P, reason)
     if pr.condition == "closure":
-        # Closure needs a strictly positive margin of the unit tension box.
-        reason[(reason == 0) & (out[:, 3] <= CLOSURE_TOLERANCE)] = Status.TENSION_LIMITS
+        # Closure needs a strictly positive margin of the unit tension box; a pose that
+        # fails it has no limits to break (the box is [0, 1]): its reason is no-closure.
+        fail = ((reason == 0) & (out[:, 3] <= CLOSURE_TOLERANCE)) | (
+            reason == Status.TENSION_LIMITS
+        )
+        reason[fail] = Status.NO_CLOSURE
     res = {"reason": reason, "mask": reason == 0}
     names = MARGIN_NAMES if margins else MARGIN_NAMES[3:]
     for name in names:

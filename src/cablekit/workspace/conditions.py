@@ -132,7 +132,12 @@ def _interval(value, name: str) -> np.ndarray:
 def _wrench_vertices(wrench_box, wrench_vertices) -> np.ndarray:
     """Vertices (K, 6) of the added wrench set [f; m] (F0; N, N m)."""
     if wrench_box is not None and wrench_vertices is not None:
-        raise InputError("give wrench_box or wrench_vertices, not both")
+        from ..budget import label
+
+        raise InputError(
+            f"{label('wrench_box')}: give {label('wrench_box')} or "
+            f"{label('wrench_vertices')}, not both"
+        )
     if wrench_vertices is not None:
         v = np.asarray(wrench_vertices, dtype=float)
         if v.ndim != 2 or v.shape[1] != 6 or v.shape[0] < 1:
@@ -162,6 +167,55 @@ def _wrench_vertices(wrench_box, wrench_vertices) -> np.ndarray:
     return v
 
 
+_COMPONENTS = ("fx", "fy", "fz", "mx", "my", "mz")
+
+
+def _outside_model(robot: Robot, model: str | None) -> str:
+    """Why a wrench component is not among the robot's rows, in words."""
+    model = model or robot.static_model
+    if robot.motion in ("point", "planar-point"):
+        why = "a point mass takes no moment"
+        if robot.motion == "planar-point":
+            why += f" and no force out of its {robot.plane} plane"
+        return why
+    if robot.motion == "planar":
+        return f"a planar robot in the {robot.plane} plane balances only the wrench in its plane"
+    if model == "translational":
+        return "the translational model holds the orientation: the cables balance forces only"
+    return f"the {model} model of {robot.name} has no such row"
+
+
+def check_components(robot: Robot, added, name: str, model: str | None = None) -> None:
+    """Refuse added wrenches (K, 6) with a non-zero component outside the static model.
+
+    The cables of a point mass balance no moment, those of a planar robot nothing out of
+    its plane: dropping such a component would evaluate another wrench set than the one
+    given, so it is an error naming ``name`` and the components.
+
+    Parameters
+    ----------
+    robot : Robot
+    added : array_like, shape (K, 6)
+        Added wrenches [fx, fy, fz, mx, my, mz] in F0 (N, N m).
+    name : str
+        The argument's name in messages (``wrench_box``).
+    model : {'full', 'translational'}, optional
+        Static model; default the robot's.
+    """
+    from ..budget import label
+
+    rows = set(robot.wrench_rows(model))
+    a = np.asarray(added, dtype=float).reshape(-1, 6)
+    out = [j for j in range(6) if j not in rows and np.any(a[:, j] != 0)]
+    if out:
+        kept = ", ".join(_COMPONENTS[j] for j in range(6) if j in rows)
+        raise InputError(
+            f"{label(name)}: {', '.join(_COMPONENTS[j] for j in out)} is outside the static "
+            f"model of {robot.name} ({_outside_model(robot, model)}); it balances {kept}: "
+            "give 0 there"
+        )
+
+
 def _as_box(V: np.ndarray):
     lo, hi = V.min(axis=0), V.max(axis=0)
     wide = hi > lo
@@ -185,6 +239,7 @@ def build_problem(
     pulley_load: str | None = None,
     characteristic_length: float = 1.0,
     torque_limits: bool = True,
+    gravity: bool = True,
 ) -> WorkspaceProblem:
     """The arrays of one workspace condition.
 
@@ -210,6 +265,9 @@ def build_problem(
         L (m) of the capacity margin's metric ``|f|^2 + (|m| / L)^2``.
     torque_limits : bool
         Apply the motor-torque limits the robot declares.
+    gravity : bool
+        Include the platform's weight (``feasible``; ``static`` is the weight itself and
+        ``closure`` has none).
 
     Returns
     -------
@@ -232,6 +290,11 @@ def build_problem(
                 raise InputError(
                     f"{name}: applies to condition 'feasible' only, got condition {condition!r}"
                 )
+    if not gravity and condition == "static":
+        raise InputError(
+            "gravity: the static condition balances the weight; without gravity use "
+            "condition 'feasible' (added wrenches) or 'closure'"
+        )
     rows = np.asarray(robot.wrench_rows(model), dtype=np.int64)
     L = float(characteristic_length)
     if not np.isfinite(L) or L <= 0:
@@ -275,6 +338,9 @@ def build_problem(
                 raise InputError(f"gamma: {robot.name} has no pulley, so gamma must be 0")
             g = np.unique(g)
             added = _wrench_vertices(wrench_box, wrench_vertices)
+            check_components(
+                robot, added, "wrench_box" if wrench_box is not None else "wrench_vertices", model
+            )
         G, A = np.meshgrid(np.arange(len(g)), np.arange(len(added)), indexing="ij")
         # A weight that overflows (a platform of 1e308 kg) is not an error here: the kernels
         # give every pose the status non-finite.
@@ -286,6 +352,7 @@ def build_problem(
                 wrench=added[A.ravel()],
                 pulley_load=pulley_load,
                 model=model,
+                gravity=gravity or condition == "static",
             )
             required = -np.unique(we, axis=0)
     is_box, blo, bhi = _as_box(required)

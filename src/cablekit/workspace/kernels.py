@@ -34,6 +34,7 @@ from numba import njit, prange
 from ..kernels.lanes import (
     FASTMATH,
     LANE_NON_FINITE,
+    LANE_OK,
     LANE_SINGULAR,
     LANES,
     apply_q,
@@ -56,6 +57,7 @@ REASONS = {
         Status.MOTOR_TORQUE,
         Status.INTERFERENCE,
         Status.NON_FINITE,
+        Status.NO_CLOSURE,
     )
 }
 """Reason codes (:class:`~cablekit.kernels.status.Status`): why a pose is not in the
@@ -330,8 +332,10 @@ def hyperplane_kernel(
 
     ``combos`` (C, n - 1) are the column subsets S, ``comps`` (C, m - n + 1) their
     complements T (:func:`complements`). With ``want_margins`` False only the tension
-    margin (column 3 of out_margins) is written. Motor-torque limits are not applied here
-    (the caller checks those poses by LP).
+    margin (column 3 of out_margins) is written, and a block of poses stops at the first
+    facet that every pose of it violates: the tension margin of a pose outside is then that
+    facet's (negative, not necessarily the smallest). Motor-torque limits are not applied
+    here (the caller checks those poses by LP).
     """
     N = P.shape[0]
     n = rows.shape[0]
@@ -513,6 +517,15 @@ def hyperplane_kernel(
                         ms[b] = min(ms[b], a if live else np.inf)
                         mf[b] = min(mf[b], f if live else np.inf)
                         mm[b] = min(mm[b], q if live else np.inf)
+                else:
+                    # Mask only: once every lane has a violated facet (or is singular or
+                    # non-finite), the block is outside whatever the other facets give.
+                    done = True
+                    for b in range(LANES):
+                        if flag[b] == LANE_OK and fin[b] == 0.0 and tm[b] >= -btol:
+                            done = False
+                    if done:
+                        break
             for b in range(LANES):
                 i = i0 + b
                 if i >= N:

@@ -53,6 +53,8 @@ class WrenchSet:
         Vertices of an added wrench polytope (N, N m).
     pulley_load : {'platform', 'environment'} or None
         How the pulley's load acts; None: the robot's.
+    gravity : bool
+        Include the platform's weight (default); False balances the added wrenches alone.
 
     The values are checked against the robot by
     :func:`cablekit.workspace.conditions.build_problem`.
@@ -62,6 +64,7 @@ class WrenchSet:
     box: np.ndarray | None = None
     vertices: np.ndarray | None = None
     pulley_load: str | None = None
+    gravity: bool = True
 
     def __post_init__(self):
         for name in ("gamma", "box", "vertices"):
@@ -70,11 +73,16 @@ class WrenchSet:
             raise InputError(
                 f"pulley_load: expected 'platform', 'environment' or None, got {self.pulley_load!r}"
             )
+        if not isinstance(self.gravity, bool | np.bool_):
+            raise InputError(f"gravity: expected True or False, got {self.gravity!r}")
+        object.__setattr__(self, "gravity", bool(self.gravity))
 
     @property
     def is_default(self) -> bool:
         """No added wrench given (the robot's defaults apply)."""
-        return all(getattr(self, f.name) is None for f in fields(self))
+        return self.gravity and all(
+            getattr(self, f.name) is None for f in fields(self) if f.name != "gravity"
+        )
 
     def gamma_interval(self, robot) -> list[float]:
         """The pulley moment interval this set uses for ``robot`` (N m)."""
@@ -89,6 +97,7 @@ class WrenchSet:
             "wrench_box": self.box,
             "wrench_vertices": self.vertices,
             "pulley_load": self.pulley_load,
+            "gravity": self.gravity,
         }
 
 
