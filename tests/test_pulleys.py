@@ -550,3 +550,48 @@ def test_calibration_refuses_exit_pulleys(pulley8):
     # Refused before the log is read: the calibration model's branches are straight.
     with pytest.raises(InputError, match="spatial-8: calibration does not model exit pulleys"):
         build_model(pulley8, None)
+
+
+@pytest.fixture(scope="module")
+def cdsmg_pulleys():
+    from cablekit.model import builtin_text
+
+    data = yaml_load(builtin_text("cdsmg-b"))
+    # Every exit at the top of the frame (z = 3 m), its cable coming down from above.
+    data["cable_defaults"]["exit_pulley"] = {"radius": 0.03, "axis": [0.0, 0.0, -1.0]}
+    return compiled(data)
+
+
+def test_loop_robot_through_the_pulleys(cdsmg_pulleys):
+    """cdsmg-b (a loop over the embedded pulley, a differential): the alpha column of the
+    Jacobian, drum angles from the routed lengths and forward kinematics with alpha."""
+    robot = cdsmg_pulleys
+    q = np.array([[0.2, -0.3, 1.4, 0.7], [-0.5, 0.4, 0.9, -1.2]])
+    p, alpha = q[:, :3], q[:, 3]
+    ik = ck.inverse_kinematics(robot, p, alpha=alpha)
+    assert np.all(ik.status == "ok")
+    Jq = ck.coordinate_jacobian(robot, q)
+    h = 1e-6
+    for k in range(4):
+        dq = np.zeros(4)
+        dq[k] = h
+        rho = [
+            ck.inverse_kinematics(
+                robot, (q + s * dq)[:, :3], alpha=(q + s * dq)[:, 3]
+            ).cable_lengths
+            for s in (1, -1)
+        ]
+        np.testing.assert_allclose((rho[0] - rho[1]) / (2 * h), Jq[..., k], atol=1e-8)
+    fk = ck.forward_kinematics(robot, ik.motor_angles)
+    assert np.all(fk.success)
+    np.testing.assert_allclose(fk.coordinates, q, atol=1e-8)
+    res = ck.solve_tensions(robot, p, gamma=0.5)
+    assert res.residual.max() < 1e-9
+
+
+def test_joint_space_profile_refuses_exit_pulleys(cdsmg_pulleys):
+    from cablekit.trajectory.joint_space import joint_space_profile
+    from cablekit.trajectory.reference import reference_trajectory
+
+    with pytest.raises(InputError, match="cdsmg-b: the joint-space profile of a trajectory"):
+        joint_space_profile(cdsmg_pulleys, reference_trajectory())
