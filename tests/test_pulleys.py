@@ -595,3 +595,30 @@ def test_joint_space_profile_refuses_exit_pulleys(cdsmg_pulleys):
 
     with pytest.raises(InputError, match="cdsmg-b: the joint-space profile of a trajectory"):
         joint_space_profile(cdsmg_pulleys, reference_trajectory())
+
+
+@settings(max_examples=15, deadline=None, derandomize=True)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_robot_lengths_and_tensions_invariant_under_a_rigid_motion(pulley8, seed):
+    """The whole robot moved (exits, swivel axes, gravity, pose): the routed lengths, the
+    wraps and the tensions stay; the batch equals the pose-by-pose evaluation."""
+    rng = np.random.default_rng(seed)
+    Q = Rotation.random(random_state=seed).as_matrix()
+    s = rng.normal(size=3)
+    moved = pulley8.replace(
+        exit_points=pulley8.exit_points @ Q.T + s,
+        exit_pulley_axis=pulley8.exit_pulley_axis @ Q.T,
+        gravity=Q @ pulley8.gravity,
+    )
+    R = Rotation.from_euler("xyz", RPY).as_matrix()
+    l0 = ck.branch_lengths(pulley8, POSES, R)
+    l1 = ck.branch_lengths(moved, POSES @ Q.T + s, Q @ R)
+    np.testing.assert_allclose(l1, l0, rtol=1e-12)
+    g0 = ck.exit_pulley_geometry(pulley8, POSES, R)
+    g1 = ck.exit_pulley_geometry(moved, POSES @ Q.T + s, Q @ R)
+    np.testing.assert_allclose(g1.wrap, g0.wrap, atol=1e-10)
+    t0 = ck.solve_tensions(pulley8, POSES, rotation=R, backend="numpy").tensions
+    t1 = ck.solve_tensions(moved, POSES @ Q.T + s, rotation=Q @ R, backend="numpy").tensions
+    np.testing.assert_allclose(t1, t0, rtol=1e-7, atol=1e-7)
+    for k in range(len(POSES)):
+        np.testing.assert_allclose(ck.branch_lengths(pulley8, POSES[k], R[k]), l0[k], rtol=1e-15)
