@@ -342,3 +342,52 @@ def test_cli_failed_fit_writes_no_file(cdsmg, tmp_path, capsys, monkeypatch):
     assert main(["calibrate", "cdsmg-b", str(path), "--out", str(out)]) == 1
     assert "did not converge" in capsys.readouterr().err
     assert not out.exists()
+
+
+# ---------------------------------------------------------------- pose planning
+
+
+@pytest.fixture(scope="module")
+def cdsmg_plan(cdsmg):
+    from cablekit.calibration import plan_poses
+
+    return plan_poses(cdsmg, 8, step=0.3)
+
+
+def test_plan_beats_random_and_keeps_limits(cdsmg, cdsmg_plan):
+    from cablekit.calibration.plan import _candidates, _information_rows, _logdet
+
+    plan = cdsmg_plan
+    assert plan.ok and plan.profile.feasible
+    assert plan.logdet > plan.random_logdet
+    assert plan.random_poses_to_match is None or plan.random_poses_to_match > 8
+    # Every pose is wrench-feasible and the trajectory rests at each one.
+    assert np.all(ck.solve_tensions(cdsmg, plan.positions, gamma=0.0).feasible)
+    # The greedy first choice is the best single pose (brute force over the candidates).
+    grid = _candidates(cdsmg, 0.3)
+    tight = cdsmg.tension_limits + np.array([2.0, -2.0])
+    P = grid[ck.solve_tensions(cdsmg.replace(tension_limits=tight), grid, gamma=0.0).feasible]
+    J = _information_rows(cdsmg, P, Noise())
+    single = np.array([_logdet(J, [k]) for k in range(P.shape[0])])
+    best = P[int(np.argmax(single))]
+    assert np.any(np.all(np.isclose(plan.positions, best), axis=1))
+    # The index of the chosen set, recomputed from scratch, is the reported one.
+    idx = [int(np.flatnonzero(np.all(np.isclose(P, p), axis=1))[0]) for p in plan.positions]
+    assert _logdet(J, idx) == pytest.approx(plan.logdet, rel=1e-9)
+
+
+def test_cli_plan_writes_a_runnable_trajectory(cdsmg, tmp_path, capsys):
+    import json
+
+    from cablekit.cli import main
+    from cablekit.trajectory import read_motor_log
+
+    out = tmp_path / "plan.csv"
+    argv = ["calibrate", "plan", "cdsmg-b", "--poses", "5", "--step", "0.3", "--out", str(out)]
+    assert main([*argv, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["ok"] and len(d["poses"]) == 5 and d["limits_ok"]
+    t, th = read_motor_log(out, cdsmg)  # the robot can run it: motor angles over time
+    assert th.shape == (t.size, 4) and t[-1] == pytest.approx(25.0)
+    assert main([*argv[:3], "--poses", "0", "--out", str(tmp_path / "x.csv")]) == 1
+    assert "--poses: expected a positive number" in capsys.readouterr().err

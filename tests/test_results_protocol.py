@@ -201,6 +201,7 @@ def instances(cdsmg_b):
         "StaticCheck": static_check(r, pos[0]),
         "MujocoComparison": compare_simulation(r, traj, duration=0.05),
         "CalibrationResult": _calibration(r),
+        "CalibrationPlan": _plan(r),
     }
     return out
 
@@ -212,6 +213,12 @@ def _calibration(r):
     P = np.column_stack([rng.uniform(-0.2, 0.2, 12), rng.uniform(-0.2, 0.2, 12), np.full(12, 1.2)])
     log, _ = twin_log(r, P, seed=0)
     return identify(r, log, params=["drum_radius", "initial_length", "imu_mount"])
+
+
+def _plan(r):
+    from cablekit.calibration.plan import plan_poses
+
+    return plan_poses(r, 3, step=0.4)
 
 
 def test_every_result_class_has_an_instance(instances):
@@ -243,6 +250,7 @@ CASES = [
     "StaticCheck",
     "MujocoComparison",
     "CalibrationResult",
+    "CalibrationPlan",
 ]
 
 

@@ -1,6 +1,6 @@
 """Calibration from the robot's own logs: read logs, identify the geometric errors
 (exit points, anchors, drum radii, encoder offsets, IMU mounting) with their uncertainty,
-and write the corrected robot file.
+write the corrected robot file, and plan the poses that reveal the errors.
 
 See ``docs/calibration.md``.
 """
@@ -11,6 +11,7 @@ from .identify import CalibrationResult, identify
 from .logs import RobotLog, log_columns, read_log
 from .model import Noise
 from .parameters import parameter_names, select
+from .plan import CalibrationPlan, plan_poses
 from .twin import SETUP_ERRORS, twin_log
 from .write import (
     calibrated_robot_spec,
@@ -21,6 +22,7 @@ from .write import (
 )
 
 __all__ = [
+    "CalibrationPlan",
     "CalibrationResult",
     "Noise",
     "RobotLog",
@@ -30,6 +32,7 @@ __all__ = [
     "identify",
     "log_columns",
     "parameter_names",
+    "plan_poses",
     "read_log",
     "select",
     "twin_log",

@@ -181,6 +181,10 @@ def main(argv: list[str] | None = None) -> int:
         argv = ["--help"]
     debug = "--debug" in argv
     argv = _join_variadic(argv)
+    if argv[:2] == ["calibrate", "plan"]:
+        # `calibrate ROBOT LOG` takes positional arguments, so its planning subcommand is
+        # a command of its own under the name users type.
+        argv = ["calibrate-plan", *argv[2:]]
     _register_all()
     from ..compile_notice import compile_notice
 

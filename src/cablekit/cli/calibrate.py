@@ -88,3 +88,48 @@ def register(app: typer.Typer) -> None:
             print(f"error: {res.message}", file=sys.stderr)
             return 1
         return 0
+
+    @app.command("calibrate-plan", hidden=True)
+    def calibrate_plan(
+        robot: str = typer.Argument(..., metavar="ROBOT", help=ROBOT_HELP),
+        poses: int = typer.Option(..., "--poses", help="Number of calibration poses."),
+        out: Path = typer.Option(
+            ..., "--out", help="Write the trajectory (joint-space CSV) through the poses here."
+        ),
+        step: float = typer.Option(0.2, "--step", help="Candidate grid step (m)."),
+        segment_time: float = typer.Option(
+            5.0, "--segment-time", help="Duration of each rest-to-rest segment (s)."
+        ),
+        margin: float = typer.Option(2.0, "--margin", help="Tension margin of a candidate (N)."),
+        force: bool = typer.Option(False, "--force", help="Replace a table written earlier."),
+        as_json: bool = typer.Option(False, "--json", help="Print every number as JSON."),
+    ) -> int:
+        """`cablekit calibrate plan ROBOT --poses N --out FILE`: the N wrench-feasible poses
+        that maximise D-optimality, as a quintic trajectory in joint space.
+
+        Exit status 1, and no file written, when the trajectory breaks a limit.
+        """
+        import sys
+
+        from ..calibration.plan import plan_poses
+        from ..fileio import check_output
+        from ..trajectory.export import profile_columns, write_csv
+
+        check_output(out, "trajectory-csv", force=force, label="--out")
+        plan = plan_poses(load(robot), poses, step=step, segment_time=segment_time, margin=margin)
+        summary = plan.to_dict()
+        files = []
+        if plan.ok:
+            cols = profile_columns(plan.profile)
+            files.append(write_csv(out, cols, kind="trajectory-csv", force=force))
+        summary["files"] = [str(f) for f in files]
+        if as_json:
+            emit_json(summary)
+        else:
+            typer.echo(plan.message)
+            for f in files:
+                typer.echo(f"wrote {f}")
+        if not plan.ok:
+            print(f"error: {plan.message}", file=sys.stderr)
+            return 1
+        return 0
