@@ -318,7 +318,11 @@ def test_cli_calibrate(cdsmg, tmp_path, capsys):
     assert d["ok"] and str(out) in d["files"]
     again = ck.load_robot(out)
     assert again.name == "cdsmg-b" and again.n_cables == cdsmg.n_cables
-    for f in ("result.json", "parameters.csv", "report.md"):
+    assert (
+        d["tilt"]["converged"]
+        and d["tilt"]["max_error_calibrated"] < d["tilt"]["max_error_nominal"]
+    )
+    for f in ("result.json", "parameters.csv", "report.md", "tilt.json"):
         assert (rep / f).is_file()
     # The outputs are not replaced without --force.
     assert main(argv) == 1
@@ -391,3 +395,15 @@ def test_cli_plan_writes_a_runnable_trajectory(cdsmg, tmp_path, capsys):
     assert th.shape == (t.size, 4) and t[-1] == pytest.approx(25.0)
     assert main([*argv[:3], "--poses", "0", "--out", str(tmp_path / "x.csv")]) == 1
     assert "--poses: expected a positive number" in capsys.readouterr().err
+
+
+def test_calibration_predicts_the_measured_tilt(cdsmg, cdsmg_fit):
+    from cablekit.calibration import tilt_prediction
+
+    log, _, res = cdsmg_fit
+    tilt = tilt_prediction(cdsmg, res, log)
+    assert tilt["converged"]
+    # The nominal robot predicts a level platform; the twin tilts by most of a degree.
+    assert tilt["max_error_nominal"] > 0.5
+    assert tilt["max_error_calibrated"] < 0.25 * tilt["max_error_nominal"]
+    assert tilt["rms_error_calibrated"] < 0.1

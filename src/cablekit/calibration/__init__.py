@@ -12,6 +12,7 @@ from .logs import RobotLog, log_columns, read_log
 from .model import Noise
 from .parameters import parameter_names, select
 from .plan import CalibrationPlan, plan_poses
+from .tilt import tilt_prediction
 from .twin import SETUP_ERRORS, twin_log
 from .write import (
     calibrated_robot_spec,
@@ -35,6 +36,7 @@ __all__ = [
     "plan_poses",
     "read_log",
     "select",
+    "tilt_prediction",
     "twin_log",
     "write_calibrated_robot",
     "write_log",

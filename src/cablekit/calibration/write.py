@@ -186,7 +186,7 @@ def write_calibrated_robot(
     return write_robot_file(spec, path, origin=origin or f"calibrated {spec.name}", force=force)
 
 
-def write_report(result: CalibrationResult, folder) -> list:
+def write_report(result: CalibrationResult, folder, *, tilt: dict | None = None) -> list:
     """Write a calibration report into ``folder`` (inside an output folder being written):
     ``result.json`` (every number), ``parameters.csv`` (estimate and sigma per free
     parameter), ``report.md`` (tables) and ``residuals.png`` (with matplotlib).
@@ -195,6 +195,9 @@ def write_report(result: CalibrationResult, folder) -> list:
     ----------
     result : CalibrationResult
     folder : path-like
+    tilt : dict, optional
+        :func:`cablekit.calibration.tilt.tilt_prediction`, for a table of the tilt
+        predicted before and after (also written to ``tilt.json``).
 
     Returns
     -------
@@ -236,6 +239,20 @@ def write_report(result: CalibrationResult, folder) -> list:
         for u in result.unobservable:
             combo = " ".join(f"{c:+.3g} {n}" for n, c in u["combination"].items())
             lines.append(f"- singular value {u['singular_value']:.2g}: {combo}")
+    if tilt is not None:
+        import json
+
+        from ..fileio import to_jsonable
+
+        lines += [
+            "",
+            "| tilt error vs the IMU (deg) | nominal | calibrated |",
+            "|---|---|---|",
+            f"| max | {tilt['max_error_nominal']:.3g} | {tilt['max_error_calibrated']:.3g} |",
+            f"| RMS | {tilt['rms_error_nominal']:.3g} | {tilt['rms_error_calibrated']:.3g} |",
+        ]
+        text = json.dumps(to_jsonable(tilt), indent=2, allow_nan=False) + "\n"
+        out.append(atomic_write(folder / "tilt.json", text))
     out.append(atomic_write(folder / "report.md", "\n".join(lines) + "\n"))
     try:
         import matplotlib

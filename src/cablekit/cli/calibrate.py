@@ -55,6 +55,8 @@ def register(app: typer.Typer) -> None:
         """
         import sys
 
+        import numpy as np
+
         from ..calibration import identify, read_log, write_calibrated_robot, write_report
         from ..fileio import check_output, output_folder
 
@@ -65,13 +67,21 @@ def register(app: typer.Typer) -> None:
         data = read_log(log, r, max_gap=max_gap)
         res = identify(r, data, params=params, priors=_priors(prior), loss=loss)
         summary = res.to_dict()
+        tilt = None
+        if res.ok and data.imu_rotation is not None:
+            from ..calibration import tilt_prediction
+
+            # The tilt check solves two equilibria per sample: at most 200 samples.
+            pick = np.unique(np.linspace(0, data.n_samples - 1, 200).astype(int))
+            tilt = tilt_prediction(r, res, data.take(pick))
+            summary["tilt"] = {k: v for k, v in tilt.items() if not isinstance(v, np.ndarray)}
         files = []
         if res.ok:
             origin = f"calibrated {r.name} from {Path(log).name}"
             files.append(write_calibrated_robot(r, res, out, origin=origin, force=force))
         if report is not None:
             with output_folder(report, "calibration-report", force=force, label="--report"):
-                files += write_report(res, report)
+                files += write_report(res, report, tilt=tilt)
         summary["files"] = [str(f) for f in files]
         if as_json:
             emit_json(summary)
@@ -82,6 +92,11 @@ def register(app: typer.Typer) -> None:
             for u in res.unobservable:
                 combo = " ".join(f"{c:+.2f} {n}" for n, c in u["combination"].items())
                 typer.echo(f"  not observable: {combo}")
+            if tilt is not None:
+                typer.echo(
+                    f"tilt vs the IMU: max error {tilt['max_error_nominal']:.3g} deg (nominal) "
+                    f"-> {tilt['max_error_calibrated']:.3g} deg (calibrated)"
+                )
             for f in files:
                 typer.echo(f"wrote {f}")
         if not res.ok:
