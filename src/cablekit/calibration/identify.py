@@ -5,13 +5,17 @@ weighted nonlinear least squares (``scipy.optimize.least_squares``, the analytic
 :mod:`cablekit.calibration.model`, a robust loss on request). Parameters not selected stay
 at their nominal values; any parameter may have a Gaussian prior (mean: nominal).
 
-Identifiability: before the fit, the whitened Jacobian (data rows and prior rows) is scaled
-column by column with each parameter's typical error (:data:`DEFAULT_SCALE`, or its prior
-sigma) and decomposed by SVD. A right singular vector whose singular value is below
-``min_singular_value`` (default 1: the data would determine that combination of errors no
-better than its typical size) is *not observable*: it is reported by parameter name and
-regularised by a unit prior along it (it stays at the nominal value, with sigma of its
-typical size). The fit is never silently ill-conditioned.
+Identifiability: before the fit, the whitened Jacobian (data rows and the rows of the
+priors given) is scaled column by column with each parameter's typical error
+(:data:`DEFAULT_SCALE`, or its prior sigma) and decomposed by SVD. A right singular vector
+whose singular value is below ``min_singular_value`` (default 1: the data would determine
+that combination of errors no better than its typical size) is *not observable*: it is
+reported by parameter name. The fit is regularised: every free parameter without a prior of
+its own has a Gaussian prior of its typical size about the nominal value (the estimate is
+the maximum a posteriori), so an unobservable combination stays at the nominal value with
+sigma of its typical size, and a fit from few poses cannot drift along a direction the data
+do not see (such directions turn with the estimate, so a constraint along the ones seen at
+the nominal robot would not hold them). The fit is never silently ill-conditioned.
 
 The covariance of the estimate is the inverse of the Gauss-Newton matrix at the solution,
 in the whitened metric (so sigma is right when the noise model is); the reduced chi-square
@@ -211,7 +215,8 @@ def identify(
     ------
     InputError
         Bad options, a selection that names no parameter, ``imu_mount`` without an IMU
-        channel, a log too short for the parameters.
+        channel, a log with no samples left to fit. (Fewer rows than parameters is not an
+        error: the combinations the rows cannot see are reported and held at nominal.)
     """
     from scipy.optimize import least_squares
 
@@ -255,12 +260,8 @@ def identify(
     full = build_model(robot, log, noise)
     fi = np.flatnonzero(free)
     nf = fi.size
-    n_rows = fit_log.n_samples * model.S.shape[0]
-    if n_rows < nf - int(has_prior.sum()):
-        raise InputError(
-            f"{log.source}: {fit_log.n_samples} fitted samples give {n_rows} rows for {nf} "
-            "free parameters; log more poses or fix parameters"
-        )
+    if fit_log.n_samples < 1:
+        raise InputError(f"{log.source}: no samples left to fit after holding out every {holdout}")
     s_f = scale[fi]
     prior_rows = np.flatnonzero(has_prior[fi])
 
@@ -275,7 +276,6 @@ def identify(
     P = np.eye(nf)[prior_rows]
     _, sv, Vt = np.linalg.svd(np.vstack([A, P]), full_matrices=False)
     weak = sv < min_singular_value
-    V_reg = Vt[weak]
     unobservable = tuple(
         _combination(Vt[k], [names[j] for j in fi], sv[k]) for k in np.flatnonzero(weak)
     )
@@ -283,11 +283,11 @@ def identify(
 
     def fun(z):
         y = model.residuals(expand(z))
-        return np.concatenate([y, z[prior_rows], V_reg @ z])
+        return np.concatenate([y, z])
 
     def jac(z):
         _, J = model.residuals(expand(z), jacobian=True)
-        return np.vstack([J[:, fi] * s_f, P, V_reg])
+        return np.vstack([J[:, fi] * s_f, np.eye(nf)])
 
     sol = least_squares(
         fun,
@@ -331,7 +331,7 @@ def identify(
         if out.any():
             msg += f" ({1e3 * rms(rows0, out):.4g} -> {1e3 * rms(rows1, out):.4g} mm held out)"
         if unobservable:
-            msg += f"; {len(unobservable)} combination(s) not observable, kept at nominal"
+            msg += f"; {len(unobservable)} combination(s) not observable, held by the prior"
     else:
         msg = (
             f"the fit did not converge in {sol.nfev} evaluations ({sol.message}); RMS length "
