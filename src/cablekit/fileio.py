@@ -443,6 +443,7 @@ class OutputFolder:
         self.created = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
 
     def _write_manifest(self, complete: bool) -> None:
+        # cablekit/__init__.py imports this module before it defines __version__.
         from . import __version__
 
         doc = {

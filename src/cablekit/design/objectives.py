@@ -47,8 +47,15 @@ from ..errors import InputError
 from ..kernels.status import Status
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
-from ..workspace.grid import grid_request, grid_shape
-from .space import DesignSpace
+from ..simulation.stiffness import stiffness_matrix
+from ..statics import solve_tensions
+from ..workspace import evaluate_workspace
+from ..workspace.backends import _parse_scheduler, evaluate_positions, open_client
+from ..workspace.conditions import build_problem
+from ..workspace.grid import grid_request, grid_shape, make_grid
+from ..workspace.interference import interference
+from ..workspace.metrics import orientation_lock_singular_values
+from .space import DesignSpace, compile_space, parse_space, space_to_yaml
 
 __all__ = [
     "OBJECTIVES",
@@ -133,8 +140,6 @@ class DesignProblem:
             if self.task_box is None:
                 P = np.asarray(self.robot.home_position, dtype=float)[None]
             else:
-                from ..workspace.grid import make_grid
-
                 g = make_grid(self.task_box, self.task_step)
                 X, Y, Z = np.meshgrid(g.x, g.y, g.z, indexing="ij")
                 P = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
@@ -144,8 +149,6 @@ class DesignProblem:
     @property
     def grid(self):
         if "grid" not in self._cache:
-            from ..workspace.grid import make_grid
-
             self._cache["grid"] = make_grid(self.bounds, self.step)
         return self._cache["grid"]
 
@@ -155,7 +158,6 @@ class DesignProblem:
 
     def settings(self) -> dict:
         """The problem as plain data (stored with the study; a resumed study must match)."""
-        from .space import space_to_yaml
 
         def lst(a):
             return None if a is None else np.asarray(a, dtype=float).tolist()
@@ -185,8 +187,6 @@ class DesignProblem:
         """
         import yaml
 
-        from .space import compile_space, parse_space
-
         text = settings.get("space")
         spec = parse_space(yaml.safe_load(text) if text else {}, "stored design space")
         return make_problem(
@@ -214,7 +214,6 @@ class DesignProblem:
             Where the grid's chunks go (a :class:`DaskClient`'s ``client``); None: in this
             process.
         """
-        from ..workspace import evaluate_workspace
 
         return evaluate_workspace(
             robot,
@@ -295,7 +294,6 @@ class DaskClient:
     """
 
     def __init__(self, scheduler: str | None):
-        from ..workspace.backends import open_client
 
         self.scheduler = scheduler
         self._stack = contextlib.ExitStack()
@@ -433,8 +431,6 @@ def make_problem(
         if wrench_box.shape != (2, 6) or not np.all(np.isfinite(wrench_box)):
             raise InputError(f"wrench_box: expected shape (2, 6) finite, got {wrench_box.shape}")
     if scheduler is not None:
-        from ..workspace.backends import _parse_scheduler
-
         if not isinstance(scheduler, str):
             raise InputError(
                 f"scheduler: expected 'local:N' or 'tcp://HOST:PORT', got {scheduler!r}"
@@ -555,7 +551,6 @@ class DesignEvaluation(Result):
 
 
 def _workspace_problem(problem: DesignProblem, robot: Robot):
-    from ..workspace.conditions import build_problem
 
     return build_problem(
         robot,
@@ -590,7 +585,6 @@ def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = Non
     -------
     DesignEvaluation
     """
-    from ..workspace.backends import evaluate_positions
 
     t0 = time.perf_counter()
     if robot is None:
@@ -617,16 +611,12 @@ def evaluate_design(problem: DesignProblem, u=None, *, robot: Robot | None = Non
         metrics["area_m2"] = float(ws.area_m2 or 0.0)
     constraints = {"task_outside": outside}
     if problem.interference:
-        from ..workspace.interference import interference
-
         itf = interference(robot, P)
         constraints["interference"] = float(np.mean(itf.any))
         metrics["interference"] = constraints["interference"]
     if robot.is_rigid_body:
         metrics["lock_stiffness"] = lock_stiffness(robot, P)
         if robot.parallelograms:
-            from ..workspace.metrics import orientation_lock_singular_values
-
             sv = orientation_lock_singular_values(robot, P)
             metrics["lock_singular_value"] = float(sv[:, 2].min()) if sv.shape[1] >= 3 else 0.0
     values = {}
@@ -660,8 +650,6 @@ def lock_stiffness(robot: Robot, positions) -> float:
     mechanism, not by the cables: K is taken on its coordinates (x, y, yaw in the x-y
     plane), and ``K_eff`` is the stiffness of the rotation about the plane's normal.
     """
-    from ..simulation.stiffness import stiffness_matrix
-    from ..statics import solve_tensions
 
     P = np.asarray(positions, dtype=float).reshape(-1, 3)
     st = solve_tensions(robot, P)

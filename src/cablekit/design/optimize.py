@@ -23,11 +23,18 @@ from .. import budget as _budget
 from ..errors import CablekitError, InputError
 from ..fileio import atomic_write, check_output, output_folder, to_jsonable
 from ..kernels.status import Status
+from ..model.io import builtin_text, load_robot, parse_spec, spec_to_yaml, yaml_load
 from ..model.robot import Robot
 from ..results import Result, jsonable
 from .objectives import DaskClient, DesignProblem, evaluate_design, make_problem
 from .space import DesignSpace, compile_space, default_space, load_space
-from .storage import GRACE_PERIOD, HEARTBEAT_INTERVAL, absolute_storage, default_storage
+from .storage import (
+    GRACE_PERIOD,
+    HEARTBEAT_INTERVAL,
+    absolute_storage,
+    default_storage,
+    load_stored_study,
+)
 from .study import SAMPLERS, StudyConfig, counted, create_or_load
 from .workers import run_study
 
@@ -145,6 +152,7 @@ class DesignResult(Result):
         -------
         matplotlib.axes.Axes
         """
+        # design.report imports this module at its top, so this one import stays here.
         from .report import plot_history
 
         return plot_history(self, ax=ax)
@@ -152,7 +160,6 @@ class DesignResult(Result):
 
 def _base_yaml(robot: Robot) -> tuple[str, str]:
     """The base robot's file text and its source (``builtin:NAME`` or a path)."""
-    from ..model.io import builtin_text
 
     src = robot.source
     if src is None:
@@ -182,7 +189,6 @@ def design_spec(base_yaml: str, exit_points, anchors, *, name: str, note: str):
     -------
     RobotSpec
     """
-    from ..model.io import parse_spec, yaml_load
 
     spec = parse_spec(yaml_load(base_yaml), "base")
     A = np.asarray(exit_points, dtype=float)
@@ -213,7 +219,6 @@ def design_robot_yaml(base_yaml: str, exit_points, anchors, *, name: str, note: 
     CablekitError
         The written file would not reload to the same spec.
     """
-    from ..model.io import parse_spec, spec_to_yaml, yaml_load
 
     spec = design_spec(base_yaml, exit_points, anchors, name=name, note=note)
     text = spec_to_yaml(spec)
@@ -318,7 +323,6 @@ def optimize_design(
     InputError
         Bad space, objective, sampler, storage, boxes or counts (before any trial runs).
     """
-    from ..model.io import load_robot
 
     robot = load_robot(base)
     base_yaml, base_source = _base_yaml(robot)
@@ -448,7 +452,6 @@ def collect(
 
 
 def _collect(out, config, base_yaml, write) -> DesignResult:
-    from .storage import load_stored_study
 
     out = Path(out)
     if config is None:
@@ -541,7 +544,6 @@ def _collect(out, config, base_yaml, write) -> DesignResult:
 
 
 def _write_design(path: Path, base_yaml: str, row: dict, objectives, meta) -> Path:
-    from ..model.io import parse_spec, yaml_load
 
     stem = parse_spec(yaml_load(base_yaml), "base").name
     vals = ", ".join(f"{o} {row['values'][o]:.6g}" for o in objectives)

@@ -21,6 +21,11 @@ import numpy as np
 
 from ..errors import InputError, require
 from ..fileio import atomic_path, atomic_write, check_output, output_folder, to_jsonable
+from ..model.io import _parse_text, load_robot, parse_spec
+from ..model.robot import Robot
+from .objectives import DesignProblem
+from .optimize import load_result, read_manifest
+from .storage import load_stored_study
 
 __all__ = ["design_report", "plot_history", "plot_pareto", "plot_workspaces"]
 
@@ -257,7 +262,6 @@ def design_report(out, *, report_dir=None, force: bool = False) -> dict:
         ``figures`` (name -> path), ``best_value``, ``base_values``, ``best_robot``,
         ``trials``.
     """
-    from .optimize import load_result, read_manifest
 
     out = Path(out)
     if report_dir is None:
@@ -276,7 +280,6 @@ def design_report(out, *, report_dir=None, force: bool = False) -> dict:
 
 
 def _write_report(out: Path, man: dict, result, rd: Path, plt) -> dict:
-    from ..model.io import load_robot
 
     figures = {}
     if result.trials:
@@ -298,8 +301,6 @@ def _write_report(out: Path, man: dict, result, rd: Path, plt) -> dict:
     # best.yaml is this study's best design only when the study has one (another study in
     # the same folder may have written it).
     if result.best_trial is not None and best_path.is_file():
-        from .objectives import DesignProblem
-
         base = _load_base(man, result)
         best = load_robot(best_path)
         problem = DesignProblem.from_settings(base, man["problem"])
@@ -328,9 +329,6 @@ def _write_report(out: Path, man: dict, result, rd: Path, plt) -> dict:
 
 def _load_base(man: dict, result):
     """The base robot, from the study's stored file text (the original may have moved)."""
-    from ..model.io import _parse_text, load_robot, parse_spec
-    from ..model.robot import Robot
-    from .storage import load_stored_study
 
     src = man.get("base_source", "")
     if src.startswith("builtin:"):

@@ -14,6 +14,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, ValidationError, field_validator
 
 from ..errors import InputError
+from ..inputs import path_kind, read_yaml
 
 __all__ = [
     "Box",
@@ -137,7 +138,6 @@ def parse_space(data, source: str = "design space") -> DesignSpaceSpec:
 
 def load_space(path) -> DesignSpaceSpec:
     """Read a design-space file (YAML or JSON)."""
-    from ..inputs import path_kind, read_yaml
 
     p = Path(path)
     if path_kind(p) == "missing":

@@ -24,6 +24,7 @@ import queue as queue_module
 import signal
 
 from ..errors import CablekitError, InputError
+from ..progress import ProgressBar
 from .study import StudyConfig, _count, _optuna, retry_orphans, run_worker
 
 __all__ = ["run_study"]
@@ -183,7 +184,6 @@ class _Progress:
     count of finished trials: every worker's trials, wherever they run."""
 
     def __init__(self, show: bool, config: StudyConfig):
-        from ..progress import ProgressBar
 
         self.config = config
         self.bar = ProgressBar("design trials", config.trials, unit="trials", enabled=show)

@@ -25,6 +25,10 @@ from functools import cached_property
 
 import numpy as np
 
+from ..errors import InputError, ShapeError
+from ..spatial import rotation_from_rpy
+from ..transmission import left_inverse
+
 TWIST = ("x", "y", "z", "rx", "ry", "rz", "alpha")
 """Names of the 7 components of the full twist / full wrench."""
 
@@ -294,6 +298,7 @@ class Robot:
     @classmethod
     def from_spec(cls, spec, source: str | None = None) -> Robot:
         """Compile a validated :class:`cablekit.model.spec.RobotSpec`."""
+        # model.compile and model.io build Robots, so they import this module at their top.
         from .compile import compile_spec
 
         return compile_spec(spec, source=source)
@@ -301,6 +306,7 @@ class Robot:
     @classmethod
     def from_file(cls, path) -> Robot:
         """Load a YAML/JSON robot file (or a built-in robot name)."""
+        # model.io imports this module at its top.
         from .io import load_robot
 
         return load_robot(path)
@@ -320,7 +326,6 @@ class Robot:
         InputError
             An unknown attribute, or an array holding a NaN (or an inf outside the limits).
         """
-        from ..errors import InputError
 
         names = {f.name for f in dataclasses.fields(self)}
         unknown = sorted(set(changes) - names)
@@ -333,7 +338,6 @@ class Robot:
         return new
 
     def _check_shapes(self, fields) -> None:
-        from ..errors import InputError, ShapeError
 
         m, d, k = self.n_cables, self.n_drums, self.n_motors
         expected = {
@@ -504,13 +508,11 @@ class Robot:
 
     @cached_property
     def motor_from_drum(self) -> np.ndarray:
-        from ..transmission import left_inverse
 
         return _frozen(left_inverse(self.drum_from_motor))
 
     @cached_property
     def home_rotation(self) -> np.ndarray:
-        from ..spatial import rotation_from_rpy
 
         return _frozen(rotation_from_rpy(self.home_rpy))
 
@@ -554,8 +556,6 @@ class Robot:
         """
         model = self.static_model if model is None else model
         if model not in self.static_models:
-            from ..errors import InputError
-
             raise InputError(
                 f"model: expected one of {list(self.static_models)} for {self.name}, got {model!r}"
             )

@@ -15,9 +15,12 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
+from .. import __version__
 from ..fileio import atomic_write, output_folder, to_jsonable
 from ..results import Result, jsonable, new_axes
+from .html import report_html
 from .runner import Context, Stage, StageResult, run_stages
+from .stages import SETTINGS, STAGES
 
 __all__ = ["reproduce", "ReproduceResult", "SCHEMA_PATH", "load_schema", "results_document"]
 
@@ -181,8 +184,6 @@ def reproduce(
 
 
 def _reproduce(out: Path, quick: bool, progress, stages) -> ReproduceResult:
-    from .html import report_html
-    from .stages import SETTINGS, STAGES
 
     mode = "quick" if quick else "default"
     settings = dict(SETTINGS[mode])
@@ -190,7 +191,6 @@ def _reproduce(out: Path, quick: bool, progress, stages) -> ReproduceResult:
     t0 = time.perf_counter()
     started = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
     results = run_stages(list(STAGES if stages is None else stages), ctx, progress=progress)
-    from .. import __version__
 
     status = "ok" if all(r.status == "ok" for r in results) else "failed"
     meta = {

@@ -17,7 +17,7 @@ from ..kinematics import (
     paper_jacobians,
 )
 from ..model.io import load_robot
-from ..statics import solve_tensions
+from ..statics import external_wrench, solve_tensions
 from .figures import new_figure, save_figure
 from .paper import JDD_STAR, SELF_CHECK_TENSIONS
 from .runner import Comparison, Context, StageOutput
@@ -101,7 +101,6 @@ def _paper_jacobian(robot, rng, n):
     rows = list(robot.wrench_rows())
     if len(rows) == robot.n_cables:
         # Tensions the paper's J_m would give at home (tau = -W_m^-1 w_e, W_m = -J_m^T).
-        from ..statics import external_wrench
 
         Jm_h = paper_jacobians(robot, home)[2]
         Wm = -Jm_h[:, rows].T

@@ -10,6 +10,11 @@ from __future__ import annotations
 import numpy as np
 
 from ..model.io import load_robot
+from ..simulation import DEFAULT_ERRORS, monte_carlo, run_tilt_experiment
+from ..simulation.experiment import PAPER_MAX_TILT_DEG
+from ..trajectory import joint_space_profile, reference_trajectory
+from ..viewer import build_scene, write_html, write_view
+from ..workspace.compare import MODELS, compare_workspaces
 from .checks import run_checks
 from .figures import new_figure, save_figure
 from .paper import PAPER_CLAIMS
@@ -62,7 +67,6 @@ def _ws_entry(res) -> dict:
 
 
 def run_workspace(ctx: Context) -> StageOutput:
-    from ..workspace.compare import MODELS, compare_workspaces
 
     step = ctx.settings["workspace_step_m"]
     robots = [load_robot(n) for n in ARRANGEMENTS]
@@ -249,7 +253,6 @@ def _workspace_figure(ctx, results) -> str:
 
 # ---------------------------------------------------------------------------- trajectory
 def run_trajectory(ctx: Context) -> StageOutput:
-    from ..trajectory import joint_space_profile, reference_trajectory
 
     traj = reference_trajectory()
     rate = ctx.settings["trajectory_rate_hz"]
@@ -388,10 +391,6 @@ def _profile_figure(ctx, prof, name) -> str:
 def run_tilt(ctx: Context) -> StageOutput:
     from dataclasses import asdict
 
-    from ..simulation import run_tilt_experiment
-    from ..simulation.experiment import PAPER_MAX_TILT_DEG
-    from ..trajectory import reference_trajectory
-
     traj = reference_trajectory()
     dur = ctx.settings["simulation_duration_s"]  # None: the whole trajectory
     rate = ctx.settings["simulation_output_rate_hz"]
@@ -420,7 +419,6 @@ def run_tilt(ctx: Context) -> StageOutput:
     numbers["all_runs_ok"] = all(r["status"] == "ok" for r in table)
 
     # One draw of errors is an anecdote; the distribution over many set-ups is the claim.
-    from ..simulation import DEFAULT_ERRORS, monte_carlo
 
     n_mc = int(ctx.settings["monte_carlo_samples"])
     mc_numbers, mc_rows = {}, []
@@ -563,8 +561,6 @@ TILT_VIEW = ("cdsmg-a", "ideal")
 
 
 def run_view(ctx: Context) -> StageOutput:
-    from ..trajectory import reference_trajectory
-    from ..viewer import build_scene, write_html, write_view
 
     frames = ctx.settings["view_frames"]
     robot = load_robot("cdsmg-b")

@@ -26,7 +26,7 @@ from scipy.spatial.transform import Rotation
 
 from ..errors import InputError, ShapeError
 from ..kernels.status import Status
-from ..kinematics import paid_out_from_drum_angles
+from ..kinematics import inverse_kinematics, paid_out_from_drum_angles
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
 from ..spatial import rpy_from_rotation
@@ -442,7 +442,6 @@ def tilt_compliance(
         Pulley angle (rad).
     pulley_load : {'platform', 'environment'}, optional
     """
-    from ..kinematics import inverse_kinematics
 
     if not robot.has_loop:
         raise InputError(f"{robot.name}: no pulley, so no pulley load")

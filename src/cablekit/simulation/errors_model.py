@@ -25,6 +25,7 @@ from .. import budget as _budget
 from ..errors import InputError
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
+from .result import SUMMARY_KEYS
 from .simulator import SimulationOptions, run_simulation
 
 SAMPLE_BYTES = 16 * 1024
@@ -242,7 +243,6 @@ class MonteCarloResult(Result):
 
     def summary(self, keys=None) -> dict:
         """Each key as ``{mean, p95, max}``; ``samples``, ``failed`` and ``workers`` added."""
-        from .result import SUMMARY_KEYS
 
         keys = SUMMARY_KEYS if keys is None else keys
         out = {k: distribution(self.values(k)) for k in keys}

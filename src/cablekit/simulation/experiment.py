@@ -18,6 +18,7 @@ import numpy as np
 from ..fileio import atomic_path, atomic_write, output_folder, to_jsonable
 from ..model.io import load_robot
 from ..results import Result, jsonable, new_axes
+from ..trajectory import reference_trajectory
 from .errors_model import ErrorModel
 from .result import SimulationResult
 from .simulator import SimulationOptions, run_simulation
@@ -208,7 +209,6 @@ def run_tilt_experiment(
     -------
     TiltExperiment
     """
-    from ..trajectory import reference_trajectory
 
     opts = SimulationOptions.resolve(
         options, duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate,

@@ -10,6 +10,7 @@ import numpy as np
 
 from ..fileio import atomic_path, atomic_write, output_folder, to_jsonable
 from ..results import Result, jsonable, new_axes
+from .sensors import imu_angles
 
 __all__ = ["SimulationResult", "SUMMARY_KEYS"]
 
@@ -157,7 +158,6 @@ class SimulationResult(Result):
             (rad).
         seed : int or numpy.random.Generator, optional
         """
-        from .sensors import imu_angles
 
         return imu_angles(self.t, self.rotation, noise_std=noise_std, bias=bias, seed=seed)
 

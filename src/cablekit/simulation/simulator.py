@@ -28,8 +28,9 @@ from ..kernels.status import Status
 from ..kinematics import inverse_kinematics
 from ..model.robot import Robot
 from ..spatial import rpy_from_rotation
-from .dynamics import Drive, dynamics_model, pose_from_state, rhs, state_from_pose
+from .dynamics import Drive, cable_state, dynamics_model, pose_from_state, rhs, state_from_pose
 from .equilibrium import static_equilibrium
+from .kernels import integrate_kernel
 from .result import SimulationResult
 from .stiffness import modal_analysis
 
@@ -484,8 +485,6 @@ def run_simulation(
             "starts from the best pose found"
         )
     if engine == "numba":
-        from .kernels import integrate_kernel
-
         # Compile (or load from Numba's cache) outside the timing: a zero-step call.
         integrate_kernel(
             y0, t0, h, 0, 1, drive.t0, drive.dt, drive.rho, drive.rho_rate,
@@ -547,7 +546,6 @@ def run_simulation(
         t_out, y_out = sol.t, sol.y.T
         y_out[:, 3:7] /= np.linalg.norm(y_out[:, 3:7], axis=-1, keepdims=True)
         rho_o, rate_o = drive.evaluate(t_out)
-        from .dynamics import cable_state
 
         tau_out = cable_state(model, y_out, rho_o, rate_o).tensions
         steps = int(sol.nfev)

@@ -72,6 +72,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
 from ..errors import InputError
 from ..fileio import atomic_path, atomic_write, to_jsonable
 from ..kernels.status import codes as status_codes
@@ -359,7 +360,6 @@ def write_json(
 
 
 def _version() -> str:
-    from .. import __version__
 
     return __version__
 

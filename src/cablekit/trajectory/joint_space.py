@@ -56,12 +56,15 @@ from ..kernels.reference import coordinate_extent
 from ..kernels.solve import METHODS
 from ..kernels.status import codes, labels
 from ..kernels.tolerances import reachability_tolerance
+from ..kinematics import inverse_kinematics, jacobian
 from ..model.robot import Robot
 from ..results import Result, jsonable, readonly
 from ..statics import TENSION_METHODS, external_wrench, solve_tensions
 from ..transmission import torque_matrix
 from . import limits as _limits
 from ._kernels import joint_space_kernel
+from .export import profile_columns, save_profile
+from .plot import plot_panels
 from .polynomial import Trajectory, TrajectorySample
 
 __all__ = ["DYNAMICS", "JointSpaceProfile", "joint_space_profile", "inertial_wrench"]
@@ -261,14 +264,12 @@ class JointSpaceProfile(Result):
 
     def columns(self, *, rates: bool = False) -> dict[str, np.ndarray]:
         """The export table, one (T,) column per entry (see :mod:`.export`)."""
-        from .export import profile_columns
 
         return profile_columns(self, rates=rates)
 
     def save(self, path, *, format: str | None = None, rates: bool = False, force: bool = False):
         """Write the table to ``path`` (CSV, .mat or JSON, from the suffix or ``format``);
         see :func:`cablekit.trajectory.export.save_profile`."""
-        from .export import save_profile
 
         return save_profile(self, path, format=format, rates=rates, force=force)
 
@@ -285,7 +286,6 @@ class JointSpaceProfile(Result):
         -------
         matplotlib.figure.Figure
         """
-        from .plot import plot_panels
 
         return plot_panels(self, ax)
 
@@ -585,7 +585,6 @@ def _profile_kernel(robot, s, rows, we, solve, method):
 
 def _profile_numpy(robot, s):
     """Branch, drum and motor profiles through the core functions (the reference path)."""
-    from ..kinematics import inverse_kinematics, jacobian
 
     ik = inverse_kinematics(robot, s.position, alpha=s.alpha)
     J = jacobian(robot, s.position, unit_vectors=ik.unit_vectors)

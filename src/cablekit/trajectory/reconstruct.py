@@ -23,10 +23,13 @@ from ..errors import InputError, ShapeError
 from ..fileio import read_csv_table
 from ..inputs import input_path
 from ..kinematics import (
+    branch_lengths,
     coordinate_jacobian,
     coordinates_from_pose,
     forward_kinematics,
     paid_out_from_motor_angles,
+    paid_out_lengths,
+    pose_from_coordinates,
 )
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
@@ -276,7 +279,6 @@ def reconstruct_trajectory(
         ok = np.flatnonzero(res.success)
         if ok.size:
             last = res.coordinates[ok[-1]]
-    from ..kinematics import pose_from_coordinates
 
     position, rot, alpha = pose_from_coordinates(robot, q)
     return Reconstruction(
@@ -295,7 +297,6 @@ def reconstruct_trajectory(
 
 def _linearised_guess(robot, q_last, target):
     """One Gauss-Newton step from ``q_last`` towards each target, shape (B, n_q)."""
-    from ..kinematics import branch_lengths, paid_out_lengths, pose_from_coordinates
 
     p, rot, alpha = pose_from_coordinates(robot, q_last)
     rho = paid_out_lengths(robot, branch_lengths(robot, p, rot), alpha)

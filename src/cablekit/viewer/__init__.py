@@ -11,6 +11,9 @@
 
 from __future__ import annotations
 
+from ..fileio import check_output
+from .render import scene_html as _html
+from .render import write_html as _write
 from .scene import (
     DEFAULT_MAX_FRAMES,
     Node,
@@ -37,7 +40,6 @@ __all__ = [
 
 def scene_html(scene: Scene) -> str:
     """One self-contained HTML page of the scene (see :mod:`cablekit.viewer.render`)."""
-    from .render import scene_html as _html
 
     return _html(scene)
 
@@ -48,7 +50,6 @@ def write_html(scene: Scene, path, *, force: bool = False):
     ``force`` replaces a view written earlier by cablekit; anything else at ``path`` is
     refused (see :func:`cablekit.fileio.check_output`).
     """
-    from .render import write_html as _write
 
     return _write(scene, path, force=force)
 
@@ -88,7 +89,6 @@ def write_view(
     Scene
         The scene that was written.
     """
-    from ..fileio import check_output
 
     check_output(path, "view-html", force=force)
     if isinstance(trajectory, dict) and ("rotation" in trajectory or "tensions" in trajectory):

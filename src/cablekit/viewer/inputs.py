@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import CablekitError, InputError, InputFileError
+from ..fileio import read_csv_table
 from ..inputs import (
     DATA_MAX_BYTES,
     MAX_BYTES_ENV,
@@ -18,6 +19,8 @@ from ..inputs import (
     path_kind,
     printable,
 )
+from ..spatial import rotation_from_rpy
+from ..workspace import WorkspaceResult
 
 __all__ = ["read_trajectory", "read_workspace"]
 
@@ -48,7 +51,6 @@ def read_trajectory(path, robot=None) -> dict:
             f"--trajectory: {path}: expected a CSV table with columns t, x, y, z (and "
             "optionally alpha); give waypoint files (CSV or YAML) with --waypoints"
         )
-    from ..fileio import read_csv_table
 
     cols = read_csv_table(path, any_of=True)
     tcol = next((c for c in TIME_COLUMNS if c in cols), None)
@@ -71,8 +73,6 @@ def read_trajectory(path, robot=None) -> dict:
     if rpy and len(rpy) < 3:
         raise InputError(f"{path}: give all of roll, pitch, yaw or none of them, got {rpy}")
     if rpy:
-        from ..spatial import rotation_from_rpy
-
         out["rotation"] = rotation_from_rpy(
             np.stack([cols["roll"], cols["pitch"], cols["yaw"]], axis=-1)
         )
@@ -156,7 +156,6 @@ def _read_workspace(path):
     else:
         with open_input(path, what="workspace file"):
             pass  # a regular file within the size limit: the NetCDF reader opens it by name
-    from ..workspace import WorkspaceResult
 
     try:
         return WorkspaceResult.load(path)

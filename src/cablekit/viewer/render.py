@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
 from ..errors import require
 from ..fileio import atomic_write
 from .scene import Node, Scene
@@ -296,7 +297,6 @@ def scene_html(scene: Scene) -> str:
         config={"displaylogo": False, "responsive": True},
         post_script=_POST_SCRIPT if scene.animated else None,
     )
-    from .. import __version__
 
     # The generator tag marks the page as cablekit's (cablekit.output_kinds, view-html).
     body = body.replace(

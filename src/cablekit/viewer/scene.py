@@ -18,7 +18,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError, ShapeError
+from ..fileio import to_jsonable
 from ..model.robot import Robot
+from ..statics import solve_tensions
 from .samples import (
     DEFAULT_MAX_FRAMES,
     MAX_WORKSPACE_POINTS,
@@ -181,7 +183,6 @@ class Node:
 
     def to_dict(self) -> dict:
         """Plain JSON-able data (NaN separators become None)."""
-        from ..fileio import to_jsonable
 
         d = {
             "name": self.name,
@@ -280,7 +281,6 @@ class Scene:
 
     def to_dict(self) -> dict:
         """The whole scene as plain JSON-able data."""
-        from ..fileio import to_jsonable
 
         return to_jsonable(
             {
@@ -398,7 +398,6 @@ def _tensions(robot, p, R, gamma, tensions):
         if tau.shape != (T, m):
             raise ShapeError(f"tensions: expected shape ({m},) or ({T}, {m}), got {tau.shape}")
         return tau, np.full(T, "given", dtype=object).astype(str)
-    from ..statics import solve_tensions
 
     rot = None if np.allclose(R, np.eye(3)) else R
     res = solve_tensions(robot, p, rotation=rot, gamma=gamma)

@@ -27,7 +27,9 @@ from ..kernels.tolerances import CLOSURE_TOLERANCE
 from .conditions import WorkspaceProblem, reference_wrench_matrix
 from .grid import Grid
 from .hyperplane import lp_feasible
+from .interference import interference
 from .kernels import complements, hyperplane_kernel, square_kernel
+from .metrics import condition_numbers, orientation_lock_rank
 from .result import field_dtype
 
 __all__ = [
@@ -220,15 +222,11 @@ def evaluate_job(job: ChunkJob, positions) -> dict:
             if name in r:
                 res[name] = np.minimum(res[name], r[name])
     if job.condition_number:
-        from .metrics import condition_numbers
-
         cn = condition_numbers(job.problems[0], positions)
         for pr in job.problems[1:]:
             cn = np.maximum(cn, condition_numbers(pr, positions))
         res["condition_number"] = cn
     if job.interference:
-        from .interference import interference
-
         pairs = np.zeros(len(positions), dtype=np.uint64)
         plat = np.zeros(len(positions), dtype=np.uint64)
         for R in job.rotations or (None,):
@@ -241,8 +239,6 @@ def evaluate_job(job: ChunkJob, positions) -> dict:
             hit = (res["reason"] == 0) & ((pairs != 0) | (plat != 0))
             res["reason"] = np.where(hit, np.int8(INTERFERENCE), res["reason"]).astype(np.int8)
     if job.lock_rank:
-        from .metrics import orientation_lock_rank
-
         res["lock_rank"] = orientation_lock_rank(job.robot, positions).astype(np.int8)
     res["mask"] = res["reason"] == 0
     return res

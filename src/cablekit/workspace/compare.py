@@ -14,6 +14,8 @@ from ..fileio import atomic_path, check_output, output_folder
 from ..kernels.status import Status
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
+from . import evaluate_workspace
+from .backends import open_client
 from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP
 from .result import WorkspaceResult
 
@@ -333,8 +335,6 @@ def compare_workspaces(
     -------
     ComparisonResult
     """
-    from . import evaluate_workspace
-    from .backends import open_client
 
     robots = list(robots)
     if not robots or not all(isinstance(r, Robot) for r in robots):

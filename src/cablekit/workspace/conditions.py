@@ -30,6 +30,7 @@ from ..kernels import reference as core
 from ..kernels.reference import coordinate_extent
 from ..kernels.tolerances import CLOSURE_TOLERANCE
 from ..model.robot import Robot
+from ..statics import external_wrench
 from ..transmission import torque_matrix
 from .options import default_gamma
 
@@ -274,7 +275,6 @@ def build_problem(
     WorkspaceProblem
     """
     robot.refuse_exit_pulleys("the workspace")
-    from ..statics import external_wrench
 
     if condition not in CONDITIONS:
         raise InputError(f"condition: expected one of {list(CONDITIONS)}, got {condition!r}")

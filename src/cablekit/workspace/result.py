@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -9,6 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError, require
+from ..fileio import to_jsonable
 from ..results import Result, jsonable, status_labels
 from .grid import Grid
 from .kernels import REASONS
@@ -293,10 +295,6 @@ class WorkspaceResult(Result):
         return xr.Dataset(data, coords={"x": self.x, "y": self.y, "z": self.z}, attrs=self._attrs())
 
     def _attrs(self) -> dict:
-        import json
-
-        from ..fileio import to_jsonable
-
         return {
             "cablekit_workspace": json.dumps(
                 to_jsonable(
@@ -318,6 +316,7 @@ class WorkspaceResult(Result):
         """Save to a Zarr store (``*.zarr``, a folder) or a NetCDF file (``*.nc``),
         atomically; ``force`` replaces a store or file written earlier by cablekit (anything
         else at ``path`` is refused)."""
+        # workspace.store imports this module at its top.
         from .store import save_result
 
         return save_result(self, path, force=force)
@@ -325,6 +324,7 @@ class WorkspaceResult(Result):
     @classmethod
     def load(cls, path) -> WorkspaceResult:
         """Load a result saved by :meth:`save` or by ``cablekit workspace --out``."""
+        # workspace.store imports this module at its top.
         from .store import load_result
 
         return load_result(path)
