@@ -38,6 +38,7 @@ import numpy as np
 from ..errors import RobotDefinitionError
 from ..inputs import input_path, printable, read_xml
 from ..model.io import parse_spec
+from ..model.robot import Robot
 from ..model.spec import RobotSpec
 from ..spatial import rpy_from_rotation
 from ._xml import XmlProblem, child, element_label, number, vector
@@ -380,7 +381,6 @@ def import_caspr(
 
 def _compile_check(spec: RobotSpec, source: str) -> None:
     """Compile once, so that a robot cablekit refuses is reported against the CASPR files."""
-    from ..model.robot import Robot
 
     Robot.from_spec(spec, source=source)
 

@@ -39,6 +39,7 @@ from .. import __version__
 from ..errors import InputError
 from ..model.robot import Robot
 from ..spatial import planar_angle
+from ..statics import solve_tensions
 
 __all__ = ["mjcf_text", "JOINT_MODES", "MJCF_MARK", "PULLEY_MASS", "FORCE_RANGE"]
 
@@ -138,7 +139,6 @@ def home_free_lengths(robot: Robot) -> np.ndarray:
     ``EA (l - L0) / L0 = tau``); where the statics find no feasible tensions, the branch
     lengths themselves (the cables just taut).
     """
-    from ..statics import solve_tensions
 
     l = np.asarray(robot.home_branch_lengths, dtype=float)
     res = solve_tensions(robot, robot.home_position, rotation=robot.home_rotation)

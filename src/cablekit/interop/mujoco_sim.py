@@ -26,9 +26,13 @@ import numpy as np
 
 from ..errors import InputError, require
 from ..model.robot import Robot
-from ..results import Result
-from ..spatial import rpy_from_rotation, tilt_angle
-from .mjcf import mjcf_text, platform_joints
+from ..results import Result, new_axes
+from ..simulation import simulate
+from ..simulation.dynamics import rotation_from_quaternion
+from ..simulation.simulator import drive_from_trajectory
+from ..spatial import planar_angle, rpy_from_rotation, tilt_angle
+from ..statics import solve_tensions
+from .mjcf import _quat, mjcf_text, platform_joints
 
 __all__ = ["StaticCheck", "MujocoComparison", "static_check", "compare_simulation", "load_model"]
 
@@ -78,8 +82,6 @@ def _set_pose(robot, model, data, joints, position, rotation, alpha):
     k = 0
     for _, kind, axis in platform_joints(robot, joints):
         if kind == "free":
-            from .mjcf import _quat
-
             q[0:3] = position
             q[3:7] = _quat(rotation)
             k = 7
@@ -87,8 +89,6 @@ def _set_pose(robot, model, data, joints, position, rotation, alpha):
             q[k] = float(np.dot(np.asarray(position) - robot.home_position, axis))
             k += 1
         else:
-            from ..spatial import planar_angle
-
             q[k] = float(planar_angle(rotation, int(np.argmax(axis))))
             k += 1
     if robot.has_loop:
@@ -159,7 +159,6 @@ class StaticCheck(Result):
         -------
         matplotlib.axes.Axes
         """
-        from ..results import new_axes
 
         ax = new_axes(ax, feature="plots")
         ax.bar(np.arange(self.qacc.size), np.abs(self.qacc) + 1e-300, color="C0")
@@ -202,7 +201,6 @@ def static_check(
     -------
     StaticCheck
     """
-    from ..statics import solve_tensions
 
     position = np.asarray(position, dtype=float).reshape(3)
     rotation = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
@@ -345,7 +343,6 @@ class MujocoComparison(Result):
         -------
         matplotlib.figure.Figure
         """
-        from ..results import new_axes
 
         ax = new_axes(ax, feature="plots", nrows=3, sharex=True, figsize=(8, 7.5))
         fig = ax[0].figure
@@ -454,9 +451,6 @@ def compare_simulation(
     -------
     MujocoComparison
     """
-    from ..simulation import simulate
-    from ..simulation.dynamics import rotation_from_quaternion
-    from ..simulation.simulator import drive_from_trajectory
 
     mj = _mujoco()
     if not robot.is_rigid_body or robot.motion == "planar":

@@ -39,7 +39,7 @@ import numpy as np
 
 from .. import __version__
 from ..errors import InputFileError, RobotDefinitionError
-from ..inputs import input_path, printable, read_xml
+from ..inputs import input_path, parse_xml, printable, read_xml
 from ..model.io import parse_spec
 from ..model.robot import Robot
 from ..model.spec import RobotSpec
@@ -480,7 +480,6 @@ def wcrfx_text(robot: Robot) -> tuple[str, list[str]]:
 
 def check_wcrfx_text(text: str) -> None:
     """Raise when ``text`` is not a WCRFX document (used on what cablekit writes)."""
-    from ..inputs import parse_xml
 
     root = parse_xml(text, "WCRFX")
     if root.tag != "models":

@@ -14,8 +14,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import RobotDefinitionError
-from ..spatial import rotation_from_rpy
+from ..errors import InputError, RobotDefinitionError
+from ..orientation import check_angles, quaternion_rotations
+from ..spatial import (
+    check_rotation,
+    planar_angle,
+    rotation_from_euler,
+    rotation_from_rpy,
+    rpy_from_rotation,
+)
 from ..statics import SINGULAR_TOLERANCE, wrench_matrix
 from ..transmission import drum_matrix_from_parts
 from .robot import ANGLE_ABOUT, PLANE_AXES, STATIC_MODELS, Parallelogram, Pulley, Robot
@@ -430,9 +437,6 @@ def _platform(spec: RobotSpec, problems: Problems) -> tuple[np.ndarray, np.ndarr
 def _home_rpy(spec: RobotSpec, problems: Problems) -> list:
     """The home orientation as roll, pitch, yaw (rad), from whichever form the file gives
     (``rpy``, ``quaternion``, ``rotation``, ``euler``; docs/conventions.md)."""
-    from ..errors import InputError
-    from ..orientation import check_angles, quaternion_rotations
-    from ..spatial import check_rotation, rotation_from_euler, rpy_from_rotation
 
     home = spec.home
     forms = [n for n in ("quaternion", "rotation", "euler") if getattr(home, n) is not None]
@@ -460,8 +464,6 @@ def _home_rpy(spec: RobotSpec, problems: Problems) -> list:
         problems.append((path.replace("sequence", "home.euler.sequence"), msg))
         return [0.0, 0.0, 0.0]
     if spec.platform.motion == "planar":
-        from ..spatial import planar_angle
-
         # The angle about the normal, in (-pi, pi] (not through pitch in [-pi/2, pi/2]);
         # a tilt off the plane is left in the angles for _check_home to refuse.
         k = PLANE_AXES[spec.platform.plane or "xy"][2]

@@ -398,7 +398,6 @@ class Robot:
         ------
         InputError
         """
-        from ..errors import InputError
 
         for f in fields:
             if f == "stiffness":

@@ -27,6 +27,7 @@ from ..errors import InputError, ShapeError
 from ..kernels.status import Status
 from ..kinematics import inverse_kinematics
 from ..model.robot import Robot
+from ..orientation import robot_rotates
 from ..spatial import rpy_from_rotation
 from .dynamics import Drive, cable_state, dynamics_model, pose_from_state, rhs, state_from_pose
 from .equilibrium import static_equilibrium
@@ -175,7 +176,6 @@ def _sample_rotation(robot: Robot, s, T: int):
     R = getattr(s, "rotation", None)
     if R is None:
         return None
-    from ..orientation import robot_rotates
 
     if not robot_rotates(robot):
         raise InputError(

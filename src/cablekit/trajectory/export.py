@@ -76,6 +76,8 @@ from .. import __version__
 from ..errors import InputError
 from ..fileio import atomic_path, atomic_write, to_jsonable
 from ..kernels.status import codes as status_codes
+from ..model.robot import ANGLE_ABOUT
+from ..spatial import planar_angle, quaternion_from_rotation, rpy_from_rotation
 
 __all__ = [
     "FORMATS",
@@ -207,12 +209,10 @@ def orientation_columns(robot, sample) -> dict[str, np.ndarray]:
     """The orientation columns of a sample with rotation (none without): ``qw, qx, qy, qz``
     and ``roll, pitch, yaw`` for a spatial robot, the one angle of a planar one (unwrapped
     along time, so a turn of several revolutions reads as such)."""
-    from ..spatial import planar_angle, quaternion_from_rotation, rpy_from_rotation
 
     R = sample.rotation
     if R is None:
         return {}
-    from ..model.robot import ANGLE_ABOUT
 
     if robot.motion == "planar":
         k = robot.plane_normal

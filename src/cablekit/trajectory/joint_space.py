@@ -58,6 +58,7 @@ from ..kernels.status import codes, labels
 from ..kernels.tolerances import reachability_tolerance
 from ..kinematics import inverse_kinematics, jacobian
 from ..model.robot import Robot
+from ..orientation import robot_rotates
 from ..results import Result, jsonable, readonly
 from ..statics import TENSION_METHODS, external_wrench, solve_tensions
 from ..transmission import torque_matrix
@@ -387,7 +388,6 @@ def _rotating_inertial_wrench(robot: Robot, sample: TrajectorySample) -> np.ndar
 def _check_orientation(robot: Robot, s: TrajectorySample) -> None:
     if s.rotation is None:
         return
-    from ..orientation import robot_rotates
 
     if not robot_rotates(robot):
         raise InputError(
@@ -621,7 +621,6 @@ def _profile_numpy(robot, s):
 
 def _profile_rotating(robot, s):
     """Branch, drum and motor profiles of a rotating platform (module docstring)."""
-    from ..kinematics import inverse_kinematics
 
     R = np.asarray(s.rotation, dtype=float)
     w = np.asarray(s.angular_velocity, dtype=float)

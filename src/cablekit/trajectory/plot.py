@@ -13,6 +13,7 @@ import numpy as np
 
 from ..errors import require
 from ..fileio import atomic_path, output_folder
+from .export import orientation_columns
 
 __all__ = ["FIGURES", "MAX_POINTS", "plot_profile", "plot_panels"]
 
@@ -179,8 +180,6 @@ def _figures(profile) -> dict:
         figs["alpha"] = fig
 
     if s.rotation is not None:
-        from .export import orientation_columns
-
         fig = _figure()
         ax = fig.subplots()
         for name, v in orientation_columns(r, s).items():

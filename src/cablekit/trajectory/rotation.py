@@ -59,6 +59,7 @@ def rotation_boundary(h, Ra, Rb, rates, accelerations, change, times):
     times : pair of float
         (t0, t1) (s), for messages.
     """
+    # trajectory.polynomial imports this module at its top.
     from .polynomial import SegmentError, quintic_coefficients
 
     given = [x is not None for x in (*rates, *accelerations, change)]
