@@ -18,10 +18,11 @@ EXPECTED = {
     "planar-point-3": ("planar-point", 3, ("x", "y"), 2),
     "planar-body-4": ("planar", 4, ("x", "y", "yaw"), 3),
     "spatial-8": ("spatial", 8, ("x", "y", "z", "roll", "pitch", "yaw"), 6),
+    "spatial-12": ("spatial", 12, ("x", "y", "z", "roll", "pitch", "yaw"), 6),
 }
 
 
-def test_the_three_examples_exist():
+def test_the_listed_examples_exist():
     assert {p.stem for p in EXAMPLES} >= set(EXPECTED)
 
 
