@@ -29,6 +29,7 @@ import numpy as np
 from .budget import label
 from .errors import InputError, ShapeError
 from .kernels import reference as core
+from .kernels.pulley import exit_pulley_geometry as geometry
 from .kernels.reference import coordinate_extent
 from .kernels.status import Status
 from .kernels.status import labels as status_labels
@@ -190,8 +191,6 @@ def exit_pulley_geometry(robot: Robot, position, rotation=None, *, rpy=None):
         Per branch, with a status: ``degenerate`` (anchor on the swivel axis or inside the
         wheel), ``unreachable`` (wrap beyond ``max_wrap``), ``non-finite``.
     """
-    from .kernels.pulley import exit_pulley_geometry as geometry
-
     p = check_position(robot, position)
     R = pose_rotation(robot, rotation, rpy)
     B = core.branch_vectors(p, R, robot.anchors, robot.exit_points) + robot.exit_points

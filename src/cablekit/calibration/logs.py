@@ -43,6 +43,7 @@ from ..errors import InputError
 from ..fileio import read_csv_table
 from ..inputs import input_path, printable, read_bytes
 from ..model.robot import Robot
+from ..simulation.dynamics import rotation_from_quaternion
 from ..spatial import rotation_from_rpy
 from ..trajectory.reconstruct import check_increasing, motor_columns
 
@@ -332,7 +333,6 @@ def _orientation(cols, source) -> np.ndarray | None:
     if np.any(norm < 1e-9):
         i = int(np.argmax(norm < 1e-9))
         raise InputError(f"{source}: sample {i}: quaternion of zero length")
-    from ..simulation.dynamics import rotation_from_quaternion
 
     return rotation_from_quaternion(quat)
 

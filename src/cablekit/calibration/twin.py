@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import InputError
 from ..kinematics import branch_lengths, inverse_kinematics, paid_out_lengths
 from ..model.robot import Robot
+from ..simulation.equilibrium import static_equilibrium
 from ..simulation.errors_model import ErrorModel
 from ..spatial import rotation_from_rpy
 from .logs import RobotLog
@@ -108,8 +109,6 @@ def twin_log(
         motors = drum @ true.motor_from_drum.T
         pos = P
     else:
-        from ..simulation.equilibrium import static_equilibrium
-
         if rpy is not None:
             raise InputError("rpy: the equilibrium method sets the orientation itself")
         motors = inverse_kinematics(robot, P, alpha=al).motor_angles

@@ -4,8 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..design.optimize import _base_yaml
 from ..errors import CablekitError
+from ..fileio import atomic_path, atomic_write
+from ..interop.files import robot_yaml, write_robot_file
+from ..model.compile import parallelogram_residual
+from ..model.io import parse_spec, spec_to_yaml, yaml_load
 from ..model.robot import Robot
+from ..model.spec import DrumSpec
+from ..simulation.dynamics import quaternion_from_rotation
 from ..spatial import rpy_from_rotation
 from .identify import CalibrationResult
 from .logs import RobotLog
@@ -20,7 +27,6 @@ __all__ = [
 
 
 def _base_text(robot: Robot) -> str:
-    from ..design.optimize import _base_yaml
 
     return _base_yaml(robot)[0]
 
@@ -50,8 +56,6 @@ def calibrated_robot_spec(base: Robot, result: CalibrationResult):
         The fit failed (no file from a failed fit), or the file would not reload to the
         same robot.
     """
-    from ..model.compile import parallelogram_residual
-    from ..model.io import parse_spec, spec_to_yaml, yaml_load
 
     if not result.ok:
         raise CablekitError(f"calibration failed ({result.status}): {result.message}")
@@ -76,8 +80,6 @@ def calibrated_robot_spec(base: Robot, result: CalibrationResult):
         )
         update["cable_defaults"] = defaults
     else:
-        from ..model.spec import DrumSpec
-
         update["drums"] = [DrumSpec(name=n, radius=v) for n, v in radius.items()]
     note = "Calibrated from logs."
     worst = 0.0
@@ -118,8 +120,6 @@ def write_log(log: RobotLog, robot: Robot, path, *, orientation: str = "rpy"):
     -------
     pathlib.Path
     """
-    from ..fileio import atomic_write
-    from ..simulation.dynamics import quaternion_from_rotation
 
     cols = {"t": log.t}
     for j, n in enumerate(robot.motor_names):
@@ -153,7 +153,6 @@ def calibrated_robot_yaml(base: Robot, result: CalibrationResult, *, origin: str
     origin : str
         A header comment (one line): what it was calibrated from.
     """
-    from ..interop.files import robot_yaml
 
     spec = calibrated_robot_spec(base, result)
     return robot_yaml(spec, origin or f"calibrated {spec.name}")
@@ -180,7 +179,6 @@ def write_calibrated_robot(
     -------
     pathlib.Path
     """
-    from ..interop.files import write_robot_file
 
     spec = calibrated_robot_spec(base, result)
     return write_robot_file(spec, path, origin=origin or f"calibrated {spec.name}", force=force)
@@ -204,8 +202,6 @@ def write_report(result: CalibrationResult, folder, *, tilt: dict | None = None)
     list of pathlib.Path
     """
     from pathlib import Path
-
-    from ..fileio import atomic_path, atomic_write
 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .pulley import exit_pulley_geometry
 from .status import Status
 from .tolerances import RESIDUAL_RTOL, bound_tolerance, length_floor
 
@@ -107,8 +108,6 @@ def routed_unit_vectors(position, rotation, anchors, exit_points, pulleys=None, 
     if pulleys is None:
         u, length, degenerate = unit_vectors(v, floor)
         return v, u, length, degenerate, None
-    from .pulley import exit_pulley_geometry
-
     B = v + np.asarray(exit_points, dtype=float)
     radius, axis, max_wrap = pulleys
     g = exit_pulley_geometry(B, exit_points, axis, radius, max_wrap, floor=floor)

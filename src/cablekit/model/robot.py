@@ -26,6 +26,7 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import InputError, ShapeError
+from ..kernels.pulley import exit_pulley_geometry
 from ..spatial import rotation_from_rpy
 from ..transmission import left_inverse
 
@@ -428,8 +429,6 @@ class Robot:
         InputError
         """
         if self.has_exit_pulleys:
-            from ..errors import InputError
-
             names = ", ".join(
                 self.cable_names[i] for i in np.flatnonzero(self.exit_pulley_radius > 0)[:5]
             )
@@ -520,8 +519,6 @@ class Robot:
         """l_i at the home pose, shape (m,) (m): over the exit pulleys where there are."""
         v = self.home_position + self.anchors @ self.home_rotation.T - self.exit_points
         if self.has_exit_pulleys:
-            from ..kernels.pulley import exit_pulley_geometry
-
             g = exit_pulley_geometry(
                 v + self.exit_points,
                 self.exit_points,

@@ -13,6 +13,7 @@ import numpy as np
 
 from .. import budget as _budget
 from ..errors import InputError, ShapeError
+from ..fileio import read_csv_table
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes, status_labels
 from .backends import ChunkJob, evaluate_job
@@ -80,8 +81,6 @@ def read_positions(path, name: str = "positions") -> np.ndarray:
         Naming ``name``: a missing or extra column, a value that is not a number, NaN or
         inf, or no rows.
     """
-    from ..fileio import read_csv_table
-
     label = _budget.label(name)
     try:
         # Any other column is refused, so that a table of another kind is not read as
@@ -258,6 +257,7 @@ def evaluate_points(
     InputError, ShapeError
         Bad positions (the message names ``positions``), wrench set or options.
     """
+    # cablekit.workspace imports this module at its top.
     from . import _point_bytes, _settings
 
     if not isinstance(robot, Robot):
