@@ -27,8 +27,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..kinematics import inverse_kinematics
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
+from ..statics import solve_tensions
+from ..trajectory import joint_space_profile
+from ..trajectory.waypoints import waypoints_from_table
 from .logs import RobotLog
 from .model import Noise, build_model
 from .parameters import default_scales, parameter_names
@@ -113,10 +117,8 @@ def _candidates(robot: Robot, step: float) -> np.ndarray:
 
 def _information_rows(robot: Robot, P: np.ndarray, noise: Noise) -> np.ndarray:
     """Whitened, scaled Jacobian rows per candidate, (K, r, n)."""
-    import cablekit as ck
-
-    ik = ck.inverse_kinematics(robot, P)
-    ten = ck.solve_tensions(robot, P, gamma=0.0).tensions
+    ik = inverse_kinematics(robot, P)
+    ten = solve_tensions(robot, P, gamma=0.0).tensions
     T = P.shape[0]
     log = RobotLog(
         t=np.arange(T, dtype=float),
@@ -171,11 +173,6 @@ def plan_poses(
     -------
     CalibrationPlan
     """
-    import cablekit as ck
-
-    from ..trajectory import joint_space_profile
-    from ..trajectory.waypoints import waypoints_from_table
-
     noise = Noise() if noise is None else noise
     n = int(n)
     if n < 1:
@@ -190,7 +187,7 @@ def plan_poses(
     tight = robot.tension_limits + np.array([margin, -margin])
     if np.any(tight[:, 0] >= tight[:, 1]):
         raise InputError(f"margin: {margin} N leaves no tension range inside the limits")
-    ten = ck.solve_tensions(robot.replace(tension_limits=tight), P, gamma=0.0)
+    ten = solve_tensions(robot.replace(tension_limits=tight), P, gamma=0.0)
     P = P[np.asarray(ten.feasible, dtype=bool)]
     if P.shape[0] < n:
         raise InputError(

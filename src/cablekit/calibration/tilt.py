@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..model.robot import Robot
+from ..simulation.equilibrium import static_equilibrium
 from .identify import CalibrationResult
 from .logs import RobotLog
 
@@ -48,7 +49,6 @@ def tilt_prediction(base: Robot, result: CalibrationResult, log: RobotLog) -> di
     InputError
         A log without the IMU.
     """
-    from ..simulation.equilibrium import static_equilibrium
 
     if log.imu_rotation is None:
         raise InputError(f"{log.source}: the tilt check needs the IMU orientation")

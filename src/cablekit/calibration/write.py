@@ -6,7 +6,7 @@ import numpy as np
 
 from ..design.optimize import _base_yaml
 from ..errors import CablekitError
-from ..fileio import atomic_path, atomic_write
+from ..fileio import atomic_path, atomic_write, to_jsonable
 from ..interop.files import robot_yaml, write_robot_file
 from ..model.compile import parallelogram_residual
 from ..model.io import parse_spec, spec_to_yaml, yaml_load
@@ -237,8 +237,6 @@ def write_report(result: CalibrationResult, folder, *, tilt: dict | None = None)
             lines.append(f"- singular value {u['singular_value']:.2g}: {combo}")
     if tilt is not None:
         import json
-
-        from ..fileio import to_jsonable
 
         lines += [
             "",

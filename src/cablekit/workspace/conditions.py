@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..budget import label
 from ..errors import InputError, ShapeError
 from ..kernels import reference as core
 from ..kernels.reference import coordinate_extent
@@ -133,8 +134,6 @@ def _interval(value, name: str) -> np.ndarray:
 def _wrench_vertices(wrench_box, wrench_vertices) -> np.ndarray:
     """Vertices (K, 6) of the added wrench set [f; m] (F0; N, N m)."""
     if wrench_box is not None and wrench_vertices is not None:
-        from ..budget import label
-
         raise InputError(
             f"{label('wrench_box')}: give {label('wrench_box')} or "
             f"{label('wrench_vertices')}, not both"
@@ -203,8 +202,6 @@ def check_components(robot: Robot, added, name: str, model: str | None = None) -
     model : {'full', 'translational'}, optional
         Static model; default the robot's.
     """
-    from ..budget import label
-
     rows = set(robot.wrench_rows(model))
     a = np.asarray(added, dtype=float).reshape(-1, 6)
     out = [j for j in range(6) if j not in rows and np.any(a[:, j] != 0)]
