@@ -1,6 +1,8 @@
 """Throughput of the core batched functions, printed as a table.
 
-Run:  python benchmarks/bench_core.py [--quick]
+Run:  python benchmarks/bench_core.py [--quick] [--src OLD/src]
+
+``--src`` also runs it on another source tree, in the same run (one tree after the other).
 
 Each row is the best of several repeats (the machine may be shared; the best run is the
 least disturbed one), after a warm-up call that compiles the Numba kernels. Poses are drawn
@@ -15,6 +17,7 @@ import time
 import numpy as np
 
 import cablekit as ck
+from _timing import per_tree  # the scripts' folder is on sys.path when they run
 
 
 def best_rate(fn, n_items: int, repeats: int) -> float:
@@ -33,6 +36,8 @@ def poses(robot, n, rng):
 
 
 def main(argv=None) -> int:
+    if per_tree(__file__, argv):  # --src DIR: this tree and DIR, one after another
+        return 0
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small batches, one repeat")
     args = ap.parse_args(argv)

@@ -9,7 +9,10 @@ one empty cache, as a new user does (later commands reuse the kernels earlier on
     python benchmarks/bench_first_run.py --src OLD/src   # and another tree, same run
 
 Prints a table with the machine, its load before and after, and the Numba version. The
-machine is often shared: compare trees only within one run of this script.
+machine is often shared: compare trees only within one run of this script. Beside the wall
+time, the table gives each run's CPU time (user + system of the child process): compilation
+runs on one thread, so on a loaded machine the CPU time is close to the wall time the same
+run takes on an idle one.
 """
 
 from __future__ import annotations
@@ -17,6 +20,7 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import resource
 import subprocess
 import sys
 import tempfile
@@ -45,9 +49,16 @@ def _machine() -> str:
     return f"{model}, {os.cpu_count()} cores, {platform.system()} {platform.release()}"
 
 
-def _run(src: Path, argv, cache: Path, tmp: Path) -> float:
+def _cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _run(src: Path, argv, cache: Path, tmp: Path) -> tuple[float, float]:
+    """Wall and CPU time (s) of one command in a fresh process."""
     env = dict(os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(src))
     args = [a.replace("{tmp}", str(tmp)) for a in argv]
+    c0 = _cpu()
     t0 = time.perf_counter()
     r = subprocess.run(
         [sys.executable, "-m", "cablekit", *args],
@@ -59,10 +70,11 @@ def _run(src: Path, argv, cache: Path, tmp: Path) -> float:
     dt = time.perf_counter() - t0
     if r.returncode not in (0, 1):
         raise SystemExit(f"{' '.join(args)} failed ({r.returncode}):\n{r.stderr}")
-    return dt
+    return dt, _cpu() - c0
 
 
 def measure(src: Path, names, together: bool) -> list[tuple]:
+    """Rows (command, first, cached) with (wall, CPU) seconds each."""
     rows = []
     for name in names:
         with tempfile.TemporaryDirectory() as d:
@@ -71,20 +83,20 @@ def measure(src: Path, names, together: bool) -> list[tuple]:
             cache.mkdir()
             first = _run(src, COMMANDS[name], cache, d / "a")
             warm = _run(src, COMMANDS[name], cache, d / "b")
-            rows.append((name, first, warm, first - warm))
+            rows.append((name, first, warm))
     if together:
         with tempfile.TemporaryDirectory() as d:
             d = Path(d)
             cache = d / "numba-cache"
             cache.mkdir()
-            total_first = sum(_run(src, COMMANDS[n], cache, d / f"a{i}") for i, n in
-                              enumerate(names))  # fmt: skip
-            total_warm = sum(_run(src, COMMANDS[n], cache, d / f"b{i}") for i, n in
-                             enumerate(names))  # fmt: skip
-            rows.append(
-                ("all, one after another", total_first, total_warm, total_first - total_warm)
-            )
+            firsts = [_run(src, COMMANDS[n], cache, d / f"a{i}") for i, n in enumerate(names)]
+            warms = [_run(src, COMMANDS[n], cache, d / f"b{i}") for i, n in enumerate(names)]
+            rows.append(("all, one after another", _sum(firsts), _sum(warms)))
     return rows
+
+
+def _sum(pairs):
+    return sum(p[0] for p in pairs), sum(p[1] for p in pairs)
 
 
 def main() -> None:
@@ -104,11 +116,15 @@ def main() -> None:
     print(f"load average (1, 5, 15 min): before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
           f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")  # fmt: skip
     print()
-    print("| tree | command | first run (s) | cached (s) | compile (s) |")
-    print("|---|---|---|---|---|")
+    head = "| tree | command | first run (s) | cached (s) | compile (s) | CPU: first, cached, compile (s) |"  # noqa: E501
+    print(head)
+    print("|---|---|---|---|---|---|")
     for tree, rows in results.items():
-        for name, first, warm, comp in rows:
-            print(f"| {tree} | `{name}` | {first:.1f} | {warm:.1f} | {comp:.1f} |")
+        for name, (fw, fc), (ww, wc) in rows:
+            print(
+                f"| {tree} | `{name}` | {fw:.1f} | {ww:.1f} | {fw - ww:.1f} "
+                f"| {fc:.1f}, {wc:.1f}, {fc - wc:.1f} |"
+            )
 
 
 if __name__ == "__main__":

@@ -3,7 +3,9 @@
 Target: the full reference trajectory at 1 kHz (70,001 samples) with joint space, tensions
 and limit checks in under 0.2 s on a 2-core machine.
 
-Run:  python benchmarks/bench_trajectory.py [--repeat N] [--rate HZ]
+Run:  python benchmarks/bench_trajectory.py [--repeat N] [--rate HZ] [--src OLD/src]
+
+``--src`` also runs it on another source tree, in the same run (one tree after the other).
 
 Each row is the best of N runs after one warm-up call (the warm-up compiles or loads the
 Numba kernel from its cache).
@@ -20,12 +22,14 @@ import numba
 import numpy as np
 
 import cablekit as ck
-from _timing import best  # the scripts' folder is on sys.path when they run
+from _timing import best, per_tree  # the scripts' folder is on sys.path when they run
 from cablekit.trajectory import Trajectory, joint_space_profile, reference_trajectory
 from cablekit.trajectory.reconstruct import reconstruct_trajectory
 
 
 def main() -> None:
+    if per_tree(__file__):  # --src DIR: this tree and DIR, one after another
+        return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=7)
     ap.add_argument("--rate", type=float, default=1000.0)

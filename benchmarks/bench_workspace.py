@@ -2,6 +2,7 @@
 
     python benchmarks/bench_workspace.py            # throughput, start-up, memory (~2 min)
     python benchmarks/bench_workspace.py --quick    # smaller sizes, no 100-million-point run
+    python benchmarks/bench_workspace.py --quick --src OLD/src   # and another tree, same run
 
 Rows:
 
@@ -31,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 import cablekit as ck
+from _timing import per_tree  # the scripts' folder is on sys.path when they run
 from cablekit.workspace import build_problem, evaluate_positions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -108,6 +110,8 @@ def big_grid(step):
 
 
 def main():
+    if per_tree(__file__):  # --src DIR: this tree and DIR, one after another
+        return
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="smaller sizes, no big grid")
     args = ap.parse_args()

@@ -617,6 +617,7 @@ def _flat(a, shape) -> np.ndarray:
 def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinematicsResult:
     # Imported here: Numba's import (~0.5 s) is paid by the first compiled call, not by
     # `import cablekit` (the NumPy-only modules of the core are imported at the top).
+    from .kernels.batch import run_threads
     from .kernels.ik import inverse_kinematics_kernel
 
     N = int(np.prod(batch))
@@ -631,10 +632,7 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
     residual = np.empty((N, d))
     code = np.empty(N, dtype=np.int8)
     degenerate = np.empty(N, dtype=bool)
-    inverse_kinematics_kernel(
-        flatp,
-        flata,
-        flatR,
+    consts = (
         R is not None,
         _c(robot.anchors),
         _c(robot.exit_points),
@@ -645,14 +643,24 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
         _c(robot.drum_radius),
         _c(robot.motor_from_drum),
         _c(robot.drum_from_motor),
-        length,
-        rho,
-        theta,
-        motors,
-        residual,
-        code,
-        degenerate,
     )
+
+    def run(a, b):
+        inverse_kinematics_kernel(
+            flatp[a:b],
+            flata[a:b],
+            flatR if R is None else flatR[a:b],
+            *consts,
+            length[a:b],
+            rho[a:b],
+            theta[a:b],
+            motors[a:b],
+            residual[a:b],
+            code[a:b],
+            degenerate[a:b],
+        )
+
+    run_threads(run, N, min_items=16384)
     return InverseKinematicsResult(
         branch_lengths=length.reshape(batch + (m,)),
         cable_lengths=rho.reshape(batch + (m,)),

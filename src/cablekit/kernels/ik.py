@@ -8,7 +8,7 @@ The NumPy reference is :func:`cablekit.kinematics.inverse_kinematics` with
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from .geometry import branch, length_floor, rotated_anchor
 from .status import Status
@@ -20,7 +20,7 @@ DEGENERATE = int(Status.DEGENERATE)
 NON_FINITE = int(Status.NON_FINITE)
 
 
-@njit(cache=True, parallel=True, fastmath=False)
+@njit(cache=True, nogil=True, fastmath=False)
 def inverse_kinematics_kernel(
     p,
     alpha,
@@ -49,13 +49,14 @@ def inverse_kinematics_kernel(
     status (N,) int8 (OK, UNREACHABLE, DEGENERATE or NON_FINITE); degenerate (N,) bool.
     ``R`` is read only when ``use_rotation`` is true (identity otherwise). Branch and unit
     vectors are left to the caller (they are derived on demand from the poses: the kernel's
-    memory traffic is its cost).
+    memory traffic is its cost). Sequential and ``nogil``: callers spread slices of the
+    poses over threads (:func:`cablekit.kernels.batch.run_threads`).
     """
     n = p.shape[0]
     m = anchors.shape[0]
     d = branch_of_drum.shape[0]
     k = motor_from_drum.shape[0]
-    for s in prange(n):
+    for s in range(n):
         bad = False
         finite = True
         big = 0.0

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
+from numba.extending import register_jitable
 
 from .qp import QP_MAX_ITER, QP_OK, QP_SINGULAR, gi_solve, qp_carve, qp_iwork_size, qp_work_size
 from .tolerances import LP_COST_ATOL, LP_FACE_RTOL, LP_FEASIBILITY_RTOL, LP_PIVOT_ATOL
@@ -311,7 +312,7 @@ def _sizes(kind, n, m, lo, hi):
     return nr, nc, nv, ni
 
 
-@njit(cache=True)
+@register_jitable
 def lp_work_size(n, m):
     """Length of the float64 buffer of :func:`lp_tensions`, any kind and any limits, for a
     W of shape (n, m)."""
@@ -336,7 +337,7 @@ def lp_work_size(n, m):
     )
 
 
-@njit(cache=True)
+@register_jitable
 def lp_iwork_size(n, m):
     """Length of the int64 buffer of :func:`lp_tensions`."""
     nr, nc, nv = n + 2 * m, 3 * m + 1, 2 * m

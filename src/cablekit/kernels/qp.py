@@ -44,6 +44,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
+from numba.extending import register_jitable
 
 from .tolerances import QP_DEPENDENT_RTOL, QP_FEASIBILITY_RTOL, QP_RANK_RTOL
 
@@ -56,7 +57,7 @@ DEP_TOL = QP_DEPENDENT_RTOL
 FEAS_TOL = QP_FEASIBILITY_RTOL
 
 
-@njit(cache=True)
+@register_jitable
 def qp_work_size(nv, ne, ni):
     """Length of the float64 buffer of :func:`gi_solve` (nv variables, ne equality rows,
     ni inequality rows)."""
@@ -64,7 +65,7 @@ def qp_work_size(nv, ne, ni):
     return 3 * nv * nv + nv * max(ne, 1) + 2 * k * nv + 9 * (nv + 1) + 2 * max(ne, 1) + 4 * k + nv
 
 
-@njit(cache=True)
+@register_jitable
 def qp_iwork_size(nv, ne, ni):
     """Length of the int64 buffer of :func:`gi_solve`."""
     return 2 * nv + 1 + max(ni, 1)

@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
+from numba.extending import register_jitable
 
 from .linalg import gram_solve, qr_wt, qr_wt_solve, rcond_r
 from .lp import distribution_carve, lp_iwork_size, lp_tensions, lp_work_size
@@ -68,6 +69,10 @@ __all__ = [
     "bound_tol",
     "singularity",
     "solve_one",
+    "solve_exact",
+    "solve_closed_form",
+    "solve_qp",
+    "solve_lp",
     "finish_pose",
 ]
 
@@ -90,29 +95,59 @@ NON_FINITE = int(Status.NON_FINITE)
 NOT_CONVERGED = int(Status.NOT_CONVERGED)
 
 
-@njit(cache=True)
+@register_jitable
 def state_size(n, m):
-    """Leading entries of ``iwork`` kept between poses (method state)."""
+    """Leading entries of ``iwork`` kept between poses (method state).
+
+    Parameters
+    ----------
+    n, m : int
+        Rows and columns of the wrench matrix W (n <= m).
+
+    Returns
+    -------
+    int
+    """
     return m + 2
 
 
-@njit(cache=True)
+@register_jitable
 def _head(n, m):
     """Entries of ``work`` holding the QR factors of W^T (and R^-1) after the singularity test."""
     return m * n + 2 * n + n * n
 
 
-@njit(cache=True)
+@register_jitable
 def work_size(n, m):
-    """Length of the float64 ``work`` buffer for a W of shape (n, m), every method."""
+    """Length of the float64 ``work`` buffer for a W of shape (n, m), every method.
+
+    Parameters
+    ----------
+    n, m : int
+        Rows and columns of the wrench matrix W (n <= m).
+
+    Returns
+    -------
+    int
+    """
     closed = n * n + 4 * n + m
     qp = n + m + qp_work_size(m, n, 0)
     return _head(n, m) + max(closed, qp, lp_work_size(n, m))
 
 
-@njit(cache=True)
+@register_jitable
 def iwork_size(n, m):
-    """Length of the int64 ``iwork`` buffer for a W of shape (n, m), every method."""
+    """Length of the int64 ``iwork`` buffer for a W of shape (n, m), every method.
+
+    Parameters
+    ----------
+    n, m : int
+        Rows and columns of the wrench matrix W (n <= m).
+
+    Returns
+    -------
+    int
+    """
     return state_size(n, m) + max(n + m, qp_iwork_size(m, n, 0), lp_iwork_size(n, m))
 
 
@@ -217,8 +252,127 @@ def _status(code):
 
 
 @njit(cache=True)
+def _prologue(W, w, tau, work):
+    """NON_FINITE (W or w), SINGULAR (the criterion of :mod:`cablekit.kernels.tolerances`;
+    zero tensions for both) or -1: solve. The QR factors of W^T stay in ``work``."""
+    n, m = W.shape
+    for a in range(n):
+        bad = not abs(w[a]) < np.inf
+        for i in range(m):
+            bad = bad or not abs(W[a, i]) < np.inf
+        if bad:
+            for i in range(m):
+                tau[i] = 0.0
+            return NON_FINITE
+    if singularity(W, work) < SINGULAR_RCOND:
+        for i in range(m):
+            tau[i] = 0.0
+        return SINGULAR
+    return -1
+
+
+@njit(cache=True, inline="always")
+def _epilogue(tau, st):
+    """``st``, or NON_FINITE (zero tensions) when a tension is not finite."""
+    m = tau.shape[0]
+    for i in range(m):
+        if not abs(tau[i]) < np.inf:
+            for j in range(m):
+                tau[j] = 0.0
+            return NON_FINITE
+    return st
+
+
+@njit(cache=True)
+def solve_exact(W, w, lo, hi, tau, work, iwork):
+    """:func:`solve_one` with method ``EXACT`` (square W)."""
+    n, m = W.shape
+    st = _prologue(W, w, tau, work)
+    if st >= 0:
+        return st
+    if n != m:
+        raise ValueError("solve_one: method EXACT needs a square W")
+    QA = work[0 : m * n].reshape((m, n))
+    o = m * n
+    rdiag = work[o : o + n]
+    beta = work[o + n : o + 2 * n]
+    o = _head(n, m)
+    rhs = work[o : o + n]
+    for a in range(n):
+        rhs[a] = -w[a]
+    qr_wt_solve(QA, rdiag, beta, n, m, rhs, tau)
+    tol = bound_tol(lo, hi)
+    st = OK
+    for i in range(m):
+        if tau[i] < lo[i] - tol or tau[i] > hi[i] + tol:
+            st = OUT_OF_BOUNDS
+    return _epilogue(tau, st)
+
+
+@njit(cache=True)
+def solve_closed_form(W, w, lo, hi, tau, work, iwork):
+    """:func:`solve_one` with method ``CLOSED_FORM``."""
+    n, m = W.shape
+    st = _prologue(W, w, tau, work)
+    if st >= 0:
+        return st
+    o = _head(n, m)
+    G = work[o : o + n * n].reshape((n, n))
+    o += n * n
+    lam = work[o : o + n]
+    rhs = work[o + n : o + 2 * n]
+    col = work[o + 2 * n : o + 3 * n]
+    best = work[o + 3 * n : o + 3 * n + m]
+    ns = state_size(n, m)
+    piv = iwork[ns : ns + n]
+    free = iwork[ns + n : ns + n + m]
+    tol = bound_tol(lo, hi)
+    st = _closed_form(W, w, lo, hi, tau, best, col, rhs, lam, free, G, piv, tol)
+    return _epilogue(tau, st)
+
+
+@njit(cache=True)
+def solve_qp(W, w, lo, hi, tau, work, iwork):
+    """:func:`solve_one` with method ``QP`` (warm-started from the state in ``iwork``)."""
+    n, m = W.shape
+    ns = state_size(n, m)
+    state = iwork[0:ns]
+    st = _prologue(W, w, tau, work)
+    if st >= 0:
+        return st
+    o = _head(n, m)
+    lam = work[o : o + n]
+    mu = work[o + n : o + n + m]
+    qw = qp_carve(work[o + n + m :], iwork[ns:], m, n, 0)
+    warm = state[0:m]
+    if state[m] != 1:
+        for i in range(m):
+            warm[i] = 0
+    code = min_norm_tensions(W, w, lo, hi, warm, tau, lam, mu, warm, qw)
+    state[m] = 1 if code == QP_OK else -1
+    return _epilogue(tau, _status(code))
+
+
+@njit(cache=True)
+def solve_lp(kind, W, w, lo, hi, tau, work, iwork):
+    """:func:`solve_one` with an LP distribution (``kind`` = method - ``MIN_1_NORM``)."""
+    n, m = W.shape
+    st = _prologue(W, w, tau, work)
+    if st >= 0:
+        return st
+    ns = state_size(n, m)
+    dw = distribution_carve(kind, work[_head(n, m) :], iwork[ns:], n, m, lo, hi)
+    return _epilogue(tau, _status(lp_tensions(kind, W, w, lo, hi, tau, dw)))
+
+
+@njit(cache=True)
 def solve_one(W, w, lo, hi, method, tau, work, iwork):
     """Tensions of one pose: ``W tau + w = 0``, within ``[lo, hi]`` as the method allows.
+
+    This dispatch compiles every method; a compiled loop that knows its method calls the
+    method's own function (:func:`solve_exact`, :func:`solve_closed_form`,
+    :func:`solve_qp`, :func:`solve_lp`, same arguments and results), so that it compiles
+    only that one (:mod:`cablekit.kernels.batch`).
 
     Parameters
     ----------
@@ -244,71 +398,15 @@ def solve_one(W, w, lo, hi, method, tau, work, iwork):
         (exact, closed-form), INFEASIBLE (QP and LP distributions), NOT_CONVERGED (their
         iteration limit) or NON_FINITE (W, w or the tensions).
     """
-    n, m = W.shape
-    for a in range(n):
-        bad = not abs(w[a]) < np.inf
-        for i in range(m):
-            bad = bad or not abs(W[a, i]) < np.inf
-        if bad:
-            for i in range(m):
-                tau[i] = 0.0
-            return NON_FINITE
-    if singularity(W, work) < SINGULAR_RCOND:
-        for i in range(m):
-            tau[i] = 0.0
-        return SINGULAR
-    o = m * n
-    rdiag = work[o : o + n]
-    beta = work[o + n : o + 2 * n]
-    o += 2 * n + n * n  # past QA, rdiag, beta, Rinv
-    G = work[o : o + n * n].reshape((n, n))
-    o += n * n
-    lam = work[o : o + n]
-    rhs = work[o + n : o + 2 * n]
-    col = work[o + 2 * n : o + 3 * n]
-    best = work[o + 3 * n : o + 3 * n + m]
-    ns = state_size(n, m)
-    state = iwork[0:ns]
-    piv = iwork[ns : ns + n]
-    free = iwork[ns + n : ns + n + m]
-    tol = bound_tol(lo, hi)
     if method == EXACT:
-        if n != m:
-            raise ValueError("solve_one: method EXACT needs a square W")
-        QA = work[0 : m * n].reshape((m, n))
-        for a in range(n):
-            rhs[a] = -w[a]
-        qr_wt_solve(QA, rdiag, beta, n, m, rhs, tau)
-        st = OK
-        for i in range(m):
-            if tau[i] < lo[i] - tol or tau[i] > hi[i] + tol:
-                st = OUT_OF_BOUNDS
-    elif method == CLOSED_FORM:
-        st = _closed_form(W, w, lo, hi, tau, best, col, rhs, lam, free, G, piv, tol)
-    elif method == QP:
-        o = _head(n, m)
-        lam = work[o : o + n]
-        mu = work[o + n : o + n + m]
-        qw = qp_carve(work[o + n + m :], iwork[ns:], m, n, 0)
-        warm = state[0:m]
-        if state[m] != 1:
-            for i in range(m):
-                warm[i] = 0
-        code = min_norm_tensions(W, w, lo, hi, warm, tau, lam, mu, warm, qw)
-        state[m] = 1 if code == QP_OK else -1
-        st = _status(code)
-    elif method >= MIN_1_NORM and method <= MAX_MARGIN:
-        kind = method - MIN_1_NORM
-        dw = distribution_carve(kind, work[_head(n, m) :], iwork[ns:], n, m, lo, hi)
-        st = _status(lp_tensions(kind, W, w, lo, hi, tau, dw))
-    else:
-        raise ValueError("solve_one: unknown method code")
-    for i in range(m):
-        if not abs(tau[i]) < np.inf:
-            for j in range(m):
-                tau[j] = 0.0
-            return NON_FINITE
-    return st
+        return solve_exact(W, w, lo, hi, tau, work, iwork)
+    if method == CLOSED_FORM:
+        return solve_closed_form(W, w, lo, hi, tau, work, iwork)
+    if method == QP:
+        return solve_qp(W, w, lo, hi, tau, work, iwork)
+    if method >= MIN_1_NORM and method <= MAX_MARGIN:
+        return solve_lp(method - MIN_1_NORM, W, w, lo, hi, tau, work, iwork)
+    raise ValueError("solve_one: unknown method code")
 
 
 @njit(cache=True)

@@ -1,25 +1,55 @@
-"""Tension-distribution kernel of :func:`cablekit.solve_tensions`, parallel over poses.
+"""Tension-distribution kernels of :func:`cablekit.solve_tensions`, over blocks of poses.
 
-Per pose: the wrench matrix from the core geometry (:func:`~.geometry.wrench_matrix_at`),
-the external wrench ``we[s] + gamma[s] * gvec``, then :func:`~.solve.solve_one` and
-:func:`~.solve.finish_pose` (methods, singularity test and verdicts are documented there).
-The NumPy reference is :func:`cablekit.statics.solve_tensions` with ``backend='numpy'``.
+Per pose: the wrench matrix from the core geometry (:func:`~.geometry.wrench_matrix_at`)
+and the external wrench ``we[s] + gamma[s] * gvec`` (:func:`wrench_batch`), then the
+method's batch solve (:func:`cablekit.kernels.batch.solve_batch`: methods, singularity test
+and verdicts are documented in :mod:`cablekit.kernels.solve`). Blocks of poses run on
+threads. The NumPy reference is :func:`cablekit.statics.solve_tensions` with
+``backend='numpy'``.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
+from .batch import SOLVE, run_threads, solve_batch
 from .geometry import BRANCH_DEGENERATE, BRANCH_NON_FINITE, wrench_matrix_at
-from .solve import finish_pose, iwork_size, reset_state, solve_one, work_size
 from .status import Status
 
 SINGULAR = int(Status.SINGULAR)
 NON_FINITE = int(Status.NON_FINITE)
 
+BLOCK = 4096
+"""Poses per block (each block's wrench matrices, (BLOCK, n, m), are allocated at once)."""
 
-@njit(cache=True, parallel=True)
+
+@njit(cache=True, nogil=True)
+def wrench_batch(
+    p, R, use_rotation, anchors, exits, loop_term, extent, rows, we, gamma, gvec, start, W, wv, pre
+):
+    """Wrench matrices W (B, n, m), external wrenches wv (B, n) and the geometry's verdict
+    pre (B,) int8 (:data:`cablekit.kernels.batch.SOLVE`, SINGULAR or NON_FINITE) of the
+    poses ``start .. start + B - 1`` (arguments as :func:`tensions_kernel`)."""
+    B, n, m = W.shape
+    J = np.empty(7)
+    for b in range(B):
+        s = start + b
+        flag = wrench_matrix_at(
+            p, R, use_rotation, anchors, exits, loop_term, rows, extent, s, W[b], J
+        )
+        iw = s if we.shape[0] > 1 else 0
+        gs = gamma[s] if gamma.shape[0] > 1 else gamma[0]
+        for r in range(n):
+            wv[b, r] = we[iw, r] + gs * gvec[r]
+        if flag == BRANCH_NON_FINITE:
+            pre[b] = NON_FINITE
+        elif flag == BRANCH_DEGENERATE:
+            pre[b] = SINGULAR
+        else:
+            pre[b] = SOLVE
+
+
 def tensions_kernel(
     p,
     R,
@@ -48,43 +78,30 @@ def tensions_kernel(
     ``we[s] + gamma[s] * gvec`` (we (N, n) or (1, n), gamma (N,) or (1,), gvec (n,): the
     pulley load's direction, so that a batch of pulley loads needs no (N, n) array).
 
-    Outputs (preallocated): tau_out (N, m); status_out (N,) int8 (:class:`Status`);
-    residual_out (N,) ``|W tau + w_e|``; margin_out (N,) the smallest distance of a tension
-    to its limits (-inf when singular); torque_out (N, k) ``G tau``.
+    ``method`` is a code of :data:`cablekit.kernels.solve.METHODS`; the QP's active set is
+    carried along runs of ``chunk`` poses. Outputs (preallocated): tau_out (N, m);
+    status_out (N,) int8 (:class:`Status`); residual_out (N,) ``|W tau + w_e|``;
+    margin_out (N,) the smallest distance of a tension to its limits (-inf when singular);
+    torque_out (N, k) ``G tau``.
     """
     N = p.shape[0]
     m = anchors.shape[0]
     n = rows.shape[0]
-    k = G.shape[0]
-    nchunks = (N + chunk - 1) // chunk
-    for c in prange(nchunks):
-        W = np.empty((n, m))
-        J = np.empty(7)
-        wv = np.empty(n)
-        tau = np.empty(m)
-        torque = np.empty(k)
-        work = np.empty(work_size(n, m))
-        iwork = np.empty(iwork_size(n, m), dtype=np.int64)
-        reset_state(iwork, n, m)
-        for s in range(c * chunk, min(N, (c + 1) * chunk)):
-            flag = wrench_matrix_at(
-                p, R, use_rotation, anchors, exits, loop_term, rows, extent, s, W, J
-            )
-            iw = s if we.shape[0] > 1 else 0
-            gs = gamma[s] if gamma.shape[0] > 1 else gamma[0]
-            for r in range(n):
-                wv[r] = we[iw, r] + gs * gvec[r]
-            if flag == BRANCH_NON_FINITE:
-                st = NON_FINITE
-            elif flag == BRANCH_DEGENERATE:
-                st = SINGULAR
-            else:
-                st = solve_one(W, wv, lo, hi, method, tau, work, iwork)
-            st, res, marg = finish_pose(W, wv, tau, lo, hi, G, torque_limit, st, torque)
-            for i in range(m):
-                tau_out[s, i] = tau[i]
-            for q in range(k):
-                torque_out[s, q] = torque[q]
-            status_out[s] = st
-            residual_out[s] = res
-            margin_out[s] = marg
+    block = max(chunk, BLOCK // chunk * chunk)
+
+    def run(start, stop):
+        for a in range(start, stop, block):
+            b = min(stop, a + block)
+            W = np.empty((b - a, n, m))
+            wv = np.empty((b - a, n))
+            pre = np.empty(b - a, dtype=np.int8)
+            wrench_batch(
+                p, R, use_rotation, anchors, exits, loop_term, extent, rows, we, gamma, gvec,
+                a, W, wv, pre,
+            )  # fmt: skip
+            solve_batch(
+                method, W, wv, pre, lo, hi, G, torque_limit, chunk, tau_out[a:b],
+                status_out[a:b], residual_out[a:b], margin_out[a:b], torque_out[a:b],
+            )  # fmt: skip
+
+    run_threads(run, N, align=chunk, min_items=max(chunk, 256))

@@ -232,6 +232,15 @@ def rhs_kernel(
     return taut
 
 
+@njit(cache=True, inline="always")
+def _record(out_y, out_tau, r, y, tau):
+    # Element loops: a slice assignment compiles a shape check with its message (seconds).
+    for j in range(y.shape[0]):
+        out_y[r, j] = y[j]
+    for i in range(tau.shape[0]):
+        out_tau[r, i] = tau[i]
+
+
 @njit(cache=True)
 def integrate_kernel(
     y0,
@@ -318,8 +327,7 @@ def integrate_kernel(
     for i in range(m):
         was_slack[i] = tau[i] <= 0.0
     out_t[0] = t0
-    out_y[0, :] = y
-    out_tau[0, :] = tau
+    _record(out_y, out_tau, 0, y, tau)
     rec = 1
     status = OK
     fall = 0.0
@@ -473,8 +481,7 @@ def integrate_kernel(
         if step % record_every == 0 or status != OK:
             if rec < out_t.shape[0]:
                 out_t[rec] = t
-                out_y[rec, :] = y
-                out_tau[rec, :] = tau
+                _record(out_y, out_tau, rec, y, tau)
                 rec += 1
         if status != OK:
             break

@@ -10,25 +10,29 @@ For each sample it computes, with the orientation locked (R = I, twist
 - ``l_ddot_i = u_i . p_ddot + (|p_dot|^2 - (u_i . p_dot)^2) / l_i`` (the exact second
   derivative of the norm: the ``J_dot t`` term of ``rho_ddot = J t_dot + J_dot t``);
 - the wrench matrix ``W = -J^T`` on the rows of the static model (the core geometry,
-  :mod:`cablekit.kernels.geometry`) and the tensions by the per-pose dispatch of the core
-  (:func:`cablekit.kernels.solve.solve_one`, any method), so that a trajectory's verdicts
-  are those of :func:`cablekit.solve_tensions` pose by pose.
+  :mod:`cablekit.kernels.geometry`) and the tensions by the method's batch solve of the
+  core (:func:`cablekit.kernels.batch.solve_batch`, the per-pose functions of
+  :mod:`cablekit.kernels.solve`), so that a trajectory's verdicts are those of
+  :func:`cablekit.solve_tensions` pose by pose and only the method used is compiled.
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
+from ..kernels.batch import SOLVE, run_threads, solve_batch
 from ..kernels.geometry import branch, jacobian_row, length_floor, wrench_column
-from ..kernels.solve import finish_pose, iwork_size, reset_state, solve_one, work_size
 from ..kernels.status import Status
 
 SINGULAR = int(Status.SINGULAR)
 NON_FINITE = int(Status.NON_FINITE)
 
 
-@njit(cache=True, parallel=True)
+CHUNK = 256
+"""Samples along which the QP's active set is carried (the warm start)."""
+
+
 def joint_space_kernel(
     p,
     v,
@@ -85,6 +89,8 @@ def joint_space_kernel(
     T = p.shape[0]
     m = anchors.shape[0]
     n = rows.shape[0]
+    d = branch_of_drum.shape[0]
+    k = motor_from_drum.shape[0]
     l = np.empty((T, m))
     rho = np.empty((T, m))
     rhod = np.empty((T, m))
@@ -92,91 +98,29 @@ def joint_space_kernel(
     tau = np.zeros((T, m))
     status = np.zeros(T, dtype=np.int8)
     degenerate = np.zeros(T, dtype=np.bool_)
-    d = branch_of_drum.shape[0]
-    k = motor_from_drum.shape[0]
     residual = np.empty((T, d))
     motor = np.zeros((T, k))
     motor_rate = np.zeros((T, k))
     motor_acc = np.zeros((T, k))
     torque = np.zeros((T, k))
-    # Scratch arrays are allocated once per chunk of samples, not per sample; the solver's
-    # state (the QP's active set) is carried along the samples of a chunk.
-    chunk = 256
-    n_chunks = (T + chunk - 1) // chunk
-    for ci in prange(n_chunks):
-        J = np.empty(7)
-        W = np.empty((n, m))
-        work = np.empty(work_size(n, m))
-        iwork = np.empty(iwork_size(n, m), dtype=np.int64)
-        reset_state(iwork, n, m)
-        drum = np.empty(d)
-        drum_rate = np.empty(d)
-        drum_acc = np.empty(d)
-        for t in range(ci * chunk, min(T, (ci + 1) * chunk)):
-            vv = v[t, 0] ** 2 + v[t, 1] ** 2 + v[t, 2] ** 2
-            floor = length_floor(p[t, 0], p[t, 1], p[t, 2], extent)
-            bad = False
-            overflow = False
-            for i in range(m):
-                b0, b1, b2 = anchors[i, 0], anchors[i, 1], anchors[i, 2]
-                li, u0, u1, u2, deg = branch(
-                    p[t, 0],
-                    p[t, 1],
-                    p[t, 2],
-                    b0,
-                    b1,
-                    b2,
-                    exits[i, 0],
-                    exits[i, 1],
-                    exits[i, 2],
-                    floor,
-                )
-                bad = bad or deg
-                overflow = overflow or not li < np.inf
-                ud = u0 * v[t, 0] + u1 * v[t, 1] + u2 * v[t, 2]
-                ua = u0 * a[t, 0] + u1 * a[t, 1] + u2 * a[t, 2]
-                curv = 0.0 if deg else (vv - ud * ud) / li
-                l[t, i] = li
-                rho[t, i] = li + loop_coef[i] * alpha[t]
-                rhod[t, i] = ud + loop_coef[i] * alpha_rate[t]
-                rhodd[t, i] = ua + curv + loop_coef[i] * alpha_acc[t]
-                jacobian_row(b0, b1, b2, u0, u1, u2, loop_coef[i], J)
-                wrench_column(W, i, rows, J)
-            degenerate[t] = bad
-            # Transmission: drums (drum order) from branches, motors read through L.
-            for j in range(d):
-                i = branch_of_drum[j]
-                drum[j] = (rho[t, i] - home_paid_out[i]) / drum_radius[j]
-                drum_rate[j] = rhod[t, i] / drum_radius[j]
-                drum_acc[j] = rhodd[t, i] / drum_radius[j]
-            for q in range(k):
-                s0 = 0.0
-                s1 = 0.0
-                s2 = 0.0
-                for j in range(d):
-                    c = motor_from_drum[q, j]
-                    if c != 0.0:
-                        s0 += c * drum[j]
-                        s1 += c * drum_rate[j]
-                        s2 += c * drum_acc[j]
-                motor[t, q] = s0
-                motor_rate[t, q] = s1
-                motor_acc[t, q] = s2
-            for j in range(d):
-                back = 0.0
-                for q in range(k):
-                    back += drum_from_motor[j, q] * motor[t, q]
-                residual[t, j] = (drum[j] - back) * drum_radius[j]
-            if not solve:
-                continue
-            if overflow:
-                st = NON_FINITE
-            elif bad:
-                st = SINGULAR
-            else:
-                st = solve_one(W, wrench[t], lo, hi, method, tau[t], work, iwork)
-            st, _, _ = finish_pose(W, wrench[t], tau[t], lo, hi, G, torque_limit, st, torque[t])
-            status[t] = st
+    W = np.empty((T if solve else 1, n, m))
+    pre = np.empty(T if solve else 1, dtype=np.int8)
+    kin = (l, rho, rhod, rhodd, degenerate, residual, motor, motor_rate, motor_acc, W, pre)
+
+    def run(start, stop):
+        joint_space_geometry(
+            p, v, a, alpha, alpha_rate, alpha_acc, anchors, exits, loop_coef, extent, rows,
+            branch_of_drum, drum_radius, home_paid_out, motor_from_drum, drum_from_motor,
+            solve, start, stop, *kin,
+        )  # fmt: skip
+        if solve:
+            sl = slice(start, stop)
+            solve_batch(
+                method, W[sl], wrench[sl], pre[sl], lo, hi, G, torque_limit, CHUNK, tau[sl],
+                status[sl], np.empty(stop - start), np.empty(stop - start), torque[sl],
+            )  # fmt: skip
+
+    run_threads(run, T, align=CHUNK, min_items=CHUNK)
     return (
         l,
         rho,
@@ -191,3 +135,112 @@ def joint_space_kernel(
         motor_acc,
         torque,
     )
+
+
+@njit(cache=True, nogil=True)
+def joint_space_geometry(
+    p,
+    v,
+    a,
+    alpha,
+    alpha_rate,
+    alpha_acc,
+    anchors,
+    exits,
+    loop_coef,
+    extent,
+    rows,
+    branch_of_drum,
+    drum_radius,
+    home_paid_out,
+    motor_from_drum,
+    drum_from_motor,
+    solve,
+    start,
+    stop,
+    l,
+    rho,
+    rhod,
+    rhodd,
+    degenerate,
+    residual,
+    motor,
+    motor_rate,
+    motor_acc,
+    W,
+    pre,
+):
+    """The kinematic part of :func:`joint_space_kernel` for the samples ``start .. stop - 1``,
+    written into its outputs, with the wrench matrices W (T, n, m) and the geometry's
+    verdicts pre (T,) int8 (:data:`cablekit.kernels.batch.SOLVE`, SINGULAR or NON_FINITE)
+    when ``solve`` (W and pre are then not read)."""
+    m = anchors.shape[0]
+    d = branch_of_drum.shape[0]
+    k = motor_from_drum.shape[0]
+    J = np.empty(7)
+    drum = np.empty(d)
+    drum_rate = np.empty(d)
+    drum_acc = np.empty(d)
+    for t in range(start, stop):
+        Wt = W[t if solve else 0]
+        vv = v[t, 0] ** 2 + v[t, 1] ** 2 + v[t, 2] ** 2
+        floor = length_floor(p[t, 0], p[t, 1], p[t, 2], extent)
+        bad = False
+        overflow = False
+        for i in range(m):
+            b0, b1, b2 = anchors[i, 0], anchors[i, 1], anchors[i, 2]
+            li, u0, u1, u2, deg = branch(
+                p[t, 0],
+                p[t, 1],
+                p[t, 2],
+                b0,
+                b1,
+                b2,
+                exits[i, 0],
+                exits[i, 1],
+                exits[i, 2],
+                floor,
+            )
+            bad = bad or deg
+            overflow = overflow or not li < np.inf
+            ud = u0 * v[t, 0] + u1 * v[t, 1] + u2 * v[t, 2]
+            ua = u0 * a[t, 0] + u1 * a[t, 1] + u2 * a[t, 2]
+            curv = 0.0 if deg else (vv - ud * ud) / li
+            l[t, i] = li
+            rho[t, i] = li + loop_coef[i] * alpha[t]
+            rhod[t, i] = ud + loop_coef[i] * alpha_rate[t]
+            rhodd[t, i] = ua + curv + loop_coef[i] * alpha_acc[t]
+            jacobian_row(b0, b1, b2, u0, u1, u2, loop_coef[i], J)
+            wrench_column(Wt, i, rows, J)
+        degenerate[t] = bad
+        # Transmission: drums (drum order) from branches, motors read through L.
+        for j in range(d):
+            i = branch_of_drum[j]
+            drum[j] = (rho[t, i] - home_paid_out[i]) / drum_radius[j]
+            drum_rate[j] = rhod[t, i] / drum_radius[j]
+            drum_acc[j] = rhodd[t, i] / drum_radius[j]
+        for q in range(k):
+            s0 = 0.0
+            s1 = 0.0
+            s2 = 0.0
+            for j in range(d):
+                c = motor_from_drum[q, j]
+                if c != 0.0:
+                    s0 += c * drum[j]
+                    s1 += c * drum_rate[j]
+                    s2 += c * drum_acc[j]
+            motor[t, q] = s0
+            motor_rate[t, q] = s1
+            motor_acc[t, q] = s2
+        for j in range(d):
+            back = 0.0
+            for q in range(k):
+                back += drum_from_motor[j, q] * motor[t, q]
+            residual[t, j] = (drum[j] - back) * drum_radius[j]
+        if solve:
+            if overflow:
+                pre[t] = NON_FINITE
+            elif bad:
+                pre[t] = SINGULAR
+            else:
+                pre[t] = SOLVE

@@ -534,7 +534,7 @@ def joint_space_profile(
 
 
 def _profile_kernel(robot, s, rows, we, solve, method):
-    """Everything in one compiled pass over the samples."""
+    """Everything in compiled passes over the samples (:func:`._kernels.joint_space_kernel`)."""
     f64 = np.ascontiguousarray
     T = len(s.t)
     out = joint_space_kernel(

@@ -1,0 +1,187 @@
+"""Tension solves over batches of poses: one small compiled kernel per method.
+
+Every batch engine (statics, :mod:`cablekit.kernels.tensions`; trajectories,
+:mod:`cablekit.trajectory._kernels`) first assembles the wrench matrices of its poses, then
+hands them to :func:`solve_batch`, which picks the method's kernel in Python. Each kernel
+calls its method's per-pose function of :mod:`cablekit.kernels.solve` and
+:func:`~cablekit.kernels.solve.finish_pose`, so a command compiles only the method it uses
+(the QP and the LP distributions take far longer to compile than the exact solve that a
+square robot needs), and the kernels are sequential (``nogil``): :func:`run_threads`
+spreads blocks of poses over threads, which compiles much faster than ``parallel=True``.
+
+Per pose, ``pre[s]`` is the verdict of the geometry (:data:`SOLVE`: go on;
+``Status.SINGULAR``: a degenerate branch; ``Status.NON_FINITE``: an overflowed length). The
+QP's active set is carried from one pose to the next within each run of ``chunk`` poses
+(counted from the first pose of the batch) and reset at its start.
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+from numba import njit
+
+from .solve import (
+    CLOSED_FORM,
+    EXACT,
+    MAX_MARGIN,
+    MIN_1_NORM,
+    QP,
+    finish_pose,
+    iwork_size,
+    reset_state,
+    solve_closed_form,
+    solve_exact,
+    solve_lp,
+    solve_qp,
+    work_size,
+)
+
+__all__ = ["SOLVE", "solve_batch", "run_threads", "thread_count"]
+
+SOLVE = -1
+"""``pre`` value of a pose whose tensions are to be solved."""
+
+
+@njit(cache=True, inline="always")
+def _store(W, w, tau, lo, hi, G, tlim, st, torque, status, residual, margin, s):
+    st, res, marg = finish_pose(W, w, tau, lo, hi, G, tlim, st, torque)
+    status[s] = st
+    residual[s] = res
+    margin[s] = marg
+
+
+@njit(cache=True, nogil=True)
+def _exact_batch(
+    W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque, work, iwork
+):
+    N, n, m = W.shape
+    for s in range(N):
+        st = pre[s]
+        if st == SOLVE:
+            st = solve_exact(W[s], w[s], lo, hi, tau[s], work, iwork)
+        _store(W[s], w[s], tau[s], lo, hi, G, tlim, st, torque[s], status, residual, margin, s)
+
+
+@njit(cache=True, nogil=True)
+def _closed_form_batch(
+    W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque, work, iwork
+):
+    N, n, m = W.shape
+    for s in range(N):
+        st = pre[s]
+        if st == SOLVE:
+            st = solve_closed_form(W[s], w[s], lo, hi, tau[s], work, iwork)
+        _store(W[s], w[s], tau[s], lo, hi, G, tlim, st, torque[s], status, residual, margin, s)
+
+
+@njit(cache=True, nogil=True)
+def _qp_batch(
+    W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque, work, iwork
+):
+    N, n, m = W.shape
+    for s in range(N):
+        if s % chunk == 0:
+            reset_state(iwork, n, m)
+        st = pre[s]
+        if st == SOLVE:
+            st = solve_qp(W[s], w[s], lo, hi, tau[s], work, iwork)
+        _store(W[s], w[s], tau[s], lo, hi, G, tlim, st, torque[s], status, residual, margin, s)
+
+
+@njit(cache=True, nogil=True)
+def _lp_batch(
+    kind, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque, work, iwork
+):
+    N, n, m = W.shape
+    for s in range(N):
+        st = pre[s]
+        if st == SOLVE:
+            st = solve_lp(kind, W[s], w[s], lo, hi, tau[s], work, iwork)
+        _store(W[s], w[s], tau[s], lo, hi, G, tlim, st, torque[s], status, residual, margin, s)
+
+
+def solve_batch(method, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque):
+    """Tensions, verdicts and motor torques of N poses by one method, in place.
+
+    Parameters
+    ----------
+    method : int
+        A code of :data:`cablekit.kernels.solve.METHODS`.
+    W : ndarray (N, n, m)
+        Wrench matrices (C-contiguous float64, as every array here).
+    w : ndarray (N, n)
+        External wrenches (N, N m).
+    pre : ndarray (N,) int8
+        :data:`SOLVE` or the geometry's status (module docstring).
+    lo, hi : ndarray (m,)
+        Tension limits (N).
+    G : ndarray (k, m)
+        Motor torque per tension (N m / N).
+    tlim : ndarray (k,)
+        Motor torque limits (N m), inf when none.
+    chunk : int
+        Poses over which the QP's active set is carried (module docstring).
+    tau, status, residual, margin, torque : ndarray (N, m), (N,) int8, (N,), (N,), (N, k)
+        Outputs, as :func:`cablekit.kernels.solve.finish_pose` gives them.
+    """
+    _, n, m = W.shape
+    # Buffers sized here (plain Python: the size functions are not compiled for it).
+    work = np.empty(work_size(n, m))
+    iwork = np.empty(iwork_size(n, m), dtype=np.int64)
+    args = (W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque, work, iwork)
+    if method == EXACT:
+        _exact_batch(*args)
+    elif method == CLOSED_FORM:
+        _closed_form_batch(*args)
+    elif method == QP:
+        _qp_batch(*args)
+    elif MIN_1_NORM <= method <= MAX_MARGIN:
+        _lp_batch(method - MIN_1_NORM, *args)
+    else:
+        raise ValueError(f"solve_batch: unknown method code {method}")
+
+
+def thread_count() -> int:
+    """Threads for :func:`run_threads`: Numba's thread count (``NUMBA_NUM_THREADS``, by
+    default the CPUs this process may use)."""
+    from numba import config
+
+    return max(1, int(config.NUMBA_NUM_THREADS))
+
+
+def run_threads(fn, n_items: int, align: int = 1, min_items: int = 1) -> None:
+    """Call ``fn(start, stop)`` on contiguous blocks covering ``range(n_items)``, one block
+    per thread.
+
+    Parameters
+    ----------
+    fn : callable
+        ``fn(start, stop)``; it should release the GIL (compiled ``nogil`` kernels) for the
+        threads to run at once.
+    n_items : int
+        Items (poses, samples) to cover.
+    align : int
+        Every block starts at a multiple of ``align`` (the QP's warm-start runs).
+    min_items : int
+        Items per thread at least: with fewer than ``2 * min_items`` items (or one thread,
+        :func:`thread_count`) ``fn(0, n_items)`` runs in this thread.
+
+    Raises
+    ------
+    Exception
+        The first exception a block raised.
+    """
+    threads = min(thread_count(), n_items // max(1, min_items))
+    if threads <= 1:
+        fn(0, n_items)
+        return
+    units = -(-n_items // align)
+    per = -(-units // threads) * align
+    bounds = [(a, min(n_items, a + per)) for a in range(0, n_items, per)]
+    with ThreadPoolExecutor(len(bounds) - 1) as ex:
+        futures = [ex.submit(fn, a, b) for a, b in bounds[1:]]
+        fn(*bounds[0])
+        for f in futures:
+            f.result()
