@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import cablekit as ck
+from cablekit.errors import InputError
 from cablekit.spatial import rotation_from_rpy
 from cablekit.statics import reciprocal_condition, tension_violations
 
@@ -430,3 +432,38 @@ def test_kernel_matches_numpy_with_options(cdsmg_b, options):
     assert both.any()
     np.testing.assert_allclose(a.tensions[both], b.tensions[both], atol=1e-7)
     np.testing.assert_allclose(a.residual[both], b.residual[both], atol=1e-8)
+
+
+# ------------------------------------------------------------------ TensionOptions
+def test_tension_options_give_the_same_tensions_as_the_keywords():
+    robot = ck.load_robot("cdsmg-b")
+    p = np.array([[0.0, 0.0, 1.2], [0.3, -0.2, 1.0]])
+    for method in ("qp", "closed-form", "max-margin"):
+        by_keywords = ck.solve_tensions(robot, p, gamma=0.3, method=method, model="full")
+        opts = ck.TensionOptions(method=method, model="full")
+        by_options = ck.solve_tensions(robot, p, gamma=0.3, options=opts)
+        np.testing.assert_array_equal(by_options.tensions, by_keywords.tensions)
+        np.testing.assert_array_equal(by_options.status, by_keywords.status)
+
+
+def test_tension_options_are_frozen_and_checked_by_field():
+    opts = ck.TensionOptions(method="qp")
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        opts.method = "exact"
+    for field, bad in (
+        ("method", "least-squares"),
+        ("backend", "gpu"),
+        ("model", "rigid"),
+        ("pulley_load", "frame"),
+        ("method", 3),
+    ):
+        with pytest.raises(InputError, match=rf"^{field}: expected one of"):
+            ck.TensionOptions(**{field: bad})
+
+
+def test_tension_options_and_keywords_together_are_refused():
+    robot = ck.load_robot("cdsmg-b")
+    with pytest.raises(InputError, match="options: give method in the TensionOptions"):
+        ck.solve_tensions(robot, [0, 0, 1.2], method="qp", options=ck.TensionOptions())
+    with pytest.raises(InputError, match="options: expected a TensionOptions, got dict"):
+        ck.solve_tensions(robot, [0, 0, 1.2], options={"method": "qp"})

@@ -41,6 +41,7 @@ from .spatial import (
     tilt_angle,
 )
 from .statics import (
+    TensionOptions,
     TensionResult,
     external_wrench,
     motor_torques,
@@ -63,6 +64,7 @@ __all__ = [
     "RobotDefinitionError",
     "RobotSpec",
     "ShapeError",
+    "TensionOptions",
     "TensionResult",
     "branch_lengths",
     "branch_vectors",

@@ -69,6 +69,7 @@ from .transmission import motor_torques_from_tensions, torque_matrix
 __all__ = [
     "SINGULAR_TOLERANCE",
     "TENSION_METHODS",
+    "TensionOptions",
     "TensionResult",
     "wrench_matrix",
     "external_wrench",
@@ -80,6 +81,9 @@ __all__ = [
 
 TENSION_METHODS = ("auto", "exact", "closed-form", "qp", "min-1-norm", "min-inf-norm", "max-margin")
 """The ``method`` values of :func:`solve_tensions` (criteria in :mod:`cablekit.distributions`)."""
+
+BACKENDS = ("auto", "numba", "numpy")
+"""The ``backend`` values of :func:`solve_tensions`."""
 
 SINGULAR_TOLERANCE = SINGULAR_RCOND
 """Reciprocal condition number below which W is singular
@@ -371,7 +375,7 @@ def _closed_form_one(W, w, lo, hi, tol):
         w_eff = w_eff + W[:, i] * bound
 
 
-_BACKENDS = ("auto", "numba", "numpy")
+_BACKENDS = BACKENDS
 NUMBA_MIN_BATCH = 64
 """Batches at least this large use the compiled kernels when ``backend='auto'``."""
 
@@ -415,6 +419,44 @@ def _numpy_tensions(flatW, flatw, lo, hi, method, todo):
     return tau, status
 
 
+@dataclass(frozen=True)
+class TensionOptions:
+    """How :func:`solve_tensions` distributes the tensions: the settings of one solve,
+    checked once when made and passed as one object.
+
+    Attributes
+    ----------
+    method : str
+        One of :data:`TENSION_METHODS`: ``auto`` (``exact`` for a square wrench matrix, the
+        minimum-norm ``qp`` otherwise), ``exact``, ``closed-form``, ``qp``, ``min-1-norm``,
+        ``min-inf-norm``, ``max-margin`` (criteria in :mod:`cablekit.distributions`).
+    backend : {'auto', 'numba', 'numpy'}
+        The compiled kernel, the NumPy reference, or the compiled one for batches of at
+        least :data:`NUMBA_MIN_BATCH` poses.
+    model : {'full', 'translational'} or None
+        Static model; None: the robot's.
+    pulley_load : {'platform', 'environment'} or None
+        How the pulley's load acts; None: the robot's.
+    """
+
+    method: str = "auto"
+    backend: str = "auto"
+    model: str | None = None
+    pulley_load: str | None = None
+
+    def __post_init__(self):
+        checks = (
+            ("method", TENSION_METHODS),
+            ("backend", BACKENDS),
+            ("model", (None, "full", "translational")),
+            ("pulley_load", (None, "platform", "environment")),
+        )
+        for name, allowed in checks:
+            value = getattr(self, name)
+            if not isinstance(value, str | None) or value not in allowed:
+                raise InputError(f"{name}: expected one of {list(allowed)}, got {value!r}")
+
+
 def solve_tensions(
     robot: Robot,
     position,
@@ -427,6 +469,7 @@ def solve_tensions(
     model: str | None = None,
     method: str = "auto",
     backend: str = "auto",
+    options: TensionOptions | None = None,
 ) -> TensionResult:
     """Cable tensions balancing the external wrench at poses.
 
@@ -453,6 +496,9 @@ def solve_tensions(
         ``numpy``: the reference implementation (per pose: HiGHS and a primal active-set
         QP for ``qp`` and the LP distributions); ``auto``: numba for batches of at least
         :data:`NUMBA_MIN_BATCH` poses.
+    options : TensionOptions, optional
+        ``pulley_load``, ``model``, ``method`` and ``backend`` as one object (instead of
+        the keywords: giving both is an error).
 
     Returns
     -------
@@ -477,10 +523,20 @@ def solve_tensions(
     >>> [round(t, 2) for t in res.tensions]
     [6.26, 18.76, 27.14, 18.12, 14.21, 19.14, 20.11]
     """
-    if backend not in _BACKENDS:
-        raise InputError(f"backend: expected one of {list(_BACKENDS)}, got {backend!r}")
-    if method not in TENSION_METHODS:
-        raise InputError(f"method: expected one of {list(TENSION_METHODS)}, got {method!r}")
+    given = {"pulley_load": pulley_load, "model": model, "method": method, "backend": backend}
+    if options is None:
+        options = TensionOptions(**given)
+    elif not isinstance(options, TensionOptions):
+        raise InputError(f"options: expected a TensionOptions, got {type(options).__name__}")
+    else:
+        defaults = TensionOptions()
+        both = [k for k, v in given.items() if v != getattr(defaults, k)]
+        if both:
+            raise InputError(
+                f"options: give {', '.join(both)} in the TensionOptions or as keywords, not both"
+            )
+    pulley_load, model = options.pulley_load, options.model
+    method, backend = options.method, options.backend
     p = check_position(robot, position)
     R = pose_rotation(robot, rotation, rpy)
     rows = list(robot.wrench_rows(model))
