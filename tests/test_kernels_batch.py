@@ -100,11 +100,13 @@ def test_trajectory_on_threads_equals_one_thread_exactly(monkeypatch):
 
 ONLY_EXACT = """
 import numpy as np, cablekit as ck
-from cablekit.kernels import solve
+from cablekit.kernels import batch, solve
 res = ck.solve_tensions(ck.load_robot("cdsmg-b"), np.tile([0.0, 0.0, 1.2], (64, 1)), gamma=0.5)
 assert res.feasible.all()
-print(len(solve.solve_exact.signatures), len(solve.solve_qp.signatures),
-      len(solve.solve_lp.signatures), len(solve.solve_closed_form.signatures),
+# The batch kernels are what Python calls (a kernel loaded from Numba's cache registers its
+# signature there, not on the solves it inlines, so those are not counted).
+print(len(batch._exact_batch.signatures), len(batch._qp_batch.signatures),
+      len(batch._lp_batch.signatures), len(batch._closed_form_batch.signatures),
       len(solve.solve_one.signatures))
 """
 

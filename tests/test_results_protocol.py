@@ -39,6 +39,7 @@ NOT_RESULTS = {
     "cablekit.workspace.execution.InProcess": "an executor (collaborator)",
     "cablekit.workspace.execution.ZarrStore": "a store (collaborator)",
     "cablekit.workspace.options.WorkspaceOptions": "options",
+    "cablekit.statics.TensionOptions": "options",
     "cablekit.workspace.options.WrenchSet": "options: the added wrench set",
     # Descriptions, options and inputs (frozen, but with no verdict to report).
     "cablekit.model.robot.Robot": "the compiled robot",

@@ -18,9 +18,9 @@ from pathlib import Path
 from .. import __version__
 from ..fileio import atomic_write, output_folder, to_jsonable
 from ..results import Result, jsonable, new_axes
+from . import stages as _stages
 from .html import report_html
 from .runner import Context, Stage, StageResult, run_stages
-from .stages import SETTINGS, STAGES
 
 __all__ = ["reproduce", "ReproduceResult", "SCHEMA_PATH", "load_schema", "results_document"]
 
@@ -186,11 +186,11 @@ def reproduce(
 def _reproduce(out: Path, quick: bool, progress, stages) -> ReproduceResult:
 
     mode = "quick" if quick else "default"
-    settings = dict(SETTINGS[mode])
+    settings = dict(_stages.SETTINGS[mode])
     ctx = Context(out=out, quick=quick, settings=settings)
     t0 = time.perf_counter()
     started = datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-    results = run_stages(list(STAGES if stages is None else stages), ctx, progress=progress)
+    results = run_stages(list(_stages.STAGES if stages is None else stages), ctx, progress=progress)
 
     status = "ok" if all(r.status == "ok" for r in results) else "failed"
     meta = {

@@ -459,9 +459,9 @@ def build_scene(
     >>> scene.node("cables").points.shape, scene.n_frames
     ((21, 3), 1)
     """
-    robot.refuse_exit_pulleys("the 3-D view")
     if not isinstance(robot, Robot):
         raise InputError(f"robot: expected a cablekit Robot, got {type(robot).__name__}")
+    robot.refuse_exit_pulleys("the 3-D view")
     t, p, a, R = _as_frames(robot, position, alpha, rotation, times)
     notes = []
     if len(t) > max_frames:

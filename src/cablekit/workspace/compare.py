@@ -14,8 +14,7 @@ from ..fileio import atomic_path, check_output, output_folder
 from ..kernels.status import Status
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
-from . import evaluate_workspace
-from .backends import open_client
+from . import backends, evaluate_workspace
 from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP
 from .result import WorkspaceResult
 
@@ -348,7 +347,7 @@ def compare_workspaces(
     with contextlib.ExitStack() as stack:
         if client is None and scheduler is not None:
             # One cluster for every evaluation (not one per robot and model).
-            client = stack.enter_context(open_client(scheduler))
+            client = stack.enter_context(backends.open_client(scheduler))
         results, rows = {}, []
         for robot in robots:
             for model in models:
