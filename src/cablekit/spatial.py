@@ -343,7 +343,22 @@ def rotation_from_quaternion(q) -> np.ndarray:
     n = np.linalg.norm(q, axis=-1, keepdims=True)
     if np.any(n == 0):
         raise InputError("quaternion: expected a non-zero quaternion [w, x, y, z], got zeros")
-    w, x, y, z = np.moveaxis(q / n, -1, 0)
+    return unit_quaternion_rotation(q / n)
+
+
+def unit_quaternion_rotation(q) -> np.ndarray:
+    """Rotation matrices of unit quaternions ``[w, x, y, z]``, unchecked (for callers that
+    have checked and normalised them; non-finite entries give non-finite matrices).
+
+    Parameters
+    ----------
+    q : ndarray, shape (..., 4)
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+    """
+    w, x, y, z = np.moveaxis(q, -1, 0)
     out = np.empty(q.shape[:-1] + (3, 3))
     out[..., 0, 0] = 1 - 2 * (y * y + z * z)
     out[..., 0, 1] = 2 * (x * y - w * z)

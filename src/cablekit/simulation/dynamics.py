@@ -51,6 +51,7 @@ import numpy as np
 
 from ..errors import InputError, ShapeError
 from ..model.robot import Robot
+from ..spatial import quaternion_from_rotation, unit_quaternion_rotation
 
 __all__ = [
     "STATE_SIZE",
@@ -252,32 +253,9 @@ def rotation_from_quaternion(q) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if q.shape[-1:] != (4,):
         raise ShapeError(f"q: expected shape (..., 4), got {q.shape}")
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    out = np.empty(q.shape[:-1] + (3, 3))
-    out[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    out[..., 0, 1] = 2 * (x * y - w * z)
-    out[..., 0, 2] = 2 * (x * z + w * y)
-    out[..., 1, 0] = 2 * (x * y + w * z)
-    out[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    out[..., 1, 2] = 2 * (y * z - w * x)
-    out[..., 2, 0] = 2 * (x * z - w * y)
-    out[..., 2, 1] = 2 * (y * z + w * x)
-    out[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return out
-
-
-def quaternion_from_rotation(R) -> np.ndarray:
-    """Unit quaternions ``[w, x, y, z]`` (w >= 0) of rotation matrices, shape (..., 4)."""
-    from scipy.spatial.transform import Rotation
-
-    R = np.asarray(R, dtype=float)
-    if R.shape[-2:] != (3, 3):
-        raise ShapeError(f"R: expected shape (..., 3, 3), got {R.shape}")
-    xyzw = Rotation.from_matrix(R.reshape(-1, 3, 3)).as_quat()
-    q = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=-1)
-    q = np.where(q[:, :1] < 0, -q, q)
-    return q.reshape(R.shape[:-2] + (4,))
+    # Unchecked beyond the shape: states of a diverged run give non-finite matrices,
+    # which the simulation reports by its status.
+    return unit_quaternion_rotation(q / np.linalg.norm(q, axis=-1, keepdims=True))
 
 
 def state_from_pose(
