@@ -444,13 +444,14 @@ def test_inverse_kinematics_through_the_pulleys(pulley8):
     )
 
 
-def test_compiled_inverse_kinematics_routed_or_refused(pulley8):
+def test_compiled_inverse_kinematics_through_the_pulleys(pulley8):
+    # auto: the compiled kernel from NUMBA_MIN_BATCH poses on (tests/test_pulleys_compiled.py
+    # compares it with the NumPy path on random and degenerate poses).
     many = np.broadcast_to(POSES[0], (100, 3))
     auto = ck.inverse_kinematics(pulley8, many)
     ref = ck.inverse_kinematics(pulley8, many, backend="numpy")
-    np.testing.assert_array_equal(auto.branch_lengths, ref.branch_lengths)
-    with pytest.raises(InputError, match="backend: spatial-8 has exit pulleys"):
-        ck.inverse_kinematics(pulley8, many, backend="numba")
+    np.testing.assert_allclose(auto.branch_lengths, ref.branch_lengths, rtol=1e-14)
+    np.testing.assert_array_equal(auto.status, ref.status)
 
 
 def test_wrap_beyond_the_range_is_unreachable(pulley8):
@@ -491,9 +492,8 @@ def test_wrench_matrix_and_tensions_through_the_pulleys(pulley8):
         np.testing.assert_allclose(W_ref @ res.tensions[k] + gravity, 0.0, atol=1e-9)
     many = np.broadcast_to(POSES[1], (100, 3))
     auto = ck.solve_tensions(pulley8, many)
-    np.testing.assert_allclose(auto.tensions[0], res.tensions[1], rtol=1e-12)
-    with pytest.raises(InputError, match="backend: spatial-8 has exit pulleys"):
-        ck.solve_tensions(pulley8, many, backend="numba")
+    # auto: the compiled solve (the same QP optimum, to the solvers' tolerance).
+    np.testing.assert_allclose(auto.tensions[0], res.tensions[1], rtol=1e-8)
 
 
 def test_forward_kinematics_through_the_pulleys(pulley8):
@@ -521,13 +521,9 @@ def _refusals():
     from cablekit.simulation.dynamics import dynamics_model
     from cablekit.simulation.stiffness import stiffness_matrix
     from cablekit.viewer.scene import build_scene
-    from cablekit.workspace.conditions import build_problem
-    from cablekit.workspace.interference import interference
 
     p = [0.0, 0.0, 1.5]
     return {
-        "the workspace": lambda r: build_problem(r),
-        "the interference check": lambda r: interference(r, [p]),
         "the stiffness matrix": lambda r: stiffness_matrix(r, p, paid_out=r.home_paid_out),
         "the elastic simulation": lambda r: dynamics_model(r),
         "the 3-D view": lambda r: build_scene(r),

@@ -462,6 +462,15 @@ class InverseKinematicsResult(Result):
     def _derive(self):
         robot, p, R, batch = self._pose
         m = robot.n_cables
+        if robot.has_exit_pulleys:
+            # Over exit pulleys the vectors are the free segments and their units.
+            v, u = _routed(robot, p, R)[:2]
+            shape = batch + (m, 3)
+            v = np.ascontiguousarray(np.broadcast_to(v, shape))
+            u = np.ascontiguousarray(np.broadcast_to(u, shape))
+            object.__setattr__(self, "_branch_vectors", readonly(v))
+            object.__setattr__(self, "_unit_vectors", readonly(u))
+            return
         v = branch_vectors(robot, p, R)
         v = np.ascontiguousarray(np.broadcast_to(v, batch + (m, 3)))
         length = self.branch_lengths
@@ -553,14 +562,7 @@ def inverse_kinematics(
         raise InputError(f"alpha: {robot.name} has no pulley, so alpha must be 0")
     batch = np.broadcast_shapes(p.shape[:-1], a.shape, () if R is None else R.shape[:-2])
     N = int(np.prod(batch))
-    if robot.has_exit_pulleys and backend == "numba":
-        raise InputError(
-            f"backend: {robot.name} has exit pulleys, which the compiled inverse kinematics "
-            "does not model; use backend='numpy' or 'auto'"
-        )
-    if backend == "numba" or (
-        backend == "auto" and N >= NUMBA_MIN_BATCH and not robot.has_exit_pulleys
-    ):
+    if backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH):
         return _inverse_kinematics_numba(robot, p, a, R, batch)
     v, u, length, degenerate, branch_status = _routed(robot, p, R)
     wrap_out = (
@@ -632,6 +634,21 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
     residual = np.empty((N, d))
     code = np.empty(N, dtype=np.int8)
     degenerate = np.empty(N, dtype=bool)
+    if robot.has_exit_pulleys:
+        # Imported here, as the kernel above: a compiled module (Numba's import).
+        from .kernels.routing import routed_branches
+
+        routed_length, _, _, _, routed_status = routed_branches(
+            flatp,
+            None if R is None else flatR,
+            robot.anchors,
+            robot.exit_points,
+            _pulleys(robot),
+            coordinate_extent(robot.exit_points, robot.anchors),
+        )
+    else:
+        routed_length = np.empty((0, m))
+        routed_status = np.empty((0, m), dtype=np.int8)
     consts = (
         R is not None,
         _c(robot.anchors),
@@ -651,6 +668,8 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
             flata[a:b],
             flatR if R is None else flatR[a:b],
             *consts,
+            routed_length if routed_length.shape[0] == 0 else routed_length[a:b],
+            routed_status if routed_status.shape[0] == 0 else routed_status[a:b],
             length[a:b],
             rho[a:b],
             theta[a:b],

@@ -574,14 +574,7 @@ def solve_tensions(
     lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
     G = torque_matrix(robot)
     N = int(np.prod(batch))
-    if robot.has_exit_pulleys and backend == "numba":
-        raise InputError(
-            f"backend: {robot.name} has exit pulleys, which the compiled tension solver does "
-            "not model; use backend='numpy' or 'auto'"
-        )
-    use_numba = backend == "numba" or (
-        backend == "auto" and N >= NUMBA_MIN_BATCH and not robot.has_exit_pulleys
-    )
+    use_numba = backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH)
     flatp = _flat(p, batch + (3,)).reshape(N, 3)
     flatR = None if R is None else _flat(R, batch + (3, 3)).reshape(N, 3, 3)
     if use_numba:
@@ -595,6 +588,20 @@ def solve_tensions(
         residual = np.empty(N)
         margin = np.empty(N)
         torques = np.empty((N, robot.n_motors))
+        routed = None
+        if robot.has_exit_pulleys:
+            # Imported here, as the kernel above: a compiled module (Numba's import).
+            from .kernels.routing import pose_flags, routed_branches
+
+            *_, unit, branch_status = routed_branches(
+                flatp,
+                flatR,
+                robot.anchors,
+                robot.exit_points,
+                _pulleys(robot),
+                coordinate_extent(robot.exit_points, robot.anchors),
+            )
+            routed = (unit, pose_flags(branch_status))
         tensions_kernel(
             flatp,
             np.zeros((1, 3, 3)) if flatR is None else flatR,
@@ -618,6 +625,7 @@ def solve_tensions(
             residual,
             margin,
             torques,
+            routed=routed,
         )
     else:
         with np.errstate(over="ignore", invalid="ignore"):

@@ -35,6 +35,8 @@ def inverse_kinematics_kernel(
     drum_radius,
     motor_from_drum,
     drum_from_motor,
+    routed_length,
+    routed_status,
     length,
     rho,
     theta,
@@ -47,6 +49,9 @@ def inverse_kinematics_kernel(
 
     Outputs (preallocated): length, rho (N, m); theta, residual (N, d); motors (N, k);
     status (N,) int8 (OK, UNREACHABLE, DEGENERATE or NON_FINITE); degenerate (N,) bool.
+    Over exit pulleys, ``routed_length`` and ``routed_status`` (N, m) are the routed
+    lengths and branch statuses of :func:`cablekit.kernels.routing.routed_branches` (a wrap
+    beyond the range makes the pose unreachable); empty (0, m) for straight branches.
     ``R`` is read only when ``use_rotation`` is true (identity otherwise). Branch and unit
     vectors are left to the caller (they are derived on demand from the poses: the kernel's
     memory traffic is its cost). Sequential and ``nogil``: callers spread slices of the
@@ -56,16 +61,24 @@ def inverse_kinematics_kernel(
     m = anchors.shape[0]
     d = branch_of_drum.shape[0]
     k = motor_from_drum.shape[0]
+    routed = routed_length.shape[0] > 0
     for s in range(n):
         bad = False
+        wrap_out = False
         finite = True
         big = 0.0
         floor = length_floor(p[s, 0], p[s, 1], p[s, 2], extent)
         for i in range(m):
-            rx, ry, rz = rotated_anchor(R, use_rotation, anchors, s, i)
-            ln, _, _, _, deg = branch(
-                p[s, 0], p[s, 1], p[s, 2], rx, ry, rz, exits[i, 0], exits[i, 1], exits[i, 2], floor
-            )
+            if routed:
+                ln = routed_length[s, i]
+                deg = routed_status[s, i] == DEGENERATE
+                wrap_out = wrap_out or routed_status[s, i] == UNREACHABLE
+            else:
+                rx, ry, rz = rotated_anchor(R, use_rotation, anchors, s, i)
+                ln, _, _, _, deg = branch(
+                    p[s, 0], p[s, 1], p[s, 2], rx, ry, rz, exits[i, 0], exits[i, 1], exits[i, 2],
+                    floor,
+                )  # fmt: skip
             length[s, i] = ln
             # Zero-length branch: no direction (design policy: pose flagged).
             bad = bad or deg
@@ -97,7 +110,7 @@ def inverse_kinematics_kernel(
             status[s] = NON_FINITE
         elif bad:
             status[s] = DEGENERATE
-        elif not worst <= max(REACHABILITY_ATOL, REACHABILITY_RTOL * big):
+        elif wrap_out or not worst <= max(REACHABILITY_ATOL, REACHABILITY_RTOL * big):
             status[s] = UNREACHABLE
         else:
             status[s] = OK

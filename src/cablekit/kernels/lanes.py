@@ -42,13 +42,16 @@ LANE_OK, LANE_SINGULAR, LANE_NON_FINITE = 0, 1, 2
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def build_wt(P, i0, N, A, B, E, rows, extent, M, J, flag, colmax, pw):
+def build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw):
     """``M[j, r, lane] = W[r, j]`` (W^T, m x n) for poses i0 .. i0 + LANES - 1.
 
     Lanes past N repeat pose N - 1. ``flag[lane]``: LANE_SINGULAR for a degenerate branch,
     LANE_NON_FINITE for a length that overflowed, else LANE_OK. ``colmax[lane]``: the
     largest column norm of W. J (7, LANES) and pw (6, LANES) are scratch. Geometry of
-    :mod:`cablekit.kernels.geometry` (``B`` holds the rotated anchors R b_i).
+    :mod:`cablekit.kernels.geometry` (``B`` holds the rotated anchors R b_i). Over exit
+    pulleys, ``U`` (N, m, 3) and ``F`` (N,) are the free directions and pose flags of
+    :mod:`cablekit.kernels.routing` (computed before, so that straight branches compile
+    and run the code they always did); empty (0, m, 3) and (0,) for straight branches.
     """
     m = A.shape[0]
     n = rows.shape[0]
@@ -61,21 +64,37 @@ def build_wt(P, i0, N, A, B, E, rows, extent, M, J, flag, colmax, pw):
         pw[4, b] = 0.0  # a degenerate branch
         pw[5, b] = 0.0  # a length that is not finite
         colmax[b] = 0.0
+    routed = U.shape[0] > 0
+    if routed:
+        for b in range(LANES):
+            f = F[min(i0 + b, N - 1)]
+            pw[4, b] = 1.0 if f == LANE_SINGULAR else 0.0
+            pw[5, b] = 1.0 if f == LANE_NON_FINITE else 0.0
     for j in range(m):
         ax, ay, az = A[j, 0], A[j, 1], A[j, 2]
         bx, by, bz = B[j, 0], B[j, 1], B[j, 2]
         e = E[j]
-        for b in range(LANES):
-            ln, ux, uy, uz, deg = branch(
-                pw[0, b], pw[1, b], pw[2, b], bx, by, bz, ax, ay, az, pw[3, b]
-            )
-            J[0, b] = ux
-            J[1, b] = uy
-            J[2, b] = uz
-            J[3, b], J[4, b], J[5, b] = moment_arm(bx, by, bz, ux, uy, uz)
-            J[6, b] = e
-            pw[4, b] = max(pw[4, b], 1.0 if deg else 0.0)
-            pw[5, b] = max(pw[5, b], 0.0 if ln < np.inf else 1.0)
+        if routed:
+            for b in range(LANES):
+                i = min(i0 + b, N - 1)
+                ux, uy, uz = U[i, j, 0], U[i, j, 1], U[i, j, 2]
+                J[0, b] = ux
+                J[1, b] = uy
+                J[2, b] = uz
+                J[3, b], J[4, b], J[5, b] = moment_arm(bx, by, bz, ux, uy, uz)
+                J[6, b] = e
+        else:
+            for b in range(LANES):
+                ln, ux, uy, uz, deg = branch(
+                    pw[0, b], pw[1, b], pw[2, b], bx, by, bz, ax, ay, az, pw[3, b]
+                )
+                J[0, b] = ux
+                J[1, b] = uy
+                J[2, b] = uz
+                J[3, b], J[4, b], J[5, b] = moment_arm(bx, by, bz, ux, uy, uz)
+                J[6, b] = e
+                pw[4, b] = max(pw[4, b], 1.0 if deg else 0.0)
+                pw[5, b] = max(pw[5, b], 0.0 if ln < np.inf else 1.0)
         for r in range(n):
             rr = rows[r]
             for b in range(LANES):

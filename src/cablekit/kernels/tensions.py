@@ -15,6 +15,7 @@ from numba import njit
 
 from .batch import SOLVE, run_threads, solve_batch
 from .geometry import BRANCH_DEGENERATE, BRANCH_NON_FINITE, wrench_matrix_at
+from .routing import routed_wrench_batch
 from .status import Status
 
 SINGULAR = int(Status.SINGULAR)
@@ -73,6 +74,7 @@ def tensions_kernel(
     residual_out,
     margin_out,
     torque_out,
+    routed=None,
 ):
     """Tensions for poses p (N, 3) [rotations R (N, 3, 3)] and external wrenches
     ``we[s] + gamma[s] * gvec`` (we (N, n) or (1, n), gamma (N,) or (1,), gvec (n,): the
@@ -82,7 +84,9 @@ def tensions_kernel(
     carried along runs of ``chunk`` poses. Outputs (preallocated): tau_out (N, m);
     status_out (N,) int8 (:class:`Status`); residual_out (N,) ``|W tau + w_e|``;
     margin_out (N,) the smallest distance of a tension to its limits (-inf when singular);
-    torque_out (N, k) ``G tau``.
+    torque_out (N, k) ``G tau``. Over exit pulleys, ``routed`` is ``(unit (N, m, 3),
+    flag (N,) int8)``: the free directions and pose flags of
+    :mod:`cablekit.kernels.routing`, from which the wrench matrices are built instead.
     """
     N = p.shape[0]
     m = anchors.shape[0]
@@ -95,10 +99,16 @@ def tensions_kernel(
             W = np.empty((b - a, n, m))
             wv = np.empty((b - a, n))
             pre = np.empty(b - a, dtype=np.int8)
-            wrench_batch(
-                p, R, use_rotation, anchors, exits, loop_term, extent, rows, we, gamma, gvec,
-                a, W, wv, pre,
-            )  # fmt: skip
+            if routed is None:
+                wrench_batch(
+                    p, R, use_rotation, anchors, exits, loop_term, extent, rows, we, gamma,
+                    gvec, a, W, wv, pre,
+                )  # fmt: skip
+            else:
+                routed_wrench_batch(
+                    *routed, R, use_rotation, anchors, loop_term, rows, we, gamma, gvec, a, W,
+                    wv, pre,
+                )  # fmt: skip
             solve_batch(
                 method, W, wv, pre, lo, hi, G, torque_limit, chunk, tau_out[a:b],
                 status_out[a:b], residual_out[a:b], margin_out[a:b], torque_out[a:b],

@@ -22,6 +22,7 @@ import numpy as np
 from ..budget import label
 from ..errors import InputError, ShapeError, require
 from ..kernels.reference import coordinate_extent
+from ..kernels.routing import pose_flags, routed_branches
 from ..kernels.status import Status
 from ..kernels.tolerances import CLOSURE_TOLERANCE
 from .conditions import WorkspaceProblem, reference_wrench_matrix
@@ -79,6 +80,7 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
     out = np.empty((N, 4))
     pr = problem
     extent = coordinate_extent(pr.exit_points, pr.anchors)
+    U, F, wrap_out = _routed(pr, P, extent)
     if pr.square:
         square_kernel(
             P,
@@ -94,6 +96,8 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
             pr.torque_limit,
             pr.length,
             extent,
+            U,
+            F,
             margins,
             reason,
             out,
@@ -116,12 +120,18 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
             complements(pr.combos, pr.n_cables),
             pr.length,
             extent,
+            U,
+            F,
             margins,
             reason,
             out,
         )
         if pr.torque_limited:
             _torque_check_lp(pr, P, reason)
+    if wrap_out is not None:
+        # A wrap beyond a pulley's range: the cable cannot take that path (a kinematic
+        # limit, as in inverse kinematics), so the position is not in the workspace.
+        reason[(reason == 0) & wrap_out] = Status.UNREACHABLE
     if pr.condition == "closure":
         # Closure needs a strictly positive margin of the unit tension box; a pose that
         # fails it has no limits to break (the box is [0, 1]): its reason is no-closure.
@@ -134,6 +144,17 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
     for name in names:
         res[name] = out[:, MARGIN_NAMES.index(name)]
     return res
+
+
+def _routed(pr: WorkspaceProblem, P, extent):
+    """Free directions (N, m, 3), pose flags (N,) and wraps beyond the range (N,) over the
+    exit pulleys (:mod:`cablekit.kernels.routing`); empty arrays and None without them."""
+    m = pr.n_cables
+    if pr.exit_pulleys is None:
+        return np.empty((0, m, 3)), np.empty(0, dtype=np.int8), None
+
+    *_, unit, status = routed_branches(P, None, pr.anchors, pr.exit_points, pr.exit_pulleys, extent)
+    return unit, pose_flags(status), (status == Status.UNREACHABLE).any(axis=-1)
 
 
 def _torque_check_lp(pr: WorkspaceProblem, P, reason) -> None:

@@ -78,6 +78,9 @@ class WorkspaceProblem:
         Characteristic length of the capacity margin (m).
     combos : ndarray (C, n - 1) of int
         Column subsets for hyperplane shifting (empty for square W).
+    exit_pulleys : tuple or None
+        ``(radius (m,) (m), unit axis (m, 3), max_wrap (m,) (rad))`` of the swivel pulleys
+        at the exits (docs/cable-models.md); None for straight branches.
     """
 
     condition: str
@@ -96,6 +99,7 @@ class WorkspaceProblem:
     torque_limit: np.ndarray
     length: float
     combos: np.ndarray
+    exit_pulleys: tuple | None = None
 
     @property
     def n_rows(self) -> int:
@@ -271,8 +275,6 @@ def build_problem(
     -------
     WorkspaceProblem
     """
-    robot.refuse_exit_pulleys("the workspace")
-
     if condition not in CONDITIONS:
         raise InputError(f"condition: expected one of {list(CONDITIONS)}, got {condition!r}")
     if condition != "feasible":
@@ -389,13 +391,22 @@ def build_problem(
         torque_limit=c(lim),
         length=L,
         combos=c(combos, np.int64),
+        exit_pulleys=(
+            (
+                c(robot.exit_pulley_radius),
+                c(robot.exit_pulley_axis),
+                c(robot.exit_pulley_max_wrap),
+            )
+            if robot.has_exit_pulleys
+            else None
+        ),
     )
 
 
 def reference_wrench_matrix(problem: WorkspaceProblem, positions) -> np.ndarray:
     """W for positions (N, 3) -> (N, n, m), by NumPy (the core's
-    :func:`cablekit.kernels.reference.wrench_matrix`; zero force columns for degenerate
-    branches).
+    :func:`cablekit.kernels.reference.wrench_matrix`, over the exit pulleys where there are;
+    zero force columns for degenerate branches).
 
     Parameters
     ----------
@@ -406,6 +417,13 @@ def reference_wrench_matrix(problem: WorkspaceProblem, positions) -> np.ndarray:
     p = np.asarray(positions, dtype=float)
     floor = core.coordinate_floor(p, coordinate_extent(problem.exit_points, problem.anchors))
     W, _, _ = core.wrench_matrix(
-        p, None, problem.anchors, problem.exit_points, problem.loop_term, problem.rows, floor
+        p,
+        None,
+        problem.anchors,
+        problem.exit_points,
+        problem.loop_term,
+        problem.rows,
+        floor,
+        problem.exit_pulleys,
     )
     return W

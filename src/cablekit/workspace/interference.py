@@ -1,5 +1,9 @@
 """Interference: cable-cable and cable-platform collisions at positions.
 
+Over a swivel pulley at the exit (docs/cable-models.md) the tested segment is the free one,
+from the tangent point T_i (which moves with the platform) to B_i; the wrap over the wheel is
+not tested (it lies within the wheel's radius of the exit point).
+
 - Cable-cable: two branches (straight segments A_i -> B_i) collide when their distance is
   below the mean of their diameters (the sum of the radii). Pairs that share an exit point or
   an anchor (closer than that distance) are not tested: they meet only at the shared point.
@@ -19,6 +23,8 @@ from itertools import combinations
 import numpy as np
 
 from ..errors import InputError
+from ..kernels.pulley import exit_pulley_geometry
+from ..kernels.reference import coordinate_extent, coordinate_floor
 from ..kernels.status import Status
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
@@ -211,7 +217,6 @@ def interference(robot: Robot, positions, rotation=None, *, chunk: int = 65536):
     -------
     InterferenceResult
     """
-    robot.refuse_exit_pulleys("the interference check")
     P = np.asarray(positions, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3:
         raise InputError(f"positions: expected shape (N, 3), got {P.shape}")
@@ -231,6 +236,22 @@ def interference(robot: Robot, positions, rotation=None, *, chunk: int = 65536):
     pair_index = np.asarray(pairs, dtype=int).reshape(-1, 2)
     if len(pair_index) > 64 or m > 64:
         raise InputError(f"{robot.name}: interference bit masks support up to 64 pairs/branches")
+    routed = None
+    if robot.has_exit_pulleys:
+        extent = coordinate_extent(robot.exit_points, robot.anchors)
+
+        def routed(p, B):
+            floor = coordinate_floor(p, extent)
+            g = exit_pulley_geometry(
+                B,
+                A,
+                robot.exit_pulley_axis,
+                robot.exit_pulley_radius,
+                robot.exit_pulley_max_wrap,
+                floor=floor,
+            )
+            return g.tangent_points
+
     N = len(P)
     bits_pairs = np.zeros(N, dtype=np.uint64)
     bits_plat = np.zeros(N, dtype=np.uint64)
@@ -239,14 +260,16 @@ def interference(robot: Robot, positions, rotation=None, *, chunk: int = 65536):
     for s in range(0, N, chunk):
         p = P[s : s + chunk]
         B = p[:, None, :] + Bf[None]  # (n, m, 3)
+        # Where each tested segment starts: the exit point, or the tangent point per pose.
+        T = A[None] if routed is None else routed(p, B)
         if len(pair_index):
             i, j = pair_index[:, 0], pair_index[:, 1]
-            d = segment_distance(A[i][None], B[:, i], A[j][None], B[:, j])  # (n, P)
+            d = segment_distance(T[:, i], B[:, i], T[:, j], B[:, j])  # (n, P)
             hit = d < 0.5 * (diam[i] + diam[j])
             w = (np.uint64(1) << np.arange(len(pair_index), dtype=np.uint64))[None]
             bits_pairs[s : s + chunk] = np.bitwise_or.reduce(np.where(hit, w, 0), axis=1)
         if has_box:
-            a_local = (A[None] - p[:, None, :]) @ R  # R^T (a - p)
+            a_local = (T - p[:, None, :]) @ R  # R^T (a - p)
             inside = _inside_length(a_local, np.broadcast_to(robot.anchors, a_local.shape), half)
             hit = inside > INSIDE_TOLERANCE
             w = (np.uint64(1) << np.arange(m, dtype=np.uint64))[None]

@@ -58,6 +58,7 @@ REASONS = {
         Status.INTERFERENCE,
         Status.NON_FINITE,
         Status.NO_CLOSURE,
+        Status.UNREACHABLE,
     )
 }
 """Reason codes (:class:`~cablekit.kernels.status.Status`): why a pose is not in the
@@ -100,9 +101,29 @@ def complements(combos: np.ndarray, m: int) -> np.ndarray:
 
 @njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
 def square_kernel(
-    P, A, B, E, rows, mom, lo, hi, req, G, tlim, L, extent, want_margins, out_reason, out_margins
+    P,
+    A,
+    B,
+    E,
+    rows,
+    mom,
+    lo,
+    hi,
+    req,
+    G,
+    tlim,
+    L,
+    extent,
+    U,
+    F,
+    want_margins,
+    out_reason,
+    out_margins,
 ):
     """Vertex test for square W at positions P (N, 3).
+
+    ``U``, ``F``: the free directions and pose flags over exit pulleys, or empty
+    (:func:`cablekit.kernels.lanes.build_wt`).
 
     Writes out_reason (N,) int8 and out_margins (N, 4) float64 (margin, force, moment,
     tension); with ``want_margins`` False only the tension margin (column 3) is written.
@@ -149,7 +170,7 @@ def square_kernel(
         nm = np.empty(LANES)
         for lb in range(g * GROUP, min(nlane, (g + 1) * GROUP)):
             i0 = lb * LANES
-            build_wt(P, i0, N, A, B, E, rows, extent, M, J, flag, colmax, pw)
+            build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw)
             householder(M, n, rdiag, beta, tmp)
             r_inverse(M, rdiag, n, Rinv, flag, acc, nr, ni)
             for b in range(LANES):
@@ -324,6 +345,8 @@ def hyperplane_kernel(
     comps,
     L,
     extent,
+    U,
+    F,
     want_margins,
     out_reason,
     out_margins,
@@ -335,7 +358,7 @@ def hyperplane_kernel(
     margin (column 3 of out_margins) is written, and a block of poses stops at the first
     facet that every pose of it violates: the tension margin of a pose outside is then that
     facet's (negative, not necessarily the smallest). Motor-torque limits are not applied
-    here (the caller checks those poses by LP).
+    here (the caller checks those poses by LP). ``U``, ``F`` as in :func:`square_kernel`.
     """
     N = P.shape[0]
     n = rows.shape[0]
@@ -387,7 +410,7 @@ def hyperplane_kernel(
         nm = np.empty(LANES)
         for lb in range(g * GROUP, min(nlane, (g + 1) * GROUP)):
             i0 = lb * LANES
-            build_wt(P, i0, N, A, B, E, rows, extent, WT, J, flag, colmax, pw)
+            build_wt(P, i0, N, A, B, E, rows, extent, U, F, WT, J, flag, colmax, pw)
             for i in range(m):
                 for k in range(n):
                     for b in range(LANES):

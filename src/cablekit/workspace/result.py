@@ -86,7 +86,8 @@ class WorkspaceResult(Result):
         True inside the workspace.
     reason : ndarray (nx, ny, nz) of int8
         0 inside; otherwise why not (:data:`cablekit.workspace.kernels.REASONS`: 1
-        singular W, 2 tension limits (or no wrench closure), 3 motor torque, 4 interference).
+        singular W, 2 tension limits, 3 motor torque, 4 interference, 7 non-finite, 8 a wrap
+        beyond an exit pulley's range, 19 no wrench closure).
     margin : ndarray (nx, ny, nz) of float32, or None
         Capacity margin (N): signed distance of the wrench set to the boundary of the
         available wrench set, in the metric ``|f|^2 + (|m| / L)^2``; > 0 inside, -inf where
