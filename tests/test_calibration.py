@@ -281,8 +281,10 @@ def test_identify_bad_input(cdsmg):
     with pytest.raises(InputError, match="imu_mount is not observable without IMU channels"):
         identify(cdsmg, no_imu, params=["exit", "imu_mount"])
     no_pos = type(log)(t=log.t, motor_angles=log.motor_angles)
-    with pytest.raises(InputError, match=r"needs measured platform positions \(channels x, y, z\)"):
+    with pytest.raises(InputError, match=r"needs the IMU orientation .* or measured positions"):
         identify(cdsmg, no_pos)
+    with pytest.raises(InputError, match=r"needs measured platform positions \(channels x, y, z\)"):
+        identify(cdsmg, no_pos, model="rigid")
     with pytest.raises(InputError, match="loss: expected"):
         identify(cdsmg, log, loss="l2")
     with pytest.raises(InputError, match="noise.encoder"):

@@ -54,6 +54,8 @@ NOT_RESULTS = {
     "cablekit.calibration.logs.RobotLog": "a calibration log (an input)",
     "cablekit.calibration.model.Noise": "options: the sensor noise of a calibration",
     "cablekit.calibration.model.CalibrationModel": "the compiled calibration model",
+    "cablekit.calibration.elastic.ElasticModel": "the elastic calibration model",
+    "cablekit.calibration.twin.TwinState": "the twin's actual poses (an input of a test)",
     "cablekit.simulation.errors_model.ErrorSample": "one draw of an ErrorModel (an input)",
     "cablekit.simulation.simulator.SimulationOptions": "options",
     "cablekit.simulation.dynamics.Drive": "an input of the dynamics",

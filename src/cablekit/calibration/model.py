@@ -30,7 +30,7 @@ from ..errors import InputError
 from ..model.robot import Robot
 from ..spatial import skew
 from .logs import RobotLog
-from .parameters import parameter_names
+from .parameters import parameter_names, split_parameters
 
 __all__ = ["Noise", "CalibrationModel", "build_model", "row_map", "exp_so3"]
 
@@ -140,14 +140,7 @@ class CalibrationModel:
         return len(self.names)
 
     def split(self, x):
-        m, d = self.robot.n_cables, self.robot.n_drums
-        x = np.asarray(x, dtype=float)
-        da = x[: 3 * m].reshape(m, 3)
-        db = x[3 * m : 6 * m].reshape(m, 3)
-        dr = x[6 * m : 6 * m + d]
-        dl = x[6 * m + d : 7 * m + d]
-        phi = x[7 * m + d : 7 * m + d + 3]
-        return da, db, dr, dl, phi
+        return split_parameters(self.robot, x)
 
     def branch_residuals(self, x, *, jacobian: bool = False):
         """g (T, m) in m, and optionally dg/dx (T, m, n)."""

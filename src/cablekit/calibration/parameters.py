@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import InputError
 from ..model.robot import Robot
 
-__all__ = ["KINDS", "parameter_names", "default_scales", "select"]
+__all__ = ["KINDS", "parameter_names", "default_scales", "select", "split_parameters"]
 
 KINDS = ("exit", "anchor", "drum_radius", "initial_length", "imu_mount")
 
@@ -54,6 +54,34 @@ def parameter_names(robot: Robot) -> tuple[str, ...]:
     names += [f"initial_length[{i}]" for i in range(robot.n_cables)]
     names += [f"imu_mount.{c}" for c in "xyz"]
     return tuple(names)
+
+
+def split_parameters(robot: Robot, x):
+    """The parameter vector as its parts.
+
+    Parameters
+    ----------
+    robot : Robot
+    x : array_like, shape (n,)
+        In the order of :func:`parameter_names`.
+
+    Returns
+    -------
+    exit : ndarray (m, 3)
+    anchor : ndarray (m, 3)
+    drum_radius : ndarray (d,)
+    initial_length : ndarray (m,)
+    imu_mount : ndarray (3,)
+    """
+    m, d = robot.n_cables, robot.n_drums
+    x = np.asarray(x, dtype=float)
+    return (
+        x[: 3 * m].reshape(m, 3),
+        x[3 * m : 6 * m].reshape(m, 3),
+        x[6 * m : 6 * m + d],
+        x[6 * m + d : 7 * m + d],
+        x[7 * m + d : 7 * m + d + 3],
+    )
 
 
 def kind_of(name: str) -> str:

@@ -6,14 +6,15 @@ of the scaled parameters (each parameter in units of its typical error,
 
     M(S) = I + sum_{k in S} J_k^T J_k,
 
-where J_k is the whitened, scaled Jacobian of the rigid model
-(:mod:`cablekit.calibration.model`) at candidate pose k with measured positions and the
-IMU, and I is the unit prior that the identification puts on unseen combinations. Poses are
-chosen greedily (each step adds the candidate that raises log det M most, a rank-r update
-per candidate); the greedy choice is within (1 - 1/e) of the optimum for this submodular
-index. Candidates are the points of a grid inside the robot's workspace bounds where the
-tensions balance gravity within their limits, with a margin (:func:`cablekit.solve_tensions`),
-with the platform at its home orientation.
+where J_k is the whitened, scaled Jacobian at candidate pose k of the rigid model
+(:mod:`cablekit.calibration.model`) with measured positions and the IMU (``channels``
+``position+imu``), or of the elastic model (:mod:`cablekit.calibration.elastic`) with the
+IMU alone (``imu``), and I is the unit prior that the identification puts on unseen
+combinations. Poses are chosen greedily (each step adds the candidate that raises log det M
+most, a rank-r update per candidate); the greedy choice is within (1 - 1/e) of the optimum
+for this submodular index. Candidates are the points of a grid inside the robot's workspace
+bounds where the tensions balance gravity within their limits, with a margin
+(:func:`cablekit.solve_tensions`), with the platform at its home orientation.
 
 The chosen poses are joined, in nearest-neighbour order from the home pose, by rest-to-rest
 quintic segments, and the joint-space profile (motor angles, tensions, limits) of that
@@ -33,6 +34,7 @@ from ..results import Result, jsonable, new_axes
 from ..statics import solve_tensions
 from ..trajectory import joint_space_profile
 from ..trajectory.waypoints import waypoints_from_table
+from .elastic import build_elastic_model
 from .logs import RobotLog
 from .model import Noise, build_model
 from .parameters import default_scales, parameter_names
@@ -61,6 +63,8 @@ class CalibrationPlan(Result):
     status : str
         ``ok``, or ``out-of-bounds`` when the trajectory breaks a limit.
     message : str
+    channels : str
+        The channels the index assumes (``position+imu`` or ``imu``).
     """
 
     positions: np.ndarray
@@ -71,6 +75,7 @@ class CalibrationPlan(Result):
     profile: object = field(repr=False)
     status: str = "ok"
     message: str = ""
+    channels: str = "position+imu"
 
     @property
     def ok(self) -> bool:
@@ -84,6 +89,7 @@ class CalibrationPlan(Result):
                 "ok": self.ok,
                 "message": self.message,
                 "index": "D-optimality: log det(I + sum J^T J), scaled parameters",
+                "channels": self.channels,
                 "poses": self.positions,
                 "logdet": self.logdet,
                 "random_logdet": self.random_logdet,
@@ -115,11 +121,27 @@ def _candidates(robot: Robot, step: float) -> np.ndarray:
     return g
 
 
-def _information_rows(robot: Robot, P: np.ndarray, noise: Noise) -> np.ndarray:
+CHANNELS = ("position+imu", "imu")
+
+
+def _information_rows(
+    robot: Robot, P: np.ndarray, noise: Noise, channels: str = "position+imu"
+) -> np.ndarray:
     """Whitened, scaled Jacobian rows per candidate, (K, r, n)."""
     ik = inverse_kinematics(robot, P)
-    ten = solve_tensions(robot, P, gamma=0.0).tensions
     T = P.shape[0]
+    if channels == "imu":
+        log = RobotLog(
+            t=np.arange(T, dtype=float),
+            motor_angles=ik.motor_angles,
+            imu_rotation=np.broadcast_to(robot.home_rotation, (T, 3, 3)).copy(),
+            source="candidates",
+        )
+        # Start each equilibrium search just below the rigid pose (see ElasticModel).
+        model = build_elastic_model(robot, log, noise, start=P - np.array([0.0, 0.0, 1e-3]))
+        _, J = model.residuals(np.zeros(model.n_params), jacobian=True)
+        return J.reshape(T, 3, -1) * default_scales(robot)
+    ten = solve_tensions(robot, P, gamma=0.0).tensions
     log = RobotLog(
         t=np.arange(T, dtype=float),
         motor_angles=ik.motor_angles,
@@ -148,6 +170,7 @@ def plan_poses(
     segment_time: float = 5.0,
     margin: float = 2.0,
     noise: Noise | None = None,
+    channels: str = "position+imu",
     seed: int = 0,
 ) -> CalibrationPlan:
     """Choose ``n`` calibration poses by greedy D-optimality (see the module docstring).
@@ -166,6 +189,9 @@ def plan_poses(
         limits, so that the segments between poses keep the limits too.
     noise : Noise, optional
         Sensor noise of the weights.
+    channels : {'position+imu', 'imu'}
+        What the log will record beside the motor angles: the index uses the rigid model
+        with positions and the IMU, or the elastic model with the IMU alone.
     seed : int
         For the random selection it is compared with.
 
@@ -179,6 +205,8 @@ def plan_poses(
         raise InputError(f"--poses: expected a positive number of poses, got {n}")
     if not (np.isfinite(step) and step > 0):
         raise InputError(f"step: expected a positive grid step (m), got {step!r}")
+    if channels not in CHANNELS:
+        raise InputError(f"channels: expected position+imu or imu, got {channels!r}")
     if not (np.isfinite(segment_time) and segment_time > 0):
         raise InputError(f"segment_time: expected a positive duration (s), got {segment_time!r}")
     P = _candidates(robot, float(step))
@@ -194,7 +222,7 @@ def plan_poses(
             f"--poses: {n} poses asked, but the grid of step {step} m has only {P.shape[0]} "
             "wrench-feasible candidates; use a finer step"
         )
-    J = _information_rows(robot, P, noise)
+    J = _information_rows(robot, P, noise, channels)
     nparam = J.shape[-1]
     Minv = np.eye(nparam)
     chosen: list[int] = []
@@ -247,4 +275,5 @@ def plan_poses(
         profile=prof,
         status=status,
         message=msg,
+        channels=channels,
     )

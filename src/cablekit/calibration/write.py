@@ -211,15 +211,17 @@ def write_report(result: CalibrationResult, folder, *, tilt: dict | None = None)
     ]
     out.append(atomic_write(folder / "parameters.csv", "\n".join(rows) + "\n"))
 
+    unit, factor = result.unit
+
     def mm(v):
-        return "-" if v is None else f"{1e3 * v:.4g}"
+        return "-" if v is None else f"{factor * v:.4g}"
 
     lines = [
         f"# Calibration of {result.robot.name}",
         "",
         result.message,
         "",
-        "| residual (RMS length mismatch, mm) | nominal | calibrated |",
+        f"| residual (RMS {result.quantity} mismatch, {unit}) | nominal | calibrated |",
         "|---|---|---|",
         f"| fitted samples | {mm(result.rms_before)} | {mm(result.rms_after)} |",
         f"| held-out samples | {mm(result.heldout_rms_before)} | {mm(result.heldout_rms_after)} |",
@@ -234,7 +236,8 @@ def write_report(result: CalibrationResult, folder, *, tilt: dict | None = None)
         lines += ["", "Not observable from this log (kept at the nominal values):", ""]
         for u in result.unobservable:
             combo = " ".join(f"{c:+.3g} {n}" for n, c in u["combination"].items())
-            lines.append(f"- singular value {u['singular_value']:.2g}: {combo}")
+            hint = f" ({u['hint']})" if u.get("hint") else ""
+            lines.append(f"- singular value {u['singular_value']:.2g}: {combo}{hint}")
     if tilt is not None:
         import json
 

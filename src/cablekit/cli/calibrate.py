@@ -41,6 +41,12 @@ def register(app: typer.Typer) -> None:
         prior: list[str] = typer.Option(
             [], "--prior", help="NAME=SIGMA: a Gaussian prior about the nominal (repeatable)."
         ),
+        model: str = typer.Option(
+            "auto",
+            "--model",
+            help="rigid (lengths at measured positions), elastic (the pose through the "
+            "elastic equilibrium, against the IMU and positions) or auto (rigid with positions).",
+        ),
         loss: str = typer.Option("linear", "--loss", help="linear, soft_l1, huber, cauchy."),
         max_gap: float | None = typer.Option(
             None, "--max-gap", help="Longest time step in the log (s); default 10 median steps."
@@ -49,7 +55,7 @@ def register(app: typer.Typer) -> None:
         as_json: bool = typer.Option(False, "--json", help="Print every number as JSON."),
     ) -> int:
         """Identify exit points, anchors, drum radii, encoder offsets and the IMU mounting
-        from a log with measured positions; write the corrected robot file.
+        from a log with measured positions, the IMU, or both; write the corrected robot file.
 
         Exit status 1, and no file written, when the fit does not converge.
         """
@@ -65,7 +71,7 @@ def register(app: typer.Typer) -> None:
             check_output(report, "calibration-report", force=force, label="--report")
         r = load(robot)
         data = read_log(log, r, max_gap=max_gap)
-        res = identify(r, data, params=params, priors=_priors(prior), loss=loss)
+        res = identify(r, data, params=params, priors=_priors(prior), model=model, loss=loss)
         summary = res.to_dict()
         tilt = None
         if res.ok and data.imu_rotation is not None:
@@ -91,7 +97,8 @@ def register(app: typer.Typer) -> None:
                 typer.echo(f"  {row['name']:<20}{row['estimate']:+.4e} +- {row['sigma']:.2e}")
             for u in res.unobservable:
                 combo = " ".join(f"{c:+.2f} {n}" for n, c in u["combination"].items())
-                typer.echo(f"  not observable: {combo}")
+                hint = f" ({u['hint']})" if u.get("hint") else ""
+                typer.echo(f"  not observable: {combo}{hint}")
             if tilt is not None:
                 typer.echo(
                     f"tilt vs the IMU: max error {tilt['max_error_nominal']:.3g} deg (nominal) "
@@ -116,6 +123,11 @@ def register(app: typer.Typer) -> None:
             5.0, "--segment-time", help="Duration of each rest-to-rest segment (s)."
         ),
         margin: float = typer.Option(2.0, "--margin", help="Tension margin of a candidate (N)."),
+        channels: str = typer.Option(
+            "position+imu",
+            "--channels",
+            help="What the log will record: position+imu (rigid model) or imu (elastic model).",
+        ),
         force: bool = typer.Option(False, "--force", help="Replace a table written earlier."),
         as_json: bool = typer.Option(False, "--json", help="Print every number as JSON."),
     ) -> int:
@@ -131,7 +143,14 @@ def register(app: typer.Typer) -> None:
         from ..trajectory.export import profile_columns, write_csv
 
         check_output(out, "trajectory-csv", force=force, label="--out")
-        plan = plan_poses(load(robot), poses, step=step, segment_time=segment_time, margin=margin)
+        plan = plan_poses(
+            load(robot),
+            poses,
+            step=step,
+            segment_time=segment_time,
+            margin=margin,
+            channels=channels,
+        )
         summary = plan.to_dict()
         files = []
         if plan.ok:
