@@ -141,3 +141,30 @@ def test_compiled_tensions_through_the_pulleys(pulley8):
     ok = ref.feasible
     np.testing.assert_allclose(fast.tensions[ok], ref.tensions[ok], rtol=1e-7, atol=1e-7)
     assert fast.residual[ok].max() < 1e-9
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_units_kernel_is_the_branches_kernel(seed):
+    """The workspace's lean kernel: the same free directions, the pose flags of the branch
+    statuses and the wraps beyond the range."""
+    from cablekit.kernels.routing import pose_flags, routed_units
+
+    rng = np.random.default_rng(20 + seed)
+    m = 7
+    A = rng.normal(size=(m, 3))
+    u = rng.normal(size=(m, 3))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    r = np.abs(rng.normal(0.1, 0.05, m))
+    r[0] = 0.0
+    wmax = np.r_[np.full(m - 1, np.pi), 1.0]
+    anchors = 0.2 * rng.normal(size=(m, 3))
+    P = 2.0 * rng.normal(size=(400, 3))
+    P[0] = A[3] - anchors[3] + 2.0 * u[3]  # on a swivel axis: degenerate
+    pulleys = (r, u, wmax)
+    extent = coordinate_extent(A, anchors)
+    _, _, _, unit, status = routed_branches(P, None, anchors, A, pulleys, extent)
+    unit2, flag, wrap_out = routed_units(P, anchors, A, pulleys, extent)
+    np.testing.assert_array_equal(unit2, unit)
+    np.testing.assert_array_equal(flag, pose_flags(status))
+    np.testing.assert_array_equal(wrap_out, (status == U).any(axis=-1))
+    assert flag[0] == 1 and wrap_out.any() and not wrap_out.all()

@@ -28,6 +28,8 @@ __all__ = [
     "pulley_branch",
     "routed_branches_kernel",
     "routed_branches",
+    "routed_units_kernel",
+    "routed_units",
     "pose_flags",
     "routed_wrench_batch",
 ]
@@ -76,7 +78,8 @@ def pulley_branch(bx, by, bz, ax, ay, az, ux, uy, uz, nx, ny, nz, r, wmax, floor
         degenerate = True
         ex, ey, ez = nx, ny, nz
     else:
-        ex, ey, ez = px / h, py / h, pz / h
+        ih = 1.0 / h
+        ex, ey, ez = px * ih, py * ih, pz * ih
     # In the wheel's plane about C: b = (h - r, d.u).
     qx = h - r
     qy = along
@@ -90,10 +93,18 @@ def pulley_branch(bx, by, bz, ax, ay, az, ux, uy, uz, nx, ny, nz, r, wmax, floor
     D2 = D * D
     if not D2 > 0.0:
         D2 = 1.0
-    cx = r * (r * qx - lf * qy) / D2
-    cy = r * (r * qy + lf * qx) / D2
-    wrap = np.pi - np.arctan2(qy, qx) - np.arctan2(lf, r)
-    wrap = min(max(wrap, 0.0), TWO_PI)
+    k = r / D2
+    cx = k * (r * qx - lf * qy)
+    cy = k * (r * qy + lf * qx)
+    # beta = pi - atan2(qy, qx) - atan2(lf, r), with one arc tangent: the two angles add
+    # as the product (qx + i qy)(r + i lf), which is (cx + i cy) times D^2 / r. Their sum
+    # lies in (-pi, 3 pi / 2]; atan2 gives it less 2 pi above pi, which needs the first
+    # angle above pi / 2 (qx < 0 < qy): there beta < 0, clipped to 0 as in the NumPy model.
+    phi = np.arctan2(cy, cx)
+    if qx < 0.0 and qy > 0.0 and phi < 0.0:
+        wrap = 0.0
+    else:
+        wrap = min(max(np.pi - phi, 0.0), TWO_PI)
     Tx = ax + (r + cx) * ex + cy * ux
     Ty = ay + (r + cx) * ey + cy * uy
     Tz = az + (r + cx) * ez + cy * uz
@@ -101,9 +112,10 @@ def pulley_branch(bx, by, bz, ax, ay, az, ux, uy, uz, nx, ny, nz, r, wmax, floor
         tx, ty, tz = 0.0, 0.0, 0.0
     else:
         # The wheel's tangent at T (unit by construction).
-        tx = (cy * ex - cx * ux) / r
-        ty = (cy * ey - cx * uy) / r
-        tz = (cy * ez - cx * uz) / r
+        ir = 1.0 / r
+        tx = (cy * ex - cx * ux) * ir
+        ty = (cy * ey - cx * uy) * ir
+        tz = (cy * ez - cx * uz) * ir
     ln = r * wrap + lf
     st = OK
     if wrap > wmax:
@@ -176,6 +188,101 @@ def routed_branches_kernel(
             status[s, i] = st
 
 
+@njit(cache=True, nogil=True)
+def routed_units_kernel(
+    p, anchors, exits, axis, reference, radius, max_wrap, extent, unit, flag, wrap_out
+):
+    """The free directions ``unit`` (N, m, 3) of positions ``p`` (N, 3) (anchors already
+    rotated), the pose flags ``flag`` (N,) int8 of :func:`pose_flags` and whether a wrap is
+    beyond its range, ``wrap_out`` (N,) bool: what the workspace kernels need, written
+    without the per-branch arrays of :func:`routed_branches_kernel`."""
+    n = p.shape[0]
+    m = anchors.shape[0]
+    for s in range(n):
+        floor = length_floor(p[s, 0], p[s, 1], p[s, 2], extent)
+        f = 0
+        out = False
+        for i in range(m):
+            _, _, _, _, _, tx, ty, tz, st = pulley_branch(
+                p[s, 0] + anchors[i, 0],
+                p[s, 1] + anchors[i, 1],
+                p[s, 2] + anchors[i, 2],
+                exits[i, 0],
+                exits[i, 1],
+                exits[i, 2],
+                axis[i, 0],
+                axis[i, 1],
+                axis[i, 2],
+                reference[i, 0],
+                reference[i, 1],
+                reference[i, 2],
+                radius[i],
+                max_wrap[i],
+                floor,
+            )
+            unit[s, i, 0] = tx
+            unit[s, i, 1] = ty
+            unit[s, i, 2] = tz
+            if st == NON_FINITE:
+                f = 2
+            elif st == DEGENERATE and f == 0:
+                f = 1
+            out = out or st == UNREACHABLE
+        flag[s] = f
+        wrap_out[s] = out
+
+
+def routed_units(position, anchors, exit_points, pulleys, extent):
+    """Free directions, pose flags and wraps beyond the range of positions, for a fixed
+    orientation (:func:`routed_units_kernel`, over threads).
+
+    Parameters
+    ----------
+    position : ndarray, shape (N, 3)
+        P in F0 (m).
+    anchors : ndarray, shape (m, 3)
+        ``R b_i``, the anchors turned by the fixed orientation (m).
+    exit_points : ndarray, shape (m, 3)
+        a_i in F0 (m).
+    pulleys : tuple
+        ``(radius (m,) (m), unit axis (m, 3), max_wrap (m,) (rad))``.
+    extent : float
+        :func:`cablekit.kernels.reference.coordinate_extent` of the robot (m).
+
+    Returns
+    -------
+    unit : ndarray (N, m, 3)
+    flag : ndarray (N,) of int8
+        As :func:`pose_flags`.
+    wrap_out : ndarray (N,) of bool
+    """
+
+    def c(a, dtype=float):
+        return np.require(a, dtype=dtype, requirements=["C", "W"])
+
+    radius, axis, max_wrap = pulleys
+    P = c(position)
+    N, m = P.shape[0], len(radius)
+    unit = np.empty((N, m, 3))
+    flag = np.empty(N, dtype=np.int8)
+    wrap_out = np.empty(N, dtype=np.bool_)
+    consts = (
+        c(anchors),
+        c(exit_points),
+        c(axis),
+        c(reference_directions(axis)),
+        c(radius),
+        c(max_wrap),
+        float(extent),
+    )
+
+    def run(a, b):
+        routed_units_kernel(P[a:b], *consts, unit[a:b], flag[a:b], wrap_out[a:b])
+
+    run_threads(run, N, min_items=16384)
+    return unit, flag, wrap_out
+
+
 def routed_branches(position, rotation, anchors, exit_points, pulleys, extent):
     """Lengths, wraps, tangent points, free directions and statuses of N poses, compiled.
 
@@ -240,10 +347,21 @@ def routed_branches(position, rotation, anchors, exit_points, pulleys, extent):
 
 
 def pose_flags(status) -> np.ndarray:
-    """The verdict of each pose's geometry from its branch statuses (N, m): 0 (every
-    branch usable), 1 (a degenerate branch) or 2 (a non-finite one, which wins), the codes
-    of :data:`cablekit.kernels.lanes.LANE_OK` / ``LANE_SINGULAR`` / ``LANE_NON_FINITE``;
-    int8 (N,). A wrap beyond the range is not a flag here (the geometry is still valid)."""
+    """The verdict of each pose's geometry from its branch statuses.
+
+    Parameters
+    ----------
+    status : array_like, shape (N, m) of int8
+        Branch statuses (:class:`~cablekit.kernels.status.Status` codes).
+
+    Returns
+    -------
+    ndarray, shape (N,) of int8
+        0 (every branch usable), 1 (a degenerate branch) or 2 (a non-finite one, which
+        wins): the codes :data:`cablekit.kernels.lanes.LANE_OK`, ``LANE_SINGULAR`` and
+        ``LANE_NON_FINITE``. A wrap beyond the range is not a flag here (the geometry is
+        still valid).
+    """
     st = np.asarray(status)
     flag = np.zeros(st.shape[0], dtype=np.int8)
     flag[(st == DEGENERATE).any(axis=-1)] = 1

@@ -22,7 +22,7 @@ import numpy as np
 from ..budget import label
 from ..errors import InputError, ShapeError, require
 from ..kernels.reference import coordinate_extent
-from ..kernels.routing import pose_flags, routed_branches
+from ..kernels.routing import routed_units
 from ..kernels.status import Status
 from ..kernels.tolerances import CLOSURE_TOLERANCE
 from .conditions import WorkspaceProblem, reference_wrench_matrix
@@ -153,8 +153,7 @@ def _routed(pr: WorkspaceProblem, P, extent):
     if pr.exit_pulleys is None:
         return np.empty((0, m, 3)), np.empty(0, dtype=np.int8), None
 
-    *_, unit, status = routed_branches(P, None, pr.anchors, pr.exit_points, pr.exit_pulleys, extent)
-    return unit, pose_flags(status), (status == Status.UNREACHABLE).any(axis=-1)
+    return routed_units(P, pr.anchors, pr.exit_points, pr.exit_pulleys, extent)
 
 
 def _torque_check_lp(pr: WorkspaceProblem, P, reason) -> None:
