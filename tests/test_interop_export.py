@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 import cablekit as ck
 from cablekit.cli import main
 from cablekit.interop import export_mjcf, export_wcrfx, import_wcrfx, mjcf_text
-from cablekit.interop.mjcf import home_free_lengths, platform_joints
+from cablekit.interop.mjcf import exit_sites, home_free_lengths, platform_joints
 from cablekit.model.robot import Robot
 
 
@@ -44,7 +44,12 @@ def test_every_robot_exports_a_model_that_hangs_still_at_home(mujoco, name):
     assert m.ntendon == m.nu == r.n_cables
     mujoco.mj_resetDataKeyframe(m, d, m.key("home").id)
     mujoco.mj_forward(m, d)
-    np.testing.assert_allclose(d.ten_length, r.home_branch_lengths, rtol=1e-12)
+    # The tendons run from the exit sites: the exit points, or over exit pulleys the home
+    # tangent points (the wrap r beta is the rest of the branch, docs/interop.md).
+    sites, arc = exit_sites(r)
+    B = r.home_position + r.anchors @ r.home_rotation.T
+    np.testing.assert_allclose(d.ten_length, np.linalg.norm(B - sites, axis=-1), rtol=1e-12)
+    np.testing.assert_allclose(d.ten_length + arc, r.home_branch_lengths, rtol=1e-12)
     # The keyframe's free lengths L0 = l / (1 + tau / EA) make MuJoCo's actuators pull with
     # cablekit's tensions at home (where the statics are feasible): the platform is static.
     res = ck.solve_tensions(r, r.home_position, rotation=r.home_rotation)

@@ -516,18 +516,11 @@ def test_straight_robots_are_unchanged(straight8):
 
 # ----------------------------------------------------------------------------- not yet
 def _refusals():
-    from cablekit.interop.mjcf import mjcf_text
     from cablekit.interop.wcrfx import wcrfx_text
     from cablekit.simulation.dynamics import dynamics_model
-    from cablekit.simulation.stiffness import stiffness_matrix
-    from cablekit.viewer.scene import build_scene
 
-    p = [0.0, 0.0, 1.5]
     return {
-        "the stiffness matrix": lambda r: stiffness_matrix(r, p, paid_out=r.home_paid_out),
         "the elastic simulation": lambda r: dynamics_model(r),
-        "the 3-D view": lambda r: build_scene(r),
-        "an MJCF model": lambda r: mjcf_text(r),
         "a WireX file": lambda r: wcrfx_text(r),
     }
 
@@ -583,14 +576,6 @@ def test_loop_robot_through_the_pulleys(cdsmg_pulleys):
     np.testing.assert_allclose(fk.coordinates, q, atol=1e-8)
     res = ck.solve_tensions(robot, p, gamma=0.5)
     assert res.residual.max() < 1e-9
-
-
-def test_joint_space_profile_refuses_exit_pulleys(cdsmg_pulleys):
-    from cablekit.trajectory.joint_space import joint_space_profile
-    from cablekit.trajectory.reference import reference_trajectory
-
-    with pytest.raises(InputError, match="cdsmg-b: the joint-space profile of a trajectory"):
-        joint_space_profile(cdsmg_pulleys, reference_trajectory())
 
 
 @settings(max_examples=15, deadline=None, derandomize=True)

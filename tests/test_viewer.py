@@ -17,7 +17,7 @@ from cablekit.spatial import rotation_from_rpy
 from cablekit.trajectory import reference_trajectory
 from cablekit.viewer import build_scene, trajectory_samples, workspace_samples, write_html
 from cablekit.viewer.inputs import read_trajectory, read_workspace
-from cablekit.viewer.scene import box_corners, pointer_length
+from cablekit.viewer.scene import WRAP_POINTS, box_corners, pointer_length
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 
@@ -393,7 +393,10 @@ def test_every_robot_has_a_view(name, tmp_path):
     robot = ck.load_robot(name)
     scene = build_scene(robot, np.stack([robot.home_position] * 3), alpha=[0.0, 0.5, 1.0])
     assert {"frame", "exit_points", "cables", "anchors"} <= set(scene.names)
-    assert scene.node("cables").points.shape == (3, 3 * robot.n_cables, 3)
+    # Two vertices and a separator per cable; over exit pulleys, the wrap's points too.
+    per = WRAP_POINTS + 3 if robot.has_exit_pulleys else 3
+    assert scene.node("cables").points.shape == (3, per * robot.n_cables, 3)
+    assert ("exit_pulleys" in scene) == robot.has_exit_pulleys
     assert ("alpha_pointer" in scene) == (robot.pulley is not None)
     write_html(scene, tmp_path / "v.html")
 

@@ -18,6 +18,16 @@ with ``k_i = EA / L_i`` for taut branches (0 for slack ones), ``J`` the exact Ja
 
 ``K_gravity`` has the rotation block ``-m [g]x [R c]x`` (zero when c = 0) and an
 ``environment`` pulley load adds ``gamma [R n]x`` to it. K is symmetric at an equilibrium.
+
+Over swivel pulleys at the exits (docs/cable-models.md) the stretch acts on the whole
+routed length ``l_i = r beta + L_f`` (the cable slides over the wheel: one tension along the
+wrap and the free segment), the force acts along the unit free segment ``t_i`` from the
+tangent point, and ``P_i / l_i`` in ``K_g,i`` becomes the Hessian of the routed length in
+the anchor point, ``H_i = p p^T / L_f + (t . e / h) n n^T`` (``n`` the wheel plane's normal,
+``p = n x t``, ``e`` the swivel direction, ``h`` the anchor's distance from the swivel axis;
+:mod:`cablekit.trajectory.joint_space`): ``K_g,i = [[H, -H [b]x], [[b]x H, [t]x [b]x -
+[b]x H [b]x]]``. A branch whose routed geometry is degenerate (anchor on the swivel axis or
+inside the wheel) has no Hessian there: its geometric term is left out.
 """
 
 from __future__ import annotations
@@ -28,6 +38,7 @@ import numpy as np
 
 from ..errors import InputError, ShapeError
 from ..kernels import reference as core
+from ..kernels.pulley import exit_pulley_geometry
 from ..kernels.status import Status
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
@@ -87,7 +98,6 @@ def branch_forces(robot: Robot, position, rotation=None, alpha=0.0, *, paid_out)
         Paid-out lengths rho_i commanded by the drums (m); the free lengths are
         ``L_i = rho_i - e_i r_p alpha``.
     """
-    robot.refuse_exit_pulleys("the elastic cable model")
     robot.require("the elastic cable model", "stiffness")
     p = as_vectors(position, "position")
     rho = np.asarray(paid_out, dtype=float)
@@ -97,9 +107,12 @@ def branch_forces(robot: Robot, position, rotation=None, alpha=0.0, *, paid_out)
     batch = np.broadcast_shapes(p.shape[:-1], rho.shape[:-1], a.shape)
     R = _rotation(rotation, batch)
     lever = np.einsum("...ij,mj->...mi", R, robot.anchors)
-    d = p[..., None, :] + lever - robot.exit_points
-    length = np.linalg.norm(d, axis=-1)
-    u = d / np.where(length > 0, length, 1.0)[..., None]
+    if robot.has_exit_pulleys:
+        u, length, _ = routed_hessians(robot, p[..., None, :] + lever)
+    else:
+        d = p[..., None, :] + lever - robot.exit_points
+        length = np.linalg.norm(d, axis=-1)
+        u = d / np.where(length > 0, length, 1.0)[..., None]
     L = rho - robot.loop_sign * robot.pulley_radius * a[..., None]
     if np.any(L <= 0):
         raise InputError("paid_out: free lengths must be positive (a drum paid in too far)")
@@ -107,6 +120,55 @@ def branch_forces(robot: Robot, position, rotation=None, alpha=0.0, *, paid_out)
     taut = s > 0
     te = np.where(taut, robot.stiffness * s / L, 0.0)
     return BranchForces(u, length, L, s, te, np.where(taut, 0.5 * te * s / L, 0.0), lever, taut)
+
+
+def _outer(a, b):
+    return a[..., :, None] * b[..., None, :]
+
+
+def routed_hessians(robot: Robot, anchor_points):
+    """Free directions, routed lengths and length Hessians over the exit pulleys.
+
+    Parameters
+    ----------
+    robot : Robot
+    anchor_points : array_like, shape (..., m, 3)
+        ``B_i = p + R b_i`` in F0 (m).
+
+    Returns
+    -------
+    t : ndarray (..., m, 3)
+        Unit free segments (zero where degenerate).
+    length : ndarray (..., m)
+        Routed lengths ``r beta + L_f`` (m).
+    H : ndarray (..., m, 3, 3)
+        ``d t / d B`` (1/m), the Hessian of the length (module docstring); ``(I - t t^T) / l``
+        for a straight branch; zero where degenerate.
+    """
+    B = np.asarray(anchor_points, dtype=float)
+    g = exit_pulley_geometry(
+        B,
+        robot.exit_points,
+        robot.exit_pulley_axis,
+        robot.exit_pulley_radius,
+        robot.exit_pulley_max_wrap,
+    )
+    t, lf, e = g.free_unit, g.free_lengths, g.swivel_direction
+    axis = robot.exit_pulley_axis
+    d = B - robot.exit_points
+    h = np.linalg.norm(d - np.einsum("...mi,mi->...m", d, axis)[..., None] * axis, axis=-1)
+    n = np.cross(axis, e)
+    q = np.cross(n, t)
+    live = (g.status != Status.DEGENERATE) & (g.status != Status.NON_FINITE) & (lf > 0)
+    pulley = robot.exit_pulley_radius > 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        routed = _outer(q, q) / lf[..., None, None] + (np.einsum("...i,...i->...", t, e) / h)[
+            ..., None, None
+        ] * _outer(n, n)
+        straight = (np.eye(3) - _outer(t, t)) / lf[..., None, None]
+    H = np.where(pulley[:, None, None], routed, straight)
+    H = np.where(live[..., None, None], H, 0.0)
+    return t, g.lengths, H
 
 
 def _load_terms(robot: Robot, R, gamma, pulley_load):
@@ -192,7 +254,6 @@ def stiffness_matrix(
     ndarray, shape (..., 7, 7)
         Rows/columns x, y, z (N/m), rotation (N m/rad), alpha.
     """
-    robot.refuse_exit_pulleys("the stiffness matrix")
     robot.require("the stiffness matrix", "stiffness")
     if (paid_out is None) == (tensions is None):
         raise InputError("give exactly one of paid_out (elastic model) or tensions")
@@ -209,9 +270,12 @@ def stiffness_matrix(
         batch = np.broadcast_shapes(p.shape[:-1], tau.shape[:-1])
         R = _rotation(rotation, batch)
         lever = np.einsum("...ij,mj->...mi", R, robot.anchors)
-        d = p[..., None, :] + lever - robot.exit_points
-        length = np.linalg.norm(d, axis=-1)
-        u = d / length[..., None]
+        if robot.has_exit_pulleys:
+            u, length, _ = routed_hessians(robot, p[..., None, :] + lever)
+        else:
+            d = p[..., None, :] + lever - robot.exit_points
+            length = np.linalg.norm(d, axis=-1)
+            u = d / length[..., None]
         k = robot.stiffness / length
         factor = np.ones_like(length)
     batch = length.shape[:-1]
@@ -220,15 +284,24 @@ def stiffness_matrix(
     J = core.jacobian_rows(u, lever, robot.loop_sign * robot.pulley_radius * factor)
     K = np.einsum("...mi,...m,...mj->...ij", J, k, J)
     # geometric term
-    P = np.eye(3) - u[..., :, None] * u[..., None, :]
     B = skew(lever)
     U = skew(u)
-    inv_l = (tau / length)[..., None, None]
     t = tau[..., None, None]
-    Kg_pp = (inv_l * P).sum(axis=-3)
-    Kg_pr = -(inv_l * (P @ B)).sum(axis=-3)
-    Kg_rp = (inv_l * (B @ P)).sum(axis=-3)
-    Kg_rr = (t * (U @ B) - inv_l * (B @ P @ B)).sum(axis=-3)
+    if robot.has_exit_pulleys:
+        # tau_i H_i in place of tau_i P_i / l_i (module docstring).
+        _, _, H = routed_hessians(robot, p[..., None, :] + lever)
+        G = t * H
+        Kg_pp = G.sum(axis=-3)
+        Kg_pr = -(G @ B).sum(axis=-3)
+        Kg_rp = (B @ G).sum(axis=-3)
+        Kg_rr = (t * (U @ B) - B @ G @ B).sum(axis=-3)
+    else:
+        P = np.eye(3) - u[..., :, None] * u[..., None, :]
+        inv_l = (tau / length)[..., None, None]
+        Kg_pp = (inv_l * P).sum(axis=-3)
+        Kg_pr = -(inv_l * (P @ B)).sum(axis=-3)
+        Kg_rp = (inv_l * (B @ P)).sum(axis=-3)
+        Kg_rr = (t * (U @ B) - inv_l * (B @ P @ B)).sum(axis=-3)
     K[..., 0:3, 0:3] += Kg_pp
     K[..., 0:3, 3:6] += Kg_pr
     K[..., 3:6, 0:3] += Kg_rp

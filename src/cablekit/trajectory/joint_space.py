@@ -42,6 +42,18 @@ With ``r_i = R b_i`` and the anchor's velocity ``w_i = p_dot + omega x r_i``:
 
 These run through the core functions (:func:`cablekit.inverse_kinematics` with the
 rotations, :func:`cablekit.solve_tensions` with the d'Alembert wrench), both compiled.
+
+Over swivel pulleys at the exits (docs/cable-models.md) the lengths are the routed
+``r beta + L_f`` and ``u_i`` is the unit free segment ``t_i`` (the gradient of the length in
+the anchor point), so ``rho_dot_i = t_i . w_i`` as above. The second derivative takes the
+Hessian of the routed length: ``H = p p^T / L_f + (t . e / h) n n^T``, with ``n`` the normal
+of the wheel's plane, ``p`` the unit in that plane perpendicular to ``t``, ``e`` the swivel
+direction and ``h`` the anchor's distance from the swivel axis (the free segment turns about
+its tangent point in the plane, and with the plane about the axis out of it), so
+``rho_ddot_i = t_i . a_i + (|w_i|^2 - (n . w_i)^2 - (t_i . w_i)^2) / L_f
++ (t_i . e_i / h_i) (n . w_i)^2 + e_i r_p alpha_ddot`` (``a_i`` the anchor's acceleration).
+For a straight branch (``r = 0``) this is the formula above. These profiles run through
+the core functions (compiled inverse kinematics and tensions) for either orientation.
 """
 
 from __future__ import annotations
@@ -52,9 +64,10 @@ from functools import cached_property
 import numpy as np
 
 from ..errors import InputError, ShapeError
-from ..kernels.reference import coordinate_extent
+from ..kernels.pulley import exit_pulley_geometry
+from ..kernels.reference import coordinate_extent, coordinate_floor
 from ..kernels.solve import METHODS
-from ..kernels.status import codes, labels
+from ..kernels.status import Status, codes, labels
 from ..kernels.tolerances import reachability_tolerance
 from ..kinematics import inverse_kinematics, jacobian
 from ..model.robot import Robot
@@ -480,7 +493,6 @@ def joint_space_profile(
     >>> prof.feasible, prof.cable_speeds.shape
     (True, (7001, 7))
     """
-    robot.refuse_exit_pulleys("the joint-space profile of a trajectory")
     if dynamics not in DYNAMICS:
         raise InputError(f"dynamics: expected one of {list(DYNAMICS)}, got {dynamics!r}")
     if backend not in BACKENDS:
@@ -521,7 +533,9 @@ def joint_space_profile(
         )
     if method == "auto":
         method = "exact" if n == m else "qp"
-    if R is not None:
+    if robot.has_exit_pulleys:
+        arrays = _profile_routed(robot, s, "numpy" if backend == "numpy" else "auto")
+    elif R is not None:
         # A rotating platform: the core functions (compiled IK and tension solves).
         arrays = _profile_rotating(robot, s)
     elif backend == "numba":
@@ -647,6 +661,70 @@ def _profile_rotating(robot, s):
     L = robot.motor_from_drum.T
     return {
         "branch_lengths": length,
+        "cable_lengths": ik.cable_lengths,
+        "cable_speeds": rhod,
+        "cable_accelerations": rhodd,
+        "degenerate": ik.degenerate,
+        "reachability_residual": ik.reachability_residual,
+        "motor_angles": ik.motor_angles,
+        "motor_rates": (rhod[:, bod] / rw) @ L,
+        "motor_accelerations": (rhodd[:, bod] / rw) @ L,
+    }
+
+
+def _profile_routed(robot, s, backend):
+    """Branch, drum and motor profiles over exit pulleys, fixed or rotating platform (module
+    docstring)."""
+    T = len(s.t)
+    m = robot.n_cables
+    R = None if s.rotation is None else np.asarray(s.rotation, dtype=float)
+    p = np.asarray(s.position, dtype=float)
+    ik = inverse_kinematics(robot, p, alpha=s.alpha, rotation=R, backend=backend)
+    if R is None:
+        r = np.broadcast_to(robot.anchors, (T, m, 3))
+        wv = np.broadcast_to(np.asarray(s.velocity, dtype=float)[:, None, :], (T, m, 3))
+        acc = np.broadcast_to(np.asarray(s.acceleration, dtype=float)[:, None, :], (T, m, 3))
+    else:
+        w = np.asarray(s.angular_velocity, dtype=float)[:, None, :]
+        dw = np.asarray(s.angular_acceleration, dtype=float)[:, None, :]
+        r = np.einsum("tij,mj->tmi", R, robot.anchors)
+        wv = np.asarray(s.velocity)[:, None, :] + np.cross(w, r)
+        acc = np.asarray(s.acceleration)[:, None, :] + np.cross(dw, r) + np.cross(w, np.cross(w, r))
+    B = p[:, None, :] + r
+    g = exit_pulley_geometry(
+        B,
+        robot.exit_points,
+        robot.exit_pulley_axis,
+        robot.exit_pulley_radius,
+        robot.exit_pulley_max_wrap,
+        floor=coordinate_floor(p, coordinate_extent(robot.exit_points, robot.anchors)),
+    )
+    t, e_dir, lf = g.free_unit, g.swivel_direction, g.free_lengths
+    axis = robot.exit_pulley_axis
+    d = B - robot.exit_points
+    h = np.linalg.norm(d - np.einsum("tmi,mi->tm", d, axis)[..., None] * axis, axis=-1)
+    n = np.cross(axis, e_dir)
+    wt = np.einsum("tmi,tmi->tm", t, wv)
+    wn = np.einsum("tmi,tmi->tm", n, wv)
+    vv = np.einsum("tmi,tmi->tm", wv, wv)
+    pulley = robot.exit_pulley_radius > 0
+    live = (g.status != Status.DEGENERATE) & (g.status != Status.NON_FINITE) & (lf > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # Straight branches (no pulley): the straight formula (h may vanish there).
+        curv = np.where(
+            pulley,
+            (vv - wn**2 - wt**2) / lf + np.einsum("tmi,tmi->tm", t, e_dir) / h * wn**2,
+            (vv - wt**2) / lf,
+        )
+    curv = np.where(live, curv, 0.0)
+    e = robot.loop_sign * robot.pulley_radius
+    rhod = wt + e * np.asarray(s.alpha_rate)[:, None]
+    rhodd = np.einsum("tmi,tmi->tm", t, acc) + curv + e * np.asarray(s.alpha_acceleration)[:, None]
+    bod = robot.branch_of_drum
+    rw = robot.drum_radius
+    L = robot.motor_from_drum.T
+    return {
+        "branch_lengths": ik.branch_lengths,
         "cable_lengths": ik.cable_lengths,
         "cable_speeds": rhod,
         "cable_accelerations": rhodd,

@@ -46,6 +46,7 @@ _COLORBAR_X = {"cables": 1.0, "workspace": 1.12}
 LEGEND_NAMES = {
     "frame": "frame",
     "exit_points": "exit points",
+    "exit_pulleys": "exit pulleys",
     "anchors": "anchor points",
     "cables": "cables",
     "platform": "platform",

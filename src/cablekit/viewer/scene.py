@@ -19,6 +19,7 @@ import numpy as np
 
 from ..errors import InputError, ShapeError
 from ..fileio import to_jsonable
+from ..kernels.pulley import exit_pulley_geometry
 from ..model.robot import Robot
 from ..statics import solve_tensions
 from .samples import (
@@ -100,7 +101,12 @@ COLORS = {
     "alpha_pointer": "#c44e52",
     "alpha_arc": "#c44e52",
     "path": "#2ca02c",
+    "exit_pulleys": "#8c564b",
 }
+
+WRAP_POINTS = 12
+"""Points of each cable's wrap over its exit pulley in the view (exit point to tangent
+point); the wheel's rim is drawn with 4 times as many."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -331,6 +337,34 @@ def _polyline(pieces: np.ndarray) -> np.ndarray:
     return joined.reshape(pieces.shape[:-3] + (-1, 3))
 
 
+def _exit_pulley_paths(robot: Robot, B: np.ndarray):
+    """The wraps (T, m, WRAP_POINTS + 1, 3), from each exit point to its tangent point, and
+    the rims of the wheels (T, k * (4 WRAP_POINTS + 2), 3) as a polyline, for anchor points
+    B (T, m, 3); straight branches have their exit point repeated as the wrap."""
+    g = exit_pulley_geometry(
+        B,
+        robot.exit_points,
+        robot.exit_pulley_axis,
+        robot.exit_pulley_radius,
+        robot.exit_pulley_max_wrap,
+    )
+    r = robot.exit_pulley_radius
+    u = robot.exit_pulley_axis
+    e = g.swivel_direction
+    C = g.centers
+
+    def on_wheel(phi):
+        # C + r (-cos phi e + sin phi u): phi = 0 at the exit point, phi = beta at T.
+        c, sn = np.cos(phi)[..., None], np.sin(phi)[..., None]
+        return C[..., None, :] + r[:, None, None] * (-c * e[..., None, :] + sn * u[:, None, :])
+
+    s = np.linspace(0.0, 1.0, WRAP_POINTS + 1)
+    wraps = on_wheel(g.wrap[..., None] * s)
+    full = np.linspace(0.0, 2 * np.pi, 4 * WRAP_POINTS + 1)
+    rims = on_wheel(np.broadcast_to(full, g.wrap.shape + full.shape))[:, r > 0]
+    return wraps, _polyline(rims)
+
+
 def _box_edges(corners: np.ndarray) -> np.ndarray:
     idx = np.array(BOX_EDGES)
     return _polyline(corners[..., idx, :])
@@ -461,7 +495,6 @@ def build_scene(
     """
     if not isinstance(robot, Robot):
         raise InputError(f"robot: expected a cablekit Robot, got {type(robot).__name__}")
-    robot.refuse_exit_pulleys("the 3-D view")
     t, p, a, R = _as_frames(robot, position, alpha, rotation, times)
     notes = []
     if len(t) > max_frames:
@@ -516,8 +549,16 @@ def build_scene(
     # Anchors B_i in F0: p + R b_i, shape (T, m, 3).
     B = p[:, None, :] + np.einsum("tij,mj->tmi", R, robot.anchors)
     A = np.broadcast_to(robot.exit_points, B.shape)
-    cables = _polyline(np.stack([A, B], axis=-2))  # (T, 3m, 3)
-    tau_v = np.repeat(tau, 3, axis=-1)  # one value per vertex, separator included
+    if robot.has_exit_pulleys:
+        # The wrap over each wheel, from the exit point to the tangent point, then the
+        # free segment (docs/cable-models.md); a branch without a pulley stays straight.
+        wrap_pts, rims = _exit_pulley_paths(robot, B)
+        cables = _polyline(np.concatenate([wrap_pts, B[..., None, :]], axis=-2))
+        per = WRAP_POINTS + 3  # the wrap, B and the separator
+    else:
+        cables = _polyline(np.stack([A, B], axis=-2))  # (T, 3m, 3)
+        per = 3
+    tau_v = np.repeat(tau, per, axis=-1)  # one value per vertex, separator included
     lo = float(robot.tension_limits[:, 0].min())
     hi = float(robot.tension_limits[:, 1].max())
     # Colour range: from tau_min to the largest tension shown (rounded up to 10 N, at most
@@ -534,10 +575,32 @@ def build_scene(
             value_range=(lo, c_hi),
             value_label="tension (N)",
             colorscale="Plasma",
-            labels=tuple(np.repeat(names, 3)),
+            labels=tuple(np.repeat(names, per)),
             size=5.0,
         )
     )
+    if robot.has_exit_pulleys:
+        nodes.append(
+            Node(
+                "exit_pulleys",
+                "lines",
+                frames(rims),
+                color=COLORS["exit_pulleys"],
+                labels=tuple(
+                    np.repeat(
+                        [
+                            f"pulley {n}"
+                            for n, r in zip(
+                                robot.cable_names, robot.exit_pulley_radius, strict=True
+                            )
+                            if r > 0
+                        ],
+                        4 * WRAP_POINTS + 2,
+                    )
+                ),
+                size=2.0,
+            )
+        )
     nodes.append(
         Node(
             "anchors",
