@@ -517,10 +517,8 @@ def test_straight_robots_are_unchanged(straight8):
 # ----------------------------------------------------------------------------- not yet
 def _refusals():
     from cablekit.interop.wcrfx import wcrfx_text
-    from cablekit.simulation.dynamics import dynamics_model
 
     return {
-        "the elastic simulation": lambda r: dynamics_model(r),
         "a WireX file": lambda r: wcrfx_text(r),
     }
 

@@ -434,8 +434,9 @@ class Robot:
             )
             raise InputError(
                 f"{self.name}: {analysis} does not model exit pulleys yet (cable(s) {names} "
-                "have exit_pulley): kinematics, statics, workspaces, trajectories and "
-                "stiffness do (docs/cable-models.md); remove exit_pulley for straight cables"
+                "have exit_pulley): kinematics, statics, workspaces, trajectories, the "
+                "elastic model and the view do (docs/cable-models.md); remove exit_pulley "
+                "for straight cables"
             )
 
     # ------------------------------------------------------------------ sizes

@@ -10,6 +10,11 @@ The model (derived in ``docs/simulation.md``):
   ``l_i``. Its free (unstretched) length is ``L_i = rho_i(t) - e_i r_p alpha``: the drums pay
   out ``rho_i`` and the pulley moves cable between the loop's branches (``e = -1, +1``;
   zero stretch gives back the rigid model ``rho_i = l_i + e_i r_p alpha`` of design §4).
+- Over a swivel pulley at the exit (docs/cable-models.md), ``l_i`` is the routed length
+  ``r beta + L_f`` (the cable slides over the wheel: one tension along the wrap and the free
+  segment) and ``u_i`` the unit free segment from the tangent point, the gradient of ``l_i``
+  in the anchor point, so that the equations below hold unchanged; a branch whose routed
+  geometry is degenerate has ``u_i = 0``.
 - Stretch ``s_i = l_i - L_i``. Elastic potential ``V_i = EA s_i^2 / (2 L_i)`` for
   ``s_i > 0`` and 0 otherwise (a slack branch stores nothing). Tension
   ``tau_i = max(0, EA s_i / L_i + (c_i / L_i) ds_i/dt)`` when ``s_i > 0``, else 0
@@ -50,6 +55,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, ShapeError
+from ..kernels.pulley import exit_pulley_geometry, reference_directions
+from ..kernels.reference import coordinate_extent, coordinate_floor
 from ..model.robot import Robot
 from ..spatial import quaternion_from_rotation, unit_quaternion_rotation
 
@@ -106,6 +113,10 @@ class DynamicsModel:
         Constant pulley load (N m).
     environment_load : bool
         True for the ``environment`` pulley-load form (the load also acts on the platform).
+    exit_pulleys : tuple or None
+        ``(radius (m,), unit axis (m, 3), reference directions (m, 3), max_wrap (m,),
+        coordinate extent)`` of the swivel pulleys at the exits
+        (:func:`cablekit.kernels.routing.pulley_branch`); None for straight branches.
     """
 
     robot: Robot
@@ -125,6 +136,7 @@ class DynamicsModel:
     gravity: np.ndarray
     gamma: float
     environment_load: bool
+    exit_pulleys: tuple | None = None
 
     @property
     def n_cables(self) -> int:
@@ -148,6 +160,7 @@ class DynamicsModel:
             np.ascontiguousarray(self.gravity),
             float(self.gamma),
             bool(self.environment_load),
+            self.exit_pulleys,
         )
 
 
@@ -189,7 +202,6 @@ def dynamics_model(robot: Robot, *, gamma: float = 0.0, pulley_load: str | None 
             f"{robot.name}: the elastic simulation needs a rigid platform (motion spatial or "
             f"translational), got motion {robot.motion!r}"
         )
-    robot.refuse_exit_pulleys("the elastic simulation")
     robot.require("the elastic simulation", "stiffness", "inertia")
     ea = _check_nonnegative(robot.stiffness, "stiffness", strict=True)
     c = _check_nonnegative(robot.damping, "damping", strict=False)
@@ -235,6 +247,24 @@ def dynamics_model(robot: Robot, *, gamma: float = 0.0, pulley_load: str | None 
         gravity=np.asarray(robot.gravity, dtype=float),
         gamma=gamma,
         environment_load=load == "environment",
+        exit_pulleys=_exit_pulleys(robot, np.asarray(robot.anchors, dtype=float) - com),
+    )
+
+
+def _exit_pulleys(robot: Robot, anchors):
+    """The exit pulleys' arrays of :class:`DynamicsModel` (None without pulleys)."""
+    if not robot.has_exit_pulleys:
+        return None
+
+    def c(a):
+        return np.ascontiguousarray(a, dtype=float)
+
+    return (
+        c(robot.exit_pulley_radius),
+        c(robot.exit_pulley_axis),
+        c(reference_directions(robot.exit_pulley_axis)),
+        c(robot.exit_pulley_max_wrap),
+        float(coordinate_extent(robot.exit_points, anchors)),
     )
 
 
@@ -442,9 +472,21 @@ def cable_state(model: DynamicsModel, y, rho, rho_rate) -> CableState:
     R = rotation_from_quaternion(y[..., 3:7])
     w = np.einsum("...ij,...j->...i", R, y[..., 10:13])  # angular velocity in F0
     lever = np.einsum("...ij,mj->...mi", R, model.anchors)
-    d = y[..., None, 0:3] + lever - model.exit_points
-    length = np.linalg.norm(d, axis=-1)
-    u = d / length[..., None]
+    if model.exit_pulleys is None:
+        d = y[..., None, 0:3] + lever - model.exit_points
+        length = np.linalg.norm(d, axis=-1)
+        u = d / length[..., None]
+    else:
+        radius, axis, _, max_wrap, extent = model.exit_pulleys
+        g = exit_pulley_geometry(
+            y[..., None, 0:3] + lever,
+            model.exit_points,
+            axis,
+            radius,
+            max_wrap,
+            floor=coordinate_floor(y[..., 0:3], extent),
+        )
+        length, u = g.lengths, g.free_unit
     vb = y[..., None, 7:10] + np.cross(w[..., None, :], lever)
     ldot = np.einsum("...mi,...mi->...m", u, vb)
     L = np.asarray(rho, dtype=float) - model.loop_term * y[..., None, 13]

@@ -25,6 +25,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ..kernels.geometry import length_floor
+from ..kernels.routing import pulley_branch
 from ..kernels.status import Status
 
 __all__ = ["rhs_kernel", "integrate_kernel", "SPEED_LIMIT", "STRAIN_LIMIT"]
@@ -122,13 +124,17 @@ def rhs_kernel(
     g,
     gamma,
     env,
+    pulleys,
     dy,
     tau,
     strain,
 ):
     """Right-hand side for one state; writes ``dy`` (15,), ``tau`` (m,) and ``strain`` (m,).
 
-    Returns the number of taut branches.
+    ``pulleys`` is None for straight branches (that code is then all that is compiled), or
+    ``(radius, axis, reference, max_wrap, extent)`` of the exit pulleys
+    (:func:`cablekit.kernels.routing.pulley_branch`): the length is then the routed one and
+    the force acts along the free segment. Returns the number of taut branches.
     """
     m = a.shape[0]
     R = np.empty((3, 3))
@@ -149,13 +155,22 @@ def rhs_kernel(
         r0 = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
         r1 = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
         r2 = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
-        d0 = y[0] + r0 - a[i, 0]
-        d1 = y[1] + r1 - a[i, 1]
-        d2 = y[2] + r2 - a[i, 2]
-        ln = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-        u0 = d0 / ln
-        u1 = d1 / ln
-        u2 = d2 / ln
+        if pulleys is None:
+            d0 = y[0] + r0 - a[i, 0]
+            d1 = y[1] + r1 - a[i, 1]
+            d2 = y[2] + r2 - a[i, 2]
+            ln = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+            u0 = d0 / ln
+            u1 = d1 / ln
+            u2 = d2 / ln
+        else:
+            ln, _, _, _, _, u0, u1, u2, _ = pulley_branch(
+                y[0] + r0, y[1] + r1, y[2] + r2, a[i, 0], a[i, 1], a[i, 2],
+                pulleys[1][i, 0], pulleys[1][i, 1], pulleys[1][i, 2],
+                pulleys[2][i, 0], pulleys[2][i, 1], pulleys[2][i, 2],
+                pulleys[0][i], pulleys[3][i],
+                length_floor(y[0], y[1], y[2], pulleys[4]),
+            )  # fmt: skip
         L = rho[i] - e[i] * y[13]
         s = ln - L
         strain[i] = s / L
@@ -267,6 +282,7 @@ def integrate_kernel(
     g,
     gamma,
     env,
+    pulleys,
     free_fall_limit,
     out_t,
     out_y,
@@ -320,6 +336,7 @@ def integrate_kernel(
         g,
         gamma,
         env,
+        pulleys,
         k1,
         tau,
         strain,
@@ -359,6 +376,7 @@ def integrate_kernel(
             g,
             gamma,
             env,
+            pulleys,
             k2,
             tau,
             strain,
@@ -384,6 +402,7 @@ def integrate_kernel(
             g,
             gamma,
             env,
+            pulleys,
             k3,
             tau,
             strain,
@@ -410,6 +429,7 @@ def integrate_kernel(
             g,
             gamma,
             env,
+            pulleys,
             k4,
             tau,
             strain,
@@ -451,6 +471,7 @@ def integrate_kernel(
             g,
             gamma,
             env,
+            pulleys,
             k1,
             tau,
             strain,
