@@ -207,9 +207,15 @@ def test_twin_reference_tilt_is_the_simulations(cdsmg):
 def test_tilt_only_identified_within_3_sigma(cdsmg, imu_fit):
     log, truth, res = imu_fit
     assert res.ok and res.model == "elastic" and res.quantity == "orientation"
-    ident = res.free & (res.sigma < 0.5 * default_scales(cdsmg))
-    assert ident.any()
-    z = np.abs(res.estimate - truth)[ident] / res.sigma[ident]
+    # From the IMU alone the data determine combinations of parameters rather than single
+    # ones: the eigenvectors of the covariance (in units of the typical errors) with sigma
+    # below one half. Along each, the estimate is within 3 sigma of the injected error.
+    s = default_scales(cdsmg)[res.free]
+    lam, V = np.linalg.eigh(res.covariance / np.outer(s, s))
+    keep = lam < 0.25
+    assert keep.sum() >= 5
+    err = (res.estimate - truth)[res.free] / s
+    z = np.abs(V[:, keep].T @ err) / np.sqrt(lam[keep])
     assert z.max() < 3.0
     # The weighted residual has unit variance; the held-out orientation mismatch falls from
     # the tilt the errors cause to the IMU's noise (0.05 deg per axis).
@@ -328,3 +334,25 @@ def test_plan_for_the_imu_alone(cdsmg):
     assert J.shape == (2, 3, len(ck.calibration.parameter_names(cdsmg)))
     with pytest.raises(InputError, match="channels: expected position\\+imu or imu, got 'x'"):
         plan_poses(cdsmg, 3, channels="x")
+
+
+def test_no_equilibrium_at_the_estimate_is_a_status(cdsmg, monkeypatch, tmp_path):
+    from cablekit.calibration.elastic import ElasticModel
+
+    P, al = _poses(10)
+    log, _ = twin_log(cdsmg, P, alpha=al, seed=3)
+    real = ElasticModel.converged
+
+    def first_fails(self, x):
+        ok = real(self, x).copy()
+        if np.any(x != 0):  # at the estimate, not at the nominal robot
+            ok[0] = False
+        return ok
+
+    monkeypatch.setattr(ElasticModel, "converged", first_fails)
+    res = identify(cdsmg, _imu_only(log))
+    assert res.status == "not-converged" and not res.ok
+    assert "no elastic equilibrium at the estimate for sample(s) 0" in res.message
+    assert "no calibrated robot" in res.message
+    with pytest.raises(CablekitError, match="calibration failed"):
+        write_calibrated_robot(cdsmg, res, tmp_path / "cal.yaml")

@@ -308,7 +308,6 @@ class ElasticModel:
         dq, dq_rho = self.pose_derivatives(x)
         r = self.robot
         m, d = r.n_cables, r.n_drums
-        T = y.shape[0]
         blocks, blocks_rho = [], []
         if self.has_imu:
             tr = np.trace(M, axis1=-2, axis2=-1)
@@ -320,9 +319,7 @@ class ElasticModel:
         if self.has_position:
             blocks.append(dq[:, 0:3])
             blocks_rho.append(dq_rho[:, 0:3])
-        J = np.concatenate(blocks, axis=1)
-        assert J.shape == (T, y.shape[1], self.n_params)
-        return y, J, np.concatenate(blocks_rho, axis=1)
+        return y, np.concatenate(blocks, axis=1), np.concatenate(blocks_rho, axis=1)
 
     def pose_derivatives(self, x):
         """d q / d x (T, 7, n) and d q / d rho (T, 7, m) at the equilibria of ``x``
