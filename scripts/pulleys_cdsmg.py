@@ -64,8 +64,7 @@ def main(argv=None) -> int:
         tens = " ".join(f"{x:6.2f}" for x in tau) + ("" if feasible else " (infeasible)")
         wr = f"{np.degrees(wrap).min():5.1f} - {np.degrees(wrap).max():5.1f}"
         print(
-            f"{label:22s} {vol:10.4f} {ch:>8s}  {tens:48s} "
-            f"{np.abs(tau - t0).max():14.3f} {wr:>20s}"
+            f"{label:22s} {vol:10.4f} {ch:>8s}  {tens:48s} {np.abs(tau - t0).max():14.3f} {wr:>20s}"
         )
     print("evaluation times (s): " + ", ".join(f"{r[0]}: {r[5]:.1f}" for r in rows))
     return 0

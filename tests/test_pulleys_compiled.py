@@ -145,8 +145,9 @@ def test_compiled_tensions_through_the_pulleys(pulley8):
 
 @pytest.mark.parametrize("seed", range(2))
 def test_units_kernel_is_the_branches_kernel(seed):
-    """The workspace's lean kernel: the same free directions, the pose flags of the branch
-    statuses and the wraps beyond the range."""
+    """The workspace's lane kernel: the same free directions, the pose flags of the branch
+    statuses and the wraps beyond the range (400 positions: six blocks of 64 and a partial
+    one; degenerate, non-finite and straight branches among them)."""
     from cablekit.kernels.routing import pose_flags, routed_units
 
     rng = np.random.default_rng(20 + seed)
@@ -160,11 +161,15 @@ def test_units_kernel_is_the_branches_kernel(seed):
     anchors = 0.2 * rng.normal(size=(m, 3))
     P = 2.0 * rng.normal(size=(400, 3))
     P[0] = A[3] - anchors[3] + 2.0 * u[3]  # on a swivel axis: degenerate
+    P[1] = 1e300  # an overflow: non-finite
+    n3 = np.cross(u[2], [1.0, 0.0, 0.0])
+    P[2] = A[2] - anchors[2] + r[2] * n3 / np.linalg.norm(n3)  # at the wheel's centre
     pulleys = (r, u, wmax)
     extent = coordinate_extent(A, anchors)
     _, _, _, unit, status = routed_branches(P, None, anchors, A, pulleys, extent)
     unit2, flag, wrap_out = routed_units(P, anchors, A, pulleys, extent)
-    np.testing.assert_array_equal(unit2, unit)
+    np.testing.assert_allclose(unit2, unit, rtol=0, atol=1e-14)
     np.testing.assert_array_equal(flag, pose_flags(status))
     np.testing.assert_array_equal(wrap_out, (status == U).any(axis=-1))
-    assert flag[0] == 1 and wrap_out.any() and not wrap_out.all()
+    assert flag[0] == 1 and flag[1] == 2 and flag[2] == 1
+    assert wrap_out.any() and not wrap_out.all()

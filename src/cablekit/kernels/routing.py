@@ -21,6 +21,7 @@ from numba import njit
 
 from .batch import run_threads
 from .geometry import jacobian_row, length_floor, rotated_anchor, wrench_column
+from .lanes import FASTMATH, LANES
 from .pulley import reference_directions
 from .status import Status
 
@@ -44,13 +45,16 @@ TWO_PI = 2.0 * np.pi
 
 
 @njit(cache=True, inline="always")
-def pulley_branch(bx, by, bz, ax, ay, az, ux, uy, uz, nx, ny, nz, r, wmax, floor):
+def pulley_branch(bx, by, bz, ax, ay, az, ux, uy, uz, nx, ny, nz, r, wmax, floor, lengths=True):
     """One branch from exit ``a`` (swivel axis ``u``, reference direction ``n``, radius
     ``r``, largest wrap ``wmax``) to the anchor point ``b``, all in F0.
 
     Returns ``(length, wrap, Tx, Ty, Tz, tx, ty, tz, status)``: the routed length
     ``r beta + L_f``, the wrap angle, the tangent point (the exit point when ``r == 0``), the
-    unit free direction from T to B (zero where degenerate) and the branch's status.
+    unit free direction from T to B (zero where degenerate) and the branch's status. With
+    ``lengths`` False (a constant of the caller: the workspace needs directions and
+    statuses only) the arc tangent is skipped where the wrap is at most pi and the range
+    at least pi; the wrap and the length returned are then not the branch's.
     """
     dx = bx - ax
     dy = by - ay
@@ -100,11 +104,15 @@ def pulley_branch(bx, by, bz, ax, ay, az, ux, uy, uz, nx, ny, nz, r, wmax, floor
     # as the product (qx + i qy)(r + i lf), which is (cx + i cy) times D^2 / r. Their sum
     # lies in (-pi, 3 pi / 2]; atan2 gives it less 2 pi above pi, which needs the first
     # angle above pi / 2 (qx < 0 < qy): there beta < 0, clipped to 0 as in the NumPy model.
-    phi = np.arctan2(cy, cx)
-    if qx < 0.0 and qy > 0.0 and phi < 0.0:
+    if not lengths and cy >= 0.0 and wmax >= np.pi:
+        # beta = pi - atan2(cy, cx) is at most pi (cy >= 0): within the range.
         wrap = 0.0
     else:
-        wrap = min(max(np.pi - phi, 0.0), TWO_PI)
+        phi = np.arctan2(cy, cx)
+        if qx < 0.0 and qy > 0.0 and phi < 0.0:
+            wrap = 0.0
+        else:
+            wrap = min(max(np.pi - phi, 0.0), TWO_PI)
     Tx = ax + (r + cx) * ex + cy * ux
     Ty = ay + (r + cx) * ey + cy * uy
     Tz = az + (r + cx) * ez + cy * uz
@@ -188,48 +196,123 @@ def routed_branches_kernel(
             status[s, i] = st
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, fastmath=FASTMATH, error_model="numpy")
 def routed_units_kernel(
     p, anchors, exits, axis, reference, radius, max_wrap, extent, unit, flag, wrap_out
 ):
     """The free directions ``unit`` (N, m, 3) of positions ``p`` (N, 3) (anchors already
     rotated), the pose flags ``flag`` (N,) int8 of :func:`pose_flags` and whether a wrap is
-    beyond its range, ``wrap_out`` (N,) bool: what the workspace kernels need, written
-    without the per-branch arrays of :func:`routed_branches_kernel`."""
+    beyond its range, ``wrap_out`` (N,) bool: what the workspace kernels need.
+
+    The model of :func:`pulley_branch`, over blocks of :data:`~cablekit.kernels.lanes.LANES`
+    positions with the position innermost and selects instead of branches (so that the
+    arithmetic is vectorised, as in the workspace kernels); the wrap's arc tangent runs in a
+    second, scalar pass over the lanes whose wrap may exceed the range (``beta > pi``, or a
+    range below pi).
+    """
     n = p.shape[0]
     m = anchors.shape[0]
-    for s in range(n):
-        floor = length_floor(p[s, 0], p[s, 1], p[s, 2], extent)
-        f = 0
-        out = False
+    fl = np.empty(LANES)
+    tx = np.empty(LANES)
+    ty = np.empty(LANES)
+    tz = np.empty(LANES)
+    cxs = np.empty(LANES)
+    cys = np.empty(LANES)
+    qxs = np.empty(LANES)
+    qys = np.empty(LANES)
+    need = np.empty(LANES, dtype=np.bool_)
+    any_nf = np.empty(LANES, dtype=np.bool_)
+    any_deg = np.empty(LANES, dtype=np.bool_)
+    out = np.empty(LANES, dtype=np.bool_)
+    pw = np.empty((3, LANES))
+    for i0 in range(0, n, LANES):
+        for b in range(LANES):
+            s = min(i0 + b, n - 1)
+            pw[0, b] = p[s, 0]
+            pw[1, b] = p[s, 1]
+            pw[2, b] = p[s, 2]
+            fl[b] = length_floor(p[s, 0], p[s, 1], p[s, 2], extent)
+            any_nf[b] = False
+            any_deg[b] = False
+            out[b] = False
         for i in range(m):
-            _, _, _, _, _, tx, ty, tz, st = pulley_branch(
-                p[s, 0] + anchors[i, 0],
-                p[s, 1] + anchors[i, 1],
-                p[s, 2] + anchors[i, 2],
-                exits[i, 0],
-                exits[i, 1],
-                exits[i, 2],
-                axis[i, 0],
-                axis[i, 1],
-                axis[i, 2],
-                reference[i, 0],
-                reference[i, 1],
-                reference[i, 2],
-                radius[i],
-                max_wrap[i],
-                floor,
-            )
-            unit[s, i, 0] = tx
-            unit[s, i, 1] = ty
-            unit[s, i, 2] = tz
-            if st == NON_FINITE:
-                f = 2
-            elif st == DEGENERATE and f == 0:
-                f = 1
-            out = out or st == UNREACHABLE
-        flag[s] = f
-        wrap_out[s] = out
+            ax, ay, az = exits[i, 0], exits[i, 1], exits[i, 2]
+            bx, by, bz = anchors[i, 0], anchors[i, 1], anchors[i, 2]
+            r = radius[i]
+            wm = max_wrap[i]
+            if not r > 0.0:
+                for b in range(LANES):
+                    dx = pw[0, b] + bx - ax
+                    dy = pw[1, b] + by - ay
+                    dz = pw[2, b] + bz - az
+                    ln = np.sqrt(dx * dx + dy * dy + dz * dz)
+                    deg = ln < fl[b]
+                    il = 0.0 if deg else 1.0 / ln
+                    tx[b] = dx * il
+                    ty[b] = dy * il
+                    tz[b] = dz * il
+                    any_deg[b] = any_deg[b] or deg
+                    any_nf[b] = any_nf[b] or not abs(ln) < np.inf
+                    need[b] = False
+            else:
+                ux, uy, uz = axis[i, 0], axis[i, 1], axis[i, 2]
+                nx, ny, nz = reference[i, 0], reference[i, 1], reference[i, 2]
+                ir = 1.0 / r
+                for b in range(LANES):
+                    dx = pw[0, b] + bx - ax
+                    dy = pw[1, b] + by - ay
+                    dz = pw[2, b] + bz - az
+                    along = dx * ux + dy * uy + dz * uz
+                    px = dx - along * ux
+                    py = dy - along * uy
+                    pz = dz - along * uz
+                    h = np.sqrt(px * px + py * py + pz * pz)
+                    on_axis = h < fl[b]
+                    ih = 1.0 / h
+                    ex = nx if on_axis else px * ih
+                    ey = ny if on_axis else py * ih
+                    ez = nz if on_axis else pz * ih
+                    qx = h - r
+                    D = np.sqrt(qx * qx + along * along)
+                    inside = not (D - r > fl[b])
+                    lf = 0.0 if inside else np.sqrt(max((D - r) * (D + r), 0.0))
+                    D2 = D * D
+                    k = r / (D2 if D2 > 0.0 else 1.0)
+                    cx = k * (r * qx - lf * along)
+                    cy = k * (r * along + lf * qx)
+                    tx[b] = 0.0 if inside else (cy * ex - cx * ux) * ir
+                    ty[b] = 0.0 if inside else (cy * ey - cx * uy) * ir
+                    tz[b] = 0.0 if inside else (cy * ez - cx * uz) * ir
+                    Tx = ax + (r + cx) * ex + cy * ux
+                    Ty = ay + (r + cx) * ey + cy * uy
+                    Tz = az + (r + cx) * ez + cy * uz
+                    nf = not (
+                        abs(lf) < np.inf and abs(Tx) < np.inf and abs(Ty) < np.inf
+                        and abs(Tz) < np.inf
+                    )  # fmt: skip
+                    deg = on_axis or inside
+                    any_deg[b] = any_deg[b] or deg
+                    any_nf[b] = any_nf[b] or nf
+                    need[b] = (cy < 0.0 or wm < np.pi) and not deg and not nf
+                    cxs[b] = cx
+                    cys[b] = cy
+                    qxs[b] = qx
+                    qys[b] = along
+                for b in range(LANES):
+                    if need[b]:
+                        phi = np.arctan2(cys[b], cxs[b])
+                        if qxs[b] < 0.0 and qys[b] > 0.0 and phi < 0.0:
+                            w = 0.0
+                        else:
+                            w = min(max(np.pi - phi, 0.0), TWO_PI)
+                        out[b] = out[b] or w > wm
+            for b in range(min(LANES, n - i0)):
+                unit[i0 + b, i, 0] = tx[b]
+                unit[i0 + b, i, 1] = ty[b]
+                unit[i0 + b, i, 2] = tz[b]
+        for b in range(min(LANES, n - i0)):
+            flag[i0 + b] = 2 if any_nf[b] else (1 if any_deg[b] else 0)
+            wrap_out[i0 + b] = out[b]
 
 
 def routed_units(position, anchors, exit_points, pulleys, extent):
