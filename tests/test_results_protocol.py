@@ -74,6 +74,8 @@ NOT_RESULTS = {
     "cablekit.kernels.status.Status": "the status enum",
     "cablekit.kernels.pulley.PulleyGeometry": "the core's geometry arrays of the routed "
     "branches, like branch vectors (per-branch codes; inverse kinematics gives the verdict)",
+    "cablekit.kernels.catenary.CatenarySolution": "the core's catenary arrays (per-cable "
+    "codes; cable_statics and sag_inverse_kinematics give the verdict)",
     "cablekit.report.runner.Stage": "the reproduction's machinery",
     "cablekit.report.runner.Context": "the reproduction's machinery",
     "cablekit.report.runner.StageOutput": "the reproduction's machinery",
@@ -165,6 +167,9 @@ def instances(cdsmg_b):
     eq = static_equilibrium(r, ik.cable_lengths[0], initial_position=pos[0])
     out = {
         "TensionResult": ck.solve_tensions(r, pos, gamma=0.5),
+        "CableStaticsResult": ck.cable_statics(
+            r.replace(linear_density=np.full(7, 0.01)), pos, cable_model="catenary"
+        ),
         "InverseKinematicsResult": ik,
         "InverseKinematicsResult[numpy]": ik_numpy,
         "ForwardKinematicsResult": ck.forward_kinematics(r, ik.motor_angles[:2]),
@@ -232,6 +237,7 @@ def test_every_result_class_has_an_instance(instances):
 
 CASES = [
     "TensionResult",
+    "CableStaticsResult",
     "InverseKinematicsResult",
     "InverseKinematicsResult[numpy]",
     "ForwardKinematicsResult",

@@ -40,6 +40,7 @@ from .spatial import (
     rpy_from_rotation,
     tilt_angle,
 )
+from .sag import CableStaticsResult, cable_statics, sag_inverse_kinematics
 from .statics import (
     TensionOptions,
     TensionResult,
@@ -54,6 +55,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "BudgetError",
+    "CableStaticsResult",
     "CablekitError",
     "ForwardKinematicsResult",
     "InputError",
@@ -70,6 +72,7 @@ __all__ = [
     "branch_vectors",
     "exit_pulley_geometry",
     "builtin_names",
+    "cable_statics",
     "coordinate_jacobian",
     "coordinates_from_pose",
     "euler_from_rotation",
@@ -88,6 +91,7 @@ __all__ = [
     "rotation_from_quaternion",
     "rotation_from_rpy",
     "rpy_from_rotation",
+    "sag_inverse_kinematics",
     "solve_tensions",
     "tension_violations",
     "tilt_angle",

@@ -39,6 +39,19 @@ def _flatten(record: dict, robot) -> dict:
         "branch_lengths": robot.cable_names,
         "cable_lengths": robot.cable_names,
         "tensions": robot.cable_names,
+        **{
+            k: robot.cable_names
+            for k in (
+                "exit_tensions",
+                "unstretched_lengths",
+                "straight_lengths",
+                "horizontal_forces",
+                "vertical_forces",
+                "sag_unstretched_lengths",
+                "sag_tensions",
+                "sag_exit_tensions",
+            )
+        },
         "drum_angles": robot.drum_names,
         "motor_angles": robot.motor_names,
         "motor_torques": robot.motor_names,
@@ -141,7 +154,57 @@ EULER_OPTION = typer.Option(
 )
 DEGREES_OPTION = typer.Option(False, "--degrees", help="Orientation angles in degrees.")
 JSON_OPTION = typer.Option(False, "--json", help="Print JSON.")
+CABLE_MODEL_OPTION = typer.Option(
+    None,
+    "--cable-model",
+    help="straight, elastic or catenary (default: the robot file's statics.cable_model); "
+    "elastic and catenary add the unstretched lengths and both end tensions "
+    "(docs/cable-models.md).",
+)
 CSV_OPTION = typer.Option(False, "--csv", help="Print CSV.")
+
+
+def _with_sag(records, robot, cm, pos, rot, keys) -> list[dict]:
+    """IK records with the cable model's lengths and tensions at the equilibrium
+    (``sag_``-prefixed keys; the geometric ones are unchanged)."""
+    from ..sag import cable_statics
+
+    sag = cable_statics(robot, pos, rotation=rot, cable_model=cm).records()
+    return [
+        {**rec, **{f"sag_{k}": s[k] for k in keys}} for rec, s in zip(records, sag, strict=True)
+    ]
+
+
+def _statics_with_sag(r, cm, pos, rot, gm, pulley_load, model, method, as_json, as_csv, many):
+    """``cablekit statics`` with elastic or catenary cables: the equilibrium of
+    :func:`cablekit.sag.cable_statics`; torques and violations from the exit tensions (the
+    winches' load)."""
+    from ..sag import cable_statics
+    from ..statics import tension_violations
+    from ..transmission import motor_torques_from_tensions
+
+    res = cable_statics(
+        r, pos, rotation=rot, gamma=gm, pulley_load=pulley_load, model=model, method=method,
+        cable_model=cm,
+    )  # fmt: skip
+    lo, hi = r.tension_limits[:, 0], r.tension_limits[:, 1]
+    records = []
+    for rec in res.records():
+        exit_t = np.asarray(rec["exit_tensions"], dtype=float)
+        both = np.concatenate([np.asarray(rec["tensions"], dtype=float), exit_t])
+        bad = rec["status"] in ("singular", "non-finite")
+        records.append(
+            {
+                **rec,
+                "cable_model": cm,
+                "method": res.method,
+                # Smallest distance of a tension, at either end, to its limits (N).
+                "margin": float(np.min(np.minimum(both - np.tile(lo, 2), np.tile(hi, 2) - both))),
+                "motor_torques": motor_torques_from_tensions(r, exit_t).tolist(),
+                "violations": [] if bad else tension_violations(r, exit_t),
+            }
+        )
+    _print(records, r, as_json=as_json, as_csv=as_csv, many=many, human=print_statics)
 
 
 def register(app: typer.Typer) -> None:
@@ -231,13 +294,16 @@ def register(app: typer.Typer) -> None:
         poses: Path | None = typer.Option(
             None, "--poses", help="CSV of poses (x,y,z[,alpha,...])."
         ),
+        cable_model: str | None = CABLE_MODEL_OPTION,
         as_json: bool = JSON_OPTION,
         as_csv: bool = CSV_OPTION,
     ) -> None:
         """Inverse kinematics: branch, paid-out cable, drum and motor coordinates."""
         from ..kinematics import inverse_kinematics
+        from ..sag import cable_model_of
 
         r = load(robot)
+        cm = cable_model_of(r, cable_model)
         if poses is not None:
             _not_with_poses(
                 position=position, alpha=alpha, rpy=rpy, quaternion=quaternion, rotation=rotation
@@ -247,9 +313,11 @@ def register(app: typer.Typer) -> None:
             R = _pose_rotation(r, rpy, quaternion, rotation, euler, degrees)
             pos, al, rot, _ = _single_pose(position, alpha, R, 0.0)
         ik = inverse_kinematics(r, pos, alpha=al, rotation=rot)
-        _print(
-            ik.records(), r, as_json=as_json, as_csv=as_csv, many=poses is not None, human=print_ik
-        )
+        records = ik.records()
+        if cm != "straight":
+            records = _with_sag(records, r, cm, pos, rot, ("unstretched_lengths", "tensions",
+                                                           "exit_tensions", "status"))  # fmt: skip
+        _print(records, r, as_json=as_json, as_csv=as_csv, many=poses is not None, human=print_ik)
 
     @app.command("fk")
     def fk_cmd(
@@ -330,13 +398,16 @@ def register(app: typer.Typer) -> None:
         poses: Path | None = typer.Option(
             None, "--poses", help="CSV of poses (x,y,z[,gamma,...])."
         ),
+        cable_model: str | None = CABLE_MODEL_OPTION,
         as_json: bool = JSON_OPTION,
         as_csv: bool = CSV_OPTION,
     ) -> None:
         """Cable tensions and motor torques balancing gravity and the pulley load."""
+        from ..sag import cable_model_of
         from ..statics import solve_tensions, tension_violations
 
         r = load(robot)
+        cm = cable_model_of(r, cable_model)
         if poses is not None:
             _not_with_poses(
                 position=position,
@@ -350,6 +421,11 @@ def register(app: typer.Typer) -> None:
         else:
             R = _pose_rotation(r, rpy, quaternion, rotation, euler, degrees)
             pos, al, rot, gm = _single_pose(position, alpha, R, gamma)
+        if cm != "straight":
+            _statics_with_sag(
+                r, cm, pos, rot, gm, pulley_load, model, method, as_json, as_csv, poses is not None
+            )
+            return
         res = solve_tensions(
             r, pos, rotation=rot, gamma=gm, pulley_load=pulley_load, model=model, method=method
         )

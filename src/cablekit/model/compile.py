@@ -494,6 +494,28 @@ def _check_statics(spec: RobotSpec, problems: Problems) -> None:
     st = spec.statics
     if st.model not in st.models:
         problems.append(("statics.model", f"{st.model!r} is not in statics.models {st.models}"))
+    if st.cable_model in ("elastic", "catenary"):
+        # Sag and stretch need EA; the straight model does without (module docstring).
+        for i, c in enumerate(spec.cables):
+            if c.stiffness is None and spec.cable_defaults.stiffness is None:
+                problems.append(
+                    (
+                        f"cables[{i}].stiffness",
+                        f"statics.cable_model {st.cable_model!r} needs the axial stiffness EA "
+                        "(N); give it here or in cable_defaults.stiffness",
+                    )
+                )
+    if st.cable_model == "catenary":
+        for i, c in enumerate(spec.cables):
+            if (c.exit_pulley or spec.cable_defaults.exit_pulley) is not None:
+                problems.append(
+                    (
+                        f"cables[{i}].exit_pulley",
+                        "statics.cable_model 'catenary' does not model exit pulleys yet; "
+                        "remove exit_pulley or use cable_model 'straight' or 'elastic'",
+                    )
+                )
+                break
 
 
 def _bounds(spec: RobotSpec, problems: Problems) -> tuple:
@@ -667,6 +689,7 @@ def compile_spec(spec: RobotSpec, source: str | None = None) -> Robot:
         gravity=np.array(spec.gravity, dtype=float),
         static_model=spec.statics.model,
         pulley_load=spec.statics.pulley_load,
+        cable_model=spec.statics.cable_model,
         static_models=tuple(spec.statics.models),
         home_position=np.array(spec.home.position, dtype=float),
         home_alpha=float(spec.home.alpha),

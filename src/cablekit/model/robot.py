@@ -234,6 +234,9 @@ class Robot:
         the wheel; ``[0, 0, 1]`` where there is no pulley (unused there).
     exit_pulley_max_wrap : ndarray (m,)
         Largest wrap angle each pulley allows (rad); pi where there is no pulley.
+    cable_model : str
+        The default cable model of the sag-aware analyses (:mod:`cablekit.sag`):
+        ``straight``, ``elastic`` or ``catenary`` (``statics.cable_model``).
     """
 
     name: str
@@ -276,6 +279,7 @@ class Robot:
     exit_pulley_radius: np.ndarray | None = None
     exit_pulley_axis: np.ndarray | None = None
     exit_pulley_max_wrap: np.ndarray | None = None
+    cable_model: str = "straight"
     source: str | None = field(default=None, compare=False)
 
     def __post_init__(self):

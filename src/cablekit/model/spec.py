@@ -465,6 +465,12 @@ class StaticsSpec(_Spec):
         description="platform: the paper's form (moment exchanged with the MP); "
         "environment: the load also acts on the MP moment rows",
     )
+    cable_model: Literal["straight", "elastic", "catenary"] = Field(
+        default="straight",
+        description="straight: rigid massless segments; elastic: straight segments "
+        "stretched by their tension (needs stiffness); catenary: the elastic catenary of "
+        "cables with weight (linear_density) and stiffness (docs/cable-models.md)",
+    )
 
 
 class EulerSpec(_Spec):

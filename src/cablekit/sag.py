@@ -1,0 +1,653 @@
+"""Cable models with stretch and sag: statics and inverse kinematics (docs/cable-models.md).
+
+Three cable models (``statics.cable_model`` in the robot file, ``cable_model=`` per call):
+
+- ``straight``: rigid, massless straight segments (every other analysis of cablekit);
+- ``elastic``: straight segments stretched by their tension, ``L0 = l / (1 + tau / EA)``;
+- ``catenary``: the elastic catenary (Irvine 1981; :mod:`cablekit.kernels.catenary`) of a
+  cable of weight ``w = rho g`` per unstretched length and stiffness ``EA``, hanging in
+  the vertical plane through its exit point A and its anchor B.
+
+Statics with catenary cables (:func:`cable_statics`): the unknowns are the end forces
+``(H_i, V_i)`` of every cable and the platform's equilibrium ``W(t) tau + w_e = 0``, where
+``tau_i`` is the tension at the anchor end and ``t_i`` the cable's unit tangent there. The
+redundancy is resolved by the chosen tension distribution (the ``method`` of
+:func:`cablekit.solve_tensions`) applied to the catenaries' anchor-end directions, iterated
+to a fixed point: start from the straight directions; solve the distribution with ``W(t)``;
+find each cable's catenary through A and B with that anchor tension (which gives ``L0``);
+take its tangent at B as the new ``t``; stop when ``t`` moves by less than
+:data:`DIRECTION_TOLERANCE`. The anchor tensions are bounded by the tension limits in the
+distribution; the exit-end tensions (which differ by up to the cable's weight) are checked
+afterwards (``out-of-bounds``).
+
+Inverse kinematics with sag (:func:`sag_inverse_kinematics`): for a pose and the anchor
+tensions (given, or those of the fixed point above), the unstretched length ``L0`` of each
+cable, its tangent at the anchor and at the exit, and the paid-out length
+``L0 + e_i r_p alpha``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import InputError
+from .kernels.catenary import catenary_end_tensions, solve_catenary_for_tension
+from .kernels.reference import finish_poses, jacobian_rows, lever_arms, wrench_from_jacobian
+from .kernels.status import Status
+from .kernels.status import labels as status_labels
+from .kernels.tolerances import SINGULAR_RCOND, bound_tolerance
+from .kinematics import _flat, check_position, pose_rotation
+from .model.robot import Robot
+from .results import Result, batch_records, jsonable, new_axes
+from .spatial import require_finite
+from .statics import TENSION_METHODS, _numpy_tensions, external_wrench, solve_tensions
+from .statics import reciprocal_condition as _rcond
+from .transmission import torque_matrix
+
+__all__ = [
+    "CABLE_MODELS",
+    "DIRECTION_TOLERANCE",
+    "CableStaticsResult",
+    "cable_model_of",
+    "cable_geometry",
+    "cable_statics",
+    "sag_inverse_kinematics",
+]
+
+CABLE_MODELS = ("straight", "elastic", "catenary")
+"""The values of ``cable_model`` (``statics.cable_model`` in a robot file)."""
+
+DIRECTION_TOLERANCE = 1e-10
+"""The fixed point of the catenary statics stops when no anchor-end unit tangent moves by
+more than this (rad, about): the equilibrium residual is then below ``tau_max`` times it."""
+
+MAX_FIXED_POINT_ITERATIONS = 50
+"""Fixed-point iterations at most (taut cables take 3 to 6: the sag angle is about
+``w L0 / (2 tau)`` and changes little with the tensions)."""
+
+G_STANDARD = 9.81
+
+
+def cable_model_of(robot: Robot, cable_model: str | None = None) -> str:
+    """The cable model of a call, checked against the robot.
+
+    Parameters
+    ----------
+    robot : Robot
+    cable_model : {'straight', 'elastic', 'catenary'}, optional
+        Default: the robot's (``statics.cable_model``).
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InputError
+        An unknown model; ``elastic`` or ``catenary`` for cables without stiffness;
+        ``catenary`` for a robot with exit pulleys.
+    """
+    model = robot.cable_model if cable_model is None else cable_model
+    if not isinstance(model, str) or model not in CABLE_MODELS:
+        raise InputError(f"cable_model: expected one of {list(CABLE_MODELS)}, got {model!r}")
+    if model != "straight":
+        missing = np.flatnonzero(~np.isfinite(robot.stiffness))
+        if missing.size:
+            names = ", ".join(robot.cable_names[i] for i in missing[:5])
+            raise InputError(
+                f"cable_model: {model!r} needs the cables' stiffness EA (N), which "
+                f"{robot.name} does not give for cable(s) {names}: add "
+                "cable_defaults.stiffness (or stiffness per cable)"
+            )
+    if model == "catenary" and robot.has_exit_pulleys:
+        raise InputError(
+            f"cable_model: 'catenary' does not model exit pulleys yet ({robot.name} has "
+            "exit_pulley): use 'straight' or 'elastic'"
+        )
+    return model
+
+
+def _vertical_axis(robot: Robot) -> np.ndarray:
+    g = np.asarray(robot.gravity, dtype=float)
+    n = float(np.linalg.norm(g))
+    if n == 0.0:
+        return np.array([0.0, 0.0, 1.0])
+    return -g / n
+
+
+def cable_geometry(robot: Robot, position, rotation=None):
+    """Each cable's vertical plane: spans and the plane's horizontal direction.
+
+    Parameters
+    ----------
+    robot : Robot
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    rotation : array_like, shape (..., 3, 3), optional
+
+    Returns
+    -------
+    x : ndarray (..., m)
+        Horizontal span from A_i to B_i (m), >= 0.
+    z : ndarray (..., m)
+        Span against gravity (m).
+    horizontal : ndarray (..., m, 3)
+        Unit horizontal direction from A_i towards B_i (any horizontal unit where x = 0).
+    up : ndarray (3,)
+        The unit vertical ``-g / |g|`` (``z`` of F0 without gravity).
+    """
+    p = np.asarray(position, dtype=float)
+    up = _vertical_axis(robot)
+    d = p[..., None, :] + lever_arms(rotation, robot.anchors) - robot.exit_points
+    z = d @ up
+    dh = d - z[..., None] * up
+    x = np.linalg.norm(dh, axis=-1)
+    # Any horizontal unit where the cable is vertical (the horizontal force is 0 there).
+    ref = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
+    ref = ref / np.linalg.norm(ref)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        e = np.where((x > 0)[..., None], dh / np.where(x > 0, x, 1.0)[..., None], ref)
+    return x, z, e, up
+
+
+@dataclass(frozen=True)
+class CableStaticsResult(Result):
+    """Platform equilibrium with a cable model, per pose (batch shape ``...``).
+
+    Attributes
+    ----------
+    cable_model : str
+    method : str
+        The tension distribution.
+    tensions : ndarray (..., m)
+        Tension at the anchor end B_i (N); zeros where the pose failed.
+    exit_tensions : ndarray (..., m)
+        Tension at the exit end A_i (N): the winch's load (equal to ``tensions`` for the
+        straight and elastic models).
+    unstretched_lengths : ndarray (..., m)
+        L0 (m): the straight length for ``straight``, ``l / (1 + tau / EA)`` for
+        ``elastic``, the catenary's for ``catenary``.
+    straight_lengths : ndarray (..., m)
+        The chords |B_i - A_i| (m).
+    anchor_directions, exit_directions : ndarray (..., m, 3)
+        Unit tangents of the cable at B_i and at A_i, pointing from A_i towards B_i: the
+        cable pulls the platform with ``-tensions * anchor_directions``.
+    horizontal_forces, vertical_forces : ndarray (..., m)
+        H_i and V_i at the anchor end (N) (module :mod:`cablekit.kernels.catenary`).
+    feasible : ndarray (...) of bool
+        ``status == 'ok'``.
+    status : ndarray (...) of str
+        The tension solve's (``ok``, ``infeasible``, ``out-of-bounds``, ``singular``,
+        ``non-finite``), ``out-of-bounds`` also when an exit tension leaves the limits,
+        ``not-converged`` when the fixed point or a catenary solve did not converge.
+    residual : ndarray (...)
+        |W(t) tau + w_e| with the final anchor directions (N, N m).
+    iterations : ndarray (...) of int
+        Fixed-point iterations.
+    message : str
+    cable_names : tuple of str
+    """
+
+    cable_model: str
+    method: str
+    tensions: np.ndarray
+    exit_tensions: np.ndarray
+    unstretched_lengths: np.ndarray
+    straight_lengths: np.ndarray
+    anchor_directions: np.ndarray
+    exit_directions: np.ndarray
+    horizontal_forces: np.ndarray
+    vertical_forces: np.ndarray
+    feasible: np.ndarray
+    status: np.ndarray
+    residual: np.ndarray
+    iterations: np.ndarray
+    message: str = field(default="")
+    cable_names: tuple[str, ...] = ()
+
+    @property
+    def ok(self) -> np.ndarray:
+        """Per pose: equilibrium within every limit (``status == 'ok'``), shape (...)."""
+        return self.feasible
+
+    @property
+    def length_change(self) -> np.ndarray:
+        """``unstretched_lengths - straight_lengths`` (m), shape (..., m)."""
+        return self.unstretched_lengths - self.straight_lengths
+
+    def _data(self) -> dict:
+        return {
+            "cable_model": self.cable_model,
+            "method": self.method,
+            "tensions": self.tensions,
+            "exit_tensions": self.exit_tensions,
+            "unstretched_lengths": self.unstretched_lengths,
+            "straight_lengths": self.straight_lengths,
+            "anchor_directions": self.anchor_directions,
+            "exit_directions": self.exit_directions,
+            "horizontal_forces": self.horizontal_forces,
+            "vertical_forces": self.vertical_forces,
+            "feasible": self.feasible,
+            "ok": self.ok,
+            "status": self.status,
+            "residual": self.residual,
+            "iterations": self.iterations,
+            "message": self.message,
+            "cable_names": list(self.cable_names),
+        }
+
+    def to_dict(self) -> dict:
+        """Batched arrays as nested lists (the attributes; lengths m, forces N)."""
+        return jsonable(self._data())
+
+    def records(self) -> list[dict]:
+        """One JSON-ready dict per pose (C order), the keys of :meth:`to_dict` less the
+        names and the model."""
+        data = self._data()
+        for k in ("cable_names", "cable_model", "method"):
+            del data[k]
+        return batch_records(data, self.feasible.shape)
+
+    def plot(self, ax=None):
+        """The length change ``L0 - chord`` per cable (mm): bars for one pose, lines over
+        the poses.
+
+        Parameters
+        ----------
+        ax : matplotlib Axes, optional
+
+        Returns
+        -------
+        matplotlib.axes.Axes
+        """
+        ax = new_axes(ax, feature="CableStaticsResult.plot")
+        d = 1e3 * self.length_change.reshape(-1, self.tensions.shape[-1])
+        names = self.cable_names or tuple(str(i) for i in range(d.shape[-1]))
+        if len(d) == 1:
+            ax.bar(names, d[0])
+            ax.set_xlabel("cable")
+        else:
+            for i, n in enumerate(names):
+                ax.plot(d[:, i], label=n)
+            ax.set_xlabel("pose")
+            ax.legend(fontsize="small", ncol=2)
+        ax.set_ylabel("L0 - straight length (mm)")
+        ax.set_title(f"{self.cable_model} cables: {self.message}")
+        return ax
+
+
+def _solve_distribution(W, w, lo, hi, method, G, tlim, backend):
+    """Tensions of N poses from their wrench matrices (the statics' engines)."""
+    N, n, m = W.shape
+    rc = _rcond(W)
+    finite = np.isfinite(W).all(axis=(-1, -2)) & np.isfinite(w).all(axis=-1)
+    singular = finite & (rc < SINGULAR_RCOND)
+    if backend == "numba" or (backend == "auto" and N >= 64):
+        from .kernels.batch import SOLVE, solve_batch
+        from .kernels.solve import METHODS
+
+        pre = np.full(N, SOLVE, dtype=np.int8)
+        pre[singular] = Status.SINGULAR
+        pre[~finite] = Status.NON_FINITE
+        Wc = np.ascontiguousarray(np.where(finite[:, None, None], W, 0.0))
+        wc = np.ascontiguousarray(np.where(finite[:, None], w, 0.0))
+        tau = np.zeros((N, m))
+        code = np.empty(N, dtype=np.int8)
+        residual = np.empty(N)
+        margin = np.empty(N)
+        torque = np.empty((N, G.shape[0]))
+        solve_batch(
+            METHODS[method], Wc, wc, pre, lo, hi, np.ascontiguousarray(G), tlim, 64,
+            tau, code, residual, margin, torque,
+        )  # fmt: skip
+        return tau, code
+    tau, code = _numpy_tensions(W, w, lo, hi, method, finite & ~singular)
+    code[singular] = Status.SINGULAR
+    code[~finite] = Status.NON_FINITE
+    tau, code, _, _, _ = finish_poses(W, w, tau, code, lo, hi, G, tlim)
+    return tau, code
+
+
+def cable_statics(
+    robot: Robot,
+    position,
+    *,
+    rotation=None,
+    rpy=None,
+    gamma=0.0,
+    wrench=None,
+    cable_model: str | None = None,
+    method: str = "auto",
+    backend: str = "auto",
+    model: str | None = None,
+    pulley_load: str | None = None,
+    max_iterations: int = MAX_FIXED_POINT_ITERATIONS,
+) -> CableStaticsResult:
+    """Platform equilibrium with straight, elastic or catenary cables.
+
+    Parameters
+    ----------
+    robot : Robot
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    rotation : array_like, shape (..., 3, 3), optional
+    rpy : array_like, shape (..., 3), optional
+        Roll, pitch, yaw (rad).
+    gamma : array_like, shape (...), optional
+        Pulley moment gamma_e (N m).
+    wrench : array_like, shape (..., 6), optional
+        Added external force and moment about P (N, N m).
+    cable_model : {'straight', 'elastic', 'catenary'}, optional
+        Default: the robot's (``statics.cable_model``).
+    method : str
+        The tension distribution (:data:`cablekit.statics.TENSION_METHODS`).
+    backend : {'auto', 'numba', 'numpy'}
+        Engine of the tension solves, as in :func:`cablekit.solve_tensions`.
+    model : {'full', 'translational'}, optional
+        Static model; default: the robot's.
+    pulley_load : {'platform', 'environment'}, optional
+    max_iterations : int
+        Fixed-point iterations at most (catenary).
+
+    Returns
+    -------
+    CableStaticsResult
+
+    Examples
+    --------
+    >>> import cablekit as ck
+    >>> import numpy as np
+    >>> robot = ck.load_robot("cdsmg-b").replace(linear_density=np.full(7, 0.05))
+    >>> res = ck.cable_statics(robot, [0.0, 0.0, 1.2], cable_model="catenary")
+    >>> str(res.status), res.length_change.shape
+    ('ok', (7,))
+    """
+    cm = cable_model_of(robot, cable_model)
+    if method not in TENSION_METHODS:
+        raise InputError(f"method: expected one of {list(TENSION_METHODS)}, got {method!r}")
+    if backend not in ("auto", "numba", "numpy"):
+        raise InputError(f"backend: expected 'auto', 'numba' or 'numpy', got {backend!r}")
+    if int(max_iterations) < 1:
+        raise InputError(f"max_iterations: expected at least 1, got {max_iterations}")
+    base = solve_tensions(
+        robot, position, rotation=rotation, rpy=rpy, gamma=gamma, wrench=wrench,
+        pulley_load=pulley_load, model=model, method=method, backend=backend,
+    )  # fmt: skip
+    p = check_position(robot, position)
+    R = pose_rotation(robot, rotation, rpy)
+    batch = base.feasible.shape
+    m = robot.n_cables
+    N = int(np.prod(batch))
+    flatp = _flat(p, batch + (3,)).reshape(N, 3)
+    flatR = None if R is None else _flat(R, batch + (3, 3)).reshape(N, 3, 3)
+    with np.errstate(over="ignore", invalid="ignore"):
+        d = flatp[:, None, :] + lever_arms(flatR, robot.anchors) - robot.exit_points
+        chord = np.linalg.norm(d, axis=-1)
+    tau = np.array(base.tensions.reshape(N, m))
+    code = np.array([int(Status.from_label(s)) for s in base.status.reshape(-1)], dtype=np.int8)
+    iterations = np.zeros(N, dtype=int)
+    if cm != "catenary":
+        # Straight directions (over the exit pulleys where there are: the statics' W).
+        from .kinematics import _routed
+
+        u = _routed(robot, flatp, flatR)[1]
+        if cm == "elastic":
+            L0 = _elastic_lengths(robot, robot_lengths(robot, flatp, flatR), tau)
+        else:
+            L0 = robot_lengths(robot, flatp, flatR)
+        out = dict(
+            tensions=tau, exit_tensions=tau, unstretched_lengths=L0,
+            straight_lengths=robot_lengths(robot, flatp, flatR), anchor_directions=u,
+            exit_directions=u, residual=np.array(base.residual.reshape(N)),
+        )  # fmt: skip
+        out.update(_forces(u, tau, _vertical_axis(robot)))
+        return _result(robot, cm, base.method, out, code, iterations, batch)
+    return _catenary_statics(
+        robot, flatp, flatR, d, chord, batch, gamma, wrench, model, pulley_load,
+        base.method, backend, int(max_iterations),
+    )  # fmt: skip
+
+
+def robot_lengths(robot: Robot, flatp, flatR) -> np.ndarray:
+    """Routed branch lengths (m) of N poses, (N, m)."""
+    from .kinematics import _routed
+
+    return _routed(robot, flatp, flatR)[2]
+
+
+def _forces(u, tau, up) -> dict:
+    """H and V of straight cables: the tension's horizontal and vertical parts (N)."""
+    vertical = u @ up
+    horizontal = np.linalg.norm(u - vertical[..., None] * up, axis=-1)
+    return {"horizontal_forces": tau * horizontal, "vertical_forces": tau * vertical}
+
+
+def _worst(codes) -> np.ndarray:
+    """One status per pose from per-cable catenary statuses (N, m): ``non-finite`` before
+    any other failure, then the first failing cable's."""
+    codes = np.asarray(codes, dtype=np.int8)
+    first = codes[np.arange(len(codes)), np.argmax(codes != Status.OK, axis=-1)]
+    return np.where((codes == Status.NON_FINITE).any(axis=-1), Status.NON_FINITE, first).astype(
+        np.int8
+    )
+
+
+def _elastic_lengths(robot: Robot, length, tau):
+    return length / (1.0 + tau / robot.stiffness)
+
+
+def _result(robot, cm, method, out, code, iterations, batch) -> CableStaticsResult:
+    m = robot.n_cables
+    ok = code == Status.OK
+    N = code.size
+    return CableStaticsResult(
+        cable_model=cm,
+        method=method,
+        tensions=out["tensions"].reshape(batch + (m,)),
+        exit_tensions=out["exit_tensions"].reshape(batch + (m,)),
+        unstretched_lengths=out["unstretched_lengths"].reshape(batch + (m,)),
+        straight_lengths=out["straight_lengths"].reshape(batch + (m,)),
+        anchor_directions=out["anchor_directions"].reshape(batch + (m, 3)),
+        exit_directions=out["exit_directions"].reshape(batch + (m, 3)),
+        horizontal_forces=out["horizontal_forces"].reshape(batch + (m,)),
+        vertical_forces=out["vertical_forces"].reshape(batch + (m,)),
+        feasible=ok.reshape(batch),
+        status=status_labels(code).reshape(batch),
+        residual=out["residual"].reshape(batch),
+        iterations=iterations.reshape(batch),
+        message=f"{int(ok.sum())} of {N} poses feasible ({cm} cables)",
+        cable_names=robot.cable_names,
+    )
+
+
+def _catenary_statics(
+    robot, flatp, flatR, d, chord, batch, gamma, wrench, model, pulley_load, method,
+    backend, max_iterations,
+):  # fmt: skip
+    N, m = chord.shape
+    rows = list(robot.wrench_rows(model))
+    n = len(rows)
+    gam = np.broadcast_to(require_finite(np.asarray(gamma, dtype=float), "gamma"), batch)
+    extra = None
+    if wrench is not None:
+        extra = _flat(np.asarray(wrench, dtype=float), batch + (6,)).reshape(N, 6)
+    we = external_wrench(
+        robot, flatR, gamma=gam.reshape(N), wrench=extra, pulley_load=pulley_load, model=model
+    )
+    we = np.broadcast_to(we, (N, n))
+    up = _vertical_axis(robot)
+    x = np.linalg.norm(d - (d @ up)[..., None] * up, axis=-1)
+    z = d @ up
+    _, _, e, _ = cable_geometry(robot, flatp, flatR)
+    w = np.broadcast_to(robot.linear_density * float(np.linalg.norm(robot.gravity)), (N, m))
+    EA = np.broadcast_to(robot.stiffness, (N, m))
+    lever = lever_arms(flatR, robot.anchors)
+    loop = robot.loop_sign * robot.pulley_radius
+    lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
+    G = torque_matrix(robot)
+    tlim = np.asarray(robot.motor_torque_limit, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = d / np.where(chord > 0, chord, 1.0)[..., None]
+    tau = np.zeros((N, m))
+    code = np.zeros(N, dtype=np.int8)
+    H = np.zeros((N, m))
+    V = np.zeros((N, m))
+    L0 = np.zeros((N, m))
+    cat_code = np.zeros((N, m), dtype=np.int8)
+    iterations = np.zeros(N, dtype=int)
+    converged = np.zeros(N, dtype=bool)
+    active = np.ones(N, dtype=bool)
+    for _ in range(max_iterations):
+        a = np.flatnonzero(active)
+        if a.size == 0:
+            break
+        J = jacobian_rows(t[a], lever if flatR is None else lever[a], loop)
+        W = wrench_from_jacobian(J, rows)
+        ta, ca = _solve_distribution(np.ascontiguousarray(W), np.ascontiguousarray(we[a]),
+                                     lo, hi, method, G, tlim, backend)  # fmt: skip
+        tau[a], code[a] = ta, ca
+        iterations[a] += 1
+        # Poses without equilibrium tensions (singular, non-finite) stop here.
+        go = (ca == Status.OK) | (ca == Status.OUT_OF_BOUNDS) | (ca == Status.INFEASIBLE)
+        go &= np.all(ta > 0, axis=-1)
+        stop = a[~go]
+        active[stop] = False
+        a = a[go]
+        if a.size == 0:
+            continue
+        sol = solve_catenary_for_tension(x[a], z[a], tau[a], w[a], EA[a])
+        H[a], V[a], L0[a], cat_code[a] = sol.H, sol.V, sol.L0, sol.status
+        t_new = (sol.H[..., None] * e[a] + sol.V[..., None] * up) / tau[a][..., None]
+        change = np.abs(t_new - t[a]).max(axis=(-1, -2))
+        t[a] = t_new
+        bad = (sol.status != Status.OK).any(axis=-1)
+        done = (change <= DIRECTION_TOLERANCE) | bad
+        converged[a[change <= DIRECTION_TOLERANCE]] = True
+        active[a[done]] = False
+    # Residual of equilibrium with the final anchor directions.
+    J = jacobian_rows(t, lever, loop)
+    W = wrench_from_jacobian(J, rows)
+    with np.errstate(all="ignore"):
+        residual = np.linalg.norm(np.einsum("nij,nj->ni", W, tau) + we, axis=-1)
+    TA, TB = catenary_end_tensions(H, V, L0, w)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t_exit = (H[..., None] * e + (V - w * L0)[..., None] * up) / np.where(TA > 0, TA, 1.0)[
+            ..., None
+        ]
+    regular = (code == Status.OK) | (code == Status.OUT_OF_BOUNDS) | (code == Status.INFEASIBLE)
+    cat_bad = regular & (cat_code != Status.OK).any(axis=-1)
+    code[cat_bad] = np.where(
+        (cat_code[cat_bad] == Status.NON_FINITE).any(axis=-1),
+        Status.NON_FINITE,
+        Status.NOT_CONVERGED,
+    )
+    code[regular & ~cat_bad & ~converged] = Status.NOT_CONVERGED
+    tol = bound_tolerance(lo, hi)
+    exit_out = ((TA < lo - tol) | (TA > hi + tol)).any(axis=-1)
+    code[(code == Status.OK) & exit_out] = Status.OUT_OF_BOUNDS
+    failed = ~regular
+    for arr in (tau, H, V, L0, TA, residual):
+        arr[failed] = 0.0
+    t_exit[failed] = 0.0
+    t[failed] = 0.0
+    out = dict(
+        tensions=tau, exit_tensions=TA, unstretched_lengths=L0, straight_lengths=chord,
+        anchor_directions=t, exit_directions=t_exit, horizontal_forces=H, vertical_forces=V,
+        residual=residual,
+    )  # fmt: skip
+    return _result(robot, "catenary", method, out, code, iterations, batch)
+
+
+def sag_inverse_kinematics(
+    robot: Robot,
+    position,
+    *,
+    tensions=None,
+    rotation=None,
+    rpy=None,
+    cable_model: str | None = None,
+    method: str = "auto",
+    gamma=0.0,
+) -> CableStaticsResult:
+    """Unstretched cable lengths of poses under their tensions (inverse kinematics with sag).
+
+    Parameters
+    ----------
+    robot : Robot
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    tensions : array_like, shape (..., m), optional
+        Anchor-end tensions (N). Default: the equilibrium tensions of :func:`cable_statics`
+        (the chosen distribution, with the catenaries' directions at their fixed point).
+    rotation : array_like, shape (..., 3, 3), optional
+    rpy : array_like, shape (..., 3), optional
+        Roll, pitch, yaw (rad).
+    cable_model : {'straight', 'elastic', 'catenary'}, optional
+        Default: the robot's.
+    method : str
+        Tension distribution when ``tensions`` is not given.
+    gamma : array_like, shape (...), optional
+        Pulley moment (N m) when ``tensions`` is not given.
+
+    Returns
+    -------
+    CableStaticsResult
+        With given tensions, ``status`` is the catenary solves' (``ok``,
+        ``not-converged``, ``infeasible``, ``non-finite``) and ``residual`` the largest
+        span error (m). The paid-out lengths are
+        ``unstretched_lengths + robot.loop_sign * robot.pulley_radius * alpha``.
+    """
+    cm = cable_model_of(robot, cable_model)
+    if tensions is None:
+        return cable_statics(
+            robot, position, rotation=rotation, rpy=rpy, gamma=gamma, cable_model=cm,
+            method=method,
+        )  # fmt: skip
+    p = check_position(robot, position)
+    R = pose_rotation(robot, rotation, rpy)
+    T = require_finite(np.asarray(tensions, dtype=float), "tensions")
+    m = robot.n_cables
+    if T.shape[-1:] != (m,):
+        raise InputError(f"tensions: expected shape (..., {m}), got {T.shape}")
+    if np.any(T <= 0):
+        raise InputError("tensions: expected positive tensions (N), got some <= 0")
+    batch = np.broadcast_shapes(p.shape[:-1], T.shape[:-1], () if R is None else R.shape[:-2])
+    N = int(np.prod(batch))
+    flatp = _flat(p, batch + (3,)).reshape(N, 3)
+    flatR = None if R is None else _flat(R, batch + (3, 3)).reshape(N, 3, 3)
+    flatT = _flat(T, batch + (m,)).reshape(N, m)
+    d = flatp[:, None, :] + lever_arms(flatR, robot.anchors) - robot.exit_points
+    chord = np.linalg.norm(d, axis=-1)
+    up = _vertical_axis(robot)
+    x, z, e, _ = cable_geometry(robot, flatp, flatR)
+    if cm != "catenary":
+        from .kinematics import _routed
+
+        u = _routed(robot, flatp, flatR)[1]
+        length = robot_lengths(robot, flatp, flatR)
+        L0 = length if cm == "straight" else _elastic_lengths(robot, length, flatT)
+        out = dict(
+            tensions=flatT, exit_tensions=flatT, unstretched_lengths=L0, straight_lengths=length,
+            anchor_directions=u, exit_directions=u, residual=np.zeros(N),
+        )  # fmt: skip
+        out.update(_forces(u, flatT, up))
+        code = np.zeros(N, dtype=np.int8)
+        return _result(robot, cm, "given", out, code, np.zeros(N, dtype=int), batch)
+    w = np.broadcast_to(robot.linear_density * float(np.linalg.norm(robot.gravity)), (N, m))
+    EA = np.broadcast_to(robot.stiffness, (N, m))
+    sol = solve_catenary_for_tension(x, z, flatT, w, EA)
+    TA, _ = catenary_end_tensions(sol.H, sol.V, sol.L0, w)
+    t = (sol.H[..., None] * e + sol.V[..., None] * up) / flatT[..., None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t_exit = (sol.H[..., None] * e + (sol.V - w * sol.L0)[..., None] * up) / np.where(
+            TA > 0, TA, 1.0
+        )[..., None]
+    code = _worst(sol.status)
+    out = dict(
+        tensions=flatT, exit_tensions=TA, unstretched_lengths=sol.L0, straight_lengths=chord,
+        anchor_directions=t, exit_directions=t_exit, horizontal_forces=sol.H,
+        vertical_forces=sol.V, residual=sol.residual.max(axis=-1),
+    )  # fmt: skip
+    return _result(robot, cm, "given", out, code, sol.iterations.max(axis=-1), batch)

@@ -1,0 +1,223 @@
+"""Cable models in statics and inverse kinematics (cablekit.sag): the catenary statics
+against discretised chains, the straight and elastic limits, rigid-motion invariance, model
+selection and bad input."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import cablekit as ck
+from cablekit.errors import InputError, RobotDefinitionError
+from cablekit.kernels.catenary import solve_catenary_for_tension
+from cablekit.model import Robot
+from cablekit.model.io import parse_spec
+from cablekit.sag import cable_geometry, cable_statics, sag_inverse_kinematics
+
+sys.path.insert(0, str(Path(__file__).parent))
+from test_catenary import chain_end_force  # noqa: E402
+
+EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "robots"
+
+
+@pytest.fixture(scope="module")
+def ipanema():
+    return ck.load_robot(EXAMPLES / "ipanema-8.yaml")
+
+
+@pytest.fixture(scope="module")
+def heavy_xz():
+    # The planar x-z example with heavy cables (1 N/m, the cable's weight a tenth of the
+    # platform's) and tension limits that keep every cable taut.
+    r = ck.load_robot(EXAMPLES / "planar-xz-point-3.yaml")
+    return r.replace(
+        linear_density=np.full(3, 0.1),
+        tension_limits=np.tile([8.0, 200.0], (3, 1)),
+        stiffness=np.full(3, 2.0e3),
+    )
+
+
+def test_catenary_statics_against_discretised_chains(heavy_xz):
+    # Each cable of the solved equilibrium rebuilt as a chain of 60 elastic segments with
+    # its unstretched length L0 between its fixed ends, solved with SciPy: the chains'
+    # forces on the platform balance its weight, and their end tensions are the statics'.
+    r = heavy_xz
+    p = np.array([0.2, 0.0, 0.1])
+    res = cable_statics(r, p, cable_model="catenary", backend="numpy")
+    # The bottom cable sits at its minimum anchor tension: lighter at its lower exit.
+    assert res.status == "out-of-bounds" and res.exit_tensions[2] < 8.0 < res.tensions[2] + 1e-9
+    assert res.residual < 1e-7
+    x, z, e, up = cable_geometry(r, p)
+    w = 0.1 * 9.81
+    total = r.mass * r.gravity
+    for i in range(3):
+        H, V, sol = chain_end_force((0.0, 0.0), (x[i], z[i]), res.unstretched_lengths[i], w,
+                                    r.stiffness[i])  # fmt: skip
+        assert sol.success or np.abs(sol.jac).max() < 1e-6
+        assert np.hypot(H, V) == pytest.approx(res.tensions[i], rel=3e-4)
+        total = total - (H * e[i] + V * up)
+    assert np.linalg.norm(total) < 3e-4 * r.mass * 9.81
+
+
+def test_elastic_and_straight_models(ipanema):
+    p = [1.0, -0.5, 2.0]
+    straight = ck.solve_tensions(ipanema, p)
+    for cm in ("straight", "elastic"):
+        res = cable_statics(ipanema, p, cable_model=cm)
+        np.testing.assert_allclose(res.tensions, straight.tensions, rtol=1e-12)
+        np.testing.assert_allclose(res.exit_tensions, res.tensions)
+    el = cable_statics(ipanema, p, cable_model="elastic")
+    l = ck.branch_lengths(ipanema, p)
+    np.testing.assert_allclose(el.unstretched_lengths, l / (1 + el.tensions / 1.0e6))
+    np.testing.assert_allclose(cable_statics(ipanema, p, cable_model="straight").length_change, 0)
+
+
+def test_catenary_recovers_the_straight_cable_as_weight_and_compliance_vanish(ipanema):
+    r = ipanema.replace(linear_density=np.full(8, 1e-12), stiffness=np.full(8, 1e15))
+    P = np.array([[0.0, 0.0, 2.5], [3.0, 2.0, 1.5], [-4.0, 1.0, 3.5]])
+    cat = cable_statics(r, P, cable_model="catenary", backend="numpy")
+    straight = ck.solve_tensions(r, P, backend="numpy")
+    assert np.all(cat.status == straight.status)
+    np.testing.assert_allclose(cat.tensions, straight.tensions, rtol=1e-7, atol=1e-7)
+    np.testing.assert_allclose(cat.unstretched_lengths, ck.branch_lengths(r, P), atol=1e-9)
+    u = ck.inverse_kinematics(r, P, backend="numpy").unit_vectors
+    np.testing.assert_allclose(cat.anchor_directions, u, atol=1e-9)
+
+
+def test_catenary_statics_equilibrium_and_both_end_tensions(ipanema):
+    P = np.array([[0.0, 0.0, 2.5], [4.0, 2.0, 1.5], [-5.0, 3.0, 3.5]])
+    res = cable_statics(ipanema, P, cable_model="catenary", backend="numpy")
+    assert set(res.status) <= {"ok", "out-of-bounds"}
+    assert np.all(res.residual < 1e-6)
+    # The platform's weight against the cables' pulls along their anchor tangents.
+    pull = -(res.tensions[..., None] * res.anchor_directions).sum(axis=-2)
+    np.testing.assert_allclose(pull + 20.0 * ipanema.gravity, 0.0, atol=1e-6)
+    # The exit tension differs from the anchor's by the weight of the cable's height
+    # difference (an inextensible cable exactly: T_B - T_A = w (z_B - z_A)).
+    x, z, _, _ = cable_geometry(ipanema, P)
+    w = 0.064 * 9.81
+    np.testing.assert_allclose(res.tensions - res.exit_tensions, w * z, rtol=2e-3)
+    # Given those tensions, inverse kinematics gives the same lengths.
+    ik = sag_inverse_kinematics(ipanema, P, tensions=res.tensions)
+    np.testing.assert_allclose(ik.unstretched_lengths, res.unstretched_lengths, rtol=1e-12)
+    assert np.all(ik.status == "ok")
+
+
+def test_given_tensions_use_the_catenary_solve(ipanema):
+    p = np.array([2.0, 1.0, 3.0])
+    T = np.linspace(100.0, 800.0, 8)
+    ik = sag_inverse_kinematics(ipanema, p, tensions=T, cable_model="catenary")
+    x, z, _, _ = cable_geometry(ipanema, p)
+    ref = solve_catenary_for_tension(x, z, T, 0.064 * 9.81, 1.0e6)
+    np.testing.assert_allclose(ik.unstretched_lengths, ref.L0)
+    np.testing.assert_allclose(np.linalg.norm(ik.anchor_directions, axis=-1), 1.0)
+
+
+def _rot_z(a):
+    c, s = np.cos(a), np.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+@settings(max_examples=10, deadline=None, derandomize=True)
+@given(
+    angle=st.floats(-np.pi, np.pi),
+    shift=st.tuples(*[st.floats(-5.0, 5.0)] * 3),
+    seed=st.integers(0, 2**31 - 1),
+)
+def test_invariant_under_a_rigid_motion_about_the_vertical(ipanema, angle, shift, seed):
+    rng = np.random.default_rng(seed)
+    p = rng.uniform([-4.0, -3.0, 1.5], [4.0, 3.0, 3.5])
+    rpy = rng.uniform(-0.1, 0.1, 3)
+    Rz, t = _rot_z(angle), np.asarray(shift)
+    moved = ipanema.replace(exit_points=ipanema.exit_points @ Rz.T + t)
+    R0 = ck.rotation_from_rpy(rpy)
+    a = cable_statics(ipanema, p, rotation=R0, cable_model="catenary", backend="numpy")
+    b = cable_statics(moved, Rz @ p + t, rotation=Rz @ R0, cable_model="catenary",
+                      backend="numpy")  # fmt: skip
+    assert a.status == b.status
+    np.testing.assert_allclose(b.tensions, a.tensions, rtol=1e-7, atol=1e-6)
+    np.testing.assert_allclose(b.exit_tensions, a.exit_tensions, rtol=1e-7, atol=1e-6)
+    np.testing.assert_allclose(b.unstretched_lengths, a.unstretched_lengths, atol=1e-9)
+    np.testing.assert_allclose(b.anchor_directions, a.anchor_directions @ Rz.T, atol=1e-8)
+
+
+def test_not_converged_is_a_status_with_a_residual(ipanema):
+    res = cable_statics(ipanema, [0.0, 0.0, 2.5], cable_model="catenary", max_iterations=1)
+    assert res.status == "not-converged"
+    assert res.residual > 0 and np.isfinite(res.tensions).all()
+
+
+def _spec(**statics):
+    return {
+        "name": "t",
+        "gravity": [0.0, -9.81, 0.0],
+        "platform": {"motion": "planar-point", "mass": 2.0},
+        "home": {"position": [0.0, 0.0, 0.0]},
+        "cable_defaults": {
+            "tension_limits": [1.0, 200.0],
+            "linear_density": 0.05,
+            "drum_radius": 0.03,
+        },
+        "cables": [
+            {"name": "a", "exit": [-1.0, 1.0, 0.0], "anchor": [0.0, 0.0, 0.0]},
+            {"name": "b", "exit": [1.0, 1.0, 0.0], "anchor": [0.0, 0.0, 0.0]},
+            {"name": "c", "exit": [0.0, -1.2, 0.0], "anchor": [0.0, 0.0, 0.0]},
+        ],
+        "statics": statics,
+    }
+
+
+def test_bad_input_names_the_field():
+    with pytest.raises(RobotDefinitionError, match=r"cables\[0\]\.stiffness.*catenary"):
+        Robot.from_spec(parse_spec(_spec(cable_model="catenary")))
+    bad = _spec()
+    bad["cables"][1]["linear_density"] = -0.1
+    with pytest.raises(RobotDefinitionError, match=r"cables\[1\]\.linear_density.*>= 0"):
+        Robot.from_spec(parse_spec(bad))
+    with pytest.raises(RobotDefinitionError, match=r"statics\.cable_model"):
+        Robot.from_spec(parse_spec(_spec(cable_model="sagging")))
+    r = Robot.from_spec(parse_spec(_spec()))
+    assert r.cable_model == "straight"
+    with pytest.raises(InputError, match="cable_model: 'catenary' needs the cables' stiffness"):
+        cable_statics(r, [0.1, 0.0, 0.0], cable_model="catenary")
+    with pytest.raises(InputError, match="cable_model: expected one of"):
+        cable_statics(r, [0.1, 0.0, 0.0], cable_model="rope")
+
+
+def test_cli_cable_model(capsys):
+    import json
+
+    from cablekit.cli import main
+
+    path = str(EXAMPLES / "ipanema-8.yaml")
+    assert main(["statics", path, "--position", "1", "2", "2.5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    ref = cable_statics(ck.load_robot(path), [1.0, 2.0, 2.5])
+    assert out["cable_model"] == "catenary" and out["status"] == str(ref.status)
+    np.testing.assert_allclose(out["exit_tensions"], ref.exit_tensions)
+    # The exit tensions are the winches' load: cables 5 and 6 fall below 50 N there.
+    assert [v["name"] for v in out["violations"]] == ["5", "6"]
+    assert main(["statics", path, "--position", "1", "2", "2.5", "--cable-model", "straight",
+                 "--json"]) == 0  # fmt: skip
+    out = json.loads(capsys.readouterr().out)
+    assert "exit_tensions" not in out and out["status"] == "ok"
+    assert main(["ik", path, "--position", "1", "2", "2.5", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    np.testing.assert_allclose(out["sag_unstretched_lengths"], ref.unstretched_lengths)
+    assert main(["ik", "cdsmg-b", "--position", "0", "0", "1.2", "--cable-model", "rope"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: cable_model: expected one of") and err.count("\n") == 1
+    # Weightless cables (linear_density 0): the catenary is the elastic straight cable.
+    planar = str(EXAMPLES / "planar-point-3.yaml")
+    assert main(["statics", planar, "--position", "0.1", "0", "0", "--json"]) == 0
+    straight = json.loads(capsys.readouterr().out)
+    argv = ["statics", planar, "--position", "0.1", "0", "0", "--cable-model", "catenary"]
+    assert main([*argv, "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    np.testing.assert_allclose(out["tensions"], straight["tensions"], rtol=1e-9)
+    np.testing.assert_allclose(out["exit_tensions"], straight["tensions"], rtol=1e-9)
