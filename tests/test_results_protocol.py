@@ -152,6 +152,7 @@ def instances(cdsmg_b):
     from cablekit.workspace import evaluate_points, evaluate_workspace
     from cablekit.workspace.compare import compare_workspaces
     from cablekit.workspace.interference import interference
+    from cablekit.workspace.sag import sag_feasibility
 
     r = cdsmg_b
     pos = np.array([[0.0, 0.0, 1.2], [0.3, 0.2, 1.5], [9.0, 0.0, 1.2]])
@@ -168,6 +169,9 @@ def instances(cdsmg_b):
     out = {
         "TensionResult": ck.solve_tensions(r, pos, gamma=0.5),
         "CableStaticsResult": ck.cable_statics(
+            r.replace(linear_density=np.full(7, 0.01)), pos, cable_model="catenary"
+        ),
+        "SagFeasibilityResult": sag_feasibility(
             r.replace(linear_density=np.full(7, 0.01)), pos, cable_model="catenary"
         ),
         "InverseKinematicsResult": ik,
@@ -238,6 +242,7 @@ def test_every_result_class_has_an_instance(instances):
 CASES = [
     "TensionResult",
     "CableStaticsResult",
+    "SagFeasibilityResult",
     "InverseKinematicsResult",
     "InverseKinematicsResult[numpy]",
     "ForwardKinematicsResult",

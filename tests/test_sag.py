@@ -56,8 +56,9 @@ def test_catenary_statics_against_discretised_chains(heavy_xz):
     w = 0.1 * 9.81
     total = r.mass * r.gravity
     for i in range(3):
-        H, V, sol = chain_end_force((0.0, 0.0), (x[i], z[i]), res.unstretched_lengths[i], w,
-                                    r.stiffness[i])  # fmt: skip
+        H, V, sol = chain_end_force(
+            (0.0, 0.0), (x[i], z[i]), res.unstretched_lengths[i], w, r.stiffness[i]
+        )
         assert sol.success or np.abs(sol.jac).max() < 1e-6
         assert np.hypot(H, V) == pytest.approx(res.tensions[i], rel=3e-4)
         total = total - (H * e[i] + V * up)
@@ -137,8 +138,7 @@ def test_invariant_under_a_rigid_motion_about_the_vertical(ipanema, angle, shift
     moved = ipanema.replace(exit_points=ipanema.exit_points @ Rz.T + t)
     R0 = ck.rotation_from_rpy(rpy)
     a = cable_statics(ipanema, p, rotation=R0, cable_model="catenary", backend="numpy")
-    b = cable_statics(moved, Rz @ p + t, rotation=Rz @ R0, cable_model="catenary",
-                      backend="numpy")  # fmt: skip
+    b = cable_statics(moved, Rz @ p + t, rotation=Rz @ R0, cable_model="catenary", backend="numpy")
     assert a.status == b.status
     np.testing.assert_allclose(b.tensions, a.tensions, rtol=1e-7, atol=1e-6)
     np.testing.assert_allclose(b.exit_tensions, a.exit_tensions, rtol=1e-7, atol=1e-6)
@@ -202,8 +202,12 @@ def test_cli_cable_model(capsys):
     np.testing.assert_allclose(out["exit_tensions"], ref.exit_tensions)
     # The exit tensions are the winches' load: cables 5 and 6 fall below 50 N there.
     assert [v["name"] for v in out["violations"]] == ["5", "6"]
-    assert main(["statics", path, "--position", "1", "2", "2.5", "--cable-model", "straight",
-                 "--json"]) == 0  # fmt: skip
+    assert (
+        main(
+            ["statics", path, "--position", "1", "2", "2.5", "--cable-model", "straight", "--json"]
+        )
+        == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert "exit_tensions" not in out and out["status"] == "ok"
     assert main(["ik", path, "--position", "1", "2", "2.5", "--json"]) == 0
@@ -221,3 +225,45 @@ def test_cli_cable_model(capsys):
     out = json.loads(capsys.readouterr().out)
     np.testing.assert_allclose(out["tensions"], straight["tensions"], rtol=1e-9)
     np.testing.assert_allclose(out["exit_tensions"], straight["tensions"], rtol=1e-9)
+
+
+# ------------------------------------------------------------------ the workspace test
+
+
+def _grid(robot, step):
+    b = robot.workspace_bounds
+    axes = [np.arange(lo, hi + 1e-9, step) for lo, hi in b]
+    return np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+
+
+def test_workspace_test_straight_equals_the_workspace_and_approximate_the_exact(ipanema):
+    from cablekit.workspace import evaluate_points
+    from cablekit.workspace.options import WrenchSet
+    from cablekit.workspace.sag import sag_feasibility
+
+    G = _grid(ipanema, 2.0)
+    counts = []
+    for box in (None, [30.0, 30.0, 30.0, 0.0, 0.0, 0.0]):
+        s = sag_feasibility(ipanema, G, cable_model="straight", wrench_box=box)
+        ws = None if box is None else WrenchSet(box=np.array([-np.array(box), box]))
+        np.testing.assert_array_equal(s.feasible, evaluate_points(ipanema, G, wrenches=ws).mask)
+        a = sag_feasibility(ipanema, G, wrench_box=box)
+        e = sag_feasibility(ipanema, G, wrench_box=box, solve="exact")
+        assert a.cable_model == "catenary" and set(e.status) <= {"ok", "tension-limits"}
+        # On this grid the approximation agrees with the exact solve everywhere.
+        np.testing.assert_array_equal(a.feasible, e.feasible)
+        both = a.feasible & e.feasible
+        assert np.all(np.abs(a.tension_margin[both] - e.tension_margin[both]) < 25.0)
+        counts.append((int(s.feasible.sum()), int(e.feasible.sum())))
+    # Under gravity alone the sag shrinks the static workspace (64 -> 60 positions): the
+    # lower cables, at their minimum tension, sag most.
+    assert counts[0][1] < counts[0][0]
+
+
+def test_workspace_test_bad_input(ipanema):
+    from cablekit.workspace.sag import sag_feasibility
+
+    with pytest.raises(InputError, match="solve: expected one of"):
+        sag_feasibility(ipanema, [[0.0, 0.0, 2.5]], solve="fast")
+    with pytest.raises(InputError, match="wrench_box: expected 6 half-widths"):
+        sag_feasibility(ipanema, [[0.0, 0.0, 2.5]], wrench_box=[1.0, 2.0])

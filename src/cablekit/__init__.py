@@ -30,6 +30,7 @@ from .kinematics import (
     pose_from_coordinates,
 )
 from .model import Robot, RobotSpec, builtin_names, load_robot
+from .sag import CableStaticsResult, cable_statics, sag_inverse_kinematics
 from .spatial import (
     euler_from_rotation,
     planar_angle,
@@ -40,7 +41,6 @@ from .spatial import (
     rpy_from_rotation,
     tilt_angle,
 )
-from .sag import CableStaticsResult, cable_statics, sag_inverse_kinematics
 from .statics import (
     TensionOptions,
     TensionResult,

@@ -42,7 +42,13 @@ from .kinematics import _flat, check_position, pose_rotation
 from .model.robot import Robot
 from .results import Result, batch_records, jsonable, new_axes
 from .spatial import require_finite
-from .statics import TENSION_METHODS, _numpy_tensions, external_wrench, solve_tensions
+from .statics import (
+    NUMBA_MIN_BATCH,
+    TENSION_METHODS,
+    _numpy_tensions,
+    external_wrench,
+    solve_tensions,
+)
 from .statics import reciprocal_condition as _rcond
 from .transmission import torque_matrix
 
@@ -278,13 +284,38 @@ class CableStaticsResult(Result):
         return ax
 
 
-def _solve_distribution(W, w, lo, hi, method, G, tlim, backend):
-    """Tensions of N poses from their wrench matrices (the statics' engines)."""
+def solve_distribution(W, w, lo, hi, method, G, tlim, *, compiled: bool):
+    """Tensions of N poses from their wrench matrices, by the statics' engines.
+
+    Parameters
+    ----------
+    W : ndarray, shape (N, n, m)
+    w : ndarray, shape (N, n)
+        External wrenches (N, N m).
+    lo, hi : ndarray, shape (m,)
+        Tension limits (N).
+    method : str
+        A concrete method of :data:`cablekit.statics.TENSION_METHODS` (not ``auto``).
+    G : ndarray, shape (k, m)
+        Motor torque per tension (N m / N).
+    tlim : ndarray, shape (k,)
+        Motor torque limits (N m).
+    compiled : bool
+        The compiled batch kernels (:func:`cablekit.kernels.batch.solve_batch`) or the
+        NumPy reference.
+
+    Returns
+    -------
+    tau : ndarray, shape (N, m)
+        N.
+    code : ndarray, shape (N,) of int8
+        :class:`~cablekit.kernels.status.Status` codes.
+    """
     N, n, m = W.shape
     rc = _rcond(W)
     finite = np.isfinite(W).all(axis=(-1, -2)) & np.isfinite(w).all(axis=-1)
     singular = finite & (rc < SINGULAR_RCOND)
-    if backend == "numba" or (backend == "auto" and N >= 64):
+    if compiled:
         from .kernels.batch import SOLVE, solve_batch
         from .kernels.solve import METHODS
 
@@ -299,9 +330,21 @@ def _solve_distribution(W, w, lo, hi, method, G, tlim, backend):
         margin = np.empty(N)
         torque = np.empty((N, G.shape[0]))
         solve_batch(
-            METHODS[method], Wc, wc, pre, lo, hi, np.ascontiguousarray(G), tlim, 64,
-            tau, code, residual, margin, torque,
-        )  # fmt: skip
+            METHODS[method],
+            Wc,
+            wc,
+            pre,
+            lo,
+            hi,
+            np.ascontiguousarray(G),
+            tlim,
+            64,
+            tau,
+            code,
+            residual,
+            margin,
+            torque,
+        )
         return tau, code
     tau, code = _numpy_tensions(W, w, lo, hi, method, finite & ~singular)
     code[singular] = Status.SINGULAR
@@ -372,9 +415,17 @@ def cable_statics(
     if int(max_iterations) < 1:
         raise InputError(f"max_iterations: expected at least 1, got {max_iterations}")
     base = solve_tensions(
-        robot, position, rotation=rotation, rpy=rpy, gamma=gamma, wrench=wrench,
-        pulley_load=pulley_load, model=model, method=method, backend=backend,
-    )  # fmt: skip
+        robot,
+        position,
+        rotation=rotation,
+        rpy=rpy,
+        gamma=gamma,
+        wrench=wrench,
+        pulley_load=pulley_load,
+        model=model,
+        method=method,
+        backend=backend,
+    )
     p = check_position(robot, position)
     R = pose_rotation(robot, rotation, rpy)
     batch = base.feasible.shape
@@ -398,16 +449,31 @@ def cable_statics(
         else:
             L0 = robot_lengths(robot, flatp, flatR)
         out = dict(
-            tensions=tau, exit_tensions=tau, unstretched_lengths=L0,
-            straight_lengths=robot_lengths(robot, flatp, flatR), anchor_directions=u,
-            exit_directions=u, residual=np.array(base.residual.reshape(N)),
-        )  # fmt: skip
+            tensions=tau,
+            exit_tensions=tau,
+            unstretched_lengths=L0,
+            straight_lengths=robot_lengths(robot, flatp, flatR),
+            anchor_directions=u,
+            exit_directions=u,
+            residual=np.array(base.residual.reshape(N)),
+        )
         out.update(_forces(u, tau, _vertical_axis(robot)))
         return _result(robot, cm, base.method, out, code, iterations, batch)
     return _catenary_statics(
-        robot, flatp, flatR, d, chord, batch, gamma, wrench, model, pulley_load,
-        base.method, backend, int(max_iterations),
-    )  # fmt: skip
+        robot,
+        flatp,
+        flatR,
+        d,
+        chord,
+        batch,
+        gamma,
+        wrench,
+        model,
+        pulley_load,
+        base.method,
+        backend,
+        int(max_iterations),
+    )
 
 
 def robot_lengths(robot: Robot, flatp, flatR) -> np.ndarray:
@@ -463,9 +529,20 @@ def _result(robot, cm, method, out, code, iterations, batch) -> CableStaticsResu
 
 
 def _catenary_statics(
-    robot, flatp, flatR, d, chord, batch, gamma, wrench, model, pulley_load, method,
-    backend, max_iterations,
-):  # fmt: skip
+    robot,
+    flatp,
+    flatR,
+    d,
+    chord,
+    batch,
+    gamma,
+    wrench,
+    model,
+    pulley_load,
+    method,
+    backend,
+    max_iterations,
+):
     N, m = chord.shape
     rows = list(robot.wrench_rows(model))
     n = len(rows)
@@ -497,23 +574,35 @@ def _catenary_statics(
     L0 = np.zeros((N, m))
     cat_code = np.zeros((N, m), dtype=np.int8)
     iterations = np.zeros(N, dtype=int)
-    converged = np.zeros(N, dtype=bool)
     active = np.ones(N, dtype=bool)
+    no_cable = np.zeros(N, dtype=bool)
+    # One engine for every iteration (the active poses dwindle), as solve_tensions picks it.
+    compiled = backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH)
     for _ in range(max_iterations):
         a = np.flatnonzero(active)
         if a.size == 0:
             break
         J = jacobian_rows(t[a], lever if flatR is None else lever[a], loop)
         W = wrench_from_jacobian(J, rows)
-        ta, ca = _solve_distribution(np.ascontiguousarray(W), np.ascontiguousarray(we[a]),
-                                     lo, hi, method, G, tlim, backend)  # fmt: skip
+        ta, ca = solve_distribution(
+            np.ascontiguousarray(W),
+            np.ascontiguousarray(we[a]),
+            lo,
+            hi,
+            method,
+            G,
+            tlim,
+            compiled=compiled,
+        )
         tau[a], code[a] = ta, ca
         iterations[a] += 1
-        # Poses without equilibrium tensions (singular, non-finite) stop here.
+        # Poses without positive equilibrium tensions (singular, non-finite, or infeasible
+        # with a cable pushing) have no catenaries: they stop with the distribution's status.
         go = (ca == Status.OK) | (ca == Status.OUT_OF_BOUNDS) | (ca == Status.INFEASIBLE)
         go &= np.all(ta > 0, axis=-1)
         stop = a[~go]
         active[stop] = False
+        no_cable[stop] = True
         a = a[go]
         if a.size == 0:
             continue
@@ -523,9 +612,7 @@ def _catenary_statics(
         change = np.abs(t_new - t[a]).max(axis=(-1, -2))
         t[a] = t_new
         bad = (sol.status != Status.OK).any(axis=-1)
-        done = (change <= DIRECTION_TOLERANCE) | bad
-        converged[a[change <= DIRECTION_TOLERANCE]] = True
-        active[a[done]] = False
+        active[a[(change <= DIRECTION_TOLERANCE) | bad]] = False
     # Residual of equilibrium with the final anchor directions.
     J = jacobian_rows(t, lever, loop)
     W = wrench_from_jacobian(J, rows)
@@ -543,20 +630,29 @@ def _catenary_statics(
         Status.NON_FINITE,
         Status.NOT_CONVERGED,
     )
-    code[regular & ~cat_bad & ~converged] = Status.NOT_CONVERGED
+    # Out of iterations (``active``): a verdict of equilibrium is not reached.
+    code[active & ~cat_bad & ((code == Status.OK) | (code == Status.OUT_OF_BOUNDS))] = (
+        Status.NOT_CONVERGED
+    )
     tol = bound_tolerance(lo, hi)
     exit_out = ((TA < lo - tol) | (TA > hi + tol)).any(axis=-1)
     code[(code == Status.OK) & exit_out] = Status.OUT_OF_BOUNDS
     failed = ~regular
-    for arr in (tau, H, V, L0, TA, residual):
+    for arr in (tau, residual):
         arr[failed] = 0.0
-    t_exit[failed] = 0.0
-    t[failed] = 0.0
+    for arr in (H, V, L0, TA, t_exit, t):
+        arr[failed | no_cable] = 0.0
     out = dict(
-        tensions=tau, exit_tensions=TA, unstretched_lengths=L0, straight_lengths=chord,
-        anchor_directions=t, exit_directions=t_exit, horizontal_forces=H, vertical_forces=V,
+        tensions=tau,
+        exit_tensions=TA,
+        unstretched_lengths=L0,
+        straight_lengths=chord,
+        anchor_directions=t,
+        exit_directions=t_exit,
+        horizontal_forces=H,
+        vertical_forces=V,
         residual=residual,
-    )  # fmt: skip
+    )
     return _result(robot, "catenary", method, out, code, iterations, batch)
 
 
@@ -602,9 +698,14 @@ def sag_inverse_kinematics(
     cm = cable_model_of(robot, cable_model)
     if tensions is None:
         return cable_statics(
-            robot, position, rotation=rotation, rpy=rpy, gamma=gamma, cable_model=cm,
+            robot,
+            position,
+            rotation=rotation,
+            rpy=rpy,
+            gamma=gamma,
+            cable_model=cm,
             method=method,
-        )  # fmt: skip
+        )
     p = check_position(robot, position)
     R = pose_rotation(robot, rotation, rpy)
     T = require_finite(np.asarray(tensions, dtype=float), "tensions")
@@ -629,9 +730,14 @@ def sag_inverse_kinematics(
         length = robot_lengths(robot, flatp, flatR)
         L0 = length if cm == "straight" else _elastic_lengths(robot, length, flatT)
         out = dict(
-            tensions=flatT, exit_tensions=flatT, unstretched_lengths=L0, straight_lengths=length,
-            anchor_directions=u, exit_directions=u, residual=np.zeros(N),
-        )  # fmt: skip
+            tensions=flatT,
+            exit_tensions=flatT,
+            unstretched_lengths=L0,
+            straight_lengths=length,
+            anchor_directions=u,
+            exit_directions=u,
+            residual=np.zeros(N),
+        )
         out.update(_forces(u, flatT, up))
         code = np.zeros(N, dtype=np.int8)
         return _result(robot, cm, "given", out, code, np.zeros(N, dtype=int), batch)
@@ -646,8 +752,14 @@ def sag_inverse_kinematics(
         )[..., None]
     code = _worst(sol.status)
     out = dict(
-        tensions=flatT, exit_tensions=TA, unstretched_lengths=sol.L0, straight_lengths=chord,
-        anchor_directions=t, exit_directions=t_exit, horizontal_forces=sol.H,
-        vertical_forces=sol.V, residual=sol.residual.max(axis=-1),
-    )  # fmt: skip
+        tensions=flatT,
+        exit_tensions=TA,
+        unstretched_lengths=sol.L0,
+        straight_lengths=chord,
+        anchor_directions=t,
+        exit_directions=t_exit,
+        horizontal_forces=sol.H,
+        vertical_forces=sol.V,
+        residual=sol.residual.max(axis=-1),
+    )
     return _result(robot, cm, "given", out, code, sol.iterations.max(axis=-1), batch)

@@ -184,9 +184,15 @@ def _statics_with_sag(r, cm, pos, rot, gm, pulley_load, model, method, as_json, 
     from ..transmission import motor_torques_from_tensions
 
     res = cable_statics(
-        r, pos, rotation=rot, gamma=gm, pulley_load=pulley_load, model=model, method=method,
+        r,
+        pos,
+        rotation=rot,
+        gamma=gm,
+        pulley_load=pulley_load,
+        model=model,
+        method=method,
         cable_model=cm,
-    )  # fmt: skip
+    )
     lo, hi = r.tension_limits[:, 0], r.tension_limits[:, 1]
     records = []
     for rec in res.records():
@@ -315,8 +321,14 @@ def register(app: typer.Typer) -> None:
         ik = inverse_kinematics(r, pos, alpha=al, rotation=rot)
         records = ik.records()
         if cm != "straight":
-            records = _with_sag(records, r, cm, pos, rot, ("unstretched_lengths", "tensions",
-                                                           "exit_tensions", "status"))  # fmt: skip
+            records = _with_sag(
+                records,
+                r,
+                cm,
+                pos,
+                rot,
+                ("unstretched_lengths", "tensions", "exit_tensions", "status"),
+            )
         _print(records, r, as_json=as_json, as_csv=as_csv, many=poses is not None, human=print_ik)
 
     @app.command("fk")

@@ -130,7 +130,22 @@ def catenary_spans(H, V, L0, w, EA):
 
 
 def catenary_end_tensions(H, V, L0, w):
-    """Tensions at the exit end A and at the anchor end B, shape (...) each (N)."""
+    """Tensions at the exit end A and at the anchor end B.
+
+    Parameters
+    ----------
+    H, V : array_like, shape (...)
+        Forces at B (N), as :func:`catenary_spans`.
+    L0 : array_like, shape (...)
+        Unstretched length (m).
+    w : array_like, shape (...)
+        Weight per unstretched length (N/m).
+
+    Returns
+    -------
+    T_A, T_B : ndarray, shape (...)
+        ``sqrt(H^2 + (V - w L0)^2)`` and ``sqrt(H^2 + V^2)`` (N).
+    """
     H, V, L0, w = _arrays(H, V, L0, w)
     return np.hypot(H, V - w * L0), np.hypot(H, V)
 
@@ -179,7 +194,18 @@ def catenary_jacobian(H, V, L0, w, EA) -> np.ndarray:
 
 
 def catenary_length_derivatives(H, V, L0, w, EA):
-    """``dx/dL0`` and ``dz/dL0`` at fixed end forces, shape (...) each (m/m)."""
+    """Derivatives of the spans in the unstretched length at fixed end forces.
+
+    Parameters
+    ----------
+    H, V, L0, w, EA : array_like, shape (...)
+        As :func:`catenary_spans`.
+
+    Returns
+    -------
+    dx_dL0, dz_dL0 : ndarray, shape (...)
+        ``H / EA + H / T_A`` and ``(V - w L0) (1 / EA + 1 / T_A)`` (m/m).
+    """
     out = _partials(*_arrays(H, V, L0, w, EA))
     return out[6], out[7]
 
@@ -423,6 +449,7 @@ def solve_catenary_for_tension(
         Tension at B (N), > 0.
     w, EA : array_like, shape (...)
         As :func:`catenary_spans`.
+    max_iterations : int
 
     Returns
     -------
