@@ -149,6 +149,7 @@ def instances(cdsmg_b):
     from cablekit.simulation.stiffness import modal_analysis
     from cablekit.trajectory import joint_space_profile, reference_trajectory
     from cablekit.trajectory.reconstruct import reconstruct_trajectory
+    from cablekit.trajectory.sag import sag_joint_space
     from cablekit.workspace import evaluate_points, evaluate_workspace
     from cablekit.workspace.compare import compare_workspaces
     from cablekit.workspace.interference import interference
@@ -171,6 +172,7 @@ def instances(cdsmg_b):
         "CableStaticsResult": ck.cable_statics(
             r.replace(linear_density=np.full(7, 0.01)), pos, cable_model="catenary"
         ),
+        "SagJointSpace": sag_joint_space(prof, cable_model="elastic"),
         "SagFeasibilityResult": sag_feasibility(
             r.replace(linear_density=np.full(7, 0.01)), pos, cable_model="catenary"
         ),
@@ -243,6 +245,7 @@ CASES = [
     "TensionResult",
     "CableStaticsResult",
     "SagFeasibilityResult",
+    "SagJointSpace",
     "InverseKinematicsResult",
     "InverseKinematicsResult[numpy]",
     "ForwardKinematicsResult",

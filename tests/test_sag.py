@@ -267,3 +267,32 @@ def test_workspace_test_bad_input(ipanema):
         sag_feasibility(ipanema, [[0.0, 0.0, 2.5]], solve="fast")
     with pytest.raises(InputError, match="wrench_box: expected 6 half-widths"):
         sag_feasibility(ipanema, [[0.0, 0.0, 2.5]], wrench_box=[1.0, 2.0])
+
+
+# ------------------------------------------------------------------ trajectories
+
+
+def test_joint_space_with_sag(ipanema):
+    from cablekit.trajectory import Trajectory, joint_space_profile
+    from cablekit.trajectory.sag import sag_joint_space
+
+    traj = Trajectory.from_waypoints(
+        [0.0, 4.0, 8.0],
+        [[0.0, 0.0, 2.5, 0.0], [4.0, 2.0, 2.0, 0.0], [-3.0, 1.0, 3.0, 0.0]],
+    )
+    prof = joint_space_profile(ipanema, traj, rate=10.0, backend="numpy")
+    straight = sag_joint_space(prof, cable_model="straight")
+    np.testing.assert_allclose(straight.cable_lengths, prof.cable_lengths, atol=1e-12)
+    np.testing.assert_allclose(straight.motor_angles, prof.motor_angles, atol=1e-9)
+    np.testing.assert_allclose(straight.length_change, 0.0, atol=1e-12)
+    cat = sag_joint_space(prof)  # the robot's model: catenary
+    assert cat.cable_model == "catenary"
+    # The sag-corrected lengths are the catenary statics' at every sample.
+    ref = cable_statics(ipanema, prof.sample.position, cable_model="catenary")
+    np.testing.assert_allclose(cat.cable_lengths, ref.unstretched_lengths)
+    assert 1e-3 < np.abs(cat.length_change).max() < 0.05  # millimetres to centimetres
+    # At home the angles are zero; the speeds follow the straight profile's closely (the
+    # sag changes slowly along the path).
+    np.testing.assert_allclose(cat.motor_angles[0], 0.0, atol=1e-9)
+    top = np.abs(prof.cable_speeds).max()
+    np.testing.assert_allclose(cat.cable_speeds, prof.cable_speeds, atol=0.03 * top)
