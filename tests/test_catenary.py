@@ -222,3 +222,23 @@ def test_vertical_degenerate_and_impossible_cables_have_statuses_not_nan():
     assert np.isfinite(sol.H).all() and np.isfinite(sol.V).all()
     nc = solve_catenary(10.0, 0.0, 10.5, 5.0, 1e4, max_iterations=1)
     assert nc.status == Status.NOT_CONVERGED and nc.residual > 0 and np.isfinite(nc.H)
+
+
+def test_compiled_tension_solve_equals_the_numpy_reference(rng):
+    from cablekit.kernels.catenary_compiled import solve_for_tension_batch
+
+    H, V, L0, w, EA = _random(rng, 3000)
+    EA[:20] = np.inf
+    w[20:40] = 0.0
+    x, z = catenary_spans(H, V, L0, w, EA)
+    T = np.hypot(H, V)
+    T[40:45] = [0.0, -1.0, np.nan, 5.0, 5.0]
+    x[43], z[43] = 0.0, 0.0  # coincident ends
+    ref = solve_catenary_for_tension(x, z, T, w, EA)
+    h, v, length, status, residual, iterations = solve_for_tension_batch(x, z, T, w, EA)
+    np.testing.assert_array_equal(status, ref.status)
+    ok = ref.status == Status.OK
+    np.testing.assert_allclose(length[ok], ref.L0[ok], rtol=1e-12)
+    np.testing.assert_allclose(h[ok], ref.H[ok], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(v[ok], ref.V[ok], rtol=1e-9, atol=1e-9)
+    assert np.isfinite(h).all() and np.isfinite(length).all()

@@ -296,3 +296,14 @@ def test_joint_space_with_sag(ipanema):
     np.testing.assert_allclose(cat.motor_angles[0], 0.0, atol=1e-9)
     top = np.abs(prof.cable_speeds).max()
     np.testing.assert_allclose(cat.cable_speeds, prof.cable_speeds, atol=0.03 * top)
+
+
+def test_compiled_fixed_point_equals_the_numpy_reference(ipanema):
+    rng = np.random.default_rng(3)
+    b = ipanema.workspace_bounds
+    P = rng.uniform(b[:, 0], b[:, 1], (64, 3))
+    fast = cable_statics(ipanema, P, backend="numba")
+    ref = cable_statics(ipanema, P[:8], backend="numpy")
+    np.testing.assert_array_equal(fast.status[:8], ref.status)
+    np.testing.assert_allclose(fast.tensions[:8], ref.tensions, rtol=1e-9, atol=1e-8)
+    np.testing.assert_allclose(fast.unstretched_lengths[:8], ref.unstretched_lengths, atol=1e-12)

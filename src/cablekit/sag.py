@@ -312,18 +312,14 @@ def solve_distribution(W, w, lo, hi, method, G, tlim, *, compiled: bool):
         :class:`~cablekit.kernels.status.Status` codes.
     """
     N, n, m = W.shape
-    rc = _rcond(W)
-    finite = np.isfinite(W).all(axis=(-1, -2)) & np.isfinite(w).all(axis=-1)
-    singular = finite & (rc < SINGULAR_RCOND)
     if compiled:
+        # The kernels test each pose for non-finite numbers and singularity themselves.
         from .kernels.batch import SOLVE, solve_batch
         from .kernels.solve import METHODS
 
         pre = np.full(N, SOLVE, dtype=np.int8)
-        pre[singular] = Status.SINGULAR
-        pre[~finite] = Status.NON_FINITE
-        Wc = np.ascontiguousarray(np.where(finite[:, None, None], W, 0.0))
-        wc = np.ascontiguousarray(np.where(finite[:, None], w, 0.0))
+        Wc = np.ascontiguousarray(W)
+        wc = np.ascontiguousarray(w)
         tau = np.zeros((N, m))
         code = np.empty(N, dtype=np.int8)
         residual = np.empty(N)
@@ -346,6 +342,8 @@ def solve_distribution(W, w, lo, hi, method, G, tlim, *, compiled: bool):
             torque,
         )
         return tau, code
+    finite = np.isfinite(W).all(axis=(-1, -2)) & np.isfinite(w).all(axis=-1)
+    singular = finite & (_rcond(W) < SINGULAR_RCOND)
     tau, code = _numpy_tensions(W, w, lo, hi, method, finite & ~singular)
     code[singular] = Status.SINGULAR
     code[~finite] = Status.NON_FINITE
@@ -490,6 +488,22 @@ def _forces(u, tau, up) -> dict:
     return {"horizontal_forces": tau * horizontal, "vertical_forces": tau * vertical}
 
 
+def _for_tension(x, z, T, w, EA, compiled: bool):
+    """H, V, L0 and statuses of catenaries with given anchor tensions, shape (..., m) each:
+    the compiled twin (:mod:`cablekit.kernels.catenary_compiled`) or the NumPy reference."""
+    if not compiled:
+        sol = solve_catenary_for_tension(x, z, T, w, EA)
+        return sol.H, sol.V, sol.L0, sol.status
+    # Imported here: Numba's import is paid by the first compiled call.
+    from .kernels.catenary_compiled import solve_for_tension_batch
+
+    shape = np.shape(x)
+    H, V, L0, st, _, _ = solve_for_tension_batch(
+        x, z, T, np.broadcast_to(w, shape), np.broadcast_to(EA, shape)
+    )
+    return H.reshape(shape), V.reshape(shape), L0.reshape(shape), st.reshape(shape)
+
+
 def _worst(codes) -> np.ndarray:
     """One status per pose from per-cable catenary statuses (N, m): ``non-finite`` before
     any other failure, then the first failing cable's."""
@@ -606,12 +620,12 @@ def _catenary_statics(
         a = a[go]
         if a.size == 0:
             continue
-        sol = solve_catenary_for_tension(x[a], z[a], tau[a], w[a], EA[a])
-        H[a], V[a], L0[a], cat_code[a] = sol.H, sol.V, sol.L0, sol.status
-        t_new = (sol.H[..., None] * e[a] + sol.V[..., None] * up) / tau[a][..., None]
+        h, v, length, st = _for_tension(x[a], z[a], tau[a], w[a], EA[a], compiled)
+        H[a], V[a], L0[a], cat_code[a] = h, v, length, st
+        t_new = (h[..., None] * e[a] + v[..., None] * up) / tau[a][..., None]
         change = np.abs(t_new - t[a]).max(axis=(-1, -2))
         t[a] = t_new
-        bad = (sol.status != Status.OK).any(axis=-1)
+        bad = (st != Status.OK).any(axis=-1)
         active[a[(change <= DIRECTION_TOLERANCE) | bad]] = False
     # Residual of equilibrium with the final anchor directions.
     J = jacobian_rows(t, lever, loop)
