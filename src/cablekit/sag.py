@@ -38,7 +38,7 @@ from .kernels.reference import finish_poses, jacobian_rows, lever_arms, wrench_f
 from .kernels.status import Status
 from .kernels.status import labels as status_labels
 from .kernels.tolerances import SINGULAR_RCOND, bound_tolerance
-from .kinematics import _flat, check_position, pose_rotation
+from .kinematics import _flat, _routed, check_position, pose_rotation
 from .model.robot import Robot
 from .results import Result, batch_records, jsonable, new_axes
 from .spatial import require_finite
@@ -439,8 +439,6 @@ def cable_statics(
     iterations = np.zeros(N, dtype=int)
     if cm != "catenary":
         # Straight directions (over the exit pulleys where there are: the statics' W).
-        from .kinematics import _routed
-
         u = _routed(robot, flatp, flatR)[1]
         if cm == "elastic":
             L0 = _elastic_lengths(robot, robot_lengths(robot, flatp, flatR), tau)
@@ -476,8 +474,6 @@ def cable_statics(
 
 def robot_lengths(robot: Robot, flatp, flatR) -> np.ndarray:
     """Routed branch lengths (m) of N poses, (N, m)."""
-    from .kinematics import _routed
-
     return _routed(robot, flatp, flatR)[2]
 
 
@@ -738,8 +734,6 @@ def sag_inverse_kinematics(
     up = _vertical_axis(robot)
     x, z, e, _ = cable_geometry(robot, flatp, flatR)
     if cm != "catenary":
-        from .kinematics import _routed
-
         u = _routed(robot, flatp, flatR)[1]
         length = robot_lengths(robot, flatp, flatR)
         L0 = length if cm == "straight" else _elastic_lengths(robot, length, flatT)
