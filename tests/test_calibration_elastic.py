@@ -336,6 +336,21 @@ def test_plan_for_the_imu_alone(cdsmg):
         plan_poses(cdsmg, 3, channels="x")
 
 
+def test_cli_plan_for_the_imu_alone(tmp_path, capsys):
+    import json
+
+    from cablekit.cli import main
+
+    out = tmp_path / "plan.csv"
+    argv = ["calibrate", "plan", "cdsmg-b", "--poses", "4", "--step", "0.3", "--out", str(out)]
+    assert main([*argv, "--channels", "imu", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["ok"] and d["channels"] == "imu" and len(d["poses"]) == 4 and out.is_file()
+    assert main([*argv[:-1], str(tmp_path / "x.csv"), "--channels", "tilt"]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "channels: expected position+imu or imu" in err
+
+
 def test_no_equilibrium_at_the_estimate_is_a_status(cdsmg, monkeypatch, tmp_path):
     from cablekit.calibration.elastic import ElasticModel
 
