@@ -307,3 +307,9 @@ def test_compiled_fixed_point_equals_the_numpy_reference(ipanema):
     np.testing.assert_array_equal(fast.status[:8], ref.status)
     np.testing.assert_allclose(fast.tensions[:8], ref.tensions, rtol=1e-9, atol=1e-8)
     np.testing.assert_allclose(fast.unstretched_lengths[:8], ref.unstretched_lengths, atol=1e-12)
+    # Inverse kinematics at given tensions: compiled for the batch, NumPy for one pose.
+    ik = sag_inverse_kinematics(ipanema, P, tensions=fast.tensions + 1.0)
+    one = sag_inverse_kinematics(ipanema, P[5], tensions=fast.tensions[5] + 1.0)
+    np.testing.assert_array_equal(ik.status[5], one.status)
+    np.testing.assert_allclose(ik.unstretched_lengths[5], one.unstretched_lengths, atol=1e-12)
+    np.testing.assert_allclose(ik.anchor_directions[5], one.anchor_directions, atol=1e-12)

@@ -33,7 +33,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .errors import InputError
-from .kernels.catenary import catenary_end_tensions, solve_catenary_for_tension
+from .kernels.catenary import (
+    CatenarySolution,
+    catenary_end_tensions,
+    solve_catenary_for_tension,
+)
 from .kernels.reference import finish_poses, jacobian_rows, lever_arms, wrench_from_jacobian
 from .kernels.status import Status
 from .kernels.status import labels as status_labels
@@ -484,20 +488,18 @@ def _forces(u, tau, up) -> dict:
     return {"horizontal_forces": tau * horizontal, "vertical_forces": tau * vertical}
 
 
-def _for_tension(x, z, T, w, EA, compiled: bool):
-    """H, V, L0 and statuses of catenaries with given anchor tensions, shape (..., m) each:
-    the compiled twin (:mod:`cablekit.kernels.catenary_compiled`) or the NumPy reference."""
+def _for_tension(x, z, T, w, EA, compiled: bool) -> CatenarySolution:
+    """Catenaries with given anchor tensions, shape (..., m): the compiled twin
+    (:mod:`cablekit.kernels.catenary_compiled`) or the NumPy reference."""
     if not compiled:
-        sol = solve_catenary_for_tension(x, z, T, w, EA)
-        return sol.H, sol.V, sol.L0, sol.status
+        return solve_catenary_for_tension(x, z, T, w, EA)
     # Imported here: Numba's import is paid by the first compiled call.
     from .kernels.catenary_compiled import solve_for_tension_batch
 
     shape = np.shape(x)
-    H, V, L0, st, _, _ = solve_for_tension_batch(
-        x, z, T, np.broadcast_to(w, shape), np.broadcast_to(EA, shape)
-    )
-    return H.reshape(shape), V.reshape(shape), L0.reshape(shape), st.reshape(shape)
+    out = solve_for_tension_batch(x, z, T, np.broadcast_to(w, shape), np.broadcast_to(EA, shape))
+    H, V, L0, st, residual, iterations = (a.reshape(shape) for a in out)
+    return CatenarySolution(H, V, L0, st, residual, iterations)
 
 
 def _worst(codes) -> np.ndarray:
@@ -616,8 +618,9 @@ def _catenary_statics(
         a = a[go]
         if a.size == 0:
             continue
-        h, v, length, st = _for_tension(x[a], z[a], tau[a], w[a], EA[a], compiled)
-        H[a], V[a], L0[a], cat_code[a] = h, v, length, st
+        sol = _for_tension(x[a], z[a], tau[a], w[a], EA[a], compiled)
+        h, v, st = sol.H, sol.V, sol.status
+        H[a], V[a], L0[a], cat_code[a] = h, v, sol.L0, st
         t_new = (h[..., None] * e[a] + v[..., None] * up) / tau[a][..., None]
         change = np.abs(t_new - t[a]).max(axis=(-1, -2))
         t[a] = t_new
@@ -751,7 +754,7 @@ def sag_inverse_kinematics(
         return _result(robot, cm, "given", out, code, np.zeros(N, dtype=int), batch)
     w = np.broadcast_to(robot.linear_density * float(np.linalg.norm(robot.gravity)), (N, m))
     EA = np.broadcast_to(robot.stiffness, (N, m))
-    sol = solve_catenary_for_tension(x, z, flatT, w, EA)
+    sol = _for_tension(x, z, flatT, w, EA, N >= NUMBA_MIN_BATCH)
     TA, _ = catenary_end_tensions(sol.H, sol.V, sol.L0, w)
     t = (sol.H[..., None] * e + sol.V[..., None] * up) / flatT[..., None]
     with np.errstate(invalid="ignore", divide="ignore"):
