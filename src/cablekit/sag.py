@@ -442,22 +442,8 @@ def cable_statics(
     code = np.array([int(Status.from_label(s)) for s in base.status.reshape(-1)], dtype=np.int8)
     iterations = np.zeros(N, dtype=int)
     if cm != "catenary":
-        # Straight directions (over the exit pulleys where there are: the statics' W).
-        u = _routed(robot, flatp, flatR)[1]
-        if cm == "elastic":
-            L0 = _elastic_lengths(robot, robot_lengths(robot, flatp, flatR), tau)
-        else:
-            L0 = robot_lengths(robot, flatp, flatR)
-        out = dict(
-            tensions=tau,
-            exit_tensions=tau,
-            unstretched_lengths=L0,
-            straight_lengths=robot_lengths(robot, flatp, flatR),
-            anchor_directions=u,
-            exit_directions=u,
-            residual=np.array(base.residual.reshape(N)),
-        )
-        out.update(_forces(u, tau, _vertical_axis(robot)))
+        # The statics' own directions and tensions (over the exit pulleys where there are).
+        out = _straight_state(robot, cm, flatp, flatR, tau, np.array(base.residual.reshape(N)))
         return _result(robot, cm, base.method, out, code, iterations, batch)
     return _catenary_statics(
         robot,
@@ -476,9 +462,44 @@ def cable_statics(
     )
 
 
-def robot_lengths(robot: Robot, flatp, flatR) -> np.ndarray:
-    """Routed branch lengths (m) of N poses, (N, m)."""
-    return _routed(robot, flatp, flatR)[2]
+def _straight_state(robot: Robot, cm: str, flatp, flatR, tau, residual) -> dict:
+    """The arrays of straight or elastic cables (N poses): the routed directions and
+    lengths (over the exit pulleys where there are), one tension along each cable."""
+    _, u, length, _, _ = _routed(robot, flatp, flatR)
+    out = {
+        "tensions": tau,
+        "exit_tensions": tau,
+        "unstretched_lengths": length if cm == "straight" else _elastic_lengths(robot, length, tau),
+        "straight_lengths": length,
+        "anchor_directions": u,
+        "exit_directions": u,
+        "residual": residual,
+    }
+    out.update(_forces(u, tau, _vertical_axis(robot)))
+    return out
+
+
+def _catenary_state(sol, tau, horizontal, up, w, chord) -> dict:
+    """The arrays of catenaries with anchor tensions ``tau`` (N, m): tangents at both ends
+    (pointing from A towards B), the exit tensions, the forces and lengths."""
+    TA, _ = catenary_end_tensions(sol.H, sol.V, sol.L0, w)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = (sol.H[..., None] * horizontal + sol.V[..., None] * up) / np.where(tau > 0, tau, 1.0)[
+            ..., None
+        ]
+        t_exit = (sol.H[..., None] * horizontal + (sol.V - w * sol.L0)[..., None] * up) / (
+            np.where(TA > 0, TA, 1.0)[..., None]
+        )
+    return {
+        "tensions": tau,
+        "exit_tensions": TA,
+        "unstretched_lengths": sol.L0,
+        "straight_lengths": chord,
+        "anchor_directions": t,
+        "exit_directions": t_exit,
+        "horizontal_forces": sol.H,
+        "vertical_forces": sol.V,
+    }
 
 
 def _forces(u, tau, up) -> dict:
@@ -566,10 +587,7 @@ def _catenary_statics(
         robot, flatR, gamma=gam.reshape(N), wrench=extra, pulley_load=pulley_load, model=model
     )
     we = np.broadcast_to(we, (N, n))
-    up = _vertical_axis(robot)
-    x = np.linalg.norm(d - (d @ up)[..., None] * up, axis=-1)
-    z = d @ up
-    _, _, e, _ = cable_geometry(robot, flatp, flatR)
+    x, z, e, up = cable_geometry(robot, flatp, flatR)
     w = np.broadcast_to(robot.linear_density * float(np.linalg.norm(robot.gravity)), (N, m))
     EA = np.broadcast_to(robot.stiffness, (N, m))
     lever = lever_arms(flatR, robot.anchors)
@@ -631,11 +649,10 @@ def _catenary_statics(
     W = wrench_from_jacobian(J, rows)
     with np.errstate(all="ignore"):
         residual = np.linalg.norm(np.einsum("nij,nj->ni", W, tau) + we, axis=-1)
-    TA, TB = catenary_end_tensions(H, V, L0, w)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t_exit = (H[..., None] * e + (V - w * L0)[..., None] * up) / np.where(TA > 0, TA, 1.0)[
-            ..., None
-        ]
+    final = CatenarySolution(H, V, L0, cat_code, np.zeros(N), np.zeros(N, dtype=int))
+    out = _catenary_state(final, tau, e, up, w, chord)
+    out["residual"] = residual
+    TA, t_exit = out["exit_tensions"], out["exit_directions"]
     regular = (code == Status.OK) | (code == Status.OUT_OF_BOUNDS) | (code == Status.INFEASIBLE)
     cat_bad = regular & (cat_code != Status.OK).any(axis=-1)
     code[cat_bad] = np.where(
@@ -653,19 +670,8 @@ def _catenary_statics(
     failed = ~regular
     for arr in (tau, residual):
         arr[failed] = 0.0
-    for arr in (H, V, L0, TA, t_exit, t):
+    for arr in (H, V, L0, TA, t_exit, out["anchor_directions"]):
         arr[failed | no_cable] = 0.0
-    out = dict(
-        tensions=tau,
-        exit_tensions=TA,
-        unstretched_lengths=L0,
-        straight_lengths=chord,
-        anchor_directions=t,
-        exit_directions=t_exit,
-        horizontal_forces=H,
-        vertical_forces=V,
-        residual=residual,
-    )
     return _result(robot, "catenary", method, out, code, iterations, batch)
 
 
@@ -737,40 +743,13 @@ def sag_inverse_kinematics(
     up = _vertical_axis(robot)
     x, z, e, _ = cable_geometry(robot, flatp, flatR)
     if cm != "catenary":
-        u = _routed(robot, flatp, flatR)[1]
-        length = robot_lengths(robot, flatp, flatR)
-        L0 = length if cm == "straight" else _elastic_lengths(robot, length, flatT)
-        out = dict(
-            tensions=flatT,
-            exit_tensions=flatT,
-            unstretched_lengths=L0,
-            straight_lengths=length,
-            anchor_directions=u,
-            exit_directions=u,
-            residual=np.zeros(N),
-        )
-        out.update(_forces(u, flatT, up))
+        out = _straight_state(robot, cm, flatp, flatR, flatT, np.zeros(N))
         code = np.zeros(N, dtype=np.int8)
         return _result(robot, cm, "given", out, code, np.zeros(N, dtype=int), batch)
     w = np.broadcast_to(robot.linear_density * float(np.linalg.norm(robot.gravity)), (N, m))
     EA = np.broadcast_to(robot.stiffness, (N, m))
     sol = _for_tension(x, z, flatT, w, EA, N >= NUMBA_MIN_BATCH)
-    TA, _ = catenary_end_tensions(sol.H, sol.V, sol.L0, w)
-    t = (sol.H[..., None] * e + sol.V[..., None] * up) / flatT[..., None]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t_exit = (sol.H[..., None] * e + (sol.V - w * sol.L0)[..., None] * up) / np.where(
-            TA > 0, TA, 1.0
-        )[..., None]
+    out = _catenary_state(sol, flatT, e, up, w, chord)
+    out["residual"] = sol.residual.max(axis=-1)
     code = _worst(sol.status)
-    out = dict(
-        tensions=flatT,
-        exit_tensions=TA,
-        unstretched_lengths=sol.L0,
-        straight_lengths=chord,
-        anchor_directions=t,
-        exit_directions=t_exit,
-        horizontal_forces=sol.H,
-        vertical_forces=sol.V,
-        residual=sol.residual.max(axis=-1),
-    )
     return _result(robot, cm, "given", out, code, sol.iterations.max(axis=-1), batch)
