@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.optimize import minimize
 
 from cablekit.kernels.catenary import (
@@ -242,3 +244,23 @@ def test_compiled_tension_solve_equals_the_numpy_reference(rng):
     np.testing.assert_allclose(h[ok], ref.H[ok], rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(v[ok], ref.V[ok], rtol=1e-9, atol=1e-9)
     assert np.isfinite(h).all() and np.isfinite(length).all()
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(
+    H=st.floats(0.5, 2000.0),
+    V=st.floats(-1500.0, 2000.0),
+    L0=st.floats(0.2, 30.0),
+    w=st.floats(0.0, 10.0),
+    EA=st.floats(1e3, 1e8),
+)
+def test_spans_then_solve_is_the_identity(H, V, L0, w, EA):
+    # Elastic cables (the inextensible closed forms are tested above): an inextensible,
+    # taut, nearly vertical cable can stall Newton above the tolerance (not-converged).
+    x, z = catenary_spans(H, V, L0, w, EA)
+    sol = solve_catenary(x, z, L0, w, EA)
+    assert sol.status == Status.OK
+    xs, zs = catenary_spans(sol.H, sol.V, L0, w, EA)
+    assert max(abs(xs - x), abs(zs - z)) <= 1e-12 * max(L0, np.hypot(x, z))
+    T = np.hypot(H, V)
+    assert abs(sol.H - H) <= 1e-6 * T and abs(sol.V - V) <= 1e-6 * T
