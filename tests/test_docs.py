@@ -16,6 +16,9 @@ An HTML comment on the line before a block's fence says more about it:
   commands use; every such file of a page is written before the page's commands run;
 - ``<!-- docs-test: output-of=COMMAND -->``: the block is what COMMAND prints (it is run,
   after the page's earlier blocks, and its output compared line by line);
+- ``<!-- docs-test: same-as=PAGE -->``: a shell block whose every command is also a command
+  of a runnable block of PAGE (a path from the repository's root; comments and spacing
+  aside), so it runs there and not twice (the README's summaries of the docs pages);
 - ``<!-- docs-test: skip REASON -->``: not run, for the reason given.
 """
 
@@ -46,7 +49,7 @@ LANGUAGES = RUN | PARSE | {"text"}
 SLOW = {"README.md", "calibration.md", "design.md", "reproduce.md", "simulation.md", "workspace.md"}
 
 _FENCE = re.compile(r"^```(\w*)[^\n]*\n(.*?)^```[ \t]*$", re.S | re.M)
-_MARK = re.compile(r"<!--\s*docs-test:\s*(file=|output-of=|skip\b)\s*(.*?)\s*-->\s*$")
+_MARK = re.compile(r"<!--\s*docs-test:\s*(file=|output-of=|same-as=|skip\b)\s*(.*?)\s*-->\s*$")
 
 
 @dataclass(frozen=True)
@@ -55,7 +58,7 @@ class Block:
     line: int
     lang: str
     body: str
-    mark: str = ""  # "file", "output-of" or "skip"
+    mark: str = ""  # "file", "output-of", "same-as" or "skip"
     arg: str = ""
 
     @property
@@ -119,6 +122,32 @@ def _commands(block: Block) -> str:
     return block.body
 
 
+def _shell_commands(block: Block) -> list[str]:
+    """The block's commands, one per logical line: continuations joined, comments and
+    repeated spaces dropped."""
+    text = _commands(block).replace("\\\n", " ")
+    out = []
+    for line in text.splitlines():
+        words = shlex.split(line, comments=True)
+        if words:
+            out.append(shlex.join(words))
+    return out
+
+
+def _check_same_as(block: Block) -> None:
+    assert block.lang in ("bash", "console"), f"{block.where}: same-as is for shell blocks"
+    other = ROOT / block.arg
+    assert other.is_file() and other != block.page, f"{block.where}: no page {block.arg!r}"
+    there = {
+        c
+        for b in blocks(other)
+        if b.lang in ("bash", "console") and not b.mark
+        for c in _shell_commands(b)
+    }
+    missing = [c for c in _shell_commands(block) if c not in there]
+    assert not missing, f"{block.where}: not run by a block of {block.arg}: {missing}"
+
+
 def _parse(block: Block, cwd: Path) -> None:
     if block.lang == "json":
         json.loads(block.body)
@@ -157,6 +186,9 @@ def test_every_code_block_runs(page: Path, tmp_path: Path):
             (tmp_path / b.arg).parent.mkdir(parents=True, exist_ok=True)
             (tmp_path / b.arg).write_text(b.body, encoding="utf-8")
     for b in todo:
+        if b.mark == "same-as":
+            _check_same_as(b)
+            continue
         if b.mark in ("skip", "file"):
             if b.mark == "skip":
                 assert b.arg, f"{b.where}: a skipped block must say why"
@@ -188,3 +220,30 @@ def test_markers_are_well_formed():
         for b in blocks(page):
             if b.mark == "output-of":
                 shlex.split(b.arg)
+
+
+def test_same_as_names_a_command_the_page_does_not_run(tmp_path):
+    """A README summary that drifts from its page fails; the page's skipped blocks do not count."""
+    page = ROOT / "docs" / "workspace.md"
+    ok = Block(
+        ROOT / "README.md",
+        1,
+        "bash",
+        "cablekit   workspace cdsmg-b --json  # note\n",
+        "same-as",
+        "docs/workspace.md",
+    )
+    _check_same_as(ok)
+    assert page.is_file()
+    drifted = Block(
+        ROOT / "README.md",
+        1,
+        "bash",
+        "cablekit workspace cdsmg-b --step 0.3\n",
+        "same-as",
+        "docs/workspace.md",
+    )
+    with pytest.raises(AssertionError, match="--step 0.3"):
+        _check_same_as(drifted)
+    with pytest.raises(AssertionError, match="no page"):
+        _check_same_as(Block(ROOT / "README.md", 1, "bash", "ls\n", "same-as", "docs/none.md"))

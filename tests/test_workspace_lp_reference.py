@@ -63,13 +63,16 @@ def _feasible(W, w, lo, hi):
 def _reference(robot, P, box, gravity=True):
     """+1 feasible with margin, -1 infeasible with margin, 0 undecided (within 1 mN)."""
     lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
-    verts = [v[ROWS[robot.name]] for v in _vertices(robot, box, gravity)]
+    # A zero half-width gives repeated corners: each distinct wrench is solved once.
+    verts = np.unique([v[ROWS[robot.name]] for v in _vertices(robot, box, gravity)], axis=0)
     out = []
     for p in P:
         W = _wrench_matrix(robot, p)
-        inner = all(_feasible(W, v, lo + DELTA, hi - DELTA) for v in verts)
-        outer = all(_feasible(W, v, lo - DELTA, hi + DELTA) for v in verts)
-        out.append(1 if inner else (-1 if not outer else 0))
+        if all(_feasible(W, v, lo + DELTA, hi - DELTA) for v in verts):
+            out.append(1)
+        else:
+            outer = all(_feasible(W, v, lo - DELTA, hi + DELTA) for v in verts)
+            out.append(0 if outer else -1)
     return np.array(out)
 
 
