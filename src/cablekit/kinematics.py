@@ -647,8 +647,7 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
             coordinate_extent(robot.exit_points, robot.anchors),
         )
     else:
-        routed_length = np.empty((0, m))
-        routed_status = np.empty((0, m), dtype=np.int8)
+        routed_length = routed_status = None
     consts = (
         R is not None,
         _c(robot.anchors),
@@ -668,8 +667,8 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
             flata[a:b],
             flatR if R is None else flatR[a:b],
             *consts,
-            routed_length if routed_length.shape[0] == 0 else routed_length[a:b],
-            routed_status if routed_status.shape[0] == 0 else routed_status[a:b],
+            None if routed_length is None else routed_length[a:b],
+            None if routed_status is None else routed_status[a:b],
             length[a:b],
             rho[a:b],
             theta[a:b],

@@ -51,7 +51,8 @@ def inverse_kinematics_kernel(
     status (N,) int8 (OK, UNREACHABLE, DEGENERATE or NON_FINITE); degenerate (N,) bool.
     Over exit pulleys, ``routed_length`` and ``routed_status`` (N, m) are the routed
     lengths and branch statuses of :func:`cablekit.kernels.routing.routed_branches` (a wrap
-    beyond the range makes the pose unreachable); empty (0, m) for straight branches.
+    beyond the range makes the pose unreachable); None for straight branches (the routed
+    branch is then pruned before typing: the straight kernel compiles as it always did).
     ``R`` is read only when ``use_rotation`` is true (identity otherwise). Branch and unit
     vectors are left to the caller (they are derived on demand from the poses: the kernel's
     memory traffic is its cost). Sequential and ``nogil``: callers spread slices of the
@@ -61,7 +62,6 @@ def inverse_kinematics_kernel(
     m = anchors.shape[0]
     d = branch_of_drum.shape[0]
     k = motor_from_drum.shape[0]
-    routed = routed_length.shape[0] > 0
     for s in range(n):
         bad = False
         wrap_out = False
@@ -69,7 +69,7 @@ def inverse_kinematics_kernel(
         big = 0.0
         floor = length_floor(p[s, 0], p[s, 1], p[s, 2], extent)
         for i in range(m):
-            if routed:
+            if routed_length is not None:
                 ln = routed_length[s, i]
                 deg = routed_status[s, i] == DEGENERATE
                 wrap_out = wrap_out or routed_status[s, i] == UNREACHABLE

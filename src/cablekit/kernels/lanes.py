@@ -50,8 +50,9 @@ def build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw):
     largest column norm of W. J (7, LANES) and pw (6, LANES) are scratch. Geometry of
     :mod:`cablekit.kernels.geometry` (``B`` holds the rotated anchors R b_i). Over exit
     pulleys, ``U`` (N, m, 3) and ``F`` (N,) are the free directions and pose flags of
-    :mod:`cablekit.kernels.routing` (computed before, so that straight branches compile
-    and run the code they always did); empty (0, m, 3) and (0,) for straight branches.
+    :mod:`cablekit.kernels.routing` (computed before), or None for straight branches:
+    Numba then prunes the routed branch before typing, so that a robot without exit
+    pulleys compiles and runs the code it always did.
     """
     m = A.shape[0]
     n = rows.shape[0]
@@ -64,8 +65,7 @@ def build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw):
         pw[4, b] = 0.0  # a degenerate branch
         pw[5, b] = 0.0  # a length that is not finite
         colmax[b] = 0.0
-    routed = U.shape[0] > 0
-    if routed:
+    if U is not None:
         for b in range(LANES):
             f = F[min(i0 + b, N - 1)]
             pw[4, b] = 1.0 if f == LANE_SINGULAR else 0.0
@@ -74,7 +74,7 @@ def build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw):
         ax, ay, az = A[j, 0], A[j, 1], A[j, 2]
         bx, by, bz = B[j, 0], B[j, 1], B[j, 2]
         e = E[j]
-        if routed:
+        if U is not None:
             for b in range(LANES):
                 i = min(i0 + b, N - 1)
                 ux, uy, uz = U[i, j, 0], U[i, j, 1], U[i, j, 2]

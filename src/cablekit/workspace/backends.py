@@ -148,11 +148,10 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
 
 def _routed(pr: WorkspaceProblem, P, extent):
     """Free directions (N, m, 3), pose flags (N,) and wraps beyond the range (N,) over the
-    exit pulleys (:mod:`cablekit.kernels.routing`); empty arrays and None without them."""
-    m = pr.n_cables
+    exit pulleys (:mod:`cablekit.kernels.routing`); None without them (the kernels then
+    compile and run the straight-branch code only)."""
     if pr.exit_pulleys is None:
-        return np.empty((0, m, 3)), np.empty(0, dtype=np.int8), None
-
+        return None, None, None
     return routed_units(P, pr.anchors, pr.exit_points, pr.exit_pulleys, extent)
 
 

@@ -122,7 +122,7 @@ def square_kernel(
 ):
     """Vertex test for square W at positions P (N, 3).
 
-    ``U``, ``F``: the free directions and pose flags over exit pulleys, or empty
+    ``U``, ``F``: the free directions and pose flags over exit pulleys, or None
     (:func:`cablekit.kernels.lanes.build_wt`).
 
     Writes out_reason (N,) int8 and out_margins (N, 4) float64 (margin, force, moment,
