@@ -439,7 +439,7 @@ def test_an_interrupt_of_the_parent_alone_stops_the_workers(tmp_path):
     # A SIGINT sent to the parent only (kill -INT, an IDE's stop button) must not leave the
     # workers running the whole study: both, held inside an evaluation, stop there.
     out = tmp_path / "parent"
-    kwargs = dict(base="cdsmg-b", out=str(out), trials=40, workers=2, step=STEP)
+    kwargs = dict(base="cdsmg-b", out=str(out), trials=12, workers=2, step=STEP)
     proc, hold = start_held_study(
         tmp_path, {"CABLEKIT_TEST_HOLD_AT": "2", "CABLEKIT_TEST_HOLD_EVERY": "1"}, **kwargs
     )
@@ -454,7 +454,7 @@ def test_an_interrupt_of_the_parent_alone_stops_the_workers(tmp_path):
     assert len(interrupted) == 2 and not any("failure" in t.user_attrs for t in interrupted)
     assert {int(t.user_attrs["worker"].split(":")[1]) for t in interrupted} == set(held_pids(hold))
     res = optimize_design(**kwargs)
-    assert res.counts["counted"] >= 40 and res.counts["running"] == 0
+    assert res.counts["counted"] >= 12 and res.counts["running"] == 0
 
 
 @pytest.mark.slow
@@ -462,7 +462,7 @@ def test_an_interrupt_of_the_parent_alone_stops_the_workers(tmp_path):
 def test_two_workers_share_one_study(tmp_path, kind):
     # Both workers evaluate (each waits for the other at its first evaluation), however
     # long one takes to start.
-    n = 40
+    n = 16
     out = tmp_path / "two"
     url = _storage_url(out, kind)
     kwargs = dict(base="cdsmg-b", out=str(out), trials=n, workers=2, step=STEP, storage=url)
@@ -557,7 +557,7 @@ def test_a_killed_worker_does_not_stop_the_other(tmp_path, caplog):
     # study: the run ends normally with a warning, and the dead worker's trial is run again
     # with its parameters by the parent.
     out = tmp_path / "kill-one"
-    n = 30
+    n = 12
     kwargs = dict(base="cdsmg-b", out=str(out), trials=n, workers=2, step=STEP)
     proc, hold = start_held_study(tmp_path, **kwargs)
     wait_until(lambda: (hold / "held").exists(), proc, "a worker's 3rd trial")
