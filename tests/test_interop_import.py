@@ -210,8 +210,13 @@ def test_missing_physical_values_are_named():
 
     with pytest.raises(InputError, match=r"an MJCF model needs the cables' stiffness EA \(N\)"):
         mjcf_text(rigid)
-    with pytest.raises(RobotDefinitionError, match=r"no drums.*--drum-radius"):
-        caspr_robot("spatial8", stiffness=2e5)
+    # No drum radius either: the robot loads, its kinematics work, and what needs the
+    # radius names it.
+    bare = caspr_robot("spatial8", stiffness=2e5)
+    assert not bare.has_drum_radius
+    assert bare.home_paid_out.shape == (8,)
+    with pytest.raises(InputError, match=r"an MJCF model needs the drum radius r_w \(m\)"):
+        mjcf_text(bare)
 
 
 def test_cli_import_caspr_writes_a_loadable_file(tmp_path, capsys):

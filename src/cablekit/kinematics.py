@@ -259,7 +259,14 @@ def paid_out_lengths(robot: Robot, lengths, alpha=0.0) -> np.ndarray:
 
 
 def drum_angles_from_paid_out(robot: Robot, paid_out) -> np.ndarray:
-    """Drum angles theta = (rho - rho_home) / r_w, in drum order, shape (..., d) (rad)."""
+    """Drum angles theta = (rho - rho_home) / r_w, in drum order, shape (..., d) (rad).
+
+    Raises
+    ------
+    InputError
+        The robot file gives no drum radius (:meth:`Robot.require`).
+    """
+    robot.require("drum angles", "drum_radius")
     rho = _last_axis(paid_out, robot.n_cables, "paid_out")
     return (rho[..., robot.branch_of_drum] - robot.home_paid_out[robot.branch_of_drum]) / (
         robot.drum_radius
@@ -267,7 +274,14 @@ def drum_angles_from_paid_out(robot: Robot, paid_out) -> np.ndarray:
 
 
 def paid_out_from_drum_angles(robot: Robot, drum_angles) -> np.ndarray:
-    """Paid-out lengths (branch order) from drum angles (drum order), shape (..., m) (m)."""
+    """Paid-out lengths (branch order) from drum angles (drum order), shape (..., m) (m).
+
+    Raises
+    ------
+    InputError
+        The robot file gives no drum radius (:meth:`Robot.require`).
+    """
+    robot.require("paid-out lengths from drum angles", "drum_radius")
     th = _last_axis(drum_angles, robot.n_drums, "drum_angles")
     return robot.home_paid_out + (th * robot.drum_radius)[..., robot.drum_of_branch]
 
@@ -279,8 +293,10 @@ def paid_out_from_motor_angles(robot: Robot, motor_angles) -> np.ndarray:
     ------
     InputError
         Naming ``motor_angles`` (as the caller knows it, see :func:`cablekit.budget.label`)
-        and the first sample whose lengths overflow the float range.
+        and the first sample whose lengths overflow the float range; or the robot file
+        gives no drum radius.
     """
+    robot.require("paid-out lengths from motor angles", "drum_radius")
     th = np.asarray(motor_angles, dtype=float)
     with np.errstate(over="ignore", invalid="ignore"):
         target = paid_out_from_drum_angles(robot, th @ robot.drum_from_motor.T)
@@ -311,12 +327,15 @@ class InverseKinematicsResult(Result):
         l_i (m).
     cable_lengths : ndarray (..., m)
         Paid-out lengths rho_i (m).
-    drum_angles : ndarray (..., d)
-        rad, from the home pose, positive paying out.
-    motor_angles : ndarray (..., k)
-        rad, read from the directly driven drums.
+    drum_angles : ndarray (..., d) or None
+        rad, from the home pose, positive paying out; None when the robot file gives no
+        drum radius (``robot.has_drum_radius``).
+    motor_angles : ndarray (..., k) or None
+        rad, read from the directly driven drums; None without a drum radius.
     reachability_residual : ndarray (..., d)
         Cable length (m) each drum would have to slip for the transmission to reach the pose.
+        It does not depend on the radius when every drum has the same one, which is the
+        case without a radius in the file (no ``drums`` list), so it is given then too.
     reachable : ndarray (...) of bool
         Residual within the reachability tolerance
         (:func:`cablekit.kernels.tolerances.reachability_tolerance`: 1 um for metre-size
@@ -409,11 +428,14 @@ class InverseKinematicsResult(Result):
         return f"{n - sum(bad.values())} of {n} poses reachable{why}"
 
     def _data(self) -> dict:
+        angles = {} if self.motor_angles is None else {
+            "drum_angles": self.drum_angles,
+            "motor_angles": self.motor_angles,
+        }  # fmt: skip
         return {
             "branch_lengths": self.branch_lengths,
             "cable_lengths": self.cable_lengths,
-            "drum_angles": self.drum_angles,
-            "motor_angles": self.motor_angles,
+            **angles,
             "reachable": self.reachable,
             "ok": self.reachable,
             "reachability_residual": np.abs(self.reachability_residual).max(axis=-1),
@@ -424,7 +446,8 @@ class InverseKinematicsResult(Result):
 
     def to_dict(self) -> dict:
         """Batched arrays as nested lists: ``branch_lengths``, ``cable_lengths`` (m),
-        ``drum_angles``, ``motor_angles`` (rad), ``reachable``, ``ok``,
+        ``drum_angles``, ``motor_angles`` (rad; left out without a drum radius),
+        ``reachable``, ``ok``,
         ``reachability_residual`` (largest drum slip per pose, m), ``degenerate``,
         ``status``, ``message``. The branch vectors are left out (derived from the poses)."""
         return jsonable(self._data())
@@ -570,11 +593,13 @@ def inverse_kinematics(
         if branch_status is None
         else (branch_status == Status.UNREACHABLE).any(axis=-1)
     )
+    radius = radius_for_reachability(robot)
     with np.errstate(over="ignore", invalid="ignore"):
         rho = paid_out_lengths(robot, length, alpha)
-        theta = drum_angles_from_paid_out(robot, rho)
+        bod = robot.branch_of_drum
+        theta = (rho[..., bod] - robot.home_paid_out[bod]) / radius
         motors = motor_angles_from_drum_angles(robot, theta)
-        residual = (theta - motors @ robot.drum_from_motor.T) * robot.drum_radius
+        residual = (theta - motors @ robot.drum_from_motor.T) * radius
         bad = degenerate.any(axis=-1)
         finite = np.isfinite(residual).all(axis=-1) & np.isfinite(motors).all(axis=-1)
         finite &= np.isfinite(rho).all(axis=-1) & np.isfinite(theta).all(axis=-1)
@@ -584,13 +609,14 @@ def inverse_kinematics(
         Status.NON_FINITE,
         np.where(bad, Status.DEGENERATE, np.where(far, Status.UNREACHABLE, Status.OK)),
     )
+    has_r = robot.has_drum_radius
     return InverseKinematicsResult(
         branch_vectors=v,
         unit_vectors=u,
         branch_lengths=length,
         cable_lengths=rho,
-        drum_angles=theta,
-        motor_angles=motors,
+        drum_angles=theta if has_r else None,
+        motor_angles=motors if has_r else None,
         reachability_residual=residual,
         reachable=code == Status.OK,
         degenerate=bad,
@@ -601,6 +627,17 @@ def inverse_kinematics(
 
 NUMBA_MIN_BATCH = 64
 """Batches at least this large use the compiled kernels when ``backend='auto'``."""
+
+
+def radius_for_reachability(robot: Robot) -> np.ndarray:
+    """The drum radii, or ones for a robot file without a radius.
+
+    Without a radius (no ``drums`` list, no ``cable_defaults.drum_radius``) every drum has
+    the same unknown radius r, and the reachability residual ``r (theta - T L theta)`` with
+    ``theta = delta_rho / r`` is ``delta_rho - T L delta_rho`` whatever r is: computed with
+    r = 1, it is exact. The angles computed with it are not returned.
+    """
+    return robot.drum_radius if robot.has_drum_radius else np.ones(robot.n_drums)
 
 
 def _c(a, dtype=float) -> np.ndarray:
@@ -656,7 +693,7 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
         coordinate_extent(robot.exit_points, robot.anchors),
         _c(robot.home_paid_out),
         _c(robot.branch_of_drum, np.int64),
-        _c(robot.drum_radius),
+        _c(radius_for_reachability(robot)),
         _c(robot.motor_from_drum),
         _c(robot.drum_from_motor),
     )
@@ -682,8 +719,8 @@ def _inverse_kinematics_numba(robot: Robot, p, alpha, R, batch) -> InverseKinema
     return InverseKinematicsResult(
         branch_lengths=length.reshape(batch + (m,)),
         cable_lengths=rho.reshape(batch + (m,)),
-        drum_angles=theta.reshape(batch + (d,)),
-        motor_angles=motors.reshape(batch + (k,)),
+        drum_angles=theta.reshape(batch + (d,)) if robot.has_drum_radius else None,
+        motor_angles=motors.reshape(batch + (k,)) if robot.has_drum_radius else None,
         reachability_residual=residual.reshape(batch + (d,)),
         reachable=(code == Status.OK).reshape(batch),
         degenerate=degenerate.reshape(batch),
@@ -1121,6 +1158,7 @@ def forward_kinematics(
     -------
     ForwardKinematicsResult
     """
+    robot.require("forward kinematics from motor angles", "drum_radius")
     th = np.asarray(motor_angles, dtype=float)
     if th.ndim == 0 or th.shape[-1] != robot.n_motors:
         raise ShapeError(

@@ -64,7 +64,7 @@ from .kinematics import _flat, _pulleys, check_position, jacobian, pose_rotation
 from .model.robot import Robot
 from .results import Result, batch_records, jsonable, new_axes
 from .spatial import as_vectors, require_finite
-from .transmission import motor_torques_from_tensions, torque_matrix
+from .transmission import motor_torques_from_tensions, refuse_motor_limits, torque_matrix
 
 __all__ = [
     "SINGULAR_TOLERANCE",
@@ -194,8 +194,8 @@ class TensionResult(Result):
     residual : ndarray (...)
         |W tau + w_e| (N, N m).
     method : str
-    motor_torques : ndarray (..., k)
-        Gamma = T^T (r_w tau) (N m).
+    motor_torques : ndarray (..., k) or None
+        Gamma = T^T (r_w tau) (N m); None when the robot file gives no drum radius.
     message : str
     cable_names, motor_names : tuple of str
         Branch and motor names (labels of tables and plots; empty when not known).
@@ -207,7 +207,7 @@ class TensionResult(Result):
     margin: np.ndarray
     residual: np.ndarray
     method: str
-    motor_torques: np.ndarray
+    motor_torques: np.ndarray | None
     message: str = field(default="")
     cable_names: tuple[str, ...] = ()
     motor_names: tuple[str, ...] = ()
@@ -218,9 +218,9 @@ class TensionResult(Result):
         return self.feasible
 
     def to_dict(self) -> dict:
-        """Batched arrays as nested lists: ``tensions`` (N), ``motor_torques`` (N m),
-        ``feasible``, ``ok``, ``status``, ``margin`` (N), ``residual``, ``method``,
-        ``message``, ``cable_names``, ``motor_names``."""
+        """Batched arrays as nested lists: ``tensions`` (N), ``motor_torques`` (N m; null
+        without a drum radius), ``feasible``, ``ok``, ``status``, ``margin`` (N),
+        ``residual``, ``method``, ``message``, ``cable_names``, ``motor_names``."""
         return jsonable(self._data())
 
     def _data(self) -> dict:
@@ -303,6 +303,9 @@ def tension_violations(robot: Robot, tensions, *, atol: float = BOUND_ATOL) -> l
             out.append(
                 {"kind": "tension_max", "name": name, "value": float(t[i]), "limit": float(hi[i])}
             )
+    if not robot.has_drum_radius:
+        # No radius, no torques; solve_tensions refuses motor torque limits without one.
+        return out
     torque = motor_torques_from_tensions(robot, t)
     for k, name in enumerate(robot.motor_names):
         lim = robot.motor_torque_limit[k]
@@ -572,6 +575,7 @@ def solve_tensions(
             f"this static model: use 'qp' or 'closed-form'"
         )
     lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
+    refuse_motor_limits(robot, "statics")
     G = torque_matrix(robot)
     N = int(np.prod(batch))
     use_numba = backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH)
@@ -667,7 +671,7 @@ def solve_tensions(
         margin=margin.reshape(batch),
         residual=residual.reshape(batch),
         method=method,
-        motor_torques=torques.reshape(batch + (robot.n_motors,)),
+        motor_torques=torques.reshape(batch + (robot.n_motors,)) if robot.has_drum_radius else None,
         message=f"{nfeas} of {N} poses feasible",
         cable_names=robot.cable_names,
         motor_names=robot.motor_names,

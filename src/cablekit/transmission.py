@@ -29,6 +29,7 @@ __all__ = [
     "reachability_residual",
     "motor_torques_from_tensions",
     "torque_matrix",
+    "refuse_motor_limits",
 ]
 
 
@@ -211,6 +212,7 @@ def reachability_residual(robot, drum_angles) -> np.ndarray:
     -------
     ndarray, shape (..., d) (m)
     """
+    robot.require("the reachability residual from drum angles", "drum_radius")
     a = np.asarray(drum_angles, dtype=float)
     back = motor_angles_from_drum_angles(robot, a) @ robot.drum_from_motor.T
     return (a - back) * robot.drum_radius
@@ -233,6 +235,7 @@ def motor_torques_from_tensions(robot, tensions) -> np.ndarray:
     -------
     ndarray, shape (..., k) (N m)
     """
+    robot.require("motor torques", "drum_radius")
     t = np.asarray(tensions, dtype=float)
     if t.ndim == 0 or t.shape[-1] != robot.n_cables:
         raise ShapeError(f"tensions: expected shape (..., {robot.n_cables}), got {t.shape}")
@@ -244,9 +247,38 @@ def torque_matrix(robot) -> np.ndarray:
     """G (k, m) with the motor torques ``Gamma = G tau`` of the ideal transmission (N m / N).
 
     The matrix form of :func:`motor_torques_from_tensions`, for the compiled kernels:
-    ``G[:, branch_of_drum[d]] += r_w,d * drum_from_motor[d]``.
+    ``G[:, branch_of_drum[d]] += r_w,d * drum_from_motor[d]``. Zeros for a robot file
+    without a drum radius: its motor torques are not computed (the results say None), and
+    a motor torque limit cannot be checked (:func:`refuse_motor_limits`).
     """
     G = np.zeros((robot.n_motors, robot.n_cables))
+    if not robot.has_drum_radius:
+        return G
     for d in range(robot.n_drums):
         G[:, robot.branch_of_drum[d]] += robot.drum_radius[d] * robot.drum_from_motor[d]
     return G
+
+
+def refuse_motor_limits(robot, analysis: str, *, speed: bool = False) -> None:
+    """Refuse checking a robot's motor torque (and, with ``speed``, speed) limits without
+    a drum radius: the motor torques and speeds follow from the tensions and cable speeds
+    through it.
+
+    Parameters
+    ----------
+    robot : Robot
+    analysis : str
+        Named in the error (``statics``, ``the wrench-feasible workspace``, ...).
+    speed : bool
+        Also the motor speed limits (an analysis with cable speeds).
+
+    Raises
+    ------
+    InputError
+        Through :meth:`cablekit.model.robot.Robot.require`, naming the field.
+    """
+    limited = np.isfinite(robot.motor_torque_limit).any()
+    if speed:
+        limited = limited or np.isfinite(robot.motor_speed_limit).any()
+    if limited:
+        robot.require(f"{analysis} (the motor limits)", "drum_radius")

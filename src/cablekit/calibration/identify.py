@@ -260,6 +260,7 @@ def identify(
     """
     from scipy.optimize import least_squares
 
+    robot.require("calibration from motor angles", "drum_radius")
     noise = Noise() if noise is None else noise
     if model not in ("auto", "rigid", "elastic"):
         raise InputError(f"model: expected auto, rigid or elastic, got {model!r}")

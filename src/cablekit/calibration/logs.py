@@ -144,6 +144,7 @@ def read_log(path, robot: Robot, *, max_gap: float | None = None) -> RobotLog:
     InputError
         The first problem, naming the file and the channel.
     """
+    robot.require("a calibration log (motor angles)", "drum_radius")
     path = input_path(path, "calibration log")
     source = printable(str(path), 300)
     if str(path).lower().endswith(".mat"):

@@ -199,6 +199,7 @@ def plan_poses(
     -------
     CalibrationPlan
     """
+    robot.require("a calibration plan (a joint-space trajectory)", "drum_radius")
     noise = Noise() if noise is None else noise
     n = int(n)
     if n < 1:

@@ -12,6 +12,12 @@ from rich.text import Text
 __all__ = ["number", "console", "print_ik", "print_fk", "print_statics", "violation_line"]
 
 
+NO_DRUM_RADIUS = (
+    "drums and motors: not computed, the robot file gives no drum radius "
+    "(cable_defaults.drum_radius or drums)"
+)
+
+
 def number(value, unit: str = "", digits: int = 6, *, infinite: str = "n/a") -> str:
     """``value`` as text with its unit; ``n/a`` for None or NaN, ``infinite`` for an
     infinity (``none`` for a limit that is not set); yes/no for bools."""
@@ -77,7 +83,10 @@ def print_ik(rec: dict, robot) -> None:
         ("drums", "drum", robot.drum_names, "drum_angles"),
         ("motors", "motor", robot.motor_names, "motor_angles"),
     ):
-        c.print(_names_table(title, first, names, [("angle (rad)", rec[key], "n/a")]))
+        if key in rec:
+            c.print(_names_table(title, first, names, [("angle (rad)", rec[key], "n/a")]))
+    if "motor_angles" not in rec:
+        c.print(Text(NO_DRUM_RADIUS))
     c.print(
         _facts(
             [
@@ -139,17 +148,20 @@ def print_statics(rec: dict, robot) -> None:
             ],
         )
     )
-    c.print(
-        _names_table(
-            "motors",
-            "motor",
-            robot.motor_names,
-            [
-                ("torque (N m)", rec["motor_torques"], "n/a"),
-                ("limit (N m)", robot.motor_torque_limit, "none"),
-            ],
+    if rec["motor_torques"] is None:
+        c.print(Text(NO_DRUM_RADIUS))
+    else:
+        c.print(
+            _names_table(
+                "motors",
+                "motor",
+                robot.motor_names,
+                [
+                    ("torque (N m)", rec["motor_torques"], "n/a"),
+                    ("limit (N m)", robot.motor_torque_limit, "none"),
+                ],
+            )
         )
-    )
     c.print(
         _facts(
             [

@@ -112,6 +112,9 @@ def register(app: typer.Typer) -> None:
         if out is not None:
             check_output(out, "trajectory", force=force, label="--out")
         r = load(robot)
+        if out is not None:
+            # Before the folder is made: the table's motor columns need the radius.
+            r.require("the export for a controller (motor angles)", "drum_radius")
         if reference:
             check_reference_robot(r)
             traj = reference_trajectory()

@@ -35,7 +35,6 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import RobotDefinitionError
 from ..inputs import input_path, printable, read_xml
 from ..model.io import parse_spec
 from ..model.robot import Robot
@@ -192,7 +191,8 @@ def import_caspr(
         the MJCF export, name the missing field). ``<cable_linear_spring>`` gives its own
         ``K``.
     drum_radius : float, optional
-        Radius of every drum (m): CASPR models have no drums, cablekit's robots do.
+        Radius of every drum (m): CASPR models have no drums. Without it the robot file has
+        none either (the analyses that need drum or motor angles name the missing field).
     name : str, optional
         The robot's name; default the bodies file's name without ``_bodies.xml``.
 
@@ -208,7 +208,7 @@ def import_caspr(
         an unsupported joint or cable model, operational spaces, a cable set or link that
         does not exist, routing through more than two points), naming the file and element.
     RobotDefinitionError
-        A missing drum radius, or a robot cablekit's checks refuse.
+        A robot cablekit's checks refuse.
     """
     bpath, cpath = input_path(bodies, "CASPR bodies file"), input_path(cables, "CASPR cables file")
     bsrc, csrc = printable(bpath, 300), printable(cpath, 300)
@@ -355,12 +355,8 @@ def import_caspr(
     defaults: dict = {}
     if stiffness is not None:
         defaults["stiffness"] = float(stiffness)
-    if drum_radius is None:
-        raise RobotDefinitionError(
-            f"{bsrc}: CASPR models have no drums; give the drums' radius "
-            "(drum_radius=..., --drum-radius M)"
-        )
-    defaults["drum_radius"] = float(drum_radius)
+    if drum_radius is not None:
+        defaults["drum_radius"] = float(drum_radius)
     stem = bpath.name.removesuffix(".xml").removesuffix("_bodies") or "caspr-robot"
     data = {
         "name": name or stem,

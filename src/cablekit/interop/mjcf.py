@@ -223,7 +223,7 @@ def mjcf_text(
     """
     if not (math.isfinite(timestep) and timestep > 0):
         raise InputError(f"timestep: expected a positive step (s), got {timestep!r}")
-    robot.require("an MJCF model", "stiffness")
+    robot.require("an MJCF model", "stiffness", "drum_radius")
     if robot.is_rigid_body:
         robot.require("an MJCF model", "inertia")
     L0 = home_free_lengths(robot)

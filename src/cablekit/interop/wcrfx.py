@@ -114,7 +114,8 @@ def import_wcrfx(
     ----------
     path : path-like
     drum_radius : float, optional
-        Radius of every drum (m) when the file's ``<winch>`` gives no ``<drum r_drum>``.
+        Radius of every drum (m) when the file's ``<winch>`` gives no ``<drum r_drum>``;
+        without either the robot file has no drum radius.
     home : array_like, shape (3,), optional
         The home position (m); WCRFX has no home pose. Default: the centre of the exit
         points' bounding box.
@@ -131,7 +132,7 @@ def import_wcrfx(
         Malformed or unsafe XML, a motion pattern cablekit has no motion for, a chain that
         references an undefined cable or winch, a platform without mass, naming the element.
     RobotDefinitionError
-        Missing tension limits, stiffness or drum radius, or a robot cablekit refuses.
+        Missing tension limits or stiffness, or a robot cablekit refuses.
     """
     p = input_path(path, "WCRFX file")
     src = printable(p, 300)
@@ -229,12 +230,9 @@ def import_wcrfx(
     # Drums: every cable on its own drum of the winch's radius (or the given one).
     radii = {c.pop("_drum_radius", None) for c in cables}
     if radii == {None}:
-        if drum_radius is None:
-            raise RobotDefinitionError(
-                f"{src}: no <winch><drum r_drum=...>: give the drums' radius "
-                "(drum_radius=..., --drum-radius M)"
-            )
-        radius = float(drum_radius)
+        # Without a radius the robot file has none: the analyses that need drum or motor
+        # angles name the missing field.
+        radius = None if drum_radius is None else float(drum_radius)
     elif len(radii) == 1:
         radius = radii.pop()
     else:
@@ -375,7 +373,7 @@ def wcrfx_text(robot: Robot) -> tuple[str, list[str]]:
     # The format has the cables' stiffness and the platform's inertia as numbers: a robot
     # file that leaves them out is refused by name rather than written with NaN.
     robot.refuse_exit_pulleys("a WireX file")
-    robot.require("a WireX file", "stiffness", "inertia")
+    robot.require("a WireX file", "stiffness", "inertia", "drum_radius")
     lost = []
     if robot.has_loop:
         lost.append("the cable loop and its embedded pulley")

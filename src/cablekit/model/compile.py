@@ -282,7 +282,8 @@ def _loop(spec: RobotSpec, index: dict, problems: Problems) -> tuple[np.ndarray,
 # --------------------------------------------------------------------------- drums, motors
 def _drums(spec: RobotSpec, problems: Problems) -> tuple[list, np.ndarray, np.ndarray]:
     """Drum names, radii (m) and the branch each winds. Without a ``drums`` list, one drum
-    per cable, named after it, of radius ``cable_defaults.drum_radius``."""
+    per cable, named after it, of radius ``cable_defaults.drum_radius`` (NaN when that is
+    not given either)."""
     drum_of_cable = [c.drum if c.drum is not None else c.name for c in spec.cables]
     seen: set = set()
     reported: set = set()
@@ -311,14 +312,9 @@ def _drums(spec: RobotSpec, problems: Problems) -> tuple[list, np.ndarray, np.nd
                 problems.append((f"drums[{j}]", f"drum {n!r} winds no cable"))
     else:
         drum_names = list(dict.fromkeys(drum_of_cable))
+        # Without a radius the drums' radii are NaN (Robot.has_drum_radius is False): the
+        # analyses that need drum or motor angles refuse through Robot.require.
         r = spec.cable_defaults.drum_radius
-        if r is None:
-            problems.append(
-                (
-                    "drums",
-                    "missing: list the drums with their radii, or give cable_defaults.drum_radius",
-                )
-            )
         radius = {n: r for n in drum_names}
     branch_of_drum = np.full(len(drum_names), -1, dtype=int)
     drum_index = {n: j for j, n in enumerate(drum_names)}

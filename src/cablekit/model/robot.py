@@ -187,7 +187,7 @@ class Robot:
     pulley : Pulley or None
     drum_names : tuple of str, length d
     drum_radius : ndarray (d,)
-        r_w (m).
+        r_w (m); NaN when the robot file gives none (``has_drum_radius`` is False).
     branch_of_drum : ndarray (d,) of int
     drum_of_branch : ndarray (m,) of int
     motor_names : tuple of str, length k
@@ -390,14 +390,17 @@ class Robot:
 
         Stiffness (``cable_defaults.stiffness`` or per cable) and the platform's inertia
         (``platform.inertia`` or a box ``size``) are needed only by the analyses that use
-        them (simulation, stiffness, modes, equilibrium on elastic cables); kinematics,
-        statics and workspaces do without.
+        them (simulation, stiffness, modes, equilibrium on elastic cables); the drum radius
+        (``drums`` or ``cable_defaults.drum_radius``) only by those that turn cable lengths
+        into drum and motor angles or tensions into motor torques (forward kinematics from
+        motor angles, a trajectory's motor columns and export, reconstruction, calibration,
+        motor limits). Kinematics, statics and workspaces do without any of them.
 
         Parameters
         ----------
         analysis : str
             Named in the error (``simulation``, ``stiffness matrix``, ...).
-        fields : {'stiffness', 'inertia'}
+        fields : {'stiffness', 'inertia', 'drum_radius'}
 
         Raises
         ------
@@ -420,6 +423,13 @@ class Robot:
                         f"{self.name}: {analysis} needs the platform's inertia (kg m^2), which "
                         "the robot file does not give: add platform.inertia or a box "
                         "platform.size"
+                    )
+            elif f == "drum_radius":
+                if not self.has_drum_radius:
+                    raise InputError(
+                        f"{self.name}: {analysis} needs the drum radius r_w (m), which the "
+                        "robot file does not give: add cable_defaults.drum_radius (or a drums "
+                        "list with their radii)"
                     )
             else:
                 raise ValueError(f"require: unknown field {f!r}")
@@ -461,6 +471,13 @@ class Robot:
     def has_exit_pulleys(self) -> bool:
         """True when some branch leaves its exit over a swivel pulley (radius > 0)."""
         return bool(np.any(self.exit_pulley_radius > 0))
+
+    @property
+    def has_drum_radius(self) -> bool:
+        """True when the robot file gives the drums' radii (``drums`` or
+        ``cable_defaults.drum_radius``): drum and motor angles, and motor torques, can be
+        computed."""
+        return bool(np.all(np.isfinite(self.drum_radius)))
 
     @property
     def has_loop(self) -> bool:

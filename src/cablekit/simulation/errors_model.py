@@ -150,6 +150,7 @@ def perturb_robot(
                 raise InputError(f"{name}: expected shape ({m}, 3), got {v.shape}")
             changes[attr] = getattr(robot, attr) + v
     if drum_radius_scale is not None:
+        robot.require("drum radius errors", "drum_radius")
         s = np.asarray(drum_radius_scale, dtype=float)
         if s.shape != (robot.n_drums,):
             raise InputError(f"drum_radius_scale: expected shape ({robot.n_drums},), got {s.shape}")

@@ -25,7 +25,7 @@ import numpy as np
 from .. import budget as _budget
 from ..errors import InputError, ShapeError
 from ..kernels.status import Status
-from ..kinematics import inverse_kinematics
+from ..kinematics import inverse_kinematics, radius_for_reachability
 from ..model.robot import Robot
 from ..orientation import robot_rotates
 from ..spatial import rpy_from_rotation
@@ -226,7 +226,8 @@ def drive_from_trajectory(
     -------
     drive : Drive
     sample : the trajectory sample used (nominal poses)
-    motor_angles : ndarray (T, k)
+    motor_angles : ndarray (T, k) or None
+        None when the robot file gives no drum radius (the drive does not need it).
     """
     actual = nominal if actual is None else actual
     if actual.n_cables != nominal.n_cables or actual.n_motors != nominal.n_motors:
@@ -264,8 +265,14 @@ def drive_from_trajectory(
         + (nominal.loop_sign * nominal.pulley_radius)
         * np.asarray(s.alpha_rate, dtype=float)[:, None]
     )
-    drum_rate = rho_dot[:, nominal.branch_of_drum] / nominal.drum_radius
-    motors = ik.motor_angles
+    # Without a drum radius in the robot file (every drum the same unknown r_w), the
+    # commands are computed with r_w = 1: the paid-out lengths rho = rho_home + r_w theta do
+    # not depend on it (relative drum-radius errors need a radius: perturb_robot says so).
+    rw_n, rw_a = radius_for_reachability(nominal), radius_for_reachability(actual)
+    bod = nominal.branch_of_drum
+    drum_rate = rho_dot[:, bod] / rw_n
+    drum = (ik.cable_lengths[:, bod] - nominal.home_paid_out[bod]) / rw_n
+    motors = drum @ nominal.motor_from_drum.T
     motor_rate = drum_rate @ nominal.motor_from_drum.T
     theta = motors @ actual.drum_from_motor.T
     theta_dot = motor_rate @ actual.drum_from_motor.T
@@ -278,10 +285,10 @@ def drive_from_trajectory(
         raise ShapeError(
             f"length_offsets: expected shape ({actual.n_cables},), got {offsets.shape}"
         )
-    rho = actual.home_paid_out + offsets + (theta * actual.drum_radius)[:, actual.drum_of_branch]
-    rho_rate = (theta_dot * actual.drum_radius)[:, actual.drum_of_branch]
+    rho = actual.home_paid_out + offsets + (theta * rw_a)[:, actual.drum_of_branch]
+    rho_rate = (theta_dot * rw_a)[:, actual.drum_of_branch]
     drive = Drive(float(t[0]), float(steps.mean()), rho, rho_rate)
-    return drive, s, motors
+    return drive, s, motors if nominal.has_drum_radius else None
 
 
 RECORD_FLOATS = 16 + 9 + 3 + 1 + 4

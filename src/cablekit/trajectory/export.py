@@ -159,8 +159,14 @@ def profile_columns(profile, *, rates: bool = False) -> dict[str, np.ndarray]:
     -------
     dict of str -> ndarray (T,)
         In the documented column order.
+
+    Raises
+    ------
+    InputError
+        The robot file gives no drum radius (the motor columns need it).
     """
     r = profile.robot
+    r.require("the export for a controller (motor angles)", "drum_radius")
     s = profile.sample
     cols: dict[str, np.ndarray] = {"t": s.t}
     for i, c in enumerate("xyz"):

@@ -69,12 +69,12 @@ from ..kernels.reference import coordinate_extent, coordinate_floor
 from ..kernels.solve import METHODS
 from ..kernels.status import Status, codes, labels
 from ..kernels.tolerances import reachability_tolerance
-from ..kinematics import inverse_kinematics, jacobian
+from ..kinematics import inverse_kinematics, jacobian, radius_for_reachability
 from ..model.robot import Robot
 from ..orientation import robot_rotates
 from ..results import Result, jsonable, readonly
 from ..statics import TENSION_METHODS, external_wrench, solve_tensions
-from ..transmission import torque_matrix
+from ..transmission import refuse_motor_limits, torque_matrix
 from . import limits as _limits
 from ._kernels import joint_space_kernel
 from .export import profile_columns, save_profile
@@ -111,9 +111,12 @@ class JointSpaceProfile(Result):
     cable_lengths, cable_speeds, cable_accelerations : ndarray (T, m)
         Paid-out lengths rho_i and derivatives (m, m/s, m/s^2), positive paying out.
     drum_angles, drum_rates, drum_accelerations : ndarray (T, d)
-        From the home pose (rad, rad/s, rad/s^2).
-    motor_angles, motor_rates, motor_accelerations : ndarray (T, k)
-        (rad, rad/s, rad/s^2), from the home pose.
+        From the home pose (rad, rad/s, rad/s^2); reading them without a drum radius in
+        the robot file is an error naming the field (:meth:`Robot.require`).
+    motor_angles, motor_rates, motor_accelerations : ndarray (T, k) or None
+        (rad, rad/s, rad/s^2), from the home pose; None when the robot file gives no drum
+        radius (``robot.has_drum_radius``): the cable profiles, tensions and limits are
+        computed all the same.
     reachability_residual : ndarray (T, d)
         Drum slip the transmission would need (m); zero on a reachable trajectory.
     tensions : ndarray (T, m) or None
@@ -124,7 +127,7 @@ class JointSpaceProfile(Result):
         ``ok``, ``out-of-bounds``, ``singular``, ``infeasible`` or ``non-finite``: the
         statuses of :func:`cablekit.solve_tensions` (:class:`cablekit.kernels.status.Status`).
     motor_torques : ndarray (T, k) or None
-        (N m), ideal lossless transmission.
+        (N m), ideal lossless transmission; None without tensions or without a drum radius.
     external_wrench : ndarray (T, n) or None
         w_e on the static model's rows, d'Alembert loads included when quasi-static.
     violations : tuple of dict
@@ -139,9 +142,9 @@ class JointSpaceProfile(Result):
     cable_lengths: np.ndarray
     cable_speeds: np.ndarray
     cable_accelerations: np.ndarray
-    motor_angles: np.ndarray
-    motor_rates: np.ndarray
-    motor_accelerations: np.ndarray
+    motor_angles: np.ndarray | None
+    motor_rates: np.ndarray | None
+    motor_accelerations: np.ndarray | None
     reachability_residual: np.ndarray
     tensions: np.ndarray | None
     tension_status: np.ndarray | None
@@ -168,17 +171,20 @@ class JointSpaceProfile(Result):
     def drum_angles(self) -> np.ndarray:
         """(T, d) (rad), from the home pose, positive paying out."""
         r = self.robot
+        r.require("drum angles", "drum_radius")
         bod = r.branch_of_drum
         return (self.cable_lengths[:, bod] - r.home_paid_out[bod]) / r.drum_radius
 
     @cached_property
     def drum_rates(self) -> np.ndarray:
         """(T, d) (rad/s)."""
+        self.robot.require("drum rates", "drum_radius")
         return self.cable_speeds[:, self.robot.branch_of_drum] / self.robot.drum_radius
 
     @cached_property
     def drum_accelerations(self) -> np.ndarray:
         """(T, d) (rad/s^2)."""
+        self.robot.require("drum accelerations", "drum_radius")
         return self.cable_accelerations[:, self.robot.branch_of_drum] / self.robot.drum_radius
 
     @property
@@ -247,7 +253,8 @@ class JointSpaceProfile(Result):
         Keys: ``robot``, ``duration_s``, ``samples``, ``max_cable_speed`` (m/s, max |rho_dot|),
         ``min_tension``, ``max_tension`` (N, over the poses with an equilibrium; None without
         tensions or without any such pose), ``max_motor_torque``
-        (N m, max |Gamma|), ``max_motor_speed`` (rad/s), ``max_reachability_residual`` (m),
+        (N m, max |Gamma|), ``max_motor_speed`` (rad/s; both None without a drum radius),
+        ``max_reachability_residual`` (m),
         ``dynamics``, ``static_model``, ``feasible`` and ``violations``.
         """
         t = self.sample.t
@@ -268,7 +275,9 @@ class JointSpaceProfile(Result):
             "max_motor_torque": None
             if self.motor_torques is None
             else float(np.abs(self.motor_torques).max()),
-            "max_motor_speed": float(np.abs(self.motor_rates).max()),
+            "max_motor_speed": None
+            if self.motor_rates is None
+            else float(np.abs(self.motor_rates).max()),
             "max_reachability_residual": float(np.abs(self.reachability_residual).max()),
             "dynamics": self.dynamics,
             "static_model": self.static_model,
@@ -493,6 +502,7 @@ def joint_space_profile(
     >>> prof.feasible, prof.cable_speeds.shape
     (True, (7001, 7))
     """
+    refuse_motor_limits(robot, "the joint-space profile of a trajectory", speed=True)
     if dynamics not in DYNAMICS:
         raise InputError(f"dynamics: expected one of {list(DYNAMICS)}, got {dynamics!r}")
     if backend not in BACKENDS:
@@ -569,7 +579,7 @@ def _profile_kernel(robot, s, rows, we, solve, method):
         solve,
         METHODS[method],
         f64(robot.branch_of_drum, dtype=np.int64),
-        f64(robot.drum_radius),
+        f64(radius_for_reachability(robot)),
         f64(robot.home_paid_out),
         f64(robot.motor_from_drum),
         f64(robot.drum_from_motor),
@@ -594,6 +604,15 @@ def _profile_kernel(robot, s, rows, we, solve, method):
     if not solve:
         for k in ("tensions", "status", "motor_torques"):
             del arrays[k]
+    return _without_motors(robot, arrays)
+
+
+def _without_motors(robot, arrays):
+    """Drop the motor profiles of a robot without a drum radius (computed with r_w = 1)."""
+    if not robot.has_drum_radius:
+        for k in ("motor_angles", "motor_rates", "motor_accelerations", "motor_torques"):
+            if k in arrays:
+                arrays[k] = None
     return arrays
 
 
@@ -616,21 +635,24 @@ def _profile_numpy(robot, s):
     jdot_t = np.where(ik.branch_lengths > 0, (vv[:, None] - ud**2) / safe, 0.0)
     rhodd = np.einsum("tij,tj->ti", J, twd) + jdot_t
     bod = robot.branch_of_drum
-    rw = robot.drum_radius
+    rw = radius_for_reachability(robot)
     L = robot.motor_from_drum.T
     drum_rate = rhod[:, bod] / rw
     drum_acc = rhodd[:, bod] / rw
-    return {
-        "branch_lengths": ik.branch_lengths,
-        "cable_lengths": ik.cable_lengths,
-        "cable_speeds": rhod,
-        "cable_accelerations": rhodd,
-        "degenerate": ik.degenerate,
-        "reachability_residual": ik.reachability_residual,
-        "motor_angles": ik.motor_angles,
-        "motor_rates": drum_rate @ L,
-        "motor_accelerations": drum_acc @ L,
-    }
+    return _without_motors(
+        robot,
+        {
+            "branch_lengths": ik.branch_lengths,
+            "cable_lengths": ik.cable_lengths,
+            "cable_speeds": rhod,
+            "cable_accelerations": rhodd,
+            "degenerate": ik.degenerate,
+            "reachability_residual": ik.reachability_residual,
+            "motor_angles": ik.motor_angles,
+            "motor_rates": drum_rate @ L,
+            "motor_accelerations": drum_acc @ L,
+        },
+    )
 
 
 def _profile_rotating(robot, s):
@@ -657,19 +679,22 @@ def _profile_rotating(robot, s):
     rhod = ud + e * np.asarray(s.alpha_rate)[:, None]
     rhodd = np.einsum("tmi,tmi->tm", u, acc) + curv + e * np.asarray(s.alpha_acceleration)[:, None]
     bod = robot.branch_of_drum
-    rw = robot.drum_radius
+    rw = radius_for_reachability(robot)
     L = robot.motor_from_drum.T
-    return {
-        "branch_lengths": length,
-        "cable_lengths": ik.cable_lengths,
-        "cable_speeds": rhod,
-        "cable_accelerations": rhodd,
-        "degenerate": ik.degenerate,
-        "reachability_residual": ik.reachability_residual,
-        "motor_angles": ik.motor_angles,
-        "motor_rates": (rhod[:, bod] / rw) @ L,
-        "motor_accelerations": (rhodd[:, bod] / rw) @ L,
-    }
+    return _without_motors(
+        robot,
+        {
+            "branch_lengths": length,
+            "cable_lengths": ik.cable_lengths,
+            "cable_speeds": rhod,
+            "cable_accelerations": rhodd,
+            "degenerate": ik.degenerate,
+            "reachability_residual": ik.reachability_residual,
+            "motor_angles": ik.motor_angles,
+            "motor_rates": (rhod[:, bod] / rw) @ L,
+            "motor_accelerations": (rhodd[:, bod] / rw) @ L,
+        },
+    )
 
 
 def _profile_routed(robot, s, backend):
@@ -721,19 +746,22 @@ def _profile_routed(robot, s, backend):
     rhod = wt + e * np.asarray(s.alpha_rate)[:, None]
     rhodd = np.einsum("tmi,tmi->tm", t, acc) + curv + e * np.asarray(s.alpha_acceleration)[:, None]
     bod = robot.branch_of_drum
-    rw = robot.drum_radius
+    rw = radius_for_reachability(robot)
     L = robot.motor_from_drum.T
-    return {
-        "branch_lengths": ik.branch_lengths,
-        "cable_lengths": ik.cable_lengths,
-        "cable_speeds": rhod,
-        "cable_accelerations": rhodd,
-        "degenerate": ik.degenerate,
-        "reachability_residual": ik.reachability_residual,
-        "motor_angles": ik.motor_angles,
-        "motor_rates": (rhod[:, bod] / rw) @ L,
-        "motor_accelerations": (rhodd[:, bod] / rw) @ L,
-    }
+    return _without_motors(
+        robot,
+        {
+            "branch_lengths": ik.branch_lengths,
+            "cable_lengths": ik.cable_lengths,
+            "cable_speeds": rhod,
+            "cable_accelerations": rhodd,
+            "degenerate": ik.degenerate,
+            "reachability_residual": ik.reachability_residual,
+            "motor_angles": ik.motor_angles,
+            "motor_rates": (rhod[:, bod] / rw) @ L,
+            "motor_accelerations": (rhodd[:, bod] / rw) @ L,
+        },
+    )
 
 
 def _tensions_core(robot, s, gamma, inert, model, method):
@@ -826,9 +854,11 @@ def check_limits(profile: JointSpaceProfile) -> list[dict]:
         ),
         absolute=True,
     )
-    out += lim.violations_above(
-        "motor_speed", r.motor_names, t, profile.motor_rates, r.motor_speed_limit, absolute=True
-    )
+    if profile.motor_rates is not None:
+        out += lim.violations_above(
+            "motor_speed", r.motor_names, t, profile.motor_rates, r.motor_speed_limit,
+            absolute=True,
+        )  # fmt: skip
     if profile.tensions is not None:
         bad = np.isin(profile.tension_status, NO_EQUILIBRIUM)
         out += lim.flag("equilibrium", "", t, bad)
@@ -836,11 +866,13 @@ def check_limits(profile: JointSpaceProfile) -> list[dict]:
         if bad.any():
             # Tensions of poses without equilibrium are not meaningful: leave them out.
             ok = ~bad
-            tau, torques, tt = tau[ok], torques[ok], t[ok]
+            tau, tt = tau[ok], t[ok]
+            torques = None if torques is None else torques[ok]
         out += lim.violations_below("tension_min", r.cable_names, tt, tau, r.tension_limits[:, 0])
         out += lim.violations_above("tension_max", r.cable_names, tt, tau, r.tension_limits[:, 1])
-        out += lim.violations_above(
-            "motor_torque", r.motor_names, tt, torques, r.motor_torque_limit, absolute=True
-        )
+        if torques is not None:
+            out += lim.violations_above(
+                "motor_torque", r.motor_names, tt, torques, r.motor_torque_limit, absolute=True
+            )
     out.sort(key=lambda v: (v["first_time"], v["quantity"], v["name"]))
     return out

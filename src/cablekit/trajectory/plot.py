@@ -76,10 +76,13 @@ def plot_panels(profile, ax=None):
         ax[0].plot(t, s.position[sl, i], label=c)
     ax[0].set_ylabel("position (m)")
     ax[0].legend(fontsize="small", ncol=3)
-    for k, n in enumerate(r.motor_names):
-        ax[1].plot(t, profile.motor_angles[sl, k], label=n)
+    if profile.motor_angles is not None:
+        for k, n in enumerate(r.motor_names):
+            ax[1].plot(t, profile.motor_angles[sl, k], label=n)
+        ax[1].legend(fontsize="small", ncol=len(r.motor_names))
+    else:
+        ax[1].text(0.3, 0.5, "no drum radius: no motor angles", transform=ax[1].transAxes)
     ax[1].set_ylabel("motor angle (rad)")
-    ax[1].legend(fontsize="small", ncol=len(r.motor_names))
     for i, n in enumerate(r.cable_names):
         ax[2].plot(t, profile.cable_lengths[sl, i], label=n)
     ax[2].set_ylabel("rho (m)")
@@ -190,15 +193,16 @@ def _figures(profile) -> dict:
         ax.grid(alpha=0.3)
         figs["orientation"] = fig
 
-    fig = _figure()
-    ax = fig.subplots()
-    for k, n in enumerate(r.motor_names):
-        ax.plot(t, profile.motor_angles[sl, k], label=n)
-    ax.set(xlabel="t (s)", ylabel="motor angle (rad)", title="Motor angles (from home)")
-    ax.legend(fontsize="small", ncol=len(r.motor_names))
-    ax.grid(alpha=0.3)
-    _marks(ax, profile)
-    figs["motor_angles"] = fig
+    if profile.motor_angles is not None:
+        fig = _figure()
+        ax = fig.subplots()
+        for k, n in enumerate(r.motor_names):
+            ax.plot(t, profile.motor_angles[sl, k], label=n)
+        ax.set(xlabel="t (s)", ylabel="motor angle (rad)", title="Motor angles (from home)")
+        ax.legend(fontsize="small", ncol=len(r.motor_names))
+        ax.grid(alpha=0.3)
+        _marks(ax, profile)
+        figs["motor_angles"] = fig
 
     fig = _figure()
     ax = fig.subplots()

@@ -228,6 +228,7 @@ def reconstruct_trajectory(
     -------
     Reconstruction
     """
+    robot.require("the reconstruction from motor angles", "drum_radius")
     t = np.asarray(t, dtype=float)
     th = np.asarray(motor_angles, dtype=float)
     if t.ndim != 1:

@@ -32,7 +32,7 @@ from ..kernels.reference import coordinate_extent
 from ..kernels.tolerances import CLOSURE_TOLERANCE
 from ..model.robot import Robot
 from ..statics import external_wrench
-from ..transmission import torque_matrix
+from ..transmission import refuse_motor_limits, torque_matrix
 from .options import default_gamma
 
 __all__ = [
@@ -368,6 +368,8 @@ def build_problem(
         else np.array(list(itertools.combinations(range(m), n - 1)), dtype=np.int64)
     )
     lim = np.asarray(robot.motor_torque_limit, dtype=float) if torque_limits else None
+    if condition == "feasible" and torque_limits:
+        refuse_motor_limits(robot, "the wrench-feasible workspace")
     if condition != "feasible" or lim is None:
         lim = np.full(robot.n_motors, np.inf)
 
