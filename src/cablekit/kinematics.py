@@ -976,6 +976,7 @@ class ForwardKinematicsResult(Result):
             "position": self.position,
             "alpha": self.alpha,
             "rpy": self.rpy,
+            "rotation": self.rotation,
             "coordinates": self.coordinates,
             "success": self.success,
             "ok": self.success,
@@ -987,8 +988,8 @@ class ForwardKinematicsResult(Result):
 
     def to_dict(self) -> dict:
         """Batched arrays as nested lists: ``position`` (m), ``alpha``, ``rpy`` (rad),
-        ``coordinates``, ``success``, ``ok``, ``status``, ``residual`` (m), ``iterations``,
-        ``message``."""
+        ``rotation`` (the matrix R, row by row), ``coordinates``, ``success``, ``ok``,
+        ``status``, ``residual`` (m), ``iterations``, ``message``."""
         return jsonable(self._data())
 
     def records(self) -> list[dict]:

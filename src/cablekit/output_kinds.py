@@ -138,6 +138,19 @@ def _csv_table(*required_prefixes: str) -> Callable[[Path], bool]:
     return recognise
 
 
+_POINT_COLUMNS = re.compile(
+    r"(x|y|z|inside|reason|margin|force_margin|moment_margin|tension_margin|"
+    r"condition_number|cable_pairs|platform_branches|lock_rank)"
+)
+
+
+def _points_table(path: Path) -> bool:
+    names = _head(path, 4096).split(b"\n", 1)[0].decode("utf-8").strip().split(",")
+    return names[:5] == ["x", "y", "z", "inside", "reason"] and all(
+        _POINT_COLUMNS.fullmatch(n) for n in names
+    )
+
+
 def _design_study(path: Path) -> bool:
     if (read_manifest(path) or {}).get("cablekit_output") == "design-study":
         return True
@@ -163,6 +176,9 @@ KINDS: dict[str, OutputKind] = {
             "workspace-store", "a workspace store (Zarr)", True, _zarr_store, resumable=True
         ),
         OutputKind("workspace-netcdf", "a workspace NetCDF file", False, _netcdf),
+        OutputKind(
+            "workspace-points", "a workspace table of positions (CSV)", False, _points_table
+        ),
         OutputKind(
             "trajectory-csv", "a trajectory table (CSV)", False, _csv_table("motor_", "rho_")
         ),

@@ -104,9 +104,21 @@ def print_fk(rec: dict, robot) -> None:
     rows = [(f"{a}", number(v, "m")) for a, v in zip("xyz", rec["position"], strict=True)]
     if "alpha" in rec:
         rows.append(("alpha", number(rec["alpha"], "rad")))
+    unit = rec.get("angle_unit", "rad")
     if "rpy" in rec:
         rows += [
-            (a, number(v, "rad")) for a, v in zip(("roll", "pitch", "yaw"), rec["rpy"], strict=True)
+            (a, number(v, unit)) for a, v in zip(("roll", "pitch", "yaw"), rec["rpy"], strict=True)
+        ]
+    if "euler" in rec:
+        seq = rec["euler_sequence"]
+        rows += [(f"{seq} angle {i + 1}", number(v, unit)) for i, v in enumerate(rec["euler"])]
+    if "quaternion" in rec:
+        rows += [(f"q{c}", number(v)) for c, v in zip("wxyz", rec["quaternion"], strict=True)]
+    if "rotation" in rec and not any(k in rec for k in ("rpy", "euler", "quaternion")):
+        rows += [
+            (f"r{i + 1}{j + 1}", number(v))
+            for i, row in enumerate(rec["rotation"])
+            for j, v in enumerate(row)
         ]
     rows += [
         ("status", rec["status"]),

@@ -57,17 +57,53 @@ def _flatten(record: dict, robot) -> dict:
         "motor_torques": robot.motor_names,
         "position": ("x", "y", "z"),
         "rpy": ("roll", "pitch", "yaw"),
+        "euler": ("euler1", "euler2", "euler3"),
+        "quaternion": ("qw", "qx", "qy", "qz"),
+        "rotation": tuple(f"r{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3)),
     }
+    bare = ("position", "rpy", "euler", "quaternion", "rotation")
     out = {}
     for k, v in record.items():
+        if k in ("euler_sequence", "angle_unit"):
+            continue  # the options that gave the columns, not numbers
+        if k == "rotation" and isinstance(v, list):
+            v = np.asarray(v, dtype=float).reshape(9)
         if k in names and isinstance(v, list | tuple | np.ndarray):
             for n, x in zip(names[k], v, strict=True):
-                out[f"{k}_{n}" if k not in ("position", "rpy") else n] = x
+                out[f"{k}_{n}" if k not in bare else n] = x
         elif isinstance(v, list):
             out[k] = json.dumps(v)
         else:
             out[k] = v
     return out
+
+
+def _orientation_record(rec, euler, quaternion, rotation, degrees, as_csv) -> None:
+    """The orientation of one fk record in the form asked for.
+
+    Default: ``rpy`` (rad, or degrees with ``degrees``). ``euler``: ``euler`` with the
+    sequence's three angles; ``quaternion``: ``quaternion`` W X Y Z; ``rotation``: the
+    matrix only. JSON keeps ``rotation`` (the matrix) in every form; CSV has the columns
+    of the form alone (``roll,pitch,yaw``, ``euler1..3``, ``qw..qz`` or ``r11..r33``), which
+    ``cablekit ik --poses`` reads back with the same ``--euler`` and ``--degrees``.
+    """
+    from ..spatial import euler_from_rotation, quaternion_from_rotation
+
+    R = np.asarray(rec["rotation"], dtype=float)
+    scale = 180.0 / np.pi if degrees else 1.0
+    if euler is not None or quaternion or rotation:
+        del rec["rpy"]
+    elif degrees:
+        rec["rpy"] = (np.asarray(rec["rpy"], dtype=float) * scale).tolist()
+    if euler is not None:
+        rec["euler"] = (euler_from_rotation(R, euler) * scale).tolist()
+        rec["euler_sequence"] = euler
+    if quaternion:
+        rec["quaternion"] = quaternion_from_rotation(R).tolist()
+    if euler is not None or not (quaternion or rotation):
+        rec["angle_unit"] = "deg" if degrees else "rad"
+    if as_csv and not rotation:
+        del rec["rotation"]
 
 
 def _print(records, robot, *, as_json: bool, as_csv: bool, many: bool, human) -> None:
@@ -342,14 +378,47 @@ def register(app: typer.Typer) -> None:
         poses: Path | None = typer.Option(
             None, "--poses", help="CSV with one column per motor, named by motor."
         ),
+        euler: str | None = typer.Option(
+            None,
+            "--euler",
+            help="Print the orientation as the angles of this Euler sequence: xyz "
+            "(roll-pitch-yaw, the default), zyx, ... extrinsic; XYZ, ZYX, ... intrinsic.",
+        ),
+        quaternion: bool = typer.Option(
+            False, "--quaternion", help="Print the orientation as a unit quaternion W X Y Z."
+        ),
+        rotation: bool = typer.Option(
+            False, "--rotation", help="Print the orientation as the rotation matrix."
+        ),
+        degrees: bool = typer.Option(
+            False, "--degrees", help="Print the orientation angles in degrees."
+        ),
         as_json: bool = JSON_OPTION,
         as_csv: bool = CSV_OPTION,
     ) -> None:
-        """Forward kinematics: pose from motor angles (rad, from the home pose)."""
+        """Forward kinematics: pose from motor angles (rad, from the home pose).
+
+        The orientation of a platform that turns is printed as roll, pitch, yaw, or in the
+        convention asked for; the JSON output also carries the rotation matrix.
+        """
         from ..budget import argument_names
         from ..kinematics import forward_kinematics
+        from ..spatial import check_euler_sequence
 
+        forms = [n for n, v in (("--euler", euler), ("--quaternion", quaternion),
+                                ("--rotation", rotation)) if v]  # fmt: skip
+        if len(forms) > 1:
+            raise InputError(f"give one orientation form, not {' and '.join(forms)}")
+        if euler is not None:
+            check_euler_sequence(euler, "--euler")
+        if degrees and (quaternion or rotation):
+            raise InputError(f"--degrees: {forms[0]} has no angles")
         r = load(robot)
+        if forms and r.motion not in ("spatial", "planar"):
+            raise InputError(
+                f"{forms[0]}: {r.name} has a fixed orientation (motion {r.motion!r}); fk "
+                "prints no orientation for it"
+            )
         if poses is not None:
             _not_with_poses(motor_angles=motor_angles)
             th = _motor_angles_from_file(poses, r)
@@ -380,7 +449,9 @@ def register(app: typer.Typer) -> None:
             if not r.has_loop:
                 del rec["alpha"]
             if r.motion not in ("spatial", "planar"):
-                del rec["rpy"]
+                del rec["rpy"], rec["rotation"]
+            else:
+                _orientation_record(rec, euler, quaternion, rotation, degrees, as_csv)
         _print(records, r, as_json=as_json, as_csv=as_csv, many=poses is not None, human=print_fk)
 
     @app.command("statics")

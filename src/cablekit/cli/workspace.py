@@ -68,13 +68,38 @@ def register(app: typer.Typer) -> None:
             None,
             "--rpy",
             metavar="ROLL PITCH YAW",
-            help="Fixed orientation (rad) of a robot without orientation lock.",
+            help="Fixed orientation (rad; the three angles of --euler when given) of a robot "
+            "without orientation lock.",
+        ),
+        quaternion: tuple[float, float, float, float] | None = typer.Option(
+            None,
+            "--quaternion",
+            metavar="W X Y Z",
+            help="Fixed orientation as a unit quaternion (scalar first).",
+        ),
+        rotation: tuple[float, float, float, float, float, float, float, float, float]
+        | None = typer.Option(
+            None,
+            "--rotation",
+            metavar="R11 ... R33",
+            help="Fixed orientation as a rotation matrix, 9 numbers row by row.",
+        ),
+        euler: str | None = typer.Option(
+            None,
+            "--euler",
+            help="Euler sequence of --rpy and of an --orientations file's euler1..3 columns: "
+            "xyz (roll-pitch-yaw, the default), zyx, ... extrinsic; XYZ, ZYX, ... intrinsic "
+            "(docs/conventions.md).",
+        ),
+        degrees: bool = typer.Option(
+            False, "--degrees", help="Orientation angles (--rpy, --orientations) in degrees."
         ),
         orientations: Path | None = typer.Option(
             None,
             "--orientations",
             metavar="FILE",
-            help="A set of orientations, CSV roll,pitch,yaw (rad): inside for all of them.",
+            help="A set of orientations, CSV with roll,pitch,yaw (rad), euler1..3, "
+            "qw,qx,qy,qz or r11..r33 columns: inside for all of them.",
         ),
         wrench_vertices: Path | None = typer.Option(
             None,
@@ -140,10 +165,20 @@ def register(app: typer.Typer) -> None:
         vertices = _read_vertices(wrench_vertices)
         box = _wrench_box(wrench_box, wrench_offset)
         step_value = _step(step)
+        orientation = dict(
+            rpy=rpy,
+            quaternion=quaternion,
+            rotation=rotation,
+            euler=euler,
+            degrees=degrees,
+            orientations=orientations,
+        )
         if orientations is not None:
-            if rpy is not None:
-                raise InputError("--orientations: give --rpy or --orientations, not both")
-            rpy = _read_orientations(orientations)
+            clash = [f"--{k}" for k in ("rpy", "quaternion", "rotation") if orientation[k]]
+            if clash:
+                raise InputError(
+                    f"--orientations: give {' or '.join(clash)} or --orientations, not both"
+                )
         options = dict(
             step=step_value,
             bounds=bounds,
@@ -154,7 +189,6 @@ def register(app: typer.Typer) -> None:
             exclude_interference=exclude_interference,
             scheduler=scheduler,
             progress=progress,
-            rpy=rpy,
             wrench_vertices=vertices,
             wrench_box=box,
             gravity=not no_gravity,
@@ -164,13 +198,30 @@ def register(app: typer.Typer) -> None:
                 raise InputError("compare: --out and --resume apply to a single robot")
             if model is not None or condition != "feasible":
                 raise InputError("compare: evaluates the WFW under both static models")
-            if points is not None or positions is not None or no_gravity:
-                raise InputError(
-                    "compare: --points, --positions and --no-gravity apply to a single robot"
-                )
+            if no_gravity:
+                raise InputError("compare: --no-gravity applies to a single robot")
+            if positions is not None:
+                if step is not None or points is not None or bounds is not None:
+                    raise InputError(
+                        "--positions: evaluates a list of points; --step, --points and "
+                        "--bounds apply to grids"
+                    )
+                if figures is not None:
+                    raise InputError(
+                        "--figures: the comparison figures need a grid; a list of --positions "
+                        "has no boundary to draw"
+                    )
+            else:
+                figures = figures or Path("workspace-compare")
             options.pop("gravity")
-            figures = figures or Path("workspace-compare")
-            _compare(robots[1:], figures, dict(options, force=force), as_json)
+            _compare(
+                robots[1:],
+                figures,
+                dict(options, force=force, points=points),
+                orientation,
+                positions,
+                as_json,
+            )
             return
         if len(robots) != 1:
             raise InputError(
@@ -184,7 +235,6 @@ def register(app: typer.Typer) -> None:
                 "--step": step,
                 "--points": points,
                 "--bounds": bounds,
-                "--out": out,
                 "--resume": resume or None,
                 "--figures": figures,
                 "--scheduler": scheduler,
@@ -192,7 +242,15 @@ def register(app: typer.Typer) -> None:
             _points_cmd(
                 robots[0],
                 positions,
-                dict(options, model=model, condition=condition, lock_rank=lock_rank),
+                dict(
+                    options,
+                    model=model,
+                    condition=condition,
+                    lock_rank=lock_rank,
+                    orientation=orientation,
+                    out=out,
+                    force=force,
+                ),
                 [k for k, v in grid_only.items() if v is not None],
                 as_json,
             )
@@ -215,6 +273,7 @@ def register(app: typer.Typer) -> None:
             check_output(figures, "workspace-figures", force=force, label="--figures")
             require("matplotlib", feature="workspace figures", extra="plot")
         robot = load(robots[0])
+        rotations = _rotations(robot, **orientation)
         # The summary needs the mask (and the interference and lock-rank fields when asked
         # for); the margins are computed for the output file and kept in memory only for
         # NetCDF (written in one piece).
@@ -235,6 +294,7 @@ def register(app: typer.Typer) -> None:
             or interference
             or exclude_interference
             or lock_rank,
+            rotations=rotations,
             **options,
         )
         if nc is not None:
@@ -300,19 +360,29 @@ def register(app: typer.Typer) -> None:
             typer.echo(f"  saved {p}")
 
 
-def _compare(names, figures, options, as_json):
+def _compare(names, figures, options, orientation, positions, as_json):
+    from ..workspace import read_positions
     from ..workspace.compare import compare_workspaces
     from ..workspace.options import PAPER_GAMMA
 
     if not names:
         raise InputError("compare: expected one or more ROBOTs, e.g. cdsmg-a cdsmg-b cdsmg-c")
+    P = None if positions is None else read_positions(positions, "--positions")
     robots = [load(n) for n in names]
-    cmp = compare_workspaces(robots, figures_dir=figures, **options)
+    # Checked against every robot (a fixed orientation for a translational one is refused).
+    rotations = [_rotations(r, **orientation) for r in robots][0]
+    cmp = compare_workspaces(
+        robots, figures_dir=figures, rotations=rotations, positions=P, **options
+    )
     if as_json:
         emit_json(cmp.to_dict())
         return
     g = options.get("gamma") or PAPER_GAMMA
-    grid = next(iter(cmp.results.values())).grid.describe() if cmp.results else ""
+    first = next(iter(cmp.results.values()), None)
+    if P is not None:
+        grid = f"{len(P)} positions from {positions}"
+    else:
+        grid = first.grid.describe() if first is not None else ""
     typer.echo(
         f"Wrench-feasible workspace, gamma in [{g[0]:g}, {g[1]:g}] N m, {grid}, the robots' "
         "tension limits and masses"
@@ -369,23 +439,36 @@ def _step(text: str | None):
     raise InputError(f"--step: expected 1 step or 3 (SX SY SZ, m), got {len(vals)}: {text!r}")
 
 
-def _read_orientations(path: Path):
-    import numpy as np
-
+def _rotations(robot, *, rpy, quaternion, rotation, euler, degrees, orientations):
+    """The fixed orientation (1, 3, 3) or the set of orientations (r, 3, 3) the options
+    give, checked against the robot; None without any."""
     from ..fileio import read_csv_table
+    from ..orientation import ORIENTATION_COLUMNS, rotation_from_options, rotations_from_columns
 
+    if orientations is None:
+        R = rotation_from_options(
+            robot, rpy=rpy, quaternion=quaternion, rotation=rotation, euler=euler, degrees=degrees
+        )
+        return None if R is None else R[None]
     try:
-        cols = read_csv_table(path, required=("roll", "pitch", "yaw"))
+        cols = read_csv_table(orientations, optional=ORIENTATION_COLUMNS)
     except InputError as exc:
         raise InputError(f"--orientations: {exc}") from None
-    return np.stack([cols[c] for c in ("roll", "pitch", "yaw")], axis=-1)
+    n = len(next(iter(cols.values()))) if cols else 0
+    R, _ = rotations_from_columns(
+        cols, n, robot, source=f"--orientations {orientations}", euler=euler, degrees=degrees
+    )
+    if R is None or n == 0:
+        raise InputError(
+            f"--orientations: {orientations} gives no orientation; expected rows of "
+            "roll,pitch,yaw (or euler1..3, qw,qx,qy,qz, r11..r33)"
+        )
+    return R
 
 
 def _points_cmd(name, positions, o, grid_only, as_json):
     """``workspace ROBOT --positions FILE``: the condition at a list of points."""
-    import numpy as np
-
-    from ..spatial import rotation_from_rpy
+    from ..fileio import check_output
     from ..workspace import WorkspaceOptions, WrenchSet, evaluate_points, read_positions
 
     if grid_only:
@@ -393,9 +476,17 @@ def _points_cmd(name, positions, o, grid_only, as_json):
             f"--positions: evaluates a list of points; {', '.join(grid_only)} apply to grids "
             "(the result is printed, --json for every point)"
         )
+    out = o["out"]
+    if out is not None:
+        if out.suffix != ".csv":
+            raise InputError(
+                f"--out: the per-point results of --positions are a CSV table (FILE.csv), "
+                f"got {str(out)!r}"
+            )
+        # Refused before computing, like a grid's store.
+        check_output(out, "workspace-points", force=o["force"], label="--out")
     P = read_positions(positions, "--positions")
     robot = load(name)
-    rpy = o["rpy"]
     res = evaluate_points(
         robot,
         P,
@@ -414,10 +505,15 @@ def _points_cmd(name, positions, o, grid_only, as_json):
             exclude_interference=o["exclude_interference"],
             lock_rank=o["lock_rank"],
         ),
-        rotations=None if rpy is None else rotation_from_rpy(np.reshape(rpy, (-1, 3))),
+        rotations=_rotations(robot, **o["orientation"]),
     )
+    if out is not None:
+        res.save(out, force=o["force"])
     if as_json:
-        emit_json(res.to_dict())
+        d = res.to_dict()
+        if out is not None:
+            d["out"] = str(out)
+        emit_json(d)
         return
     s = res.summary()
     typer.echo(f"{s['robot']}: {s['condition']} workspace, {s['model']} model ({s['method']})")
@@ -426,3 +522,5 @@ def _points_cmd(name, positions, o, grid_only, as_json):
         f"({100 * s['fraction']:.1f} %), from {positions}"
     )
     typer.echo("  reasons: " + ", ".join(f"{k} {v}" for k, v in s["reasons"].items()))
+    if out is not None:
+        typer.echo(f"  saved {out}")

@@ -14,8 +14,11 @@ from ..fileio import atomic_path, check_output, output_folder
 from ..kernels.status import Status
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
+from ..spatial import require_finite, rotation_from_rpy
 from . import backends, evaluate_workspace
-from .grid import DEFAULT_CHUNK_POINTS, DEFAULT_STEP
+from .grid import DEFAULT_CHUNK_POINTS
+from .options import WorkspaceOptions, WrenchSet
+from .points import check_positions, evaluate_points
 from .result import WorkspaceResult
 
 __all__ = [
@@ -39,11 +42,14 @@ class ComparisonResult(Result):
 
     Attributes
     ----------
-    results : dict of (robot name, model) -> WorkspaceResult
-        Only the models a robot supports.
+    results : dict of (robot name, model) -> WorkspaceResult or PointsResult
+        Only the models a robot supports; a
+        :class:`~cablekit.workspace.points.PointsResult` for a list of positions.
     rows : tuple of dict
         One per (robot, model): robot, model, available, volume_m3, feasible_count,
-        total_count, fraction, extents, home_feasible, home_component_volume_m3.
+        total_count, fraction, extents, home_feasible, home_component_volume_m3 (for a
+        list of positions: no volume, ``volume_m3``, ``home_feasible`` and
+        ``home_component_volume_m3`` None, the extents those of the points inside).
     figures : tuple of Path
         PNG files written.
     """
@@ -64,11 +70,16 @@ class ComparisonResult(Result):
 
     @property
     def message(self) -> str:
-        best = max(
-            (r for r in self.rows if r["available"]), key=lambda r: r["volume_m3"], default=None
-        )
-        if best is None:
+        rows = [r for r in self.rows if r["available"]]
+        if not rows:
             return "no robot has any of the asked-for static models"
+        if rows[0]["volume_m3"] is None:
+            best = max(rows, key=lambda r: r["feasible_count"])
+            return (
+                f"{len(self.results)} workspaces at {best['total_count']} positions; most "
+                f"inside: {best['robot']} ({best['model']}), {best['feasible_count']}"
+            )
+        best = max(rows, key=lambda r: r["volume_m3"])
         return (
             f"{len(self.results)} workspaces; largest {best['robot']} ({best['model']}), "
             f"{best['volume_m3']:.4g} m^3"
@@ -120,12 +131,32 @@ class ComparisonResult(Result):
             def span(i, ext=ext):
                 return "empty" if ext is None else f"[{ext[i][0]:+.2f}, {ext[i][1]:+.2f}]"
 
+            vol = "n/a" if r["volume_m3"] is None else f"{r['volume_m3']:.3f}"
+            home = {None: "n/a", True: "yes", False: "no"}[r["home_feasible"]]
             lines.append(
-                f"{r['robot']:<10} {r['model']:<13} {r['volume_m3']:>10.3f} "
+                f"{r['robot']:<10} {r['model']:<13} {vol:>10} "
                 f"{r['feasible_count']:>6}/{r['total_count']:<6} {span(0):>15} {span(1):>15} "
-                f"{span(2):>15} {'yes' if r['home_feasible'] else 'no':>5}"
+                f"{span(2):>15} {home:>5}"
             )
         return "\n".join(lines)
+
+
+def _points_row(robot: Robot, model: str, res) -> dict:
+    """The comparison row of a list of positions: counts, and the extents of those inside."""
+    inside = res.positions[res.mask]
+    ext = None if not len(inside) else np.stack([inside.min(0), inside.max(0)], -1).tolist()
+    return {
+        "robot": robot.name,
+        "model": model,
+        "available": True,
+        "volume_m3": None,
+        "feasible_count": res.feasible_count,
+        "total_count": res.total_count,
+        "fraction": res.fraction,
+        "extents": ext,
+        "home_feasible": None,
+        "home_component_volume_m3": None,
+    }
 
 
 def boundary_mesh(result: WorkspaceResult, *, field: str = "margin", level: float = 0.0):
@@ -295,11 +326,14 @@ def compare_workspaces(
     models=MODELS,
     figures_dir=None,
     bounds=None,
-    step: float = DEFAULT_STEP,
+    step=None,
     gamma=None,
     wrench_box=None,
     wrench_vertices=None,
     rpy=None,
+    rotations=None,
+    points=None,
+    positions=None,
     pulley_load: str | None = None,
     characteristic_length: float = 1.0,
     check_interference: bool = False,
@@ -326,6 +360,14 @@ def compare_workspaces(
     progress, chunk_points
         As in :func:`cablekit.workspace.evaluate_workspace`, the same for every robot and
         model (default: each robot's workspace box, step 0.1 m, the paper's loads).
+    rotations : array_like, shape (r, 3, 3), optional
+        Fixed orientations (instead of ``rpy``): inside for all of them.
+    points : sequence of 3 int, optional
+        Grid by points per axis (end points included) instead of ``step``.
+    positions : array_like, shape (N, 3), optional
+        A list of positions (m) instead of a grid
+        (:func:`cablekit.workspace.evaluate_points`): each row counts the positions inside;
+        no volume and no figures (``figures_dir`` is refused), no ``scheduler``.
     force : bool
         Replace a workspace figure folder written earlier at ``figures_dir`` (anything else
         there is refused before computing; see :func:`cablekit.fileio.check_output`).
@@ -342,8 +384,24 @@ def compare_workspaces(
     bad = [m for m in models if m not in MODELS]
     if bad or not models:
         raise InputError(f"models: expected some of {list(MODELS)}, got {list(models)}")
+    if positions is not None:
+        P = check_positions(positions)
+        grid = {"bounds": bounds, "step": step, "points": points}
+        clash = [k for k, v in grid.items() if v is not None]
+        clash += [k for k, v in (("figures_dir", figures_dir), ("scheduler", scheduler)) if v]
+        if clash:
+            raise InputError(
+                f"positions: a list of points has no grid; {', '.join(clash)} apply to grids"
+            )
     if figures_dir is not None:
         check_output(figures_dir, "workspace-figures", force=force, label="figures_dir")
+    if rpy is not None and rotations is not None:
+        raise InputError("give one of rpy or rotations")
+    if rpy is not None:
+        r = np.asarray(rpy, dtype=float)
+        if r.shape not in ((3,), (r.size // 3, 3)) or r.size == 0:
+            raise InputError(f"rpy: expected shape (3,) or (r, 3), got {r.shape}")
+        rotations = rotation_from_rpy(require_finite(r.reshape(-1, 3), "rpy"))
     with contextlib.ExitStack() as stack:
         if client is None and scheduler is not None:
             # One cluster for every evaluation (not one per robot and model).
@@ -354,16 +412,39 @@ def compare_workspaces(
                 if model not in robot.static_models:
                     rows.append({"robot": robot.name, "model": model, "available": False})
                     continue
+                if positions is not None:
+                    res = evaluate_points(
+                        robot,
+                        P,
+                        wrenches=WrenchSet(
+                            gamma=gamma,
+                            box=wrench_box,
+                            vertices=wrench_vertices,
+                            pulley_load=pulley_load,
+                        ),
+                        options=WorkspaceOptions(
+                            condition="feasible",
+                            model=model,
+                            characteristic_length=characteristic_length,
+                            interference=check_interference,
+                            exclude_interference=exclude_interference,
+                        ),
+                        rotations=rotations,
+                    )
+                    results[(robot.name, model)] = res
+                    rows.append(_points_row(robot, model, res))
+                    continue
                 res = evaluate_workspace(
                     robot,
                     model=model,
                     condition="feasible",
                     bounds=bounds,
                     step=step,
+                    points=points,
                     gamma=gamma,
                     wrench_box=wrench_box,
                     wrench_vertices=wrench_vertices,
-                    rpy=rpy,
+                    rotations=rotations,
                     pulley_load=pulley_load,
                     characteristic_length=characteristic_length,
                     check_interference=check_interference,

@@ -200,6 +200,53 @@ class PointsResult(Result):
                 d[name] = v
         return jsonable(d)
 
+    def save(self, path, *, force: bool = False):
+        """Write the per-point results as a CSV table; return the path written.
+
+        Columns: ``x, y, z`` (m), ``inside`` (1 or 0), ``reason`` (the
+        :class:`~cablekit.kernels.status.Status` code, 0 inside), then each per-point field
+        computed (``margin``, ``force_margin``, ``tension_margin`` in N, ``moment_margin``
+        in N m, ``condition_number``, ``cable_pairs`` and ``platform_branches`` bit masks,
+        ``lock_rank``); a non-finite margin is written as ``nan``. The file is written
+        atomically, and only where :func:`cablekit.fileio.check_output` allows: an existing
+        table is replaced only with ``force``, when cablekit wrote it
+        (:doc:`docs/outputs.md <outputs>`).
+
+        Parameters
+        ----------
+        path : path-like
+            A ``.csv`` file.
+        force : bool
+            Replace a table written earlier by this method.
+
+        Returns
+        -------
+        pathlib.Path
+        """
+        from pathlib import Path
+
+        from ..fileio import atomic_write
+
+        path = Path(path)
+        if path.suffix != ".csv":
+            raise InputError(f"path: expected a .csv file, got {str(path)!r}")
+        cols = {"x": self.positions[:, 0], "y": self.positions[:, 1], "z": self.positions[:, 2]}
+        cols["inside"] = self.mask.astype(np.int64)
+        cols["reason"] = self.reason.astype(np.int64)
+        for name in OPTIONAL_FIELDS:
+            v = getattr(self, name)
+            if v is not None:
+                cols[name] = np.asarray(v)
+        lines = [",".join(cols)]
+        text = [
+            [repr(float(x)) if c.dtype.kind == "f" else str(int(x)) for x in c]
+            for c in cols.values()
+        ]
+        lines += [",".join(row) for row in zip(*text, strict=True)]
+        return atomic_write(
+            path, "\n".join(lines) + "\n", kind="workspace-points", force=force, label="path"
+        )
+
     def plot(self, ax=None):
         """The positions in the x-y plane, inside in green, outside in grey.
 
