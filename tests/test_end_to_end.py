@@ -251,12 +251,6 @@ def test_trajectory_export_reconstruct_simulate_view(case, tmp_path, capsys):
     text = html.read_text()
     assert robot.name in text
     # Elastic simulation along it: starts at rest in equilibrium, ends near the command.
-    if robot.motion == "planar-point":
-        # The elastic simulation models a rigid platform (spatial, translational or planar
-        # body); a point mass is refused by name, which this chain does not yet cover.
-        with pytest.raises(ck.InputError, match="planar-point"):
-            simulate(robot, traj, duration=float(s.t[-1]), output_rate=50.0)
-        pytest.xfail("elastic simulation of a point-mass robot: not implemented")
     sim = simulate(robot, traj, duration=float(s.t[-1]), output_rate=50.0)
     assert sim.status == "ok", sim.message
     # The drums pay out the rigid lengths (no pre-tension added), so the platform sinks by

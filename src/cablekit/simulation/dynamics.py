@@ -1,5 +1,8 @@
 """Elastic-cable dynamics of a rigid platform with an embedded pulley (NumPy reference).
 
+A point mass (motion ``point`` or ``planar-point``) is the same model with every anchor at
+its centre: its rotation stays at rest and only the translation moves (:func:`body_inertia`).
+
 The model (derived in ``docs/simulation.md``):
 
 - State ``y`` (15,): centre-of-mass position ``x_c`` (3, F0), unit quaternion ``q`` (4,
@@ -65,6 +68,7 @@ __all__ = [
     "DynamicsModel",
     "Drive",
     "dynamics_model",
+    "body_inertia",
     "quaternion_from_rotation",
     "rotation_from_quaternion",
     "state_from_pose",
@@ -197,18 +201,15 @@ def dynamics_model(robot: Robot, *, gamma: float = 0.0, pulley_load: str | None 
         Negative or zero stiffness, negative damping or friction, non-positive mass or a
         non-positive-definite inertia.
     """
-    if not robot.is_rigid_body:
-        raise InputError(
-            f"{robot.name}: the elastic simulation needs a rigid platform (motion spatial or "
-            f"translational), got motion {robot.motion!r}"
-        )
-    robot.require("the elastic simulation", "stiffness", "inertia")
+    robot.require("the elastic simulation", "stiffness")
+    if robot.is_rigid_body:
+        robot.require("the elastic simulation", "inertia")
     ea = _check_nonnegative(robot.stiffness, "stiffness", strict=True)
     c = _check_nonnegative(robot.damping, "damping", strict=False)
     mass = float(robot.mass)
     if not np.isfinite(mass) or mass <= 0:
         raise InputError(f"mass: expected a positive mass (kg), got {mass!r}")
-    inertia = np.asarray(robot.inertia, dtype=float)
+    inertia = body_inertia(robot)
     if not np.all(np.isfinite(inertia)) or np.any(np.linalg.eigvalsh(inertia) <= 0):
         raise InputError("inertia: expected a symmetric positive-definite 3 x 3 matrix")
     load = robot.pulley_load if pulley_load is None else pulley_load
@@ -266,6 +267,21 @@ def _exit_pulleys(robot: Robot, anchors):
         c(robot.exit_pulley_max_wrap),
         float(coordinate_extent(robot.exit_points, anchors)),
     )
+
+
+def body_inertia(robot: Robot) -> np.ndarray:
+    """The inertia (3, 3) the equations of motion use (kg m^2, about the centre of mass, F1).
+
+    A rigid platform's own. A point mass (motion ``point`` or ``planar-point``) has every
+    anchor at its centre, so no cable exerts a moment on it: started without spin, its
+    rotational coordinates stay at rest (the equations are exactly those of a translating
+    mass, in its plane for a planar point), whatever inertia they are given. A unit inertia
+    keeps the 6-DOF equations regular; no result depends on its value, and no inertia is
+    asked of a point robot's file.
+    """
+    if robot.is_rigid_body:
+        return np.asarray(robot.inertia, dtype=float)
+    return np.eye(3)
 
 
 # ---------------------------------------------------------------------------- quaternions

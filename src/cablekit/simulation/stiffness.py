@@ -43,6 +43,7 @@ from ..kernels.status import Status
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
 from ..spatial import as_vectors, skew
+from .dynamics import body_inertia
 
 __all__ = [
     "branch_forces",
@@ -323,9 +324,12 @@ def mass_matrix(robot: Robot, rotation=None) -> np.ndarray:
 
     ``T = m |v_P + omega x R c|^2 / 2 + omega^T R I R^T omega / 2
     + I_p (n . omega + alpha_dot)^2 / 2``; without a pulley the last row and column hold
-    only a unit on the diagonal (alpha is then not a degree of freedom).
+    only a unit on the diagonal (alpha is then not a degree of freedom). A point mass's
+    rotational block is the unit inertia of :func:`cablekit.simulation.dynamics.body_inertia`
+    (its rotation is not excited: the modes that matter are the translational ones).
     """
-    robot.require("the mass matrix (modes, dynamics)", "inertia")
+    if robot.is_rigid_body:
+        robot.require("the mass matrix (modes, dynamics)", "inertia")
     R = _rotation(rotation, ())
     batch = R.shape[:-2]
     c = R @ robot.center_of_mass
@@ -334,7 +338,8 @@ def mass_matrix(robot: Robot, rotation=None) -> np.ndarray:
     M[..., 0:3, 0:3] = robot.mass * np.eye(3)
     M[..., 0:3, 3:6] = -robot.mass * C
     M[..., 3:6, 0:3] = robot.mass * C
-    M[..., 3:6, 3:6] = R @ robot.inertia @ np.swapaxes(R, -1, -2) - robot.mass * C @ C
+    inertia = body_inertia(robot)
+    M[..., 3:6, 3:6] = R @ inertia @ np.swapaxes(R, -1, -2) - robot.mass * C @ C
     if robot.has_loop:
         ip = robot.pulley.inertia
         n = R @ robot.pulley.axis
