@@ -252,7 +252,8 @@ def test_ideal_tilt_stays_under_the_stiffness_bound(cdsmg_b):
     ref = reference_trajectory()
     for seg in (ref.segments[1], ref.segments[5]):  # P1 -> P2; pulley turn at P1
         traj = Trajectory((seg,))
-        res = simulate(cdsmg_b, traj, duration=4.0, output_rate=100.0)
+        # The rigid lengths in both (drive_from_trajectory's default).
+        res = simulate(cdsmg_b, traj, duration=4.0, output_rate=100.0, pretension=False)
         assert res.success
         drive, sample, _ = drive_from_trajectory(cdsmg_b, traj, rate=10.0)
         static, dynamic = [], []

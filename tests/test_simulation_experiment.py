@@ -98,12 +98,13 @@ def test_monte_carlo_is_reproducible_across_worker_counts(cdsmg_b):
     one = monte_carlo(cdsmg_b, traj, DEFAULT_ERRORS, 3, seed=4, workers=1, duration=0.3)
     two = monte_carlo(cdsmg_b, traj, DEFAULT_ERRORS, 3, seed=4, workers=2, duration=0.3)
     np.testing.assert_array_equal(one.values("max_tilt_deg"), two.values("max_tilt_deg"))
-    # the same settings as one SimulationOptions give the same runs
+    # the same settings as one SimulationOptions give the same runs (the Monte Carlo's
+    # default drive is the rigid one, the options' the pre-tensioned one: said explicitly)
     from cablekit.simulation import SimulationOptions
 
     three = monte_carlo(
         cdsmg_b, traj, DEFAULT_ERRORS, 3, seed=4, workers=1,
-        options=SimulationOptions(duration=0.3),
+        options=SimulationOptions(duration=0.3, pretension=False),
     )  # fmt: skip
     np.testing.assert_array_equal(one.values("max_tilt_deg"), three.values("max_tilt_deg"))
     assert all(su["simulated_s"] == pytest.approx(0.3) for su in one.summaries)
@@ -191,11 +192,12 @@ def test_tilt_experiment_short(tmp_path):
     # the 4-cable platform's orientation is set by gravity alone: it tilts by degrees
     assert tilt[("cdsmg-a", "ideal")] > 10 * tilt[("cdsmg-b", "ideal")]
     # the 'errors' case of robot k is the draw of SeedSequence([seed, k]), nothing else
+    # (the experiment drives the rigid lengths, as the paper's set-up)
     b = ck.load_robot("cdsmg-b")
     draw = DEFAULT_ERRORS.sample(b, np.random.default_rng(np.random.SeedSequence([0, 0])))
     alone = simulate(
         b, reference_trajectory(), actual=draw.apply(b), length_offsets=draw.length_offsets,
-        duration=0.5, output_rate=100.0,
+        duration=0.5, output_rate=100.0, pretension=False,
     )  # fmt: skip
     np.testing.assert_array_equal(ex.runs[("cdsmg-b", "errors")].rpy, alone.rpy)
     assert tilt[("cdsmg-b", "errors")] > 2 * tilt[("cdsmg-b", "ideal")]

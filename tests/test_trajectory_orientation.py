@@ -301,7 +301,8 @@ def test_simulation_energy_balance_and_rest(spatial8):
     model = dynamics_model(robot)
     from cablekit.simulation.simulator import drive_from_trajectory
 
-    drive, _, _ = drive_from_trajectory(robot, traj, rate=4000.0)
+    # The drive the simulation used (its default: the pre-tensioned lengths).
+    drive, _, _ = drive_from_trajectory(robot, traj, rate=4000.0, pretension=True)
     rho, rho_rate = drive.evaluate(res.t)
     E = energy(model, res.states, rho)
     # The drum power from the recorded tensions and strains (eps = tau / EA).

@@ -45,6 +45,7 @@ __all__ = [
     "rotation_from_angles",
     "rotations_from_columns",
     "robot_rotates",
+    "held_rotation",
 ]
 
 RPY_COLUMNS = ("roll", "pitch", "yaw")
@@ -68,6 +69,24 @@ def robot_rotates(robot: Robot) -> bool:
     robot : Robot
     """
     return robot.motion in ("spatial", "planar")
+
+
+def held_rotation(robot: Robot) -> np.ndarray | None:
+    """The rotation (3, 3) a turning platform holds along a trajectory that gives none.
+
+    Its home rotation (the robot file's ``home``): a motion given by positions only keeps
+    the platform as it stands at home. None when the platform does not turn (its
+    orientation is R = I by its mechanism or it is a point) or when the home rotation is
+    R = I itself (nothing to hold: the locked-orientation paths apply).
+
+    Parameters
+    ----------
+    robot : Robot
+    """
+    if not robot_rotates(robot):
+        return None
+    R = np.asarray(robot.home_rotation, dtype=float)
+    return None if np.array_equal(R, np.eye(3)) else R
 
 
 def check_angles(angles, name: str, *, degrees: bool = False) -> np.ndarray:

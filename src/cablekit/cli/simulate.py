@@ -151,6 +151,13 @@ def register(app: typer.Typer) -> None:
             None, "--samples", help="Monte Carlo over N error samples (all cores)."
         ),
         seed: int = typer.Option(0, "--seed", help="Seed of the error samples."),
+        pretension: bool | None = typer.Option(
+            None,
+            "--pretension/--no-pretension",
+            help="Pay out the free lengths that carry the planned tensions (the rigid lengths "
+            "less the cables' stretch), or the rigid lengths. Default: --pretension for one "
+            "run, --no-pretension for --samples (the paper's set-up, docs/simulation.md).",
+        ),
         out: Path | None = typer.Option(None, "--out", help="Write results into this folder."),
         duration: float | None = typer.Option(
             None, "--duration", help="Simulate only the first SECONDS of the trajectory."
@@ -216,6 +223,7 @@ def register(app: typer.Typer) -> None:
                 workers=workers,
                 duration=duration,
                 dt=dt,
+                pretension=pretension,
             )
             summary = mc.summary()
             if out is not None:
@@ -231,9 +239,12 @@ def register(app: typer.Typer) -> None:
                     length_offsets=sample.length_offsets,
                     duration=duration,
                     dt=dt,
+                    pretension=pretension is not False,
                 )
             else:
-                res = simulate(r, traj, duration=duration, dt=dt)
+                res = simulate(
+                    r, traj, duration=duration, dt=dt, pretension=pretension is not False
+                )
             full = res.summary()
             summary = {k: full[k] for k in SUMMARY_KEYS}
             summary.update(status=full["status"], message=full["message"])

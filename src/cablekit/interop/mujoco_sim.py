@@ -459,7 +459,10 @@ def compare_simulation(
             f"translational), got motion {robot.motion!r}"
         )
     t0 = time.perf_counter()
-    ck = simulate(robot, trajectory, duration=duration, dt=dt, output_rate=output_rate)
+    # The same drive in both: the rigid lengths of drive_from_trajectory's default.
+    ck = simulate(
+        robot, trajectory, duration=duration, dt=dt, output_rate=output_rate, pretension=False
+    )
     wall = time.perf_counter() - t0
     if ck.status != "ok":
         raise InputError(f"cablekit's simulation did not run through: {ck.message}")

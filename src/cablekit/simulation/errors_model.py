@@ -279,6 +279,7 @@ def monte_carlo(
     output_rate: float = 500.0,
     drive_rate: float = 1000.0,
     engine: str = "numba",
+    pretension: bool | None = None,
     options=None,
 ) -> MonteCarloResult:
     """Simulate ``n_samples`` perturbed set-ups in parallel processes.
@@ -297,18 +298,27 @@ def monte_carlo(
         Worker processes; default ``os.cpu_count()``. 1 runs in this process.
     duration, dt, output_rate, drive_rate, engine
         As in :func:`cablekit.simulation.simulate` (s, s, Hz, Hz, ``'numba'|'scipy'``).
+    pretension : bool, optional
+        Compensate the cables' stretch (:func:`simulate`). Default False here: a study of
+        set-up errors is one of the paper's set-up, whose drums follow the rigid inverse
+        kinematics (as :func:`run_tilt_experiment`).
     options : SimulationOptions, optional
-        All the settings of :func:`simulate` as one value; when given, ``duration``, ``dt``,
-        ``output_rate``, ``drive_rate`` and ``engine`` must be left at their defaults.
+        All the settings of :func:`simulate` as one value (its ``pretension`` included);
+        when given, ``duration``, ``dt``, ``output_rate``, ``drive_rate``, ``engine`` and
+        ``pretension`` must be left at their defaults.
 
     Returns
     -------
     MonteCarloResult
     """
-    opts = SimulationOptions.resolve(
-        options, duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate,
-        engine=engine,
-    )  # fmt: skip
+    keywords = dict(
+        duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate, engine=engine
+    )
+    if options is None:
+        opts = SimulationOptions(**keywords, pretension=bool(pretension))
+    else:
+        pre = {} if pretension is None else {"pretension": pretension}
+        opts = SimulationOptions.resolve(options, **keywords, **pre)
     if not isinstance(errors, ErrorModel):
         raise InputError(f"errors: expected an ErrorModel, got {type(errors).__name__}")
     if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)):

@@ -186,6 +186,7 @@ def run_tilt_experiment(
     output_rate: float = 500.0,
     drive_rate: float = 1000.0,
     engine: str = "numba",
+    pretension: bool | None = None,
     options: SimulationOptions | None = None,
 ) -> TiltExperiment:
     """Simulate the reference trajectory on each robot, ideal and with one draw of errors.
@@ -201,19 +202,28 @@ def run_tilt_experiment(
         Default the reference trajectory (design §9).
     duration, dt, output_rate, drive_rate, engine
         As in :func:`cablekit.simulation.simulate` (s, s, Hz, Hz, ``'numba'|'scipy'``).
+    pretension : bool, optional
+        Compensate the cables' stretch (:func:`simulate`). Default False here: the paper's
+        experiment drives the drums to the rigid inverse kinematics, and so does its twin
+        (the reproduction's numbers are those of that set-up).
     options : SimulationOptions, optional
-        All the settings of :func:`simulate` as one value; when given, ``duration``, ``dt``,
-        ``output_rate``, ``drive_rate`` and ``engine`` must be left at their defaults.
+        All the settings of :func:`simulate` as one value (its ``pretension`` included);
+        when given, ``duration``, ``dt``, ``output_rate``, ``drive_rate``, ``engine`` and
+        ``pretension`` must be left at their defaults.
 
     Returns
     -------
     TiltExperiment
     """
 
-    opts = SimulationOptions.resolve(
-        options, duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate,
-        engine=engine,
-    )  # fmt: skip
+    keywords = dict(
+        duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate, engine=engine
+    )
+    if options is None:
+        opts = SimulationOptions(**keywords, pretension=bool(pretension))
+    else:
+        pre = {} if pretension is None else {"pretension": pretension}
+        opts = SimulationOptions.resolve(options, **keywords, **pre)
     traj = reference_trajectory() if trajectory is None else trajectory
     runs: dict[tuple[str, str], SimulationResult] = {}
     for k, r in enumerate(robots):

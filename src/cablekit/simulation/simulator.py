@@ -3,7 +3,8 @@
 The drums follow the motor angles the controller computes on the **nominal** robot:
 
     motor angles = inverse kinematics of the trajectory on the nominal robot (its rotation
-                   for a trajectory with orientation, else R = I),
+                   for a trajectory with orientation, else its home rotation: R = I
+                   for a platform whose orientation is locked),
     drum angles  = drum_from_motor @ motor angles            (the actual transmission),
     rho_i(t)     = rho_home,i + delta_i + r_w,i theta_i(t)   (the actual drum radii),
 
@@ -27,8 +28,11 @@ from ..errors import InputError, ShapeError
 from ..kernels.status import Status
 from ..kinematics import inverse_kinematics, radius_for_reachability
 from ..model.robot import Robot
-from ..orientation import robot_rotates
+from ..orientation import held_rotation, robot_rotates
 from ..spatial import rpy_from_rotation
+from ..statics import solve_tensions
+from ..trajectory import TrajectorySample, joint_space_profile
+from ..trajectory.joint_space import NO_EQUILIBRIUM
 from .dynamics import Drive, cable_state, dynamics_model, pose_from_state, rhs, state_from_pose
 from .equilibrium import static_equilibrium
 from .kernels import integrate_kernel
@@ -77,6 +81,9 @@ class SimulationOptions:
         Relative tolerance of the ``scipy`` engine.
     budget : Budget or None
         Limits of the work (:mod:`cablekit.budget`); None: from the environment.
+    pretension : bool
+        Command the free lengths that give the planned tensions (the rigid lengths less
+        the stretch, :func:`drive_from_trajectory`); False: the rigid lengths.
     """
 
     duration: float | None = None
@@ -88,6 +95,7 @@ class SimulationOptions:
     engine: str = "numba"
     rtol: float = 1e-9
     budget: _budget.Budget | None = None
+    pretension: bool = True
 
     def __post_init__(self):
         _check_options(
@@ -95,6 +103,8 @@ class SimulationOptions:
             self.pulley_load, self.engine, self.rtol,
         )  # fmt: skip
         _budget.as_budget(self.budget)
+        if not isinstance(self.pretension, (bool, np.bool_)):
+            raise InputError(f"pretension: expected True or False, got {self.pretension!r}")
 
     def as_kwargs(self) -> dict:
         """The fields as keyword arguments of :func:`simulate`."""
@@ -200,8 +210,20 @@ def drive_from_trajectory(
     length_offsets=None,
     rate: float = 1000.0,
     budget: _budget.Budget | None = None,
+    pretension: bool = False,
+    gamma: float = 0.0,
+    pulley_load: str | None = None,
 ):
     """Drum commands (paid-out lengths of the actual robot) for a trajectory.
+
+    With ``pretension``, the commanded free lengths are the rigid ones less each branch's
+    elastic stretch under the planned tensions: ``L_i = l_i / (1 + tau_i / EA_i)``, i.e.
+    ``rho_i`` less ``l_i tau_i / (EA_i + tau_i)`` (and its rate), with ``tau`` the
+    quasi-static tensions of :func:`cablekit.trajectory.joint_space_profile` on the nominal
+    robot (the robot's tension method; gravity, ``gamma`` and the inertial loads). The
+    elastic platform then sits where it was commanded, carrying the planned tensions, and
+    the branches that hold it down stay taut. Poses without an equilibrium, and negative
+    tensions, get no compensation.
 
     Parameters
     ----------
@@ -221,6 +243,12 @@ def drive_from_trajectory(
     budget : Budget, optional
         Limits of the work (:mod:`cablekit.budget`): the samples at ``rate`` and their
         memory are checked before sampling.
+    pretension : bool
+        Compensate the cables' stretch (above); default: the rigid lengths.
+    gamma : float
+        Constant pulley load (N m) of the planned tensions.
+    pulley_load : {'platform', 'environment'}, optional
+        Its form; default the robot's.
 
     Returns
     -------
@@ -247,6 +275,10 @@ def drive_from_trajectory(
             f"{float(s.alpha[k]):.6g} rad at t = {float(t[k]):.6g} s"
         )
     R = _sample_rotation(nominal, s, t.size)
+    w = None if R is None else np.asarray(s.angular_velocity, dtype=float)
+    if R is None and (held := held_rotation(nominal)) is not None:
+        # Positions only, for a turning platform whose home is turned: it holds that turn.
+        R, w = np.broadcast_to(held, (t.size, 3, 3)).copy(), np.zeros((t.size, 3))
     ik = inverse_kinematics(nominal, pos, alpha=s.alpha, rotation=R)
     if np.any(ik.degenerate):
         raise InputError("trajectory: a pose puts an anchor on its exit point")
@@ -255,7 +287,6 @@ def drive_from_trajectory(
     vel = np.asarray(s.velocity, dtype=float)
     if R is not None:
         r = np.einsum("tij,mj->tmi", R, nominal.anchors)
-        w = np.asarray(s.angular_velocity, dtype=float)
         vel = vel[:, None, :] + np.cross(w[:, None, :], r)
         rho_dot = np.einsum("tmi,tmi->tm", ik.unit_vectors, vel)
     else:
@@ -265,13 +296,20 @@ def drive_from_trajectory(
         + (nominal.loop_sign * nominal.pulley_radius)
         * np.asarray(s.alpha_rate, dtype=float)[:, None]
     )
+    rho_cmd = ik.cable_lengths
+    if pretension:
+        tau = planned_tensions(nominal, s, R, gamma=gamma, pulley_load=pulley_load)
+        ea = nominal.stiffness
+        stretch = ik.branch_lengths * tau / (ea + tau)
+        rho_cmd = rho_cmd - stretch
+        rho_dot = rho_dot - np.gradient(stretch, t, axis=0, edge_order=2)
     # Without a drum radius in the robot file (every drum the same unknown r_w), the
     # commands are computed with r_w = 1: the paid-out lengths rho = rho_home + r_w theta do
     # not depend on it (relative drum-radius errors need a radius: perturb_robot says so).
     rw_n, rw_a = radius_for_reachability(nominal), radius_for_reachability(actual)
     bod = nominal.branch_of_drum
     drum_rate = rho_dot[:, bod] / rw_n
-    drum = (ik.cable_lengths[:, bod] - nominal.home_paid_out[bod]) / rw_n
+    drum = (rho_cmd[:, bod] - nominal.home_paid_out[bod]) / rw_n
     motors = drum @ nominal.motor_from_drum.T
     motor_rate = drum_rate @ nominal.motor_from_drum.T
     theta = motors @ actual.drum_from_motor.T
@@ -289,6 +327,37 @@ def drive_from_trajectory(
     rho_rate = (theta_dot * rw_a)[:, actual.drum_of_branch]
     drive = Drive(float(t[0]), float(steps.mean()), rho, rho_rate)
     return drive, s, motors if nominal.has_drum_radius else None
+
+
+def planned_tensions(robot: Robot, sample, rotation=None, *, gamma=0.0, pulley_load=None):
+    """The tensions (T, m) (N) a controller plans along a sample: the quasi-static ones of
+    :func:`cablekit.trajectory.joint_space_profile` for a trajectory sample (the static ones,
+    gravity and ``gamma``, for a bare sample of poses), clipped at 0, and 0 at poses without
+    an equilibrium.
+
+    Parameters
+    ----------
+    robot : Robot
+    sample : TrajectorySample or a sample with t, position, alpha
+    rotation : ndarray (T, 3, 3), optional
+        The platform's rotations when the sample's own are not given (a held home rotation).
+    gamma : float
+        Pulley load (N m).
+    pulley_load : {'platform', 'environment'}, optional
+    """
+    robot.require("the pre-tension compensation", "stiffness")
+    if pulley_load is not None and pulley_load != robot.pulley_load:
+        robot = robot.replace(pulley_load=pulley_load)
+    g = float(gamma) if robot.has_loop else 0.0
+    if isinstance(sample, TrajectorySample):
+        prof = joint_space_profile(robot, sample, gamma=g, backend="numpy")
+        tau, bad = prof.tensions, np.isin(prof.tension_status, NO_EQUILIBRIUM)
+    else:
+        res = solve_tensions(
+            robot, np.asarray(sample.position, dtype=float), rotation=rotation, gamma=g
+        )
+        tau, bad = res.tensions, np.isin(res.status, NO_EQUILIBRIUM)
+    return np.where(bad[:, None], 0.0, np.clip(tau, 0.0, None))
 
 
 RECORD_FLOATS = 16 + 9 + 3 + 1 + 4
@@ -359,6 +428,7 @@ def simulate(
     engine: str = "numba",
     rtol: float = 1e-9,
     budget: _budget.Budget | None = None,
+    pretension: bool = True,
     options: SimulationOptions | None = None,
 ) -> SimulationResult:
     """Simulate the elastic robot along a trajectory.
@@ -396,9 +466,15 @@ def simulate(
         Limits of the work (:mod:`cablekit.budget`): the drive samples, the integration
         steps and the recorded samples with their memory are checked before they are made.
         Default from the environment.
+    pretension : bool
+        Compensate the cables' stretch: the drums pay out the free lengths that carry the
+        planned (quasi-static) tensions, ``L = l / (1 + tau / EA)``, so the platform tracks
+        the command and no branch that the plan keeps taut goes slack (see
+        :func:`drive_from_trajectory`). False: the rigid lengths (the platform sinks by the
+        stretch; on a redundant robot the branches that hold it down may go slack).
     options : SimulationOptions, optional
-        All the settings above (from ``duration`` to ``budget``) as one value; the keywords
-        are then left at their defaults (see :meth:`SimulationOptions.resolve`).
+        All the settings above (from ``duration`` to ``pretension``) as one value; the
+        keywords are then left at their defaults (see :meth:`SimulationOptions.resolve`).
 
     Returns
     -------
@@ -409,6 +485,7 @@ def simulate(
     opts = SimulationOptions.resolve(
         options, duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate,
         gamma=gamma, pulley_load=pulley_load, engine=engine, rtol=rtol, budget=budget,
+        pretension=pretension,
     )  # fmt: skip
     return run_simulation(nominal, trajectory, opts, actual=actual, length_offsets=length_offsets)
 
@@ -443,6 +520,9 @@ def run_simulation(
         length_offsets=length_offsets,
         rate=drive_rate,
         budget=budget,
+        pretension=options.pretension,
+        gamma=gamma,
+        pulley_load=pulley_load,
     )
     t0 = drive.t0
     t_end = drive.end_time
@@ -454,6 +534,8 @@ def run_simulation(
     # Start at rest at the equilibrium for the drums' first position.
     rho0 = drive.rho[0]
     ref_rot = getattr(sample, "rotation", None)
+    if ref_rot is None and (held := held_rotation(nominal)) is not None:
+        ref_rot = np.broadcast_to(held, (np.size(sample.t), 3, 3))
     eq = static_equilibrium(
         actual,
         rho0,

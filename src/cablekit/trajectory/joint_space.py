@@ -58,7 +58,7 @@ the core functions (compiled inverse kinematics and tensions) for either orienta
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 
 import numpy as np
@@ -71,7 +71,7 @@ from ..kernels.status import Status, codes, labels
 from ..kernels.tolerances import reachability_tolerance
 from ..kinematics import inverse_kinematics, jacobian, radius_for_reachability
 from ..model.robot import Robot
-from ..orientation import robot_rotates
+from ..orientation import held_rotation, robot_rotates
 from ..results import Result, jsonable, readonly
 from ..statics import TENSION_METHODS, external_wrench, solve_tensions
 from ..transmission import refuse_motor_limits, torque_matrix
@@ -407,6 +407,21 @@ def _rotating_inertial_wrench(robot: Robot, sample: TrajectorySample) -> np.ndar
     return out
 
 
+def _hold_home_rotation(robot: Robot, s: TrajectorySample) -> TrajectorySample:
+    """A sample without orientation, for a turning robot whose home is turned: the
+    platform holds its home rotation (:func:`cablekit.orientation.held_rotation`)."""
+    R = held_rotation(robot) if s.rotation is None else None
+    if R is None:
+        return s
+    T = len(s.t)
+    return replace(
+        s,
+        rotation=np.broadcast_to(R, (T, 3, 3)).copy(),
+        angular_velocity=np.zeros((T, 3)),
+        angular_acceleration=np.zeros((T, 3)),
+    )
+
+
 def _check_orientation(robot: Robot, s: TrajectorySample) -> None:
     if s.rotation is None:
         return
@@ -460,7 +475,7 @@ def joint_space_profile(
     ----------
     robot : Robot
         Without an orientation in the trajectory, the platform's is taken as locked
-        (R = I).
+        (R = I), or for a platform that turns, held at its home rotation.
     trajectory : Trajectory or TrajectorySample
         A trajectory is sampled at ``rate`` (or at ``times``). With orientation (a robot
         whose platform rotates), its rotation, angular velocity and acceleration enter the
@@ -511,7 +526,7 @@ def joint_space_profile(
         raise InputError(f"method: expected one of {list(TENSION_METHODS)}, got {method!r}")
     if isinstance(trajectory, Trajectory) and times is None:
         trajectory.sample_count(rate, bytes_each=profile_bytes(robot), budget=budget)
-    s = _as_sample(trajectory, rate, times, budget)
+    s = _hold_home_rotation(robot, _as_sample(trajectory, rate, times, budget))
     T = len(s.t)
     if T == 0:
         raise InputError("trajectory: no samples to evaluate")
