@@ -278,6 +278,10 @@ def body_inertia(robot: Robot) -> np.ndarray:
     mass, in its plane for a planar point), whatever inertia they are given. A unit inertia
     keeps the 6-DOF equations regular; no result depends on its value, and no inertia is
     asked of a point robot's file.
+
+    Parameters
+    ----------
+    robot : Robot
     """
     if robot.is_rigid_body:
         return np.asarray(robot.inertia, dtype=float)
