@@ -112,3 +112,23 @@ def test_simulation_holds_the_home_rotation(s8, tmp_path):
     assert np.abs(yaw - YAW).max() < np.radians(0.2)
     err = np.linalg.norm(sim.position - sim.reference_position, axis=1)
     assert err.max() < 5e-3
+
+
+def test_a_held_rotation_needs_no_inertia(tmp_path):
+    """Held at one rotation, the platform has no rotational inertial load: a robot file
+    without inertia gets its quasi-static tensions (a turning trajectory still asks)."""
+    d = yaml_load((EXAMPLES / "spatial-8.yaml").read_text())
+    d["home"] = {**d["home"], "rpy": [0.0, 0.0, YAW]}
+    del d["platform"]["size"]
+    robot = Robot.from_spec(parse_spec(d))
+    traj = _waypoints(tmp_path, robot, [(0, 0, 0, 1.5), (2, 0.1, 0, 1.6)])
+    prof = joint_space_profile(robot, traj, rate=20)
+    s = prof.sample
+    for k in range(0, len(s.t), 10):
+        W = _wrench_matrix(robot, s.position[k], Rz(YAW))
+        we = np.concatenate([robot.mass * (robot.gravity - s.acceleration[k]), np.zeros(3)])
+        np.testing.assert_allclose(W @ prof.tensions[k] + we, 0.0, atol=1e-8)
+    path = tmp_path / "turn.csv"
+    path.write_text("t,x,y,z,roll,pitch,yaw\n0,0,0,1.5,0,0,0\n2,0,0,1.5,0,0,0.3\n")
+    with pytest.raises(ck.InputError, match="needs the platform's inertia"):
+        joint_space_profile(robot, load_waypoints(path, robot), rate=20)

@@ -351,7 +351,7 @@ def test_plot_returns_axes_and_writes_nothing(instances, case, tmp_path, monkeyp
         plt.close("all")
 
 
-SAVE_AS = {"WorkspaceResult": "ws.nc", "JointSpaceProfile": "profile.csv"}
+SAVE_AS = {"WorkspaceResult": "ws.nc", "JointSpaceProfile": "profile.csv", "PointsResult": "p.csv"}
 
 
 @pytest.mark.parametrize("case", CASES)

@@ -172,7 +172,7 @@ def test_orientation_wrench_vertices_and_interference(capsys, tmp_path):
     code, out, _ = _run(capsys, "workspace", "cdsmg-c", "--interference", "--step", "0.4")
     assert code == 0 and "cable 5 through the platform" in out
     code, _, err = _run(capsys, "workspace", "cdsmg-b", "--rpy", "0", "0", "0.2")
-    assert code == 1 and "rotation" in err
+    assert code == 1 and "cdsmg-b has a fixed orientation" in err
     bad = tmp_path / "bad.csv"
     bad.write_text("fx,fy\n1,2\n")
     code, _, err = _run(capsys, "workspace", "cdsmg-b", "--wrench-vertices", str(bad))

@@ -377,23 +377,27 @@ def inertial_wrench(robot: Robot, sample: TrajectorySample) -> np.ndarray:
 
 
 def _rotating_inertial_wrench(robot: Robot, sample: TrajectorySample) -> np.ndarray:
-    robot.require("the quasi-static tensions of a rotating platform", "inertia")
     R = np.asarray(sample.rotation, dtype=float)
     w = np.asarray(sample.angular_velocity, dtype=float)
     dw = np.asarray(sample.angular_acceleration, dtype=float)
+    turning = bool(np.any(w) or np.any(dw))
+    if turning:
+        # A platform held at one rotation (omega = 0) has no rotational inertial load.
+        robot.require("the quasi-static tensions of a rotating platform", "inertia")
     rc = R @ robot.center_of_mass
     ac = (
         np.asarray(sample.acceleration, dtype=float)
         + np.cross(dw, rc)
         + np.cross(w, np.cross(w, rc))
     )
-    Iw = R @ robot.inertia @ np.swapaxes(R, -1, -2)
     out = np.zeros(ac.shape[:-1] + (7,))
     out[..., 0:3] = -robot.mass * ac
     out[..., 3:6] = np.cross(rc, out[..., 0:3])
-    out[..., 3:6] -= np.einsum("...ij,...j->...i", Iw, dw) + np.cross(
-        w, np.einsum("...ij,...j->...i", Iw, w)
-    )
+    if turning:
+        Iw = R @ robot.inertia @ np.swapaxes(R, -1, -2)
+        out[..., 3:6] -= np.einsum("...ij,...j->...i", Iw, dw) + np.cross(
+            w, np.einsum("...ij,...j->...i", Iw, w)
+        )
     if robot.has_loop:
         n = R @ robot.pulley.axis
         ad = np.asarray(sample.alpha_rate, dtype=float)
