@@ -94,10 +94,13 @@ def test_simulated_move_follows_the_command(large8):
     robot = large8
     p0 = robot.home_position
     seg = QuinticSegment.rest_to_rest(0.0, 1.0, p0, p0 + [0.3, 0.0, 0.0])
-    res = simulate(robot, Trajectory((seg,)), duration=1.2, output_rate=200.0)
+    res = simulate(robot, Trajectory((seg,)), duration=1.2, output_rate=200.0, pretension=False)
     assert res.status == "ok", res.message
     assert np.all(np.isfinite(res.position)) and not res.slack[:, :4].any()
     err = res.position - res.reference_position
     assert np.abs(err).max() < 2e-2 and np.abs(err[:, :2]).max() < 2e-3
-    ref = simulate(robot, Trajectory((seg,)), duration=0.05, output_rate=200.0, engine="scipy")
+    ref = simulate(
+        robot, Trajectory((seg,)), duration=0.05, output_rate=200.0, engine="scipy",
+        pretension=False,
+    )  # fmt: skip
     np.testing.assert_allclose(ref.position, res.position[: len(ref.position)], atol=1e-6)
