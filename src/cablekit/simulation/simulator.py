@@ -309,8 +309,11 @@ def drive_from_trajectory(
     rw_n, rw_a = radius_for_reachability(nominal), radius_for_reachability(actual)
     bod = nominal.branch_of_drum
     drum_rate = rho_dot[:, bod] / rw_n
-    drum = (rho_cmd[:, bod] - nominal.home_paid_out[bod]) / rw_n
-    motors = drum @ nominal.motor_from_drum.T
+    if pretension or not nominal.has_drum_radius:
+        drum = (rho_cmd[:, bod] - nominal.home_paid_out[bod]) / rw_n
+        motors = drum @ nominal.motor_from_drum.T
+    else:
+        motors = ik.motor_angles  # the rigid lengths: the inverse kinematics' own angles
     motor_rate = drum_rate @ nominal.motor_from_drum.T
     theta = motors @ actual.drum_from_motor.T
     theta_dot = motor_rate @ actual.drum_from_motor.T
