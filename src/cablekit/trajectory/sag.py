@@ -145,6 +145,7 @@ def sag_joint_space(
     rho = paid_out_lengths(robot, res.unstretched_lengths, s.alpha)
     rho_home = paid_out_lengths(robot, home.unstretched_lengths, robot.home_alpha)
     b = robot.branch_of_drum
+    robot.require("the joint space under a cable model (motor angles)", "drum_radius")
     theta = (rho[..., b] - rho_home[b]) / robot.drum_radius
     speeds = np.gradient(rho, s.t, axis=0) if len(s.t) > 1 else np.zeros_like(rho)
     ok = res.status == "ok"
