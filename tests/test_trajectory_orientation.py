@@ -76,6 +76,9 @@ def test_angular_velocity_and_acceleration_are_finite_differences_of_R(seed):
     np.testing.assert_allclose(s.angular_acceleration, dw, atol=1e-9)
     # Between them: omega = vee(R_dot R^T), omega_dot = d omega / dt, by central differences.
     tt = np.linspace(t[0] + 0.01, t[-1] - 0.01, 37)
+    # Central differences straddling a via point see the jump of the jerk there: keep the
+    # sample times at least 2h = 2e-4 s away from the waypoints.
+    tt = tt[np.min(np.abs(tt[:, None] - t[None, :]), axis=1) > 2e-4]
     h = 1e-5
     mid = tr.evaluate(tt)
     Rd = (tr.evaluate(tt + h).rotation - tr.evaluate(tt - h).rotation) / (2 * h)
