@@ -29,6 +29,7 @@ from cablekit.calibration.parameters import default_scales
 from cablekit.errors import CablekitError, InputError
 
 SPATIAL = "examples/robots/spatial-8.yaml"
+PULLEYS = "examples/robots/large-8-pulleys.yaml"
 
 
 @pytest.fixture(scope="module")
@@ -40,6 +41,20 @@ def spatial(request):
 @pytest.fixture(scope="module")
 def cdsmg():
     return ck.load_robot("cdsmg-b")
+
+
+@pytest.fixture(scope="module")
+def pulleys(request):
+    return ck.load_robot(request.config.rootpath / PULLEYS)
+
+
+def _pulleys_log(robot, n=60, seed=4):
+    # Poses over most of the 15 m x 10 m frame, the platform turned by up to 0.2 rad.
+    rng = np.random.default_rng(1)
+    P = np.column_stack(
+        [rng.uniform(-5, 5, n), rng.uniform(-3.5, 3.5, n), rng.uniform(1.0, 4.0, n)]
+    )
+    return twin_log(robot, P, rpy=rng.uniform(-0.2, 0.2, (n, 3)), seed=seed)
 
 
 def _spatial_log(robot, n=60, seed=3):
@@ -173,10 +188,11 @@ def test_select_patterns(cdsmg):
         select(cdsmg, ["exit[9]"])
 
 
-@pytest.mark.parametrize("which", ["spatial", "cdsmg"])
-def test_model_jacobian_matches_finite_differences(which, spatial, cdsmg):
-    robot = spatial if which == "spatial" else cdsmg
-    log, truth = (_spatial_log if which == "spatial" else _cdsmg_log)(robot, n=5)
+@pytest.mark.parametrize("which", ["spatial", "cdsmg", "pulleys"])
+def test_model_jacobian_matches_finite_differences(which, spatial, cdsmg, pulleys):
+    robot = {"spatial": spatial, "cdsmg": cdsmg, "pulleys": pulleys}[which]
+    make = {"spatial": _spatial_log, "cdsmg": _cdsmg_log, "pulleys": _pulleys_log}[which]
+    log, truth = make(robot, n=5)
     model = build_model(robot, log)
     x = 0.7 * truth  # a point away from the nominal geometry, IMU mounting included
     _, J = model.residuals(x, jacobian=True)
@@ -234,6 +250,100 @@ def test_cdsmg_identified_within_3_sigma(cdsmg, cdsmg_fit):
     combos = [set(u["combination"]) for u in res.unobservable]
     assert any({"initial_length[0]", "initial_length[1]"} <= c for c in combos)
     assert res.heldout_rms_after < 0.2 * res.heldout_rms_before
+
+
+def _pulleys_variant(root, tmp_path, name, edit):
+    import yaml
+
+    data = yaml.safe_load((root / PULLEYS).read_text())
+    edit(data)
+    data["name"] = name
+    path = tmp_path / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return ck.load_robot(path)
+
+
+def _tilted(data):
+    # A tilted swivel axis and one straight cable beside the pulleys.
+    default = data["cable_defaults"].pop("exit_pulley")
+    for c in data["cables"]:
+        c.setdefault("exit_pulley", default)
+    data["cables"][1]["exit_pulley"] = {"radius": 0.08, "axis": [0.3, -0.2, 1.0]}
+    del data["cables"][2]["exit_pulley"]
+
+
+def test_routed_length_gradients_match_finite_differences(request, tmp_path):
+    from cablekit.calibration.model import routed_lengths
+
+    robot = _pulleys_variant(request.config.rootpath, tmp_path, "tilted", _tilted)
+    assert robot.exit_pulley_radius[2] == 0 and robot.exit_pulley_radius[1] == 0.08
+    rng = np.random.default_rng(7)
+    P = np.column_stack(
+        [rng.uniform(-5, 5, 20), rng.uniform(-3.5, 3.5, 20), rng.uniform(1.0, 4.0, 20)]
+    )
+    B = P[:, None, :] + robot.anchors  # (20, m, 3)
+    A = robot.exit_points
+    lk, t, status = routed_lengths(robot, B, A)
+    assert np.all(status == 0)
+    # The lengths are the kinematics' routed ones (a separate implementation).
+    np.testing.assert_allclose(lk, ck.branch_lengths(robot, P), rtol=0, atol=1e-12)
+    h = 1e-6
+    for c in range(3):
+        e = np.zeros(3)
+        e[c] = h
+        dB = (routed_lengths(robot, B + e, A)[0] - routed_lengths(robot, B - e, A)[0]) / (2 * h)
+        np.testing.assert_allclose(dB, t[..., c], rtol=0, atol=1e-8)
+        # Moving an exit point moves its wheel with it: the gradient is -t (not assumed).
+        for i in range(robot.n_cables):
+            Ap, Am = A.copy(), A.copy()
+            Ap[i, c] += h
+            Am[i, c] -= h
+            dA = (routed_lengths(robot, B, Ap)[0] - routed_lengths(robot, B, Am)[0]) / (2 * h)
+            np.testing.assert_allclose(dA[:, i], -t[:, i, c], rtol=0, atol=1e-8)
+            assert np.all(np.delete(dA, i, axis=1) == 0)
+    # The wraps are not trivial: the free direction is not the chord's.
+    chord = (B - A) / np.linalg.norm(B - A, axis=-1, keepdims=True)
+    assert np.abs(t - chord)[:, robot.exit_pulley_radius > 0].max() > 1e-3
+
+
+def test_pulleys_identified_within_3_sigma(pulleys, request, tmp_path):
+    log, truth = _pulleys_log(pulleys)
+    res = identify(pulleys, log)
+    ident = _check_within_3_sigma(pulleys, truth, res)
+    for n in parameter_names(pulleys):
+        if n.startswith(("exit", "initial_length", "drum_radius")):
+            assert ident[res.names.index(n)], n
+    assert len(res.unobservable) == 3
+    assert res.heldout_rms_after < 0.1 * res.heldout_rms_before
+    # The calibrated file keeps the pulleys, with the identified exit points.
+    (tmp_path / "cal.yaml").write_text(calibrated_robot_yaml(pulleys, res))
+    again = ck.load_robot(tmp_path / "cal.yaml")
+    np.testing.assert_allclose(again.exit_points, res.robot.exit_points, atol=1e-9)
+    for f in ("exit_pulley_radius", "exit_pulley_axis", "exit_pulley_max_wrap"):
+        np.testing.assert_array_equal(getattr(again, f), getattr(pulleys, f))
+    # Straight cables cannot explain the routed lengths of the same log.
+    straight = _pulleys_variant(
+        request.config.rootpath,
+        tmp_path,
+        "straight",
+        lambda d: [c.pop("exit_pulley", None) for c in [d["cable_defaults"], *d["cables"]]],
+    )
+    assert not straight.has_exit_pulleys
+    assert identify(straight, log).reduced_chi2 > 100
+
+
+def test_pulleys_degenerate_sample_refused(pulleys):
+    # Cable 1's anchor on its exit's vertical swivel axis: the wheel's plane is undefined.
+    P = np.array([[0.0, 0.0, 2.5], [-7.0, -5.4, 3.0]])
+    log, _ = twin_log(pulleys, P, rpy=np.zeros((2, 3)), noise=Noise(position=1e-12), seed=1)
+    exact = type(log)(
+        t=log.t,
+        motor_angles=log.motor_angles,
+        position=P,
+        imu_rotation=np.broadcast_to(np.eye(3), (2, 3, 3)),
+    )
+    with pytest.raises(InputError, match=r"sample 1: cable 1's anchor is on its exit pulley"):
+        build_model(pulleys, exact)
 
 
 def test_result_protocol(cdsmg_fit, tmp_path):

@@ -142,7 +142,16 @@ class ElasticModel:
     """
 
     def __init__(self, robot: Robot, log: RobotLog, noise: Noise, start=None):
-        robot.refuse_exit_pulleys("calibration")
+        if robot.has_exit_pulleys:
+            names = ", ".join(
+                robot.cable_names[i] for i in np.flatnonzero(robot.exit_pulley_radius > 0)[:5]
+            )
+            raise InputError(
+                f"{robot.name}: the elastic calibration model does not model exit pulleys yet "
+                f"(cable(s) {names} have exit_pulley); the rigid model does: log the measured "
+                "platform positions (x, y, z) and calibrate with model='rigid' "
+                "(docs/calibration.md)"
+            )
         robot.require("the elastic calibration model", "stiffness")
         if log.imu_rotation is None and log.position is None:
             raise InputError(

@@ -4,20 +4,29 @@ geometry at the measured pose, with its analytic Jacobian.
 For sample k and branch i, with the measured position p_k and the platform orientation
 ``R_k = R_imu,k exp([phi]x)`` (identity for an orientation-locked robot without an IMU),
 
-    l_ki  = | p_k + R_k (b_i + db_i) - (a_i + da_i) |            (geometry)
+    l_ki  = lambda_i(p_k + R_k (b_i + db_i), a_i + da_i)          (geometry)
     rho_ki = l0_i + e_i r_p alpha_home + dl_i + (r_d + dr_d) (D theta_k)_d   (motors)
     g_ki  = l_ki - (rho_ki - e_i r_p alpha_k) (1 + tau_ki / EA_i)
 
-where l0_i is the branch length at the home pose of the corrected geometry (motor angles
-count from the home pose), d the drum of branch i, D the drum-from-motor matrix and
-``tau / EA`` the elastic strain when tensions are logged (zero otherwise): a stretched branch
-is ``l = L (1 + tau / EA)`` for its free length L. The pulley angle alpha_k of a loop is not
-measured: the two branches of a loop enter as one row, their sum, in which alpha cancels
-except in the strain term, where the rigid estimate at the nominal geometry is used.
+where ``lambda_i(B, A)`` is the branch length from the exit point A to the anchor point B:
+``|B - A|`` for a straight branch, the routed length (wrapped arc plus free segment,
+:mod:`cablekit.kernels.pulley`) over a swivel pulley at the exit, whose wheel radius and
+swivel axis are fixed parameters. l0_i is the branch length at the home pose of the
+corrected geometry (motor angles count from the home pose), d the drum of branch i, D the
+drum-from-motor matrix and ``tau / EA`` the elastic strain when tensions are logged (zero
+otherwise): a stretched branch is ``l = L (1 + tau / EA)`` for its free length L. The
+pulley angle alpha_k of a loop is not measured: the two branches of a loop enter as one
+row, their sum, in which alpha cancels except in the strain term, where the rigid estimate
+at the nominal geometry is used.
 
 The rows are whitened per sample with the covariance of the measurement errors propagated
 through the model at the nominal geometry (encoders, position, IMU, tensions), so the
 weighted residual has unit variance when the model is right.
+
+The Jacobian uses ``d lambda/dB = t`` and ``d lambda/dA = -t``, t the unit direction of the
+free segment (the branch's unit vector when straight): lambda depends on the two points
+through ``B - A`` only (the wheel's centre moves with A, its axis is fixed), and by the
+envelope property its gradient in B is t.
 """
 
 from __future__ import annotations
@@ -27,12 +36,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
+from ..kernels.pulley import exit_pulley_geometry
+from ..kernels.status import Status
 from ..model.robot import Robot
 from ..spatial import skew
 from .logs import RobotLog
 from .parameters import parameter_names, split_parameters
 
-__all__ = ["Noise", "CalibrationModel", "build_model", "row_map", "exp_so3"]
+__all__ = ["Noise", "CalibrationModel", "build_model", "routed_lengths", "row_map", "exp_so3"]
 
 
 @dataclass(frozen=True)
@@ -84,6 +95,48 @@ def right_jacobian(phi) -> np.ndarray:
     if th < 1e-8:
         return np.eye(3) - 0.5 * K
     return np.eye(3) - (1 - np.cos(th)) / th**2 * K + (th - np.sin(th)) / th**3 * (K @ K)
+
+
+def routed_lengths(robot: Robot, anchor_points, exit_points):
+    """Branch lengths and their gradients w.r.t. the anchor points, over the exit pulleys
+    where the robot has them.
+
+    The swivel axes and wheel radii are fixed: the routed length depends on the anchor and
+    exit points only through ``B - A``, so its gradient w.r.t. the exit point is minus the
+    one w.r.t. the anchor point, the free segment's direction (the envelope property,
+    :mod:`cablekit.kernels.pulley`).
+
+    Parameters
+    ----------
+    robot : Robot
+        Gives the exit pulleys.
+    anchor_points : ndarray (..., m, 3)
+        B_i in F0 (m).
+    exit_points : ndarray (m, 3)
+        A_i in F0 (m): the corrected ones.
+
+    Returns
+    -------
+    lengths : ndarray (..., m)
+        (m).
+    unit : ndarray (..., m, 3)
+        dl/dB: the unit free-segment direction (the branch's unit vector when straight).
+    status : ndarray (..., m) of int8 or None
+        :class:`~cablekit.kernels.status.Status` of the routed branches; None without exit
+        pulleys.
+    """
+    if not robot.has_exit_pulleys:
+        v = anchor_points - exit_points
+        lk = np.linalg.norm(v, axis=-1)
+        return lk, v / lk[..., None], None
+    g = exit_pulley_geometry(
+        anchor_points,
+        exit_points,
+        robot.exit_pulley_axis,
+        robot.exit_pulley_radius,
+        robot.exit_pulley_max_wrap,
+    )
+    return g.lengths, g.free_unit, g.status
 
 
 def row_map(robot: Robot) -> tuple[np.ndarray, tuple[str, ...]]:
@@ -152,13 +205,9 @@ class CalibrationModel:
         E = exp_so3(phi)
         Rk = self.rotation_imu @ E  # (T, 3, 3)
         Rb = np.einsum("tij,mj->tmi", Rk, b)
-        v = self.log.position[:, None, :] + Rb - a
-        lk = np.linalg.norm(v, axis=-1)
-        u = v / lk[..., None]
+        lk, u, _ = routed_lengths(r, self.log.position[:, None, :] + Rb, a)
         Rh = r.home_rotation
-        v0 = r.home_position + b @ Rh.T - a
-        l0 = np.linalg.norm(v0, axis=-1)
-        u0 = v0 / l0[:, None]
+        l0, u0, _ = routed_lengths(r, r.home_position + b @ Rh.T, a)
         e, rp = r.loop_sign, r.pulley_radius
         radius = (r.drum_radius + dr)[r.drum_of_branch]
         rho = l0 + e * rp * r.home_alpha + dl + radius * self.drum_motion
@@ -220,10 +269,9 @@ def build_model(robot: Robot, log: RobotLog, noise: Noise = Noise()) -> Calibrat
     Raises
     ------
     InputError
-        The log has no positions, or a rotating robot's log has no IMU orientation, or the
-        robot has exit pulleys (the model's branches are straight).
+        The log has no positions, or a rotating robot's log has no IMU orientation, or a
+        measured pose puts an anchor on its exit pulley's swivel axis or inside its wheel.
     """
-    robot.refuse_exit_pulleys("calibration")
     if log.position is None:
         raise InputError(
             f"{log.source}: the rigid identification needs measured platform positions "
@@ -237,6 +285,18 @@ def build_model(robot: Robot, log: RobotLog, noise: Noise = Noise()) -> Calibrat
             "IMU orientation (roll, pitch, yaw or qw, qx, qy, qz) beside the positions"
         )
     R_imu = log.imu_rotation if has_imu else np.broadcast_to(robot.home_rotation, (T, 3, 3))
+    if robot.has_exit_pulleys:
+        Rb = np.einsum("tij,mj->tmi", np.asarray(R_imu), robot.anchors)
+        _, _, status = routed_lengths(robot, log.position[:, None, :] + Rb, robot.exit_points)
+        bad = np.argwhere((status == Status.DEGENERATE) | (status == Status.NON_FINITE))
+        if bad.size:
+            k, i = bad[0]
+            raise InputError(
+                f"{log.source}: sample {k}: cable {robot.cable_names[i]}'s anchor is on its "
+                "exit pulley's swivel axis or inside its wheel at the measured pose "
+                f"({len(bad)} such branch-sample(s)): the routed length has no gradient "
+                "there; drop those samples"
+            )
     strain = (
         np.zeros((T, robot.n_cables)) if log.tensions is None else log.tensions / robot.stiffness
     )
@@ -282,9 +342,7 @@ def _whitening(model: CalibrationModel, noise: Noise) -> np.ndarray:
     r, log = model.robot, model.log
     T, m = log.n_samples, r.n_cables
     Rb = np.einsum("tij,mj->tmi", model.rotation_imu, r.anchors)
-    v = log.position[:, None, :] + Rb - r.exit_points
-    lk = np.linalg.norm(v, axis=-1)
-    u = v / lk[..., None]
+    lk, u, _ = routed_lengths(r, log.position[:, None, :] + Rb, r.exit_points)
     k1 = 1.0 + model.strain_scale
     # encoders: dg/dtheta = -(1 + eps) r_d D[d(i), :]
     Dm = r.drum_from_motor[r.drum_of_branch] * r.branch_drum_radius[:, None]
