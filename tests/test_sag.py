@@ -49,8 +49,10 @@ def test_catenary_statics_against_discretised_chains(heavy_xz):
     r = heavy_xz
     p = np.array([0.2, 0.0, 0.1])
     res = cable_statics(r, p, cable_model="catenary", backend="numpy")
-    # The bottom cable sits at its minimum anchor tension: lighter at its lower exit.
-    assert res.status == "out-of-bounds" and res.exit_tensions[2] < 8.0 < res.tensions[2] + 1e-9
+    # The bottom cable sits at its minimum tension at its lower exit (the winch, where the
+    # limits are stated), its anchor tension higher by the weight of the height difference.
+    assert res.status == "ok"
+    assert res.exit_tensions[2] == pytest.approx(8.0, abs=1e-6) and res.tensions[2] > 8.0
     assert res.residual < 1e-7
     x, z, e, up = cable_geometry(r, p)
     w = 0.1 * 9.81
@@ -200,8 +202,12 @@ def test_cli_cable_model(capsys):
     ref = cable_statics(ck.load_robot(path), [1.0, 2.0, 2.5])
     assert out["cable_model"] == "catenary" and out["status"] == str(ref.status)
     np.testing.assert_allclose(out["exit_tensions"], ref.exit_tensions)
-    # The exit tensions are the winches' load: cables 5 and 6 fall below 50 N there.
-    assert [v["name"] for v in out["violations"]] == ["5", "6"]
+    # The exit tensions are the winches' load: the distribution keeps them within the
+    # limits (cables 5 and 6 at their 50 N minimum there, above it at the anchor).
+    assert out["violations"] == [] and out["status"] == "ok"
+    t_exit, t_anchor = np.array(out["exit_tensions"]), ref.tensions
+    np.testing.assert_allclose(t_exit[[4, 5]], 50.0, atol=1e-6)
+    assert np.all(t_anchor[[4, 5]] > 50.0) and np.all(t_exit >= 50.0 - 1e-6)
     assert (
         main(
             ["statics", path, "--position", "1", "2", "2.5", "--cable-model", "straight", "--json"]

@@ -17,8 +17,11 @@ to a fixed point: start from the straight directions; solve the distribution wit
 find each cable's catenary through A and B with that anchor tension (which gives ``L0``);
 take its tangent at B as the new ``t``; stop when ``t`` moves by less than
 :data:`DIRECTION_TOLERANCE`. The anchor tensions are bounded by the tension limits in the
-distribution; the exit-end tensions (which differ by up to the cable's weight) are checked
-afterwards (``out-of-bounds``).
+distribution, shifted per pose and cable by the exit-end tension minus the anchor-end one
+(``-w z`` to first order, then exactly from the current catenary, updated with the
+directions), so that at the fixed point the exit-end tensions, at the winches where the
+limits are stated, meet the limits; they are checked at the end (``out-of-bounds``).
+Per-pose limits are solved one pose per call of the tension solvers (compiled or NumPy).
 
 Inverse kinematics with sag (:func:`sag_inverse_kinematics`): for a pose and the anchor
 tensions (given, or those of the fixed point above), the unstretched length ``L0`` of each
@@ -296,8 +299,8 @@ def solve_distribution(W, w, lo, hi, method, G, tlim, *, compiled: bool):
     W : ndarray, shape (N, n, m)
     w : ndarray, shape (N, n)
         External wrenches (N, N m).
-    lo, hi : ndarray, shape (m,)
-        Tension limits (N).
+    lo, hi : ndarray, shape (m,) or (N, m)
+        Tension limits (N), for every pose or per pose (then solved one pose per call).
     method : str
         A concrete method of :data:`cablekit.statics.TENSION_METHODS` (not ``auto``).
     G : ndarray, shape (k, m)
@@ -316,6 +319,25 @@ def solve_distribution(W, w, lo, hi, method, G, tlim, *, compiled: bool):
         :class:`~cablekit.kernels.status.Status` codes.
     """
     N, n, m = W.shape
+    if np.ndim(lo) == 2 or np.ndim(hi) == 2:
+        # Limits per pose: the solvers take one set of limits per call, so one call per
+        # pose (the compiled kernels with a batch of one, or the NumPy reference).
+        lo2 = np.broadcast_to(lo, (N, m))
+        hi2 = np.broadcast_to(hi, (N, m))
+        tau = np.zeros((N, m))
+        code = np.empty(N, dtype=np.int8)
+        for k in range(N):
+            tau[k : k + 1], code[k : k + 1] = solve_distribution(
+                W[k : k + 1],
+                w[k : k + 1],
+                np.ascontiguousarray(lo2[k]),
+                np.ascontiguousarray(hi2[k]),
+                method,
+                G,
+                tlim,
+                compiled=compiled,
+            )
+        return tau, code
     if compiled:
         # The kernels test each pose for non-finite numbers and singularity themselves.
         from .kernels.batch import SOLVE, solve_batch
@@ -606,6 +628,14 @@ def _catenary_statics(
     iterations = np.zeros(N, dtype=int)
     active = np.ones(N, dtype=bool)
     no_cable = np.zeros(N, dtype=bool)
+    # The exit tension minus the anchor's, per cable: -w z to first order (T_B - T_A =
+    # w (z_B - z_A) for an inextensible cable), then exactly from the current catenary.
+    # The distribution bounds the anchor tensions by the limits shifted by it, so that the
+    # exit tensions (at the winches, where the limits are stated) meet the limits.
+    shift = -w * z
+    scale = max(
+        1.0, float(np.abs(robot.tension_limits[np.isfinite(robot.tension_limits)]).max(initial=1.0))
+    )
     # One engine for every iteration (the active poses dwindle), as solve_tensions picks it.
     compiled = backend == "numba" or (backend == "auto" and N >= NUMBA_MIN_BATCH)
     for _ in range(max_iterations):
@@ -617,8 +647,8 @@ def _catenary_statics(
         ta, ca = solve_distribution(
             np.ascontiguousarray(W),
             np.ascontiguousarray(we[a]),
-            lo,
-            hi,
+            lo[None, :] - shift[a],
+            hi[None, :] - shift[a],
             method,
             G,
             tlim,
@@ -640,8 +670,14 @@ def _catenary_statics(
         h, v, st = sol.H, sol.V, sol.status
         H[a], V[a], L0[a], cat_code[a] = h, v, sol.L0, st
         t_new = (h[..., None] * e[a] + v[..., None] * up) / tau[a][..., None]
-        change = np.abs(t_new - t[a]).max(axis=(-1, -2))
+        with np.errstate(invalid="ignore"):
+            shift_new = catenary_end_tensions(h, v, sol.L0, w[a])[0] - tau[a]
+        change = np.maximum(
+            np.abs(t_new - t[a]).max(axis=(-1, -2)),
+            np.abs(shift_new - shift[a]).max(axis=-1) / scale,
+        )
         t[a] = t_new
+        shift[a] = np.where(np.isfinite(shift_new), shift_new, shift[a])
         bad = (st != Status.OK).any(axis=-1)
         active[a[(change <= DIRECTION_TOLERANCE) | bad]] = False
     # Residual of equilibrium with the final anchor directions.

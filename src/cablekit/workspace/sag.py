@@ -15,8 +15,10 @@ tests:
   tensions that balance that wrench): feasible when every wrench is balanced with the
   anchor tensions within their limits.
 
-Both bound the anchor-end tensions (the exit-end tensions, which :func:`cablekit.cable_statics`
-reports, differ from them by at most the cable's weight); neither checks motor torques.
+Both bound the exit-end tensions (at the winches, where the limits are stated):
+``approximate`` bounds the anchor-end tensions by the limits shifted by ``w z`` (the exit
+tension is the anchor's minus the weight of the height difference, to first order),
+``exact`` by the fixed point's exact shift; neither checks motor torques.
 ``benchmarks/bench_cable_models.py`` measures how often the two disagree on a grid.
 """
 
@@ -31,11 +33,16 @@ from ..errors import InputError
 from ..kernels.reference import jacobian_rows, lever_arms, wrench_from_jacobian
 from ..kernels.status import Status
 from ..kernels.status import labels as status_labels
-from ..kernels.tolerances import bound_tolerance
 from ..kinematics import check_position, pose_rotation
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
-from ..sag import cable_model_of, cable_statics, sag_inverse_kinematics, solve_distribution
+from ..sag import (
+    cable_geometry,
+    cable_model_of,
+    cable_statics,
+    sag_inverse_kinematics,
+    solve_distribution,
+)
 from ..statics import NUMBA_MIN_BATCH, external_wrench
 
 __all__ = ["SAG_SOLVES", "SagFeasibilityResult", "sag_feasibility"]
@@ -59,8 +66,9 @@ class SagFeasibilityResult(Result):
         limits), ``singular``, ``not-converged`` (``exact``: a fixed point did not converge),
         ``non-finite``.
     tension_margin : ndarray (N,)
-        The least distance of the minimum-norm anchor tensions to their limits over the
-        wrench set (N); -inf where not feasible.
+        The least distance over the wrench set of the exit-end tensions to the limits
+        (``exact``), or of the anchor-end tensions to the shifted limits (``approximate``)
+        (N); -inf where not feasible.
     cable_model, solve : str
     message : str
     """
@@ -187,18 +195,14 @@ def sag_feasibility(
     N = len(p)
     V = _vertices(wrench_box)
     lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
-    tol = bound_tolerance(lo, hi)
     code = np.zeros(N, dtype=np.int8)
     margin = np.full(N, np.inf)
     if solve == "exact" and cm == "catenary":
         for k in range(len(V)):
             res = cable_statics(robot, p, rotation=R, wrench=V[k], cable_model=cm, method=method)
-            t = res.tensions
-            within = np.all((t >= lo - tol) & (t <= hi + tol), axis=-1)
+            # The exit tensions decide (module docstring): the fixed point bounds them.
+            t = res.exit_tensions
             st = np.array([int(Status.from_label(s)) for s in res.status], dtype=np.int8)
-            # The anchor tensions decide (module docstring): an exit tension out of its
-            # limits alone is not a failure here.
-            st[(st == Status.OUT_OF_BOUNDS) & within] = Status.OK
             st[(st == Status.OUT_OF_BOUNDS) | (st == Status.INFEASIBLE)] = Status.TENSION_LIMITS
             worse = (code == Status.OK) & (st != Status.OK)
             code[worse] = st[worse]
@@ -212,9 +216,16 @@ def sag_feasibility(
             dirs = sag_inverse_kinematics(robot, p, tensions=T, rotation=R, cable_model=cm)
             u = np.asarray(dirs.anchor_directions)
             lost = dirs.status != "ok"
+            # The anchor limits that keep the exit tensions within the limits, to first
+            # order: the exit tension is the anchor's minus w z (z: the anchor's height
+            # above the exit).
+            _, z, _, _ = cable_geometry(robot, p, R)
+            wz = robot.linear_density * float(np.linalg.norm(robot.gravity)) * z
+            lo_p, hi_p = lo[None, :] + wz, hi[None, :] + wz  # (N, m)
         else:
             u = np.asarray(base.anchor_directions)
             lost = np.zeros(N, dtype=bool)
+            lo_p, hi_p = np.broadcast_to(lo, (N, len(lo))), np.broadcast_to(hi, (N, len(hi)))
         rows = list(robot.wrench_rows())
         W = wrench_from_jacobian(
             jacobian_rows(u, lever_arms(R, robot.anchors), robot.loop_sign * robot.pulley_radius),
@@ -226,11 +237,12 @@ def sag_feasibility(
         # tensions in the box whenever some exist (the zonotope test, vertex by vertex).
         Wk = np.ascontiguousarray(np.broadcast_to(W[:, None], (N, K, n, m)).reshape(N * K, n, m))
         wk = np.ascontiguousarray(np.broadcast_to(we, (N, K, n)).reshape(N * K, n))
+        per_pose = cm == "catenary"
         tau, st = solve_distribution(
             Wk,
             wk,
-            lo,
-            hi,
+            np.repeat(lo_p, K, axis=0) if per_pose else lo,
+            np.repeat(hi_p, K, axis=0) if per_pose else hi,
             "qp",
             np.zeros((0, m)),
             np.zeros(0),
@@ -244,7 +256,9 @@ def sag_feasibility(
         code[(st == Status.NON_FINITE).any(axis=1)] = Status.NON_FINITE
         code[lost] = Status.NOT_CONVERGED
         margin = np.where(
-            code == Status.OK, np.minimum(tau - lo, hi - tau).min(axis=(1, 2)), -np.inf
+            code == Status.OK,
+            np.minimum(tau - lo_p[:, None], hi_p[:, None] - tau).min(axis=(1, 2)),
+            -np.inf,
         )
     ok = code == Status.OK
     return SagFeasibilityResult(
