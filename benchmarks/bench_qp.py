@@ -1,8 +1,17 @@
 """Tension distributions: the exact QP and the LP distributions, per pose, printed as a table.
 
 Run:  python benchmarks/bench_qp.py [--quick] [--baseline REV]
+      python benchmarks/bench_qp.py --src OLD/src [--src ...]   # compare source trees
 
-Rows:
+With ``--src`` (repeatable), the script compares this tree and each other ``src/`` tree in
+one run instead: each tree in a fresh process on an empty Numba cache, one after another,
+for spatial-8, spatial-12 and spatial-16 (6 x 8, 6 x 12, 6 x 16): the first QP solve's CPU
+time less the second's (the compilation), then ``solve_tensions(method="qp")`` per pose
+(wall and CPU, best of the repeats), and the KKT certificate of its tensions
+(:func:`cablekit.distributions.kkt_residual`, the multipliers recovered from the tensions
+alone by least squares on the free cables, the largest over the poses solved OK).
+
+Rows (without ``--src``):
 
 - ``solve_tensions(method=...)`` end to end (wrench matrix, singularity test, solve, status)
   for spatial-8 (6 x 8, redundancy 2) and spatial-16 (6 x 16, redundancy 10), with this
@@ -37,6 +46,63 @@ ROBOTS = {
     "spatial-8": "examples/robots/spatial-8.yaml",
     "spatial-16": "examples/robots/spatial-16.yaml",
 }
+TREE_ROBOTS = {
+    "spatial-8": "examples/robots/spatial-8.yaml",
+    "spatial-12": "examples/robots/spatial-12.yaml",
+    "spatial-16": "examples/robots/spatial-16.yaml",
+}
+
+# Run in a fresh process per source tree (--src): compile time, speed and KKT certificate.
+TREE = r"""
+import json, sys, time
+import numpy as np
+import cablekit as ck
+from cablekit.distributions import kkt_residual
+from cablekit.spatial import rotation_from_rpy
+from cablekit.statics import external_wrench
+
+robots, N, repeat, root = json.loads(sys.argv[1])
+
+def certificate(W, w, lo, hi, tau):
+    # Multipliers from the tensions alone: a cable at a limit (to 1e-9 of the scale) is
+    # active; tau_free = W_free^T lam by least squares, mu = tau - W^T lam.
+    scale = max(np.abs(tau).max(), np.abs(lo).max(), np.abs(hi[np.isfinite(hi)]).max())
+    act = (tau - lo <= 1e-9 * scale) | (hi - tau <= 1e-9 * scale)
+    lam = np.linalg.lstsq(W[:, ~act].T, tau[~act], rcond=None)[0]
+    return kkt_residual(W, w, lo, hi, tau, lam, tau - W.T @ lam)["max"]
+
+out = {}
+for k, (name, path) in enumerate(robots.items()):
+    robot = ck.load_robot(f"{root}/{path}")
+    rng = np.random.default_rng(2026)
+    b = robot.workspace_bounds
+    p = rng.uniform(b[:, 0], b[:, 1], (N, 3))
+    rpy = rng.uniform(-0.2, 0.2, (N, 3))
+    solve = lambda q, r: ck.solve_tensions(robot, q, rpy=r, method="qp", backend="numba")
+    c0 = time.process_time()
+    solve(p[:2], rpy[:2])
+    c1 = time.process_time()
+    solve(p[:2], rpy[:2])
+    c2 = time.process_time()
+    row = {"compile": (c1 - c0) - (c2 - c1) if k == 0 else None}
+    walls, cpus = [], []
+    for _ in range(repeat):
+        c0, t0 = time.process_time(), time.perf_counter()
+        res = solve(p, rpy)
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    j = int(np.argmin(walls))
+    ok = np.flatnonzero(np.asarray(res.feasible))
+    R = rotation_from_rpy(rpy[ok])
+    W = ck.wrench_matrix(robot, p[ok], R)
+    w = np.broadcast_to(external_wrench(robot, R), W.shape[:2])
+    lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
+    tau = np.asarray(res.tensions)[ok]
+    kkt = max((certificate(W[i], w[i], lo, hi, tau[i]) for i in range(len(ok))), default=0.0)
+    row.update(N=N, wall=walls[j], cpu=cpus[j], ok=len(ok) / N, kkt=kkt, m=robot.n_cables)
+    out[name] = row
+print(json.dumps(out))
+"""
 
 # One script, run both in this process and (for the baseline) by another cablekit.
 TIMER = r"""
@@ -79,6 +145,53 @@ def run(robots, sizes, methods, repeat, root):
             out[f"{name}/{method}"] = {"N": N, "wall": wall, "cpu": cpu, "feasible": feas}
     return out
 """
+
+
+def _trees(trees, N, repeat):
+    """The TREE run on each source tree, one after another, each on an empty Numba cache."""
+    out = {}
+    arg = json.dumps([TREE_ROBOTS, N, repeat, str(ROOT)])
+    for tree in trees:
+        with tempfile.TemporaryDirectory() as cache:
+            env = dict(os.environ, PYTHONPATH=str(tree), NUMBA_CACHE_DIR=cache)
+            res = subprocess.run(
+                [sys.executable, "-c", TREE, arg],
+                env=env,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+        out[str(tree)] = json.loads(res.stdout.strip().splitlines()[-1])
+    return out
+
+
+def _tree_table(trees, N, repeat) -> None:
+    import numba
+
+    load0 = os.getloadavg()
+    res = _trees(trees, N, repeat)
+    load1 = os.getloadavg()
+    print(
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, Numba "
+        f"{numba.__version__}, numba threads {numba.get_num_threads()}, best of {repeat}"
+    )
+    print(
+        f"load average (1, 5, 15 min): before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
+        f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}"
+    )
+    print()
+    print(
+        "| tree | robot | poses | us/pose (wall) | us/pose (CPU) | OK | KKT max "
+        "| first compile (CPU s) |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
+    for tree, rows in res.items():
+        for name, r in rows.items():
+            comp = "" if r["compile"] is None else f"{r['compile']:.1f}"
+            print(
+                f"| {tree} | {name} (m = {r['m']}) | {r['N']} | {r['wall'] / r['N'] * 1e6:.2f} "
+                f"| {r['cpu'] / r['N'] * 1e6:.2f} | {r['ok']:.3f} | {r['kkt']:.1e} | {comp} |"
+            )
 
 
 def _namespace():
@@ -162,7 +275,18 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="small batches, one repeat")
     ap.add_argument("--baseline", metavar="REV", help="also time the code of git revision REV")
+    ap.add_argument(
+        "--src",
+        action="append",
+        type=Path,
+        default=[],
+        help="another src/ tree: compare the trees (module docstring)",
+    )
     args = ap.parse_args(argv)
+    if args.src:
+        repeat = 1 if args.quick else 3
+        _tree_table([ROOT / "src", *args.src], 2_000 if args.quick else 20_000, repeat)
+        return 0
     import numba
 
     import cablekit as ck
