@@ -23,6 +23,5 @@ the two against each other on random inputs. Kernels are compiled on first use a
 disk (``cache=True``), so importing :mod:`cablekit` stays light. The kernels that the
 library's functions call are sequential and release the GIL (``nogil``); callers spread
 slices of a batch over threads (:func:`~.batch.run_threads`), which compiles several times
-faster than ``parallel=True`` (kept by the workspace kernels, whose lane loops it runs
-faster, and by the QP and LP batch kernels of the benchmarks).
+faster than ``parallel=True`` (kept only by the QP and LP batch kernels of the benchmarks).
 """

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..budget import label
 from ..errors import InputError, ShapeError, require
+from ..kernels.batch import run_threads
 from ..kernels.reference import coordinate_extent
 from ..kernels.routing import routed_units
 from ..kernels.status import Status
@@ -29,7 +30,7 @@ from .conditions import WorkspaceProblem, reference_wrench_matrix
 from .grid import Grid
 from .hyperplane import lp_feasible
 from .interference import interference
-from .kernels import complements, hyperplane_kernel, square_kernel
+from .kernels import LANES, complements, hyperplane_kernel, square_kernel
 from .metrics import condition_numbers, orientation_lock_rank
 from .result import field_dtype
 
@@ -82,8 +83,8 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
     extent = coordinate_extent(pr.exit_points, pr.anchors)
     U, F, wrap_out = _routed(pr, P, extent)
     if pr.square:
-        square_kernel(
-            P,
+        kernel = square_kernel
+        args = (
             pr.exit_points,
             pr.anchors,
             pr.loop_term,
@@ -96,15 +97,10 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
             pr.torque_limit,
             pr.length,
             extent,
-            U,
-            F,
-            margins,
-            reason,
-            out,
         )
     else:
-        hyperplane_kernel(
-            P,
+        kernel = hyperplane_kernel
+        args = (
             pr.exit_points,
             pr.anchors,
             pr.loop_term,
@@ -120,14 +116,19 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
             complements(pr.combos, pr.n_cables),
             pr.length,
             extent,
-            U,
-            F,
-            margins,
-            reason,
-            out,
         )
-        if pr.torque_limited:
-            _torque_check_lp(pr, P, reason)
+
+    routed = U is not None
+
+    def run(a, b):
+        u, f = (U[a:b], F[a:b]) if routed else (U, F)
+        kernel(P[a:b], *args, u, f, margins, reason[a:b], out[a:b])
+
+    # The kernels are sequential and release the GIL: blocks of whole lane groups run on
+    # threads, which compiles in half the time of parallel=True (bench_first_run.py).
+    run_threads(run, N, align=LANES, min_items=4 * LANES)
+    if not pr.square and pr.torque_limited:
+        _torque_check_lp(pr, P, reason)
     if wrap_out is not None:
         # A wrap beyond a pulley's range: the cable cannot take that path (a kinematic
         # limit, as in inverse kinematics), so the position is not in the workspace.

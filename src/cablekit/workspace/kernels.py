@@ -5,7 +5,10 @@ the core geometry (:func:`cablekit.kernels.lanes.build_wt`), factor it ``W^T = Q
 (Householder) and apply the singularity test of :mod:`cablekit.kernels.tolerances` (the one
 of :func:`cablekit.solve_tensions`): a degenerate branch or ``rcond(R) < SINGULAR_RCOND``
 makes the pose singular. Lanes are processed with the pose index innermost, so that every
-arithmetic loop is vectorised; ``prange`` spreads groups of blocks over the cores.
+arithmetic loop is vectorised. The kernels are sequential and release the GIL (``nogil``):
+the caller (:func:`cablekit.workspace.backends.evaluate_positions`) runs slices of whole
+lane blocks on threads (:func:`cablekit.kernels.batch.run_threads`), which compiles in half
+the time of ``parallel=True`` and runs as fast.
 
 - square W (the vertex test): ``W^-1 = Q R^-T``; tensions ``tau^(k) = W^-1 w^(k)`` for
   every required wrench (with the explicit inverse when the margins are wanted: its rows
@@ -29,7 +32,7 @@ Both kernels are tested against the NumPy reference on random inputs.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..kernels.lanes import (
     FASTMATH,
@@ -70,7 +73,7 @@ TENSION = int(Status.TENSION_LIMITS)
 TORQUE = int(Status.MOTOR_TORQUE)
 NON_FINITE = int(Status.NON_FINITE)
 
-GROUP = 4  # lane blocks per parallel task (one scratch allocation per task)
+GROUP = 4  # lane blocks per scratch allocation
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
@@ -99,7 +102,7 @@ def complements(combos: np.ndarray, m: int) -> np.ndarray:
     return np.ascontiguousarray(np.nonzero(keep)[1].reshape(C, -1), dtype=np.int64)
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=FASTMATH, error_model="numpy")
 def square_kernel(
     P,
     A,
@@ -143,7 +146,7 @@ def square_kernel(
     ttol = _torque_tol(tlim)
     nlane = (N + LANES - 1) // LANES
     ngroup = (nlane + GROUP - 1) // GROUP
-    for g in prange(ngroup):
+    for g in range(ngroup):
         M = np.empty((n, n, LANES))
         J = np.empty((7, LANES))
         pw = np.empty((6, LANES))
@@ -327,7 +330,7 @@ def _null_cross(Nn, T, r, p, Ns, sd, sb, tmp):
             p[i, b] *= tmp[b]
 
 
-@njit(cache=True, parallel=True, fastmath=FASTMATH, error_model="numpy")
+@njit(cache=True, nogil=True, fastmath=FASTMATH, error_model="numpy")
 def hyperplane_kernel(
     P,
     A,
@@ -372,7 +375,7 @@ def hyperplane_kernel(
     btol = bound_tol(lo, hi)
     nlane = (N + LANES - 1) // LANES
     ngroup = (nlane + GROUP - 1) // GROUP
-    for g in prange(ngroup):
+    for g in range(ngroup):
         WT = np.empty((m, n, LANES))
         M = np.empty((m, n, LANES))
         J = np.empty((7, LANES))
