@@ -269,7 +269,9 @@ def _set_state(p, nv, state, cact, value):
         cact[p - 2 * nv] = 1 if value else 0
 
 
-@njit(cache=True, inline="always")
+# Not inlined, unlike the other helpers: it runs once, on the way out of a failed solve, from
+# six places, and six inlined copies cost compile time (bench_qp.py --src).
+@njit(cache=True)
 def _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active, status):
     for i in range(nv):
         x[i] = xls[i]
