@@ -319,3 +319,66 @@ def test_compiled_fixed_point_equals_the_numpy_reference(ipanema):
     np.testing.assert_array_equal(ik.status[5], one.status)
     np.testing.assert_allclose(ik.unstretched_lengths[5], one.unstretched_lengths, atol=1e-12)
     np.testing.assert_allclose(ik.anchor_directions[5], one.anchor_directions, atol=1e-12)
+
+
+def test_cli_trajectory_with_sag(tmp_path, capsys, ipanema):
+    import csv
+    import json
+
+    from cablekit.cli import main
+    from cablekit.trajectory import joint_space_profile
+    from cablekit.trajectory.sag import sag_joint_space
+    from cablekit.trajectory.waypoints import load_waypoints
+    from cablekit.transmission import torque_matrix
+
+    path = str(EXAMPLES / "ipanema-8.yaml")
+    wp = tmp_path / "w.csv"
+    wp.write_text("t,x,y,z\n0,0,0,2.5\n4,3,1.5,2.0\n8,-2,1,3.0\n")
+
+    def run(folder, *extra):
+        args = ["trajectory", path, "--waypoints", str(wp), "--rate", "5", "--out"]
+        args += [str(tmp_path / folder), "--dynamics", "static", "--rates", "--no-plots"]
+        code = main([*args, *extra, "--json"])
+        summary = json.loads(capsys.readouterr().out)
+        with open(tmp_path / folder / "trajectory.csv") as f:
+            rows = list(csv.DictReader(f))
+        return code, summary, {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+
+    code, summary, cat = run("cat")  # the file's model: catenary
+    assert code == 0 and summary["cable_model"] == "catenary" and summary["feasible"]
+    _, straight_summary, straight = run("straight", "--cable-model", "straight")
+    assert straight_summary["cable_model"] == "straight"
+    assert list(cat) == list(straight)  # the same export columns
+    # Against the library: the profile's joint space under the catenary model.
+    prof = joint_space_profile(ipanema, load_waypoints(wp, ipanema), rate=5.0, dynamics="static")
+    sj = sag_joint_space(prof)
+    names = ipanema.cable_names
+    rho = np.stack([cat[f"rho_{n}"] for n in names], axis=-1)
+    # (The CSV carries 10 decimals.)
+    np.testing.assert_allclose(rho, sj.cable_lengths, rtol=0, atol=1e-9)
+    speeds = np.stack([cat[f"rho_rate_{n}"] for n in names], axis=-1)
+    np.testing.assert_allclose(speeds, sj.cable_speeds, rtol=0, atol=1e-9)
+    motors = np.stack([cat[f"motor_{n}"] for n in ipanema.motor_names], axis=-1)
+    np.testing.assert_allclose(motors, sj.motor_angles, rtol=0, atol=1e-9)
+    # The tensions are the winches' (exit) tensions of the catenary statics, computed here
+    # directly at the samples, and the motor torques follow from them.
+    ref = cable_statics(ipanema, prof.sample.position)
+    tau = np.stack([cat[f"tension_{n}"] for n in names], axis=-1)
+    np.testing.assert_allclose(tau, ref.exit_tensions, rtol=0, atol=1e-9)
+    G = torque_matrix(ipanema)
+    assert summary["max_motor_torque"] == pytest.approx(np.abs(ref.exit_tensions @ G.T).max())
+    # The straight export is the straight profile's; the sag changes lengths by millimetres.
+    np.testing.assert_allclose(
+        np.stack([straight[f"rho_{n}"] for n in names], axis=-1), prof.cable_lengths, atol=1e-9
+    )
+    assert 1e-3 < np.abs(rho - prof.cable_lengths).max() < 0.05
+    # Limits are checked on the catenary's profile: a speed limit below its top speed.
+    slow = ipanema.replace(max_cable_speed=np.full(8, 0.5 * np.abs(sj.cable_speeds).max()))
+    from cablekit.trajectory.sag import sag_profile
+
+    checked = sag_profile(joint_space_profile(slow, load_waypoints(wp, slow), rate=5.0))
+    assert not checked.feasible
+    assert {v["quantity"] for v in checked.violations} == {"cable_speed"}
+    assert main(["trajectory", path, "--waypoints", str(wp), "--cable-model", "rope"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "cable_model" in err[0] and "rope" in err[0]

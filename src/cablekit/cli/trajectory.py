@@ -37,6 +37,8 @@ def _print_summary(summary: dict) -> None:
     typer.echo(f"robot            {summary['robot']}")
     typer.echo(f"duration         {summary['duration_s']:.6g} s, {summary['samples']} samples")
     typer.echo(f"dynamics         {summary['dynamics']} ({summary['static_model']} model)")
+    if "cable_model" in summary:
+        typer.echo(f"cable model      {summary['cable_model']}")
     typer.echo(f"max cable speed  {fmt(summary['max_cable_speed'], ' m/s')}")
     typer.echo(
         f"tension range    {fmt(summary['min_tension'])} .. {fmt(summary['max_tension'], ' N')}"
@@ -88,6 +90,13 @@ def register(app: typer.Typer) -> None:
         degrees: bool = typer.Option(
             False, "--degrees", help="The waypoints' orientation angles are in degrees."
         ),
+        cable_model: str | None = typer.Option(
+            None,
+            "--cable-model",
+            help="straight, elastic or catenary (default: the robot file's "
+            "statics.cable_model): the paid-out lengths, speeds and motor angles at each "
+            "sample's static equilibrium under that model (docs/cable-models.md).",
+        ),
         as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     ) -> int:
         """Joint space, tensions and limit checks along a trajectory; export for a controller.
@@ -112,6 +121,9 @@ def register(app: typer.Typer) -> None:
         if out is not None:
             check_output(out, "trajectory", force=force, label="--out")
         r = load(robot)
+        from ..sag import cable_model_of
+
+        cm = cable_model_of(r, cable_model)
         if out is not None:
             # Before the folder is made: the table's motor columns need the radius.
             r.require("the export for a controller (motor angles)", "drum_radius")
@@ -121,7 +133,12 @@ def register(app: typer.Typer) -> None:
         else:
             traj = load_waypoints(waypoints, r, euler=euler, degrees=degrees)
         prof = joint_space_profile(r, traj, rate=rate, dynamics=dynamics, gamma=gamma)
+        if cm != "straight":
+            from ..trajectory.sag import sag_profile
+
+            prof = sag_profile(prof, cable_model=cm, gamma=gamma)
         summary = prof.summary()
+        summary["cable_model"] = cm
         summary["trajectory"] = "reference" if reference else str(waypoints)
         summary["rate_hz"] = rate
         if out is not None:

@@ -11,17 +11,18 @@ as the straight profile's count from its own, so that both start at zero at home
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from ..kinematics import paid_out_lengths
 from ..results import Result, jsonable, new_axes
 from ..sag import cable_model_of, cable_statics
-from ..transmission import motor_angles_from_drum_angles
-from .joint_space import JointSpaceProfile
+from ..transmission import motor_angles_from_drum_angles, torque_matrix
+from . import limits as _limits
+from .joint_space import JointSpaceProfile, check_limits
 
-__all__ = ["SagJointSpace", "sag_joint_space"]
+__all__ = ["SagJointSpace", "sag_joint_space", "sag_profile"]
 
 
 @dataclass(frozen=True)
@@ -163,3 +164,71 @@ def sag_joint_space(
         message=f"{int(ok.sum())} of {ok.size} samples in equilibrium within the limits "
         f"({cm} cables)",
     )
+
+
+def sag_profile(
+    profile: JointSpaceProfile,
+    *,
+    cable_model: str | None = None,
+    gamma=0.0,
+    method: str = "auto",
+) -> JointSpaceProfile:
+    """A straight-cable profile with its joint space under a cable model, for export.
+
+    The paid-out lengths, their speeds, the drum and motor angles and rates come from
+    :func:`sag_joint_space` (accelerations by central differences of the speeds); with
+    ``static`` dynamics the tensions are the cable model's exit tensions (the winches'
+    load), their statuses :func:`cablekit.cable_statics`' and the motor torques from them;
+    a quasi-static profile keeps its own tensions and torques (the cable model's statics
+    omit the d'Alembert loads). The limits are checked again on the new arrays, a sample
+    whose catenary fixed point does not converge flagged ``equilibrium``. The export
+    columns are the straight profile's.
+
+    Parameters
+    ----------
+    profile : JointSpaceProfile
+    cable_model : {'straight', 'elastic', 'catenary'}, optional
+        Default: the robot's. ``straight`` returns ``profile`` itself.
+    gamma : array_like, shape (T,), optional
+        Pulley moment at each sample (N m).
+    method : str
+        The tension distribution.
+
+    Returns
+    -------
+    JointSpaceProfile
+    """
+    robot = profile.robot
+    cm = cable_model_of(robot, cable_model)
+    if cm == "straight":
+        return profile
+    sj = sag_joint_space(profile, cable_model=cm, gamma=gamma, method=method)
+    t = sj.t
+    acc = np.gradient(sj.cable_speeds, t, axis=0) if len(t) > 1 else np.zeros_like(sj.cable_speeds)
+    b = robot.branch_of_drum
+    drum_rates = sj.cable_speeds[:, b] / robot.drum_radius
+    drum_acc = acc[:, b] / robot.drum_radius
+    new = {
+        "cable_lengths": sj.cable_lengths,
+        "cable_speeds": sj.cable_speeds,
+        "cable_accelerations": acc,
+        "motor_angles": sj.motor_angles,
+        "motor_rates": motor_angles_from_drum_angles(robot, drum_rates),
+        "motor_accelerations": motor_angles_from_drum_angles(robot, drum_acc),
+        "violations": (),
+    }
+    if profile.dynamics == "static" and profile.tensions is not None:
+        new["tensions"] = sj.exit_tensions
+        new["tension_status"] = sj.status
+        if profile.motor_torques is not None:
+            new["motor_torques"] = sj.exit_tensions @ torque_matrix(robot).T
+    out = replace(profile, **new)
+    # The drums count from the home pose under the same model (sag_joint_space).
+    object.__setattr__(out, "drum_angles", sj.drum_angles)
+    object.__setattr__(out, "drum_rates", drum_rates)
+    object.__setattr__(out, "drum_accelerations", drum_acc)
+    found = check_limits(out)
+    found += _limits.flag("equilibrium", "", t, sj.status == "not-converged")
+    found.sort(key=lambda v: (v["first_time"], v["quantity"], v["name"]))
+    object.__setattr__(out, "violations", tuple(found))
+    return out
