@@ -37,6 +37,18 @@ def cdsmg():
     return ck.load_robot("cdsmg-b")
 
 
+@pytest.fixture(scope="module")
+def cdsmg_pulleys():
+    from cablekit.model import builtin_text
+    from cablekit.model.compile import compile_spec
+    from cablekit.model.io import parse_spec, yaml_load
+
+    data = yaml_load(builtin_text("cdsmg-b"))
+    # Every exit at the top of the frame, its cable coming down from above into the wheel.
+    data["cable_defaults"]["exit_pulley"] = {"radius": 0.03, "axis": [0.0, 0.0, -1.0]}
+    return compile_spec(parse_spec(data))
+
+
 def _poses(n, seed=1, half=0.3):
     rng = np.random.default_rng(seed)
     P = np.column_stack(
@@ -62,8 +74,11 @@ def imu_fit(cdsmg):
 # ---------------------------------------------------------------- derivatives
 
 
-@pytest.mark.parametrize("seed", [0, 1, 2])
-def test_wrench_partials_match_central_differences(cdsmg, seed):
+@pytest.mark.parametrize(
+    ("which", "seed"), [("cdsmg", 0), ("cdsmg", 1), ("cdsmg", 2), ("cdsmg_pulleys", 0)]
+)
+def test_wrench_partials_match_central_differences(request, which, seed):
+    cdsmg = request.getfixturevalue(which)
     rng = np.random.default_rng(seed)
     n = 5
     P = np.column_stack([rng.uniform(-0.4, 0.4, (n, 2)), rng.uniform(1.0, 1.5, n)])
@@ -100,8 +115,12 @@ def _steps(robot):
     return 1e-4 * default_scales(robot)
 
 
-@pytest.mark.parametrize("channels", ["imu", "imu+position", "position"])
-def test_elastic_jacobian_matches_finite_differences(cdsmg, channels):
+@pytest.mark.parametrize(
+    ("which", "channels"),
+    [("cdsmg", "imu"), ("cdsmg", "imu+position"), ("cdsmg", "position"), ("cdsmg_pulleys", "imu")],
+)
+def test_elastic_jacobian_matches_finite_differences(request, which, channels):
+    cdsmg = request.getfixturevalue(which)
     P, al = _poses(6, seed=4)
     log, truth = twin_log(cdsmg, P, alpha=al, seed=5)
     if channels == "imu":
@@ -219,6 +238,25 @@ def test_tilt_only_identified_within_3_sigma(cdsmg, imu_fit):
     assert z.max() < 3.0
     # The weighted residual has unit variance; the held-out orientation mismatch falls from
     # the tilt the errors cause to the IMU's noise (0.05 deg per axis).
+    assert 0.6 < res.reduced_chi2 < 1.5
+    assert np.degrees(res.heldout_rms_before) > 0.2
+    assert np.degrees(res.heldout_rms_after) < 0.07
+
+
+def test_tilt_only_with_exit_pulleys_identified_within_3_sigma(cdsmg_pulleys):
+    """The routed cables' elastic equilibrium: the same criterion as without pulleys."""
+    P, al = _poses(40)
+    log, truth = twin_log(cdsmg_pulleys, P, alpha=al, seed=3)
+    imu = _imu_only(log)
+    res = identify(cdsmg_pulleys, imu)
+    assert res.ok and res.model == "elastic"
+    s = default_scales(cdsmg_pulleys)[res.free]
+    lam, V = np.linalg.eigh(res.covariance / np.outer(s, s))
+    keep = lam < 0.25
+    assert keep.sum() >= 5
+    err = (res.estimate - truth)[res.free] / s
+    z = np.abs(V[:, keep].T @ err) / np.sqrt(lam[keep])
+    assert z.max() < 3.0
     assert 0.6 < res.reduced_chi2 < 1.5
     assert np.degrees(res.heldout_rms_before) > 0.2
     assert np.degrees(res.heldout_rms_after) < 0.07

@@ -531,18 +531,6 @@ def test_analyses_without_pulleys_refuse_them(pulley8, straight8, analysis):
     call(straight8)  # the same analysis runs on straight cables
 
 
-def test_elastic_calibration_refuses_exit_pulleys(pulley8):
-    from cablekit.calibration import Noise
-    from cablekit.calibration.elastic import ElasticModel
-
-    # Refused before the log is read, pointing to the rigid model (which routes them).
-    with pytest.raises(
-        InputError, match="spatial-8: the elastic calibration model does not model exit pulleys"
-    ) as e:
-        ElasticModel(pulley8, None, Noise())
-    assert "the rigid model does" in str(e.value)
-
-
 @pytest.fixture(scope="module")
 def cdsmg_pulleys():
     from cablekit.model import builtin_text

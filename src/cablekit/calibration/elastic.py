@@ -40,10 +40,10 @@ from ..errors import InputError
 from ..kinematics import forward_kinematics
 from ..model.robot import Robot
 from ..simulation.equilibrium import static_equilibrium
-from ..simulation.stiffness import generalized_forces, stiffness_matrix
+from ..simulation.stiffness import generalized_forces, routed_hessians, stiffness_matrix
 from ..spatial import rotation_from_vector
 from .logs import RobotLog
-from .model import Noise, exp_so3, right_jacobian
+from .model import Noise, exp_so3, right_jacobian, routed_lengths
 from .parameters import parameter_names, split_parameters
 
 __all__ = ["ElasticModel", "build_elastic_model", "wrench_partials"]
@@ -88,9 +88,15 @@ def wrench_partials(robot: Robot, position, rotation, alpha, *, paid_out):
     EA = robot.stiffness
     e_rp = robot.loop_sign * robot.pulley_radius
     c = np.einsum("tij,mj->tmi", R, robot.anchors)  # lever R b_i
-    v = p[:, None, :] + c - robot.exit_points
-    ln = np.linalg.norm(v, axis=-1)
-    u = v / ln[..., None]
+    if robot.has_exit_pulleys:
+        # The routed length depends on B - A only (fixed swivel axes and wheel radii): its
+        # gradient is the free direction t and its Hessian H = dt/dB for both points.
+        u, ln, H = routed_hessians(robot, p[:, None, :] + c)
+    else:
+        v = p[:, None, :] + c - robot.exit_points
+        ln = np.linalg.norm(v, axis=-1)
+        u = v / ln[..., None]
+        H = (np.eye(3) - u[..., :, None] * u[..., None, :]) / ln[..., None, None]
     L = rho - e_rp * al[:, None]
     taut = ln > L
     tau = np.where(taut, EA * (ln - L) / L, 0.0)
@@ -100,12 +106,11 @@ def wrench_partials(robot: Robot, position, rotation, alpha, *, paid_out):
     g_l = np.where(taut, EA * ln / L**2, 0.0)
     g_L = np.where(taut, -EA * ln**2 / L**3, 0.0)
     f = -tau[..., None] * u  # (T, m, 3)
-    Pu = np.eye(3) - u[..., :, None] * u[..., None, :]  # (T, m, 3, 3)
 
     def response(dv, dc, dL):
         # dv, dc: (T, m, 3, k) changes of the branch vector and the lever; dL: (T, m, k)
         dl = np.einsum("tmi,tmik->tmk", u, dv)
-        du = np.einsum("tmij,tmjk->tmik", Pu, dv) / ln[..., None, None]
+        du = np.einsum("tmij,tmjk->tmik", H, dv)
         dtau = t_l[..., None] * dl + t_L[..., None] * dL
         df = -dtau[..., None, :] * u[..., None] - tau[..., None, None] * du
         dm = np.cross(dc, f[..., None], axis=-2) + np.cross(c[..., None], df, axis=-2)
@@ -142,16 +147,6 @@ class ElasticModel:
     """
 
     def __init__(self, robot: Robot, log: RobotLog, noise: Noise, start=None):
-        if robot.has_exit_pulleys:
-            names = ", ".join(
-                robot.cable_names[i] for i in np.flatnonzero(robot.exit_pulley_radius > 0)[:5]
-            )
-            raise InputError(
-                f"{robot.name}: the elastic calibration model does not model exit pulleys yet "
-                f"(cable(s) {names} have exit_pulley); the rigid model does: log the measured "
-                "platform positions (x, y, z) and calibrate with model='rigid' "
-                "(docs/calibration.md)"
-            )
         robot.require("the elastic calibration model", "stiffness")
         if log.imu_rotation is None and log.position is None:
             raise InputError(
@@ -203,8 +198,9 @@ class ElasticModel:
         actual = r.replace(
             exit_points=r.exit_points + da, anchors=r.anchors + db, drum_radius=r.drum_radius + dr
         )
-        v0 = r.home_position + (r.anchors + db) @ r.home_rotation.T - (r.exit_points + da)
-        l0 = np.linalg.norm(v0, axis=-1)
+        l0, _, _ = routed_lengths(
+            r, r.home_position + (r.anchors + db) @ r.home_rotation.T, r.exit_points + da
+        )
         radius = (r.drum_radius + dr)[r.drum_of_branch]
         rho = l0 + r.loop_sign * r.pulley_radius * r.home_alpha + dl + radius * self.drum_motion
         return actual, rho
@@ -339,8 +335,9 @@ class ElasticModel:
         _, db, dr, _, _ = self.split(x)
         d_exit, d_anchor, d_rho = wrench_partials(actual, p, R, a, paid_out=rho)
         # rho depends on the home lengths l0(a, b), the drum radii and the offsets.
-        v0 = r.home_position + (r.anchors + db) @ r.home_rotation.T - actual.exit_points
-        u0 = v0 / np.linalg.norm(v0, axis=-1)[:, None]
+        _, u0, _ = routed_lengths(
+            r, r.home_position + (r.anchors + db) @ r.home_rotation.T, actual.exit_points
+        )
         T = p.shape[0]
         W = np.zeros((T, 7, self.n_params))
         W[..., : 3 * m] = (d_exit - d_rho[..., None] * u0).reshape(T, 7, 3 * m)
@@ -427,7 +424,6 @@ def build_elastic_model(
     Raises
     ------
     InputError
-        A log with neither the IMU nor positions, a robot with exit pulleys or without
-        cable stiffness.
+        A log with neither the IMU nor positions, a robot without cable stiffness.
     """
     return ElasticModel(robot, log, Noise() if noise is None else noise, start)
