@@ -462,7 +462,7 @@ def test_an_interrupt_of_the_parent_alone_stops_the_workers(tmp_path):
 def test_two_workers_share_one_study(tmp_path, kind):
     # Both workers evaluate (each waits for the other at its first evaluation), however
     # long one takes to start.
-    n = 16
+    n = 40
     out = tmp_path / "two"
     url = _storage_url(out, kind)
     kwargs = dict(base="cdsmg-b", out=str(out), trials=n, workers=2, step=STEP, storage=url)

@@ -8,12 +8,13 @@ the points inside and gives, per point, the reason code and the margins.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 
 from .. import budget as _budget
 from ..errors import InputError, ShapeError
-from ..fileio import read_csv_table
+from ..fileio import atomic_write, read_csv_table
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes, status_labels
 from .backends import ChunkJob, evaluate_job
@@ -223,10 +224,6 @@ class PointsResult(Result):
         -------
         pathlib.Path
         """
-        from pathlib import Path
-
-        from ..fileio import atomic_write
-
         path = Path(path)
         if path.suffix != ".csv":
             raise InputError(f"path: expected a .csv file, got {str(path)!r}")
