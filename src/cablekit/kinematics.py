@@ -35,7 +35,7 @@ from .kernels.status import Status
 from .kernels.status import labels as status_labels
 from .kernels.tolerances import MIN_LENGTH, REACHABILITY_ATOL, reachability_tolerance
 from .model.robot import ANGLE_ABOUT, Robot
-from .results import Result, batch_records, jsonable, new_axes, readonly
+from .results import Result, batch_records, jsonable, new_axes, plot_per_cable, readonly
 from .spatial import (
     angular_velocity_matrix_rpy,
     as_vectors,
@@ -468,19 +468,13 @@ class InverseKinematicsResult(Result):
         matplotlib.axes.Axes
         """
         ax = new_axes(ax, feature="InverseKinematicsResult.plot")
-        rho = self.cable_lengths.reshape(-1, self.cable_lengths.shape[-1])
-        names = self.cable_names or tuple(str(i) for i in range(rho.shape[-1]))
-        if len(rho) == 1:
-            ax.bar(names, rho[0])
-            ax.set_xlabel("cable")
-        else:
-            for i, n in enumerate(names):
-                ax.plot(rho[:, i], label=n)
-            ax.set_xlabel("pose")
-            ax.legend(fontsize="small", ncol=2)
-        ax.set_ylabel("paid-out length (m)")
-        ax.set_title(self.message)
-        return ax
+        return plot_per_cable(
+            ax,
+            self.cable_lengths,
+            self.cable_names,
+            ylabel="paid-out length (m)",
+            title=self.message,
+        )
 
     def _derive(self):
         robot, p, R, batch = self._pose

@@ -147,6 +147,40 @@ class Result:
         return json.dumps(jsonable(self.to_dict()), indent=indent, allow_nan=False)
 
 
+def plot_per_cable(ax, values, names, *, ylabel: str, title: str, colors=None):
+    """One pose as a bar per cable, several as one line per cable against the pose index.
+
+    Parameters
+    ----------
+    ax : matplotlib Axes
+    values : array_like, shape (..., m)
+        A value per cable for each pose (leading axes flattened).
+    names : sequence of str or None
+        The m cable names; ``None`` numbers them.
+    ylabel, title : str
+    colors : sequence of colours, optional
+        Bar colours for a single pose.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
+    v = np.asarray(values, dtype=float)
+    v = v.reshape(-1, v.shape[-1])
+    names = names or tuple(str(i) for i in range(v.shape[-1]))
+    if len(v) == 1:
+        ax.bar(names, v[0], color=colors)
+        ax.set_xlabel("cable")
+    else:
+        for i, n in enumerate(names):
+            ax.plot(v[:, i], label=n)
+        ax.set_xlabel("pose")
+        ax.legend(fontsize="small", ncol=2)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title)
+    return ax
+
+
 def jsonable(obj):
     """:func:`cablekit.fileio.to_jsonable`, also for results nested in ``obj`` and enums."""
     if isinstance(obj, Result):

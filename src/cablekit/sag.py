@@ -47,7 +47,7 @@ from .kernels.status import labels as status_labels
 from .kernels.tolerances import SINGULAR_RCOND, bound_tolerance
 from .kinematics import _flat, _routed, check_position, pose_rotation
 from .model.robot import Robot
-from .results import Result, batch_records, jsonable, new_axes
+from .results import Result, batch_records, jsonable, new_axes, plot_per_cable
 from .spatial import require_finite
 from .statics import (
     NUMBA_MIN_BATCH,
@@ -277,18 +277,13 @@ class CableStaticsResult(Result):
         """
         ax = new_axes(ax, feature="CableStaticsResult.plot")
         d = 1e3 * self.length_change.reshape(-1, self.tensions.shape[-1])
-        names = self.cable_names or tuple(str(i) for i in range(d.shape[-1]))
-        if len(d) == 1:
-            ax.bar(names, d[0])
-            ax.set_xlabel("cable")
-        else:
-            for i, n in enumerate(names):
-                ax.plot(d[:, i], label=n)
-            ax.set_xlabel("pose")
-            ax.legend(fontsize="small", ncol=2)
-        ax.set_ylabel("L0 - straight length (mm)")
-        ax.set_title(f"{self.cable_model} cables: {self.message}")
-        return ax
+        return plot_per_cable(
+            ax,
+            d,
+            self.cable_names,
+            ylabel="L0 - straight length (mm)",
+            title=f"{self.cable_model} cables: {self.message}",
+        )
 
 
 def solve_distribution(W, w, lo, hi, method, G, tlim, *, compiled: bool):

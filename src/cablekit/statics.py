@@ -62,7 +62,7 @@ from .kernels.tolerances import (
 )
 from .kinematics import _flat, _pulleys, check_position, jacobian, pose_rotation
 from .model.robot import Robot
-from .results import Result, batch_records, jsonable, new_axes
+from .results import Result, batch_records, jsonable, new_axes, plot_per_cable
 from .spatial import as_vectors, require_finite
 from .transmission import motor_torques_from_tensions, refuse_motor_limits, torque_matrix
 
@@ -257,19 +257,14 @@ class TensionResult(Result):
         matplotlib.axes.Axes
         """
         ax = new_axes(ax, feature="TensionResult.plot")
-        t = self.tensions.reshape(-1, self.tensions.shape[-1])
-        names = self.cable_names or tuple(str(i) for i in range(t.shape[-1]))
-        if len(t) == 1:
-            ax.bar(names, t[0], color=["C0" if self.feasible.reshape(-1)[0] else "C3"])
-            ax.set_xlabel("cable")
-        else:
-            for i, n in enumerate(names):
-                ax.plot(t[:, i], label=n)
-            ax.set_xlabel("pose")
-            ax.legend(fontsize="small", ncol=2)
-        ax.set_ylabel("tension (N)")
-        ax.set_title(f"tensions ({self.method}): {self.message}")
-        return ax
+        return plot_per_cable(
+            ax,
+            self.tensions,
+            self.cable_names,
+            ylabel="tension (N)",
+            title=f"tensions ({self.method}): {self.message}",
+            colors=["C0" if self.feasible.reshape(-1)[0] else "C3"],
+        )
 
 
 def tension_violations(robot: Robot, tensions, *, atol: float = BOUND_ATOL) -> list[dict]:
