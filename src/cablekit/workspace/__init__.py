@@ -48,7 +48,7 @@ from .interference import InterferenceResult, interference
 from .kernels import REASONS
 from .metrics import condition_numbers, orientation_lock_rank
 from .options import PAPER_GAMMA, WorkspaceOptions, WrenchSet, default_gamma
-from .points import PointsResult, evaluate_points, read_positions
+from .points import PointsResult, chunk_job, evaluate_points, read_positions
 from .result import BIT_FIELDS, FIELDS, OPTIONAL_FIELDS, WorkspaceResult, field_dtype
 from .store import fingerprint
 
@@ -391,27 +391,7 @@ def compute_workspace(
     executor = InProcess() if executor is None else executor
     bar_for = progress_factory(progress)
     o = options
-    problems = tuple(
-        build_problem(
-            robot,
-            condition=o.condition,
-            model=o.model,
-            rotation=R,
-            characteristic_length=o.characteristic_length,
-            **wrenches.problem_keywords(),
-        )
-        for R in (rotations or [None])
-    )
-    job = ChunkJob(
-        problems=problems,
-        margins=o.margins,
-        condition_number=o.condition_number,
-        robot=robot,
-        rotations=None if rotations is None else tuple(rotations),
-        interference=o.interference,
-        exclude_interference=o.exclude_interference,
-        lock_rank=o.lock_rank,
-    )
+    job = chunk_job(robot, wrenches, o, rotations)
     if o.lock_rank and not robot.parallelograms:
         raise InputError(f"lock_rank: {robot.name} declares no parallelograms")
     points = grid.size
@@ -434,7 +414,7 @@ def compute_workspace(
         "robot": robot.name,
         "condition": o.condition,
         "model": model_name,
-        "method": problems[0].method,
+        "method": job.problems[0].method,
         **grid.definition(),
         "settings": settings,
         "home_position": np.asarray(robot.home_position).tolist(),
@@ -456,7 +436,7 @@ def compute_workspace(
     chunk_store = None
     todo = list(range(grid.n_chunks))
     if store is not None:
-        chunk_store = store.open(grid, job.fields, meta, fingerprint(problems[0], grid, meta))
+        chunk_store = store.open(grid, job.fields, meta, fingerprint(job.problems[0], grid, meta))
         done = chunk_store.done_chunks()
         for k in sorted(done):
             put(k, chunk_store.read_chunk(k))
@@ -477,7 +457,7 @@ def compute_workspace(
         robot=robot.name,
         condition=o.condition,
         model=model_name,
-        method=problems[0].method,
+        method=job.problems[0].method,
         grid=grid,
         mask=reason == 0,
         reason=reason,

@@ -267,6 +267,46 @@ class PointsResult(Result):
         return ax
 
 
+def chunk_job(robot: Robot, wrenches: WrenchSet, options: WorkspaceOptions, rotations=None):
+    """The evaluation of a set of positions: one problem per orientation and the options.
+
+    Parameters
+    ----------
+    robot : Robot
+    wrenches : WrenchSet
+    options : WorkspaceOptions
+    rotations : list of array_like, each shape (3, 3), optional
+        Fixed platform orientations (a position is inside when inside for all); ``None``:
+        the robot's home orientation.
+
+    Returns
+    -------
+    ChunkJob
+    """
+    o = options
+    problems = tuple(
+        build_problem(
+            robot,
+            condition=o.condition,
+            model=o.model,
+            rotation=R,
+            characteristic_length=o.characteristic_length,
+            **wrenches.problem_keywords(),
+        )
+        for R in (rotations or [None])
+    )
+    return ChunkJob(
+        problems=problems,
+        margins=o.margins,
+        condition_number=o.condition_number,
+        robot=robot,
+        rotations=None if rotations is None else tuple(rotations),
+        interference=o.interference,
+        exclude_interference=o.exclude_interference,
+        lock_rank=o.lock_rank,
+    )
+
+
 def evaluate_points(
     robot: Robot,
     positions,
@@ -312,27 +352,7 @@ def evaluate_points(
     if o.lock_rank and not robot.parallelograms:
         raise InputError(f"lock_rank: {robot.name} declares no parallelograms")
     Rs = None if rotations is None else list(np.asarray(rotations, dtype=float))
-    problems = tuple(
-        build_problem(
-            robot,
-            condition=o.condition,
-            model=o.model,
-            rotation=R,
-            characteristic_length=o.characteristic_length,
-            **wrenches.problem_keywords(),
-        )
-        for R in (Rs or [None])
-    )
-    job = ChunkJob(
-        problems=problems,
-        margins=o.margins,
-        condition_number=o.condition_number,
-        robot=robot,
-        rotations=None if Rs is None else tuple(Rs),
-        interference=o.interference,
-        exclude_interference=o.exclude_interference,
-        lock_rank=o.lock_rank,
-    )
+    job = chunk_job(robot, wrenches, o, Rs)
     _budget.check(
         len(P),
         what="points",
@@ -358,7 +378,7 @@ def evaluate_points(
         robot=robot.name,
         condition=o.condition,
         model=o.model or robot.static_model,
-        method=problems[0].method,
+        method=job.problems[0].method,
         positions=P,
         reason=reason,
         settings=settings,
