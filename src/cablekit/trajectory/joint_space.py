@@ -635,6 +635,28 @@ def _without_motors(robot, arrays):
     return arrays
 
 
+def _rate_arrays(robot, ik, rhod, rhodd):
+    """The profile's arrays from the inverse kinematics and the paid-out rates (T, m): the
+    motors' rates through the drums (r_w = 1 without a drum radius, then dropped)."""
+    bod = robot.branch_of_drum
+    rw = radius_for_reachability(robot)
+    L = robot.motor_from_drum.T
+    return _without_motors(
+        robot,
+        {
+            "branch_lengths": ik.branch_lengths,
+            "cable_lengths": ik.cable_lengths,
+            "cable_speeds": rhod,
+            "cable_accelerations": rhodd,
+            "degenerate": ik.degenerate,
+            "reachability_residual": ik.reachability_residual,
+            "motor_angles": ik.motor_angles,
+            "motor_rates": (rhod[:, bod] / rw) @ L,
+            "motor_accelerations": (rhodd[:, bod] / rw) @ L,
+        },
+    )
+
+
 def _profile_numpy(robot, s):
     """Branch, drum and motor profiles through the core functions (the reference path)."""
 
@@ -653,25 +675,7 @@ def _profile_numpy(robot, s):
     safe = np.where(ik.branch_lengths > 0, ik.branch_lengths, 1.0)
     jdot_t = np.where(ik.branch_lengths > 0, (vv[:, None] - ud**2) / safe, 0.0)
     rhodd = np.einsum("tij,tj->ti", J, twd) + jdot_t
-    bod = robot.branch_of_drum
-    rw = radius_for_reachability(robot)
-    L = robot.motor_from_drum.T
-    drum_rate = rhod[:, bod] / rw
-    drum_acc = rhodd[:, bod] / rw
-    return _without_motors(
-        robot,
-        {
-            "branch_lengths": ik.branch_lengths,
-            "cable_lengths": ik.cable_lengths,
-            "cable_speeds": rhod,
-            "cable_accelerations": rhodd,
-            "degenerate": ik.degenerate,
-            "reachability_residual": ik.reachability_residual,
-            "motor_angles": ik.motor_angles,
-            "motor_rates": drum_rate @ L,
-            "motor_accelerations": drum_acc @ L,
-        },
-    )
+    return _rate_arrays(robot, ik, rhod, rhodd)
 
 
 def _profile_rotating(robot, s):
@@ -697,23 +701,7 @@ def _profile_rotating(robot, s):
     e = robot.loop_sign * robot.pulley_radius
     rhod = ud + e * np.asarray(s.alpha_rate)[:, None]
     rhodd = np.einsum("tmi,tmi->tm", u, acc) + curv + e * np.asarray(s.alpha_acceleration)[:, None]
-    bod = robot.branch_of_drum
-    rw = radius_for_reachability(robot)
-    L = robot.motor_from_drum.T
-    return _without_motors(
-        robot,
-        {
-            "branch_lengths": length,
-            "cable_lengths": ik.cable_lengths,
-            "cable_speeds": rhod,
-            "cable_accelerations": rhodd,
-            "degenerate": ik.degenerate,
-            "reachability_residual": ik.reachability_residual,
-            "motor_angles": ik.motor_angles,
-            "motor_rates": (rhod[:, bod] / rw) @ L,
-            "motor_accelerations": (rhodd[:, bod] / rw) @ L,
-        },
-    )
+    return _rate_arrays(robot, ik, rhod, rhodd)
 
 
 def _profile_routed(robot, s, backend):
@@ -764,23 +752,7 @@ def _profile_routed(robot, s, backend):
     e = robot.loop_sign * robot.pulley_radius
     rhod = wt + e * np.asarray(s.alpha_rate)[:, None]
     rhodd = np.einsum("tmi,tmi->tm", t, acc) + curv + e * np.asarray(s.alpha_acceleration)[:, None]
-    bod = robot.branch_of_drum
-    rw = radius_for_reachability(robot)
-    L = robot.motor_from_drum.T
-    return _without_motors(
-        robot,
-        {
-            "branch_lengths": ik.branch_lengths,
-            "cable_lengths": ik.cable_lengths,
-            "cable_speeds": rhod,
-            "cable_accelerations": rhodd,
-            "degenerate": ik.degenerate,
-            "reachability_residual": ik.reachability_residual,
-            "motor_angles": ik.motor_angles,
-            "motor_rates": (rhod[:, bod] / rw) @ L,
-            "motor_accelerations": (rhodd[:, bod] / rw) @ L,
-        },
-    )
+    return _rate_arrays(robot, ik, rhod, rhodd)
 
 
 def _tensions_core(robot, s, gamma, inert, model, method):
