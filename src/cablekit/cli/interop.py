@@ -81,6 +81,12 @@ def register(app: typer.Typer) -> None:
             None, "--home", metavar="X Y Z", help="Home position (m); default the frame centre."
         ),
         name: str | None = typer.Option(None, "--name", help="Robot name."),
+        pulleys: bool | None = typer.Option(
+            None,
+            "--pulleys/--no-pulleys",
+            help="WireX's pulley kinematics for every chain (each <base>'s radius and frame), "
+            "or fixed exit points; default: what the file records, else fixed.",
+        ),
         out: Path | None = typer.Option(None, "--out", metavar="FILE", help=OUT_HELP),
         force: bool = typer.Option(False, "--force", help=FORCE_HELP),
     ) -> None:
@@ -88,7 +94,7 @@ def register(app: typer.Typer) -> None:
         from ..interop.files import robot_yaml, write_robot_file
 
         _check_target(out, "robot-file", force)
-        spec = import_wcrfx(file, drum_radius=drum_radius, home=home, name=name)
+        spec = import_wcrfx(file, drum_radius=drum_radius, home=home, name=name, pulleys=pulleys)
         origin = f"imported from WCRFX {file.name}"
         if out is None:
             sys.stdout.write(robot_yaml(spec, origin))

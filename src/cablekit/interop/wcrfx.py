@@ -9,7 +9,8 @@ The parts cablekit maps::
       <robot name=".." motionpattern="3R3T|3T|1R2T|2T" ...>
         <geometry>
           <chain id="1" [cable_type=".." | cable_id="1"] [winch_type=".."]>
-            <base x= y= z= [a11..a33] [radius=]/>      exit point a_i (world frame)
+            <base x= y= z= [a11..a33] [radius=]/>      exit point a_i (world frame), the
+                                                        pulley frame's axes and radius
             <platform x= y= z= [a11..a33]/>             anchor b_i (platform frame)
           </chain> ...
         </geometry>
@@ -28,6 +29,24 @@ cable ``radius``; the spec's table calls it a "specific elasticity [1/N]", which
 writer does not follow. cablekit also writes ``stiffness`` (EA in N) on ``<cable>``, an extra
 attribute WireX ignores, so that a robot with no cable diameter keeps its stiffness. See
 ``docs/interop.md`` for the mapping table and what is lost.
+
+Exit pulleys. WireX's pulley kinematics (``WireLib/Kinematics.cpp``,
+``CKinematics::doInverseKinematicsPulleyEx``) gives each chain a frame K_Ai at the exit
+point ``A_i``: its orientation ``R_base`` (the ``<base>`` attributes ``a11`` .. ``a33``,
+``a_jk = R_base[j-1, k-1]``, all nine or the identity; ``getOrientationMatrixAttrib``) and
+the pulley radius ``r`` (``<base radius>``, 0.1 m when absent: ``CRobotData::getXmlNode``).
+With ``b = R_base^T (B - A)``, the wheel swivels about K_Ai's z-axis by
+``gamma = atan2(b_y, b_x)``, its centre is ``A + R_base Rz(gamma) (r, 0, 0)``, and the cable
+leaves it at ``C = A + R_base Rz(gamma) [(r, 0, 0) + Ry(beta) (-r, 0, 0)]``, so the cable
+arrives at ``A`` along +z: the z-axis (third column of ``R_base``) is cablekit's swivel
+axis ``u``, and the x-axis the zero of the swivel angle. cablekit writes
+``R_base = [n0, u x n0, u]`` (``n0`` its reference direction,
+:func:`cablekit.kernels.pulley.reference_directions`), so that WireX's gamma is cablekit's
+swivel angle, and reads ``u`` from the third column (the first two only set gamma's zero).
+Whether a file's chains go over pulleys is not in the format (WireX's
+``robotKinematicsModel`` is an application setting): cablekit records it in
+``<User-Data><kinematics model="pulley">``, and ``import_wcrfx(pulleys=True)`` reads any
+file with WireX's pulley model.
 """
 
 from __future__ import annotations
@@ -40,6 +59,7 @@ import numpy as np
 from .. import __version__
 from ..errors import InputFileError, RobotDefinitionError
 from ..inputs import input_path, parse_xml, printable, read_xml
+from ..kernels.pulley import exit_pulley_geometry, reference_directions
 from ..model.io import parse_spec
 from ..model.robot import Robot
 from ..model.spec import RobotSpec
@@ -55,6 +75,14 @@ MOTION_PATTERNS = {
     "1R2T": ("planar", "xy"),
     "2T": ("planar-point", "xy"),
 }
+
+WIREX_DEFAULT_PULLEY_RADIUS = 0.1
+"""The pulley radius WireX's reader assumes for a ``<base>`` without ``radius`` (m)."""
+
+ROTATION_TOLERANCE = 1e-9
+"""A ``<base>`` orientation read for a pulley must be orthonormal to this (max |R^T R - I|)."""
+
+_ORIENTATION_KEYS = tuple(f"a{j}{k}" for j in (1, 2, 3) for k in (1, 2, 3))
 """WireX motion patterns and the cablekit motion (and plane) each is read as. ``3T`` with
 anchors off the platform's origin is read as ``translational``."""
 
@@ -107,6 +135,7 @@ def import_wcrfx(
     drum_radius: float | None = None,
     home=None,
     name: str | None = None,
+    pulleys: bool | None = None,
 ) -> RobotSpec:
     """Read a WireX robot file (WCRFX) as a robot description.
 
@@ -121,6 +150,12 @@ def import_wcrfx(
         points' bounding box.
     name : str, optional
         Default: the ``<robot name>``.
+    pulleys : bool, optional
+        True: WireX's pulley kinematics for every chain, each ``<base>``'s radius (0.1 m
+        when absent, as WireX reads it; 0: a straight cable) and swivel axis (the z-axis
+        of its orientation ``a11`` .. ``a33``) as the cable's ``exit_pulley``. False: fixed
+        exit points. Default: what the file records (cablekit's
+        ``<User-Data><kinematics model="pulley">``), else fixed exit points.
 
     Returns
     -------
@@ -130,7 +165,9 @@ def import_wcrfx(
     ------
     InputFileError
         Malformed or unsafe XML, a motion pattern cablekit has no motion for, a chain that
-        references an undefined cable or winch, a platform without mass, naming the element.
+        references an undefined cable or winch, a platform without mass, naming the element;
+        with pulleys, a ``<base>`` orientation that is not a rotation (or gives only some
+        of ``a11`` .. ``a33``) or a negative radius.
     RobotDefinitionError
         Missing tension limits or stiffness, or a robot cablekit refuses.
     """
@@ -165,8 +202,10 @@ def import_wcrfx(
             + ", ".join(f"{k} ({v[0]})" for k, v in MOTION_PATTERNS.items()),
         )
     motion, plane = MOTION_PATTERNS[pattern]
+    user = _user_data(robot, err)
+    use_pulleys = bool(user.get("pulleys", False)) if pulleys is None else bool(pulleys)
 
-    cables, notes = [], []
+    cables, notes, defaulted = [], [], []
     for k, chain in enumerate(chains):
         cw = f"{rw}/<geometry>/{element_label(chain, 'id')}"
         base, tip = chain.find("base"), chain.find("platform")
@@ -178,9 +217,19 @@ def import_wcrfx(
             "exit": _vec(base, f"{cw}/<base>", err),
             "anchor": _vec(tip, f"{cw}/<platform>", err),
         }
-        r_pulley = attr_number(base, "radius", f"{cw}/<base>", err, default=0.0)
-        if r_pulley > 0:
-            notes.append(r_pulley)
+        if use_pulleys:
+            ep = _exit_pulley(base, f"{cw}/<base>", err)
+            if ep is None:
+                pass
+            elif ep == "default":
+                defaulted.append(entry["name"])
+                ep = _exit_pulley(base, f"{cw}/<base>", err, WIREX_DEFAULT_PULLEY_RADIUS)
+            if ep is not None:
+                entry["exit_pulley"] = ep
+        else:
+            r_pulley = attr_number(base, "radius", f"{cw}/<base>", err, default=0.0)
+            if r_pulley > 0:
+                notes.append(r_pulley)
         cab = _resolve(chain, root, "cable", cw, err)
         win = _resolve(chain, root, "winch", cw, err)
         tmin = 0.0
@@ -270,7 +319,6 @@ def import_wcrfx(
             [v["Ixy"], v["Iyy"], v["Iyz"]],
             [v["Ixz"], v["Iyz"], v["Izz"]],
         ]
-    user = _user_data(robot, err)
     if plane is not None and "plane" in user:
         plane = platform["plane"] = user["plane"]
     rpy = None
@@ -290,6 +338,13 @@ def import_wcrfx(
             f" Its exit pulleys (radius {min(notes):g} to {max(notes):g} m, WireX's pulley "
             "kinematics) are modelled as fixed exit points."
         )
+    if use_pulleys:
+        description += " Exit pulleys: WireX's pulley kinematics (the <base> frames' z-axes)."
+    if defaulted:
+        description += (
+            f" The <base> of chain(s) {', '.join(defaulted[:5])} gives no radius: WireX's "
+            f"{WIREX_DEFAULT_PULLEY_RADIUS:g} m."
+        )
     data = {
         "name": name or robot.attrib.get("name") or p.stem,
         "description": description,
@@ -304,6 +359,61 @@ def import_wcrfx(
     spec = parse_spec(data, src)
     Robot.from_spec(spec, source=src)
     return spec
+
+
+def _exit_pulley(base, where: str, err: XmlProblem, radius: float | None = None):
+    """The ``exit_pulley`` of a chain's ``<base>`` under WireX's pulley kinematics: None
+    for radius 0 (a straight cable), ``"default"`` when the radius is absent (and
+    ``radius`` not given)."""
+    if radius is None:
+        if "radius" not in base.attrib:
+            return "default"
+        radius = attr_number(base, "radius", where, err)
+    if radius < 0:
+        raise err(where, f"attribute 'radius': expected a pulley radius >= 0 (m), got {radius!r}")
+    if radius == 0:
+        return None
+    given = [k for k in _ORIENTATION_KEYS if k in base.attrib]
+    R = np.eye(3)
+    if given:
+        missing = [k for k in _ORIENTATION_KEYS if k not in base.attrib]
+        if missing:
+            raise err(
+                where,
+                f"orientation: expected all of a11..a33 (WireX takes the identity unless all "
+                f"nine are given), missing {', '.join(missing)}",
+            )
+        R = np.array([attr_number(base, k, where, err) for k in _ORIENTATION_KEYS]).reshape(3, 3)
+        off = float(np.abs(R.T @ R - np.eye(3)).max())
+        if not off <= ROTATION_TOLERANCE:
+            raise err(
+                where,
+                "orientation a11..a33: expected a rotation (orthonormal columns: the pulley "
+                f"frame's axes), got |R^T R - I| = {off:.3g}; cablekit's pulley has no "
+                "counterpart of a sheared or scaled frame",
+            )
+    ep = {"radius": float(radius), "axis": [float(v) for v in R[:, 2]]}
+    if "max_wrap" in base.attrib:  # cablekit's (WireX has no wrap range)
+        ep["max_wrap"] = attr_number(base, "max_wrap", where, err)
+    return ep
+
+
+def pulley_frames(axis) -> np.ndarray:
+    """WireX's base orientations ``R_base = [n0, u x n0, u]`` of swivel axes ``u``: the
+    z-axis is the axis, the x-axis cablekit's zero of the swivel angle.
+
+    Parameters
+    ----------
+    axis : array_like, shape (m, 3)
+        Unit swivel axes in F0.
+
+    Returns
+    -------
+    ndarray, shape (m, 3, 3)
+    """
+    u = np.asarray(axis, dtype=float)
+    n0 = reference_directions(u)
+    return np.stack([n0, np.cross(u, n0), u], axis=-1)
 
 
 def default_home(exits: np.ndarray, plane: str | None) -> list[float]:
@@ -329,7 +439,8 @@ def default_home(exits: np.ndarray, plane: str | None) -> list[float]:
 
 def _user_data(robot, err) -> dict:
     """What cablekit writes in ``<User-Data>`` (the spec's tag for the data of one
-    application): the home pose, gravity and the plane of a planar robot."""
+    application): the home pose, gravity, the plane of a planar robot and whether the
+    exits are pulleys."""
     ud = robot.find("User-Data")
     out: dict = {}
     if ud is None:
@@ -342,6 +453,12 @@ def _user_data(robot, err) -> dict:
     g = ud.find("gravity")
     if g is not None:
         out["gravity"] = _vec(g, f"{w}/<gravity>", err)
+    k = ud.find("kinematics")
+    if k is not None:
+        model = k.attrib.get("model")
+        if model not in ("pulley", "fixed"):
+            raise err(f"{w}/<kinematics>", f"model: expected pulley or fixed, got {model!r}")
+        out["pulleys"] = model == "pulley"
     pl = ud.find("plane")
     if pl is not None:
         name = pl.attrib.get("name")
@@ -372,7 +489,6 @@ def wcrfx_text(robot: Robot) -> tuple[str, list[str]]:
     """
     # The format has the cables' stiffness and the platform's inertia as numbers: a robot
     # file that leaves them out is refused by name rather than written with NaN.
-    robot.refuse_exit_pulleys("a WireX file")
     robot.require("a WireX file", "stiffness", "inertia", "drum_radius")
     lost = []
     if robot.has_loop:
@@ -393,6 +509,10 @@ def wcrfx_text(robot: Robot) -> tuple[str, list[str]]:
     if robot.motion == "translational":
         lost.append("that the orientation is held at R = I (WireX's 3T has no orientation)")
     pattern = _PATTERN_OF[robot.motion]
+    pulleys = robot.has_exit_pulleys
+    if pulleys:
+        lost.extend(_pulley_notes(robot))
+    frames = pulley_frames(robot.exit_pulley_axis)
 
     root = ET.Element("models", version=WCRFX_VERSION)
     rob = ET.SubElement(
@@ -434,7 +554,16 @@ def wcrfx_text(robot: Robot) -> tuple[str, list[str]]:
         if name != str(i + 1):
             ch.set("name", name)
         a, b = robot.exit_points[i], robot.anchors[i]
-        ET.SubElement(ch, "base", x=_fmt(a[0]), y=_fmt(a[1]), z=_fmt(a[2]))
+        base = ET.SubElement(ch, "base", x=_fmt(a[0]), y=_fmt(a[1]), z=_fmt(a[2]))
+        r_i = float(robot.exit_pulley_radius[i])
+        if pulleys and r_i > 0:
+            for key, v in zip(_ORIENTATION_KEYS, frames[i].reshape(9), strict=True):
+                base.set(key, _fmt(v))
+            base.set("radius", _fmt(r_i))
+            if robot.exit_pulley_max_wrap[i] != np.pi:
+                base.set("max_wrap", _fmt(robot.exit_pulley_max_wrap[i]))
+        elif pulleys:
+            base.set("radius", "0.0")  # a straight cable under WireX's pulley kinematics
         ET.SubElement(ch, "platform", x=_fmt(b[0]), y=_fmt(b[1]), z=_fmt(b[2]))
     plat = ET.SubElement(rob, "platform", name=robot.name, mass=_fmt(robot.mass))
     I = robot.inertia
@@ -457,6 +586,9 @@ def wcrfx_text(robot: Robot) -> tuple[str, list[str]]:
     if robot.plane is not None:
         # WireX's planar patterns move in x-y; the plane is cablekit's (User-Data).
         ET.SubElement(ud, "plane", name=robot.plane)
+    if pulleys:
+        # WireX's kinematic model is an application setting, not in the format.
+        ET.SubElement(ud, "kinematics", model="pulley")
     for k, (ea, dia, rho, damp, tmin, _tmax, _vmax) in enumerate(props):
         attrs = {"id": str(k + 1), "name": f"cable-{k + 1}", "stiffness": _fmt(ea)}
         if dia > 0:
@@ -474,6 +606,31 @@ def wcrfx_text(robot: Robot) -> tuple[str, list[str]]:
     ET.indent(root)
     text = '<?xml version="1.0" encoding="utf-8"?>\n' + ET.tostring(root, encoding="unicode")
     return text + "\n", list(dict.fromkeys(lost))
+
+
+def _pulley_notes(robot: Robot) -> list[str]:
+    """What a WireX file of a pulley robot does not carry, and where WireX's pulley model
+    differs at the home pose (docs/interop.md)."""
+    notes = []
+    if np.any(robot.exit_pulley_max_wrap[robot.exit_pulley_radius > 0] != np.pi):
+        notes.append("the pulleys' wrap ranges (max_wrap: an attribute WireX ignores)")
+    # At home: the anchors' distance from the swivel axis h and from the wheel's centre D.
+    B = robot.home_position + robot.anchors @ robot.home_rotation.T
+    g = exit_pulley_geometry(B, robot.exit_points, robot.exit_pulley_axis, robot.exit_pulley_radius)
+    r = robot.exit_pulley_radius
+    d = B - robot.exit_points
+    u = robot.exit_pulley_axis
+    h = np.linalg.norm(d - np.einsum("ij,ij->i", d, u)[:, None] * u, axis=-1)
+    D = np.linalg.norm(B - g.centers, axis=-1)
+    odd = (r > 0) & ((h <= r) | (D < 2 * r))
+    if odd.any():
+        names = ", ".join(robot.cable_names[i] for i in np.flatnonzero(odd)[:5])
+        notes.append(
+            f"at the home pose, cable(s) {names} reach within 2 r of the wheel's centre or "
+            "nearer the swivel axis than r, where WireX's pulley model refuses the pose or "
+            "differs from cablekit's"
+        )
+    return notes
 
 
 def check_wcrfx_text(text: str) -> None:
