@@ -515,20 +515,13 @@ def test_straight_robots_are_unchanged(straight8):
 
 
 # ----------------------------------------------------------------------------- not yet
-def _refusals():
-    from cablekit.interop.wcrfx import wcrfx_text
-
-    return {
-        "a WireX file": lambda r: wcrfx_text(r),
-    }
-
-
-@pytest.mark.parametrize("analysis", list(_refusals()))
-def test_analyses_without_pulleys_refuse_them(pulley8, straight8, analysis):
-    call = _refusals()[analysis]
-    with pytest.raises(InputError, match=f"spatial-8: {analysis} does not model exit pulleys"):
-        call(pulley8)
-    call(straight8)  # the same analysis runs on straight cables
+def test_analyses_without_pulleys_refuse_them(pulley8, straight8):
+    # The paper's Jacobians (the loop's virtual cable) are the one analysis left without
+    # exit pulleys; the refusal names it and comes before its other checks.
+    with pytest.raises(InputError, match="spatial-8: the paper's Jacobians does not model exit"):
+        ck.paper_jacobians(pulley8, [0.0, 0.0, 1.0])
+    with pytest.raises(InputError, match="need a rigid platform with a loop"):
+        ck.paper_jacobians(straight8, [0.0, 0.0, 1.0])  # refused for its own reason
 
 
 @pytest.fixture(scope="module")
