@@ -76,6 +76,8 @@ NOT_RESULTS = {
     "branches, like branch vectors (per-branch codes; inverse kinematics gives the verdict)",
     "cablekit.kernels.catenary.CatenarySolution": "the core's catenary arrays (per-cable "
     "codes; cable_statics and sag_inverse_kinematics give the verdict)",
+    "cablekit.kernels.catenary_pulley.RoutedCatenary": "the core's arrays of catenaries over "
+    "exit pulleys (per-cable codes; cable_statics and sag_inverse_kinematics give the verdict)",
     "cablekit.report.runner.Stage": "the reproduction's machinery",
     "cablekit.report.runner.Context": "the reproduction's machinery",
     "cablekit.report.runner.StageOutput": "the reproduction's machinery",

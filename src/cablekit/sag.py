@@ -41,6 +41,8 @@ from .kernels.catenary import (
     catenary_end_tensions,
     solve_catenary_for_tension,
 )
+from .kernels.catenary_pulley import RoutedCatenary, solve_routed_catenary
+from .kernels.pulley import exit_pulley_geometry
 from .kernels.reference import finish_poses, jacobian_rows, lever_arms, wrench_from_jacobian
 from .kernels.status import Status
 from .kernels.status import labels as status_labels
@@ -99,8 +101,7 @@ def cable_model_of(robot: Robot, cable_model: str | None = None) -> str:
     Raises
     ------
     InputError
-        An unknown model; ``elastic`` or ``catenary`` for cables without stiffness;
-        ``catenary`` for a robot with exit pulleys.
+        An unknown model; ``elastic`` or ``catenary`` for cables without stiffness.
     """
     model = robot.cable_model if cable_model is None else cable_model
     if not isinstance(model, str) or model not in CABLE_MODELS:
@@ -114,11 +115,6 @@ def cable_model_of(robot: Robot, cable_model: str | None = None) -> str:
                 f"{robot.name} does not give for cable(s) {names}: add "
                 "cable_defaults.stiffness (or stiffness per cable)"
             )
-    if model == "catenary" and robot.has_exit_pulleys:
-        raise InputError(
-            f"cable_model: 'catenary' does not model exit pulleys yet ({robot.name} has "
-            "exit_pulley): use 'straight' or 'elastic'"
-        )
     return model
 
 
@@ -614,6 +610,10 @@ def _catenary_statics(
     tlim = np.asarray(robot.motor_torque_limit, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
         t = d / np.where(chord > 0, chord, 1.0)[..., None]
+    route = _Routing.start(robot, flatp, lever) if robot.has_exit_pulleys else None
+    if route is not None:
+        # Over exit pulleys: the straight pulleys' free directions and routed lengths.
+        t, chord = np.array(route.geometry.free_unit), route.geometry.lengths
     tau = np.zeros((N, m))
     code = np.zeros(N, dtype=np.int8)
     H = np.zeros((N, m))
@@ -661,10 +661,14 @@ def _catenary_statics(
         a = a[go]
         if a.size == 0:
             continue
-        sol = _for_tension(x[a], z[a], tau[a], w[a], EA[a], compiled)
-        h, v, st = sol.H, sol.V, sol.status
+        if route is None:
+            sol = _for_tension(x[a], z[a], tau[a], w[a], EA[a], compiled)
+            st, ea = sol.status, e[a]
+        else:
+            sol, st, ea = route.solve(a, tau[a], w[a], EA[a], compiled, up)
+        h, v = sol.H, sol.V
         H[a], V[a], L0[a], cat_code[a] = h, v, sol.L0, st
-        t_new = (h[..., None] * e[a] + v[..., None] * up) / tau[a][..., None]
+        t_new = (h[..., None] * ea + v[..., None] * up) / tau[a][..., None]
         with np.errstate(invalid="ignore"):
             shift_new = catenary_end_tensions(h, v, sol.L0, w[a])[0] - tau[a]
         change = np.maximum(
@@ -681,10 +685,18 @@ def _catenary_statics(
     with np.errstate(all="ignore"):
         residual = np.linalg.norm(np.einsum("nij,nj->ni", W, tau) + we, axis=-1)
     final = CatenarySolution(H, V, L0, cat_code, np.zeros(N), np.zeros(N, dtype=int))
-    out = _catenary_state(final, tau, e, up, w, chord)
+    out = _catenary_state(final, tau, e if route is None else route.horizontal, up, w, chord)
     out["residual"] = residual
+    if route is not None:
+        out["unstretched_lengths"] = route.lengths
     TA, t_exit = out["exit_tensions"], out["exit_directions"]
     regular = (code == Status.OK) | (code == Status.OUT_OF_BOUNDS) | (code == Status.INFEASIBLE)
+    if route is not None:
+        # A degenerate routed branch (the anchor on a swivel axis or inside a wheel) is
+        # singular, as in the straight statics over pulleys.
+        degenerate = (cat_code == Status.DEGENERATE).any(axis=-1) | route.degenerate
+        code[degenerate & regular] = Status.SINGULAR
+        regular &= ~degenerate
     cat_bad = regular & (cat_code != Status.OK).any(axis=-1)
     code[cat_bad] = np.where(
         (cat_code[cat_bad] == Status.NON_FINITE).any(axis=-1),
@@ -701,9 +713,53 @@ def _catenary_statics(
     failed = ~regular
     for arr in (tau, residual):
         arr[failed] = 0.0
-    for arr in (H, V, L0, TA, t_exit, out["anchor_directions"]):
+    for arr in (H, V, L0, TA, t_exit, out["anchor_directions"], out["unstretched_lengths"]):
         arr[failed | no_cable] = 0.0
     return _result(robot, "catenary", method, out, code, iterations, batch)
+
+
+class _Routing:
+    """The tangent points of the catenary statics over exit pulleys (N poses), carried from
+    one fixed-point iteration to the next (each solve starts from the last one's)."""
+
+    def __init__(self, robot: Robot, B: np.ndarray):
+        self.robot = robot
+        self.B = B
+        self.geometry = g = exit_pulley_geometry(
+            B, robot.exit_points, robot.exit_pulley_axis, robot.exit_pulley_radius
+        )
+        pulley = robot.exit_pulley_radius > 0
+        self.degenerate = (pulley & (g.status == Status.DEGENERATE)).any(axis=-1)
+        self.T = np.array(g.tangent_points)
+        self.e = np.array(g.swivel_direction)
+        self.wrap = np.array(g.wrap)
+        N, m = g.lengths.shape
+        self.horizontal = np.zeros((N, m, 3))
+        self.lengths = np.zeros((N, m))
+
+    @classmethod
+    def start(cls, robot: Robot, flatp, lever) -> _Routing:
+        return cls(robot, flatp[:, None, :] + lever)
+
+    def solve(self, a, tau, w, EA, compiled: bool, up):
+        """The routed catenaries of poses ``a`` with anchor tensions ``tau``: the free
+        catenaries, per-cable statuses and the free spans' horizontal directions."""
+        r = self.robot
+        rc: RoutedCatenary = solve_routed_catenary(
+            self.B[a],
+            r.exit_points,
+            r.exit_pulley_axis,
+            r.exit_pulley_radius,
+            up,
+            tau,
+            w,
+            EA,
+            start=(self.T[a], self.e[a], self.wrap[a]),
+            solver=lambda x, z, T, w_, EA_: _for_tension(x, z, T, w_, EA_, compiled),
+        )
+        self.T[a], self.e[a], self.wrap[a] = rc.tangent_points, rc.swivel_direction, rc.wrap
+        self.horizontal[a], self.lengths[a] = rc.horizontal, rc.unstretched_lengths
+        return rc.free, rc.status, rc.horizontal
 
 
 def sag_inverse_kinematics(
@@ -779,8 +835,22 @@ def sag_inverse_kinematics(
         return _result(robot, cm, "given", out, code, np.zeros(N, dtype=int), batch)
     w = np.broadcast_to(robot.linear_density * float(np.linalg.norm(robot.gravity)), (N, m))
     EA = np.broadcast_to(robot.stiffness, (N, m))
-    sol = _for_tension(x, z, flatT, w, EA, N >= NUMBA_MIN_BATCH)
-    out = _catenary_state(sol, flatT, e, up, w, chord)
+    compiled = N >= NUMBA_MIN_BATCH
+    if robot.has_exit_pulleys:
+        # Over exit pulleys: the tangent points where the catenaries leave the wheels
+        # (cablekit.kernels.catenary_pulley); a wrap beyond the pulley's range is
+        # unreachable, as in the straight inverse kinematics.
+        route = _Routing.start(robot, flatp, lever_arms(flatR, robot.anchors))
+        sol, st, e = route.solve(slice(None), flatT, w, EA, compiled, up)
+        out = _catenary_state(sol, flatT, e, up, w, route.geometry.lengths)
+        out["unstretched_lengths"] = route.lengths
+        st = np.array(st)
+        beyond = (route.wrap > robot.exit_pulley_max_wrap) & (robot.exit_pulley_radius > 0)
+        st[(st == Status.OK) & beyond] = Status.UNREACHABLE
+    else:
+        sol = _for_tension(x, z, flatT, w, EA, compiled)
+        out = _catenary_state(sol, flatT, e, up, w, chord)
+        st = sol.status
     out["residual"] = sol.residual.max(axis=-1)
-    code = _worst(sol.status)
+    code = _worst(st)
     return _result(robot, cm, "given", out, code, sol.iterations.max(axis=-1), batch)

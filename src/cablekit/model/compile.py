@@ -501,17 +501,6 @@ def _check_statics(spec: RobotSpec, problems: Problems) -> None:
                         "(N); give it here or in cable_defaults.stiffness",
                     )
                 )
-    if st.cable_model == "catenary":
-        for i, c in enumerate(spec.cables):
-            if (c.exit_pulley or spec.cable_defaults.exit_pulley) is not None:
-                problems.append(
-                    (
-                        f"cables[{i}].exit_pulley",
-                        "statics.cable_model 'catenary' does not model exit pulleys yet; "
-                        "remove exit_pulley or use cable_model 'straight' or 'elastic'",
-                    )
-                )
-                break
 
 
 def _bounds(spec: RobotSpec, problems: Problems) -> tuple:
