@@ -291,3 +291,12 @@ def test_frames_are_rotations_with_the_axis_last():
     )
     np.testing.assert_allclose(np.linalg.det(F), 1.0, atol=1e-14)
     np.testing.assert_array_equal(F[:, :, 2], u)
+
+
+def test_export_names_cables_where_wirex_model_differs_at_home(tmp_path):
+    r = _pulley_robots()["large-8-pulleys"]
+    assert not [x for x in export_wcrfx(r, tmp_path / "a.wcrfx")[1] if "home pose" in x]
+    # A wheel so large that the home anchor of cable 1 lies within 2 r of its centre.
+    big = r.replace(exit_pulley_radius=np.r_[4.0, r.exit_pulley_radius[1:]])
+    lost = export_wcrfx(big, tmp_path / "b.wcrfx")[1]
+    assert any("at the home pose, cable(s) 1 reach within 2 r" in x for x in lost), lost

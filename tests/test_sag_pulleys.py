@@ -257,3 +257,19 @@ def test_a_wrap_beyond_the_range_is_unreachable(robot):
     tight = robot.replace(exit_pulley_max_wrap=np.full(8, 0.5))
     ik = ck.sag_inverse_kinematics(tight, POSITIONS[:1], tensions=np.full((1, 8), 300.0))
     assert ik.status[0] == "unreachable" and np.isfinite(ik.unstretched_lengths).all()
+
+
+def test_cli_statics_and_ik_with_catenaries_over_pulleys(capsys):
+    import json
+
+    from cablekit.cli import main
+
+    path = str(EXAMPLES / "ipanema-8-pulleys.yaml")
+    assert main(["statics", path, "--position", "3", "1.5", "2", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    res = ck.cable_statics(ck.load_robot(path), [3.0, 1.5, 2.0])
+    assert out["status"] == "ok"
+    assert main(["ik", path, "--position", "3", "1.5", "2", "--json"]) == 0
+    ik = json.loads(capsys.readouterr().out)
+    np.testing.assert_allclose(ik["sag_unstretched_lengths"], res.unstretched_lengths)
+    np.testing.assert_allclose(ik["sag_exit_tensions"], res.exit_tensions)
