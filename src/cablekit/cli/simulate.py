@@ -158,6 +158,13 @@ def register(app: typer.Typer) -> None:
             "less the cables' stretch), or the rigid lengths. Default: --pretension for one "
             "run, --no-pretension for --samples (the paper's set-up, docs/simulation.md).",
         ),
+        cable_model: str | None = typer.Option(
+            None,
+            "--cable-model",
+            help="straight, elastic or catenary (default: the robot file's "
+            "statics.cable_model): the straight spring (straight and elastic alike) or the "
+            "elastic catenary, quasi-static (docs/simulation.md).",
+        ),
         out: Path | None = typer.Option(None, "--out", help="Write results into this folder."),
         duration: float | None = typer.Option(
             None, "--duration", help="Simulate only the first SECONDS of the trajectory."
@@ -178,7 +185,7 @@ def register(app: typer.Typer) -> None:
         JSON keys: max_roll_deg, max_pitch_deg, max_yaw_deg, max_tilt_deg, slack_events,
         simulated_s, wall_s, real_time_factor (with --samples, each as {mean, p95, max}).
         """
-        from ..simulation import ErrorModel, monte_carlo, simulate
+        from ..simulation import ErrorModel, SimulationOptions, monte_carlo, simulate
         from ..simulation.result import SUMMARY_KEYS
 
         if reference == (trajectory is not None):
@@ -203,6 +210,10 @@ def register(app: typer.Typer) -> None:
             kind = "simulation" if samples is None else "monte-carlo"
             check_output(out, kind, force=force, label="--out")
         r = load(robot)
+        if cable_model is not None:
+            from ..simulation.catenary import check_catenary
+
+            check_catenary(r, cable_model, "--cable-model")
         if reference:
             from ..trajectory import reference_trajectory
             from ..trajectory.reference import check_reference_robot
@@ -214,6 +225,9 @@ def register(app: typer.Typer) -> None:
                 raise InputError(f"--trajectory: no such file: {trajectory}")
             traj = load_trajectory_file(trajectory, r)
         if samples is not None:
+            opts = SimulationOptions(
+                duration=duration, dt=dt, pretension=bool(pretension), cable_model=cable_model
+            )
             mc = monte_carlo(
                 r,
                 traj,
@@ -221,9 +235,7 @@ def register(app: typer.Typer) -> None:
                 samples,
                 seed=seed,
                 workers=workers,
-                duration=duration,
-                dt=dt,
-                pretension=pretension,
+                options=opts,
             )
             summary = mc.summary()
             if out is not None:
@@ -240,10 +252,16 @@ def register(app: typer.Typer) -> None:
                     duration=duration,
                     dt=dt,
                     pretension=pretension is not False,
+                    cable_model=cable_model,
                 )
             else:
                 res = simulate(
-                    r, traj, duration=duration, dt=dt, pretension=pretension is not False
+                    r,
+                    traj,
+                    duration=duration,
+                    dt=dt,
+                    pretension=pretension is not False,
+                    cable_model=cable_model,
                 )
             full = res.summary()
             summary = {k: full[k] for k in SUMMARY_KEYS}

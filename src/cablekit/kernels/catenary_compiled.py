@@ -1,9 +1,14 @@
-"""Compiled twin of :func:`cablekit.kernels.catenary.solve_catenary_for_tension`.
+"""Compiled twins of :func:`cablekit.kernels.catenary.solve_catenary_for_tension` and
+:func:`cablekit.kernels.catenary.solve_catenary`.
 
 The same closed forms without cancellation, the same starting values and the same damped
-Newton iteration on (theta, L0), one cable at a time in a sequential ``nogil`` loop; the
-hot step of the catenary statics' fixed point (every iteration solves every cable of every
-pose). The test suite checks it against the NumPy reference on random cables.
+Newton iterations (on (theta, L0), and on (H, V)), one cable at a time in a sequential
+``nogil`` loop. The first is the hot step of the catenary statics' fixed point (every
+iteration solves every cable of every pose); the second, :func:`solve_spans_one`, that of
+the elastic simulation with catenary cables (every right-hand side solves every cable),
+which can start from a previous solution (``H0 > 0``: the last step's or stage's) and falls
+back to the cold start of the reference when that does not converge. The test suite checks
+both against the NumPy reference on random cables.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from numba import njit
 from .catenary import _THETA_MAX, MAX_ITERATIONS, SPAN_RTOL
 from .status import Status
 
-__all__ = ["solve_for_tension_batch"]
+__all__ = ["solve_for_tension_batch", "solve_spans_one", "solve_spans_batch"]
 
 _OK = int(Status.OK)
 _INFEASIBLE = int(Status.INFEASIBLE)
@@ -183,3 +188,197 @@ def solve_for_tension_batch(x, z, T, w, EA, max_iterations: int = MAX_ITERATIONS
         out[:, 4],
         out[:, 5].astype(int),
     )
+
+
+# ------------------------------------------------------------------ spans -> (H, V)
+@njit(cache=True, nogil=True)
+def _start(x, z, L0, w, EA):
+    """Starting forces of :func:`cablekit.kernels.catenary._start`, one cable."""
+    chord = math.hypot(x, z)
+    c = w * L0
+    slack = L0 * L0 > chord * chord
+    lam = 0.2
+    if slack and x > 0.0:
+        lam = math.sqrt(max(3.0 * ((L0 * L0 - z * z) / (x * x) - 1.0), 0.0))
+    lam = min(max(lam, 0.2), 1e6)
+    H_p = abs(w * x / (2.0 * lam))
+    V_p = 0.5 * w * (z / math.tanh(lam) + L0)
+    stretch = 0.0 if math.isinf(EA) else EA * (chord / L0 - 1.0)
+    T = max(stretch, 0.0)
+    inv_chord = 1.0 / chord if chord > 0.0 else 1.0
+    H_t = T * x * inv_chord
+    V_t = T * z * inv_chord + 0.5 * c
+    if slack:
+        H0, V0 = H_p, V_p
+    elif H_t >= H_p:
+        H0, V0 = H_t, V_t
+    else:
+        H0, V0 = H_p, V_p
+    if not (math.isfinite(H0) and H0 > 0.0):
+        H0 = max(c, 1e-9)
+    if not math.isfinite(V0):
+        V0 = 0.5 * c
+    return H0, V0
+
+
+@njit(cache=True, nogil=True)
+def _vertical(z, L0, w, EA):
+    """``(V, ok)`` of a vertical cable (:func:`cablekit.kernels.catenary._vertical`)."""
+    c = w * L0
+    k = 0.0 if math.isinf(EA) else L0 / EA
+    k0 = 0.5 * c * k
+    z_low = -L0 - k0
+    z_high = c * k - k0 + L0
+    if z >= z_high:
+        if k == 0.0:
+            return 0.0, False
+        return (z + k0 - L0) / k, True
+    if z <= z_low:
+        if k == 0.0:
+            return 0.0, False
+        return (z + k0 + L0) / k, True
+    if c <= 0.0:
+        return 0.0, False
+    return (z + k0 + L0) / (k + 2.0 * L0 / c), True
+
+
+@njit(cache=True, nogil=True)
+def _newton_spans(x, z, L0, w, EA, H, V, tol, max_iterations):
+    """Damped Newton on the spans from (H, V), as :func:`cablekit.kernels.catenary._newton`.
+
+    Returns H, V, residual, iterations."""
+    xs, zs = _spans(H, V, L0, w, EA)
+    ex = xs - x
+    ez = zs - z
+    r = max(abs(ex), abs(ez))
+    it = 0
+    while not (r <= tol) and it < max_iterations:
+        _, _, J11, J12, J21, J22, _, _ = _partials(H, V, L0, w, EA)
+        det = J11 * J22 - J12 * J21
+        dH = -(J22 * ex - J12 * ez) / det
+        dV = -(-J21 * ex + J11 * ez) / det
+        if not math.isfinite(dH):
+            dH = 0.0
+        if not math.isfinite(dV):
+            dV = 0.0
+        step = 1.0
+        if H + dH < 0.1 * H:
+            step = 0.9 * H / abs(dH)
+        Hn, Vn, rn = H, V, r
+        for _ in range(30):
+            Hn = H + step * dH
+            Vn = V + step * dV
+            xs, zs = _spans(Hn, Vn, L0, w, EA)
+            rn = max(abs(xs - x), abs(zs - z))
+            if rn < r or rn <= tol:
+                break
+            step *= 0.5
+        it += 1
+        if not (rn < r or rn <= tol):
+            break  # stuck: keep the last iterate
+        H, V, r = Hn, Vn, rn
+        ex = xs - x
+        ez = zs - z
+    return H, V, r, it
+
+
+@njit(cache=True, nogil=True)
+def solve_spans_one(x, z, L0, w, EA, H0, V0, max_iterations):
+    """End forces of one catenary from its spans (:func:`cablekit.kernels.catenary.solve_catenary`).
+
+    Parameters
+    ----------
+    x, z, L0, w, EA : float
+        Spans (m), unstretched length (m), weight per length (N/m), stiffness (N).
+    H0, V0 : float
+        A starting point (N), e.g. the previous solution; ``H0 <= 0`` (or not finite): the
+        reference's cold start. A warm start that does not converge is retried cold.
+    max_iterations : int
+
+    Returns
+    -------
+    H, V : float
+        N (0 where the status is a failure other than ``not-converged``).
+    status : int
+        :class:`~cablekit.kernels.status.Status` code, as the reference.
+    residual : float
+        m.
+    iterations : int
+    """
+    finite = (
+        math.isfinite(x)
+        and math.isfinite(z)
+        and math.isfinite(L0)
+        and math.isfinite(w)
+        and not math.isnan(EA)
+    )
+    if not finite:
+        return 0.0, 0.0, _NON_FINITE, 0.0, 0
+    if L0 <= 0.0 or w < 0.0 or EA <= 0.0 or x < 0.0:
+        return 0.0, 0.0, _INFEASIBLE, 0.0, 0
+    chord = math.hypot(x, z)
+    scale = max(L0, chord)
+    if chord <= 1e-14 * max(L0, 1e-300):
+        return 0.0, 0.0, _DEGENERATE, 0.0, 0
+    if x <= 1e-13 * scale:
+        V, ok = _vertical(z, L0, w, EA)
+        if ok and math.isfinite(V):
+            return 0.0, V, _OK, 0.0, 0
+        return 0.0, 0.0, _INFEASIBLE, 0.0, 0
+    if math.isinf(EA) and L0 <= chord:
+        return 0.0, 0.0, _INFEASIBLE, 0.0, 0
+    if w == 0.0 and L0 >= chord:
+        return 0.0, 0.0, _INFEASIBLE, 0.0, 0
+    tol = SPAN_RTOL * scale
+    it_warm = 0
+    if math.isfinite(H0) and H0 > 0.0 and math.isfinite(V0):
+        H, V, r, it_warm = _newton_spans(x, z, L0, w, EA, H0, V0, tol, max_iterations)
+        if r <= tol and math.isfinite(H) and math.isfinite(V):
+            return H, V, _OK, r, it_warm
+    Hs, Vs = _start(x, z, L0, w, EA)
+    H, V, r, it = _newton_spans(x, z, L0, w, EA, Hs, Vs, tol, max_iterations)
+    if not (math.isfinite(H) and math.isfinite(V)):
+        return 0.0, 0.0, _NON_FINITE, 0.0, it + it_warm
+    return H, V, (_OK if r <= tol else _NOT_CONVERGED), r, it + it_warm
+
+
+@njit(cache=True, nogil=True)
+def _spans_batch(x, z, L0, w, EA, H0, V0, max_iterations, out):
+    for i in range(x.size):
+        H, V, st, r, it = solve_spans_one(
+            x[i], z[i], L0[i], w[i], EA[i], H0[i], V0[i], max_iterations
+        )
+        out[i, 0] = H
+        out[i, 1] = V
+        out[i, 2] = st
+        out[i, 3] = r
+        out[i, 4] = it
+
+
+def solve_spans_batch(x, z, L0, w, EA, H0=None, V0=None, max_iterations: int = MAX_ITERATIONS):
+    """:func:`solve_spans_one` over flat arrays (N,) each (the test of the compiled twin).
+
+    Parameters
+    ----------
+    x, z, L0, w, EA : ndarray, shape (N,)
+        As :func:`cablekit.kernels.catenary.solve_catenary`.
+    H0, V0 : ndarray, shape (N,), optional
+        Starting forces (N); default the cold start.
+    max_iterations : int
+
+    Returns
+    -------
+    H, V : ndarray (N,)
+        N.
+    status : ndarray (N,) of int8
+    residual : ndarray (N,)
+        m.
+    iterations : ndarray (N,) of int
+    """
+    args = [np.ascontiguousarray(np.asarray(a, dtype=float).reshape(-1)) for a in (x, z, L0, w, EA)]
+    n = args[0].size
+    h0 = np.zeros(n) if H0 is None else np.ascontiguousarray(np.asarray(H0, float).reshape(-1))
+    v0 = np.zeros(n) if V0 is None else np.ascontiguousarray(np.asarray(V0, float).reshape(-1))
+    out = np.empty((n, 5))
+    _spans_batch(*args, h0, v0, int(max_iterations), out)
+    return out[:, 0], out[:, 1], out[:, 2].astype(np.int8), out[:, 3], out[:, 4].astype(int)

@@ -3,6 +3,8 @@
 - :mod:`.dynamics`: the model (6-DOF platform, embedded pulley, elastic unilateral
   Kelvin-Voigt cables, gravity) and its NumPy right-hand side;
 - :mod:`.kernels`: the compiled right-hand side and fixed-step RK4 integrator (Numba);
+- :mod:`.catenary`, :mod:`.catenary_kernels`: catenary cables (``cable_model="catenary"``):
+  their forces, energy and tangent stiffness, and their compiled integrator;
 - :mod:`.stiffness`: stiffness and mass matrices, natural frequencies;
 - :mod:`.equilibrium`: static equilibrium by minimum potential energy, tilt compliance;
 - :mod:`.simulator`: drums driven by motor angles through the transmission, :func:`simulate`;

@@ -48,7 +48,9 @@ The model (derived in ``docs/simulation.md``):
   ``Q_alpha`` only; of the ``environment`` form it also adds ``gamma n`` to ``M_b``.
 
 Only this module and :mod:`cablekit.simulation.kernels` (the compiled twin, tested against
-it) evaluate the right-hand side.
+it) evaluate the right-hand side; with catenary branches (``cable_model="catenary"``) the
+branch forces are those of :mod:`cablekit.simulation.catenary` and the compiled twin
+:mod:`cablekit.simulation.catenary_kernels`.
 """
 
 from __future__ import annotations
@@ -121,6 +123,9 @@ class DynamicsModel:
         ``(radius (m,), unit axis (m, 3), reference directions (m, 3), max_wrap (m,),
         coordinate extent)`` of the swivel pulleys at the exits
         (:func:`cablekit.kernels.routing.pulley_branch`); None for straight branches.
+    catenary : tuple or None
+        ``(w (m,), up (3,))``: the weight per length (N/m) and the unit vertical of catenary
+        branches (:mod:`cablekit.simulation.catenary`); None for the straight spring.
     """
 
     robot: Robot
@@ -141,6 +146,7 @@ class DynamicsModel:
     gamma: float
     environment_load: bool
     exit_pulleys: tuple | None = None
+    catenary: tuple | None = None
 
     @property
     def n_cables(self) -> int:
@@ -180,7 +186,13 @@ def _check_nonnegative(values, name: str, *, strict: bool) -> np.ndarray:
     return a
 
 
-def dynamics_model(robot: Robot, *, gamma: float = 0.0, pulley_load: str | None = None):
+def dynamics_model(
+    robot: Robot,
+    *,
+    gamma: float = 0.0,
+    pulley_load: str | None = None,
+    cable_model: str = "straight",
+):
     """Collect and validate the dynamic parameters of a robot.
 
     Parameters
@@ -190,6 +202,10 @@ def dynamics_model(robot: Robot, *, gamma: float = 0.0, pulley_load: str | None 
         Constant pulley load (N m).
     pulley_load : {'platform', 'environment'}, optional
         Default: the robot's ``pulley_load``.
+    cable_model : {'straight', 'elastic', 'catenary'}
+        The branches' model: the straight spring (``straight`` and ``elastic`` alike: the
+        simulation's cables are always elastic) or the elastic catenary
+        (:mod:`cablekit.simulation.catenary`); None: the robot's.
 
     Returns
     -------
@@ -202,6 +218,12 @@ def dynamics_model(robot: Robot, *, gamma: float = 0.0, pulley_load: str | None 
         non-positive-definite inertia.
     """
     robot.require("the elastic simulation", "stiffness")
+    catenary = None
+    if cable_model != "straight":
+        from .catenary import catenary_parameters, check_catenary
+
+        if check_catenary(robot, cable_model) == "catenary":
+            catenary = catenary_parameters(robot)
     if robot.is_rigid_body:
         robot.require("the elastic simulation", "inertia")
     ea = _check_nonnegative(robot.stiffness, "stiffness", strict=True)
@@ -249,6 +271,7 @@ def dynamics_model(robot: Robot, *, gamma: float = 0.0, pulley_load: str | None 
         gamma=gamma,
         environment_load=load == "environment",
         exit_pulleys=_exit_pulleys(robot, np.asarray(robot.anchors, dtype=float) - com),
+        catenary=catenary,
     )
 
 
@@ -488,6 +511,10 @@ def cable_state(model: DynamicsModel, y, rho, rho_rate) -> CableState:
     rho, rho_rate : array_like, shape (..., m)
         Paid-out lengths and their rates (m, m/s).
     """
+    if model.catenary is not None:
+        from .catenary import cable_state as catenary_state
+
+        return catenary_state(model, y, rho, rho_rate)[0]
     y = np.asarray(y, dtype=float)
     R = rotation_from_quaternion(y[..., 3:7])
     w = np.einsum("...ij,...j->...i", R, y[..., 10:13])  # angular velocity in F0
@@ -589,8 +616,14 @@ def energy(model: DynamicsModel, y, rho) -> np.ndarray:
     if model.has_pulley:
         kin = kin + 0.5 * model.pulley_inertia * (wb @ model.pulley_axis + y[..., 14]) ** 2
     grav = -model.mass * (y[..., 0:3] @ model.gravity)
-    s = np.maximum(cs.stretch, 0.0)
-    elastic = (0.5 * model.stiffness * s * s / cs.free_lengths).sum(axis=-1)
+    if model.catenary is not None:
+        # The catenaries' strain and weight (absolute heights), cablekit.simulation.catenary.
+        from .catenary import cable_state as catenary_state
+
+        elastic = catenary_state(model, y, rho, np.zeros_like(cs.free_lengths))[1].energy.sum(-1)
+    else:
+        s = np.maximum(cs.stretch, 0.0)
+        elastic = (0.5 * model.stiffness * s * s / cs.free_lengths).sum(axis=-1)
     work = 0.0
     if model.has_pulley and model.gamma != 0.0 and not model.environment_load:
         # A constant pulley load of the platform form is conservative: potential -gamma alpha.

@@ -30,7 +30,7 @@ from ..kinematics import inverse_kinematics, paid_out_from_drum_angles
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
 from ..spatial import rpy_from_rotation
-from .stiffness import branch_forces, generalized_forces, stiffness_matrix
+from .stiffness import _catenary, branch_forces, generalized_forces, stiffness_matrix
 
 __all__ = [
     "EquilibriumResult",
@@ -42,8 +42,15 @@ __all__ = [
 ]
 
 
-def potential_energy(robot: Robot, position, rotation, alpha, *, paid_out, gamma=0.0):
-    """Potential energy (J) of poses, shape (...) (see the module docstring)."""
+def potential_energy(
+    robot: Robot, position, rotation, alpha, *, paid_out, gamma=0.0, cable_model: str = "straight"
+):
+    """Potential energy (J) of poses, shape (...) (see the module docstring); with
+    ``cable_model="catenary"`` the catenaries' (:mod:`cablekit.simulation.catenary`)."""
+    if _catenary(robot, cable_model):
+        from . import catenary
+
+        return catenary.potential_energy(robot, position, rotation, alpha, paid_out, gamma)
     bf = branch_forces(robot, position, rotation, alpha, paid_out=paid_out)
     s = np.maximum(bf.stretch, 0.0)
     elastic = (0.5 * robot.stiffness * s * s / bf.free_lengths).sum(axis=-1)
@@ -181,6 +188,7 @@ def static_equilibrium(
     pulley_load: str | None = None,
     tolerance: float = 1e-9,
     max_iterations: int = 200,
+    cable_model: str = "straight",
 ) -> EquilibriumResult:
     """Minimum-potential-energy equilibrium for fixed drums.
 
@@ -201,11 +209,17 @@ def static_equilibrium(
     tolerance : float
         On the generalised force, relative to the weight (and weight x size for moments).
     max_iterations : int
+    cable_model : {'straight', 'elastic', 'catenary'}
+        The straight spring (``straight``, ``elastic``) or the elastic catenary
+        (:mod:`cablekit.simulation.catenary`: its potential, forces and tangent stiffness;
+        ``tensions`` are then the anchor-end tensions and ``slack`` the branches that
+        hold no more than their own weight); None: the robot's.
 
     Returns
     -------
     EquilibriumResult
-        ``success`` False (with a status) when the search did not converge.
+        ``success`` False (with a status) when the search did not converge (also when a
+        catenary has no solution at the best pose found).
     """
     rho = np.asarray(paid_out, dtype=float)
     if rho.shape != (robot.n_cables,):
@@ -221,13 +235,20 @@ def static_equilibrium(
     conservative = not (load == "environment" and gamma != 0.0)
     scale = _scale(robot)
     n = 7 if robot.has_loop else 6
+    cm = "catenary" if _catenary(robot, cable_model) else "straight"
 
     def evaluate(p, R, a):
-        w = generalized_forces(robot, p, R, a, paid_out=rho, gamma=gamma, pulley_load=load)
+        w = generalized_forces(
+            robot, p, R, a, paid_out=rho, gamma=gamma, pulley_load=load, cable_model=cm
+        )
         if conservative:
-            merit = float(potential_energy(robot, p, R, a, paid_out=rho, gamma=gamma))
+            merit = float(
+                potential_energy(robot, p, R, a, paid_out=rho, gamma=gamma, cable_model=cm)
+            )
         else:
             merit = float(np.sum((w / scale) ** 2))
+        if not (np.all(np.isfinite(w)) and np.isfinite(merit)):
+            merit = np.inf  # a catenary without a solution: a step to reject
         return w, merit
 
     w, merit = evaluate(p, R, a)
@@ -244,7 +265,9 @@ def static_equilibrium(
             status = Status.OK.label
             it -= 1
             break
-        K = stiffness_matrix(robot, p, R, a, paid_out=rho, gamma=gamma, pulley_load=load)
+        K = stiffness_matrix(
+            robot, p, R, a, paid_out=rho, gamma=gamma, pulley_load=load, cable_model=cm
+        )
         H = 0.5 * (K + K.T)[:n, :n]
         accepted = False
         for _ in range(40):
@@ -280,18 +303,29 @@ def static_equilibrium(
     # re-orthonormalise the rotation
     U, _, Vt = np.linalg.svd(R)
     R = U @ Vt
-    bf = branch_forces(robot, p, R, a, paid_out=rho)
-    K = stiffness_matrix(robot, p, R, a, paid_out=rho, gamma=gamma, pulley_load=load)
+    if cm == "catenary":
+        from .catenary import robot_branches
+
+        cb = robot_branches(robot, p, R, a, paid_out=rho)[0]
+        tensions, slack = cb.tension, ~cb.taut
+        if np.any(cb.status != Status.OK):
+            status = Status.NOT_CONVERGED.label
+    else:
+        bf = branch_forces(robot, p, R, a, paid_out=rho)
+        tensions, slack = bf.tensions, ~bf.taut
+    K = stiffness_matrix(
+        robot, p, R, a, paid_out=rho, gamma=gamma, pulley_load=load, cable_model=cm
+    )
     return EquilibriumResult(
         position=p,
         rotation=R,
         rpy=rpy_from_rotation(R),
         alpha=a,
-        tensions=bf.tensions,
-        slack=~bf.taut,
+        tensions=tensions,
+        slack=slack,
         stiffness=K,
         residual=w,
-        energy=float(potential_energy(robot, p, R, a, paid_out=rho, gamma=gamma)),
+        energy=float(potential_energy(robot, p, R, a, paid_out=rho, gamma=gamma, cable_model=cm)),
         success=status == Status.OK.label,
         status=status,
         iterations=it,

@@ -29,6 +29,7 @@ from ..kernels.status import Status
 from ..kinematics import inverse_kinematics, radius_for_reachability
 from ..model.robot import Robot
 from ..orientation import held_rotation, robot_rotates
+from ..sag import CABLE_MODELS
 from ..spatial import rpy_from_rotation
 from ..statics import solve_tensions
 from ..trajectory import TrajectorySample, joint_space_profile
@@ -37,7 +38,7 @@ from .dynamics import Drive, cable_state, dynamics_model, pose_from_state, rhs, 
 from .equilibrium import static_equilibrium
 from .kernels import integrate_kernel
 from .result import SimulationResult
-from .stiffness import modal_analysis
+from .stiffness import _catenary, modal_analysis
 
 __all__ = [
     "SimulationOptions",
@@ -84,6 +85,10 @@ class SimulationOptions:
     pretension : bool
         Command the free lengths that give the planned tensions (the rigid lengths less
         the stretch, :func:`drive_from_trajectory`); False: the rigid lengths.
+    cable_model : {'straight', 'elastic', 'catenary'} or None
+        The cables: the straight spring (``straight`` and ``elastic``) or the elastic
+        catenary (:mod:`cablekit.simulation.catenary`); None: the robot file's
+        (``statics.cable_model``), as for the statics and inverse kinematics.
     """
 
     duration: float | None = None
@@ -96,6 +101,7 @@ class SimulationOptions:
     rtol: float = 1e-9
     budget: _budget.Budget | None = None
     pretension: bool = True
+    cable_model: str | None = None
 
     def __post_init__(self):
         _check_options(
@@ -105,6 +111,11 @@ class SimulationOptions:
         _budget.as_budget(self.budget)
         if not isinstance(self.pretension, (bool, np.bool_)):
             raise InputError(f"pretension: expected True or False, got {self.pretension!r}")
+        if self.cable_model is not None and self.cable_model not in CABLE_MODELS:
+            raise InputError(
+                f"cable_model: expected one of {list(CABLE_MODELS)} or None, got "
+                f"{self.cable_model!r}"
+            )
 
     def as_kwargs(self) -> dict:
         """The fields as keyword arguments of :func:`simulate`."""
@@ -213,6 +224,7 @@ def drive_from_trajectory(
     pretension: bool = False,
     gamma: float = 0.0,
     pulley_load: str | None = None,
+    cable_model: str = "straight",
 ):
     """Drum commands (paid-out lengths of the actual robot) for a trajectory.
 
@@ -249,6 +261,13 @@ def drive_from_trajectory(
         Constant pulley load (N m) of the planned tensions.
     pulley_load : {'platform', 'environment'}, optional
         Its form; default the robot's.
+    cable_model : {'straight', 'elastic', 'catenary'}
+        The model of the compensation: with ``catenary``, the commanded free lengths are
+        the catenaries' unstretched lengths at the planned equilibrium
+        (:func:`cablekit.simulation.catenary.catenary_set_points`: the static equilibrium
+        of :func:`cablekit.cable_statics` with the d'Alembert loads, whose lengths are
+        those of :func:`cablekit.sag_inverse_kinematics` at its tensions), their rates by
+        central differences; None: the robot's.
 
     Returns
     -------
@@ -297,7 +316,13 @@ def drive_from_trajectory(
         * np.asarray(s.alpha_rate, dtype=float)[:, None]
     )
     rho_cmd = ik.cable_lengths
-    if pretension:
+    if pretension and cable_model != "straight" and _catenary(nominal, cable_model):
+        from .catenary import catenary_set_points
+
+        cat = catenary_set_points(nominal, s, R, rho_cmd, gamma=gamma, pulley_load=pulley_load)
+        rho_dot = rho_dot + np.gradient(cat - rho_cmd, t, axis=0, edge_order=2)
+        rho_cmd = cat
+    elif pretension:
         tau = planned_tensions(nominal, s, R, gamma=gamma, pulley_load=pulley_load)
         ea = nominal.stiffness
         stretch = ik.branch_lengths * tau / (ea + tau)
@@ -407,6 +432,17 @@ def default_step(highest_angular_frequency: float, stiffening: float = 1.0) -> f
     return min(STEP_FACTOR / w, 1e-3)
 
 
+def _stop_message(code: int, t_stop: float, dt: float, f_max: float, stiffening: float) -> str:
+    """The message of a run stopped by the kernel's check ``code`` at ``t_stop``."""
+    if code == Status.FREE_FALL:
+        return (
+            f"free fall from t = {t_stop - FREE_FALL_LIMIT:.4g} s: every cable slack for "
+            f"more than {FREE_FALL_LIMIT} s (the drums pay out more cable than the pose "
+            "needs); the run was stopped"
+        )
+    return _advice(Status(code).label, t_stop, dt, f_max, stiffening)
+
+
 def _advice(status: str, t_stop: float, dt: float, f_max: float, stiffening: float) -> str:
     safe = default_step(2 * np.pi * f_max, stiffening)
     return (
@@ -432,6 +468,7 @@ def simulate(
     rtol: float = 1e-9,
     budget: _budget.Budget | None = None,
     pretension: bool = True,
+    cable_model: str | None = None,
     options: SimulationOptions | None = None,
 ) -> SimulationResult:
     """Simulate the elastic robot along a trajectory.
@@ -475,8 +512,11 @@ def simulate(
         the command and no branch that the plan keeps taut goes slack (see
         :func:`drive_from_trajectory`). False: the rigid lengths (the platform sinks by the
         stretch; on a redundant robot the branches that hold it down may go slack).
+    cable_model : {'straight', 'elastic', 'catenary'}, optional
+        The cables' model (:class:`SimulationOptions`); default the robot file's. With
+        ``catenary`` the pre-tension compensation is the catenary's too.
     options : SimulationOptions, optional
-        All the settings above (from ``duration`` to ``pretension``) as one value; the
+        All the settings above (from ``duration`` to ``cable_model``) as one value; the
         keywords are then left at their defaults (see :meth:`SimulationOptions.resolve`).
 
     Returns
@@ -488,7 +528,7 @@ def simulate(
     opts = SimulationOptions.resolve(
         options, duration=duration, dt=dt, output_rate=output_rate, drive_rate=drive_rate,
         gamma=gamma, pulley_load=pulley_load, engine=engine, rtol=rtol, budget=budget,
-        pretension=pretension,
+        pretension=pretension, cable_model=cable_model,
     )  # fmt: skip
     return run_simulation(nominal, trajectory, opts, actual=actual, length_offsets=length_offsets)
 
@@ -515,7 +555,10 @@ def run_simulation(
         # A Trajectory: the step is checked before the drive is sampled.
         span = span if duration is None else min(span, float(duration))
         _check_step(span, float(dt), output_rate, actual.n_cables, budget, duration)
-    model = dynamics_model(actual, gamma=gamma, pulley_load=pulley_load)
+    cm = "catenary" if _catenary(actual, options.cable_model) else "straight"
+    if cm == "catenary":
+        _catenary(nominal, options.cable_model)
+    model = dynamics_model(actual, gamma=gamma, pulley_load=pulley_load, cable_model=cm)
     drive, sample, _ = drive_from_trajectory(
         nominal,
         trajectory,
@@ -526,6 +569,7 @@ def run_simulation(
         pretension=options.pretension,
         gamma=gamma,
         pulley_load=pulley_load,
+        cable_model=cm,
     )
     t0 = drive.t0
     t_end = drive.end_time
@@ -547,9 +591,12 @@ def run_simulation(
         initial_alpha=float(sample.alpha[0]),
         gamma=gamma,
         pulley_load=pulley_load,
+        cable_model=cm,
     )
     y0 = state_from_pose(model, eq.position, eq.rotation, eq.alpha)
-    modes = modal_analysis(actual, eq.position, eq.rotation, eq.alpha, paid_out=rho0)
+    modes = modal_analysis(
+        actual, eq.position, eq.rotation, eq.alpha, paid_out=rho0, cable_model=cm
+    )
     w_max = modes.highest_angular_frequency
     f_max = w_max / (2 * np.pi)
     k_end = int(round((t_end - t0) / drive.dt))
@@ -576,7 +623,13 @@ def run_simulation(
             f"no static equilibrium found for the first drum position ({eq.status}); the run "
             "starts from the best pose found"
         )
-    if engine == "numba":
+    slack_out = None  # the straight spring's slack flags are its zero tensions
+    if engine == "numba" and cm == "catenary":
+        # The catenary's own kernels (compiled only here), first with zero steps.
+        from .catenary import run_compiled
+
+        run_compiled(model, y0, t0, h, 0, 1, drive, FREE_FALL_LIMIT)
+    elif engine == "numba":
         # Compile (or load from Numba's cache) outside the timing: a zero-step call.
         integrate_kernel(
             y0, t0, h, 0, 1, drive.t0, drive.dt, drive.rho, drive.rho_rate,
@@ -584,7 +637,14 @@ def run_simulation(
             np.zeros((2, actual.n_cables)), np.zeros(actual.n_cables, dtype=np.int64),
         )  # fmt: skip
     start = time.perf_counter()
-    if engine == "numba":
+    if engine == "numba" and cm == "catenary":
+        code, t_out, y_out, tau_out, slack_out, slack_events, steps, fall, fail = run_compiled(
+            model, y0, t0, h, n_steps, record_every, drive, FREE_FALL_LIMIT
+        )
+        if code != Status.OK:
+            status_name = Status(code).label
+            message = fail or _stop_message(code, t0 + steps * h, h, f_max, stiffening)
+    elif engine == "numba":
         n_out = n_steps // record_every + 2
         out_t = np.zeros(n_out)
         out_y = np.zeros((n_out, 15))
@@ -611,15 +671,7 @@ def run_simulation(
         code = int(code)
         if code != Status.OK:
             status_name = Status(code).label
-            t_stop = t0 + done * h
-            if code == Status.FREE_FALL:
-                message = (
-                    f"free fall from t = {t_stop - FREE_FALL_LIMIT:.4g} s: every cable slack for "
-                    f"more than {FREE_FALL_LIMIT} s (the drums pay out more cable than the pose "
-                    "needs); the run was stopped"
-                )
-            else:
-                message = _advice(status_name, t_stop, h, f_max, stiffening)
+            message = _stop_message(code, t0 + done * h, h, f_max, stiffening)
     else:
         from scipy.integrate import solve_ivp
 
@@ -639,12 +691,15 @@ def run_simulation(
         y_out[:, 3:7] /= np.linalg.norm(y_out[:, 3:7], axis=-1, keepdims=True)
         rho_o, rate_o = drive.evaluate(t_out)
 
-        tau_out = cable_state(model, y_out, rho_o, rate_o).tensions
+        cs_out = cable_state(model, y_out, rho_o, rate_o)
+        tau_out = cs_out.tensions
+        if cm == "catenary":
+            slack_out = cs_out.slack
         steps = int(sol.nfev)
         h = float("nan")
         if not sol.success:
             status_name, message = Status.NON_FINITE.label, f"solve_ivp failed: {sol.message}"
-        sl = tau_out <= 0
+        sl = tau_out <= 0 if slack_out is None else slack_out
         slack_events = np.sum(sl[1:] & ~sl[:-1], axis=0)
     wall = time.perf_counter() - start
     p, R, alpha = pose_from_state(model, y_out)
@@ -673,7 +728,7 @@ def run_simulation(
         rpy=rpy_from_rotation(R),
         alpha=alpha,
         tensions=tau_out,
-        slack=tau_out <= 0.0,
+        slack=tau_out <= 0.0 if slack_out is None else slack_out,
         reference_position=ref_pos,
         reference_alpha=ref_alpha,
         status=status_name,

@@ -28,6 +28,11 @@ the anchor point, ``H_i = p p^T / L_f + (t . e / h) n n^T`` (``n`` the wheel pla
 :mod:`cablekit.trajectory.joint_space`): ``K_g,i = [[H, -H [b]x], [[b]x H, [t]x [b]x -
 [b]x H [b]x]]``. A branch whose routed geometry is degenerate (anchor on the swivel axis or
 inside the wheel) has no Hessian there: its geometric term is left out.
+
+With ``cable_model="catenary"`` (and ``paid_out``) the cables' part is the elastic
+catenary's tangent stiffness, :func:`cablekit.simulation.catenary.stiffness_matrix`
+(``dF/dB`` from the analytic Jacobian of the spans, and the pulley's row from ``dF/dL``
+and ``dmu/dL``); gravity and the load terms are the same.
 """
 
 from __future__ import annotations
@@ -172,6 +177,15 @@ def routed_hessians(robot: Robot, anchor_points):
     return t, g.lengths, H
 
 
+def _catenary(robot: Robot, cable_model) -> bool:
+    """Whether a call models catenary branches (checked: stiffness, no exit pulleys)."""
+    if cable_model == "straight":
+        return False
+    from .catenary import check_catenary
+
+    return check_catenary(robot, cable_model) == "catenary"
+
+
 def _load_terms(robot: Robot, R, gamma, pulley_load):
     load = robot.pulley_load if pulley_load is None else pulley_load
     if load not in ("platform", "environment"):
@@ -181,7 +195,15 @@ def _load_terms(robot: Robot, R, gamma, pulley_load):
 
 
 def generalized_forces(
-    robot: Robot, position, rotation=None, alpha=0.0, *, paid_out, gamma=0.0, pulley_load=None
+    robot: Robot,
+    position,
+    rotation=None,
+    alpha=0.0,
+    *,
+    paid_out,
+    gamma=0.0,
+    pulley_load=None,
+    cable_model: str = "straight",
 ) -> np.ndarray:
     """Generalised force at rest ``w = [F; M_P; Q_alpha]`` of cables, gravity and load.
 
@@ -193,12 +215,23 @@ def generalized_forces(
     gamma : float
         Pulley load (N m).
     pulley_load : {'platform', 'environment'}, optional
+    cable_model : {'straight', 'elastic', 'catenary'}
+        The straight spring (``straight``, ``elastic``) or the elastic catenary
+        (:mod:`cablekit.simulation.catenary`); None: the robot's.
 
     Returns
     -------
     ndarray, shape (..., 7)
         Force (N), moment about P in F0 (N m), pulley torque (N m). Zero at an equilibrium.
     """
+    if _catenary(robot, cable_model):
+        from . import catenary
+
+        R = _rotation(rotation, as_vectors(position, "position").shape[:-1])
+        env, n = _load_terms(robot, R, gamma, pulley_load)
+        return catenary.generalized_forces(
+            robot, position, rotation, alpha, paid_out, gamma, env, n
+        )[0]
     bf = branch_forces(robot, position, rotation, alpha, paid_out=paid_out)
     R = _rotation(rotation, bf.lengths.shape[:-1])
     f = -bf.tensions[..., None] * bf.unit_vectors
@@ -226,6 +259,7 @@ def stiffness_matrix(
     gamma=0.0,
     pulley_load=None,
     gravity: bool = True,
+    cable_model: str = "straight",
 ) -> np.ndarray:
     """Stiffness matrix ``K = -dw/dx`` on ``[dp; dtheta; dalpha]`` (module docstring).
 
@@ -249,6 +283,11 @@ def stiffness_matrix(
     pulley_load : {'platform', 'environment'}, optional
     gravity : bool
         Include the gravity term (non-zero only with an offset centre of mass).
+    cable_model : {'straight', 'elastic', 'catenary'}
+        With ``paid_out``: the straight spring (``straight``, ``elastic``) or the elastic
+        catenary's tangent stiffness (:mod:`cablekit.simulation.catenary`, from the
+        analytic Jacobian of its spans); None: the robot's. ``tensions`` are always
+        straight branches.
 
     Returns
     -------
@@ -259,6 +298,12 @@ def stiffness_matrix(
     if (paid_out is None) == (tensions is None):
         raise InputError("give exactly one of paid_out (elastic model) or tensions")
     p = as_vectors(position, "position")
+    if paid_out is not None and _catenary(robot, cable_model):
+        from . import catenary
+
+        K, cb = catenary.stiffness_matrix(robot, p, rotation, alpha, paid_out)
+        R = _rotation(rotation, cb.tension.shape[:-1])
+        return _platform_terms(robot, K, R, gamma, pulley_load, gravity)
     if paid_out is not None:
         bf = branch_forces(robot, p, rotation, alpha, paid_out=paid_out)
         u, length, lever, tau = bf.unit_vectors, bf.lengths, bf.lever, bf.tensions
@@ -307,6 +352,11 @@ def stiffness_matrix(
     K[..., 0:3, 3:6] += Kg_pr
     K[..., 3:6, 0:3] += Kg_rp
     K[..., 3:6, 3:6] += Kg_rr
+    return _platform_terms(robot, K, R, gamma, pulley_load, gravity)
+
+
+def _platform_terms(robot: Robot, K, R, gamma, pulley_load, gravity: bool):
+    """Add the gravity and ``environment``-load terms to the cables' stiffness K."""
     if gravity:
         com = R @ robot.center_of_mass
         K[..., 3:6, 3:6] += (
@@ -442,7 +492,14 @@ class ModalResult(Result):
 
 
 def modal_analysis(
-    robot: Robot, position, rotation=None, alpha=0.0, *, paid_out=None, tensions=None
+    robot: Robot,
+    position,
+    rotation=None,
+    alpha=0.0,
+    *,
+    paid_out=None,
+    tensions=None,
+    cable_model: str = "straight",
 ) -> ModalResult:
     """Natural frequencies and mode shapes: ``K phi = omega^2 M phi``.
 
@@ -459,13 +516,17 @@ def modal_analysis(
         Pulley angle (rad).
     paid_out, tensions : array_like, shape (m,)
         See :func:`stiffness_matrix`.
+    cable_model : {'straight', 'elastic', 'catenary'}
+        See :func:`stiffness_matrix` (the cables' mass is quasi-static: no cable modes).
     """
     from scipy.linalg import eigh
 
     p = as_vectors(position, "position")
     if p.shape != (3,):
         raise ShapeError(f"position: expected shape (3,), got {p.shape}")
-    K = stiffness_matrix(robot, p, rotation, alpha, paid_out=paid_out, tensions=tensions)
+    K = stiffness_matrix(
+        robot, p, rotation, alpha, paid_out=paid_out, tensions=tensions, cable_model=cable_model
+    )
     M = mass_matrix(robot, rotation)
     norm = np.linalg.norm(K)
     asym = float(np.linalg.norm(K - K.T) / norm) if norm > 0 else 0.0

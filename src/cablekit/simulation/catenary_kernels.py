@@ -1,0 +1,402 @@
+"""Compiled right-hand side and RK4 integrator of the simulation with catenary cables.
+
+The twin of :func:`cablekit.simulation.dynamics.rhs` with the catenary branches of
+:mod:`cablekit.simulation.catenary` (tested against it on random states): the platform's
+equations are those of :func:`cablekit.simulation.kernels.rhs_kernel`, the cable forces
+come from the compiled catenary solve (:func:`cablekit.kernels.catenary_compiled.solve_spans_one`),
+warm-started per branch from its last solution (the previous stage or step), with the
+reference's cold start as a fall-back. Imported and compiled only by a catenary
+simulation: a straight one never compiles this module.
+
+A branch whose catenary does not converge (or has no solution: a drum paid in too far)
+stops the run with that status (``not-converged``, ``infeasible``, ``non-finite``), the
+time, the branch and the span residual: never NaN forces. The other checks are those of
+:func:`cablekit.simulation.kernels.integrate_kernel` (``non-finite``, ``constraint-drift``,
+``energy`` with the strain ``max(T_A, T_B) / EA``, ``free-fall`` with every branch slack).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..kernels.catenary import MAX_ITERATIONS
+from ..kernels.catenary_compiled import solve_spans_one
+from ..kernels.status import Status
+from .kernels import SPEED_LIMIT, STRAIN_LIMIT, _drive_at, _rotation
+
+__all__ = ["rhs_catenary", "integrate_catenary"]
+
+OK = int(Status.OK)
+NON_FINITE = int(Status.NON_FINITE)
+CONSTRAINT_DRIFT = int(Status.CONSTRAINT_DRIFT)
+ENERGY = int(Status.ENERGY)
+FREE_FALL = int(Status.FREE_FALL)
+
+
+@njit(cache=True)
+def rhs_catenary(y, rho, rate, p, cat, warm, dy, tau, strain, slack, fail):
+    """Right-hand side for one state with catenary branches.
+
+    Parameters
+    ----------
+    y : (15,) state.
+    rho, rate : (m,) paid-out lengths and rates.
+    p : tuple
+        ``(a, b, ea, cd, e, mass, inertia, inertia_inv, ip, friction, n, has_pulley, g,
+        gamma, env)`` as :meth:`cablekit.simulation.dynamics.DynamicsModel.kernel_arrays`.
+    cat : tuple
+        ``(w (m,), up (3,))``.
+    warm : (m, 2)
+        Each branch's last (H, V), read as the start and overwritten.
+    dy, tau, strain : outputs (15,), (m,), (m,).
+    slack : (m,) bool output.
+    fail : (3,) output
+        ``[status, branch, residual]`` of the first branch whose solve failed (status 0:
+        none).
+
+    Returns
+    -------
+    int
+        The number of taut branches.
+    """
+    a, b, ea, cd, e, mass, inertia, inertia_inv, ip, friction, n, has_pulley, g, gamma, env = p
+    w, up = cat
+    m = a.shape[0]
+    R = np.empty((3, 3))
+    _rotation(y[3:7], R)
+    wb0, wb1, wb2 = y[10], y[11], y[12]
+    ww0 = R[0, 0] * wb0 + R[0, 1] * wb1 + R[0, 2] * wb2
+    ww1 = R[1, 0] * wb0 + R[1, 1] * wb1 + R[1, 2] * wb2
+    ww2 = R[2, 0] * wb0 + R[2, 1] * wb1 + R[2, 2] * wb2
+    fx = mass * g[0]
+    fy = mass * g[1]
+    fz = mass * g[2]
+    mx = 0.0
+    my = 0.0
+    mz = 0.0
+    qa = 0.0
+    taut = 0
+    fail[0] = 0.0
+    for i in range(m):
+        r0 = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
+        r1 = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
+        r2 = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
+        d0 = y[0] + r0 - a[i, 0]
+        d1 = y[1] + r1 - a[i, 1]
+        d2 = y[2] + r2 - a[i, 2]
+        zz = d0 * up[0] + d1 * up[1] + d2 * up[2]
+        h0 = d0 - zz * up[0]
+        h1 = d1 - zz * up[1]
+        h2 = d2 - zz * up[2]
+        xx = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        chord = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if xx > 0.0:
+            e0, e1, e2 = h0 / xx, h1 / xx, h2 / xx
+        else:
+            e0, e1, e2 = 0.0, 0.0, 0.0
+        L = rho[i] - e[i] * y[13]
+        Ldot = rate[i] - e[i] * y[14]
+        wi = w[i]
+        H = 0.0
+        V = 0.0
+        loose = wi == 0.0 and L >= chord and L > 0.0
+        if not loose:
+            H, V, st, res, _ = solve_spans_one(
+                xx, zz, L, wi, ea[i], warm[i, 0], warm[i, 1], MAX_ITERATIONS
+            )
+            if st != OK:
+                if fail[0] == 0.0:
+                    fail[0] = st
+                    fail[1] = i
+                    fail[2] = res
+                H = 0.0
+                V = 0.0
+            else:
+                warm[i, 0] = H
+                warm[i, 1] = V
+        F0 = H * e0 + V * up[0]
+        F1 = H * e1 + V * up[1]
+        F2 = H * e2 + V * up[2]
+        TB = math.sqrt(H * H + V * V)
+        c = wi * L
+        TA = math.sqrt(H * H + (V - c) * (V - c))
+        if TB > 0.0:
+            t0, t1, t2 = F0 / TB, F1 / TB, F2 / TB
+        else:
+            t0, t1, t2 = d0 / chord, d1 / chord, d2 / chord
+        T = TB
+        is_taut = TB > c  # holds more than its own weight (w = 0: any tension)
+        if is_taut:
+            vb0 = y[7] + ww1 * r2 - ww2 * r1
+            vb1 = y[8] + ww2 * r0 - ww0 * r2
+            vb2 = y[9] + ww0 * r1 - ww1 * r0
+            sdot = (d0 * vb0 + d1 * vb1 + d2 * vb2) / chord - Ldot
+            T = TB + cd[i] * sdot / L
+            if T < 0.0:
+                T = 0.0
+            taut += 1
+        slack[i] = not is_taut
+        mu = 0.0
+        if not loose and TB > 0.0:
+            zA = a[i, 0] * up[0] + a[i, 1] * up[1] + a[i, 2] * up[2]
+            mu = -TA * (1.0 + 0.5 * TA / ea[i]) + wi * zA
+        tau[i] = T
+        strain[i] = max(TA, TB) / ea[i]
+        f0 = -T * t0
+        f1 = -T * t1
+        f2 = -T * t2
+        fx += f0
+        fy += f1
+        fz += f2
+        mx += r1 * f2 - r2 * f1
+        my += r2 * f0 - r0 * f2
+        mz += r0 * f1 - r1 * f0
+        qa += e[i] * (mu - (T - TB))
+    h = 0.0
+    if has_pulley:
+        qa += gamma - friction * y[14]
+        if env:
+            mx += gamma * (R[0, 0] * n[0] + R[0, 1] * n[1] + R[0, 2] * n[2])
+            my += gamma * (R[1, 0] * n[0] + R[1, 1] * n[1] + R[1, 2] * n[2])
+            mz += gamma * (R[2, 0] * n[0] + R[2, 1] * n[1] + R[2, 2] * n[2])
+        h = ip * (wb0 * n[0] + wb1 * n[1] + wb2 * n[2] + y[14])
+    else:
+        qa = 0.0
+    mb0 = R[0, 0] * mx + R[1, 0] * my + R[2, 0] * mz
+    mb1 = R[0, 1] * mx + R[1, 1] * my + R[2, 1] * mz
+    mb2 = R[0, 2] * mx + R[1, 2] * my + R[2, 2] * mz
+    H0 = inertia[0, 0] * wb0 + inertia[0, 1] * wb1 + inertia[0, 2] * wb2 + h * n[0]
+    H1 = inertia[1, 0] * wb0 + inertia[1, 1] * wb1 + inertia[1, 2] * wb2 + h * n[1]
+    H2 = inertia[2, 0] * wb0 + inertia[2, 1] * wb1 + inertia[2, 2] * wb2 + h * n[2]
+    c0 = mb0 - qa * n[0] - (wb1 * H2 - wb2 * H1)
+    c1 = mb1 - qa * n[1] - (wb2 * H0 - wb0 * H2)
+    c2 = mb2 - qa * n[2] - (wb0 * H1 - wb1 * H0)
+    a0 = inertia_inv[0, 0] * c0 + inertia_inv[0, 1] * c1 + inertia_inv[0, 2] * c2
+    a1 = inertia_inv[1, 0] * c0 + inertia_inv[1, 1] * c1 + inertia_inv[1, 2] * c2
+    a2 = inertia_inv[2, 0] * c0 + inertia_inv[2, 1] * c1 + inertia_inv[2, 2] * c2
+    nq = math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
+    qw = y[3] / nq
+    qx = y[4] / nq
+    qy = y[5] / nq
+    qz = y[6] / nq
+    dy[0] = y[7]
+    dy[1] = y[8]
+    dy[2] = y[9]
+    dy[3] = 0.5 * (-qx * wb0 - qy * wb1 - qz * wb2)
+    dy[4] = 0.5 * (qw * wb0 + qy * wb2 - qz * wb1)
+    dy[5] = 0.5 * (qw * wb1 + qz * wb0 - qx * wb2)
+    dy[6] = 0.5 * (qw * wb2 + qx * wb1 - qy * wb0)
+    dy[7] = fx / mass
+    dy[8] = fy / mass
+    dy[9] = fz / mass
+    dy[10] = a0
+    dy[11] = a1
+    dy[12] = a2
+    dy[13] = y[14]
+    if has_pulley:
+        dy[14] = qa / ip - (a0 * n[0] + a1 * n[1] + a2 * n[2])
+    else:
+        dy[14] = 0.0
+    return taut
+
+
+@njit(cache=True)
+def _integrate(
+    y0, t0, h, n_steps, record_every, t_drive, dt_drive, rho_s, rate_s, p, cat, warm,
+    free_fall_limit, out_t, out_y, out_tau, out_slack, slack_events, fail,
+):  # fmt: skip
+    m = rho_s.shape[1]
+    y = y0.copy()
+    k1 = np.empty(15)
+    k2 = np.empty(15)
+    k3 = np.empty(15)
+    k4 = np.empty(15)
+    tmp = np.empty(15)
+    tau = np.empty(m)
+    strain = np.empty(m)
+    slack = np.zeros(m, dtype=np.bool_)
+    rho = np.empty(m)
+    rate = np.empty(m)
+    was_slack = np.zeros(m, dtype=np.bool_)
+    _drive_at(t0, t_drive, dt_drive, rho_s, rate_s, rho, rate)
+    rhs_catenary(y, rho, rate, p, cat, warm, k1, tau, strain, slack, fail)
+    for i in range(m):
+        was_slack[i] = slack[i]
+    out_t[0] = t0
+    for j in range(15):
+        out_y[0, j] = y[j]
+    for i in range(m):
+        out_tau[0, i] = tau[i]
+        out_slack[0, i] = slack[i]
+    rec = 1
+    status = OK
+    if fail[0] != 0.0:
+        status = int(fail[0])
+    fall = 0.0
+    fall_run = 0.0
+    step = 0
+    t = t0
+    while step < n_steps and status == OK:
+        for j in range(15):
+            tmp[j] = y[j] + 0.5 * h * k1[j]
+        _drive_at(t + 0.5 * h, t_drive, dt_drive, rho_s, rate_s, rho, rate)
+        rhs_catenary(tmp, rho, rate, p, cat, warm, k2, tau, strain, slack, fail)
+        if fail[0] != 0.0:
+            status = int(fail[0])
+            break
+        for j in range(15):
+            tmp[j] = y[j] + 0.5 * h * k2[j]
+        rhs_catenary(tmp, rho, rate, p, cat, warm, k3, tau, strain, slack, fail)
+        if fail[0] != 0.0:
+            status = int(fail[0])
+            break
+        for j in range(15):
+            tmp[j] = y[j] + h * k3[j]
+        _drive_at(t + h, t_drive, dt_drive, rho_s, rate_s, rho, rate)
+        rhs_catenary(tmp, rho, rate, p, cat, warm, k4, tau, strain, slack, fail)
+        if fail[0] != 0.0:
+            status = int(fail[0])
+            break
+        for j in range(15):
+            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        step += 1
+        t = t0 + step * h
+        nq = math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
+        finite = True
+        for j in range(15):
+            if not np.isfinite(y[j]):
+                finite = False
+        if not finite:
+            status = NON_FINITE
+            break
+        if abs(nq - 1.0) > 1e-6:
+            status = CONSTRAINT_DRIFT
+            break
+        for j in range(4):
+            y[3 + j] /= nq
+        taut = rhs_catenary(y, rho, rate, p, cat, warm, k1, tau, strain, slack, fail)
+        if fail[0] != 0.0:
+            status = int(fail[0])
+        speed = math.sqrt(y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
+        spin = 0.1 * math.sqrt(y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
+        if speed > SPEED_LIMIT or spin > SPEED_LIMIT or 0.04 * abs(y[14]) > SPEED_LIMIT:
+            status = ENERGY
+        over = False
+        for i in range(m):
+            if strain[i] > STRAIN_LIMIT:
+                over = True
+            if slack[i] and not was_slack[i]:
+                slack_events[i] += 1
+            was_slack[i] = slack[i]
+        if over:
+            status = ENERGY
+        if taut == 0:
+            fall += h
+            fall_run += h
+            if fall_run > free_fall_limit and status == OK:
+                status = FREE_FALL
+        else:
+            fall_run = 0.0
+        if step % record_every == 0 or status != OK:
+            if rec < out_t.shape[0]:
+                out_t[rec] = t
+                for j in range(15):
+                    out_y[rec, j] = y[j]
+                for i in range(m):
+                    out_tau[rec, i] = tau[i]
+                    out_slack[rec, i] = slack[i]
+                rec += 1
+    return status, rec, step, fall
+
+
+def kernel_parameters(model) -> tuple:
+    """The model's parameters as the compiled functions take them: (p, cat)."""
+    arrays = model.kernel_arrays()[:15]
+    w, up = model.catenary
+    return arrays, (np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(up, dtype=float))
+
+
+def integrate_catenary(model, y0, t0, h, n_steps, record_every, drive, free_fall_limit, warm):
+    """Integrate a catenary simulation (:func:`cablekit.simulation.simulate`'s compiled path).
+
+    Parameters
+    ----------
+    model : DynamicsModel
+        With ``catenary`` set.
+    y0 : ndarray (15,)
+    t0, h : float
+        Start time and step (s).
+    n_steps, record_every : int
+    drive : Drive
+    free_fall_limit : float
+        s.
+    warm : ndarray (m, 2)
+        Starting (H, V) per branch (e.g. the start equilibrium's), updated in place.
+
+    Returns
+    -------
+    status : int
+    t, y, tau : ndarray (n, ), (n, 15), (n, m)
+        Recorded times, states and anchor tensions.
+    slack : ndarray (n, m) of bool
+    slack_events : ndarray (m,) of int
+    steps : int
+    fall : float
+        Time with every branch slack (s).
+    fail : ndarray (3,)
+        ``[status, branch, residual (m)]`` of a failed catenary solve (status 0: none).
+    """
+    p, cat = kernel_parameters(model)
+    m = model.n_cables
+    n_out = n_steps // record_every + 2
+    out_t = np.zeros(n_out)
+    out_y = np.zeros((n_out, 15))
+    out_tau = np.zeros((n_out, m))
+    out_slack = np.zeros((n_out, m), dtype=np.bool_)
+    events = np.zeros(m, dtype=np.int64)
+    fail = np.zeros(3)
+    code, rec, done, fall = _integrate(
+        np.ascontiguousarray(y0, dtype=float), float(t0), float(h), int(n_steps),
+        int(record_every), float(drive.t0), float(drive.dt), drive.rho, drive.rho_rate, p, cat,
+        warm, float(free_fall_limit), out_t, out_y, out_tau, out_slack, events, fail,
+    )  # fmt: skip
+    return (
+        int(code),
+        out_t[:rec],
+        out_y[:rec],
+        out_tau[:rec],
+        out_slack[:rec],
+        events,
+        int(done),
+        float(fall),
+        fail,
+    )
+
+
+def rhs_catenary_state(model, y, rho, rate, warm=None):
+    """The compiled right-hand side at one state (tests): ``(dy, tau, slack, fail)``."""
+    p, cat = kernel_parameters(model)
+    m = model.n_cables
+    warm = np.zeros((m, 2)) if warm is None else warm
+    dy = np.empty(15)
+    tau = np.empty(m)
+    strain = np.empty(m)
+    slack = np.zeros(m, dtype=np.bool_)
+    fail = np.zeros(3)
+    rhs_catenary(
+        np.ascontiguousarray(y, dtype=float),
+        np.ascontiguousarray(rho, dtype=float),
+        np.ascontiguousarray(rate, dtype=float),
+        p,
+        cat,
+        warm,
+        dy,
+        tau,
+        strain,
+        slack,
+        fail,
+    )
+    return dy, tau, slack, fail
