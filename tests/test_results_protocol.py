@@ -60,6 +60,8 @@ NOT_RESULTS = {
     "cablekit.simulation.simulator.SimulationOptions": "options",
     "cablekit.simulation.dynamics.Drive": "an input of the dynamics",
     "cablekit.simulation.dynamics.DynamicsModel": "the compiled dynamics",
+    "cablekit.simulation.catenary.CatenaryBranches": "the dynamics' per-branch catenary "
+    "arrays (statuses per cable; the run reports them)",
     "cablekit.simulation.sensors.ImuReading": "a sensor reading (data, no verdict)",
     "cablekit.trajectory.polynomial.QuinticSegment": "a trajectory description",
     "cablekit.trajectory.polynomial.Trajectory": "a trajectory description",

@@ -385,3 +385,22 @@ def test_cli_cable_model(capsys, tmp_path):
     assert main(["simulate", robot, "--trajectory", str(path), "--cable-model", "rope"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--cable-model: expected one of" in err[0]
+
+
+@pytest.mark.slow
+def test_straight_run_compiles_no_catenary_code():
+    # The catenary's compiled modules are imported (and so compiled) by catenary runs only.
+    import subprocess
+
+    code = (
+        "import sys, cablekit as ck\n"
+        "from cablekit.simulation import simulate\n"
+        "from cablekit.trajectory import Trajectory\n"
+        "r = ck.load_robot('cdsmg-b')\n"
+        "res = simulate(r, Trajectory.from_waypoints([0, 0.02], [[0, 0, 1.2, 0]] * 2))\n"
+        "assert res.status == 'ok'\n"
+        "bad = {'cablekit.simulation.catenary_kernels', 'cablekit.kernels.catenary_compiled'}\n"
+        "print(sorted(bad & set(sys.modules)))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"

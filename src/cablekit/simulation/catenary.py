@@ -67,6 +67,11 @@ def catenary_parameters(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """Weight per length ``w = rho |g|`` (m,) (N/m) and the unit vertical ``up`` (3,).
 
     ``up = -g / |g|`` (``+z`` without gravity, where every cable is weightless).
+
+    Parameters
+    ----------
+    robot : Robot
+        Its ``linear_density`` (kg/m) and ``gravity``.
     """
     g = np.asarray(robot.gravity, dtype=float)
     n = float(np.linalg.norm(g))
@@ -86,6 +91,19 @@ def catenary_potential(H, V, x, z, L0, w, EA) -> np.ndarray:
 
     ``H x + V z - Pi_c - w^2 L0^3 / (6 EA)`` (module docstring); add ``w L0 z_A`` for the
     absolute height. Shapes broadcast; ``EA = inf`` the inextensible cable.
+
+    Parameters
+    ----------
+    H, V : array_like
+        End forces at the anchor (N), of the solved catenary.
+    x, z : array_like
+        Its spans (m).
+    L0 : array_like
+        Unstretched length (m).
+    w : array_like
+        Weight per length (N/m).
+    EA : array_like
+        Stiffness (N).
     """
     H, V, x, z, L0, w, EA = np.broadcast_arrays(
         *(np.asarray(a, float) for a in (H, V, x, z, L0, w, EA))
