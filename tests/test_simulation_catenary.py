@@ -341,6 +341,14 @@ def test_failed_catenary_is_a_status_not_nan(ipanema):
     )  # fmt: skip
     assert cb.status[2] == Status.INFEASIBLE and np.all(cb.force[2] == 0.0)
     assert np.all(np.isfinite(cb.force))
+    # The SciPy engine's run reports the first recorded state with a failed catenary.
+    from cablekit.simulation.catenary import first_failure
+
+    tt = np.linspace(0.0, 0.1, 11)
+    yy = np.tile(y0, (11, 1))
+    (label, text), k = first_failure(model, tt, yy, drive.evaluate(tt)[0])
+    assert label == "infeasible" and k == 5 and "cable 3" in text and "t = 0.05 s" in text
+    assert first_failure(model, tt[:5], yy[:5], drive.evaluate(tt[:5])[0]) == ("", 5)
 
 
 def test_bad_input_names_the_field(ipanema):

@@ -510,3 +510,22 @@ def run_compiled(model, y0, t0, h, n_steps, record_every, drive, free_fall_limit
             f"{fail[2]:.3g} m); the run was stopped"
         )
     return code, t, y, tau, slack, events, steps, fall, message
+
+
+def first_failure(model, t, y, rho):
+    """The first recorded state (SciPy engine) whose catenaries failed: ``((status label,
+    message), index)``, or ``("", len(t))`` where none did (the recorded states up to it are
+    kept; the reference right-hand side gave those branches no force)."""
+    cb = cable_state(model, y, rho, np.zeros_like(rho))[1]
+    bad = cb.status != Status.OK
+    if not bad.any():
+        return "", len(t)
+    k = int(np.flatnonzero(bad.any(axis=-1))[0])
+    i = int(np.flatnonzero(bad[k])[0])
+    label = Status(int(cb.status[k, i])).label
+    return (
+        label,
+        f"the catenary of cable {model.robot.cable_names[i]} has no solution at "
+        f"t = {t[k]:.6g} s ({label}, span residual {cb.residual[k, i]:.3g} m); the run was "
+        "stopped",
+    ), max(k, 1)

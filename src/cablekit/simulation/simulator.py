@@ -693,12 +693,20 @@ def run_simulation(
 
         cs_out = cable_state(model, y_out, rho_o, rate_o)
         tau_out = cs_out.tensions
+        failed = ""
         if cm == "catenary":
+            from .catenary import first_failure
+
             slack_out = cs_out.slack
+            failed, k = first_failure(model, t_out, y_out, rho_o)
+            if failed:
+                t_out, y_out, tau_out, slack_out = t_out[:k], y_out[:k], tau_out[:k], slack_out[:k]
         steps = int(sol.nfev)
         h = float("nan")
         if not sol.success:
             status_name, message = Status.NON_FINITE.label, f"solve_ivp failed: {sol.message}"
+        elif failed:
+            status_name, message = failed
         sl = tau_out <= 0 if slack_out is None else slack_out
         slack_events = np.sum(sl[1:] & ~sl[:-1], axis=0)
     wall = time.perf_counter() - start
