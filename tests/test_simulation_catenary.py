@@ -14,6 +14,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import cablekit as ck
@@ -86,6 +88,43 @@ def test_compiled_span_solve_matches_reference():
     np.testing.assert_array_equal(st2, st)
     assert np.max(np.abs(H2 - H)[ok] / scale[ok]) < 1e-8
     assert np.max(np.abs(V2 - V)[ok] / scale[ok]) < 1e-8
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    x=st.floats(0.01, 20.0),
+    z=st.floats(-10.0, 10.0),
+    ratio=st.floats(0.95, 1.5),
+    w=st.sampled_from([0.0, 0.01, 0.6, 5.0]),
+    EA=st.sampled_from([1e3, 1e6, np.inf]),
+)
+def test_compiled_span_solve_property(x, z, ratio, w, EA):
+    # Any cable: the compiled solve (cold and warm) gives the reference's status and forces.
+    L0 = ratio * np.hypot(x, z)
+    ref = solve_catenary(x, z, L0, w, EA)
+    H, V, status, _, _ = solve_spans_batch([x], [z], [L0], [w], [EA])
+    assert status[0] == ref.status
+    scale = max(np.hypot(ref.H, ref.V), 1.0)
+    if status[0] == Status.OK:
+        assert abs(H[0] - ref.H) < 1e-9 * scale and abs(V[0] - ref.V) < 1e-9 * scale
+        H2, V2, s2, _, _ = solve_spans_batch([x], [z], [L0], [w], [EA], 1.3 * H, V - 0.1 * scale)
+        assert s2[0] == Status.OK
+        assert abs(H2[0] - ref.H) < 1e-8 * scale and abs(V2[0] - ref.V) < 1e-8 * scale
+
+
+@settings(max_examples=20, deadline=None)
+@given(angle=st.floats(-np.pi, np.pi))
+def test_forces_turn_with_the_robot(ipanema, angle):
+    # The whole robot turned about the vertical: the catenary forces and moments turn with
+    # it, the anchor tensions stay.
+    Q = Rotation.from_rotvec([0.0, 0.0, angle]).as_matrix()
+    p, R = _rotated([1.0, 0.5, 2.5], [0.02, -0.01, 0.03])
+    rho = ck.cable_statics(ipanema, HOLD).unstretched_lengths
+    turned = ipanema.replace(exit_points=ipanema.exit_points @ Q.T)
+    w0 = generalized_forces(ipanema, p, R, 0.0, paid_out=rho, cable_model="catenary")
+    w1 = generalized_forces(turned, Q @ p, Q @ R, 0.0, paid_out=rho, cable_model="catenary")
+    np.testing.assert_allclose(w1[0:3], Q @ w0[0:3], atol=1e-8 * np.abs(w0).max())
+    np.testing.assert_allclose(w1[3:6], Q @ w0[3:6], atol=1e-8 * np.abs(w0).max())
 
 
 # ------------------------------------------------------------------ stiffness and energy
