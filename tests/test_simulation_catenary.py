@@ -273,7 +273,7 @@ def test_run_at_rest_stays_on_the_catenary_statics(ipanema):
     # unstretched lengths), starts on that equilibrium and stays there.
     res = simulate(ipanema, _hold(), cable_model="catenary")
     st = ck.cable_statics(ipanema, HOLD)
-    assert res.status == "ok"
+    assert res.status == "ok" and "on catenary cables" in res.message
     assert np.abs(res.position - HOLD).max() < 1e-8
     np.testing.assert_allclose(
         res.tensions, np.broadcast_to(st.tensions, res.tensions.shape), rtol=1e-6

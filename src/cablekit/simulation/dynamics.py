@@ -602,6 +602,9 @@ def rhs(model: DynamicsModel, t, y, drive: Drive) -> np.ndarray:
 def energy(model: DynamicsModel, y, rho) -> np.ndarray:
     """Total mechanical energy (kinetic + gravity + elastic) of states (J), shape (...).
 
+    With catenary branches the elastic part is the catenaries' potential, their strain and
+    their weight at absolute heights (:mod:`cablekit.simulation.catenary`).
+
     Parameters
     ----------
     y : array_like, shape (..., 15)

@@ -723,6 +723,8 @@ def run_simulation(
         ref_R = np.asarray(ref_rot, dtype=float)[k]
     if status_name == Status.OK.label:
         message = f"simulated {t_out[-1] - t0:.4g} s in {wall:.3g} s"
+        if cm == "catenary":
+            message += " on catenary cables"
         if eq.slack.any():
             names = [actual.cable_names[i] for i in np.flatnonzero(eq.slack)]
             message += f"; slack at the start: {names}"
