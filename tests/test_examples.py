@@ -59,7 +59,8 @@ def test_example_runs_ik_fk_statics(path):
         rpy[:, 2] = rng.uniform(-0.2, 0.2, 20)
     ik = ck.inverse_kinematics(robot, p, rpy=rpy)
     assert ik.reachable.all()
-    fk = ck.forward_kinematics(robot, ik.motor_angles)
+    # The straight round trip (ipanema-8's file asks for catenary cables: test_sag_forward).
+    fk = ck.forward_kinematics(robot, ik.motor_angles, cable_model="straight")
     assert fk.success.all()
     np.testing.assert_allclose(fk.position, p, atol=1e-8)
     if rpy is not None:

@@ -183,6 +183,13 @@ def instances(cdsmg_b):
         "InverseKinematicsResult": ik,
         "InverseKinematicsResult[numpy]": ik_numpy,
         "ForwardKinematicsResult": ck.forward_kinematics(r, ik.motor_angles[:2]),
+        "SagForwardKinematicsResult": ck.sag_forward_kinematics(
+            r.replace(linear_density=np.full(7, 0.01)),
+            ck.cable_statics(
+                r.replace(linear_density=np.full(7, 0.01)), pos[:2], cable_model="catenary"
+            ).unstretched_lengths,
+            cable_model="catenary",
+        ),
         "WorkspaceResult": ws,
         "ComparisonResult": compare_workspaces([r, ck.load_robot("cdsmg-a")], **small),
         "InterferenceResult": interference(r, pos),
@@ -253,6 +260,7 @@ CASES = [
     "InverseKinematicsResult",
     "InverseKinematicsResult[numpy]",
     "ForwardKinematicsResult",
+    "SagForwardKinematicsResult",
     "WorkspaceResult",
     "ComparisonResult",
     "InterferenceResult",

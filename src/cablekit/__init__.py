@@ -31,6 +31,7 @@ from .kinematics import (
 )
 from .model import Robot, RobotSpec, builtin_names, load_robot
 from .sag import CableStaticsResult, cable_statics, sag_inverse_kinematics
+from .sag_forward import SagForwardKinematicsResult, sag_forward_kinematics
 from .spatial import (
     euler_from_rotation,
     planar_angle,
@@ -92,6 +93,8 @@ __all__ = [
     "rotation_from_rpy",
     "rpy_from_rotation",
     "sag_inverse_kinematics",
+    "sag_forward_kinematics",
+    "SagForwardKinematicsResult",
     "solve_tensions",
     "tension_violations",
     "tilt_angle",

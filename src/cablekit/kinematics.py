@@ -1120,71 +1120,11 @@ def _levenberg_marquardt(robot: Robot, q, target, tolerance, max_iterations):
     return q, r, iterations, active
 
 
-def forward_kinematics(
-    robot: Robot,
-    motor_angles,
-    *,
-    initial_guess=None,
-    tolerance: float = 1e-24,
-    residual_tolerance: float = 1e-6,
-    max_iterations: int = 50,
-) -> ForwardKinematicsResult:
-    """Poses from motor angles, by batched Levenberg-Marquardt on the paid-out lengths.
-
-    Solves ``rho(q) = rho_target`` in the least-squares sense, where ``rho_target`` follows
-    from the motor angles through the transmission and the drums, and q are the robot's
-    generalised coordinates (x, y, z, alpha for the CDSMG; x, y, z, roll, pitch, yaw for a
-    spatial robot).
-
-    Parameters
-    ----------
-    robot : Robot
-    motor_angles : array_like, shape (..., k) (rad, from the home pose)
-    initial_guess : array_like, shape (..., n_q), optional
-        Warm start (e.g. the previous sample of a log); default: one linearised step from
-        the home pose.
-    tolerance : float
-        Stop when the squared step norm falls below this (m^2 / rad^2).
-    residual_tolerance : float
-        Largest residual (m) that counts as success.
-    max_iterations : int
-
-    Returns
-    -------
-    ForwardKinematicsResult
-    """
-    robot.require("forward kinematics from motor angles", "drum_radius")
-    th = np.asarray(motor_angles, dtype=float)
-    if th.ndim == 0 or th.shape[-1] != robot.n_motors:
-        raise ShapeError(
-            f"motor_angles: expected shape (..., {robot.n_motors}) (motors "
-            f"{', '.join(robot.motor_names)}), got {th.shape}"
-        )
-    if not np.all(np.isfinite(th)):
-        raise InputError(f"{label('motor_angles')}: expected finite numbers, got NaN or inf")
-    for name, value in (("tolerance", tolerance), ("residual_tolerance", residual_tolerance)):
-        if not (np.isfinite(value) and value > 0):
-            raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
-    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer):
-        raise InputError(f"max_iterations: expected an integer >= 1, got {max_iterations!r}")
-    if max_iterations < 1:
-        raise InputError(f"max_iterations: expected an integer >= 1, got {max_iterations}")
-    batch = th.shape[:-1]
-    target = paid_out_from_motor_angles(robot, th).reshape(-1, robot.n_cables)
-    nq = len(robot.coordinates)
-    if initial_guess is None:
-        q = _initial_guess(robot, target)
-    else:
-        guess = np.asarray(initial_guess, dtype=float)
-        try:
-            q = np.broadcast_to(guess, batch + (nq,))
-        except ValueError:
-            raise ShapeError(
-                f"initial_guess: expected shape {batch + (nq,)} (coordinates "
-                f"{', '.join(robot.coordinates)}) or one that broadcasts to it, "
-                f"got {guess.shape}"
-            ) from None
-        q = require_finite(q.reshape(-1, nq).copy(), "initial_guess")
+def _solve_paid_out(robot: Robot, q, target, tolerance, residual_tolerance, max_iterations):
+    """Straight-cable poses with the paid-out lengths ``target`` (N, m), from the starts q
+    (N, n_q): LM, then for the poses left with a residual a continuation from home and a
+    coarse grid of starts. Returns (q, residual vectors (N, m), iterations, still-active)."""
+    nq = q.shape[1]
     q, r, iterations, active = _levenberg_marquardt(robot, q, target, tolerance, max_iterations)
     residual = np.abs(r).max(axis=1)
     failed = np.flatnonzero(residual > residual_tolerance)
@@ -1224,6 +1164,99 @@ def forward_kinematics(
         q[idx], r[idx], active[idx] = qs[better], rs[better], act[better]
         iterations[failed] += it
         residual = np.abs(r).max(axis=1)
+    return q, r, iterations, active
+
+
+def forward_kinematics(
+    robot: Robot,
+    motor_angles,
+    *,
+    initial_guess=None,
+    tolerance: float = 1e-24,
+    residual_tolerance: float = 1e-6,
+    max_iterations: int = 50,
+    cable_model: str | None = None,
+) -> ForwardKinematicsResult:
+    """Poses from motor angles, by batched Levenberg-Marquardt on the paid-out lengths.
+
+    Solves ``rho(q) = rho_target`` in the least-squares sense, where ``rho_target`` follows
+    from the motor angles through the transmission and the drums, and q are the robot's
+    generalised coordinates (x, y, z, alpha for the CDSMG; x, y, z, roll, pitch, yaw for a
+    spatial robot).
+
+    Parameters
+    ----------
+    robot : Robot
+    motor_angles : array_like, shape (..., k) (rad, from the home pose)
+    initial_guess : array_like, shape (..., n_q), optional
+        Warm start (e.g. the previous sample of a log); default: one linearised step from
+        the home pose.
+    tolerance : float
+        Stop when the squared step norm falls below this (m^2 / rad^2).
+    residual_tolerance : float
+        Largest residual (m) that counts as success.
+    max_iterations : int
+    cable_model : {'straight', 'elastic', 'catenary'}, optional
+        Default: the robot's (``statics.cable_model``). ``elastic`` and ``catenary`` find
+        the platform's static equilibrium with stretching or sagging cables
+        (:func:`cablekit.sag_forward_kinematics`, from the motor angles counted from the
+        home pose under that model; ``tolerance`` and ``residual_tolerance`` are the
+        straight start's).
+
+    Returns
+    -------
+    ForwardKinematicsResult
+        A :class:`cablekit.SagForwardKinematicsResult` for ``elastic`` and ``catenary``.
+    """
+    from .sag import cable_model_of
+
+    cm = cable_model_of(robot, cable_model)
+    if cm != "straight":
+        from .sag_forward import sag_forward_kinematics
+
+        robot.require("forward kinematics from motor angles", "drum_radius")
+        return sag_forward_kinematics(
+            robot,
+            motor_angles=motor_angles,
+            cable_model=cm,
+            initial_guess=initial_guess,
+            max_iterations=max_iterations,
+        )
+    robot.require("forward kinematics from motor angles", "drum_radius")
+    th = np.asarray(motor_angles, dtype=float)
+    if th.ndim == 0 or th.shape[-1] != robot.n_motors:
+        raise ShapeError(
+            f"motor_angles: expected shape (..., {robot.n_motors}) (motors "
+            f"{', '.join(robot.motor_names)}), got {th.shape}"
+        )
+    if not np.all(np.isfinite(th)):
+        raise InputError(f"{label('motor_angles')}: expected finite numbers, got NaN or inf")
+    for name, value in (("tolerance", tolerance), ("residual_tolerance", residual_tolerance)):
+        if not (np.isfinite(value) and value > 0):
+            raise InputError(f"{name}: expected a finite number > 0, got {value!r}")
+    if isinstance(max_iterations, bool) or not isinstance(max_iterations, int | np.integer):
+        raise InputError(f"max_iterations: expected an integer >= 1, got {max_iterations!r}")
+    if max_iterations < 1:
+        raise InputError(f"max_iterations: expected an integer >= 1, got {max_iterations}")
+    batch = th.shape[:-1]
+    target = paid_out_from_motor_angles(robot, th).reshape(-1, robot.n_cables)
+    nq = len(robot.coordinates)
+    if initial_guess is None:
+        q = _initial_guess(robot, target)
+    else:
+        guess = np.asarray(initial_guess, dtype=float)
+        try:
+            q = np.broadcast_to(guess, batch + (nq,))
+        except ValueError:
+            raise ShapeError(
+                f"initial_guess: expected shape {batch + (nq,)} (coordinates "
+                f"{', '.join(robot.coordinates)}) or one that broadcasts to it, "
+                f"got {guess.shape}"
+            ) from None
+        q = require_finite(q.reshape(-1, nq).copy(), "initial_guess")
+    q, r, iterations, active = _solve_paid_out(
+        robot, q, target, tolerance, residual_tolerance, max_iterations
+    )
     residual = np.abs(r).max(axis=1)
     success = residual <= residual_tolerance
     status = np.where(

@@ -216,7 +216,7 @@ class ElasticModel:
             # The nominal rigid pose of the motor angles, 1 mm lower: there every branch
             # that pulls up is stretched, so the stiffness is not zero (at the rigid pose
             # itself every branch is exactly unstretched).
-            fk = forward_kinematics(r, self.log.motor_angles)
+            fk = forward_kinematics(r, self.log.motor_angles, cable_model="straight")
             p = np.where(fk.success[:, None], fk.position, r.home_position)
             p = p - np.array([0.0, 0.0, 1e-3])
             if fk.rotation is not None:

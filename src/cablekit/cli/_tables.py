@@ -126,6 +126,13 @@ def print_fk(rec: dict, robot) -> None:
         ("residual", number(rec["residual"], "m")),
         ("iterations", number(int(rec["iterations"]))),
     ]
+    if "tensions" in rec:
+        # With elastic or catenary cables: the equilibrium's tensions, per cable.
+        rows.append(("equilibrium residual", number(rec["equilibrium_residual"], "N")))
+        names = getattr(robot, "cable_names", ())
+        for i, (tb, ta) in enumerate(zip(rec["tensions"], rec["exit_tensions"], strict=True)):
+            name = names[i] if i < len(names) else str(i)
+            rows.append((f"tension {name}", f"{number(tb, 'N')} (exit {number(ta, 'N')})"))
     console().print(_facts(rows))
 
 

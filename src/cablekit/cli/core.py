@@ -393,6 +393,14 @@ def register(app: typer.Typer) -> None:
         degrees: bool = typer.Option(
             False, "--degrees", help="Print the orientation angles in degrees."
         ),
+        cable_model: str | None = typer.Option(
+            None,
+            "--cable-model",
+            help="straight, elastic or catenary (default: the robot file's "
+            "statics.cable_model); elastic and catenary find the platform's equilibrium "
+            "with stretching or sagging cables, the motor angles counted from the home "
+            "pose under that model, and add the tensions (docs/cable-models.md).",
+        ),
         as_json: bool = JSON_OPTION,
         as_csv: bool = CSV_OPTION,
     ) -> None:
@@ -413,7 +421,10 @@ def register(app: typer.Typer) -> None:
             check_euler_sequence(euler, "--euler")
         if degrees and (quaternion or rotation):
             raise InputError(f"--degrees: {forms[0]} has no angles")
+        from ..sag import cable_model_of
+
         r = load(robot)
+        cm = cable_model_of(r, cable_model)
         if forms and r.motion not in ("spatial", "planar"):
             raise InputError(
                 f"{forms[0]}: {r.name} has a fixed orientation (motion {r.motion!r}); fk "
@@ -440,7 +451,7 @@ def register(app: typer.Typer) -> None:
         # Errors about the angles name what gave them: the option or the file.
         given = str(poses) if poses is not None else "--motor-angles"
         with argument_names(motor_angles=given):
-            fk = forward_kinematics(r, th)
+            fk = forward_kinematics(r, th, cable_model=cm)
         records = fk.records()
         for rec in records:
             # The pose in the robot's own terms: no pulley angle without a pulley, no

@@ -21,7 +21,10 @@ Which engine gives which status:
 - inverse kinematics: ``ok``, ``unreachable``, ``degenerate``, ``non-finite``;
 - forward kinematics and reconstructions from motor logs: ``ok``, ``not-converged``
   (iteration limit), ``inconsistent`` (the least-squares pose leaves a residual: motor
-  angles the transmission and geometry cannot produce together);
+  angles the transmission and geometry cannot produce together); with elastic or
+  catenary cables (:func:`cablekit.sag_forward_kinematics`) also ``slack`` (a cable's
+  horizontal force goes to zero: no equilibrium with every cable taut near the start) and
+  ``no-equilibrium`` (the residual stops falling);
 - equilibria: ``ok``, ``not-converged``; vibration modes: ``ok``, ``unstable`` (a
   direction of negative stiffness);
 - simulations: ``ok``, ``non-finite``, ``constraint-drift``, ``energy``, ``free-fall``,
@@ -69,6 +72,7 @@ class Status(IntEnum):
     UNSUPPORTED = 17
     UNSTABLE = 18
     NO_CLOSURE = 19
+    SLACK = 20
 
     @property
     def label(self) -> str:

@@ -74,7 +74,7 @@ def _transmission(robot, rng, n):
 def _fk_ik(robot, rng, n):
     p, alpha = _random_poses(robot, n, rng)
     ik = inverse_kinematics(robot, p, alpha=alpha)
-    fk = forward_kinematics(robot, ik.motor_angles)
+    fk = forward_kinematics(robot, ik.motor_angles, cable_model="straight")
     da = np.angle(np.exp(1j * (fk.alpha - alpha)))
     return {
         "poses": int(n),

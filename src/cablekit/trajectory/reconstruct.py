@@ -268,7 +268,11 @@ def reconstruct_trajectory(
         sl = slice(start, min(T, start + block))
         guess = _linearised_guess(robot, last, target[sl])
         res = forward_kinematics(
-            robot, th[sl], initial_guess=guess, residual_tolerance=residual_tolerance
+            robot,
+            th[sl],
+            initial_guess=guess,
+            residual_tolerance=residual_tolerance,
+            cable_model="straight",
         )
         q[sl] = res.coordinates
         success[sl] = res.success
