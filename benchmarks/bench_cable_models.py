@@ -1,6 +1,10 @@
 """Cost per pose of the straight, elastic and catenary cable models, and what sag changes.
 
-Run:  python benchmarks/bench_cable_models.py [--quick]
+Run:  python benchmarks/bench_cable_models.py [--quick] [--src OTHER/src ...]
+
+``--src`` runs the script again on other source trees, one after another in this run, each in
+a fresh process (this tree first), so that a change is measured before and after on the same
+machine at the same load.
 
 The IPAnema-size example (examples/robots/ipanema-8.yaml: 16 m x 11 m x 5 m frame, 8 cables
 of 0.064 kg/m, EA = 1e6 N). Rows, for each model in one run:
@@ -28,7 +32,7 @@ from pathlib import Path
 import numpy as np
 
 import cablekit as ck
-from _timing import best
+from _timing import best, per_tree
 from cablekit.workspace import evaluate_points
 from cablekit.workspace.sag import sag_feasibility
 
@@ -42,8 +46,15 @@ def grid(robot, step):
 
 
 def main(argv=None) -> int:
+    if per_tree(__file__, argv):
+        return 0
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer poses and repeats")
+    ap.add_argument(
+        "--only",
+        choices=("statics",),
+        help="only the statics rows (to compare source trees quickly with --src)",
+    )
     args = ap.parse_args(argv)
     robot = ck.load_robot(ROBOT)
     rng = np.random.default_rng(0)
@@ -61,6 +72,21 @@ def main(argv=None) -> int:
         t, med, cpu = best(fn, repeat)
         rows.append((what, model, n, 1e6 * t / n, 1e6 * med / n))
 
+    def report():
+        load = os.getloadavg()
+        print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, {platform.python_version()}")
+        print(f"load average: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+        print()
+        print("| analysis | cable model | poses | best (µs/pose) | median (µs/pose) |")
+        print("|---|---|---|---|---|")
+        for what, model, n, t, med in rows:
+            print(f"| {what} | {model} | {n} | {t:.1f} | {med:.1f} |")
+
+    for cm in ("straight", "elastic", "catenary"):
+        row("statics (QP)", cm, N, lambda cm=cm: ck.cable_statics(robot, P, cable_model=cm))
+    if args.only == "statics":
+        report()
+        return 0
     row("inverse kinematics", "straight", N, lambda: ck.inverse_kinematics(robot, P))
     for cm in ("elastic", "catenary"):
         row(
@@ -69,9 +95,9 @@ def main(argv=None) -> int:
             N,
             lambda cm=cm: ck.sag_inverse_kinematics(robot, P, tensions=T, cable_model=cm),
         )
-    for cm in ("straight", "elastic", "catenary"):
-        row("statics (QP)", cm, N, lambda cm=cm: ck.cable_statics(robot, P, cable_model=cm))
-    row("workspace, compiled", "straight", N, lambda: evaluate_points(robot, P))
+    # The robot's file says catenary; the compiled straight test on a straight copy.
+    straight = robot.replace(cable_model="straight")
+    row("workspace, compiled", "straight", N, lambda: evaluate_points(straight, P))
     row(
         "workspace test",
         "straight",
@@ -86,14 +112,7 @@ def main(argv=None) -> int:
         lambda: sag_feasibility(robot, Pw, solve="exact"),
     )
 
-    load = os.getloadavg()
-    print(f"machine: {platform.machine()}, {os.cpu_count()} CPUs, {platform.python_version()}")
-    print(f"load average: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
-    print()
-    print("| analysis | cable model | poses | best (µs/pose) | median (µs/pose) |")
-    print("|---|---|---|---|---|")
-    for what, model, n, t, med in rows:
-        print(f"| {what} | {model} | {n} | {t:.1f} | {med:.1f} |")
+    report()
 
     # What sag changes, on a grid of the workspace box.
     G = grid(robot, 2.0 if args.quick else 1.0)
@@ -139,6 +158,7 @@ def main(argv=None) -> int:
             f"{int(e.feasible.sum())} | {int((a.feasible != e.feasible).sum())} | "
             f"{int((s.feasible != e.feasible).sum())} |"
         )
+
     load = os.getloadavg()
     print(f"load average after: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     return 0

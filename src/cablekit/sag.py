@@ -21,7 +21,8 @@ distribution, shifted per pose and cable by the exit-end tension minus the ancho
 (``-w z`` to first order, then exactly from the current catenary, updated with the
 directions), so that at the fixed point the exit-end tensions, at the winches where the
 limits are stated, meet the limits; they are checked at the end (``out-of-bounds``).
-Per-pose limits are solved one pose per call of the tension solvers (compiled or NumPy).
+The compiled tension solvers take these per-pose limits as rows, all poses in one call;
+the NumPy reference solves one pose per call.
 
 Inverse kinematics with sag (:func:`sag_inverse_kinematics`): for a pose and the anchor
 tensions (given, or those of the fixed point above), the unstretched length ``L0`` of each
@@ -291,7 +292,8 @@ def solve_distribution(W, w, lo, hi, method, G, tlim, *, compiled: bool):
     w : ndarray, shape (N, n)
         External wrenches (N, N m).
     lo, hi : ndarray, shape (m,) or (N, m)
-        Tension limits (N), for every pose or per pose (then solved one pose per call).
+        Tension limits (N), for every pose or per pose (the compiled kernels take rows of
+        limits in one call; the NumPy reference solves one pose per call).
     method : str
         A concrete method of :data:`cablekit.statics.TENSION_METHODS` (not ``auto``).
     G : ndarray, shape (k, m)
@@ -310,9 +312,11 @@ def solve_distribution(W, w, lo, hi, method, G, tlim, *, compiled: bool):
         :class:`~cablekit.kernels.status.Status` codes.
     """
     N, n, m = W.shape
-    if np.ndim(lo) == 2 or np.ndim(hi) == 2:
-        # Limits per pose: the solvers take one set of limits per call, so one call per
-        # pose (the compiled kernels with a batch of one, or the NumPy reference).
+    if compiled:
+        lo = np.ascontiguousarray(lo if np.ndim(lo) == 1 else np.broadcast_to(lo, (N, m)))
+        hi = np.ascontiguousarray(hi if np.ndim(hi) == 1 else np.broadcast_to(hi, (N, m)))
+    elif np.ndim(lo) == 2 or np.ndim(hi) == 2:
+        # Limits per pose in the NumPy reference: one call per pose.
         lo2 = np.broadcast_to(lo, (N, m))
         hi2 = np.broadcast_to(hi, (N, m))
         tau = np.zeros((N, m))

@@ -12,7 +12,9 @@ spreads blocks of poses over threads, which compiles much faster than ``parallel
 Per pose, ``pre[s]`` is the verdict of the geometry (:data:`SOLVE`: go on;
 ``Status.SINGULAR``: a degenerate branch; ``Status.NON_FINITE``: an overflowed length). The
 QP's active set is carried from one pose to the next within each run of ``chunk`` poses
-(counted from the first pose of the batch) and reset at its start.
+(counted from the first pose of the batch) and reset at its start. The tension limits are
+shared by every pose (m,) or given per pose (N, m) (the catenary statics, whose limits move
+with each cable's weight): :func:`limits_of` picks the row when the kernel is typed.
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numba import njit
+from numba.extending import overload
 
 from .solve import (
     CLOSED_FORM,
@@ -44,6 +47,21 @@ SOLVE = -1
 """``pre`` value of a pose whose tensions are to be solved."""
 
 
+def limits_of(a, s):
+    """The tension limits of pose ``s``: ``a`` itself (m,) when every pose shares them, its
+    row ``a[s]`` when they are given per pose (N, m)."""
+    return a if a.ndim == 1 else a[s]
+
+
+@overload(limits_of, inline="always")
+def _limits_of(a, s):
+    # Decided when the kernel is typed: shared limits compile to the plain array (the code
+    # of a kernel with (m,) limits is unchanged), per-pose limits to a row view.
+    if a.ndim == 1:
+        return lambda a, s: a
+    return lambda a, s: a[s]
+
+
 @njit(cache=True, inline="always")
 def _store(W, w, tau, lo, hi, G, tlim, st, torque, status, residual, margin, s):
     st, res, marg = finish_pose(W, w, tau, lo, hi, G, tlim, st, torque)
@@ -59,9 +77,11 @@ def _exact_batch(
     N, n, m = W.shape
     for s in range(N):
         st = pre[s]
+        lo_s = limits_of(lo, s)
+        hi_s = limits_of(hi, s)
         if st == SOLVE:
-            st = solve_exact(W[s], w[s], lo, hi, tau[s], work, iwork)
-        _store(W[s], w[s], tau[s], lo, hi, G, tlim, st, torque[s], status, residual, margin, s)
+            st = solve_exact(W[s], w[s], lo_s, hi_s, tau[s], work, iwork)
+        _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
 
 
 @njit(cache=True, nogil=True)
@@ -71,9 +91,11 @@ def _closed_form_batch(
     N, n, m = W.shape
     for s in range(N):
         st = pre[s]
+        lo_s = limits_of(lo, s)
+        hi_s = limits_of(hi, s)
         if st == SOLVE:
-            st = solve_closed_form(W[s], w[s], lo, hi, tau[s], work, iwork)
-        _store(W[s], w[s], tau[s], lo, hi, G, tlim, st, torque[s], status, residual, margin, s)
+            st = solve_closed_form(W[s], w[s], lo_s, hi_s, tau[s], work, iwork)
+        _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
 
 
 @njit(cache=True, nogil=True)
@@ -85,9 +107,11 @@ def _qp_batch(
         if s % chunk == 0:
             reset_state(iwork, n, m)
         st = pre[s]
+        lo_s = limits_of(lo, s)
+        hi_s = limits_of(hi, s)
         if st == SOLVE:
-            st = solve_qp(W[s], w[s], lo, hi, tau[s], work, iwork)
-        _store(W[s], w[s], tau[s], lo, hi, G, tlim, st, torque[s], status, residual, margin, s)
+            st = solve_qp(W[s], w[s], lo_s, hi_s, tau[s], work, iwork)
+        _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
 
 
 @njit(cache=True, nogil=True)
@@ -97,9 +121,11 @@ def _lp_batch(
     N, n, m = W.shape
     for s in range(N):
         st = pre[s]
+        lo_s = limits_of(lo, s)
+        hi_s = limits_of(hi, s)
         if st == SOLVE:
-            st = solve_lp(kind, W[s], w[s], lo, hi, tau[s], work, iwork)
-        _store(W[s], w[s], tau[s], lo, hi, G, tlim, st, torque[s], status, residual, margin, s)
+            st = solve_lp(kind, W[s], w[s], lo_s, hi_s, tau[s], work, iwork)
+        _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
 
 
 def solve_batch(method, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque):
@@ -115,8 +141,9 @@ def solve_batch(method, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual
         External wrenches (N, N m).
     pre : ndarray (N,) int8
         :data:`SOLVE` or the geometry's status (module docstring).
-    lo, hi : ndarray (m,)
-        Tension limits (N).
+    lo, hi : ndarray (m,) or (N, m)
+        Tension limits (N): shared by every pose, or per pose (a second compiled version
+        of the method's kernel, typed for rows of limits).
     G : ndarray (k, m)
         Motor torque per tension (N m / N).
     tlim : ndarray (k,)
@@ -126,7 +153,12 @@ def solve_batch(method, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual
     tau, status, residual, margin, torque : ndarray (N, m), (N,) int8, (N,), (N,), (N, k)
         Outputs, as :func:`cablekit.kernels.solve.finish_pose` gives them.
     """
-    _, n, m = W.shape
+    N, n, m = W.shape
+    for name, a in (("lo", lo), ("hi", hi)):
+        if a.shape not in ((m,), (N, m)):
+            raise ValueError(
+                f"solve_batch: {name} of shape {a.shape}, expected ({m},) or ({N}, {m})"
+            )
     # Buffers sized here (plain Python: the size functions are not compiled for it).
     work = np.empty(work_size(n, m))
     iwork = np.empty(iwork_size(n, m), dtype=np.int64)
