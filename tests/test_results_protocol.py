@@ -69,6 +69,7 @@ NOT_RESULTS = {
     "cablekit.workspace.grid.Grid": "a grid description",
     "cablekit.workspace.conditions.WorkspaceProblem": "the options of a workspace",
     "cablekit.workspace.backends.ChunkJob": "a unit of work",
+    "cablekit.workspace.sag.SagJob": "part of ChunkJob: the test with sagging cables",
     "cablekit.workspace.store.ChunkStore": "a store",
     "cablekit.viewer.scene.Scene": "a view description",
     "cablekit.viewer.scene.Node": "part of Scene",

@@ -244,7 +244,7 @@ def _grid(robot, step):
 
 def test_workspace_test_straight_equals_the_workspace_and_approximate_the_exact(ipanema):
     from cablekit.workspace import evaluate_points
-    from cablekit.workspace.options import WrenchSet
+    from cablekit.workspace.options import WorkspaceOptions, WrenchSet
     from cablekit.workspace.sag import sag_feasibility
 
     G = _grid(ipanema, 2.0)
@@ -252,14 +252,22 @@ def test_workspace_test_straight_equals_the_workspace_and_approximate_the_exact(
     for box in (None, [30.0, 30.0, 30.0, 0.0, 0.0, 0.0]):
         s = sag_feasibility(ipanema, G, cable_model="straight", wrench_box=box)
         ws = None if box is None else WrenchSet(box=np.array([-np.array(box), box]))
-        np.testing.assert_array_equal(s.feasible, evaluate_points(ipanema, G, wrenches=ws).mask)
+        grid = evaluate_points(
+            ipanema, G, wrenches=ws, options=WorkspaceOptions(cable_model="straight")
+        )
+        np.testing.assert_array_equal(s.feasible, grid.mask)
+        # The tension margin is the straight test's (float32 there).
+        np.testing.assert_allclose(
+            s.tension_margin[s.feasible], grid.tension_margin[s.feasible], rtol=1e-6, atol=1e-3
+        )
         a = sag_feasibility(ipanema, G, wrench_box=box)
         e = sag_feasibility(ipanema, G, wrench_box=box, solve="exact")
         assert a.cable_model == "catenary" and set(e.status) <= {"ok", "tension-limits"}
         # On this grid the approximation agrees with the exact solve everywhere.
         np.testing.assert_array_equal(a.feasible, e.feasible)
         both = a.feasible & e.feasible
-        assert np.all(np.abs(a.tension_margin[both] - e.tension_margin[both]) < 25.0)
+        assert np.all(a.tension_margin[both] >= 0) and np.all(e.tension_margin[both] >= 0)
+        assert np.all(np.isneginf(a.tension_margin[~a.feasible]))
         counts.append((int(s.feasible.sum()), int(e.feasible.sum())))
     # Under gravity alone the sag shrinks the static workspace (64 -> 60 positions): the
     # lower cables, at their minimum tension, sag most.

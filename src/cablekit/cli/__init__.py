@@ -51,6 +51,9 @@ CLI_NAMES = {
     "wrench_box": "--wrench-box",
     "wrench_vertices": "--wrench-vertices",
     "gravity": "--no-gravity",
+    "cable_model": "--cable-model",
+    "sag_solve": "--sag-solve",
+    "check_interference": "--interference",
 }
 """Library keywords and the CLI options that set them: errors name what the user typed."""
 

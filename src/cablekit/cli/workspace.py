@@ -136,6 +136,21 @@ def register(app: typer.Typer) -> None:
         lock_rank: bool = typer.Option(
             False, "--lock-rank", help="Also compute the parallelograms' orientation-lock rank."
         ),
+        cable_model: str | None = typer.Option(
+            None,
+            "--cable-model",
+            metavar="straight|elastic|catenary",
+            help="Cable model (default: the robot file's statics.cable_model); catenary tests "
+            "each point with sagging cables: the reason and the tension margin "
+            "(docs/cable-models.md).",
+        ),
+        sag_solve: str | None = typer.Option(
+            None,
+            "--sag-solve",
+            metavar="approximate|exact",
+            help="The test with catenary cables: the directions at the straight tensions "
+            "(approximate, the default) or the exact fixed point per wrench.",
+        ),
         out: Path | None = typer.Option(
             None, "--out", help="Save grid, mask and margins: DIR.zarr (chunked) or FILE.nc."
         ),
@@ -194,6 +209,11 @@ def register(app: typer.Typer) -> None:
             gravity=not no_gravity,
         )
         if robots[0] == "compare":
+            if cable_model is not None or sag_solve is not None:
+                raise InputError(
+                    f"compare: {'--cable-model' if cable_model is not None else '--sag-solve'}"
+                    " applies to a single robot (compare takes each robot file's cable model)"
+                )
             if out is not None or resume:
                 raise InputError("compare: --out and --resume apply to a single robot")
             if model is not None or condition != "feasible":
@@ -247,6 +267,8 @@ def register(app: typer.Typer) -> None:
                     model=model,
                     condition=condition,
                     lock_rank=lock_rank,
+                    cable_model=cable_model,
+                    sag_solve=sag_solve,
                     orientation=orientation,
                     out=out,
                     force=force,
@@ -286,6 +308,8 @@ def register(app: typer.Typer) -> None:
             # --force also replaces a NetCDF file or figures, written here after computing.
             force=force and store is not None,
             lock_rank=lock_rank,
+            cable_model=cable_model,
+            sag_solve=sag_solve,
             points=points,
             # The 3-D figure draws the boundary as the zero level of the margin.
             margins=out is not None or figures is not None,
@@ -320,7 +344,10 @@ def register(app: typer.Typer) -> None:
             emit_json(s)
             return
         ext = s["extents"]
-        typer.echo(f"{s['robot']}: {s['condition']} workspace, {s['model']} model ({s['method']})")
+        typer.echo(
+            f"{s['robot']}: {s['condition']} workspace, {s['model']} model ({s['method']})"
+            + _cables(s)
+        )
         size = (
             f"volume {s['volume_m3']:.3f} m³"
             if s["area_m2"] is None
@@ -358,6 +385,15 @@ def register(app: typer.Typer) -> None:
             typer.echo(f"  saved {out}")
         for p in written:
             typer.echo(f"  saved {p}")
+
+
+def _cables(s: dict) -> str:
+    """What the summary line adds for the cable model: nothing for straight cables."""
+    if s["cable_model"] == "straight":
+        return ""
+    if s["sag_solve"] is None:
+        return f", {s['cable_model']} cables"
+    return f", {s['cable_model']} cables ({s['sag_solve']} test with sag)"
 
 
 def _compare(names, figures, options, orientation, positions, as_json):
@@ -504,6 +540,8 @@ def _points_cmd(name, positions, o, grid_only, as_json):
             interference=o["check_interference"],
             exclude_interference=o["exclude_interference"],
             lock_rank=o["lock_rank"],
+            cable_model=o["cable_model"],
+            sag_solve=o["sag_solve"],
         ),
         rotations=_rotations(robot, **o["orientation"]),
     )
@@ -516,7 +554,9 @@ def _points_cmd(name, positions, o, grid_only, as_json):
         emit_json(d)
         return
     s = res.summary()
-    typer.echo(f"{s['robot']}: {s['condition']} workspace, {s['model']} model ({s['method']})")
+    typer.echo(
+        f"{s['robot']}: {s['condition']} workspace, {s['model']} model ({s['method']})" + _cables(s)
+    )
     typer.echo(
         f"  {s['feasible_count']} of {s['total_count']} positions inside "
         f"({100 * s['fraction']:.1f} %), from {positions}"

@@ -48,7 +48,7 @@ from .interference import InterferenceResult, interference
 from .kernels import REASONS
 from .metrics import condition_numbers, orientation_lock_rank
 from .options import PAPER_GAMMA, WorkspaceOptions, WrenchSet, default_gamma
-from .points import PointsResult, chunk_job, evaluate_points, read_positions
+from .points import PointsResult, cable_metadata, chunk_job, evaluate_points, read_positions
 from .result import BIT_FIELDS, FIELDS, OPTIONAL_FIELDS, WorkspaceResult, field_dtype
 from .store import fingerprint
 
@@ -156,6 +156,8 @@ def evaluate_workspace(
     check_interference: bool = False,
     exclude_interference: bool = False,
     lock_rank: bool = False,
+    cable_model: str | None = None,
+    sag_solve: str | None = None,
     resume: bool = False,
     force: bool = False,
     scheduler: str | None = None,
@@ -213,7 +215,12 @@ def evaluate_workspace(
         The same, as roll-pitch-yaw angles (rad).
     condition, model, characteristic_length, margins, condition_number : optional
         The fields of :class:`WorkspaceOptions` (``check_interference`` is its
-        ``interference``; ``exclude_interference`` and ``lock_rank`` likewise).
+        ``interference``; ``exclude_interference``, ``lock_rank``, ``cable_model`` and
+        ``sag_solve`` likewise). ``cable_model`` defaults to the robot's
+        (``statics.cable_model``); with ``catenary`` the positions are tested with sagging
+        cables (:mod:`cablekit.workspace.sag`, ``sag_solve`` ``approximate`` or
+        ``exact``), chunk by chunk like the straight test, and the result holds the
+        reason and the tension margin only (``settings['not_computed']``).
     gamma, wrench_box, wrench_vertices, pulley_load, gravity : optional
         The fields of :class:`WrenchSet` (``gamma``: shape (2,) (N m); ``wrench_box``:
         shape (2, 6); ``wrench_vertices``: shape (K, 6), in F0 (N, N m); ``gravity``:
@@ -260,7 +267,7 @@ def evaluate_workspace(
         {"condition": condition, "model": model, "characteristic_length": characteristic_length,
          "margins": margins, "condition_number": condition_number,
          "interference": check_interference, "exclude_interference": exclude_interference,
-         "lock_rank": lock_rank},
+         "lock_rank": lock_rank, "cable_model": cable_model, "sag_solve": sag_solve},
         {"interference": "check_interference"},
     )  # fmt: skip
     if executor is not None and (scheduler is not None or client is not None):
@@ -410,11 +417,14 @@ def compute_workspace(
         settings["pair_index"] = interference(robot, home).pair_index.tolist()
         settings["cable_names"] = list(robot.cable_names)
     model_name = o.model or robot.static_model
+    cables = cable_metadata(robot, o, job)
+    if job.sag is not None:
+        settings.update(_sag_settings(robot))
     meta = {
         "robot": robot.name,
         "condition": o.condition,
         "model": model_name,
-        "method": job.problems[0].method,
+        **cables,
         **grid.definition(),
         "settings": settings,
         "home_position": np.asarray(robot.home_position).tolist(),
@@ -457,7 +467,7 @@ def compute_workspace(
         robot=robot.name,
         condition=o.condition,
         model=model_name,
-        method=job.problems[0].method,
+        **cables,
         grid=grid,
         mask=reason == 0,
         reason=reason,
@@ -484,6 +494,17 @@ def _settings(robot, wrenches: WrenchSet, o: WorkspaceOptions, rotations) -> dic
         "motor_torque_limit": robot.motor_torque_limit.tolist(),
         "exclude_interference": o.exclude_interference,
     }
+
+
+def _sag_settings(robot) -> dict:
+    """What the test with sag leaves out (docs/cable-models.md): the fields it does not
+    define, and the motor-torque limits where the robot declares them."""
+    from .sag import NOT_UNDER_SAG
+
+    out = {"not_computed": list(NOT_UNDER_SAG)}
+    if np.isfinite(np.asarray(robot.motor_torque_limit, dtype=float)).any():
+        out["not_checked"] = ["motor_torque"]
+    return out
 
 
 def _point_bytes(fields, keep: bool, *, scratch: bool = False) -> int:

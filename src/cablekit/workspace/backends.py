@@ -192,6 +192,10 @@ class ChunkJob:
         Interfering positions leave the workspace (reason 4).
     lock_rank : bool
         Compute the orientation-lock rank (needs ``robot``).
+    sag : SagJob or None
+        Catenary cables: the test with sag (:mod:`cablekit.workspace.sag`) instead of the
+        compiled straight one; it gives the reason and the tension margin (``margins``
+        and ``condition_number`` are then False). None: straight cables.
     """
 
     problems: tuple
@@ -202,6 +206,7 @@ class ChunkJob:
     interference: bool = False
     exclude_interference: bool = False
     lock_rank: bool = False
+    sag: object = None
 
     @property
     def fields(self) -> tuple[str, ...]:
@@ -231,7 +236,11 @@ def job_fields(
 def evaluate_job(job: ChunkJob, positions) -> dict:
     """Evaluate a :class:`ChunkJob` at positions (N, 3): reason (N,) int8 and the fields."""
     res = None
-    for pr in job.problems:
+    if job.sag is not None:
+        from .sag import evaluate_sag_job
+
+        res = evaluate_sag_job(job.sag, positions)
+    for pr in () if job.sag is not None else job.problems:
         r = evaluate_positions(pr, positions, margins=job.margins)
         if res is None:
             res = r

@@ -10,7 +10,9 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from ..budget import label
 from ..errors import InputError
+from ..sag import CABLE_MODELS
 
 __all__ = ["PAPER_GAMMA", "WorkspaceOptions", "WrenchSet", "default_gamma"]
 
@@ -18,6 +20,10 @@ PAPER_GAMMA = (-0.5, 0.5)
 """Pulley moment interval of the paper's wrench set (N m), for robots with a cable loop."""
 
 CONDITIONS = ("feasible", "static", "closure")
+
+SAG_SOLVES = ("approximate", "exact")
+"""The tests with catenary cables (``solve`` of :func:`cablekit.workspace.sag.sag_feasibility`,
+``sag_solve`` of :class:`WorkspaceOptions`)."""
 
 
 def default_gamma(robot) -> tuple[float, float]:
@@ -122,6 +128,15 @@ class WorkspaceOptions:
         Remove interfering positions from the mask (reason 4); implies ``interference``.
     lock_rank : bool
         Also compute the orientation-lock rank of the parallelograms.
+    cable_model : {'straight', 'elastic', 'catenary'} or None
+        The cables (docs/cable-models.md); None: the robot's (``statics.cable_model``, as
+        :func:`cablekit.sag.cable_model_of` decides it). ``straight`` and ``elastic`` (the
+        straight directions, one tension along each cable) are the compiled straight test;
+        ``catenary`` is the test with sag (:mod:`cablekit.workspace.sag`), which gives the
+        reason and the tension margin only.
+    sag_solve : {'approximate', 'exact'} or None
+        The catenary test (:func:`cablekit.workspace.sag.sag_feasibility`); None:
+        ``approximate``. Only with catenary cables.
     """
 
     condition: str = "feasible"
@@ -132,6 +147,8 @@ class WorkspaceOptions:
     interference: bool = False
     exclude_interference: bool = False
     lock_rank: bool = False
+    cable_model: str | None = None
+    sag_solve: str | None = None
     _flags: tuple = field(default=(), init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -147,3 +164,12 @@ class WorkspaceOptions:
             object.__setattr__(self, name, bool(v))
         if self.exclude_interference:
             object.__setattr__(self, "interference", True)
+        if self.cable_model is not None and self.cable_model not in CABLE_MODELS:
+            raise InputError(
+                f"{label('cable_model')}: expected one of {list(CABLE_MODELS)}, "
+                f"got {self.cable_model!r}"
+            )
+        if self.sag_solve is not None and self.sag_solve not in SAG_SOLVES:
+            raise InputError(
+                f"{label('sag_solve')}: expected one of {list(SAG_SOLVES)}, got {self.sag_solve!r}"
+            )

@@ -21,9 +21,8 @@ from .backends import ChunkJob, evaluate_job
 from .conditions import build_problem
 from .grid import DEFAULT_CHUNK_POINTS
 from .interference import interference
-from .kernels import REASONS
 from .options import WorkspaceOptions, WrenchSet
-from .result import OPTIONAL_FIELDS, field_dtype
+from .result import OPTIONAL_FIELDS, cables_phrase, field_dtype, reason_counts
 
 __all__ = ["PointsResult", "evaluate_points", "read_positions", "check_positions"]
 
@@ -114,6 +113,11 @@ class PointsResult(Result):
     condition_number, cable_pairs, platform_branches, lock_rank : ndarray, shape (N,), or None
         The optional fields of :class:`~cablekit.workspace.result.WorkspaceResult`, when
         asked for.
+    cable_model : str
+        ``straight``, ``elastic`` or ``catenary`` (the test with sag: the reason and the
+        tension margin only, the other fields None).
+    sag_solve : str or None
+        ``approximate`` or ``exact`` with catenary cables, else None.
     settings : dict
         The wrench set and options.
     """
@@ -124,6 +128,8 @@ class PointsResult(Result):
     method: str
     positions: np.ndarray
     reason: np.ndarray
+    cable_model: str = "straight"
+    sag_solve: str | None = None
     margin: np.ndarray | None = None
     force_margin: np.ndarray | None = None
     moment_margin: np.ndarray | None = None
@@ -163,26 +169,25 @@ class PointsResult(Result):
 
     def reason_counts(self) -> dict[str, int]:
         """Number of positions per reason label."""
-        codes, counts = np.unique(self.reason, return_counts=True)
-        return {
-            REASONS.get(int(c), str(int(c))): int(n) for c, n in zip(codes, counts, strict=True)
-        }
+        return reason_counts(self.reason)
 
     @property
     def message(self) -> str:
         return (
             f"{self.robot}: {self.feasible_count} of {self.total_count} positions inside the "
-            f"{self.condition} workspace ({self.model} model)"
+            f"{self.condition} workspace ({self.model} model{cables_phrase(self)})"
         )
 
     def summary(self) -> dict:
-        """Counts and settings: robot, condition, model, method, feasible_count,
-        total_count, fraction, reasons, settings."""
+        """Counts and settings: robot, condition, model, method, cable_model, sag_solve,
+        feasible_count, total_count, fraction, reasons, settings."""
         return {
             "robot": self.robot,
             "condition": self.condition,
             "model": self.model,
             "method": self.method,
+            "cable_model": self.cable_model,
+            "sag_solve": self.sag_solve,
             "feasible_count": self.feasible_count,
             "total_count": self.total_count,
             "fraction": self.fraction,
@@ -283,7 +288,17 @@ def chunk_job(robot: Robot, wrenches: WrenchSet, options: WorkspaceOptions, rota
     -------
     ChunkJob
     """
+    from ..sag import cable_model_of
+
     o = options
+    # The cable model decided once, as in statics and inverse kinematics (the robot's
+    # statics.cable_model unless given).
+    cm = cable_model_of(robot, o.cable_model)
+    if cm != "catenary" and o.sag_solve is not None:
+        raise InputError(
+            f"{_budget.label('sag_solve')}: applies to cable_model 'catenary', got "
+            f"{o.sag_solve!r} with {cm!r} cables"
+        )
     problems = tuple(
         build_problem(
             robot,
@@ -295,16 +310,37 @@ def chunk_job(robot: Robot, wrenches: WrenchSet, options: WorkspaceOptions, rota
         )
         for R in (rotations or [None])
     )
+    sag = None
+    if cm == "catenary":
+        from .sag import sag_job
+
+        sag = sag_job(robot, wrenches, o, rotations)
     return ChunkJob(
         problems=problems,
-        margins=o.margins,
+        margins=o.margins and sag is None,
         condition_number=o.condition_number,
         robot=robot,
         rotations=None if rotations is None else tuple(rotations),
         interference=o.interference,
         exclude_interference=o.exclude_interference,
         lock_rank=o.lock_rank,
+        sag=sag,
     )
+
+
+def cable_metadata(robot: Robot, options: WorkspaceOptions, job: ChunkJob) -> dict:
+    """The cable model of an evaluation as results and stores record it: ``cable_model``,
+    ``sag_solve`` (None unless catenary) and ``method`` (the straight test's, or
+    ``catenary-approximate`` / ``catenary-exact``)."""
+    if job.sag is None:
+        from ..sag import cable_model_of
+
+        return {
+            "cable_model": cable_model_of(robot, options.cable_model),
+            "sag_solve": None,
+            "method": job.problems[0].method,
+        }
+    return {"cable_model": "catenary", "sag_solve": job.sag.solve, "method": job.sag.method}
 
 
 def evaluate_points(
@@ -342,7 +378,7 @@ def evaluate_points(
         Bad positions (the message names ``positions``), wrench set or options.
     """
     # cablekit.workspace imports this module at its top.
-    from . import _point_bytes, _settings
+    from . import _point_bytes, _sag_settings, _settings
 
     if not isinstance(robot, Robot):
         raise InputError(f"robot: expected a Robot (see cablekit.load_robot), got {robot!r}")
@@ -374,11 +410,13 @@ def evaluate_points(
     if job.interference:
         settings["pair_index"] = interference(robot, robot.home_position[None]).pair_index.tolist()
         settings["cable_names"] = list(robot.cable_names)
+    if job.sag is not None:
+        settings.update(_sag_settings(robot))
     return PointsResult(
         robot=robot.name,
         condition=o.condition,
         model=o.model or robot.static_model,
-        method=job.problems[0].method,
+        **cable_metadata(robot, o, job),
         positions=P,
         reason=reason,
         settings=settings,

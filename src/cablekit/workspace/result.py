@@ -23,7 +23,9 @@ __all__ = [
     "INT_FIELDS",
     "OPTIONAL_FIELDS",
     "FIELD_UNITS",
+    "cables_phrase",
     "field_dtype",
+    "reason_counts",
 ]
 
 FIELDS = ("margin", "force_margin", "moment_margin", "tension_margin", "condition_number")
@@ -48,6 +50,37 @@ FIELD_UNITS = {
     "reason": "",
 }
 """The unit of each per-point field (empty: a number without unit), for plots."""
+
+
+def reason_counts(reason) -> dict[str, int]:
+    """Number of points per reason label (:data:`~cablekit.workspace.kernels.REASONS`,
+    and the status label of any other code, e.g. ``not-converged`` under sag).
+
+    Parameters
+    ----------
+    reason : ndarray of int8
+        Reason codes, any shape.
+    """
+    codes, counts = np.unique(reason, return_counts=True)
+    return {
+        REASONS.get(int(c)) or status_labels(np.array([c], dtype=np.int8))[0]: int(n)
+        for c, n in zip(codes, counts, strict=True)
+    }
+
+
+def cables_phrase(result) -> str:
+    """``""`` for straight cables, else ``", catenary cables (approximate)"``: what a
+    result's message adds for its cable model.
+
+    Parameters
+    ----------
+    result : WorkspaceResult or PointsResult
+        Its ``cable_model`` and ``sag_solve``.
+    """
+    if result.cable_model == "straight":
+        return ""
+    solve = f" ({result.sag_solve})" if result.sag_solve else ""
+    return f", {result.cable_model} cables{solve}"
 
 
 def field_dtype(name: str):
@@ -87,7 +120,8 @@ class WorkspaceResult(Result):
     reason : ndarray (nx, ny, nz) of int8
         0 inside; otherwise why not (:data:`cablekit.workspace.kernels.REASONS`: 1
         singular W, 2 tension limits, 3 motor torque, 4 interference, 7 non-finite, 8 a wrap
-        beyond an exit pulley's range, 19 no wrench closure).
+        beyond an exit pulley's range, 14 not converged (sagging cables), 19 no wrench
+        closure).
     margin : ndarray (nx, ny, nz) of float32, or None
         Capacity margin (N): signed distance of the wrench set to the boundary of the
         available wrench set, in the metric ``|f|^2 + (|m| / L)^2``; > 0 inside, -inf where
@@ -110,6 +144,13 @@ class WorkspaceResult(Result):
         The evaluation's options (gamma, wrench set, characteristic length, ...).
     home_position : ndarray (3,)
         The robot's home position (m).
+    cable_model : str
+        ``straight``, ``elastic`` (the straight test: the same directions, one tension
+        along each cable) or ``catenary`` (the test with sag,
+        :mod:`cablekit.workspace.sag`: ``reason`` and ``tension_margin`` only; the capacity
+        margins and the condition number are None, ``settings['not_computed']``).
+    sag_solve : str or None
+        ``approximate`` or ``exact`` with catenary cables, else None.
     """
 
     robot: str
@@ -129,6 +170,8 @@ class WorkspaceResult(Result):
     lock_rank: np.ndarray | None = None
     settings: dict = field(default_factory=dict)
     home_position: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    cable_model: str = "straight"
+    sag_solve: str | None = None
 
     # ------------------------------------------------------------------ protocol
     @property
@@ -145,7 +188,8 @@ class WorkspaceResult(Result):
     def message(self) -> str:
         return (
             f"{self.robot}: {self.feasible_count} of {self.total_count} grid points inside "
-            f"({self.condition}, {self.model}); volume {self.volume_m3:.4g} m^3"
+            f"({self.condition}, {self.model}{cables_phrase(self)}); volume "
+            f"{self.volume_m3:.4g} m^3"
         )
 
     def to_dict(self) -> dict:
@@ -217,9 +261,7 @@ class WorkspaceResult(Result):
 
     def reason_counts(self) -> dict[str, int]:
         """Number of grid points per reason code name."""
-        codes, counts = np.unique(self.reason, return_counts=True)
-        names = REASONS
-        return {names.get(int(c), str(int(c))): int(n) for c, n in zip(codes, counts, strict=True)}
+        return reason_counts(self.reason)
 
     def summary(self) -> dict:
         """Numbers for reports and ``--json``: volume_m3, feasible_count, total_count,
@@ -230,6 +272,8 @@ class WorkspaceResult(Result):
             "condition": self.condition,
             "model": self.model,
             "method": self.method,
+            "cable_model": self.cable_model,
+            "sag_solve": self.sag_solve,
             "volume_m3": self.volume_m3,
             "area_m2": self.area_m2,
             "feasible_count": self.feasible_count,
@@ -304,6 +348,8 @@ class WorkspaceResult(Result):
                         "condition": self.condition,
                         "model": self.model,
                         "method": self.method,
+                        "cable_model": self.cable_model,
+                        "sag_solve": self.sag_solve,
                         **self.grid.definition(),
                         "settings": self.settings,
                         "home_position": np.asarray(self.home_position).tolist(),

@@ -391,5 +391,8 @@ def load_result(path) -> WorkspaceResult:
         reason=np.asarray(ds["reason"].values, dtype=np.int8),
         settings=meta.get("settings", {}),
         home_position=np.asarray(meta.get("home_position", [0, 0, 0]), dtype=float),
+        # Stores written before the cable model was recorded are of straight cables.
+        cable_model=meta.get("cable_model", "straight"),
+        sag_solve=meta.get("sag_solve"),
         **kw,
     )
