@@ -14,7 +14,10 @@ of 0.064 kg/m, EA = 1e6 N). Rows, for each model in one run:
 - statics: ``cable_statics`` (the catenary's fixed point of the tension distribution);
 - the workspace test at positions: ``sag_feasibility`` (straight, the catenary's
   approximate test and its exact local solve), and the compiled straight-cable
-  ``evaluate_points`` for reference.
+  ``evaluate_points`` for reference;
+- the grid workspace: ``evaluate_workspace`` on a 0.5 m grid of the workspace box (mask,
+  reasons and tension margin) with straight cables (the compiled kernels) and with
+  catenary cables (``sag_solve`` approximate and exact), per grid point.
 
 Then, on a grid of the workspace box: the length change of the sag (mm), the tension
 change, and how often the approximate test disagrees with the exact one. Each time is the
@@ -33,7 +36,7 @@ import numpy as np
 
 import cablekit as ck
 from _timing import best, per_tree
-from cablekit.workspace import evaluate_points
+from cablekit.workspace import evaluate_points, evaluate_workspace
 from cablekit.workspace.sag import sag_feasibility
 
 ROBOT = Path(__file__).resolve().parents[1] / "examples" / "robots" / "ipanema-8.yaml"
@@ -112,6 +115,18 @@ def main(argv=None) -> int:
         lambda: sag_feasibility(robot, Pw, solve="exact"),
     )
 
+    # The grid workspace, chunked like any grid (mask, reasons, tension margin).
+    step = 1.0 if args.quick else 0.5
+    n_grid = evaluate_workspace(straight, step=step, margins=False, progress=False).total_count
+    for cm, solve in (("straight", None), ("catenary", "approximate"), ("catenary", "exact")):
+        row(
+            "grid workspace" + ("" if solve is None else f", {solve}"),
+            cm,
+            n_grid,
+            lambda cm=cm, solve=solve: evaluate_workspace(
+                robot, step=step, margins=False, cable_model=cm, sag_solve=solve, progress=False
+            ),
+        )
     report()
 
     # What sag changes, on a grid of the workspace box.
@@ -159,6 +174,33 @@ def main(argv=None) -> int:
             f"{int((s.feasible != e.feasible).sum())} |"
         )
 
+    # The grid workspace with sag on the 1 m grid: the approximate test against the exact
+    # one, the verdicts and the tension margins (N) where both are inside.
+    print()
+    print(
+        "| grid workspace (1 m) | straight inside | approximate | exact | approx. != exact | "
+        "tension margin, approx. - exact: median, largest (N) |"
+    )
+    print("|---|---|---|---|---|---|")
+    for label, box in (("gravity", None), ("gravity + 100 N force box", [100, 100, 100, 0, 0, 0])):
+        wb = None if box is None else np.array([-np.array(box, float), box])
+        s, a, e = (
+            evaluate_workspace(
+                robot, step=1.0, cable_model=cm, sag_solve=solve, wrench_box=wb, progress=False
+            )
+            for cm, solve in (
+                ("straight", None),
+                ("catenary", "approximate"),
+                ("catenary", "exact"),
+            )
+        )
+        both = a.mask & e.mask
+        d = a.tension_margin[both].astype(float) - e.tension_margin[both]
+        print(
+            f"| {label} | {s.feasible_count} | {a.feasible_count} | {e.feasible_count} | "
+            f"{int((a.mask != e.mask).sum())} | {np.median(d):.1f}, "
+            f"{d.flat[np.argmax(np.abs(d))]:.1f} |"
+        )
     load = os.getloadavg()
     print(f"load average after: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
     return 0
