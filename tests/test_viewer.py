@@ -16,6 +16,7 @@ from cablekit.errors import InputError, ShapeError
 from cablekit.spatial import rotation_from_rpy
 from cablekit.trajectory import reference_trajectory
 from cablekit.viewer import build_scene, trajectory_samples, workspace_samples, write_html
+from cablekit.viewer.catenary import CATENARY_POINTS
 from cablekit.viewer.inputs import read_trajectory, read_workspace
 from cablekit.viewer.scene import WRAP_POINTS, box_corners, pointer_length
 
@@ -393,8 +394,11 @@ def test_every_robot_has_a_view(name, tmp_path):
     robot = ck.load_robot(name)
     scene = build_scene(robot, np.stack([robot.home_position] * 3), alpha=[0.0, 0.5, 1.0])
     assert {"frame", "exit_points", "cables", "anchors"} <= set(scene.names)
-    # Two vertices and a separator per cable; over exit pulleys, the wrap's points too.
+    # Two vertices and a separator per cable; over exit pulleys, the wrap's points too; a
+    # sagging cable (ipanema-8's file asks for catenaries) its curve's points.
     per = WRAP_POINTS + 3 if robot.has_exit_pulleys else 3
+    if robot.cable_model == "catenary" and not robot.has_exit_pulleys:
+        per = CATENARY_POINTS + 1
     assert scene.node("cables").points.shape == (3, per * robot.n_cables, 3)
     assert ("exit_pulleys" in scene) == robot.has_exit_pulleys
     assert ("alpha_pointer" in scene) == (robot.pulley is not None)
@@ -441,3 +445,115 @@ def test_recorded_run_draws_its_orientation_and_tensions(cdsmg_a, tmp_path, caps
     f.write_text("t,x,y,z,roll\n0,0,0,1,0\n1,0,0,1,0\n")
     with pytest.raises(InputError, match="roll, pitch, yaw"):
         read_trajectory(f)
+
+
+# ---------------------------------------------------------------------------- sagging cables
+def _ipanema():
+    return ck.load_robot(EXAMPLES / "robots" / "ipanema-8.yaml")
+
+
+def test_catenary_cables_are_drawn_as_their_curves():
+    from cablekit.kernels.catenary import catenary_sag
+
+    robot = _ipanema()  # statics: {cable_model: catenary}
+    P = np.array([robot.home_position, [3.0, 1.5, 2.0]])
+    R = rotation_from_rpy(np.array([[0.0, 0.0, 0.0], [0.05, -0.03, 0.1]]))
+    scene = build_scene(robot, P, rotation=R, times=[0.0, 1.0])
+    node = scene.node("cables")
+    n = CATENARY_POINTS
+    assert node.points.shape == (2, 8 * (n + 1), 3) and node.hover.shape == (2, 8 * (n + 1))
+    st = ck.cable_statics(robot, P, rotation=R)
+    np.testing.assert_allclose(scene.tensions, st.tensions)
+    w = robot.linear_density * 9.81
+    sag, _ = catenary_sag(
+        st.horizontal_forces, st.vertical_forces, st.unstretched_lengths, w, robot.stiffness
+    )
+    assert sag.min() > 5e-3  # centimetres on this robot
+    B = P[:, None, :] + np.einsum("tij,mj->tmi", R, robot.anchors)
+    for k in range(2):
+        for i, piece in enumerate(_pieces(node.points[k])):
+            A = robot.exit_points[i]
+            assert piece.shape == (n, 3)
+            np.testing.assert_allclose(piece[0], A, atol=1e-12)
+            np.testing.assert_allclose(piece[-1], B[k, i], atol=1e-9)  # the spans close
+            # In the vertical plane through A and B ...
+            d = B[k, i] - A
+            normal = np.cross(d, [0.0, 0.0, 1.0])
+            np.testing.assert_allclose((piece - A) @ normal, 0.0, atol=1e-9)
+            # ... below the chord by the catenary's sag at its deepest vertex (the curve's
+            # vertices are 1/40 of the cable apart: the deepest one is within 1e-3 of it).
+            h = np.hypot(*d[:2])
+            below = d[2] / h * np.hypot(*(piece - A)[:, :2].T) - (piece - A)[:, 2]
+            assert below.max() <= sag[k, i] + 1e-12
+            assert below.max() >= sag[k, i] * (1 - 1e-3)
+            text = node.hover[k, i * (n + 1)]
+            assert text.startswith(f"cable {robot.cable_names[i]}: ")
+            assert f"sag {1e3 * sag[k, i]:.1f} mm" in text
+        # The colour is the tension along the cable: the exit end's and the anchor's.
+        v = node.values[k].reshape(8, n + 1)
+        np.testing.assert_allclose(v[:, 0], st.exit_tensions[k], rtol=1e-9)
+        np.testing.assert_allclose(v[:, n - 1], st.tensions[k], rtol=1e-9)
+    assert any("sag up to" in note for note in scene.notes)
+
+
+def test_catenary_sag_against_a_dense_curve():
+    from cablekit.kernels.catenary import catenary_sag, catenary_shape, catenary_spans
+
+    H = np.array([60.0, 5.0, 300.0, 40.0])
+    V = np.array([20.0, -3.0, 150.0, 45.0])
+    L0, w, EA = 12.0, 0.63, 1e6
+    sag, s = catenary_sag(H, V, L0, w, EA)
+    ss, x, z = catenary_shape(H, V, L0, w, EA, n=200_001)
+    xb, zb = catenary_spans(H, V, L0, w, EA)
+    dense = zb[:, None] / xb[:, None] * x - z
+    np.testing.assert_allclose(sag, dense.max(axis=1), rtol=1e-9)
+    np.testing.assert_allclose(s, ss[np.arange(4), dense.argmax(axis=1)], atol=1e-4)
+    assert (catenary_sag(H, V, L0, 0.0, EA)[0] == 0).all()  # weightless: straight
+
+
+def test_catenary_view_html_and_cli(tmp_path, capsys):
+    from cablekit.viewer.render import scene_figure
+
+    robot = _ipanema()
+    scene = build_scene(robot)
+    fig = scene_figure(scene)
+    k = scene.names.index("cables")
+    assert len(fig.data[k].x) == 8 * (CATENARY_POINTS + 1)
+    assert fig.data[k].text[0] == scene.node("cables").hover[0]
+    path = str(EXAMPLES / "robots" / "ipanema-8.yaml")
+    out = tmp_path / "v.html"
+    assert main(["view", path, "-o", str(out)]) == 0
+    text = out.read_text()
+    assert "sag " in text and "catenary cables: sag up to" in capsys.readouterr().out
+    # Straight on request: two vertices per cable, no sag.
+    out2 = tmp_path / "s.html"
+    assert main(["view", path, "--cable-model", "straight", "-o", str(out2)]) == 0
+    assert "sag up to" not in capsys.readouterr().out
+    straight = build_scene(robot, cable_model="straight")
+    assert straight.node("cables").points.shape == (24, 3)
+    assert straight.node("cables").hover is None
+    # A straight robot asked for catenaries draws them (its cables given a weight).
+    heavy = ck.load_robot("cdsmg-b").replace(linear_density=np.full(7, 0.05))
+    assert build_scene(heavy, cable_model="catenary").node("cables").points.shape == (
+        7 * (CATENARY_POINTS + 1),
+        3,
+    )
+    assert main(["view", "cdsmg-b", "--cable-model", "bent", "-o", str(tmp_path / "x.html")]) == 1
+    assert "cable_model" in capsys.readouterr().err
+    # Over exit pulleys the catenaries are not drawn yet: straight from the wheels, noted.
+    routed = build_scene(ck.load_robot(EXAMPLES / "robots" / "ipanema-8-pulleys.yaml"))
+    assert routed.node("cables").hover is None
+    assert any("exit pulleys are drawn straight" in note for note in routed.notes)
+
+
+def test_catenary_view_of_a_recorded_run_uses_its_tensions():
+    robot = _ipanema()
+    P = np.array([robot.home_position, [1.0, 0.5, 2.2]])
+    tau = np.array([[300.0] * 4 + [60.0] * 4, [250.0] * 4 + [80.0] * 4])
+    scene = build_scene(robot, P, times=[0.0, 0.5], tensions=tau)
+    ik = ck.sag_inverse_kinematics(robot, P, tensions=tau)
+    n = CATENARY_POINTS
+    v = scene.node("cables").values.reshape(2, 8, n + 1)
+    np.testing.assert_allclose(v[..., n - 1], tau, rtol=1e-9)
+    np.testing.assert_allclose(v[..., 0], ik.exit_tensions, rtol=1e-9)
+    assert (scene.tension_status == "given").all()

@@ -37,6 +37,13 @@ def register(app: typer.Typer) -> None:
         ),
         out: Path = typer.Option(Path("view.html"), "--out", "-o", help="The HTML file."),
         force: bool = typer.Option(False, "--force", help="Replace a view written earlier."),
+        cable_model: str | None = typer.Option(
+            None,
+            "--cable-model",
+            help="straight, elastic or catenary (default: the robot file's "
+            "statics.cable_model); catenary draws each cable as its sagging curve at the "
+            "equilibrium, with its sag in the hover text (docs/cable-models.md).",
+        ),
     ) -> int:
         """Write an interactive 3-D view (frame, cables coloured by tension, platform, pulley
         and alpha, workspace, trajectory playback) that opens offline in a browser."""
@@ -58,7 +65,10 @@ def register(app: typer.Typer) -> None:
             raise InputError(f"give one of --reference, --trajectory, --waypoints, not {given}")
         check_frames(frames)
         check_output(out, "view-html", force=force, label="--out")
+        from ..sag import cable_model_of
+
         r = load(robot)
+        cm = cable_model_of(r, cable_model)
         traj = None
         if reference:
             from ..trajectory import reference_trajectory
@@ -86,7 +96,14 @@ def register(app: typer.Typer) -> None:
         ws = read_workspace(workspace) if workspace is not None else None
         try:
             scene = write_view(
-                r, out, trajectory=traj, workspace=ws, gamma=gamma, max_frames=frames, force=force
+                r,
+                out,
+                trajectory=traj,
+                workspace=ws,
+                gamma=gamma,
+                max_frames=frames,
+                force=force,
+                cable_model=cm,
             )
         except OSError as exc:
             raise InputError(f"--out: cannot write {out}: {exc.strerror or exc}") from None

@@ -49,6 +49,7 @@ __all__ = [
     "catenary_length_derivatives",
     "catenary_end_tensions",
     "catenary_shape",
+    "catenary_sag",
     "solve_catenary",
     "solve_catenary_for_tension",
     "SPAN_RTOL",
@@ -241,6 +242,40 @@ def catenary_shape(H, V, L0, w, EA, n: int = 51):
     x = np.where(s > 0, x, 0.0)
     z = np.where(s > 0, z, 0.0)
     return s, x, z
+
+
+def catenary_sag(H, V, L0, w, EA):
+    """The sag of a catenary: its largest vertical distance below the chord from A to B.
+
+    The cable is convex (it hangs), so the distance is largest at the material point where
+    the cable runs parallel to the chord, its tension ``(H, V - w (L0 - s))`` along
+    ``(x, z)``: ``s* = L0 - (V - H z / x) / w``, clipped to the cable (a cable whose tangent
+    never runs parallel to the chord has no sag, 0). A weightless or vertical cable has none.
+
+    Parameters
+    ----------
+    H, V, L0, w, EA : array_like, shape (...)
+        As :func:`catenary_spans`.
+
+    Returns
+    -------
+    sag : ndarray, shape (...)
+        ``z x(s*) / x - z(s*)`` (m), >= 0, with ``x, z`` the spans of B and ``x(s*), z(s*)``
+        those of the point s*.
+    s : ndarray, shape (...)
+        The material coordinate s* of the deepest point from A (m).
+    """
+    H, V, L0, w, EA = _arrays(H, V, L0, w, EA)
+    x, z = catenary_spans(H, V, L0, w, EA)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = z / x
+        s = L0 - (V - H * slope) / w
+    ok = (w > 0) & (x > 0) & (H > 0) & np.isfinite(s)
+    s = np.where(ok, np.clip(np.where(ok, s, 0.0), 0.0, L0), 0.0)
+    xs, zs = catenary_spans(H, V - w * (L0 - s), s, w, EA)
+    with np.errstate(invalid="ignore"):
+        sag = np.where(ok & (s > 0), slope * xs - zs, 0.0)
+    return np.maximum(sag, 0.0), s
 
 
 @dataclass(frozen=True)

@@ -64,6 +64,7 @@ def write_view(
     title: str | None = None,
     max_frames: int = DEFAULT_MAX_FRAMES,
     force: bool = False,
+    cable_model: str | None = None,
 ):
     """Build the scene of ``robot`` (home pose, or along ``trajectory``) and write it as HTML.
 
@@ -83,6 +84,8 @@ def write_view(
         Largest number of animation frames (motions are resampled).
     force : bool
         Replace a view written earlier by cablekit (anything else at ``path`` is refused).
+    cable_model : {'straight', 'elastic', 'catenary'}, optional
+        Default: the robot's; ``catenary`` draws the sagging cables (:func:`build_scene`).
 
     Returns
     -------
@@ -105,6 +108,7 @@ def write_view(
             workspace=workspace,
             title=title,
             max_frames=max_frames,
+            cable_model=cable_model,
         )
     elif trajectory is not None:
         t, p, a = trajectory_samples(trajectory, max_frames=max_frames)
@@ -117,8 +121,11 @@ def write_view(
             workspace=workspace,
             title=title,
             max_frames=max_frames,
+            cable_model=cable_model,
         )
     else:
-        scene = build_scene(robot, gamma=gamma, workspace=workspace, title=title)
+        scene = build_scene(
+            robot, gamma=gamma, workspace=workspace, title=title, cable_model=cable_model
+        )
     write_html(scene, path, force=force)
     return scene

@@ -139,7 +139,12 @@ def _trace(go, node: Node, frame: int, *, full: bool):
             kw.update(text=list(node.labels), hoverinfo="text")
         elif vals is not None and node.labels is None:
             kw.update(text=[f"{node.value_label}: {v:.3g}" for v in vals], hoverinfo="text")
-    if vals is not None and node.labels is not None:
+    if node.hover is not None:
+        # The node's own hover text per vertex and frame (a sagging cable's tension and sag).
+        kw.update(text=node.hover_at(frame).tolist())
+        if full:
+            kw["hoverinfo"] = "text"
+    elif vals is not None and node.labels is not None:
         # Per-vertex hover text with the current value (a cable's name and tension).
         kw.update(text=[f"{lab}: {v:.1f}" for lab, v in zip(node.labels, vals, strict=True)])
         if full:

@@ -139,6 +139,8 @@ class Node:
     opacity : float
     group : str
         A legend group (``robot``, ``platform``, ``workspace``, ``motion``).
+    hover : ndarray of str, shape (n,) or (T, n), optional
+        Hover text per vertex (and frame), in place of ``labels`` and the value.
     """
 
     name: str
@@ -154,6 +156,7 @@ class Node:
     size: float = 4.0
     opacity: float = 1.0
     group: str = "robot"
+    hover: np.ndarray | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:
@@ -171,11 +174,22 @@ class Node:
                     f"node {self.name}: values: expected shape {p.shape[:-1]}, got {v.shape}"
                 )
             object.__setattr__(self, "values", v)
+        if self.hover is not None:
+            h = np.asarray(self.hover, dtype=str)
+            if h.shape != p.shape[:-1] and h.shape != p.shape[-2:-1]:
+                raise ShapeError(
+                    f"node {self.name}: hover: expected shape {p.shape[:-1]}, got {h.shape}"
+                )
+            object.__setattr__(self, "hover", h)
 
     @property
     def dynamic(self) -> bool:
         """True when the node changes from one animation frame to the next."""
-        return self.points.ndim == 3 or (self.values is not None and self.values.ndim == 2)
+        return (
+            self.points.ndim == 3
+            or (self.values is not None and self.values.ndim == 2)
+            or (self.hover is not None and self.hover.ndim == 2)
+        )
 
     def points_at(self, frame: int) -> np.ndarray:
         """Vertices (n, 3) shown in animation frame ``frame``."""
@@ -186,6 +200,12 @@ class Node:
         if self.values is None:
             return None
         return self.values[frame] if self.values.ndim == 2 else self.values
+
+    def hover_at(self, frame: int) -> np.ndarray | None:
+        """Hover texts (n,) in frame ``frame`` (None when the node has none)."""
+        if self.hover is None:
+            return None
+        return self.hover[frame] if self.hover.ndim == 2 else self.hover
 
     def to_dict(self) -> dict:
         """Plain JSON-able data (NaN separators become None)."""
@@ -210,6 +230,8 @@ class Node:
             )
         if self.labels is not None:
             d["labels"] = list(self.labels)
+        if self.hover is not None:
+            d["hover"] = self.hover.tolist()
         return to_jsonable(d)
 
 
@@ -452,6 +474,7 @@ def build_scene(
     title: str | None = None,
     max_frames: int = DEFAULT_MAX_FRAMES,
     max_workspace_points: int = MAX_WORKSPACE_POINTS,
+    cable_model: str | None = None,
 ) -> Scene:
     """Build the scene of a robot in one pose or along a motion.
 
@@ -480,6 +503,12 @@ def build_scene(
     max_frames : int
         Motions with more frames are resampled uniformly (see :data:`DEFAULT_MAX_FRAMES`).
     max_workspace_points : int
+    cable_model : {'straight', 'elastic', 'catenary'}, optional
+        Default: the robot's (``statics.cable_model``). With ``catenary`` each cable is drawn
+        as its elastic catenary at the frame's equilibrium (:func:`cablekit.cable_statics`,
+        or under the given ``tensions`` at the anchors), coloured by the tension along it,
+        its sag in the hover text (:mod:`cablekit.viewer.catenary`); the others, and
+        catenaries over exit pulleys (with a note), draw straight cables.
 
     Returns
     -------
@@ -495,8 +524,15 @@ def build_scene(
     """
     if not isinstance(robot, Robot):
         raise InputError(f"robot: expected a cablekit Robot, got {type(robot).__name__}")
+    from ..sag import cable_model_of
+
+    catenary = cable_model_of(robot, cable_model) == "catenary"
     t, p, a, R = _as_frames(robot, position, alpha, rotation, times)
     notes = []
+    if catenary and robot.has_exit_pulleys:
+        # The statics give no free catenary from the tangent points to draw (yet).
+        catenary = False
+        notes.append("catenary cables over exit pulleys are drawn straight from the wheels")
     if len(t) > max_frames:
         keep = np.unique(np.linspace(0, len(t) - 1, max_frames).round().astype(int))
         notes.append(f"{len(t)} poses shown as {len(keep)} animation frames")
@@ -506,7 +542,17 @@ def build_scene(
         if np.ndim(gamma) == 1:
             gamma = np.asarray(gamma)[keep]
     T = len(t)
-    tau, status = _tensions(robot, p, R, gamma, tensions)
+    hover = None
+    if catenary:
+        # Sagging cables: the curves, the tension along them and their sag.
+        from .catenary import CATENARY_POINTS, catenary_cables
+
+        given = None if tensions is None else _tensions(robot, p, R, gamma, tensions)[0]
+        curves, tau_v, hover, tau, status, sag = catenary_cables(robot, p, R, gamma, given)
+        status = status if tensions is None else np.full(T, "given")
+        notes.append(f"catenary cables: sag up to {1e3 * float(sag.max(initial=0.0)):.1f} mm")
+    else:
+        tau, status = _tensions(robot, p, R, gamma, tensions)
     animated = T > 1
 
     def frames(x):
@@ -553,12 +599,16 @@ def build_scene(
         # The wrap over each wheel, from the exit point to the tangent point, then the
         # free segment (docs/cable-models.md); a branch without a pulley stays straight.
         wrap_pts, rims = _exit_pulley_paths(robot, B)
+    if catenary:
+        cables, per = curves, CATENARY_POINTS + 1  # the curve and the separator
+    elif robot.has_exit_pulleys:
         cables = _polyline(np.concatenate([wrap_pts, B[..., None, :]], axis=-2))
         per = WRAP_POINTS + 3  # the wrap, B and the separator
     else:
         cables = _polyline(np.stack([A, B], axis=-2))  # (T, 3m, 3)
         per = 3
-    tau_v = np.repeat(tau, per, axis=-1)  # one value per vertex, separator included
+    if not catenary:
+        tau_v = np.repeat(tau, per, axis=-1)  # one value per vertex, separator included
     lo = float(robot.tension_limits[:, 0].min())
     hi = float(robot.tension_limits[:, 1].max())
     # Colour range: from tau_min to the largest tension shown (rounded up to 10 N, at most
@@ -577,6 +627,7 @@ def build_scene(
             colorscale="Plasma",
             labels=tuple(np.repeat(names, per)),
             size=5.0,
+            hover=None if hover is None else frames(hover),
         )
     )
     if robot.has_exit_pulleys:
