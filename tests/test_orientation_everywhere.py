@@ -284,6 +284,10 @@ def test_compare_on_a_point_grid_and_a_list(capsys, points_file, tmp_path):
         )
     code, out, _ = run(capsys, "workspace", "compare", S8, "--positions", path)
     assert code == 0 and "n/a" in out and "40 positions" in out
+    # No pulley torque range for a robot without an embedded pulley.
+    assert "gamma" not in out
+    code, out, _ = run(capsys, "workspace", "compare", "cdsmg-b", S8, "--positions", path)
+    assert code == 0 and "gamma in [-0.5, 0.5] N m (cdsmg-b)," in out
 
 
 def test_compare_positions_bad_input(capsys, points_file, tmp_path, s8):

@@ -419,10 +419,15 @@ def _compare(names, figures, options, orientation, positions, as_json):
         grid = f"{len(P)} positions from {positions}"
     else:
         grid = first.grid.describe() if first is not None else ""
-    typer.echo(
-        f"Wrench-feasible workspace, gamma in [{g[0]:g}, {g[1]:g}] N m, {grid}, the robots' "
-        "tension limits and masses"
-    )
+    # The pulley torque range only means something for robots with an embedded pulley.
+    looped = [r.name for r in robots if r.pulley is not None]
+    if not looped:
+        torque = ""
+    elif len(looped) == len(robots):
+        torque = f"gamma in [{g[0]:g}, {g[1]:g}] N m, "
+    else:
+        torque = f"gamma in [{g[0]:g}, {g[1]:g}] N m ({', '.join(looped)}), "
+    typer.echo(f"Wrench-feasible workspace, {torque}{grid}, the robots' tension limits and masses")
     typer.echo(cmp.table())
     for p in cmp.figures:
         typer.echo(f"saved {p}")
