@@ -397,8 +397,8 @@ def test_every_robot_has_a_view(name, tmp_path):
     # Two vertices and a separator per cable; over exit pulleys, the wrap's points too; a
     # sagging cable (ipanema-8's file asks for catenaries) its curve's points.
     per = WRAP_POINTS + 3 if robot.has_exit_pulleys else 3
-    if robot.cable_model == "catenary" and not robot.has_exit_pulleys:
-        per = CATENARY_POINTS + 1
+    if robot.cable_model == "catenary":
+        per = CATENARY_POINTS + 1 + (WRAP_POINTS if robot.has_exit_pulleys else 0)
     assert scene.node("cables").points.shape == (3, per * robot.n_cables, 3)
     assert ("exit_pulleys" in scene) == robot.has_exit_pulleys
     assert ("alpha_pointer" in scene) == (robot.pulley is not None)
@@ -540,10 +540,53 @@ def test_catenary_view_html_and_cli(tmp_path, capsys):
     )
     assert main(["view", "cdsmg-b", "--cable-model", "bent", "-o", str(tmp_path / "x.html")]) == 1
     assert "cable_model" in capsys.readouterr().err
-    # Over exit pulleys the catenaries are not drawn yet: straight from the wheels, noted.
-    routed = build_scene(ck.load_robot(EXAMPLES / "robots" / "ipanema-8-pulleys.yaml"))
-    assert routed.node("cables").hover is None
-    assert any("exit pulleys are drawn straight" in note for note in routed.notes)
+
+
+def test_catenary_cables_over_exit_pulleys():
+    # The wrap from the exit point over the wheel, then the free catenary from the tangent
+    # point to the anchor, in the vertical plane through them, below its chord by its sag.
+    from cablekit.kernels.catenary import catenary_sag
+    from cablekit.kernels.catenary_pulley import solve_routed_catenary
+
+    robot = ck.load_robot(EXAMPLES / "robots" / "ipanema-8-pulleys.yaml")
+    assert robot.cable_model == "catenary" and robot.has_exit_pulleys
+    P = np.array([robot.home_position, robot.home_position + [1.5, -1.0, 0.4]])
+    scene = build_scene(robot, P, times=[0.0, 1.0])
+    node = scene.node("cables")
+    n, k = CATENARY_POINTS, WRAP_POINTS
+    assert node.points.shape == (2, 8 * (n + k + 1), 3)
+    st = ck.cable_statics(robot, P)
+    np.testing.assert_allclose(scene.tensions, st.tensions)
+    B = P[:, None, :] + robot.anchors
+    rc = solve_routed_catenary(
+        B,
+        robot.exit_points,
+        robot.exit_pulley_axis,
+        robot.exit_pulley_radius,
+        np.array([0.0, 0.0, 1.0]),
+        st.tensions,
+        np.full((2, 8), 0.064 * 9.81),
+        np.broadcast_to(robot.stiffness, (2, 8)),
+    )
+    f = rc.free
+    sag, _ = catenary_sag(f.H, f.V, f.L0, 0.064 * 9.81, robot.stiffness)
+    r = robot.exit_pulley_radius
+    for t in range(2):
+        for i, piece in enumerate(_pieces(node.points[t])):
+            T = rc.tangent_points[t, i]
+            np.testing.assert_allclose(piece[0], robot.exit_points[i], atol=1e-12)
+            np.testing.assert_allclose(piece[k], T, atol=1e-12)
+            np.testing.assert_allclose(piece[-1], B[t, i], atol=1e-8)
+            # The wrap stays on the wheel: r from its centre.
+            C = robot.exit_points[i] + r[i] * rc.swivel_direction[t, i]
+            np.testing.assert_allclose(np.linalg.norm(piece[: k + 1] - C, axis=1), r[i])
+            free = piece[k:] - T
+            d = B[t, i] - T
+            np.testing.assert_allclose(free @ np.cross(d, [0.0, 0.0, 1.0]), 0.0, atol=1e-9)
+            below = d[2] / np.hypot(*d[:2]) * np.hypot(*free[:, :2].T) - free[:, 2]
+            assert sag[t, i] * (1 - 1e-3) <= below.max() <= sag[t, i] + 1e-12
+            assert f"sag {1e3 * sag[t, i]:.1f} mm" in node.hover[t, i * (n + k + 1)]
+    assert scene.node("exit_pulleys").points.shape == (2, 8 * (4 * k + 2), 3)
 
 
 def test_catenary_view_of_a_recorded_run_uses_its_tensions():

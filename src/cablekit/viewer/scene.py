@@ -507,8 +507,9 @@ def build_scene(
         Default: the robot's (``statics.cable_model``). With ``catenary`` each cable is drawn
         as its elastic catenary at the frame's equilibrium (:func:`cablekit.cable_statics`,
         or under the given ``tensions`` at the anchors), coloured by the tension along it,
-        its sag in the hover text (:mod:`cablekit.viewer.catenary`); the others, and
-        catenaries over exit pulleys (with a note), draw straight cables.
+        its sag in the hover text (:mod:`cablekit.viewer.catenary`; over exit pulleys the
+        wrap, then the free catenary from the tangent point); the others draw straight
+        cables.
 
     Returns
     -------
@@ -529,10 +530,6 @@ def build_scene(
     catenary = cable_model_of(robot, cable_model) == "catenary"
     t, p, a, R = _as_frames(robot, position, alpha, rotation, times)
     notes = []
-    if catenary and robot.has_exit_pulleys:
-        # The statics give no free catenary from the tangent points to draw (yet).
-        catenary = False
-        notes.append("catenary cables over exit pulleys are drawn straight from the wheels")
     if len(t) > max_frames:
         keep = np.unique(np.linspace(0, len(t) - 1, max_frames).round().astype(int))
         notes.append(f"{len(t)} poses shown as {len(keep)} animation frames")
@@ -548,7 +545,8 @@ def build_scene(
         from .catenary import CATENARY_POINTS, catenary_cables
 
         given = None if tensions is None else _tensions(robot, p, R, gamma, tensions)[0]
-        curves, tau_v, hover, tau, status, sag = catenary_cables(robot, p, R, gamma, given)
+        out = catenary_cables(robot, p, R, gamma, given)
+        curves, tau_v, hover, tau, status, sag, cat_rims = out
         status = status if tensions is None else np.full(T, "given")
         notes.append(f"catenary cables: sag up to {1e3 * float(sag.max(initial=0.0)):.1f} mm")
     else:
@@ -600,7 +598,11 @@ def build_scene(
         # free segment (docs/cable-models.md); a branch without a pulley stays straight.
         wrap_pts, rims = _exit_pulley_paths(robot, B)
     if catenary:
-        cables, per = curves, CATENARY_POINTS + 1  # the curve and the separator
+        # The curve (over a pulley, the wrap first) and the separator.
+        per = CATENARY_POINTS + 1 + (WRAP_POINTS if robot.has_exit_pulleys else 0)
+        cables = curves
+        if cat_rims is not None:
+            rims = cat_rims  # the wheels turned into the catenaries' planes
     elif robot.has_exit_pulleys:
         cables = _polyline(np.concatenate([wrap_pts, B[..., None, :]], axis=-2))
         per = WRAP_POINTS + 3  # the wrap, B and the separator
