@@ -282,6 +282,14 @@ def test_bad_input(ipanema):
     pulleys = ck.load_robot(EXAMPLES / "large-8-pulleys.yaml")
     with pytest.raises(InputError, match="exit pulleys"):
         ck.forward_kinematics(pulleys, np.zeros(8), cable_model="elastic")
+    # A catenary file over exit pulleys: asked for, refused; by default, straight cables.
+    routed = ck.load_robot(EXAMPLES / "ipanema-8-pulleys.yaml")
+    assert routed.cable_model == "catenary"
+    with pytest.raises(InputError, match="exit pulleys"):
+        ck.sag_forward_kinematics(routed, np.ones(8))
+    fk = ck.forward_kinematics(routed, np.zeros(8))
+    assert type(fk) is ck.ForwardKinematicsResult and fk.ok
+    np.testing.assert_allclose(fk.position, routed.home_position, atol=1e-9)
 
 
 def test_cli(ipanema, capsys):
@@ -304,3 +312,9 @@ def test_cli(ipanema, capsys):
     assert "tension 1" in out and "exit" in out
     assert main(["fk", "cdsmg-b", "--motor-angles=0,0,0,0", "--cable-model", "bad"]) == 1
     assert "cable_model" in capsys.readouterr().err
+    routed = str(EXAMPLES / "ipanema-8-pulleys.yaml")
+    assert main(["fk", routed, "--motor-angles=0,0,0,0,0,0,0,0", "--json"]) == 0
+    out, err = capsys.readouterr()
+    assert "tensions" not in json.loads(out) and "so straight cables" in err
+    assert main(["fk", routed, "--motor-angles=0,0,0,0,0,0,0,0", "--cable-model", "catenary"]) == 1
+    assert "exit pulleys" in capsys.readouterr().err

@@ -1197,7 +1197,8 @@ def forward_kinematics(
         Largest residual (m) that counts as success.
     max_iterations : int
     cable_model : {'straight', 'elastic', 'catenary'}, optional
-        Default: the robot's (``statics.cable_model``). ``elastic`` and ``catenary`` find
+        Default: the robot's (``statics.cable_model``; ``straight`` over exit pulleys,
+        where the others are not modelled yet). ``elastic`` and ``catenary`` find
         the platform's static equilibrium with stretching or sagging cables
         (:func:`cablekit.sag_forward_kinematics`, from the motor angles counted from the
         home pose under that model; ``tolerance`` and ``residual_tolerance`` are the
@@ -1208,9 +1209,9 @@ def forward_kinematics(
     ForwardKinematicsResult
         A :class:`cablekit.SagForwardKinematicsResult` for ``elastic`` and ``catenary``.
     """
-    from .sag import cable_model_of
+    from .sag_forward import fk_cable_model
 
-    cm = cable_model_of(robot, cable_model)
+    cm = fk_cable_model(robot, cable_model)
     if cm != "straight":
         from .sag_forward import sag_forward_kinematics
 

@@ -87,6 +87,7 @@ __all__ = [
     "sag_forward_kinematics",
     "sag_fk_system",
     "equilibrium_rows",
+    "fk_cable_model",
     "home_paid_out",
 ]
 
@@ -228,6 +229,33 @@ def _model(robot: Robot, cable_model: str | None) -> str:
             f"pulleys yet ({robot.name} has exit_pulley): use 'straight'"
         )
     return cm
+
+
+def fk_cable_model(robot: Robot, cable_model: str | None = None) -> str:
+    """The cable model of :func:`cablekit.forward_kinematics`, decided once per call.
+
+    Parameters
+    ----------
+    robot : Robot
+    cable_model : {'straight', 'elastic', 'catenary'}, optional
+        Default: the robot's, except over exit pulleys, where forward kinematics with
+        stretching or sagging cables is not modelled yet: ``straight`` there.
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    InputError
+        An unknown model, or ``elastic`` / ``catenary`` asked for a robot with exit pulleys.
+    """
+    from .sag import cable_model_of
+
+    if cable_model is None and robot.has_exit_pulleys:
+        cable_model_of(robot)  # the file's model is checked all the same
+        return "straight"
+    return _model(robot, cable_model)
 
 
 def home_paid_out(robot: Robot, cable_model: str | None = None) -> np.ndarray:

@@ -397,7 +397,8 @@ def register(app: typer.Typer) -> None:
             None,
             "--cable-model",
             help="straight, elastic or catenary (default: the robot file's "
-            "statics.cable_model); elastic and catenary find the platform's equilibrium "
+            "statics.cable_model; straight over exit pulleys); elastic and catenary find "
+            "the platform's equilibrium "
             "with stretching or sagging cables, the motor angles counted from the home "
             "pose under that model, and add the tensions (docs/cable-models.md).",
         ),
@@ -421,10 +422,16 @@ def register(app: typer.Typer) -> None:
             check_euler_sequence(euler, "--euler")
         if degrees and (quaternion or rotation):
             raise InputError(f"--degrees: {forms[0]} has no angles")
-        from ..sag import cable_model_of
+        from ..sag_forward import fk_cable_model
 
         r = load(robot)
-        cm = cable_model_of(r, cable_model)
+        cm = fk_cable_model(r, cable_model)
+        if cm != r.cable_model and cable_model is None:
+            typer.echo(
+                f"note: {r.name} has exit pulleys: forward kinematics with its "
+                f"{r.cable_model!r} cables is not modelled there yet, so straight cables",
+                err=True,
+            )
         if forms and r.motion not in ("spatial", "planar"):
             raise InputError(
                 f"{forms[0]}: {r.name} has a fixed orientation (motion {r.motion!r}); fk "
