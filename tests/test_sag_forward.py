@@ -268,6 +268,18 @@ def test_statuses(ipanema):
     st = ck.cable_statics(ipanema, POSES[0])
     cat = ck.sag_forward_kinematics(ipanema, st.unstretched_lengths + longer)
     assert cat.status == "ok" and 0 < cat.tensions[0] < 0.5 * st.tensions[0]
+    # Lifted by 5 kN: the upper cables would have to push; no equilibrium with every cable
+    # taut, flagged with the residual left (0.2 N here), not a pose.
+    up = ck.sag_forward_kinematics(
+        ipanema, st.unstretched_lengths, wrench=np.array([0.0, 0, 5000, 0, 0, 0])
+    )
+    assert up.status in ("no-equilibrium", "slack") and not up.ok
+    assert up.equilibrium_residual > 1e-3
+    # A 100 kN pull down has one: the platform sinks 1.5 m on the stretching cables.
+    down = ck.sag_forward_kinematics(
+        ipanema, st.unstretched_lengths, wrench=np.array([0.0, 0, -1e5, 0, 0, 0])
+    )
+    assert down.ok and down.position[2] < 1.0 and down.equilibrium_residual < 1e-9
 
 
 def test_bad_input(ipanema):
