@@ -128,6 +128,11 @@ def _lp_batch(
         _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
 
 
+def _writable(a, dtype=np.float64) -> np.ndarray:
+    """``a`` as a writable C-contiguous array of ``dtype`` (copied only when it is not)."""
+    return np.require(a, dtype=dtype, requirements=["C", "W"])
+
+
 def solve_batch(method, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque):
     """Tensions, verdicts and motor torques of N poses by one method, in place.
 
@@ -159,6 +164,11 @@ def solve_batch(method, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual
             raise ValueError(
                 f"solve_batch: {name} of shape {a.shape}, expected ({m},) or ({N}, {m})"
             )
+    # One array type per argument whoever calls (a read-only torque limit of a robot, a
+    # strided column of its tension limits): one compiled specialisation, shared by the
+    # statics, trajectory and simulation paths.
+    W, w, lo, hi, G, tlim = (_writable(a) for a in (W, w, lo, hi, G, tlim))
+    pre = _writable(pre, np.int8)
     # Buffers sized here (plain Python: the size functions are not compiled for it).
     work = np.empty(work_size(n, m))
     iwork = np.empty(iwork_size(n, m), dtype=np.int64)
