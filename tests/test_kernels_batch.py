@@ -117,3 +117,28 @@ def test_a_square_robot_compiles_the_exact_solve_only():
         [sys.executable, "-c", ONLY_EXACT], env=env, capture_output=True, text=True, check=True
     )
     assert out.stdout.split() == ["1", "0", "0", "0", "0"]
+
+
+SHARED = """
+import numpy as np, cablekit as ck
+from cablekit.kernels import batch, ik, tensions
+from cablekit.simulation import drive_from_trajectory
+from cablekit.trajectory import _kernels, joint_space_profile, reference_trajectory
+robot, traj = ck.load_robot("cdsmg-b"), reference_trajectory()
+joint_space_profile(robot, traj, rate=20.0)  # read-only torque limits of the robot file
+ck.solve_tensions(robot, np.tile([0.0, 0.0, 1.2], (64, 1)), gamma=0.5)
+drive_from_trajectory(robot, traj, rate=20.0, pretension=True)
+print(len(batch._exact_batch.signatures), len(_kernels.joint_space_geometry.signatures),
+      len(ik.inverse_kinematics_kernel.signatures), len(tensions.wrench_batch.signatures))
+"""
+
+
+def test_trajectory_statics_and_pretension_share_one_compiled_solve():
+    # One specialisation of the exact solve for the statics and the trajectory paths, and
+    # the pre-tensioned drive of a simulation through the trajectory's own joint-space
+    # pass: no inverse-kinematics or statics wrench kernel of its own.
+    env = dict(os.environ, PYTHONPATH=str(Path(ck.__file__).resolve().parents[1]))
+    out = subprocess.run(
+        [sys.executable, "-c", SHARED], env=env, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.split() == ["1", "1", "0", "1"]

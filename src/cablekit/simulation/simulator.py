@@ -298,34 +298,33 @@ def drive_from_trajectory(
     if R is None and (held := held_rotation(nominal)) is not None:
         # Positions only, for a turning platform whose home is turned: it holds that turn.
         R, w = np.broadcast_to(held, (t.size, 3, 3)).copy(), np.zeros((t.size, 3))
-    ik = inverse_kinematics(nominal, pos, alpha=s.alpha, rotation=R)
-    if np.any(ik.degenerate):
-        raise InputError("trajectory: a pose puts an anchor on its exit point")
-    # rho_dot = J [v; omega; alpha_dot]: u_i . (v + omega x R b_i) + e_i r_p alpha_dot
-    # (omega = 0 for a trajectory without orientation).
-    vel = np.asarray(s.velocity, dtype=float)
-    if R is not None:
-        r = np.einsum("tij,mj->tmi", R, nominal.anchors)
-        vel = vel[:, None, :] + np.cross(w[:, None, :], r)
-        rho_dot = np.einsum("tmi,tmi->tm", ik.unit_vectors, vel)
+    catenary = pretension and cable_model != "straight" and _catenary(nominal, cable_model)
+    if pretension and not catenary and R is None and isinstance(s, TrajectorySample):
+        # One compiled joint-space pass gives the lengths, their rates and the planned
+        # tensions (for straight branches, the pass and the tension kernel of `cablekit
+        # trajectory`: the simulation compiles no kernel of its own for them).
+        prof = _planned_profile(nominal, s, gamma=gamma, pulley_load=pulley_load)
+        degenerate, branch_lengths = prof.degenerate, prof.branch_lengths
+        rho_cmd, rho_dot, motor_angles = prof.cable_lengths, prof.cable_speeds, None
+        tau = _clipped(prof.tensions, prof.tension_status)
     else:
-        rho_dot = np.einsum("tmi,ti->tm", ik.unit_vectors, vel)
-    rho_dot = (
-        rho_dot
-        + (nominal.loop_sign * nominal.pulley_radius)
-        * np.asarray(s.alpha_rate, dtype=float)[:, None]
-    )
-    rho_cmd = ik.cable_lengths
-    if pretension and cable_model != "straight" and _catenary(nominal, cable_model):
+        ik = inverse_kinematics(nominal, pos, alpha=s.alpha, rotation=R)
+        degenerate, branch_lengths = ik.degenerate, ik.branch_lengths
+        rho_cmd, motor_angles = ik.cable_lengths, ik.motor_angles
+        rho_dot = _rates(nominal, s, R, w, ik)
+        if pretension and not catenary:
+            tau = planned_tensions(nominal, s, R, gamma=gamma, pulley_load=pulley_load)
+    if np.any(degenerate):
+        raise InputError("trajectory: a pose puts an anchor on its exit point")
+    if catenary:
         from .catenary import catenary_set_points
 
         cat = catenary_set_points(nominal, s, R, rho_cmd, gamma=gamma, pulley_load=pulley_load)
         rho_dot = rho_dot + np.gradient(cat - rho_cmd, t, axis=0, edge_order=2)
         rho_cmd = cat
     elif pretension:
-        tau = planned_tensions(nominal, s, R, gamma=gamma, pulley_load=pulley_load)
         ea = nominal.stiffness
-        stretch = ik.branch_lengths * tau / (ea + tau)
+        stretch = branch_lengths * tau / (ea + tau)
         rho_cmd = rho_cmd - stretch
         rho_dot = rho_dot - np.gradient(stretch, t, axis=0, edge_order=2)
     # Without a drum radius in the robot file (every drum the same unknown r_w), the
@@ -338,7 +337,7 @@ def drive_from_trajectory(
         drum = (rho_cmd[:, bod] - nominal.home_paid_out[bod]) / rw_n
         motors = drum @ nominal.motor_from_drum.T
     else:
-        motors = ik.motor_angles  # the rigid lengths: the inverse kinematics' own angles
+        motors = motor_angles  # the rigid lengths: the inverse kinematics' own angles
     motor_rate = drum_rate @ nominal.motor_from_drum.T
     theta = motors @ actual.drum_from_motor.T
     theta_dot = motor_rate @ actual.drum_from_motor.T
@@ -357,6 +356,43 @@ def drive_from_trajectory(
     return drive, s, motors if nominal.has_drum_radius else None
 
 
+def _rates(robot: Robot, s, R, w, ik):
+    """Paid-out rates (T, m): ``rho_dot = J [v; omega; alpha_dot]``, i.e.
+    ``u_i . (v + omega x R b_i) + e_i r_p alpha_dot`` (omega = 0 without orientation)."""
+    vel = np.asarray(s.velocity, dtype=float)
+    if R is not None:
+        r = np.einsum("tij,mj->tmi", R, robot.anchors)
+        vel = vel[:, None, :] + np.cross(w[:, None, :], r)
+        rho_dot = np.einsum("tmi,tmi->tm", ik.unit_vectors, vel)
+    else:
+        rho_dot = np.einsum("tmi,ti->tm", ik.unit_vectors, vel)
+    return (
+        rho_dot
+        + (robot.loop_sign * robot.pulley_radius) * np.asarray(s.alpha_rate, dtype=float)[:, None]
+    )
+
+
+def _planning_robot(robot: Robot, pulley_load):
+    """The robot whose tensions are planned: with stiffness, under ``pulley_load``."""
+    robot.require("the pre-tension compensation", "stiffness")
+    if pulley_load is not None and pulley_load != robot.pulley_load:
+        robot = robot.replace(pulley_load=pulley_load)
+    return robot
+
+
+def _planned_profile(robot: Robot, sample, *, gamma, pulley_load):
+    """The joint-space profile (quasi-static tensions) a controller plans along a
+    trajectory sample (:func:`planned_tensions`)."""
+    robot = _planning_robot(robot, pulley_load)
+    return joint_space_profile(robot, sample, gamma=float(gamma) if robot.has_loop else 0.0)
+
+
+def _clipped(tau, status):
+    """Planned tensions: clipped at 0, and 0 at samples without an equilibrium."""
+    bad = np.isin(status, NO_EQUILIBRIUM)
+    return np.where(bad[:, None], 0.0, np.clip(tau, 0.0, None))
+
+
 def planned_tensions(robot: Robot, sample, rotation=None, *, gamma=0.0, pulley_load=None):
     """The tensions (T, m) (N) a controller plans along a sample: the quasi-static ones of
     :func:`cablekit.trajectory.joint_space_profile` for a trajectory sample (the static ones,
@@ -373,19 +409,14 @@ def planned_tensions(robot: Robot, sample, rotation=None, *, gamma=0.0, pulley_l
         Pulley load (N m).
     pulley_load : {'platform', 'environment'}, optional
     """
-    robot.require("the pre-tension compensation", "stiffness")
-    if pulley_load is not None and pulley_load != robot.pulley_load:
-        robot = robot.replace(pulley_load=pulley_load)
-    g = float(gamma) if robot.has_loop else 0.0
     if isinstance(sample, TrajectorySample):
-        prof = joint_space_profile(robot, sample, gamma=g, backend="numpy")
-        tau, bad = prof.tensions, np.isin(prof.tension_status, NO_EQUILIBRIUM)
-    else:
-        res = solve_tensions(
-            robot, np.asarray(sample.position, dtype=float), rotation=rotation, gamma=g
-        )
-        tau, bad = res.tensions, np.isin(res.status, NO_EQUILIBRIUM)
-    return np.where(bad[:, None], 0.0, np.clip(tau, 0.0, None))
+        prof = _planned_profile(robot, sample, gamma=gamma, pulley_load=pulley_load)
+        return _clipped(prof.tensions, prof.tension_status)
+    robot = _planning_robot(robot, pulley_load)
+    g = float(gamma) if robot.has_loop else 0.0
+    p = np.asarray(sample.position, dtype=float)
+    res = solve_tensions(robot, p, rotation=rotation, gamma=g)
+    return _clipped(res.tensions, res.status)
 
 
 RECORD_FLOATS = 16 + 9 + 3 + 1 + 4
