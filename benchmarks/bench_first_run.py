@@ -4,9 +4,13 @@ Each command runs in a fresh process with ``NUMBA_CACHE_DIR`` set to an empty fo
 first run of a new installation), then again with that cache filled (every later run); the
 difference is the compile time. ``--together`` also runs the commands one after another on
 one empty cache, as a new user does (later commands reuse the kernels earlier ones compiled).
+``--steady N`` times the commands at their documented sizes on a filled cache, best of N
+runs (the full reference trajectory at 1 kHz, and its whole 70-s simulation): what every
+later run costs.
 
     python benchmarks/bench_first_run.py                 # this source tree
     python benchmarks/bench_first_run.py --src OLD/src   # and another tree, same run
+    python benchmarks/bench_first_run.py --only trajectory --only simulate --together --steady 3
 
 Prints a table with the machine, its load before and after, and the Numba version. The
 machine is often shared: compare trees only within one run of this script. Beside the wall
@@ -35,6 +39,12 @@ COMMANDS = {
     "simulate": ["simulate", "cdsmg-b", "--reference", "--duration", "2", "--json"],
     "reproduce --quick": ["reproduce", "--quick", "--no-progress", "--out", "{tmp}/rep"],
 }
+
+STEADY = {
+    "trajectory": COMMANDS["trajectory"],
+    "simulate, 70 s": ["simulate", "cdsmg-b", "--reference", "--json"],
+}
+"""Commands at their documented sizes for ``--steady``."""
 
 
 def _machine() -> str:
@@ -95,6 +105,20 @@ def measure(src: Path, names, together: bool) -> list[tuple]:
     return rows
 
 
+def steady(src: Path, repeat: int) -> list[tuple]:
+    """Rows (command, best wall, its CPU) of :data:`STEADY` on a filled cache."""
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        cache = d / "numba-cache"
+        cache.mkdir()
+        for name, argv in STEADY.items():
+            _run(src, argv, cache, d / "fill")  # compiles into the cache
+            runs = [_run(src, argv, cache, d / f"r{i}") for i in range(repeat)]
+            rows.append((name, min(runs)))
+    return rows
+
+
 def _sum(pairs):
     return sum(p[0] for p in pairs), sum(p[1] for p in pairs)
 
@@ -104,6 +128,7 @@ def main() -> None:
     ap.add_argument("--src", action="append", type=Path, default=[], help="Another src/ tree.")
     ap.add_argument("--only", action="append", choices=sorted(COMMANDS), help="Some commands.")
     ap.add_argument("--together", action="store_true", help="Also all on one empty cache.")
+    ap.add_argument("--steady", type=int, default=0, metavar="N", help="Cached runs, best of N.")
     opts = ap.parse_args()
     names = opts.only or list(COMMANDS)
     trees = [HERE / "src", *opts.src]
@@ -111,6 +136,7 @@ def main() -> None:
 
     load0 = os.getloadavg()
     results = {str(t): measure(t, names, opts.together) for t in trees}
+    steadies = {str(t): steady(t, opts.steady) for t in trees} if opts.steady > 0 else {}
     load1 = os.getloadavg()
     print(f"machine: {_machine()}; Python {platform.python_version()}, Numba {numba.__version__}")
     print(f"load average (1, 5, 15 min): before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
@@ -125,6 +151,14 @@ def main() -> None:
                 f"| {tree} | `{name}` | {fw:.1f} | {ww:.1f} | {fw - ww:.1f} "
                 f"| {fc:.1f}, {wc:.1f}, {fc - wc:.1f} |"
             )
+
+    if steadies:
+        print()
+        print(f"| tree | command, filled cache (best of {opts.steady}) | wall (s) | CPU (s) |")
+        print("|---|---|---|---|")
+        for tree, rows in steadies.items():
+            for name, (w, c) in rows:
+                print(f"| {tree} | `{name}` | {w:.2f} | {c:.2f} |")
 
 
 if __name__ == "__main__":
