@@ -63,7 +63,7 @@ def _drive_at(t, t0, dts, rho_s, rate_s, rho, rate):
             rho[i] = rho_s[n - 1, i]
             rate[i] = 0.0
         return
-    k = int(np.floor(x))
+    k = np.int64(np.floor(x))  # a cast: int() compiles an implementation of its own
     if k > n - 2:
         k = n - 2
     u = x - k
@@ -86,22 +86,34 @@ def _drive_at(t, t0, dts, rho_s, rate_s, rho, rate):
         rate[i] = (d00 * p0 + d10 * m0 + d01 * p1 + d11 * m1) / dts
 
 
+@njit(cache=True, inline="always")
+def _unit_quaternion_matrix(w, x, y, z):
+    """The rotation matrix of the unit quaternion (w, x, y, z) as 9 numbers, row by row:
+    scalars instead of a (3, 3) array (no allocation per call, and no array read per use:
+    each read is compiled code of its own)."""
+    return (
+        1 - 2 * (y * y + z * z),
+        2 * (x * y - w * z),
+        2 * (x * z + w * y),
+        2 * (x * y + w * z),
+        1 - 2 * (x * x + z * z),
+        2 * (y * z - w * x),
+        2 * (x * z - w * y),
+        2 * (y * z + w * x),
+        1 - 2 * (x * x + y * y),
+    )
+
+
 @njit(cache=True)
 def _rotation(q, R):
+    """R (3, 3) of the quaternion q (4,) (w, x, y, z), normalised first."""
     nq = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    w = q[0] / nq
-    x = q[1] / nq
-    y = q[2] / nq
-    z = q[3] / nq
-    R[0, 0] = 1 - 2 * (y * y + z * z)
-    R[0, 1] = 2 * (x * y - w * z)
-    R[0, 2] = 2 * (x * z + w * y)
-    R[1, 0] = 2 * (x * y + w * z)
-    R[1, 1] = 1 - 2 * (x * x + z * z)
-    R[1, 2] = 2 * (y * z - w * x)
-    R[2, 0] = 2 * (x * z - w * y)
-    R[2, 1] = 2 * (y * z + w * x)
-    R[2, 2] = 1 - 2 * (x * x + y * y)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _unit_quaternion_matrix(
+        q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq
+    )
+    R[0, 0], R[0, 1], R[0, 2] = r00, r01, r02
+    R[1, 0], R[1, 1], R[1, 2] = r10, r11, r12
+    R[2, 0], R[2, 1], R[2, 2] = r20, r21, r22
 
 
 @njit(cache=True)
@@ -137,12 +149,21 @@ def rhs_kernel(
     the force acts along the free segment. Returns the number of taut branches.
     """
     m = a.shape[0]
-    R = np.empty((3, 3))
-    _rotation(y[3:7], R)
+    # The state's components read once (each array read is compiled code of its own).
+    px, py, pz = y[0], y[1], y[2]
+    vx, vy, vz = y[7], y[8], y[9]
+    alpha, alpha_rate = y[13], y[14]
+    n0, n1, n2 = n[0], n[1], n[2]
+    nq = np.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
+    qw = y[3] / nq
+    qx = y[4] / nq
+    qy = y[5] / nq
+    qz = y[6] / nq
+    R00, R01, R02, R10, R11, R12, R20, R21, R22 = _unit_quaternion_matrix(qw, qx, qy, qz)
     wb0, wb1, wb2 = y[10], y[11], y[12]
-    ww0 = R[0, 0] * wb0 + R[0, 1] * wb1 + R[0, 2] * wb2
-    ww1 = R[1, 0] * wb0 + R[1, 1] * wb1 + R[1, 2] * wb2
-    ww2 = R[2, 0] * wb0 + R[2, 1] * wb1 + R[2, 2] * wb2
+    ww0 = R00 * wb0 + R01 * wb1 + R02 * wb2
+    ww1 = R10 * wb0 + R11 * wb1 + R12 * wb2
+    ww2 = R20 * wb0 + R21 * wb1 + R22 * wb2
     fx = mass * g[0]
     fy = mass * g[1]
     fz = mass * g[2]
@@ -152,35 +173,36 @@ def rhs_kernel(
     qa = 0.0
     taut = 0
     for i in range(m):
-        r0 = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
-        r1 = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
-        r2 = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
+        b0, b1, b2 = b[i, 0], b[i, 1], b[i, 2]
+        r0 = R00 * b0 + R01 * b1 + R02 * b2
+        r1 = R10 * b0 + R11 * b1 + R12 * b2
+        r2 = R20 * b0 + R21 * b1 + R22 * b2
         if pulleys is None:
-            d0 = y[0] + r0 - a[i, 0]
-            d1 = y[1] + r1 - a[i, 1]
-            d2 = y[2] + r2 - a[i, 2]
+            d0 = px + r0 - a[i, 0]
+            d1 = py + r1 - a[i, 1]
+            d2 = pz + r2 - a[i, 2]
             ln = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
             u0 = d0 / ln
             u1 = d1 / ln
             u2 = d2 / ln
         else:
             ln, _, _, _, _, u0, u1, u2, _ = pulley_branch(
-                y[0] + r0, y[1] + r1, y[2] + r2, a[i, 0], a[i, 1], a[i, 2],
+                px + r0, py + r1, pz + r2, a[i, 0], a[i, 1], a[i, 2],
                 pulleys[1][i, 0], pulleys[1][i, 1], pulleys[1][i, 2],
                 pulleys[2][i, 0], pulleys[2][i, 1], pulleys[2][i, 2],
                 pulleys[0][i], pulleys[3][i],
-                length_floor(y[0], y[1], y[2], pulleys[4]),
+                length_floor(px, py, pz, pulleys[4]),
             )  # fmt: skip
-        L = rho[i] - e[i] * y[13]
+        L = rho[i] - e[i] * alpha
         s = ln - L
         strain[i] = s / L
         t = 0.0
         tr = 0.0
         if s > 0.0:
-            vb0 = y[7] + ww1 * r2 - ww2 * r1
-            vb1 = y[8] + ww2 * r0 - ww0 * r2
-            vb2 = y[9] + ww0 * r1 - ww1 * r0
-            sdot = u0 * vb0 + u1 * vb1 + u2 * vb2 - (rate[i] - e[i] * y[14])
+            vb0 = vx + ww1 * r2 - ww2 * r1
+            vb1 = vy + ww2 * r0 - ww0 * r2
+            vb2 = vz + ww0 * r1 - ww1 * r0
+            sdot = u0 * vb0 + u1 * vb1 + u2 * vb2 - (rate[i] - e[i] * alpha_rate)
             te = ea[i] * s / L
             t = te + cd[i] * sdot / L
             if t < 0.0:
@@ -200,35 +222,30 @@ def rhs_kernel(
         qa -= e[i] * (t + tr)
     h = 0.0
     if has_pulley:
-        qa += gamma - friction * y[14]
+        qa += gamma - friction * alpha_rate
         if env:
-            mx += gamma * (R[0, 0] * n[0] + R[0, 1] * n[1] + R[0, 2] * n[2])
-            my += gamma * (R[1, 0] * n[0] + R[1, 1] * n[1] + R[1, 2] * n[2])
-            mz += gamma * (R[2, 0] * n[0] + R[2, 1] * n[1] + R[2, 2] * n[2])
-        h = ip * (wb0 * n[0] + wb1 * n[1] + wb2 * n[2] + y[14])
+            mx += gamma * (R00 * n0 + R01 * n1 + R02 * n2)
+            my += gamma * (R10 * n0 + R11 * n1 + R12 * n2)
+            mz += gamma * (R20 * n0 + R21 * n1 + R22 * n2)
+        h = ip * (wb0 * n0 + wb1 * n1 + wb2 * n2 + alpha_rate)
     else:
         qa = 0.0
     # moment in the body frame
-    mb0 = R[0, 0] * mx + R[1, 0] * my + R[2, 0] * mz
-    mb1 = R[0, 1] * mx + R[1, 1] * my + R[2, 1] * mz
-    mb2 = R[0, 2] * mx + R[1, 2] * my + R[2, 2] * mz
-    H0 = inertia[0, 0] * wb0 + inertia[0, 1] * wb1 + inertia[0, 2] * wb2 + h * n[0]
-    H1 = inertia[1, 0] * wb0 + inertia[1, 1] * wb1 + inertia[1, 2] * wb2 + h * n[1]
-    H2 = inertia[2, 0] * wb0 + inertia[2, 1] * wb1 + inertia[2, 2] * wb2 + h * n[2]
-    c0 = mb0 - qa * n[0] - (wb1 * H2 - wb2 * H1)
-    c1 = mb1 - qa * n[1] - (wb2 * H0 - wb0 * H2)
-    c2 = mb2 - qa * n[2] - (wb0 * H1 - wb1 * H0)
+    mb0 = R00 * mx + R10 * my + R20 * mz
+    mb1 = R01 * mx + R11 * my + R21 * mz
+    mb2 = R02 * mx + R12 * my + R22 * mz
+    H0 = inertia[0, 0] * wb0 + inertia[0, 1] * wb1 + inertia[0, 2] * wb2 + h * n0
+    H1 = inertia[1, 0] * wb0 + inertia[1, 1] * wb1 + inertia[1, 2] * wb2 + h * n1
+    H2 = inertia[2, 0] * wb0 + inertia[2, 1] * wb1 + inertia[2, 2] * wb2 + h * n2
+    c0 = mb0 - qa * n0 - (wb1 * H2 - wb2 * H1)
+    c1 = mb1 - qa * n1 - (wb2 * H0 - wb0 * H2)
+    c2 = mb2 - qa * n2 - (wb0 * H1 - wb1 * H0)
     a0 = inertia_inv[0, 0] * c0 + inertia_inv[0, 1] * c1 + inertia_inv[0, 2] * c2
     a1 = inertia_inv[1, 0] * c0 + inertia_inv[1, 1] * c1 + inertia_inv[1, 2] * c2
     a2 = inertia_inv[2, 0] * c0 + inertia_inv[2, 1] * c1 + inertia_inv[2, 2] * c2
-    nq = np.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
-    qw = y[3] / nq
-    qx = y[4] / nq
-    qy = y[5] / nq
-    qz = y[6] / nq
-    dy[0] = y[7]
-    dy[1] = y[8]
-    dy[2] = y[9]
+    dy[0] = vx
+    dy[1] = vy
+    dy[2] = vz
     dy[3] = 0.5 * (-qx * wb0 - qy * wb1 - qz * wb2)
     dy[4] = 0.5 * (qw * wb0 + qy * wb2 - qz * wb1)
     dy[5] = 0.5 * (qw * wb1 + qz * wb0 - qx * wb2)
@@ -239,9 +256,9 @@ def rhs_kernel(
     dy[10] = a0
     dy[11] = a1
     dy[12] = a2
-    dy[13] = y[14]
+    dy[13] = alpha_rate
     if has_pulley:
-        dy[14] = qa / ip - (a0 * n[0] + a1 * n[1] + a2 * n[2])
+        dy[14] = qa / ip - (a0 * n0 + a1 * n1 + a2 * n2)
     else:
         dy[14] = 0.0
     return taut
@@ -305,7 +322,11 @@ def integrate_kernel(
         Total time with every branch slack (s).
     """
     m = a.shape[0]
-    y = y0.copy()
+    # Filled element by element: array.copy, np.zeros and np.isfinite would each compile an
+    # implementation of their own (a first run's compile time), np.empty is compiled anyway.
+    y = np.empty(15)
+    for j in range(15):
+        y[j] = y0[j]
     k1 = np.empty(15)
     k2 = np.empty(15)
     k3 = np.empty(15)
@@ -315,7 +336,7 @@ def integrate_kernel(
     strain = np.empty(m)
     rho = np.empty(m)
     rate = np.empty(m)
-    was_slack = np.zeros(m, dtype=np.bool_)
+    was_slack = np.empty(m, dtype=np.bool_)  # set from the first tensions below
     _drive_at(t0, t_drive, dt_drive, rho_s, rate_s, rho, rate)
     rhs_kernel(
         y,
@@ -441,7 +462,7 @@ def integrate_kernel(
         nq = np.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
         finite = True
         for j in range(15):
-            if not np.isfinite(y[j]):
+            if not abs(y[j]) < np.inf:
                 finite = False
         if not finite:
             status = NON_FINITE
