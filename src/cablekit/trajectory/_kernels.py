@@ -183,34 +183,31 @@ def joint_space_geometry(
     drum_acc = np.empty(d)
     for t in range(start, stop):
         Wt = W[t if solve else 0]
-        vv = v[t, 0] ** 2 + v[t, 1] ** 2 + v[t, 2] ** 2
-        floor = length_floor(p[t, 0], p[t, 1], p[t, 2], extent)
+        # The sample read once (each array read is compiled code of its own).
+        px, py, pz = p[t, 0], p[t, 1], p[t, 2]
+        vx, vy, vz = v[t, 0], v[t, 1], v[t, 2]
+        ax, ay, az = a[t, 0], a[t, 1], a[t, 2]
+        al, al_rate, al_acc = alpha[t], alpha_rate[t], alpha_acc[t]
+        vv = vx * vx + vy * vy + vz * vz
+        floor = length_floor(px, py, pz, extent)
         bad = False
         overflow = False
         for i in range(m):
             b0, b1, b2 = anchors[i, 0], anchors[i, 1], anchors[i, 2]
             li, u0, u1, u2, deg = branch(
-                p[t, 0],
-                p[t, 1],
-                p[t, 2],
-                b0,
-                b1,
-                b2,
-                exits[i, 0],
-                exits[i, 1],
-                exits[i, 2],
-                floor,
+                px, py, pz, b0, b1, b2, exits[i, 0], exits[i, 1], exits[i, 2], floor
             )
             bad = bad or deg
             overflow = overflow or not li < np.inf
-            ud = u0 * v[t, 0] + u1 * v[t, 1] + u2 * v[t, 2]
-            ua = u0 * a[t, 0] + u1 * a[t, 1] + u2 * a[t, 2]
+            ud = u0 * vx + u1 * vy + u2 * vz
+            ua = u0 * ax + u1 * ay + u2 * az
             curv = 0.0 if deg else (vv - ud * ud) / li
+            e = loop_coef[i]
             l[t, i] = li
-            rho[t, i] = li + loop_coef[i] * alpha[t]
-            rhod[t, i] = ud + loop_coef[i] * alpha_rate[t]
-            rhodd[t, i] = ua + curv + loop_coef[i] * alpha_acc[t]
-            jacobian_row(b0, b1, b2, u0, u1, u2, loop_coef[i], J)
+            rho[t, i] = li + e * al
+            rhod[t, i] = ud + e * al_rate
+            rhodd[t, i] = ua + curv + e * al_acc
+            jacobian_row(b0, b1, b2, u0, u1, u2, e, J)
             wrench_column(Wt, i, rows, J)
         degenerate[t] = bad
         # Transmission: drums (drum order) from branches, motors read through L.
