@@ -431,27 +431,20 @@ def finish_pose(W, w, tau, lo, hi, G, torque_limit, st, torque):
     for a in range(n):
         wmax = max(wmax, abs(w[a]))
         wn += w[a] * w[a]
-    if st == OK:
-        res = 0.0
-        for a in range(n):
-            acc = w[a]
-            for i in range(m):
-                acc += W[a, i] * tau[i]
-            res += acc * acc
-        if not np.sqrt(res) <= RESIDUAL_RTOL * (1.0 + wmax):
-            st = NON_FINITE if not res < np.inf else SINGULAR
+    res = 0.0  # one loop for the check and the result (each loop is compiled code)
+    for a in range(n):
+        acc = w[a]
+        for i in range(m):
+            acc += W[a, i] * tau[i]
+        res += acc * acc
+    if st == OK and not np.sqrt(res) <= RESIDUAL_RTOL * (1.0 + wmax):
+        st = NON_FINITE if not res < np.inf else SINGULAR
     if st == SINGULAR or st == NON_FINITE:
         for i in range(m):
             tau[i] = 0.0
         for q in range(k):
             torque[q] = 0.0
         return st, np.sqrt(wn), -np.inf
-    res = 0.0
-    for a in range(n):
-        acc = w[a]
-        for i in range(m):
-            acc += W[a, i] * tau[i]
-        res += acc * acc
     marg = np.inf
     for i in range(m):
         marg = min(marg, tau[i] - lo[i], hi[i] - tau[i])
