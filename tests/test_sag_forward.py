@@ -291,15 +291,11 @@ def test_bad_input(ipanema):
         ck.sag_forward_kinematics(ipanema, np.ones(7))
     with pytest.raises(InputError, match="cable_model"):
         ck.sag_forward_kinematics(ipanema, np.ones(8), cable_model="sagging")
-    pulleys = ck.load_robot(EXAMPLES / "large-8-pulleys.yaml")
-    with pytest.raises(InputError, match="exit pulleys"):
-        ck.forward_kinematics(pulleys, np.zeros(8), cable_model="elastic")
-    # A catenary file over exit pulleys: asked for, refused; by default, straight cables.
+    # A catenary file over exit pulleys: straight cables when asked for
+    # (tests/test_sag_forward_pulleys.py for its catenaries).
     routed = ck.load_robot(EXAMPLES / "ipanema-8-pulleys.yaml")
     assert routed.cable_model == "catenary"
-    with pytest.raises(InputError, match="exit pulleys"):
-        ck.sag_forward_kinematics(routed, np.ones(8))
-    fk = ck.forward_kinematics(routed, np.zeros(8))
+    fk = ck.forward_kinematics(routed, np.zeros(8), cable_model="straight")
     assert type(fk) is ck.ForwardKinematicsResult and fk.ok
     np.testing.assert_allclose(fk.position, routed.home_position, atol=1e-9)
 
@@ -327,6 +323,7 @@ def test_cli(ipanema, capsys):
     routed = str(EXAMPLES / "ipanema-8-pulleys.yaml")
     assert main(["fk", routed, "--motor-angles=0,0,0,0,0,0,0,0", "--json"]) == 0
     out, err = capsys.readouterr()
-    assert "tensions" not in json.loads(out) and "so straight cables" in err
-    assert main(["fk", routed, "--motor-angles=0,0,0,0,0,0,0,0", "--cable-model", "catenary"]) == 1
-    assert "exit pulleys" in capsys.readouterr().err
+    assert "tensions" in json.loads(out) and "note" not in err
+    args = ["fk", routed, "--motor-angles=0,0,0,0,0,0,0,0", "--cable-model", "straight"]
+    assert main([*args, "--json"]) == 0
+    assert "tensions" not in json.loads(capsys.readouterr().out)

@@ -1197,8 +1197,8 @@ def forward_kinematics(
         Largest residual (m) that counts as success.
     max_iterations : int
     cable_model : {'straight', 'elastic', 'catenary'}, optional
-        Default: the robot's (``statics.cable_model``; ``straight`` over exit pulleys,
-        where the others are not modelled yet). ``elastic`` and ``catenary`` find
+        Default: the robot's (``statics.cable_model``, also over exit pulleys).
+        ``elastic`` and ``catenary`` find
         the platform's static equilibrium with stretching or sagging cables
         (:func:`cablekit.sag_forward_kinematics`, from the motor angles counted from the
         home pose under that model; ``tolerance`` and ``residual_tolerance`` are the

@@ -50,6 +50,10 @@ start; also seen for cables whose tension is within a few times their weight, wh
 iteration can go astray); ``not-converged`` (the iteration limit); ``non-finite``. The
 result carries the largest span residual (m) and the equilibrium residual (N, N m) of the
 pose returned.
+
+Over exit pulleys the catenaries leave from the tangent points, which follow the pose and
+the catenaries' own exit-end tangents: :mod:`cablekit.sag_forward_pulleys` runs this
+Newton's iteration with the tangent points held fixed inside a fixed point on them.
 """
 
 from __future__ import annotations
@@ -222,13 +226,7 @@ class SagForwardKinematicsResult(ForwardKinematicsResult):
 def _model(robot: Robot, cable_model: str | None) -> str:
     from .sag import cable_model_of
 
-    cm = cable_model_of(robot, cable_model)
-    if cm != "straight" and robot.has_exit_pulleys:
-        raise InputError(
-            f"cable_model: forward kinematics with {cm!r} cables does not model exit "
-            f"pulleys yet ({robot.name} has exit_pulley): use 'straight'"
-        )
-    return cm
+    return cable_model_of(robot, cable_model)
 
 
 def fk_cable_model(robot: Robot, cable_model: str | None = None) -> str:
@@ -238,8 +236,8 @@ def fk_cable_model(robot: Robot, cable_model: str | None = None) -> str:
     ----------
     robot : Robot
     cable_model : {'straight', 'elastic', 'catenary'}, optional
-        Default: the robot's, except over exit pulleys, where forward kinematics with
-        stretching or sagging cables is not modelled yet: ``straight`` there.
+        Default: the robot's (also over exit pulleys,
+        :mod:`cablekit.sag_forward_pulleys`).
 
     Returns
     -------
@@ -248,13 +246,8 @@ def fk_cable_model(robot: Robot, cable_model: str | None = None) -> str:
     Raises
     ------
     InputError
-        An unknown model, or ``elastic`` / ``catenary`` asked for a robot with exit pulleys.
+        An unknown model.
     """
-    from .sag import cable_model_of
-
-    if cable_model is None and robot.has_exit_pulleys:
-        cable_model_of(robot)  # the file's model is checked all the same
-        return "straight"
     return _model(robot, cable_model)
 
 
@@ -311,10 +304,11 @@ def _size(robot: Robot) -> float:
     return max(float(np.ptp(robot.exit_points, axis=0).max()), 1.0)
 
 
-def _geometry(robot: Robot, p, R, up):
-    """Lever arms r_i = R b_i, spans x_i, z_i and the horizontal units h_i (N, m)."""
+def _geometry(robot: Robot, p, R, up, exits=None):
+    """Lever arms r_i = R b_i, spans x_i, z_i and the horizontal units h_i (N, m), from
+    the exit points, or from ``exits`` (N, m, 3) (the tangent points over exit pulleys)."""
     r = lever_arms(R, robot.anchors)
-    d = p[:, None, :] + r - robot.exit_points
+    d = p[:, None, :] + r - (robot.exit_points if exits is None else exits)
     z = d @ up
     dh = d - z[..., None] * up
     x = np.linalg.norm(dh, axis=-1)
@@ -367,6 +361,7 @@ def sag_fk_system(
     gamma=0.0,
     wrench=None,
     pulley_load: str | None = None,
+    tangent_points=None,
 ):
     """The equations of the forward kinematics with sag and their Jacobian, unscaled.
 
@@ -388,6 +383,10 @@ def sag_fk_system(
     wrench : array_like, shape (N, 6), optional
         Added force and moment about P (N, N m).
     pulley_load : {'platform', 'environment'}, optional
+    tangent_points : array_like, shape (N, m, 3), optional
+        The catenaries' upper ends, held fixed, instead of the exit points (the tangent
+        points over exit pulleys, :mod:`cablekit.sag_forward_pulleys`; then ``paid_out``
+        are the free catenaries' lengths) (m).
 
     Returns
     -------
@@ -409,16 +408,19 @@ def sag_fk_system(
     V = np.asarray(vertical_forces, dtype=float)
     w, EA = _weights(robot, "catenary" if cm == "straight" else cm)
     we, dwe = _external(robot, R, gamma, wrench, pulley_load)
-    return _system(robot, rho, p, R, a, H, V, w, EA, we, dwe, _up(robot), equilibrium_rows(robot))
+    ex = None if tangent_points is None else np.asarray(tangent_points, dtype=float)
+    up, rows = _up(robot), equilibrium_rows(robot)
+    return _system(robot, rho, p, R, a, H, V, w, EA, we, dwe, up, rows, ex)
 
 
-def _system(robot, rho, p, R, alpha, H, V, w, EA, we, dwe, up, rows):
-    """Residual (N, 2m + n) and Jacobian (N, 2m + n, n + 2m) (module docstring)."""
+def _system(robot, rho, p, R, alpha, H, V, w, EA, we, dwe, up, rows, exits=None):
+    """Residual (N, 2m + n) and Jacobian (N, 2m + n, n + 2m) (module docstring); the
+    catenaries from ``exits`` (N, m, 3) where given, held fixed."""
     N, m = H.shape
     n = len(rows)
     s = _loop_term(robot)
     L0 = rho - s * alpha[:, None]
-    r, x, z, h = _geometry(robot, p, R, up)
+    r, x, z, h = _geometry(robot, p, R, up, exits)
     xc, zc = catenary_spans(H, V, L0, w, EA)
     Jc = catenary_jacobian(H, V, L0, w, EA)
     dxL, dzL = catenary_length_derivatives(H, V, L0, w, EA)
@@ -594,11 +596,26 @@ def sag_forward_kinematics(
         R = np.broadcast_to(np.eye(3), (N, 3, 3)).copy()
     if cm == "straight":
         return _straight_result(robot, q0, rs, it0, flat_rho, flat_g, flat_w, pulley_load, batch)
-    out = _newton(robot, cm, flat_rho, p, R, alpha, flat_g, flat_w, pulley_load, max_iterations)
+    if robot.has_exit_pulleys:
+        from .sag_forward_pulleys import pulley_newton
+
+        out = pulley_newton(
+            robot, cm, flat_rho, p, R, alpha, flat_g, flat_w, pulley_load, max_iterations
+        )
+    else:
+        out = _newton(robot, cm, flat_rho, p, R, alpha, flat_g, flat_w, pulley_load, max_iterations)
     return _result(robot, cm, out, batch)
 
 
-def _newton(robot, cm, rho, p, R, alpha, gamma, wrench, pulley_load, max_iterations):
+def _newton(
+    robot, cm, rho, p, R, alpha, gamma, wrench, pulley_load, max_iterations, exits=None,
+    start=None,
+):  # fmt: skip
+    """Newton's iteration from the pose ``p, R, alpha`` (N) towards the paid-out lengths
+    ``rho`` (N, m). ``exits`` (N, m, 3): the catenaries' fixed upper ends instead of the exit
+    points (then ``rho`` are the free catenaries' lengths and the continuation retry is
+    not run: its statics' catenaries leave from their own tangent points); ``start``:
+    the end forces ``(H, V)`` (N, m) to start from instead of the straight-cable ones."""
     from .sag import cable_statics
 
     N, m = rho.shape
@@ -608,7 +625,7 @@ def _newton(robot, cm, rho, p, R, alpha, gamma, wrench, pulley_load, max_iterati
     w, EA = _weights(robot, cm)
     s = _loop_term(robot)
     # Starting end forces: each cable's catenary through the straight-cable pose.
-    _, x, z, _ = _geometry(robot, p, R, up)
+    _, x, z, _ = _geometry(robot, p, R, up, exits)
     L0 = rho - s * alpha[:, None]
     sol = solve_catenary(x, z, L0, w, EA)
     weight = robot.mass * float(np.linalg.norm(robot.gravity))
@@ -627,20 +644,24 @@ def _newton(robot, cm, rho, p, R, alpha, gamma, wrench, pulley_load, max_iterati
     # weight at its anchor, as the parabolic sag; Newton then fits the lengths. From it,
     # cables that sag much converge where the catenaries through the pose alone can lead
     # the iteration astray.
-    base = solve_tensions(
-        robot,
-        p,
-        rotation=R,
-        gamma=gamma,
-        wrench=wrench,
-        pulley_load=pulley_load,
-        method="closed-form",
-    )
-    tau = base.tensions
-    usable = np.isin(base.status, ("ok", "out-of-bounds")) & (tau > 0).all(axis=1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        H = np.where(usable[:, None], tau * x / np.where(chord > 0, chord, 1.0), H)
-        V = np.where(usable[:, None], tau * z / np.where(chord > 0, chord, 1.0) + 0.5 * w * L0, V)
+    if start is not None:
+        H, V = (np.array(a, dtype=float) for a in start)
+    else:
+        base = solve_tensions(
+            robot,
+            p,
+            rotation=R,
+            gamma=gamma,
+            wrench=wrench,
+            pulley_load=pulley_load,
+            method="closed-form",
+        )
+        tau = base.tensions
+        usable = np.isin(base.status, ("ok", "out-of-bounds")) & (tau > 0).all(axis=1)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            c = np.where(chord > 0, chord, 1.0)
+            H = np.where(usable[:, None], tau * x / c, H)
+            V = np.where(usable[:, None], tau * z / c + 0.5 * w * L0, V)
     # Scales: the robot's size (m) and the forces (N); the pulley row per pulley radius.
     size = _size(robot)
     F = np.maximum(F0, np.hypot(H, V).sum(axis=1))  # (N,)
@@ -666,7 +687,8 @@ def _newton(robot, cm, rho, p, R, alpha, gamma, wrench, pulley_load, max_iterati
             we, dwe = _external(
                 robot, R, g_sel[k], None if w_sel is None else w_sel[k], pulley_load
             )
-            return _system(robot, target[k], p, R, alpha, H, V, w, EA, we, dwe, up, rows)
+            ex = None if exits is None else exits[sel][k]
+            return _system(robot, target[k], p, R, alpha, H, V, w, EA, we, dwe, up, rows, ex)
 
         def converged(res, k):
             r = np.abs(res) * dr_all[k]
@@ -739,7 +761,7 @@ def _newton(robot, cm, rho, p, R, alpha, gamma, wrench, pulley_load, max_iterati
     p, R, alpha, H, V, status, iterations, res = iterate(every, rho, p, R, alpha, H, V)
     # Retry the others by continuation from the statics' equilibrium at the start pose (an
     # exact solution for its own lengths), moving the lengths to theirs in steps.
-    retry = np.flatnonzero(status != Status.OK)
+    retry = np.flatnonzero(status != Status.OK) if exits is None else np.zeros(0, dtype=int)
     if retry.size:
         st = cable_statics(
             robot,
@@ -814,7 +836,8 @@ def _result(robot: Robot, cm: str, out: dict, batch) -> SagForwardKinematicsResu
     if "tensions" in out:
         TA = TB = out["tensions"]  # straight: one tension along each cable
     else:
-        TA, TB = catenary_end_tensions(H, V, L0, out["w"])
+        # Over exit pulleys the tensions are the free catenaries'.
+        TA, TB = catenary_end_tensions(H, V, out.get("free_lengths", L0), out["w"])
     q, rpy = _pose_fields(robot, out["p"], out["R"], out["alpha"])
     ok = code == Status.OK
 

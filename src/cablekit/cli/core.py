@@ -426,12 +426,6 @@ def register(app: typer.Typer) -> None:
 
         r = load(robot)
         cm = fk_cable_model(r, cable_model)
-        if cm != r.cable_model and cable_model is None:
-            typer.echo(
-                f"note: {r.name} has exit pulleys: forward kinematics with its "
-                f"{r.cable_model!r} cables is not modelled there yet, so straight cables",
-                err=True,
-            )
         if forms and r.motion not in ("spatial", "planar"):
             raise InputError(
                 f"{forms[0]}: {r.name} has a fixed orientation (motion {r.motion!r}); fk "
