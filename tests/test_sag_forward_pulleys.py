@@ -241,3 +241,13 @@ def test_jacobian_at_fixed_tangent_points_by_finite_differences(routed, round_tr
         fd = (moved(k, h) - moved(k, -h)) / (2 * h)
         scale = np.abs(J[..., k]).max() + 1e-12
         np.testing.assert_allclose(J[..., k], fd, rtol=0, atol=2e-6 * scale + 1e-9)
+
+
+def test_wrap_beyond_the_range_is_unreachable(routed, round_trip):
+    # The upper cables wrap their wheels by about 100 degrees: beyond a 60-degree range
+    # the equilibrium is found but flagged, as in the inverse kinematics over pulleys.
+    _, st, fk = round_trip
+    narrow = routed.replace(exit_pulley_max_wrap=np.full(8, np.pi / 3))
+    out = ck.sag_forward_kinematics(narrow, st.unstretched_lengths)
+    assert (out.status == "unreachable").all() and not out.success.any()
+    np.testing.assert_allclose(out.position, fk.position, atol=1e-12)
