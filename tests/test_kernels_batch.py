@@ -25,10 +25,13 @@ from cablekit.trajectory import joint_space_profile, reference_trajectory
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples" / "robots"
 
 
+@pytest.mark.parametrize("pieces", [1, 8])
 @pytest.mark.parametrize("threads", [1, 2, 3, 5])
-@pytest.mark.parametrize(("n", "align", "min_items"), [(0, 1, 1), (10, 1, 1), (1000, 64, 100)])
+@pytest.mark.parametrize(
+    ("n", "align", "min_items"), [(0, 1, 1), (10, 1, 1), (1000, 64, 100), (100_000, 64, 256)]
+)
 def test_run_threads_covers_the_range_once_in_aligned_blocks(
-    monkeypatch, threads, n, align, min_items
+    monkeypatch, threads, n, align, min_items, pieces
 ):
     monkeypatch.setattr(batch, "thread_count", lambda: threads)
     calls = []
@@ -36,16 +39,21 @@ def test_run_threads_covers_the_range_once_in_aligned_blocks(
 
     def fn(a, b):
         with lock:
-            calls.append((a, b))
+            calls.append((a, b, threading.get_ident()))
 
-    run_threads(fn, n, align=align, min_items=min_items)
-    calls.sort()
+    run_threads(fn, n, align=align, min_items=min_items, pieces=pieces)
+    used = {t for _, _, t in calls}
+    calls = sorted((a, b) for a, b, _ in calls)
     assert calls[0][0] == 0 and calls[-1][1] == n
     assert all(b0 == a1 for (_, b0), (a1, _) in zip(calls[:-1], calls[1:], strict=True))
     assert all(a % align == 0 and a <= b for a, b in calls)
-    assert len(calls) <= max(1, threads)
+    assert len(calls) <= max(1, threads * pieces)
+    assert len(used) <= max(1, threads)
     if n < 2 * min_items or threads == 1:
         assert calls == [(0, n)]
+    elif n == 100_000:
+        # enough items for every block asked for: threads x pieces of them
+        assert len(calls) == threads * pieces
 
 
 def test_run_threads_raises_the_first_error(monkeypatch):

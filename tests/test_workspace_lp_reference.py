@@ -189,10 +189,15 @@ def test_closure_failures_are_not_tension_limits():
 
 
 def test_mask_only_stops_early_but_keeps_the_verdict(rng):
-    """margins=False on a redundant robot: the same reasons; inside, the same tension
-    margin; outside, the margin of the first facet every pose of a block violates (negative,
-    at least the smallest)."""
+    """margins=False on a redundant robot: the same reasons. Inside, the tension margin is
+    either the same or, where the least-norm certificate proved the pose inside, a lower
+    bound of it of at least CERT_RTOL times the largest bound (tensions shrunk by it still
+    balance every vertex, by LP); outside, the margin of the first facet every pose of a
+    block violates (negative, at least the smallest)."""
     from cablekit.workspace import build_problem, evaluate_positions
+    from cablekit.workspace.conditions import reference_wrench_matrix
+    from cablekit.workspace.hyperplane import lp_feasible
+    from cablekit.workspace.kernels import CERT_RTOL
 
     robot = ck.load_robot(ROBOTS / "spatial-8.yaml")
     box = np.array([[-10.0, -10, -10, -1, -1, -1], [10.0, 10, 10, 1, 1, 1]])
@@ -203,7 +208,15 @@ def test_mask_only_stops_early_but_keeps_the_verdict(rng):
     np.testing.assert_array_equal(quick["reason"], full["reason"])
     inside = full["reason"] == 0
     assert 100 < inside.sum() < 1900
-    np.testing.assert_allclose(quick["tension_margin"][inside], full["tension_margin"][inside])
+    tq, tf = quick["tension_margin"][inside], full["tension_margin"][inside]
+    assert (tq <= tf + 1e-9).all()
+    bound = ~np.isclose(tq, tf, rtol=1e-7, atol=1e-9)
+    assert 50 < bound.sum() < inside.sum()  # both kinds occur on this box
+    tol = CERT_RTOL * max(1.0, np.abs(pr.lo).max(), np.abs(pr.hi).max())
+    assert (tq[bound] >= tol).all()
+    W = reference_wrench_matrix(pr, P[inside][bound][:20])
+    for Wk, d in zip(W, tq[bound][:20], strict=True):
+        assert lp_feasible(Wk, pr.lo + 0.999 * d, pr.hi - 0.999 * d, pr.required)
     out = full["reason"] == 2
     assert (quick["tension_margin"][out] < 0).all()
     assert (quick["tension_margin"][out] >= full["tension_margin"][out] - 1e-9).all()

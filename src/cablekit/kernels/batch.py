@@ -19,6 +19,7 @@ with each cable's weight): :func:`limits_of` picks the row when the kernel is ty
 
 from __future__ import annotations
 
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -193,9 +194,8 @@ def thread_count() -> int:
     return max(1, int(config.NUMBA_NUM_THREADS))
 
 
-def run_threads(fn, n_items: int, align: int = 1, min_items: int = 1) -> None:
-    """Call ``fn(start, stop)`` on contiguous blocks covering ``range(n_items)``, one block
-    per thread.
+def run_threads(fn, n_items: int, align: int = 1, min_items: int = 1, pieces: int = 1) -> None:
+    """Call ``fn(start, stop)`` on contiguous blocks covering ``range(n_items)``, on threads.
 
     Parameters
     ----------
@@ -209,6 +209,10 @@ def run_threads(fn, n_items: int, align: int = 1, min_items: int = 1) -> None:
     min_items : int
         Items per thread at least: with fewer than ``2 * min_items`` items (or one thread,
         :func:`thread_count`) ``fn(0, n_items)`` runs in this thread.
+    pieces : int
+        Blocks per thread: the range is cut into ``threads x pieces`` blocks, taken in
+        order by whichever thread is free, so that on a shared machine a thread slowed by
+        other work takes fewer of them (1: one block per thread).
 
     Raises
     ------
@@ -220,10 +224,21 @@ def run_threads(fn, n_items: int, align: int = 1, min_items: int = 1) -> None:
         fn(0, n_items)
         return
     units = -(-n_items // align)
-    per = -(-units // threads) * align
-    bounds = [(a, min(n_items, a + per)) for a in range(0, n_items, per)]
-    with ThreadPoolExecutor(len(bounds) - 1) as ex:
-        futures = [ex.submit(fn, a, b) for a, b in bounds[1:]]
-        fn(*bounds[0])
+    blocks = max(threads, min(threads * max(1, pieces), units))
+    per = -(-units // blocks) * align
+    bounds = iter([(a, min(n_items, a + per)) for a in range(0, n_items, per)])
+    lock = threading.Lock()
+
+    def work():
+        while True:
+            with lock:
+                ab = next(bounds, None)
+            if ab is None:
+                return
+            fn(*ab)
+
+    with ThreadPoolExecutor(threads - 1) as ex:
+        futures = [ex.submit(work) for _ in range(threads - 1)]
+        work()
         for f in futures:
             f.result()

@@ -2,13 +2,20 @@
 
 The workspace kernels process :data:`LANES` poses at once with the pose index innermost
 (structure of arrays, ``M[i, j, lane]``), so that every arithmetic loop runs over lanes and
-is vectorised by LLVM; the factorisations are branch-free over lanes. Same algorithms, same
-operation order as the scalar versions (Householder QR of W^T, the explicit R^-1 of the
-singularity test), so the two agree to round-off (the lane kernels allow fused multiply-adds).
+is vectorised by LLVM; the factorisations are branch-free over lanes. Same algorithms as
+the scalar versions (Householder QR of W^T, the explicit R^-1 of the singularity test), so
+the two agree to round-off (the lane kernels allow fused multiply-adds).
 
 :data:`LANES` = 64: every inner loop then runs 16 AVX2 operations, which amortises the
 vectoriser's per-loop overhead (a Householder QR of 7 x 7 blocks takes 2.5 times longer per
 pose with 16 or 32 lanes on the benchmark machine, although their blocks fit in L1).
+
+How the loops are written was checked by timing variants in one process and reading the
+machine code of the compiled kernels under ``perf``: a reduction over rows runs with the row
+loop outside the lane loop (a lane loop around a row loop is not vectorised: the column
+norms of :func:`build_wt`, written that way, took half of its time). The scaling of the
+off-diagonal entries of R^-1 in :func:`r_inverse` is still compiled to scalar code (LLVM's
+cost model declines to vectorise it), as are the per-pose verdict loops of the kernels.
 """
 
 from __future__ import annotations
@@ -17,15 +24,17 @@ import numpy as np
 from numba import njit
 
 from .geometry import branch, length_floor, moment_arm
-from .tolerances import SINGULAR_RCOND
+from .tolerances import SINGULAR_RCOND, ZERO_NORM_RTOL
 
 __all__ = [
     "LANES",
     "FASTMATH",
+    "PW_ROWS",
     "build_wt",
     "householder",
     "r_inverse",
     "apply_q",
+    "ratio",
 ]
 
 LANES = 64
@@ -40,6 +49,10 @@ of a Python ZeroDivisionError check, whose branch would stop LLVM from vectorisi
 LANE_OK, LANE_SINGULAR, LANE_NON_FINITE = 0, 1, 2
 """Per-lane verdict of :func:`build_wt` and :func:`r_inverse`."""
 
+PW_ROWS = 7
+"""Rows of the per-lane scratch ``pw`` of :func:`build_wt`: the position (3), the length
+floor, the degenerate and non-finite flags, the largest squared column norm."""
+
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw):
@@ -47,15 +60,23 @@ def build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw):
 
     Lanes past N repeat pose N - 1. ``flag[lane]``: LANE_SINGULAR for a degenerate branch,
     LANE_NON_FINITE for a length that overflowed, else LANE_OK. ``colmax[lane]``: the
-    largest column norm of W. J (7, LANES) and pw (6, LANES) are scratch. Geometry of
-    :mod:`cablekit.kernels.geometry` (``B`` holds the rotated anchors R b_i). Over exit
-    pulleys, ``U`` (N, m, 3) and ``F`` (N,) are the free directions and pose flags of
-    :mod:`cablekit.kernels.routing` (computed before), or None for straight branches:
-    Numba then prunes the routed branch before typing, so that a robot without exit
-    pulleys compiles and runs the code it always did.
+    largest column norm of W, computed only when ``colmax`` has LANES elements (pass an
+    empty array where it is not needed). J (7, LANES) and pw (:data:`PW_ROWS`, LANES) are
+    scratch. Geometry of :mod:`cablekit.kernels.geometry` (``B`` holds the rotated anchors
+    R b_i). Over exit pulleys, ``U`` (N, m, 3) and ``F`` (N,) are the free directions and
+    pose flags of :mod:`cablekit.kernels.routing` (computed before), or None for straight
+    branches: Numba then prunes the routed branch before typing, so that a robot without
+    exit pulleys compiles and runs the code it always did.
     """
     m = A.shape[0]
     n = rows.shape[0]
+    want_colmax = colmax.shape[0] > 0
+    # The squared column norm over the static model's rows, branch-free: a weight of one on
+    # the kept rows of the Jacobian row [u, r x u, e], zero on the others.
+    wt = np.zeros(7)
+    for r in range(n):
+        wt[rows[r]] = 1.0
+    w0, w1, w2, w3, w4, w5, w6 = wt[0], wt[1], wt[2], wt[3], wt[4], wt[5], wt[6]
     for b in range(LANES):
         i = min(i0 + b, N - 1)
         pw[0, b] = P[i, 0]
@@ -64,7 +85,7 @@ def build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw):
         pw[3, b] = length_floor(P[i, 0], P[i, 1], P[i, 2], extent)
         pw[4, b] = 0.0  # a degenerate branch
         pw[5, b] = 0.0  # a length that is not finite
-        colmax[b] = 0.0
+        pw[6, b] = 0.0  # the largest squared column norm
     if U is not None:
         for b in range(LANES):
             f = F[min(i0 + b, N - 1)]
@@ -74,36 +95,44 @@ def build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw):
         ax, ay, az = A[j, 0], A[j, 1], A[j, 2]
         bx, by, bz = B[j, 0], B[j, 1], B[j, 2]
         e = E[j]
+        ee = w6 * e * e
         if U is not None:
             for b in range(LANES):
                 i = min(i0 + b, N - 1)
                 ux, uy, uz = U[i, j, 0], U[i, j, 1], U[i, j, 2]
+                mx, my, mz = moment_arm(bx, by, bz, ux, uy, uz)
                 J[0, b] = ux
                 J[1, b] = uy
                 J[2, b] = uz
-                J[3, b], J[4, b], J[5, b] = moment_arm(bx, by, bz, ux, uy, uz)
+                J[3, b] = mx
+                J[4, b] = my
+                J[5, b] = mz
                 J[6, b] = e
         else:
             for b in range(LANES):
                 ln, ux, uy, uz, deg = branch(
                     pw[0, b], pw[1, b], pw[2, b], bx, by, bz, ax, ay, az, pw[3, b]
                 )
+                mx, my, mz = moment_arm(bx, by, bz, ux, uy, uz)
                 J[0, b] = ux
                 J[1, b] = uy
                 J[2, b] = uz
-                J[3, b], J[4, b], J[5, b] = moment_arm(bx, by, bz, ux, uy, uz)
+                J[3, b] = mx
+                J[4, b] = my
+                J[5, b] = mz
                 J[6, b] = e
                 pw[4, b] = max(pw[4, b], 1.0 if deg else 0.0)
                 pw[5, b] = max(pw[5, b], 0.0 if ln < np.inf else 1.0)
+        if want_colmax:
+            for b in range(LANES):
+                ux, uy, uz, mx, my, mz = J[0, b], J[1, b], J[2, b], J[3, b], J[4, b], J[5, b]
+                cn = w0 * ux * ux + w1 * uy * uy + w2 * uz * uz
+                cn += w3 * mx * mx + w4 * my * my + w5 * mz * mz + ee
+                pw[6, b] = max(pw[6, b], cn)
         for r in range(n):
             rr = rows[r]
             for b in range(LANES):
                 M[j, r, b] = -J[rr, b]
-        for b in range(LANES):
-            cn = 0.0
-            for r in range(n):
-                cn += M[j, r, b] * M[j, r, b]
-            colmax[b] = max(colmax[b], np.sqrt(cn))
     for b in range(LANES):
         if pw[5, b] != 0.0:
             flag[b] = LANE_NON_FINITE
@@ -111,6 +140,9 @@ def build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw):
             flag[b] = LANE_SINGULAR
         else:
             flag[b] = LANE_OK
+    if want_colmax:
+        for b in range(LANES):
+            colmax[b] = np.sqrt(pw[6, b])
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -142,25 +174,34 @@ def householder(M, nc, rdiag, beta, tmp):
             for r in range(k, nr):
                 for b in range(LANES):
                     tmp[b] += M[r, k, b] * M[r, q, b]
+            # The scale beta_k taken with the first row's update (a loop of its own was
+            # compiled to scalar code).
             for b in range(LANES):
-                tmp[b] *= beta[k, b]
-            for r in range(k, nr):
+                f = tmp[b] * beta[k, b]
+                tmp[b] = f
+                M[k, q, b] -= f * M[k, k, b]
+            for r in range(k + 1, nr):
                 for b in range(LANES):
                     M[r, q, b] -= tmp[b] * M[r, k, b]
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def r_inverse(M, rdiag, n, Rinv, flag, acc, nr, ni):
+def r_inverse(M, rdiag, n, Rinv, dinv, flag, acc, nr, ni):
     """R^-1 into Rinv (n, n, lane) and the singularity test of
     :mod:`cablekit.kernels.tolerances` (``1 / (|R|_1 |R^-1|_1) < SINGULAR_RCOND``): sets
     ``flag[lane]`` to LANE_SINGULAR where it holds, LANE_NON_FINITE where R is not finite
-    (flags already set are kept). ``acc``, ``nr``, ``ni`` (LANES,) are scratch."""
+    (flags already set are kept). ``dinv`` (n, LANES) receives ``1 / diag(R)``; ``acc``,
+    ``nr``, ``ni`` (LANES,) are scratch."""
     for b in range(LANES):
         nr[b] = 0.0
         ni[b] = 0.0
     for j in range(n):
         for b in range(LANES):
-            acc[b] = abs(rdiag[j, b])
+            d = rdiag[j, b]
+            acc[b] = abs(d)
+            # A zero diagonal makes R^-1 infinite: the NaN or inf norm below marks it.
+            dinv[j, b] = 1.0 / d
+            Rinv[j, j, b] = 1.0 / d
         for i in range(j):
             for b in range(LANES):
                 acc[b] += abs(M[i, j, b])
@@ -168,17 +209,15 @@ def r_inverse(M, rdiag, n, Rinv, flag, acc, nr, ni):
             # max that propagates NaN (a NaN norm must end up singular, not be dropped)
             nr[b] = nr[b] if acc[b] <= nr[b] else acc[b]
     for j in range(n):
-        for b in range(LANES):
-            # A zero diagonal makes R^-1 infinite: the NaN or inf norm below marks it.
-            Rinv[j, j, b] = 1.0 / rdiag[j, b]
         for i in range(j - 1, -1, -1):
             for b in range(LANES):
                 acc[b] = 0.0
-            for k in range(i + 1, j + 1):
+            for k in range(i + 1, j):
                 for b in range(LANES):
                     acc[b] += M[i, k, b] * Rinv[k, j, b]
+            # The last term (k = j, with R^-1[j, j] = dinv[j]) and the scale in one loop.
             for b in range(LANES):
-                Rinv[i, j, b] = -acc[b] * Rinv[i, i, b]
+                Rinv[i, j, b] = -(acc[b] + M[i, j, b] * dinv[j, b]) * dinv[i, b]
         for b in range(LANES):
             acc[b] = 0.0
         for i in range(j + 1):
@@ -207,7 +246,17 @@ def apply_q(M, beta, nc, x, tmp):
             for b in range(LANES):
                 tmp[b] += M[r, k, b] * x[r, b]
         for b in range(LANES):
-            tmp[b] *= beta[k, b]
-        for r in range(k, nr):
+            f = tmp[b] * beta[k, b]
+            tmp[b] = f
+            x[k, b] -= f * M[k, k, b]
+        for r in range(k + 1, nr):
             for b in range(LANES):
                 x[r, b] -= tmp[b] * M[r, k, b]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
+def ratio(s, d, total):
+    """s / d, or +-inf (the sign of s) where d is zero relative to ``total``; branch-free
+    (selects), so that loops over lanes stay vectorised."""
+    inf = np.inf if s >= 0.0 else -np.inf
+    return s / d if d > ZERO_NORM_RTOL * total else inf

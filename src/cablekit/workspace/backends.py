@@ -56,7 +56,11 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
     problem : WorkspaceProblem
     positions : array_like, shape (N, 3) (m)
     margins : bool
-        Compute the capacity margins (the tension margin is always computed).
+        Compute the capacity margins. The tension margin is always given; with False, where
+        the verdict was settled early it is a bound with the verdict's sign: a lower bound
+        inside (a redundant robot's pose proved inside by the least-norm certificate of
+        :mod:`cablekit.workspace.kernels`), an upper bound outside (the first facet every
+        pose of a block violates).
 
     Returns
     -------
@@ -74,7 +78,8 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
     P = np.ascontiguousarray(positions, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3:
         raise ShapeError(f"positions: expected shape (N, 3) (m), got {P.shape}")
-    if not np.isfinite(P).all():
+    # A finite sum has finite terms (inf - inf and NaN give NaN): one pass in most cases.
+    if not np.isfinite(P.sum()) and not np.isfinite(P).all():
         raise InputError("positions: expected finite numbers (m), got NaN or inf")
     N = P.shape[0]
     reason = np.empty(N, dtype=np.int8)
@@ -125,8 +130,10 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
         kernel(P[a:b], *args, u, f, margins, reason[a:b], out[a:b])
 
     # The kernels are sequential and release the GIL: blocks of whole lane groups run on
-    # threads, which compiles in half the time of parallel=True (bench_first_run.py).
-    run_threads(run, N, align=LANES, min_items=4 * LANES)
+    # threads, which compiles in half the time of parallel=True (bench_first_run.py); eight
+    # blocks per thread, taken by whichever thread is free, keep both cores busy when
+    # other work slows one of them.
+    run_threads(run, N, align=LANES, min_items=4 * LANES, pieces=8)
     if not pr.square and pr.torque_limited:
         _torque_check_lp(pr, P, reason)
     if wrap_out is not None:

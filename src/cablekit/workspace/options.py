@@ -119,7 +119,9 @@ class WorkspaceOptions:
     characteristic_length : float
         L (m) of the capacity margin's metric ``|f|^2 + (|m| / L)^2``.
     margins : bool
-        Compute the capacity margins (the tension margin is always computed).
+        Compute the capacity margins. The tension margin is always computed; without the
+        margins it may be a bound with the verdict's sign where the verdict was settled
+        early (:func:`~cablekit.workspace.backends.evaluate_positions`).
     condition_number : bool
         Also compute the condition number of W.
     interference : bool
