@@ -405,14 +405,11 @@ def test_bad_input_names_the_field(ipanema):
         SimulationOptions(cable_model="rope")
     with pytest.raises(InputError, match="cable_model: expected one of"):
         stiffness_matrix(ipanema, HOLD, paid_out=np.ones(8), cable_model="rope")
-    # The catenary statics take exit pulleys; the simulation's catenary does not yet.
+    # Exit pulleys are taken (test_simulation_catenary_pulleys.py), a negative density not.
     pulleys = ck.load_robot(EXAMPLES / "ipanema-8-pulleys.yaml")
     assert pulleys.cable_model == "catenary"
-    match = "cable_model: the elastic simulation with catenary cables does not model exit"
-    with pytest.raises(InputError, match=match):
-        simulate(pulleys, _hold())
-    with pytest.raises(InputError, match=match):
-        dynamics_model(pulleys, cable_model="catenary")
+    model = dynamics_model(pulleys, cable_model="catenary")
+    assert model.exit_pulleys is not None and model.catenary is not None
 
 
 def test_cli_cable_model(capsys, tmp_path):

@@ -32,9 +32,21 @@ no cable inertia; its weight acts through the end forces only).
   added to the anchor tension along ``t_i``, the sum clipped at 0; a slack branch is not
   damped.
 
+- **Exit pulleys.** Over a swivel pulley (:func:`routed_catenary_branches`) the branch is
+  the catenary from the tangent point ``T`` to ``B`` at the free length ``L - r beta /
+  (1 + T_A / EA)`` (the paid-out length less the wrap's, the frictionless wheel of
+  :mod:`cablekit.kernels.catenary_pulley`: one tension ``T_A`` along the wrap), the wheel
+  set by the catenary's tangent where it leaves it (a fixed point on ``T``, warm-started
+  from the last solution). ``mu`` and the energy take ``z_T`` for ``z_A``; the energy adds
+  the wrap's strain ``s0 T_A^2 / (2 EA)`` and weight ``w s0 z_T``. That model is not
+  exactly conservative: the wheel bears the wrap's weight without a change of tension
+  along it, so the forces differ from the potential's gradient by ``O(w r beta)`` per cable
+  (1e-2 N of 1.3e3 N on ipanema-8-pulleys). The tangent stiffness over pulleys is central
+  differences of the branch solve (:func:`routed_branch_stiffness`).
+
 At ``w = 0`` every quantity is the straight spring's (:mod:`.dynamics`): the catenary's
-spans are then the straight elastic cable's exactly. The compiled twin of the force is
-:mod:`.catenary_kernels`.
+spans are then the straight elastic cable's exactly (over pulleys, the routed spring's).
+The compiled twin of the force is :mod:`.catenary_kernels`.
 """
 
 from __future__ import annotations
@@ -50,6 +62,8 @@ from ..kernels.catenary import (
     catenary_length_derivatives,
     solve_catenary,
 )
+from ..kernels.catenary_pulley import MAX_TANGENT_ITERATIONS, TANGENT_TOLERANCE, wheel_from_tangent
+from ..kernels.pulley import exit_pulley_geometry
 from ..kernels.reference import lever_arms
 from ..kernels.status import Status
 from ..model.robot import Robot
@@ -60,6 +74,8 @@ __all__ = [
     "catenary_parameters",
     "catenary_branches",
     "catenary_potential",
+    "RoutedWheels",
+    "routed_catenary_branches",
 ]
 
 
@@ -250,6 +266,172 @@ def catenary_branches(exit_points, anchor_points, free_lengths, w, EA, up) -> Ca
     )
 
 
+@dataclass(frozen=True)
+class RoutedWheels:
+    """The exit pulleys' wheels of routed catenary branches (batch ``...``, m branches).
+
+    Attributes
+    ----------
+    tangent_points : (..., m, 3)
+        T in F0 (m); the exit point where a branch has no pulley.
+    swivel_direction : (..., m, 3)
+        Unit e (the wheel's centre is ``A + r e``).
+    wrap : (..., m)
+        beta (rad).
+    arc : (..., m)
+        The wrap's unstretched length ``r beta / (1 + T_A / EA)`` (m).
+    exit_tension : (..., m)
+        The tension along the wrap, the catenary's at T (N).
+    iterations : (..., m) of int
+        Fixed-point iterations of the tangent point.
+    """
+
+    tangent_points: np.ndarray
+    swivel_direction: np.ndarray
+    wrap: np.ndarray
+    arc: np.ndarray
+    exit_tension: np.ndarray
+    iterations: np.ndarray
+
+    def start(self):
+        """``(tangent_points, swivel_direction, wrap, exit_tension)``: a warm start."""
+        return self.tangent_points, self.swivel_direction, self.wrap, self.exit_tension
+
+
+def routed_catenary_branches(
+    exit_points,
+    axis,
+    radius,
+    anchor_points,
+    lengths,
+    w,
+    EA,
+    up,
+    *,
+    start=None,
+    max_iterations: int = MAX_TANGENT_ITERATIONS,
+) -> tuple[CatenaryBranches, RoutedWheels]:
+    """Catenary branches over swivel exit pulleys at paid-out unstretched lengths.
+
+    Each branch is the elastic catenary from its tangent point T to its anchor B, of
+    unstretched length ``L - r beta / (1 + T_A / EA)`` (the paid-out length less the wrap's,
+    the frictionless wheel of :mod:`cablekit.kernels.catenary_pulley`), with the wheel set
+    so that the catenary leaves it tangentially: the fixed point of
+    :func:`cablekit.kernels.catenary_pulley.solve_routed_catenary` on the tangent point,
+    here at a given length instead of a given tension, stopped when the catenary's
+    exit-end tangent and the wheel's differ by at most
+    :data:`~cablekit.kernels.catenary_pulley.TANGENT_TOLERANCE` and the wrap's length
+    changed by at most 1e-13 of the cable's. A branch without a pulley (radius 0) is
+    :func:`catenary_branches`' from its exit point.
+
+    Parameters
+    ----------
+    exit_points : array_like, shape (m, 3)
+        A_i (m).
+    axis : array_like, shape (m, 3)
+        Unit swivel axes.
+    radius : array_like, shape (m,)
+        Wheel radii (m), 0: no pulley.
+    anchor_points : array_like, shape (..., m, 3)
+        B_i in F0 (m).
+    lengths : array_like, shape (..., m)
+        Paid-out unstretched lengths from the exit points (m).
+    w, EA : array_like, shape (m,)
+        Weight per length (N/m), stiffness (N).
+    up : array_like, shape (3,)
+        Unit vertical.
+    start : tuple, optional
+        :meth:`RoutedWheels.start` of a nearby solution; default the straight pulleys'
+        wheels (:func:`cablekit.kernels.pulley.exit_pulley_geometry`) and no wrap tension.
+    max_iterations : int
+
+    Returns
+    -------
+    branches : CatenaryBranches
+        Of the free catenaries (``free_lengths`` theirs; ``energy`` with the wrap's strain
+        ``s0 T_A^2 / (2 EA)`` and its weight at T's height; ``mu = -T_A (1 + T_A / (2 EA))
+        + w z_T``). Status ``degenerate`` where the straight pulley's is (the anchor on the
+        swivel axis, inside or on the wheel), ``not-converged`` where the tangent point did
+        not settle.
+    wheels : RoutedWheels
+    """
+    A = np.asarray(exit_points, dtype=float)
+    u = np.asarray(axis, dtype=float)
+    r = np.asarray(radius, dtype=float)
+    B = np.asarray(anchor_points, dtype=float)
+    L = np.asarray(lengths, dtype=float)
+    up = np.asarray(up, dtype=float)
+    shape = L.shape
+    wb = np.broadcast_to(w, shape)
+    eab = np.broadcast_to(EA, shape)
+    inv = np.where(np.isinf(eab), 0.0, 1.0 / eab)
+    g = exit_pulley_geometry(B, A, u, r)
+    pulley = np.broadcast_to(r > 0, shape)
+    degenerate = pulley & (g.status == Status.DEGENERATE)
+    if start is None:
+        T, e, beta = (
+            np.array(a, dtype=float) for a in (g.tangent_points, g.swivel_direction, g.wrap)
+        )
+        TA = np.zeros(shape)
+    else:
+        T, e, beta, TA = (
+            np.array(np.broadcast_to(a, s), dtype=float)
+            for a, s in zip(start, (shape + (3,), shape + (3,), shape, shape), strict=True)
+        )
+    T = np.where(degenerate[..., None], g.tangent_points, np.where(pulley[..., None], T, A))
+    e = np.where(degenerate[..., None], g.swivel_direction, e)
+    beta = np.where(pulley & ~degenerate, beta, np.where(pulley, g.wrap, 0.0))
+    active = pulley & ~degenerate
+    settled = ~active
+    iterations = np.zeros(shape, dtype=int)
+    n_max = max(0, int(max_iterations))
+    for k in range(n_max + 1):
+        arc = np.where(pulley, r * beta / (1.0 + TA * inv), 0.0)
+        cb = catenary_branches(T, B, L - arc, w, EA, up)
+        TA_new = cb.exit_tension
+        Lf = cb.free_lengths
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = (cb.H[..., None] * cb.horizontal + (cb.V - wb * Lf)[..., None] * up) / np.where(
+                TA_new > 0, TA_new, 1.0
+            )[..., None]
+        # A weightless slack branch has no tangent: it leaves along its chord.
+        t = np.where((TA_new > 0)[..., None], t, cb.chord_unit)
+        tw = np.sin(beta)[..., None] * e + np.cos(beta)[..., None] * u
+        arc_new = np.where(pulley, r * beta / (1.0 + TA_new * inv), 0.0)
+        ok = cb.status == Status.OK
+        settled |= (
+            active
+            & ok
+            & (np.linalg.norm(t - tw, axis=-1) <= TANGENT_TOLERANCE)
+            & (np.abs(arc_new - arc) <= 1e-13 * np.maximum(L, 1.0))
+        )
+        go = active & ~settled & ok
+        if k == n_max or not go.any():
+            break
+        TA = np.where(go, TA_new, TA)
+        e_new, b_new = wheel_from_tangent(t, u, e)
+        e = np.where(go[..., None], e_new, e)
+        beta = np.where(go, b_new, beta)
+        T_new = A + (r * (1 - np.cos(beta)))[..., None] * e + (r * np.sin(beta))[..., None] * u
+        T = np.where(go[..., None], T_new, T)
+        iterations += go
+    status = np.array(cb.status)
+    status[active & ~settled & (status == Status.OK)] = Status.NOT_CONVERGED
+    status[degenerate] = Status.DEGENERATE
+    good = status == Status.OK
+    zT = T @ up
+    wrap_energy = np.where(pulley & good, arc * TA_new**2 * inv / 2 + wb * arc * zT, 0.0)
+    cb = CatenaryBranches(
+        **{
+            **{f: getattr(cb, f) for f in cb.__dataclass_fields__},
+            "energy": np.where(good, cb.energy + wrap_energy, 0.0),
+            "status": status.astype(np.int8),
+        }
+    )
+    wheels = RoutedWheels(T, e, beta, arc, TA_new, iterations)
+    return cb, wheels
+
+
 def branch_stiffness(cb: CatenaryBranches, w, EA, up):
     """Tangent stiffness of catenary branches at fixed lengths and in the length.
 
@@ -317,12 +499,69 @@ def _pose(robot: Robot, position, rotation, alpha, paid_out):
     return p, R, lever, L, B
 
 
-def robot_branches(robot: Robot, position, rotation=None, alpha=0.0, *, paid_out):
-    """:func:`catenary_branches` of a robot at poses; returns (branches, lever, R)."""
+def solve_branches(exit_points, pulleys, B, L, w, EA, up, start=None):
+    """:func:`catenary_branches`, or :func:`routed_catenary_branches` where ``pulleys``
+    (``(radius (m,), axis (m, 3))``) is not None; returns (branches, wheels or None)."""
+    if pulleys is None:
+        return catenary_branches(exit_points, B, L, w, EA, up), None
+    radius, axis = pulleys
+    return routed_catenary_branches(exit_points, axis, radius, B, L, w, EA, up, start=start)
+
+
+def robot_pulleys(robot: Robot):
+    """``(radius, axis)`` of the robot's exit pulleys, None without."""
+    if not robot.has_exit_pulleys:
+        return None
+    return np.asarray(robot.exit_pulley_radius, float), np.asarray(robot.exit_pulley_axis, float)
+
+
+def robot_branches(robot: Robot, position, rotation=None, alpha=0.0, *, paid_out, wheels=False):
+    """:func:`catenary_branches` (over the exit pulleys: :func:`routed_catenary_branches`)
+    of a robot at poses; returns (branches, lever, R), and the wheels (None without exit
+    pulleys) with ``wheels=True``."""
     w, up = catenary_parameters(robot)
     _, R, lever, L, B = _pose(robot, position, rotation, alpha, paid_out)
-    cb = catenary_branches(robot.exit_points, B, L, w, robot.stiffness, up)
-    return cb, lever, R
+    cb, wh = solve_branches(robot.exit_points, robot_pulleys(robot), B, L, w, robot.stiffness, up)
+    return (cb, lever, R, wh) if wheels else (cb, lever, R)
+
+
+ROUTED_STEP = 1e-5
+"""Step (m) of the central differences that give routed branches' tangent stiffness."""
+
+
+def routed_branch_stiffness(robot: Robot, B, L, wheels: RoutedWheels):
+    """:func:`branch_stiffness` of branches over exit pulleys (the same outputs).
+
+    Central differences of :func:`routed_catenary_branches` in the anchor point and the
+    paid-out length (step :data:`ROUTED_STEP`, warm-started from the solution): the wheel
+    turns with the anchor, which the catenary's closed-form Jacobian at a fixed exit point
+    does not see. The differences' error is that of the fixed point and of the span solve
+    (1e-11 rad, 1e-12 of the span), below 1e-5 of the stiffness.
+    """
+    w, up = catenary_parameters(robot)
+    h = ROUTED_STEP
+    steps = np.zeros((8, 4))
+    for k in range(4):
+        steps[2 * k, k] = h
+        steps[2 * k + 1, k] = -h
+    pad = (slice(None),) + (None,) * (np.ndim(L))
+    Bp = B[None] + steps[pad + (slice(0, 3),)]
+    Lp = L[None] + steps[pad + (3,)]
+    cb, _ = routed_catenary_branches(
+        robot.exit_points, robot.exit_pulley_axis, robot.exit_pulley_radius, Bp, Lp, w,
+        robot.stiffness, up, start=wheels.start(),
+    )  # fmt: skip
+    dF = (cb.force[0::2] - cb.force[1::2]) / (2 * h)  # (4, ..., m, 3)
+    dmu = (cb.mu[0::2] - cb.mu[1::2]) / (2 * h)  # (4, ..., m)
+    live = np.all(cb.status == Status.OK, axis=0)
+    K = np.moveaxis(dF[:3], 0, -1)  # K[..., i, k] = dF_i / dB_k
+    F_L = dF[3]
+    mu_L = dmu[3]
+    return (
+        np.where(live[..., None, None], K, 0.0),
+        np.where(live[..., None], F_L, 0.0),
+        np.where(live, mu_L, 0.0),
+    )
 
 
 def generalized_forces(robot: Robot, position, rotation, alpha, paid_out, gamma, env, n_axis):
@@ -360,8 +599,12 @@ def stiffness_matrix(robot: Robot, position, rotation, alpha, paid_out):
     """The cables' part of ``K = -dw/dx`` (..., 7, 7) (module docstring of
     :mod:`cablekit.simulation.stiffness`; gravity and the load are added there)."""
     w, up = catenary_parameters(robot)
-    cb, lever, R = robot_branches(robot, position, rotation, alpha, paid_out=paid_out)
-    Kc, F_L, mu_L = branch_stiffness(cb, w, robot.stiffness, up)
+    _, R, lever, L, B = _pose(robot, position, rotation, alpha, paid_out)
+    cb, wh = solve_branches(robot.exit_points, robot_pulleys(robot), B, L, w, robot.stiffness, up)
+    if wh is None:
+        Kc, F_L, mu_L = branch_stiffness(cb, w, robot.stiffness, up)
+    else:
+        Kc, F_L, mu_L = routed_branch_stiffness(robot, B, L, wh)
     Bx = skew(lever)
     f = -cb.force
     e = robot.loop_sign * robot.pulley_radius  # (m,)
@@ -399,7 +642,8 @@ def cable_state(model, y, rho, rho_rate):
     B = y[..., None, 0:3] + lever
     L = np.asarray(rho, dtype=float) - model.loop_term * y[..., None, 13]
     Ldot = np.asarray(rho_rate, dtype=float) - model.loop_term * y[..., None, 14]
-    cb = catenary_branches(model.exit_points, B, L, w, model.stiffness, up)
+    pulleys = None if model.exit_pulleys is None else model.exit_pulleys[:2]
+    cb, _ = solve_branches(model.exit_points, pulleys, B, L, w, model.stiffness, up)
     vb = y[..., None, 7:10] + np.cross(wv[..., None, :], lever)
     sdot = np.einsum("...mi,...mi->...m", cb.chord_unit, vb) - Ldot
     taut = cb.taut
@@ -411,7 +655,7 @@ def cable_state(model, y, rho, rho_rate):
 def check_catenary(robot: Robot, cable_model: str | None, label: str = "cable_model") -> str:
     """The simulation's cable model: ``straight`` (also for ``elastic``: the simulation's
     cables are always elastic) or ``catenary``, checked (:func:`cablekit.sag.cable_model_of`:
-    a known model, the stiffness; and no exit pulleys, a valid ``linear_density``), the
+    a known model, the stiffness; and a valid ``linear_density``), the
     error naming ``label`` (e.g. ``--cable-model``)."""
     from ..sag import cable_model_of
 
@@ -423,12 +667,6 @@ def check_catenary(robot: Robot, cable_model: str | None, label: str = "cable_mo
             text = f"{label}: " + text[len("cable_model: ") :]
         raise InputError(text) from None
     if cm == "catenary":
-        if robot.has_exit_pulleys:
-            raise InputError(
-                f"{label}: the elastic simulation with catenary cables does not model exit "
-                f"pulleys yet ({robot.name} has exit_pulley): use 'straight' (the routed "
-                "straight spring)"
-            )
         catenary_parameters(robot)
     return "catenary" if cm == "catenary" else "straight"
 
@@ -491,23 +729,35 @@ def run_compiled(model, y0, t0, h, n_steps, record_every, drive, free_fall_limit
     """The compiled catenary run (:mod:`.catenary_kernels`), warm-started from the start
     state's catenaries; returns what :func:`cablekit.simulation.simulator.run_simulation`
     records, and a message for a failed catenary (empty otherwise)."""
-    from .catenary_kernels import integrate_catenary
+    from .catenary_kernels import WARM_SIZE, integrate_catenary
     from .dynamics import pose_from_state
 
     p, R, alpha = pose_from_state(model, y0)
     rho0, _ = drive.evaluate(t0)
-    cb, _, _ = robot_branches(model.robot, p, R, alpha, paid_out=rho0)
-    warm = np.ascontiguousarray(np.stack([cb.H, cb.V], axis=-1))
+    cb, _, _, wh = robot_branches(model.robot, p, R, alpha, paid_out=rho0, wheels=True)
+    warm = np.zeros((model.n_cables, WARM_SIZE))
+    warm[:, 0] = cb.H
+    warm[:, 1] = cb.V
+    if wh is not None:
+        live = np.asarray(model.robot.exit_pulley_radius) > 0
+        warm[live, 2:5] = wh.swivel_direction[live]
+        warm[live, 5] = wh.wrap[live]
+        warm[live, 6] = wh.exit_tension[live]
     code, t, y, tau, slack, events, steps, fall, fail = integrate_catenary(
         model, y0, t0, h, n_steps, record_every, drive, free_fall_limit, warm
     )
     message = ""
     if fail[0] != 0:
         i = int(fail[1])
+        what = (
+            f"its exit-end tangent and its wheel's differ by {fail[2]:.3g} rad"
+            if fail[3] == 1.0
+            else f"span residual {fail[2]:.3g} m"
+        )
         message = (
             f"the catenary of cable {model.robot.cable_names[i]} has no solution at "
-            f"t = {t0 + steps * h:.6g} s ({Status(int(fail[0])).label}, span residual "
-            f"{fail[2]:.3g} m); the run was stopped"
+            f"t = {t0 + steps * h:.6g} s ({Status(int(fail[0])).label}, {what}); the run "
+            "was stopped"
         )
     return code, t, y, tau, slack, events, steps, fall, message
 

@@ -5,12 +5,16 @@ The twin of :func:`cablekit.simulation.dynamics.rhs` with the catenary branches 
 equations are those of :func:`cablekit.simulation.kernels.rhs_kernel`, the cable forces
 come from the compiled catenary solve (:func:`cablekit.kernels.catenary_compiled.solve_spans_one`),
 warm-started per branch from its last solution (the previous stage or step), with the
-reference's cold start as a fall-back. Imported and compiled only by a catenary
-simulation: a straight one never compiles this module.
+reference's cold start as a fall-back; over a swivel exit pulley, the fixed point on the
+tangent point of :func:`cablekit.simulation.catenary.routed_catenary_branches`
+(:func:`routed_branch`), warm-started from the last wheel too. Imported and compiled only
+by a catenary simulation: a straight one never compiles this module.
 
 A branch whose catenary does not converge (or has no solution: a drum paid in too far)
 stops the run with that status (``not-converged``, ``infeasible``, ``non-finite``), the
-time, the branch and the span residual: never NaN forces. The other checks are those of
+time, the branch and the span residual, a degenerate wrap (the anchor on the swivel axis,
+inside or on the wheel) with ``degenerate``, a tangent point that does not settle with
+``not-converged`` and the tangents' mismatch: never NaN forces. The other checks are those of
 :func:`cablekit.simulation.kernels.integrate_kernel` (``non-finite``, ``constraint-drift``,
 ``energy`` with the strain ``max(T_A, T_B) / EA``, ``free-fall`` with every branch slack).
 """
@@ -24,6 +28,9 @@ from numba import njit
 
 from ..kernels.catenary import MAX_ITERATIONS
 from ..kernels.catenary_compiled import solve_spans_one
+from ..kernels.catenary_pulley import MAX_TANGENT_ITERATIONS, TANGENT_TOLERANCE
+from ..kernels.geometry import length_floor
+from ..kernels.routing import pulley_branch
 from ..kernels.status import Status
 from .kernels import SPEED_LIMIT, STRAIN_LIMIT, _drive_at, _rotation
 
@@ -34,6 +41,130 @@ NON_FINITE = int(Status.NON_FINITE)
 CONSTRAINT_DRIFT = int(Status.CONSTRAINT_DRIFT)
 ENERGY = int(Status.ENERGY)
 FREE_FALL = int(Status.FREE_FALL)
+DEGENERATE = int(Status.DEGENERATE)
+NOT_CONVERGED = int(Status.NOT_CONVERGED)
+TWO_PI = 2.0 * math.pi
+WARM_SIZE = 7
+"""Per-branch warm start: ``[H, V, e (3), beta, T_A]`` (the wheel's part unused without an
+exit pulley; ``e = 0``: not yet solved)."""
+
+
+@njit(cache=True)
+def routed_branch(bx, by, bz, i, L, wi, eai, cat, floor, warm):
+    """The catenary of branch ``i`` over its exit pulley at paid-out length ``L``.
+
+    The fixed point of :func:`cablekit.simulation.catenary.routed_catenary_branches` for
+    one branch, from the wheel and forces in ``warm[i]`` (``[H, V, e (3), beta, T_A]``, the
+    last stage's or step's; ``e = 0``: the straight pulley's wheel and the cold catenary
+    start), which it overwrites on success.
+
+    Returns
+    -------
+    Tx, Ty, Tz : float
+        The tangent point (m).
+    Lf, H, V : float
+        The free catenary's unstretched length (m) and anchor forces (N).
+    status : int
+    residual : float
+        The span residual (m), or the tangents' mismatch (rad) where the tangent point did
+        not settle.
+    """
+    w, up, a, radius, axis, ref, wmax, _ = cat
+    r = radius[i]
+    ax, ay, az = a[i, 0], a[i, 1], a[i, 2]
+    ux, uy, uz = axis[i, 0], axis[i, 1], axis[i, 2]
+    _, wrap0, _, _, _, _, _, _, pst = pulley_branch(
+        bx, by, bz, ax, ay, az, ux, uy, uz, ref[i, 0], ref[i, 1], ref[i, 2], r, wmax[i], floor
+    )
+    if pst == DEGENERATE:
+        return ax, ay, az, L, 0.0, 0.0, DEGENERATE, 0.0
+    e0, e1, e2 = warm[i, 2], warm[i, 3], warm[i, 4]
+    if e0 == 0.0 and e1 == 0.0 and e2 == 0.0:
+        dx, dy, dz = bx - ax, by - ay, bz - az
+        al = dx * ux + dy * uy + dz * uz
+        px, py, pz = dx - al * ux, dy - al * uy, dz - al * uz
+        hp = math.sqrt(px * px + py * py + pz * pz)
+        e0, e1, e2 = px / hp, py / hp, pz / hp
+        beta = wrap0
+        TA = 0.0
+        Hw = 0.0
+        Vw = 0.0
+    else:
+        beta = warm[i, 5]
+        TA = warm[i, 6]
+        Hw = warm[i, 0]
+        Vw = warm[i, 1]
+    H = 0.0
+    V = 0.0
+    Lf = L
+    Tx, Ty, Tz = ax, ay, az
+    status = NOT_CONVERGED
+    res = 0.0
+    for it in range(MAX_TANGENT_ITERATIONS + 1):
+        sb = math.sin(beta)
+        cb = math.cos(beta)
+        Tx = ax + r * (1.0 - cb) * e0 + r * sb * ux
+        Ty = ay + r * (1.0 - cb) * e1 + r * sb * uy
+        Tz = az + r * (1.0 - cb) * e2 + r * sb * uz
+        arc = r * beta / (1.0 + TA / eai)
+        Lf = L - arc
+        d0, d1, d2 = bx - Tx, by - Ty, bz - Tz
+        zz = d0 * up[0] + d1 * up[1] + d2 * up[2]
+        h0, h1, h2 = d0 - zz * up[0], d1 - zz * up[1], d2 - zz * up[2]
+        xx = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+        chord = math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        if wi == 0.0 and Lf >= chord and Lf > 0.0:
+            # weightless and slack: no force, it leaves along its chord
+            H = 0.0
+            V = 0.0
+            TAn = 0.0
+            t0, t1, t2 = d0 / chord, d1 / chord, d2 / chord
+        else:
+            H, V, st, res, _ = solve_spans_one(xx, zz, Lf, wi, eai, Hw, Vw, MAX_ITERATIONS)
+            if st != OK:
+                return Tx, Ty, Tz, Lf, 0.0, 0.0, st, res
+            c = V - wi * Lf
+            TAn = math.sqrt(H * H + c * c)
+            if xx > 0.0:
+                q0, q1, q2 = h0 / xx, h1 / xx, h2 / xx
+            else:
+                q0, q1, q2 = 0.0, 0.0, 0.0
+            t0 = (H * q0 + c * up[0]) / TAn
+            t1 = (H * q1 + c * up[1]) / TAn
+            t2 = (H * q2 + c * up[2]) / TAn
+        g0 = t0 - (sb * e0 + cb * ux)
+        g1 = t1 - (sb * e1 + cb * uy)
+        g2 = t2 - (sb * e2 + cb * uz)
+        res_t = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+        arc_new = r * beta / (1.0 + TAn / eai)
+        if res_t <= TANGENT_TOLERANCE and abs(arc_new - arc) <= 1e-13 * max(L, 1.0):
+            status = OK
+            break
+        if it == MAX_TANGENT_ITERATIONS:
+            res = res_t
+            break
+        TA = TAn
+        Hw = H
+        Vw = V
+        # the wheel that the catenary leaves tangentially (catenary_pulley.wheel_from_tangent)
+        al = t0 * ux + t1 * uy + t2 * uz
+        p0, p1, p2 = t0 - al * ux, t1 - al * uy, t2 - al * uz
+        sp = math.sqrt(p0 * p0 + p1 * p1 + p2 * p2)
+        if sp > 1e-15:
+            sg = -1.0 if p0 * e0 + p1 * e1 + p2 * e2 < 0.0 else 1.0
+            e0, e1, e2 = sg * p0 / sp, sg * p1 / sp, sg * p2 / sp
+        beta = math.atan2(t0 * e0 + t1 * e1 + t2 * e2, al)
+        if beta < 0.0:
+            beta += TWO_PI
+    if status == OK:
+        warm[i, 0] = H
+        warm[i, 1] = V
+        warm[i, 2] = e0
+        warm[i, 3] = e1
+        warm[i, 4] = e2
+        warm[i, 5] = beta
+        warm[i, 6] = TA
+    return Tx, Ty, Tz, Lf, H, V, status, res
 
 
 @njit(cache=True)
@@ -48,14 +179,18 @@ def rhs_catenary(y, rho, rate, p, cat, warm, dy, tau, strain, slack, fail):
         ``(a, b, ea, cd, e, mass, inertia, inertia_inv, ip, friction, n, has_pulley, g,
         gamma, env)`` as :meth:`cablekit.simulation.dynamics.DynamicsModel.kernel_arrays`.
     cat : tuple
-        ``(w (m,), up (3,))``.
-    warm : (m, 2)
-        Each branch's last (H, V), read as the start and overwritten.
+        ``(w (m,), up (3,), exit points (m, 3), radius (m,), axis (m, 3), reference
+        directions (m, 3), max_wrap (m,), extent)``: the exit pulleys as
+        :func:`cablekit.kernels.routing.pulley_branch` takes them (radius 0: a branch
+        without one, :func:`kernel_parameters`).
+    warm : (m, WARM_SIZE)
+        Each branch's last solution (:data:`WARM_SIZE`), read as the start and overwritten.
     dy, tau, strain : outputs (15,), (m,), (m,).
     slack : (m,) bool output.
-    fail : (3,) output
-        ``[status, branch, residual]`` of the first branch whose solve failed (status 0:
-        none).
+    fail : (4,) output
+        ``[status, branch, residual, kind]`` of the first branch whose solve failed (status
+        0: none); kind 0: the span residual (m), 1: the tangents' mismatch at the wheel
+        (rad).
 
     Returns
     -------
@@ -63,7 +198,9 @@ def rhs_catenary(y, rho, rate, p, cat, warm, dy, tau, strain, slack, fail):
         The number of taut branches.
     """
     a, b, ea, cd, e, mass, inertia, inertia_inv, ip, friction, n, has_pulley, g, gamma, env = p
-    w, up = cat
+    w, up = cat[0], cat[1]
+    radius = cat[3]
+    extent = cat[7]
     m = a.shape[0]
     R = np.empty((3, 3))
     _rotation(y[3:7], R)
@@ -84,9 +221,30 @@ def rhs_catenary(y, rho, rate, p, cat, warm, dy, tau, strain, slack, fail):
         r0 = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
         r1 = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
         r2 = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
-        d0 = y[0] + r0 - a[i, 0]
-        d1 = y[1] + r1 - a[i, 1]
-        d2 = y[2] + r2 - a[i, 2]
+        L = rho[i] - e[i] * y[13]
+        Ldot = rate[i] - e[i] * y[14]
+        wi = w[i]
+        Ax, Ay, Az = a[i, 0], a[i, 1], a[i, 2]
+        Lf = L
+        routed = radius[i] > 0.0
+        H = 0.0
+        V = 0.0
+        if routed:
+            floor = length_floor(y[0], y[1], y[2], extent)
+            Ax, Ay, Az, Lf, H, V, st, res = routed_branch(
+                y[0] + r0, y[1] + r1, y[2] + r2, i, L, wi, ea[i], cat, floor, warm
+            )
+            if st != OK:
+                if fail[0] == 0.0:
+                    fail[0] = st
+                    fail[1] = i
+                    fail[2] = res
+                    fail[3] = 1.0 if st == NOT_CONVERGED and res < 1.0 else 0.0
+                H = 0.0
+                V = 0.0
+        d0 = y[0] + r0 - Ax
+        d1 = y[1] + r1 - Ay
+        d2 = y[2] + r2 - Az
         zz = d0 * up[0] + d1 * up[1] + d2 * up[2]
         h0 = d0 - zz * up[0]
         h1 = d1 - zz * up[1]
@@ -97,13 +255,8 @@ def rhs_catenary(y, rho, rate, p, cat, warm, dy, tau, strain, slack, fail):
             e0, e1, e2 = h0 / xx, h1 / xx, h2 / xx
         else:
             e0, e1, e2 = 0.0, 0.0, 0.0
-        L = rho[i] - e[i] * y[13]
-        Ldot = rate[i] - e[i] * y[14]
-        wi = w[i]
-        H = 0.0
-        V = 0.0
-        loose = wi == 0.0 and L >= chord and L > 0.0
-        if not loose:
+        loose = wi == 0.0 and Lf >= chord and Lf > 0.0
+        if not loose and not routed:
             H, V, st, res, _ = solve_spans_one(
                 xx, zz, L, wi, ea[i], warm[i, 0], warm[i, 1], MAX_ITERATIONS
             )
@@ -121,7 +274,7 @@ def rhs_catenary(y, rho, rate, p, cat, warm, dy, tau, strain, slack, fail):
         F1 = H * e1 + V * up[1]
         F2 = H * e2 + V * up[2]
         TB = math.sqrt(H * H + V * V)
-        c = wi * L
+        c = wi * Lf
         TA = math.sqrt(H * H + (V - c) * (V - c))
         if TB > 0.0:
             t0, t1, t2 = F0 / TB, F1 / TB, F2 / TB
@@ -141,7 +294,7 @@ def rhs_catenary(y, rho, rate, p, cat, warm, dy, tau, strain, slack, fail):
         slack[i] = not is_taut
         mu = 0.0
         if not loose and TB > 0.0:
-            zA = a[i, 0] * up[0] + a[i, 1] * up[1] + a[i, 2] * up[2]
+            zA = Ax * up[0] + Ay * up[1] + Az * up[2]
             mu = -TA * (1.0 + 0.5 * TA / ea[i]) + wi * zA
         tau[i] = T
         strain[i] = max(TA, TB) / ea[i]
@@ -316,7 +469,23 @@ def kernel_parameters(model) -> tuple:
     """The model's parameters as the compiled functions take them: (p, cat)."""
     arrays = model.kernel_arrays()[:15]
     w, up = model.catenary
-    return arrays, (np.ascontiguousarray(w, dtype=float), np.ascontiguousarray(up, dtype=float))
+    m = model.n_cables
+    if model.exit_pulleys is None:
+        radius, axis, ref, wmax, extent = (
+            np.zeros(m),
+            np.zeros((m, 3)),
+            np.zeros((m, 3)),
+            np.zeros(m),
+            0.0,
+        )
+    else:
+        radius, axis, ref, wmax, extent = model.exit_pulleys
+    c = np.ascontiguousarray
+    return arrays, (
+        c(w, dtype=float), c(up, dtype=float), c(model.exit_points, dtype=float),
+        c(radius, dtype=float), c(axis, dtype=float), c(ref, dtype=float), c(wmax, dtype=float),
+        float(extent),
+    )  # fmt: skip
 
 
 def integrate_catenary(model, y0, t0, h, n_steps, record_every, drive, free_fall_limit, warm):
@@ -357,7 +526,7 @@ def integrate_catenary(model, y0, t0, h, n_steps, record_every, drive, free_fall
     out_tau = np.zeros((n_out, m))
     out_slack = np.zeros((n_out, m), dtype=np.bool_)
     events = np.zeros(m, dtype=np.int64)
-    fail = np.zeros(3)
+    fail = np.zeros(4)
     code, rec, done, fall = _integrate(
         np.ascontiguousarray(y0, dtype=float), float(t0), float(h), int(n_steps),
         int(record_every), float(drive.t0), float(drive.dt), drive.rho, drive.rho_rate, p, cat,
@@ -380,12 +549,12 @@ def rhs_catenary_state(model, y, rho, rate, warm=None):
     """The compiled right-hand side at one state (tests): ``(dy, tau, slack, fail)``."""
     p, cat = kernel_parameters(model)
     m = model.n_cables
-    warm = np.zeros((m, 2)) if warm is None else warm
+    warm = np.zeros((m, WARM_SIZE)) if warm is None else warm
     dy = np.empty(15)
     tau = np.empty(m)
     strain = np.empty(m)
     slack = np.zeros(m, dtype=np.bool_)
-    fail = np.zeros(3)
+    fail = np.zeros(4)
     rhs_catenary(
         np.ascontiguousarray(y, dtype=float),
         np.ascontiguousarray(rho, dtype=float),

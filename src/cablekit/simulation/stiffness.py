@@ -178,7 +178,7 @@ def routed_hessians(robot: Robot, anchor_points):
 
 
 def _catenary(robot: Robot, cable_model) -> bool:
-    """Whether a call models catenary branches (checked: stiffness, no exit pulleys)."""
+    """Whether a call models catenary branches (checked: the model, the stiffness)."""
     if cable_model == "straight":
         return False
     from .catenary import check_catenary
