@@ -492,6 +492,175 @@ def test_two_workers_share_one_study(tmp_path, kind):
     assert sum(t.user_attrs.get("base", False) for t in trials) == 1
 
 
+class Stepped:
+    """Workers of one study, each a thread running the real ``run_worker`` with a storage
+    object of its own (as separate processes have), stopped at chosen points.
+
+    A stop is ``(worker, trial number, side)``: that worker waits just ``"before"`` or
+    ``"after"`` it writes its tag to that trial, until :meth:`release`. The test steps the
+    workers from stop to stop, so the interleaving is the same on every run. Evaluations
+    return one fixed result (the stop rule is what is tested, not the design).
+    """
+
+    def __init__(self, monkeypatch, config, stops):
+        import threading
+
+        import cablekit.design.study as study_module
+
+        self.config = config
+        self.changed = threading.Condition()  # notified at each arrival, release and end
+        self.arrived = set()
+        self.released = set()
+        self.stops = set(stops)
+        self.ended = set()
+        self.errors = []
+        evaluation = evaluate_design(config.problem, config.problem.space.encode())
+        monkeypatch.setattr(study_module, "evaluate_design", lambda *a, **kw: evaluation)
+        real = optuna.trial.Trial.set_user_attr
+
+        def set_user_attr(trial, key, value):
+            if key == "worker":
+                self._stop(trial.number, "before")
+            real(trial, key, value)
+            if key == "worker":
+                self._stop(trial.number, "after")
+
+        monkeypatch.setattr(optuna.trial.Trial, "set_user_attr", set_user_attr)
+        self.threads = {
+            name: threading.Thread(target=self._work, args=(w,), name=name, daemon=True)
+            for w, name in enumerate("AB")
+        }
+
+    def _work(self, worker):
+        import threading
+
+        from cablekit.design.study import run_worker
+
+        try:
+            run_worker(self.config, worker)
+        except BaseException as exc:  # noqa: BLE001 - raised in the test's thread
+            self.errors.append(exc)
+        finally:
+            with self.changed:
+                self.ended.add(threading.current_thread().name)
+                self.changed.notify_all()
+
+    def _stop(self, number, side):
+        import threading
+
+        key = (threading.current_thread().name, number, side)
+        if key not in self.stops:
+            return
+        with self.changed:
+            self.arrived.add(key)
+            self.changed.notify_all()
+            self.changed.wait_for(lambda: key in self.released)
+
+    def _until(self, done, what):
+        # Woken by each change; the hour only guards against a hang.
+        with self.changed:
+            ok = self.changed.wait_for(lambda: done() or self.errors, timeout=3600)
+        if self.errors:
+            raise self.errors[0]
+        assert ok, f"{what}: nothing after an hour (a hang)"
+
+    def start(self, name):
+        self.threads[name].start()
+
+    def reach(self, stop):
+        self._until(lambda: stop in self.arrived or stop[0] in self.ended, str(stop))
+        assert stop in self.arrived, f"worker {stop[0]} ended before {stop}"
+
+    def release(self, stop):
+        with self.changed:
+            self.released.add(stop)
+            self.changed.notify_all()
+
+    def finish(self, name):
+        self._until(lambda: name in self.ended, f"worker {name} to end")
+
+    def study(self):
+        return optuna.load_study(study_name=self.config.study, storage=self.config.open())
+
+
+def stepped_config(tmp_path, kind, n):
+    from cablekit.design.optimize import _base_yaml
+    from cablekit.design.study import StudyConfig, create_or_load
+
+    robot = ck.load_robot("cdsmg-b")
+    problem = make_problem(default_space(robot), "volume", step=STEP)
+    config = StudyConfig(
+        problem=problem,
+        storage=_storage_url(tmp_path, kind),
+        study="stepped",
+        trials=n,
+        sampler="random",
+        seed=0,
+        grace_period=3600,  # no heartbeat goes stale while a worker waits at a stop
+    )
+    yaml_text, source = _base_yaml(robot)
+    create_or_load(config, base_yaml=yaml_text, base_source=source)
+    return config
+
+
+def workers_of(trials):
+    """The worker index (``W`` of the tag) of each trial, by number."""
+    return {t.number: t.user_attrs["worker"].rsplit(":", 1)[1] for t in trials}
+
+
+@pytest.mark.parametrize("kind", ["journal", "sqlite"])
+def test_a_trial_ending_in_a_full_study_starts_no_other(tmp_path, monkeypatch, kind):
+    # N = 6. A runs trials 0-3 and creates trial 4, but has not tagged it when B runs trial
+    # 5 and reads the count: 5 (trial 4 untagged), so B starts trial 6. Then A tags and
+    # finishes trial 4 in a full study. The stop rule read the count only after trials
+    # numbered N - 1 or more: A went on to trial 7, and the study held N + 2 = 8 counted
+    # trials. A reads after every trial and stops: N + 1 (each other worker's last trial:
+    # the bound N + K - 1, reached).
+    n = 6
+    config = stepped_config(tmp_path, kind, n)
+    run = Stepped(monkeypatch, config, [("A", n - 2, "before"), ("B", n, "after")])
+    run.start("A")
+    run.reach(("A", n - 2, "before"))
+    run.start("B")
+    run.reach(("B", n, "after"))
+    trials = run.study().get_trials()
+    assert [t.state.name for t in trials] == ["COMPLETE"] * (n - 2) + [
+        "RUNNING",
+        "COMPLETE",
+        "RUNNING",
+    ]
+    assert "worker" not in trials[n - 2].user_attrs
+    assert sum(counted(t) for t in trials) == n  # B read n - 1 after trial n - 1
+    run.release(("A", n - 2, "before"))
+    run.finish("A")
+    run.release(("B", n, "after"))
+    run.finish("B")
+    trials = run.study().get_trials()
+    assert sum(counted(t) for t in trials) == n + 1  # the number-gated read gave n + 2
+    assert [t.state.name for t in trials] == ["COMPLETE"] * (n + 1)
+    assert workers_of(trials) == {**{i: "0" for i in range(n - 1)}, n - 1: "1", n: "1"}
+    assert trials[0].user_attrs["base"] is True
+
+
+@pytest.mark.parametrize("kind", ["journal", "sqlite"])
+def test_a_tagged_running_trial_of_another_worker_is_counted(tmp_path, monkeypatch, kind):
+    # As above, but A has tagged trial 4 when B reads the count after trial 5: B sees the
+    # study full and stops, A stops after trial 4, and the study holds exactly N trials.
+    n = 6
+    config = stepped_config(tmp_path, kind, n)
+    run = Stepped(monkeypatch, config, [("A", n - 2, "after")])
+    run.start("A")
+    run.reach(("A", n - 2, "after"))
+    run.start("B")
+    run.finish("B")
+    run.release(("A", n - 2, "after"))
+    run.finish("A")
+    trials = run.study().get_trials()
+    assert sum(counted(t) for t in trials) == n  # the number-gated read gave n + 1
+    assert [t.state.name for t in trials] == ["COMPLETE"] * n
+    assert workers_of(trials) == {**{i: "0" for i in range(n - 1)}, n - 1: "1"}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("kind", ["journal", "sqlite"])
 def test_a_killed_worker_loses_no_finished_trial(tmp_path, kind):

@@ -13,8 +13,18 @@ worker writes its tag ``HOST:PID:W`` (user attribute ``worker``) as the first th
 does, before any parameter is drawn. A trial interrupted by Ctrl-C is failed without a
 reason (not counted: a new trial takes its place); a trial left running by a worker that
 died is failed the same way and queued again with its parameters (:func:`retry_orphans`,
-:func:`cablekit.design.storage.retry_trial`). With K workers up to K - 1 trials more may
-be started in the instant the N-th starts.
+:func:`cablekit.design.storage.retry_trial`).
+
+A worker reads the count before its first trial and after each of its trials, and starts
+another trial only while the count is below N. With K workers (every process running trials
+of the study at the same time, on every machine) a study ends with at most N + K - 1
+counted trials. Take the latest of the reads after which a trial was started that counts
+in the end: it saw at most N - 1 counted trials. A trial that counts in the end and that
+read did not see had not been tagged by then (a trial is tagged before it finishes), so it
+is the one trial its worker started after its own last read up to then: at most one per
+worker, the reader's included, N - 1 + K in all (fewer where a counted trial is failed
+later, interrupted or stale). The K - 1 extra trials do happen: a read cannot see a trial
+that another worker has just created but not yet tagged.
 
 Samplers: ``cmaes`` (default for one objective; starts from the base design), ``tpe``
 (multivariate; default for several objectives), ``nsga2``, ``random``. TPE and NSGA-II take the
@@ -578,11 +588,11 @@ def run_worker(
         def after_trial(study, trial):
             if on_trial is not None:
                 on_trial()
-            # Trial numbers run 0, 1, ... over the study, so the study cannot be full before
-            # number N - 1: the exact count (a read of every trial) is only needed from there.
-            if interrupts.pending or (
-                trial.number + 1 >= config.trials and _count(study) >= config.trials
-            ):
+            # After every trial, whatever its number: trials finish out of order (a trial
+            # of this worker may end after higher-numbered ones of another, or be a queued
+            # retry with an old number), and one that ends when the study is already full
+            # must not start another. The bound in the module docstring needs this read.
+            if interrupts.pending or _count(study) >= config.trials:
                 study.stop()
 
         # Trials left by dead workers: of this machine at once; of others (RDB storages)
