@@ -59,8 +59,13 @@ def test_workspace_does_not_warn(capsys, tmp_path, robot):
     pytest.importorskip("matplotlib")
     _run_clean(capsys, "workspace", robot, "--step", "0.3", "--figures", tmp_path / "fig")
     assert sorted(p.name for p in (tmp_path / "fig").iterdir())
-    # Interference bit masks hold at most 64 branch pairs (not the 120 of 16 cables).
-    check = ["--interference"] if load_robot(robot).n_cables <= 11 else []
+    # Interference bit masks hold at most 64 branch pairs (not the 120 of 16 cables); the
+    # check tests straight segments, so a robot whose file says sag is asked for straight
+    # cables there (the grid above ran under the file's model).
+    r = load_robot(robot)
+    check = ["--interference"] if r.n_cables <= 11 else []
+    if check and r.cable_model == "catenary":
+        check += ["--cable-model", "straight"]
     _run_clean(capsys, "workspace", robot, "--step", "0.3", "--json", *check)
 
 
