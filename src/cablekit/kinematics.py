@@ -1209,12 +1209,11 @@ def forward_kinematics(
     ForwardKinematicsResult
         A :class:`cablekit.SagForwardKinematicsResult` for ``elastic`` and ``catenary``.
     """
-    from .sag_forward import fk_cable_model
+    # sag_forward imports this module at its top (a cycle).
+    from .sag_forward import fk_cable_model, sag_forward_kinematics
 
     cm = fk_cable_model(robot, cable_model)
     if cm != "straight":
-        from .sag_forward import sag_forward_kinematics
-
         robot.require("forward kinematics from motor angles", "drum_radius")
         return sag_forward_kinematics(
             robot,

@@ -75,6 +75,7 @@ from .kernels.status import Status
 from .kernels.status import labels as status_labels
 from .kinematics import (
     ForwardKinematicsResult,
+    _initial_guess,
     _solve_paid_out,
     coordinates_from_pose,
     paid_out_from_motor_angles,
@@ -82,7 +83,8 @@ from .kinematics import (
     pose_from_coordinates,
 )
 from .model.robot import Robot
-from .results import jsonable
+from .results import batch_records, jsonable
+from .sag import cable_model_of, cable_statics
 from .spatial import planar_angle, require_finite, rotation_from_vector, rpy_from_rotation, skew
 from .statics import external_wrench, solve_tensions
 
@@ -216,7 +218,6 @@ class SagForwardKinematicsResult(ForwardKinematicsResult):
     def records(self) -> list[dict]:
         """One JSON-ready dict per solve (C order), the keys of :meth:`to_dict` less the
         model and the names."""
-        from .results import batch_records
 
         data = self._data()
         del data["cable_model"]
@@ -224,7 +225,6 @@ class SagForwardKinematicsResult(ForwardKinematicsResult):
 
 
 def _model(robot: Robot, cable_model: str | None) -> str:
-    from .sag import cable_model_of
 
     return cable_model_of(robot, cable_model)
 
@@ -267,7 +267,6 @@ def home_paid_out(robot: Robot, cable_model: str | None = None) -> np.ndarray:
         (:func:`cablekit.cable_statics`), as the joint space under a cable model counts its
         drum angles (:func:`cablekit.trajectory.sag.sag_joint_space`) (m).
     """
-    from .sag import cable_statics
 
     cm = _model(robot, cable_model)
     if cm == "straight":
@@ -572,8 +571,6 @@ def sag_forward_kinematics(
     flat_g = np.broadcast_to(g, batch).reshape(N)
     flat_w = None if wrench is None else np.broadcast_to(wrench, batch + (6,)).reshape(N, 6)
     if initial_guess is None:
-        from .kinematics import _initial_guess
-
         q0 = _initial_guess(robot, flat_rho)
     else:
         guess = np.asarray(initial_guess, dtype=float)
@@ -597,6 +594,7 @@ def sag_forward_kinematics(
     if cm == "straight":
         return _straight_result(robot, q0, rs, it0, flat_rho, flat_g, flat_w, pulley_load, batch)
     if robot.has_exit_pulleys:
+        # sag_forward_pulleys imports this module at its top (a cycle).
         from .sag_forward_pulleys import pulley_newton
 
         out = pulley_newton(
@@ -616,7 +614,6 @@ def _newton(
     points (then ``rho`` are the free catenaries' lengths and the continuation retry is
     not run: its statics' catenaries leave from their own tangent points); ``start``:
     the end forces ``(H, V)`` (N, m) to start from instead of the straight-cable ones."""
-    from .sag import cable_statics
 
     N, m = rho.shape
     rows = equilibrium_rows(robot)
@@ -867,7 +864,6 @@ def _result(robot: Robot, cm: str, out: dict, batch) -> SagForwardKinematicsResu
 
 def _straight_result(robot, q, r, iterations, rho, gamma, wrench, pulley_load, batch):
     """The straight-cable forward kinematics with the statics' tensions at its pose."""
-    from .sag import cable_statics
 
     N = q.shape[0]
     p, R, alpha = pose_from_coordinates(robot, q)

@@ -50,6 +50,7 @@ from .kernels.pulley import exit_pulley_geometry
 from .kernels.reference import lever_arms
 from .kernels.status import Status
 from .model.robot import Robot
+from .sag_forward import _loop_term, _newton, _up, _weights
 
 __all__ = ["ARC_RTOL", "MAX_TANGENT_ITERATIONS", "TANGENT_TOLERANCE", "pulley_newton"]
 
@@ -92,7 +93,6 @@ def pulley_newton(
         lengths, ``free_lengths`` the free catenaries'), with ``tangent_points`` (N, m, 3),
         ``wrap`` (N, m) and ``outer_iterations`` (N,).
     """
-    from .sag_forward import _loop_term, _newton, _up, _weights
 
     N, m = rho.shape
     up = _up(robot)

@@ -67,7 +67,10 @@ from ..kernels.pulley import exit_pulley_geometry
 from ..kernels.reference import lever_arms
 from ..kernels.status import Status
 from ..model.robot import Robot
+from ..sag import cable_model_of, cable_statics
 from ..spatial import as_vectors, skew
+from ..trajectory import TrajectorySample
+from ..trajectory.joint_space import inertial_wrench
 
 __all__ = [
     "CatenaryBranches",
@@ -632,6 +635,7 @@ def cable_state(model, y, rho, rho_rate):
     damping, ``transport = -mu - T_B`` so that the pulley's ``-sum e (tau + transport)``
     is ``sum e (mu - damping)``; ``slack`` marks the slack branches (``T_B <= w L``).
     """
+    # dynamics imports this module at its top (a cycle).
     from .dynamics import CableState, rotation_from_quaternion
 
     w, up = model.catenary
@@ -657,7 +661,6 @@ def check_catenary(robot: Robot, cable_model: str | None, label: str = "cable_mo
     cables are always elastic) or ``catenary``, checked (:func:`cablekit.sag.cable_model_of`:
     a known model, the stiffness; and a valid ``linear_density``), the
     error naming ``label`` (e.g. ``--cable-model``)."""
-    from ..sag import cable_model_of
 
     try:
         cm = cable_model_of(robot, cable_model)
@@ -697,9 +700,6 @@ def catenary_set_points(robot: Robot, sample, rotation, rigid, *, gamma=0.0, pul
     -------
     ndarray (T, m)
     """
-    from ..sag import cable_statics
-    from ..trajectory import TrajectorySample
-    from ..trajectory.joint_space import inertial_wrench
 
     if pulley_load is not None and pulley_load != robot.pulley_load:
         robot = robot.replace(pulley_load=pulley_load)
@@ -729,6 +729,8 @@ def run_compiled(model, y0, t0, h, n_steps, record_every, drive, free_fall_limit
     """The compiled catenary run (:mod:`.catenary_kernels`), warm-started from the start
     state's catenaries; returns what :func:`cablekit.simulation.simulator.run_simulation`
     records, and a message for a failed catenary (empty otherwise)."""
+    # Lazy: the compiled catenary kernels are imported (and compiled) by catenary runs only;
+    # dynamics imports this module at its top (a cycle).
     from .catenary_kernels import WARM_SIZE, integrate_catenary
     from .dynamics import pose_from_state
 

@@ -64,6 +64,8 @@ from ..kernels.pulley import exit_pulley_geometry, reference_directions
 from ..kernels.reference import coordinate_extent, coordinate_floor
 from ..model.robot import Robot
 from ..spatial import quaternion_from_rotation, unit_quaternion_rotation
+from .catenary import cable_state as catenary_state
+from .catenary import catenary_parameters, check_catenary
 
 __all__ = [
     "STATE_SIZE",
@@ -220,8 +222,6 @@ def dynamics_model(
     robot.require("the elastic simulation", "stiffness")
     catenary = None
     if cable_model != "straight":
-        from .catenary import catenary_parameters, check_catenary
-
         if check_catenary(robot, cable_model) == "catenary":
             catenary = catenary_parameters(robot)
     if robot.is_rigid_body:
@@ -512,8 +512,6 @@ def cable_state(model: DynamicsModel, y, rho, rho_rate) -> CableState:
         Paid-out lengths and their rates (m, m/s).
     """
     if model.catenary is not None:
-        from .catenary import cable_state as catenary_state
-
         return catenary_state(model, y, rho, rho_rate)[0]
     y = np.asarray(y, dtype=float)
     R = rotation_from_quaternion(y[..., 3:7])

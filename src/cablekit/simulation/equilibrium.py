@@ -30,6 +30,8 @@ from ..kinematics import inverse_kinematics, paid_out_from_drum_angles
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
 from ..spatial import rpy_from_rotation
+from . import catenary
+from .catenary import robot_branches
 from .stiffness import _catenary, branch_forces, generalized_forces, stiffness_matrix
 
 __all__ = [
@@ -48,8 +50,6 @@ def potential_energy(
     """Potential energy (J) of poses, shape (...) (see the module docstring); with
     ``cable_model="catenary"`` the catenaries' (:mod:`cablekit.simulation.catenary`)."""
     if _catenary(robot, cable_model):
-        from . import catenary
-
         return catenary.potential_energy(robot, position, rotation, alpha, paid_out, gamma)
     bf = branch_forces(robot, position, rotation, alpha, paid_out=paid_out)
     s = np.maximum(bf.stretch, 0.0)
@@ -304,8 +304,6 @@ def static_equilibrium(
     U, _, Vt = np.linalg.svd(R)
     R = U @ Vt
     if cm == "catenary":
-        from .catenary import robot_branches
-
         cb = robot_branches(robot, p, R, a, paid_out=rho)[0]
         tensions, slack = cb.tension, ~cb.taut
         if np.any(cb.status != Status.OK):

@@ -34,6 +34,7 @@ from ..spatial import rpy_from_rotation
 from ..statics import solve_tensions
 from ..trajectory import TrajectorySample, joint_space_profile
 from ..trajectory.joint_space import NO_EQUILIBRIUM
+from .catenary import catenary_set_points, first_failure
 from .dynamics import Drive, cable_state, dynamics_model, pose_from_state, rhs, state_from_pose
 from .equilibrium import static_equilibrium
 from .kernels import integrate_kernel
@@ -317,8 +318,6 @@ def drive_from_trajectory(
     if np.any(degenerate):
         raise InputError("trajectory: a pose puts an anchor on its exit point")
     if catenary:
-        from .catenary import catenary_set_points
-
         cat = catenary_set_points(nominal, s, R, rho_cmd, gamma=gamma, pulley_load=pulley_load)
         rho_dot = rho_dot + np.gradient(cat - rho_cmd, t, axis=0, edge_order=2)
         rho_cmd = cat
@@ -726,8 +725,6 @@ def run_simulation(
         tau_out = cs_out.tensions
         failed = ""
         if cm == "catenary":
-            from .catenary import first_failure
-
             slack_out = cs_out.slack
             failed, k = first_failure(model, t_out, y_out, rho_o)
             if failed:

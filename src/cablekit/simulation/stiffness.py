@@ -48,6 +48,8 @@ from ..kernels.status import Status
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes
 from ..spatial import as_vectors, skew
+from . import catenary
+from .catenary import check_catenary
 from .dynamics import body_inertia
 
 __all__ = [
@@ -181,7 +183,6 @@ def _catenary(robot: Robot, cable_model) -> bool:
     """Whether a call models catenary branches (checked: the model, the stiffness)."""
     if cable_model == "straight":
         return False
-    from .catenary import check_catenary
 
     return check_catenary(robot, cable_model) == "catenary"
 
@@ -225,8 +226,6 @@ def generalized_forces(
         Force (N), moment about P in F0 (N m), pulley torque (N m). Zero at an equilibrium.
     """
     if _catenary(robot, cable_model):
-        from . import catenary
-
         R = _rotation(rotation, as_vectors(position, "position").shape[:-1])
         env, n = _load_terms(robot, R, gamma, pulley_load)
         return catenary.generalized_forces(
@@ -299,8 +298,6 @@ def stiffness_matrix(
         raise InputError("give exactly one of paid_out (elastic model) or tensions")
     p = as_vectors(position, "position")
     if paid_out is not None and _catenary(robot, cable_model):
-        from . import catenary
-
         K, cb = catenary.stiffness_matrix(robot, p, rotation, alpha, paid_out)
         R = _rotation(rotation, cb.tension.shape[:-1])
         return _platform_terms(robot, K, R, gamma, pulley_load, gravity)

@@ -16,7 +16,10 @@ from __future__ import annotations
 import numpy as np
 
 from ..kernels.catenary import catenary_sag, catenary_shape
+from ..kernels.catenary_pulley import solve_routed_catenary
 from ..model.robot import Robot
+from ..sag import cable_geometry, cable_statics, sag_inverse_kinematics
+from .scene import WRAP_POINTS, _polyline
 
 __all__ = ["CATENARY_POINTS", "catenary_cables"]
 
@@ -59,7 +62,6 @@ def catenary_cables(robot: Robot, p, R, gamma=0.0, tensions=None):
     rims : ndarray, shape (T, n, 3) or None
         The exit pulleys' rims in the catenaries' planes, a polyline (m); None without.
     """
-    from ..sag import cable_geometry, cable_statics, sag_inverse_kinematics
 
     T, m = p.shape[0], robot.n_cables
     if tensions is None:
@@ -112,8 +114,6 @@ def _routed(robot: Robot, B, tau, w, EA, up):
     """The free catenaries over exit pulleys (cablekit.kernels.catenary_pulley): their start
     T_i, horizontal direction and end forces, the wraps (T, m, WRAP_POINTS, 3) from the exit
     points to T_i and the wheels' rims as a polyline, in the catenaries' planes."""
-    from ..kernels.catenary_pulley import solve_routed_catenary
-    from .scene import WRAP_POINTS, _polyline
 
     r, u = robot.exit_pulley_radius, robot.exit_pulley_axis
     rc = solve_routed_catenary(

@@ -21,6 +21,7 @@ from ..errors import InputError, ShapeError
 from ..fileio import to_jsonable
 from ..kernels.pulley import exit_pulley_geometry
 from ..model.robot import Robot
+from ..sag import cable_model_of
 from ..statics import solve_tensions
 from .samples import (
     DEFAULT_MAX_FRAMES,
@@ -525,7 +526,6 @@ def build_scene(
     """
     if not isinstance(robot, Robot):
         raise InputError(f"robot: expected a cablekit Robot, got {type(robot).__name__}")
-    from ..sag import cable_model_of
 
     catenary = cable_model_of(robot, cable_model) == "catenary"
     t, p, a, R = _as_frames(robot, position, alpha, rotation, times)

@@ -50,6 +50,7 @@ from .metrics import condition_numbers, orientation_lock_rank
 from .options import PAPER_GAMMA, WorkspaceOptions, WrenchSet, default_gamma
 from .points import PointsResult, cable_metadata, chunk_job, evaluate_points, read_positions
 from .result import BIT_FIELDS, FIELDS, OPTIONAL_FIELDS, WorkspaceResult, field_dtype
+from .sag import NOT_UNDER_SAG
 from .store import fingerprint
 
 __all__ = [
@@ -499,7 +500,6 @@ def _settings(robot, wrenches: WrenchSet, o: WorkspaceOptions, rotations) -> dic
 def _sag_settings(robot) -> dict:
     """What the test with sag leaves out (docs/cable-models.md): the fields it does not
     define, and the motor-torque limits where the robot declares them."""
-    from .sag import NOT_UNDER_SAG
 
     out = {"not_computed": list(NOT_UNDER_SAG)}
     if np.isfinite(np.asarray(robot.motor_torque_limit, dtype=float)).any():

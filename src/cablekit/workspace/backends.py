@@ -33,6 +33,7 @@ from .interference import interference
 from .kernels import LANES, complements, hyperplane_kernel, square_kernel
 from .metrics import condition_numbers, orientation_lock_rank
 from .result import field_dtype
+from .sag import evaluate_sag_job
 
 __all__ = [
     "evaluate_positions",
@@ -244,8 +245,6 @@ def evaluate_job(job: ChunkJob, positions) -> dict:
     """Evaluate a :class:`ChunkJob` at positions (N, 3): reason (N,) int8 and the fields."""
     res = None
     if job.sag is not None:
-        from .sag import evaluate_sag_job
-
         res = evaluate_sag_job(job.sag, positions)
     for pr in () if job.sag is not None else job.problems:
         r = evaluate_positions(pr, positions, margins=job.margins)

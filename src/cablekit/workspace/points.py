@@ -17,12 +17,14 @@ from ..errors import InputError, ShapeError
 from ..fileio import atomic_write, read_csv_table
 from ..model.robot import Robot
 from ..results import Result, jsonable, new_axes, status_labels
+from ..sag import cable_model_of
 from .backends import ChunkJob, evaluate_job
 from .conditions import build_problem
 from .grid import DEFAULT_CHUNK_POINTS
 from .interference import interference
 from .options import WorkspaceOptions, WrenchSet
 from .result import OPTIONAL_FIELDS, cables_phrase, field_dtype, reason_counts
+from .sag import sag_job
 
 __all__ = ["PointsResult", "evaluate_points", "read_positions", "check_positions"]
 
@@ -288,7 +290,6 @@ def chunk_job(robot: Robot, wrenches: WrenchSet, options: WorkspaceOptions, rota
     -------
     ChunkJob
     """
-    from ..sag import cable_model_of
 
     o = options
     # The cable model decided once, as in statics and inverse kinematics (the robot's
@@ -312,8 +313,6 @@ def chunk_job(robot: Robot, wrenches: WrenchSet, options: WorkspaceOptions, rota
     )
     sag = None
     if cm == "catenary":
-        from .sag import sag_job
-
         sag = sag_job(robot, wrenches, o, rotations)
     return ChunkJob(
         problems=problems,
@@ -333,8 +332,6 @@ def cable_metadata(robot: Robot, options: WorkspaceOptions, job: ChunkJob) -> di
     ``sag_solve`` (None unless catenary) and ``method`` (the straight test's, or
     ``catenary-approximate`` / ``catenary-exact``)."""
     if job.sag is None:
-        from ..sag import cable_model_of
-
         return {
             "cable_model": cable_model_of(robot, options.cable_model),
             "sag_solve": None,

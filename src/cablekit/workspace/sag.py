@@ -45,6 +45,7 @@ from itertools import product
 
 import numpy as np
 
+from ..budget import label
 from ..errors import InputError
 from ..kernels.reference import jacobian_rows, lever_arms, wrench_from_jacobian
 from ..kernels.status import Status
@@ -60,7 +61,8 @@ from ..sag import (
     solve_distribution,
 )
 from ..statics import NUMBA_MIN_BATCH, external_wrench
-from .options import SAG_SOLVES
+from .conditions import _interval, _wrench_vertices
+from .options import SAG_SOLVES, default_gamma
 
 __all__ = [
     "NOT_UNDER_SAG",
@@ -462,9 +464,6 @@ def sag_job(robot: Robot, wrenches, options, rotations=None) -> SagJob:
         An option the test with sag does not have (the condition ``closure``, a condition
         number, the interference check, no gravity), naming it.
     """
-    from ..budget import label
-    from .conditions import _interval, _wrench_vertices
-    from .options import default_gamma
 
     o = options
     cm = f"{label('cable_model')} 'catenary'"
