@@ -62,6 +62,8 @@ NOT_RESULTS = {
     "cablekit.simulation.dynamics.DynamicsModel": "the compiled dynamics",
     "cablekit.simulation.catenary.CatenaryBranches": "the dynamics' per-branch catenary "
     "arrays (statuses per cable; the run reports them)",
+    "cablekit.simulation.catenary.RoutedWheels": "the dynamics' per-branch wheel state over "
+    "exit pulleys (a warm start; the run reports the statuses)",
     "cablekit.simulation.sensors.ImuReading": "a sensor reading (data, no verdict)",
     "cablekit.trajectory.polynomial.QuinticSegment": "a trajectory description",
     "cablekit.trajectory.polynomial.Trajectory": "a trajectory description",
