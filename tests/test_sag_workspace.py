@@ -217,7 +217,16 @@ def test_cli_workspace_with_sag(tmp_path, capsys):
             "error: --sag-solve: applies to cable_model 'catenary', got 'exact' with 'straight'",
         ),
         (["--condition", "closure"], "error: condition: 'closure' (the unit tension box)"),
-        (["--interference"], "error: --interference: tests straight cable segments"),
+        (
+            ["--interference"],
+            "error: --interference: tests straight cable segments, not sagging ones (the "
+            "robot file's statics.cable_model 'catenary')",
+        ),
+        (
+            ["--interference", "--cable-model", "catenary", "--robot", "large-8-pulleys"],
+            "error: --interference: tests straight cable segments, not sagging ones "
+            "(--cable-model 'catenary')",
+        ),
         (["--no-gravity"], "error: --no-gravity: sagging cables"),
         (["compare", "--sag-solve", "exact"], "error: compare: --sag-solve applies to a single"),
     ],
@@ -225,10 +234,15 @@ def test_cli_workspace_with_sag(tmp_path, capsys):
 def test_cli_bad_options_are_one_line(capsys, argv, start):
     from cablekit.cli import main
 
+    # The catenary comes from ipanema-8's file, or from the option on a straight-file robot.
+    robot = str(IPANEMA)
+    if "--robot" in argv:
+        i = argv.index("--robot")
+        robot, argv = str(IPANEMA.parent / f"{argv[i + 1]}.yaml"), argv[:i] + argv[i + 2 :]
     if argv[0] == "compare":
-        args = ["workspace", "compare", str(IPANEMA), *argv[1:]]
+        args = ["workspace", "compare", robot, *argv[1:]]
     else:
-        args = ["workspace", str(IPANEMA), "--step", "2", *argv]
+        args = ["workspace", robot, "--step", "2", *argv]
     assert main(args) == 1
     err = capsys.readouterr().err
     assert err.startswith(start) and err.count("\n") == 1, err

@@ -466,7 +466,11 @@ def sag_job(robot: Robot, wrenches, options, rotations=None) -> SagJob:
     """
 
     o = options
-    cm = f"{label('cable_model')} 'catenary'"
+    # Name where the catenary came from: the robot file's model or the call's option.
+    if robot.cable_model == "catenary":
+        cm = "the robot file's statics.cable_model 'catenary'"
+    else:
+        cm = f"{label('cable_model')} 'catenary'"
     if o.condition == "closure":
         raise InputError(
             f"condition: 'closure' (the unit tension box) is not defined for sagging cables "
