@@ -42,7 +42,7 @@ from .kernels.catenary import (
     catenary_end_tensions,
     solve_catenary_for_tension,
 )
-from .kernels.catenary_pulley import RoutedCatenary, solve_routed_catenary
+from .kernels.catenary_pulley import RoutedCatenary, free_spans, solve_routed_catenary
 from .kernels.pulley import exit_pulley_geometry
 from .kernels.reference import finish_poses, jacobian_rows, lever_arms, wrench_from_jacobian
 from .kernels.status import Status
@@ -150,15 +150,9 @@ def cable_geometry(robot: Robot, position, rotation=None):
     """
     p = np.asarray(position, dtype=float)
     up = _vertical_axis(robot)
-    d = p[..., None, :] + lever_arms(rotation, robot.anchors) - robot.exit_points
-    z = d @ up
-    dh = d - z[..., None] * up
-    x = np.linalg.norm(dh, axis=-1)
-    # Any horizontal unit where the cable is vertical (the horizontal force is 0 there).
-    ref = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
-    ref = ref / np.linalg.norm(ref)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        e = np.where((x > 0)[..., None], dh / np.where(x > 0, x, 1.0)[..., None], ref)
+    x, z, e = free_spans(
+        robot.exit_points, p[..., None, :] + lever_arms(rotation, robot.anchors), up
+    )
     return x, z, e, up
 
 

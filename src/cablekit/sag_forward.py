@@ -70,6 +70,7 @@ from .kernels.catenary import (
     catenary_spans,
     solve_catenary,
 )
+from .kernels.catenary_pulley import free_spans
 from .kernels.reference import lever_arms
 from .kernels.status import Status
 from .kernels.status import labels as status_labels
@@ -307,14 +308,7 @@ def _geometry(robot: Robot, p, R, up, exits=None):
     """Lever arms r_i = R b_i, spans x_i, z_i and the horizontal units h_i (N, m), from
     the exit points, or from ``exits`` (N, m, 3) (the tangent points over exit pulleys)."""
     r = lever_arms(R, robot.anchors)
-    d = p[:, None, :] + r - (robot.exit_points if exits is None else exits)
-    z = d @ up
-    dh = d - z[..., None] * up
-    x = np.linalg.norm(dh, axis=-1)
-    ref = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
-    ref = ref / np.linalg.norm(ref)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        h = np.where((x > 0)[..., None], dh / np.where(x > 0, x, 1.0)[..., None], ref)
+    x, z, h = free_spans(robot.exit_points if exits is None else exits, p[:, None, :] + r, up)
     return r, x, z, h
 
 

@@ -62,7 +62,12 @@ from ..kernels.catenary import (
     catenary_length_derivatives,
     solve_catenary,
 )
-from ..kernels.catenary_pulley import MAX_TANGENT_ITERATIONS, TANGENT_TOLERANCE, wheel_from_tangent
+from ..kernels.catenary_pulley import (
+    MAX_TANGENT_ITERATIONS,
+    TANGENT_TOLERANCE,
+    free_spans,
+    wheel_from_tangent,
+)
 from ..kernels.pulley import exit_pulley_geometry
 from ..kernels.reference import lever_arms
 from ..kernels.status import Status
@@ -220,14 +225,9 @@ def catenary_branches(exit_points, anchor_points, free_lengths, w, EA, up) -> Ca
     B = np.asarray(anchor_points, dtype=float)
     L = np.asarray(free_lengths, dtype=float)
     d = B - A
-    z = d @ up
-    dh = d - z[..., None] * up
-    x = np.linalg.norm(dh, axis=-1)
+    x, z, e = free_spans(A, B, up)
     chord = np.linalg.norm(d, axis=-1)
-    ref = np.cross(up, [1.0, 0.0, 0.0] if abs(up[0]) < 0.9 else [0.0, 1.0, 0.0])
-    ref = ref / np.linalg.norm(ref)
     with np.errstate(divide="ignore", invalid="ignore"):
-        e = np.where((x > 0)[..., None], dh / np.where(x > 0, x, 1.0)[..., None], ref)
         cu = d / np.where(chord > 0, chord, 1.0)[..., None]
     wb = np.broadcast_to(w, L.shape)
     eab = np.broadcast_to(EA, L.shape)
