@@ -1014,6 +1014,25 @@ class ForwardKinematicsResult(Result):
         return ax
 
 
+def _start_coordinates(robot: Robot, rho, initial_guess, batch) -> np.ndarray:
+    """Starting coordinates (N, nq) of a forward-kinematics solve: the closed-form guess of
+    :func:`_initial_guess` from the flat paid-out lengths ``rho`` (N, m), or the caller's
+    ``initial_guess`` broadcast to ``batch`` and checked (the error names it)."""
+    if initial_guess is None:
+        return _initial_guess(robot, rho)
+    nq = len(robot.coordinates)
+    guess = np.asarray(initial_guess, dtype=float)
+    try:
+        q = np.broadcast_to(guess, batch + (nq,))
+    except ValueError:
+        raise ShapeError(
+            f"initial_guess: expected shape {batch + (nq,)} (coordinates "
+            f"{', '.join(robot.coordinates)}) or one that broadcasts to it, "
+            f"got {guess.shape}"
+        ) from None
+    return require_finite(q.reshape(-1, nq).copy(), "initial_guess")
+
+
 def _initial_guess(robot: Robot, rho_target):
     q_home = coordinates_from_pose(
         robot,
@@ -1241,19 +1260,7 @@ def forward_kinematics(
     batch = th.shape[:-1]
     target = paid_out_from_motor_angles(robot, th).reshape(-1, robot.n_cables)
     nq = len(robot.coordinates)
-    if initial_guess is None:
-        q = _initial_guess(robot, target)
-    else:
-        guess = np.asarray(initial_guess, dtype=float)
-        try:
-            q = np.broadcast_to(guess, batch + (nq,))
-        except ValueError:
-            raise ShapeError(
-                f"initial_guess: expected shape {batch + (nq,)} (coordinates "
-                f"{', '.join(robot.coordinates)}) or one that broadcasts to it, "
-                f"got {guess.shape}"
-            ) from None
-        q = require_finite(q.reshape(-1, nq).copy(), "initial_guess")
+    q = _start_coordinates(robot, target, initial_guess, batch)
     q, r, iterations, active = _solve_paid_out(
         robot, q, target, tolerance, residual_tolerance, max_iterations
     )

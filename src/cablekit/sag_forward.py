@@ -76,8 +76,8 @@ from .kernels.status import Status
 from .kernels.status import labels as status_labels
 from .kinematics import (
     ForwardKinematicsResult,
-    _initial_guess,
     _solve_paid_out,
+    _start_coordinates,
     coordinates_from_pose,
     paid_out_from_motor_angles,
     paid_out_lengths,
@@ -560,23 +560,10 @@ def sag_forward_kinematics(
         batch = np.broadcast_shapes(batch, wrench.shape[:-1])
     batch = np.broadcast_shapes(batch, g.shape)
     N = int(np.prod(batch))
-    nq = len(robot.coordinates)
     flat_rho = np.broadcast_to(rho, batch + (m,)).reshape(N, m)
     flat_g = np.broadcast_to(g, batch).reshape(N)
     flat_w = None if wrench is None else np.broadcast_to(wrench, batch + (6,)).reshape(N, 6)
-    if initial_guess is None:
-        q0 = _initial_guess(robot, flat_rho)
-    else:
-        guess = np.asarray(initial_guess, dtype=float)
-        try:
-            q0 = np.broadcast_to(guess, batch + (nq,)).reshape(N, nq).copy()
-        except ValueError:
-            raise ShapeError(
-                f"initial_guess: expected shape {batch + (nq,)} (coordinates "
-                f"{', '.join(robot.coordinates)}) or one that broadcasts to it, "
-                f"got {guess.shape}"
-            ) from None
-        require_finite(q0, "initial_guess")
+    q0 = _start_coordinates(robot, flat_rho, initial_guess, batch)
     # The straight-cable pose of the same lengths: a least-squares pose, whose residual is
     # the stretch and the sag (centimetres), so the retries from home and from a grid run
     # only beyond 2 % of the robot's size.
