@@ -48,7 +48,8 @@ from .kernels.reference import finish_poses, jacobian_rows, lever_arms, wrench_f
 from .kernels.status import Status
 from .kernels.status import labels as status_labels
 from .kernels.tolerances import SINGULAR_RCOND, bound_tolerance
-from .kinematics import _flat, _routed, check_position, pose_rotation
+from .kinematics.branches import _routed, check_position, pose_rotation
+from .kinematics.inverse import _flat
 from .model.robot import Robot
 from .results import Result, batch_records, jsonable, new_axes, plot_per_cable
 from .spatial import require_finite

@@ -75,14 +75,12 @@ from .kernels.reference import lever_arms
 from .kernels.status import Status
 from .kernels.status import labels as status_labels
 from .kinematics import (
-    ForwardKinematicsResult,
-    _solve_paid_out,
-    _start_coordinates,
     coordinates_from_pose,
     paid_out_from_motor_angles,
     paid_out_lengths,
     pose_from_coordinates,
 )
+from .kinematics.forward import ForwardKinematicsResult, _solve_paid_out, _start_coordinates
 from .model.robot import Robot
 from .results import batch_records, jsonable
 from .sag import cable_model_of, cable_statics

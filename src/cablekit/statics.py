@@ -60,7 +60,9 @@ from .kernels.tolerances import (
     SINGULAR_RCOND,
     bound_tolerance,
 )
-from .kinematics import _flat, _pulleys, check_position, jacobian, pose_rotation
+from .kinematics.branches import _pulleys, check_position, pose_rotation
+from .kinematics.inverse import _flat
+from .kinematics.jacobians import jacobian
 from .model.robot import Robot
 from .results import Result, batch_records, jsonable, new_axes, plot_per_cable
 from .spatial import as_vectors, require_finite
