@@ -50,7 +50,8 @@ from .kernels.pulley import exit_pulley_geometry
 from .kernels.reference import lever_arms
 from .kernels.status import Status
 from .model.robot import Robot
-from .sag_forward import _loop_term, _newton, _up, _weights
+from .sag_forward_newton import _newton
+from .sag_forward_system import _loop_term, _up, _weights
 
 __all__ = ["ARC_RTOL", "MAX_TANGENT_ITERATIONS", "TANGENT_TOLERANCE", "pulley_newton"]
 
