@@ -73,8 +73,8 @@ NOT_RESULTS = {
     "cablekit.workspace.backends.ChunkJob": "a unit of work",
     "cablekit.workspace.sag.SagJob": "part of ChunkJob: the test with sagging cables",
     "cablekit.workspace.store.ChunkStore": "a store",
-    "cablekit.viewer.scene.Scene": "a view description",
-    "cablekit.viewer.scene.Node": "part of Scene",
+    "cablekit.viewer.nodes.Scene": "a view description",
+    "cablekit.viewer.nodes.Node": "part of Scene",
     "cablekit.progress.ProgressBar": "a display",
     "cablekit.kernels.status.Status": "the status enum",
     "cablekit.kernels.pulley.PulleyGeometry": "the core's geometry arrays of the routed "

@@ -19,7 +19,7 @@ from ..kernels.catenary import catenary_sag, catenary_shape
 from ..kernels.catenary_pulley import solve_routed_catenary
 from ..model.robot import Robot
 from ..sag import cable_geometry, cable_statics, sag_inverse_kinematics
-from .scene import WRAP_POINTS, _polyline
+from .geometry import WRAP_POINTS, _polyline
 
 __all__ = ["CATENARY_POINTS", "catenary_cables"]
 

@@ -13,22 +13,27 @@ node can hold all cables); scalar ``values`` per vertex are mapped to colour thr
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from ..errors import InputError, ShapeError
-from ..fileio import to_jsonable
-from ..kernels.pulley import exit_pulley_geometry
 from ..model.robot import Robot
 from ..sag import cable_model_of
 from ..statics import solve_tensions
-from .samples import (
-    DEFAULT_MAX_FRAMES,
-    MAX_WORKSPACE_POINTS,
-    trajectory_samples,
-    workspace_samples,
+from .catenary import CATENARY_POINTS, catenary_cables
+from .geometry import BOX_EDGES as BOX_EDGES
+from .geometry import (
+    BOX_FACES,
+    WRAP_POINTS,
+    _box_edges,
+    _exit_pulley_paths,
+    _polyline,
+    _pulley_basis,
+    box_corners,
+    pointer_length,
 )
+from .nodes import KINDS as KINDS
+from .nodes import Node, Scene
+from .samples import DEFAULT_MAX_FRAMES, MAX_WORKSPACE_POINTS, trajectory_samples, workspace_samples
 
 __all__ = [
     "Node",
@@ -48,45 +53,6 @@ ARC_POINTS = 49
 
 RIM_POINTS = 49
 
-KINDS = ("lines", "points", "mesh")
-
-# Corners of the unit box (+-1/2) in the order used by BOX_FACES and BOX_EDGES.
-_UNIT_CORNERS = 0.5 * np.array(
-    [
-        [-1, -1, -1],
-        [1, -1, -1],
-        [1, 1, -1],
-        [-1, 1, -1],
-        [-1, -1, 1],
-        [1, -1, 1],
-        [1, 1, 1],
-        [-1, 1, 1],
-    ],
-    dtype=float,
-)
-
-BOX_FACES = np.array(
-    [
-        [0, 1, 2],
-        [0, 2, 3],
-        [4, 5, 6],
-        [4, 6, 7],
-        [0, 1, 5],
-        [0, 5, 4],
-        [1, 2, 6],
-        [1, 6, 5],
-        [2, 3, 7],
-        [2, 7, 6],
-        [3, 0, 4],
-        [3, 4, 7],
-    ],
-    dtype=int,
-)
-"""Triangles (12, 3) of a box over the corners of :func:`box_corners` (outward order not
-guaranteed: the renderer draws both sides)."""
-
-BOX_EDGES = ((0, 1), (1, 2), (2, 3), (3, 0), (4, 5), (5, 6), (6, 7), (7, 4))
-BOX_EDGES += ((0, 4), (1, 5), (2, 6), (3, 7))
 
 WORKSPACE_OPACITY = 0.12
 """Opacity of the workspace cloud: light, so that the platform inside it shows through (the
@@ -105,316 +71,7 @@ COLORS = {
     "exit_pulleys": "#8c564b",
 }
 
-WRAP_POINTS = 12
-"""Points of each cable's wrap over its exit pulley in the view (exit point to tangent
-point); the wheel's rim is drawn with 4 times as many."""
 
-
-@dataclass(frozen=True, eq=False)
-class Node:
-    """One named element of a scene.
-
-    Attributes
-    ----------
-    name : str
-        Unique within the scene (``cables``, ``platform``, ...).
-    kind : {'lines', 'points', 'mesh'}
-        Polylines (NaN rows separate pieces), markers, or a triangle mesh.
-    points : ndarray, shape (n, 3) or (T, n, 3)
-        Vertices in F0 (m); three axes when the node moves with the animation.
-    color : str
-        A '#rrggbb' colour, used when ``values`` is None.
-    faces : ndarray (f, 3) of int, optional
-        Triangles of a mesh.
-    values : ndarray, shape (n,) or (T, n), optional
-        A scalar per vertex, mapped to colour over ``value_range`` with ``colorscale``.
-    value_range : (float, float), optional
-    value_label : str
-        What the values are, with unit (shown on the colour bar).
-    colorscale : str
-        A colour scale name the renderer knows (plotly names).
-    labels : tuple of str, optional
-        Hover text per vertex.
-    size : float
-        Line width or marker size (px).
-    opacity : float
-    group : str
-        A legend group (``robot``, ``platform``, ``workspace``, ``motion``).
-    hover : ndarray of str, shape (n,) or (T, n), optional
-        Hover text per vertex (and frame), in place of ``labels`` and the value.
-    """
-
-    name: str
-    kind: str
-    points: np.ndarray
-    color: str = "#444444"
-    faces: np.ndarray | None = None
-    values: np.ndarray | None = None
-    value_range: tuple[float, float] | None = None
-    value_label: str = ""
-    colorscale: str = "Viridis"
-    labels: tuple[str, ...] | None = None
-    size: float = 4.0
-    opacity: float = 1.0
-    group: str = "robot"
-    hover: np.ndarray | None = None
-
-    def __post_init__(self):
-        if self.kind not in KINDS:
-            raise InputError(f"node {self.name}: kind must be one of {KINDS}, got {self.kind!r}")
-        p = np.asarray(self.points, dtype=float)
-        if p.ndim not in (2, 3) or p.shape[-1] != 3:
-            raise ShapeError(
-                f"node {self.name}: points: expected shape (n, 3) or (T, n, 3), got {p.shape}"
-            )
-        object.__setattr__(self, "points", p)
-        if self.values is not None:
-            v = np.asarray(self.values, dtype=float)
-            if v.shape != p.shape[:-1] and v.shape != p.shape[-2:-1]:
-                raise ShapeError(
-                    f"node {self.name}: values: expected shape {p.shape[:-1]}, got {v.shape}"
-                )
-            object.__setattr__(self, "values", v)
-        if self.hover is not None:
-            h = np.asarray(self.hover, dtype=str)
-            if h.shape != p.shape[:-1] and h.shape != p.shape[-2:-1]:
-                raise ShapeError(
-                    f"node {self.name}: hover: expected shape {p.shape[:-1]}, got {h.shape}"
-                )
-            object.__setattr__(self, "hover", h)
-
-    @property
-    def dynamic(self) -> bool:
-        """True when the node changes from one animation frame to the next."""
-        return (
-            self.points.ndim == 3
-            or (self.values is not None and self.values.ndim == 2)
-            or (self.hover is not None and self.hover.ndim == 2)
-        )
-
-    def points_at(self, frame: int) -> np.ndarray:
-        """Vertices (n, 3) shown in animation frame ``frame``."""
-        return self.points[frame] if self.points.ndim == 3 else self.points
-
-    def values_at(self, frame: int) -> np.ndarray | None:
-        """Per-vertex values (n,) in frame ``frame`` (None when the node has none)."""
-        if self.values is None:
-            return None
-        return self.values[frame] if self.values.ndim == 2 else self.values
-
-    def hover_at(self, frame: int) -> np.ndarray | None:
-        """Hover texts (n,) in frame ``frame`` (None when the node has none)."""
-        if self.hover is None:
-            return None
-        return self.hover[frame] if self.hover.ndim == 2 else self.hover
-
-    def to_dict(self) -> dict:
-        """Plain JSON-able data (NaN separators become None)."""
-
-        d = {
-            "name": self.name,
-            "kind": self.kind,
-            "color": self.color,
-            "points": self.points,
-            "size": self.size,
-            "opacity": self.opacity,
-            "group": self.group,
-        }
-        if self.faces is not None:
-            d["faces"] = self.faces
-        if self.values is not None:
-            d.update(
-                values=self.values,
-                value_range=self.value_range,
-                value_label=self.value_label,
-                colorscale=self.colorscale,
-            )
-        if self.labels is not None:
-            d["labels"] = list(self.labels)
-        if self.hover is not None:
-            d["hover"] = self.hover.tolist()
-        return to_jsonable(d)
-
-
-@dataclass(frozen=True, eq=False)
-class Scene:
-    """A 3-D view of a robot, possibly animated.
-
-    Attributes
-    ----------
-    title : str
-    robot_name : str
-    nodes : tuple of Node
-    times : ndarray (T,)
-        Time of each animation frame (s); a single frame for a still view.
-    position : ndarray (T, 3)
-        Platform position P in each frame (m).
-    alpha : ndarray (T,)
-        Pulley angle (rad).
-    rotation : ndarray (T, 3, 3)
-    tensions : ndarray (T, m)
-        Cable tensions drawn (N).
-    tension_status : ndarray (T,) of str
-        ``ok`` or the solver's status (``out-of-bounds``, ``singular``, ``infeasible``).
-    bounds : ndarray (3, 2)
-        The box to show (m).
-    notes : tuple of str
-        Remarks shown beside the view (e.g. how the motion was resampled).
-    """
-
-    title: str
-    robot_name: str
-    nodes: tuple[Node, ...]
-    times: np.ndarray
-    position: np.ndarray
-    alpha: np.ndarray
-    rotation: np.ndarray
-    tensions: np.ndarray
-    tension_status: np.ndarray
-    bounds: np.ndarray
-    notes: tuple[str, ...] = field(default=())
-
-    def __post_init__(self):
-        names = [n.name for n in self.nodes]
-        dup = sorted({n for n in names if names.count(n) > 1})
-        if dup:
-            raise InputError(f"scene: node names must be unique, repeated: {dup}")
-        T = len(self.times)
-        for n in self.nodes:
-            if n.points.ndim == 3 and n.points.shape[0] != T:
-                raise ShapeError(
-                    f"node {n.name}: points have {n.points.shape[0]} frames, the scene has {T}"
-                )
-
-    @property
-    def n_frames(self) -> int:
-        return len(self.times)
-
-    @property
-    def animated(self) -> bool:
-        return self.n_frames > 1
-
-    @property
-    def names(self) -> tuple[str, ...]:
-        return tuple(n.name for n in self.nodes)
-
-    def node(self, name: str) -> Node:
-        """The node called ``name`` (InputError listing the names if there is none)."""
-        for n in self.nodes:
-            if n.name == name:
-                return n
-        raise InputError(f"scene has no node {name!r}; it has {list(self.names)}")
-
-    def __contains__(self, name: str) -> bool:
-        return name in self.names
-
-    def to_dict(self) -> dict:
-        """The whole scene as plain JSON-able data."""
-
-        return to_jsonable(
-            {
-                "title": self.title,
-                "robot": self.robot_name,
-                "times": self.times,
-                "position": self.position,
-                "alpha": self.alpha,
-                "tensions": self.tensions,
-                "tension_status": self.tension_status.tolist(),
-                "bounds": self.bounds,
-                "notes": list(self.notes),
-                "nodes": [n.to_dict() for n in self.nodes],
-            }
-        )
-
-
-# ---------------------------------------------------------------------------- geometry
-def box_corners(size, position=None, rotation=None) -> np.ndarray:
-    """Corners of a box of edge lengths ``size`` centred on ``position``.
-
-    Parameters
-    ----------
-    size : array_like (3,)
-        Edge lengths along the box axes (m).
-    position : array_like (..., 3), optional
-        P in F0 (m).
-    rotation : array_like (..., 3, 3), optional
-
-    Returns
-    -------
-    ndarray (..., 8, 3)
-        In the corner order of :data:`BOX_FACES`.
-    """
-    c = _UNIT_CORNERS * np.asarray(size, dtype=float)
-    if rotation is not None:
-        c = np.einsum("...ij,kj->...ki", np.asarray(rotation, dtype=float), c)
-    if position is not None:
-        c = np.asarray(position, dtype=float)[..., None, :] + c
-    return c
-
-
-def _polyline(pieces: np.ndarray) -> np.ndarray:
-    """Join pieces (..., k, v, 3) into one NaN-separated polyline (..., k*(v+1), 3)."""
-    pad = np.full(pieces.shape[:-2] + (1, 3), np.nan)
-    pad = np.broadcast_to(pad, pieces.shape[:-2] + (1, 3))
-    joined = np.concatenate([pieces, pad], axis=-2)
-    return joined.reshape(pieces.shape[:-3] + (-1, 3))
-
-
-def _exit_pulley_paths(robot: Robot, B: np.ndarray):
-    """The wraps (T, m, WRAP_POINTS + 1, 3), from each exit point to its tangent point, and
-    the rims of the wheels (T, k * (4 WRAP_POINTS + 2), 3) as a polyline, for anchor points
-    B (T, m, 3); straight branches have their exit point repeated as the wrap."""
-    g = exit_pulley_geometry(
-        B,
-        robot.exit_points,
-        robot.exit_pulley_axis,
-        robot.exit_pulley_radius,
-        robot.exit_pulley_max_wrap,
-    )
-    r = robot.exit_pulley_radius
-    u = robot.exit_pulley_axis
-    e = g.swivel_direction
-    C = g.centers
-
-    def on_wheel(phi):
-        # C + r (-cos phi e + sin phi u): phi = 0 at the exit point, phi = beta at T.
-        c, sn = np.cos(phi)[..., None], np.sin(phi)[..., None]
-        return C[..., None, :] + r[:, None, None] * (-c * e[..., None, :] + sn * u[:, None, :])
-
-    s = np.linspace(0.0, 1.0, WRAP_POINTS + 1)
-    wraps = on_wheel(g.wrap[..., None] * s)
-    full = np.linspace(0.0, 2 * np.pi, 4 * WRAP_POINTS + 1)
-    rims = on_wheel(np.broadcast_to(full, g.wrap.shape + full.shape))[:, r > 0]
-    return wraps, _polyline(rims)
-
-
-def _box_edges(corners: np.ndarray) -> np.ndarray:
-    idx = np.array(BOX_EDGES)
-    return _polyline(corners[..., idx, :])
-
-
-def _pulley_basis(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Axis n and the in-plane directions e1 (alpha = 0) and e2 = n x e1, in F1."""
-    n = np.asarray(robot.pulley.axis, dtype=float)
-    n = n / np.linalg.norm(n)
-    # alpha = 0 points along x1 projected onto the pulley plane (y1 if x1 is the axis).
-    ref = np.array([1.0, 0.0, 0.0]) if abs(n[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    e1 = ref - n * (ref @ n)
-    e1 /= np.linalg.norm(e1)
-    return n, e1, np.cross(n, e1)
-
-
-def pointer_length(robot: Robot) -> float:
-    """Length of the drawn alpha pointer (m).
-
-    The real pulley (r_p = 4 cm on the CDSMG) is hard to see in a 4 m frame, so the pointer is
-    drawn at 40 % of the platform's smaller half-width when that is longer than r_p.
-    """
-    half = 0.5 * float(np.min(robot.box_size[:2])) if np.all(robot.box_size[:2] > 0) else 0.0
-    return max(robot.pulley_radius, 0.4 * half)
-
-
-# ---------------------------------------------------------------------------- builder
 def _as_frames(robot, position, alpha, rotation, times):
     if position is None:
         position = robot.home_position
@@ -542,8 +199,6 @@ def build_scene(
     hover = None
     if catenary:
         # Sagging cables: the curves, the tension along them and their sag.
-        from .catenary import CATENARY_POINTS, catenary_cables
-
         given = None if tensions is None else _tensions(robot, p, R, gamma, tensions)[0]
         out = catenary_cables(robot, p, R, gamma, given)
         curves, tau_v, hover, tau, status, sag, cat_rims = out
