@@ -90,6 +90,19 @@ _NAMES: contextvars.ContextVar[Mapping[str, str]] = contextvars.ContextVar(
 def parse_bytes(value, name: str = "memory") -> int:
     """A number of bytes from ``8GiB``, ``512 MB``, ``2e9`` or an integer.
 
+    Parameters
+    ----------
+    value : str, int or float
+        A size with an optional binary or decimal unit (``8GiB``, ``512 MB``), or a number of
+        bytes.
+    name : str
+        The argument's name in the error.
+
+    Returns
+    -------
+    int
+        Bytes, at least 1.
+
     Raises
     ------
     InputError
@@ -200,7 +213,17 @@ def machine_memory() -> tuple[int | None, int | None]:
 
 
 def format_bytes(n: float) -> str:
-    """``26 GiB``, ``512 MiB``, ``3.1e+12 TiB`` (binary units)."""
+    """``26 GiB``, ``512 MiB``, ``3.1e+12 TiB`` (binary units).
+
+    Parameters
+    ----------
+    n : float
+        A number of bytes (inf for no bound).
+
+    Returns
+    -------
+    str
+    """
     if not math.isfinite(n):
         return "an unbounded amount of memory"
     for unit, size in (("TiB", 2**40), ("GiB", 2**30), ("MiB", 2**20), ("KiB", 2**10)):
@@ -213,7 +236,17 @@ def format_bytes(n: float) -> str:
 
 
 def format_count(n: float) -> str:
-    """``30,888`` below a million, ``2.8e10`` above."""
+    """``30,888`` below a million, ``2.8e10`` above.
+
+    Parameters
+    ----------
+    n : float
+        A count (inf for no bound).
+
+    Returns
+    -------
+    str
+    """
     if not math.isfinite(n):
         return "infinitely many"
     if n < 1e6:
@@ -224,7 +257,18 @@ def format_count(n: float) -> str:
 
 @contextlib.contextmanager
 def argument_names(**names: str) -> Iterator[None]:
-    """Name keywords as the command line does (``step='--step'``) inside the block."""
+    """Name keywords as the command line does (``step='--step'``) inside the block.
+
+    Parameters
+    ----------
+    **names : str
+        Per keyword, the name errors use for it inside the block (``step='--step'``).
+
+    Returns
+    -------
+    context manager
+        Restores the previous names on exit.
+    """
     token = _NAMES.set(MappingProxyType({**_NAMES.get(), **names}))
     try:
         yield
@@ -233,7 +277,18 @@ def argument_names(**names: str) -> Iterator[None]:
 
 
 def label(name: str) -> str:
-    """The argument ``name`` as the caller knows it (``--step`` from the CLI, else ``step``)."""
+    """The argument ``name`` as the caller knows it (``--step`` from the CLI, else ``step``).
+
+    Parameters
+    ----------
+    name : str
+        The keyword argument's name in the Python API.
+
+    Returns
+    -------
+    str
+        The name set by :func:`argument_names`, else ``name``.
+    """
     return _NAMES.get().get(name, name)
 
 
@@ -254,6 +309,21 @@ def positive(value, name: str, unit: str, *, what: str = "a positive number") ->
 
     Subnormal values (below 2.2e-308) are refused: a count or a reciprocal built from them
     overflows.
+
+    Parameters
+    ----------
+    value : float
+        The number to check (anything ``float()`` takes; a bool is refused).
+    name : str
+        The argument's name in the error (through :func:`label`).
+    unit : str
+        Its unit in the error.
+    what : str
+        What was expected, in the error.
+
+    Returns
+    -------
+    float
     """
     try:
         v = float(value)

@@ -280,7 +280,22 @@ def min_norm_reference(W, w, lo, hi):
 # --------------------------------------------------------------------------- reference LPs
 def lp_objective(kind: str, tau, lo, hi) -> float:
     """The LP criterion of a distribution at tensions tau (m,): the 1-norm, the inf-norm or
-    the smallest margin to the limits."""
+    the smallest margin to the limits.
+
+    Parameters
+    ----------
+    kind : {'min-1-norm', 'min-inf-norm', 'max-margin'}
+        The distribution (:data:`LP_KINDS`).
+    tau : array_like, shape (m,)
+        Tensions (N).
+    lo, hi : array_like, shape (m,)
+        Tension limits (N), for ``max-margin``.
+
+    Returns
+    -------
+    float
+        N.
+    """
     tau = np.asarray(tau, dtype=float)
     if kind == "min-1-norm":
         return float(np.abs(tau).sum())
@@ -419,6 +434,19 @@ def lp_certificate(kind: str, W, w, lo, hi, tau) -> dict:
     The dual multipliers come from HiGHS (an independent solver); the check itself is
     weak duality, which needs no trust in it: the multipliers are verified dual feasible,
     so their dual objective bounds the optimum, and tau (primal feasible) attains it.
+
+    Parameters
+    ----------
+    kind : {'min-1-norm', 'min-inf-norm', 'max-margin'}
+        The distribution (:data:`LP_KINDS`).
+    W : array_like, shape (n, m)
+        Wrench matrix.
+    w : array_like, shape (n,)
+        External wrench (N, N m).
+    lo, hi : array_like, shape (m,)
+        Tension limits (N).
+    tau : array_like, shape (m,)
+        The tensions to certify (N).
 
     Returns
     -------

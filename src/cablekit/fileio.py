@@ -99,7 +99,17 @@ _SPECIAL = (
 
 
 def describe_path(path) -> str:
-    """What is at ``path``, for messages (``"a regular file (12 bytes)"``, ``"a FIFO"``...)."""
+    """What is at ``path``, for messages (``"a regular file (12 bytes)"``, ``"a FIFO"``...).
+
+    Parameters
+    ----------
+    path : path-like
+        Anything: a file, a folder, a link, a special file or nothing.
+
+    Returns
+    -------
+    str
+    """
     path = Path(path)
     try:
         st = os.lstat(path)
@@ -305,7 +315,20 @@ def _host() -> str:
 
 
 def temp_name(name: str, suffix: str = ".part") -> str:
-    """A temporary file name for writing ``name`` (see the module docstring)."""
+    """A temporary file name for writing ``name`` (see the module docstring).
+
+    Parameters
+    ----------
+    name : str
+        The target's file name (hashed when longer than 120 bytes).
+    suffix : str
+        Ending of the temporary name.
+
+    Returns
+    -------
+    str
+        A hidden name tagged with this host, the process and a random token.
+    """
     # Keep the name under the usual 255-byte limit whatever the target's length.
     base = name if len(name.encode()) <= 120 else hashlib.sha256(name.encode()).hexdigest()[:16]
     return f".{base}{_TMP_TAG}{_host()}-{os.getpid()}-{secrets.token_hex(4)}{suffix}"
@@ -671,7 +694,27 @@ def atomic_path(
 def atomic_write(
     path, data: str | bytes, *, kind=None, force: bool = False, label: str = "path"
 ) -> Path:
-    """Write text or bytes to ``path`` atomically (see :func:`atomic_path`); return the path."""
+    """Write text or bytes to ``path`` atomically (see :func:`atomic_path`); return the path.
+
+    Parameters
+    ----------
+    path : path-like
+        The target file.
+    data : str or bytes
+        Text (written as UTF-8) or bytes.
+    kind : str or OutputKind, optional
+        What the file is (a file kind of :data:`KINDS`); without one, only a new file may be
+        written.
+    force : bool
+        Replace an existing file of that kind.
+    label : str
+        The argument's name for messages.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     with atomic_path(path, kind=kind, force=force, label=label) as tmp:
         if isinstance(data, bytes):
             tmp.write_bytes(data)
@@ -770,13 +813,35 @@ def _csv_rows(path) -> tuple[list[tuple[int, list[str]]], str]:
 
 
 def csv_header(path) -> list[str]:
-    """The header row of a CSV file (stripped names; empty for an empty file)."""
+    """The header row of a CSV file (stripped names; empty for an empty file).
+
+    Parameters
+    ----------
+    path : path-like
+        A CSV file.
+
+    Returns
+    -------
+    list of str
+    """
     rows, _ = _csv_rows(path)
     return [c.strip() for c in rows[0][1]] if rows else []
 
 
 def to_jsonable(obj):
-    """Convert numpy scalars/arrays (recursively) to JSON types; non-finite floats -> None."""
+    """Convert numpy scalars/arrays (recursively) to JSON types; non-finite floats -> None.
+
+    Parameters
+    ----------
+    obj : object
+        Dicts, lists, tuples, NumPy arrays and scalars, paths, or anything else (returned as
+        is).
+
+    Returns
+    -------
+    object
+        Of the JSON types (dict keys as str).
+    """
     if isinstance(obj, dict):
         return {str(k): to_jsonable(v) for k, v in obj.items()}
     if isinstance(obj, list | tuple):

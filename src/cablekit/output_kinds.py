@@ -27,7 +27,17 @@ MANIFEST = "cablekit-output.json"
 
 
 def read_manifest(folder) -> dict | None:
-    """The :data:`MANIFEST` of an output folder, or None when it has none (or not readable)."""
+    """The :data:`MANIFEST` of an output folder, or None when it has none (or not readable).
+
+    Parameters
+    ----------
+    folder : path-like
+        An output folder.
+
+    Returns
+    -------
+    dict or None
+    """
     try:
         doc = json.loads((Path(folder) / MANIFEST).read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -200,7 +210,17 @@ KINDS: dict[str, OutputKind] = {
 
 
 def kind(kind) -> OutputKind:
-    """The :class:`OutputKind` named ``kind`` (or ``kind`` itself)."""
+    """The :class:`OutputKind` named ``kind`` (or ``kind`` itself).
+
+    Parameters
+    ----------
+    kind : str or OutputKind
+        A name of :data:`KINDS`, or a kind.
+
+    Returns
+    -------
+    OutputKind
+    """
     if isinstance(kind, OutputKind):
         return kind
     try:

@@ -35,7 +35,21 @@ __all__ = [
 
 
 def as_vectors(x, name: str, dim: int = 3) -> np.ndarray:
-    """Return ``x`` as a float array of shape ``(..., dim)`` or raise ShapeError naming it."""
+    """Return ``x`` as a float array of shape ``(..., dim)`` or raise ShapeError naming it.
+
+    Parameters
+    ----------
+    x : array_like, shape (..., dim)
+        The vectors.
+    name : str
+        The argument's name in the error.
+    dim : int
+        The length of the last axis.
+
+    Returns
+    -------
+    ndarray, shape (..., dim)
+    """
     a = np.asarray(x, dtype=float)
     if a.ndim == 0 or a.shape[-1] != dim:
         raise ShapeError(f"{name}: expected shape (..., {dim}), got {a.shape}")
@@ -47,6 +61,18 @@ def require_finite(a: np.ndarray, name: str) -> np.ndarray:
 
     One reduction first (fast path for large batches); the element test only runs when the
     sum is not finite, so a merely huge finite value is not mistaken for an inf.
+
+    Parameters
+    ----------
+    a : ndarray, any shape
+        The numbers to check.
+    name : str
+        The argument's name in the error.
+
+    Returns
+    -------
+    ndarray
+        ``a`` itself.
     """
     with np.errstate(all="ignore"):
         if np.isfinite(np.add.reduce(a, axis=None)):
@@ -155,7 +181,17 @@ GIMBAL_LOCK_TOLERANCE = 1e-9
 
 
 def rotation_about_z(angle) -> np.ndarray:
-    """Rotations about z by ``angle`` (rad), shape ``(..., 3, 3)``."""
+    """Rotations about z by ``angle`` (rad), shape ``(..., 3, 3)``.
+
+    Parameters
+    ----------
+    angle : array_like, shape (...)
+        Angle about z (rad), counter-clockwise seen from +z.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3)
+    """
     a = np.asarray(angle, dtype=float)
     c, s = np.cos(a), np.sin(a)
     out = np.zeros(a.shape + (3, 3))

@@ -250,6 +250,16 @@ def torque_matrix(robot) -> np.ndarray:
     ``G[:, branch_of_drum[d]] += r_w,d * drum_from_motor[d]``. Zeros for a robot file
     without a drum radius: its motor torques are not computed (the results say None), and
     a motor torque limit cannot be checked (:func:`refuse_motor_limits`).
+
+    Parameters
+    ----------
+    robot : Robot
+        Its drums (radii, the branch of each drum) and ``drum_from_motor``.
+
+    Returns
+    -------
+    ndarray, shape (k, m)
+        N m / N.
     """
     G = np.zeros((robot.n_motors, robot.n_cables))
     if not robot.has_drum_radius:

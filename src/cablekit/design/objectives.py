@@ -351,6 +351,41 @@ def make_problem(
 
     ``budget`` (:mod:`cablekit.budget`) bounds the points of the WFW and task grids.
 
+    Parameters
+    ----------
+    space : DesignSpace
+        The design space, with its base robot.
+    objectives : str or sequence of str
+        Names in :data:`OBJECTIVES`, each once, all maximised.
+    bounds : array_like, shape (3, 2), optional
+        WFW grid box (m); default the robot's workspace box, else its frame box.
+    step : float
+        WFW grid step (m).
+    task_box : array_like, shape (3, 2), optional
+        The task region (m); None: the home position. Needed by ``margin``.
+    task_step : float
+        Grid step over the task box (m).
+    gamma : array_like, shape (2,), optional
+        Pulley moment interval ``[GMIN, GMAX]`` (N m); None: the workspace engine's default.
+    wrench_box : array_like, shape (2, 6), optional
+        An added external wrench box (N, N m).
+    model : {'full', 'translational'}, optional
+        Static model (default the robot's).
+    lock_measure : {'stiffness', 'rank'}
+        How ``lock`` scores the orientation lock (:data:`OBJECTIVES`).
+    interference : bool
+        Check cable-cable and cable-platform interference on the task region.
+    characteristic_length : float
+        L of the capacity margin (m).
+    scheduler : str, optional
+        Dask scheduler for the WFW grid (``local:N`` or ``tcp://...``), for large grids.
+    budget : Budget, optional
+        Limits of the work (:mod:`cablekit.budget`); default from the environment.
+
+    Returns
+    -------
+    DesignProblem
+
     Raises
     ------
     InputError
@@ -649,6 +684,18 @@ def lock_stiffness(robot: Robot, positions) -> float:
     (the orientation is not held there). A planar robot is held in its plane by its
     mechanism, not by the cables: K is taken on its coordinates (x, y, yaw in the x-y
     plane), and ``K_eff`` is the stiffness of the rotation about the plane's normal.
+
+    Parameters
+    ----------
+    robot : Robot
+        A design's robot, with cable stiffness.
+    positions : array_like, shape (..., 3)
+        Platform positions P (m).
+
+    Returns
+    -------
+    float
+        N m/rad.
     """
 
     P = np.asarray(positions, dtype=float).reshape(-1, 3)

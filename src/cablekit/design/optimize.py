@@ -214,6 +214,24 @@ def design_robot_yaml(base_yaml: str, exit_points, anchors, *, name: str, note: 
     quoting; the file has no comments. It is reloaded through the full validation
     (parallelogram conditions included) and must give back the spec it was written from.
 
+    Parameters
+    ----------
+    base_yaml : str
+        The base robot's file (YAML text).
+    exit_points : array_like, shape (m, 3)
+        The design's exit points A_i in F0 (m).
+    anchors : array_like, shape (m, 3)
+        The design's anchors b_i in F1 (m).
+    name : str
+        The new robot's name.
+    note : str
+        Its description.
+
+    Returns
+    -------
+    str
+        The robot file (YAML).
+
     Raises
     ------
     CablekitError
@@ -233,7 +251,18 @@ def design_robot_yaml(base_yaml: str, exit_points, anchors, *, name: str, note: 
 
 
 def pareto_front(values: np.ndarray) -> np.ndarray:
-    """Indices of the non-dominated rows of ``values`` (n, k), all maximised."""
+    """Indices of the non-dominated rows of ``values`` (n, k), all maximised.
+
+    Parameters
+    ----------
+    values : array_like, shape (n, k)
+        One row of objective values per trial, all maximised.
+
+    Returns
+    -------
+    ndarray of int, shape (p,)
+        Row indices, in order.
+    """
     V = np.asarray(values, dtype=float)
     keep = []
     for i in range(len(V)):
@@ -302,8 +331,9 @@ def optimize_design(
         Default ``cmaes`` for one objective, ``tpe`` for several (on cdsmg-b volume + lock,
         TPE's front after 600 trials dominated NSGA-II's after 1,000).
     seed : int
-    task_box, task_step, bounds, step, gamma, model, lock_measure, interference,
-    characteristic_length, scheduler :
+    task_box, task_step, bounds, step, gamma, model, lock_measure, interference
+        The problem (:func:`cablekit.design.objectives.make_problem`).
+    characteristic_length, scheduler
         The problem (:func:`cablekit.design.objectives.make_problem`).
     progress : bool
         Progress bar on stderr.
@@ -571,7 +601,13 @@ def read_manifest(out) -> dict:
 
 
 def load_result(out) -> DesignResult:
-    """The result of a study folder (reads the storage; writes nothing)."""
+    """The result of a study folder (reads the storage; writes nothing).
+
+    Parameters
+    ----------
+    out : path-like
+        A study folder (:func:`optimize_design`).
+    """
     return collect(out, write=False)
 
 

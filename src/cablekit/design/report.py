@@ -113,7 +113,19 @@ def plot_history(result, *, objective: str | None = None, ax=None):
 
 
 def plot_pareto(result, *, ax=None):
-    """The feasible trials of a two-objective study and their Pareto front."""
+    """The feasible trials of a two-objective study and their Pareto front.
+
+    Parameters
+    ----------
+    result : DesignResult
+        A study of two objectives or more (the first two are drawn).
+    ax : matplotlib Axes, optional
+        Drawn into; a new figure when omitted.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+    """
     plt = _plt()
     if len(result.objectives) < 2:
         raise InputError("plot_pareto: the study has one objective")

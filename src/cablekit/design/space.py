@@ -89,6 +89,11 @@ def default_regions(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     frame anywhere in it. An anchor on a face of the platform box moves on that face, one
     inside the box anywhere in it; a point platform (box of size 0) keeps its anchors.
 
+    Parameters
+    ----------
+    robot : Robot
+        The base robot, with its frame box and platform box.
+
     Returns
     -------
     exits, anchors : ndarray, shape (m, 3, 2)
@@ -765,7 +770,17 @@ def _check_mirror_base(space: DesignSpace, fixed, mirror_of) -> None:
 def default_space(robot: Robot) -> DesignSpace:
     """The default design space of a robot (every region ``default``; mirror symmetry when
     the base robot is symmetric through ``x = 0`` part by part, as the CDSMG's pairs 4-5 and
-    6-7 are)."""
+    6-7 are).
+
+    Parameters
+    ----------
+    robot : Robot
+        The base robot.
+
+    Returns
+    -------
+    DesignSpace
+    """
     spec = DesignSpaceSpec()
     sym = _detect_symmetry(robot)
     if sym is not None:

@@ -121,7 +121,19 @@ def _problems(err: ValidationError, prefix: str = "") -> list[str]:
 
 
 def parse_space(data, source: str = "design space") -> DesignSpaceSpec:
-    """Validate a design-space mapping; errors name the field."""
+    """Validate a design-space mapping; errors name the field.
+
+    Parameters
+    ----------
+    data : dict or None
+        The parsed file (None: every default).
+    source : str
+        Where it came from, named in errors.
+
+    Returns
+    -------
+    DesignSpaceSpec
+    """
     if data is None:
         data = {}
     if not isinstance(data, dict):
@@ -137,7 +149,17 @@ def parse_space(data, source: str = "design space") -> DesignSpaceSpec:
 
 
 def load_space(path) -> DesignSpaceSpec:
-    """Read a design-space file (YAML or JSON)."""
+    """Read a design-space file (YAML or JSON).
+
+    Parameters
+    ----------
+    path : path-like
+        A design-space file.
+
+    Returns
+    -------
+    DesignSpaceSpec
+    """
 
     p = Path(path)
     if path_kind(p) == "missing":
@@ -147,7 +169,17 @@ def load_space(path) -> DesignSpaceSpec:
 
 
 def space_to_yaml(spec: DesignSpaceSpec) -> str:
-    """A design-space file for a spec (loading it gives the same spec)."""
+    """A design-space file for a spec (loading it gives the same spec).
+
+    Parameters
+    ----------
+    spec : DesignSpaceSpec
+        A validated design space.
+
+    Returns
+    -------
+    str
+    """
     import yaml
 
     data = spec.model_dump(mode="json", exclude_defaults=True)

@@ -69,7 +69,17 @@ def _scheme(url: str) -> str:
 
 def file_of(url: str) -> str | None:
     """The file of a ``sqlite:`` or ``journal:`` URL (``///rel``, ``////abs``), without its
-    query; ``''`` for ``sqlite://``; None for a server URL."""
+    query; ``''`` for ``sqlite://``; None for a server URL.
+
+    Parameters
+    ----------
+    url : str
+        An Optuna storage URL.
+
+    Returns
+    -------
+    str or None
+    """
     if not isinstance(url, str) or "://" not in url or _scheme(url) not in _FILE_SCHEMES:
         return None
     rest = url.split("://", 1)[1]
@@ -78,7 +88,18 @@ def file_of(url: str) -> str | None:
 
 def default_storage(out: Path) -> str:
     """The storage of a study folder: its SQLite file if an earlier version made one there,
-    else a journal file."""
+    else a journal file.
+
+    Parameters
+    ----------
+    out : Path
+        A study folder.
+
+    Returns
+    -------
+    str
+        A ``sqlite:///`` or ``journal:///`` URL with an absolute path.
+    """
     old = Path(out) / DEFAULT_SQLITE
     if old.is_file():
         return f"sqlite:///{old.resolve()}"
@@ -90,6 +111,15 @@ def absolute_storage(url: str) -> str:
 
     The URL is stored with the study folder: a relative file would be looked for in the
     folder the report (or the next run) is started from.
+
+    Parameters
+    ----------
+    url : str
+        An Optuna storage URL.
+
+    Returns
+    -------
+    str
     """
     path = file_of(url)
     if path is None or path in ("", ":memory:") or Path(path).is_absolute():
@@ -100,7 +130,17 @@ def absolute_storage(url: str) -> str:
 
 
 def redact(url) -> str:
-    """The URL with its password hidden (``user:***@host``, ``?password=***``)."""
+    """The URL with its password hidden (``user:***@host``, ``?password=***``).
+
+    Parameters
+    ----------
+    url : str
+        A storage URL (or anything: shown as ``str``).
+
+    Returns
+    -------
+    str
+    """
     s = str(url)
     if "://" not in s:
         return s
@@ -124,6 +164,13 @@ def retry_trial(study, trial) -> None:
 
     The copy keeps the trial's parameters and marks (``base``, ``start``) but not the dead
     worker's tag: the worker that takes it writes its own.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study the trial belongs to.
+    trial : optuna.trial.FrozenTrial
+        The failed trial.
     """
     optuna = _optuna()
     clean = copy.deepcopy(trial)
@@ -141,6 +188,20 @@ def open_storage(
     A missing folder of a file storage is an error, not created silently elsewhere. SQLite
     files get a long lock timeout and serialised transactions (several worker processes
     write to one file).
+
+    Parameters
+    ----------
+    url : str
+        An Optuna storage URL (``journal:///...``, ``sqlite:///...``,
+        ``postgresql+psycopg://...``).
+    heartbeat_interval : int
+        Seconds between a running trial's heartbeats (RDB storages).
+    grace_period : int
+        Seconds without a heartbeat before a trial is stale and queued again (RDB storages).
+
+    Returns
+    -------
+    optuna storage
 
     Raises
     ------
@@ -250,6 +311,17 @@ def load_stored_study(url: str, name: str):
     """An existing study, for reading (reports, results); a clear error when it is not there.
 
     A missing file is an error, not an empty storage created in its place.
+
+    Parameters
+    ----------
+    url : str
+        An Optuna storage URL.
+    name : str
+        The study's name.
+
+    Returns
+    -------
+    optuna.Study
     """
     optuna = _optuna()
     path = file_of(url)

@@ -120,7 +120,20 @@ def _optuna():
 
 
 def study_fingerprint(problem: DesignProblem, base_yaml: str) -> str:
-    """A hash of the base robot and the problem: a resumed study must have the same."""
+    """A hash of the base robot and the problem: a resumed study must have the same.
+
+    Parameters
+    ----------
+    problem : DesignProblem
+        The problem's settings.
+    base_yaml : str
+        The base robot's file (YAML text).
+
+    Returns
+    -------
+    str
+        16 hexadecimal digits.
+    """
     blob = json.dumps({"base": base_yaml, "problem": problem.settings()}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -290,6 +303,15 @@ def counted(trial) -> bool:
     waits for a later, larger run, and a queued retry replaces a dead worker's trial that
     no longer counts. A ``RUNNING`` trial counts once its worker has tagged it: an untagged
     one is a trial whose worker died before it drew a parameter (nothing to lose or retry).
+
+    Parameters
+    ----------
+    trial : optuna.trial.FrozenTrial
+        A trial of the study.
+
+    Returns
+    -------
+    bool
     """
     s = trial.state.name
     if s in ("COMPLETE", "PRUNED"):
@@ -305,7 +327,17 @@ def _count(study) -> int:
 
 # ---------------------------------------------------------------------------- workers
 def worker_tag(worker: int) -> str:
-    """``HOST:PID:W``, stored with each trial (which process of which machine ran it)."""
+    """``HOST:PID:W``, stored with each trial (which process of which machine ran it).
+
+    Parameters
+    ----------
+    worker : int
+        The worker's number on this machine.
+
+    Returns
+    -------
+    str
+    """
     return f"{socket.gethostname()}:{os.getpid()}:{worker}"
 
 
@@ -372,6 +404,11 @@ def retry_orphans(study) -> list[int]:
     (:func:`cablekit.design.storage.retry_trial`). Workers of other machines are left to
     their heartbeat (RDB storages). Two processes sweeping at once retry a trial once: the
     storage refuses the second failure.
+
+    Parameters
+    ----------
+    study : optuna.Study
+        The study whose running trials are swept.
 
     Returns
     -------

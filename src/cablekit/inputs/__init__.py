@@ -80,7 +80,22 @@ __all__ = [
 
 
 def read_yaml(path, *, what: str = "YAML file", max_bytes: int | None = None):
-    """Read and parse a YAML file (see :func:`parse_yaml`)."""
+    """Read and parse a YAML file (see :func:`parse_yaml`).
+
+    Parameters
+    ----------
+    path : str or path-like
+        A YAML file.
+    what : str
+        What the file is, named in errors.
+    max_bytes : int, optional
+        Size limit (bytes) (:func:`cablekit.inputs.files.input_limit`).
+
+    Returns
+    -------
+    object
+        The parsed document (None for an empty one).
+    """
     text = read_text(path, what=what, max_bytes=max_bytes, default=DOCUMENT_MAX_BYTES)
     return parse_yaml(text, printable(path, 300))
 
@@ -88,13 +103,45 @@ def read_yaml(path, *, what: str = "YAML file", max_bytes: int | None = None):
 def read_json(
     path, *, what: str = "JSON file", max_bytes: int | None = None, default=DOCUMENT_MAX_BYTES
 ):
-    """Read and parse a JSON file (see :func:`parse_json`)."""
+    """Read and parse a JSON file (see :func:`parse_json`).
+
+    Parameters
+    ----------
+    path : str or path-like
+        A JSON file.
+    what : str
+        What the file is, named in errors.
+    max_bytes : int, optional
+        Size limit (bytes) (:func:`cablekit.inputs.files.input_limit`).
+    default : int
+        The limit without ``max_bytes`` and without the environment variable (bytes).
+
+    Returns
+    -------
+    object
+        The parsed document.
+    """
     text = read_text(path, what=what, max_bytes=max_bytes, default=default)
     return parse_json(text, printable(path, 300))
 
 
 def read_document(path, *, what: str = "document", max_bytes: int | None = None):
-    """Read a YAML or JSON document: JSON for a ``.json`` suffix, YAML otherwise."""
+    """Read a YAML or JSON document: JSON for a ``.json`` suffix, YAML otherwise.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A ``.json`` file, or a YAML file.
+    what : str
+        What the file is, named in errors.
+    max_bytes : int, optional
+        Size limit (bytes) (:func:`cablekit.inputs.files.input_limit`).
+
+    Returns
+    -------
+    object
+        The parsed document.
+    """
     p = input_path(path, what)
     if p.suffix.lower() == ".json":
         return read_json(p, what=what, max_bytes=max_bytes)

@@ -48,6 +48,17 @@ MAX_BYTES_ENV = "CABLEKIT_MAX_INPUT_BYTES"
 def input_path(path, what: str = "input file") -> Path:
     """Check that ``path`` is a usable path (``str`` or path-like) and return it.
 
+    Parameters
+    ----------
+    path : str or path-like
+        The path to check (bytes are decoded with the file system's encoding).
+    what : str
+        What the file is, named in errors.
+
+    Returns
+    -------
+    Path
+
     Raises
     ------
     InputError
@@ -89,6 +100,11 @@ def _kind(mode: int) -> str:
 
 def path_kind(path) -> str:
     """What is at ``path``, following symbolic links, without opening it.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Any path.
 
     Returns
     -------
@@ -142,7 +158,19 @@ def _size_words(n: int) -> str:
 
 
 def input_limit(max_bytes: int | None = None, default: int = DATA_MAX_BYTES) -> int:
-    """The size limit in bytes: ``max_bytes``, else :data:`MAX_BYTES_ENV`, else ``default``."""
+    """The size limit in bytes: ``max_bytes``, else :data:`MAX_BYTES_ENV`, else ``default``.
+
+    Parameters
+    ----------
+    max_bytes : int, optional
+        The caller's limit (bytes), > 0.
+    default : int
+        The limit without one and without the environment variable (bytes).
+
+    Returns
+    -------
+    int
+    """
     if max_bytes is not None:
         if isinstance(max_bytes, bool) or not isinstance(max_bytes, int) or max_bytes <= 0:
             raise InputError(f"max_bytes: expected a positive integer, got {max_bytes!r}")
@@ -191,6 +219,17 @@ def open_input(
 ):
     """Open a regular file for reading in binary mode, after the checks of this module.
 
+    Parameters
+    ----------
+    path : str or path-like
+        A regular file.
+    what : str
+        What the file is, named in errors.
+    max_bytes : int, optional
+        Size limit (bytes) (:func:`input_limit`).
+    default : int
+        The limit without ``max_bytes`` and without the environment variable (bytes).
+
     Yields
     ------
     file object (binary, seekable)
@@ -232,7 +271,23 @@ def open_input(
 def read_bytes(
     path, *, what: str = "input file", max_bytes: int | None = None, default=DATA_MAX_BYTES
 ) -> bytes:
-    """The content of a regular file, at most the size limit (see :func:`open_input`)."""
+    """The content of a regular file, at most the size limit (see :func:`open_input`).
+
+    Parameters
+    ----------
+    path : str or path-like
+        A regular file.
+    what : str
+        What the file is, named in errors.
+    max_bytes : int, optional
+        Size limit (bytes) (:func:`input_limit`).
+    default : int
+        The limit without ``max_bytes`` and without the environment variable (bytes).
+
+    Returns
+    -------
+    bytes
+    """
     limit = input_limit(max_bytes, default)
     with open_input(path, what=what, max_bytes=limit) as f:
         try:
@@ -247,7 +302,19 @@ def read_bytes(
 
 
 def decode_text(data: bytes, source: str | None = None) -> str:
-    """UTF-8 text of ``data`` (a byte-order mark is dropped); errors give line and column."""
+    """UTF-8 text of ``data`` (a byte-order mark is dropped); errors give line and column.
+
+    Parameters
+    ----------
+    data : bytes
+        The file's content.
+    source : str, optional
+        Where it came from, named in errors.
+
+    Returns
+    -------
+    str
+    """
     if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
         raise InputFileError("UTF-16 text; save the file as UTF-8", source, line=1, column=1)
     nul = data.find(b"\x00")
@@ -272,6 +339,22 @@ def decode_text(data: bytes, source: str | None = None) -> str:
 def read_text(
     path, *, what: str = "input file", max_bytes: int | None = None, default=DOCUMENT_MAX_BYTES
 ) -> str:
-    """UTF-8 text of a regular file, within the size limit."""
+    """UTF-8 text of a regular file, within the size limit.
+
+    Parameters
+    ----------
+    path : str or path-like
+        A regular file of UTF-8 text.
+    what : str
+        What the file is, named in errors.
+    max_bytes : int, optional
+        Size limit (bytes) (:func:`input_limit`).
+    default : int
+        The limit without ``max_bytes`` and without the environment variable (bytes).
+
+    Returns
+    -------
+    str
+    """
     data = read_bytes(path, what=what, max_bytes=max_bytes, default=default)
     return decode_text(data, printable(path, 300))

@@ -83,6 +83,20 @@ def parse_json(text: str, source: str | None = None, *, max_depth: int = MAX_DEP
     """Parse JSON text: depth-limited, no NaN/Infinity, integers within the float range,
     no key twice in an object, no control characters or lone surrogates in strings.
 
+    Parameters
+    ----------
+    text : str
+        The JSON document.
+    source : str, optional
+        Where it came from, named in errors.
+    max_depth : int
+        Deepest nesting of arrays and objects accepted.
+
+    Returns
+    -------
+    object
+        The parsed document (dict, list, str, int, float, bool or None).
+
     Raises
     ------
     InputFileError

@@ -257,6 +257,17 @@ def parse_yaml(
 ):
     """Parse YAML text with the safe subset of this module.
 
+    Parameters
+    ----------
+    text : str
+        The YAML document.
+    source : str, optional
+        Where it came from, named in errors.
+    max_depth : int
+        Deepest nesting of lists and mappings accepted.
+    max_alias_nodes : int
+        Most nodes that aliases may repeat in the document.
+
     Returns
     -------
     object

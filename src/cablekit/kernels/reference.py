@@ -30,20 +30,60 @@ __all__ = [
 
 
 def lever_arms(rotation, anchors) -> np.ndarray:
-    """``R b_i`` (..., m, 3) (m); ``anchors`` (m, 3) itself when ``rotation`` is None."""
+    """``R b_i`` (..., m, 3) (m); ``anchors`` (m, 3) itself when ``rotation`` is None.
+
+    Parameters
+    ----------
+    rotation : array_like, shape (..., 3, 3) or None
+        Platform orientation; None for the identity.
+    anchors : array_like, shape (m, 3)
+        b_i in F1 (m).
+
+    Returns
+    -------
+    ndarray, shape (..., m, 3) or (m, 3)
+    """
     if rotation is None:
         return np.asarray(anchors, dtype=float)
     return np.einsum("...ij,mj->...mi", np.asarray(rotation, dtype=float), anchors)
 
 
 def branch_vectors(position, rotation, anchors, exit_points) -> np.ndarray:
-    """Branch vectors ``p + R b_i - a_i``, shape (..., m, 3) (m)."""
+    """Branch vectors ``p + R b_i - a_i``, shape (..., m, 3) (m).
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    rotation : array_like, shape (..., 3, 3) or None
+        Platform orientation; None for the identity.
+    anchors : array_like, shape (m, 3)
+        b_i in F1 (m).
+    exit_points : array_like, shape (m, 3)
+        a_i in F0 (m).
+
+    Returns
+    -------
+    ndarray, shape (..., m, 3)
+    """
     p = np.asarray(position, dtype=float)
     return p[..., None, :] + lever_arms(rotation, anchors) - exit_points
 
 
 def coordinate_floor(position, extent: float) -> np.ndarray:
-    """Degenerate-branch length (m) at positions (..., 3): shape (...)."""
+    """Degenerate-branch length (m) at positions (..., 3): shape (...).
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    extent : float
+        ``max_i |a_i|_inf + max_i |b_i|_2`` (m) (:func:`coordinate_extent`).
+
+    Returns
+    -------
+    ndarray, shape (...)
+    """
     p = np.asarray(position, dtype=float)
     return length_floor(np.abs(p).max(axis=-1) + extent)
 
@@ -137,7 +177,19 @@ def jacobian_rows(u, lever, loop_term) -> np.ndarray:
 
 
 def wrench_from_jacobian(J, rows) -> np.ndarray:
-    """``W = -J^T`` on the static model's rows: (..., m, 7) -> (..., n, m)."""
+    """``W = -J^T`` on the static model's rows: (..., m, 7) -> (..., n, m).
+
+    Parameters
+    ----------
+    J : array_like, shape (..., m, 7)
+        Jacobian rows ``[u_i, (R b_i) x u_i, e_i r_p]`` (:func:`jacobian_rows`).
+    rows : sequence of int
+        The static model's rows of the 7-wrench.
+
+    Returns
+    -------
+    ndarray, shape (..., n, m)
+    """
     return -np.swapaxes(np.asarray(J)[..., list(rows)], -1, -2)
 
 
@@ -145,7 +197,34 @@ def wrench_matrix(
     position, rotation, anchors, exit_points, loop_term, rows, floor=None, pulleys=None
 ):
     """W (..., n, m), the lengths and the degenerate flags (..., m) of poses, from the
-    robot's arrays; over exit pulleys (see :func:`routed_unit_vectors`) when given."""
+    robot's arrays; over exit pulleys (see :func:`routed_unit_vectors`) when given.
+
+    Parameters
+    ----------
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+    rotation : array_like, shape (..., 3, 3) or None
+        Platform orientation; None for the identity.
+    anchors : array_like, shape (m, 3)
+        b_i in F1 (m).
+    exit_points : array_like, shape (m, 3)
+        a_i in F0 (m).
+    loop_term : array_like, shape (m,)
+        ``e_i r_p`` (m/rad).
+    rows : sequence of int
+        The static model's rows of the 7-wrench.
+    floor : array_like, shape (...), optional
+        See :func:`unit_vectors`.
+    pulleys : tuple of arrays, optional
+        As :func:`routed_unit_vectors`: radii (m,), axes (m, 3), max wraps (m,).
+
+    Returns
+    -------
+    W : ndarray (..., n, m)
+    length : ndarray (..., m)
+        m.
+    degenerate : ndarray (..., m) of bool
+    """
     _, u, length, degenerate, _ = routed_unit_vectors(
         position, rotation, anchors, exit_points, pulleys, floor
     )
@@ -180,8 +259,20 @@ def finish_poses(W, w, tau, status, lo, hi, G, torque_limit):
 
     Parameters
     ----------
-    W : ndarray (N, n, m); w : (N, n); tau : (N, m); status : (N,) int8
-    lo, hi : (m,); G : (k, m); torque_limit : (k,)
+    W : ndarray (N, n, m)
+        Wrench matrices.
+    w : ndarray (N, n)
+        External wrenches (N, N m).
+    tau : ndarray (N, m)
+        Tensions of the solves (N).
+    status : ndarray (N,) of int8
+        The solves' status codes.
+    lo, hi : ndarray (m,)
+        Tension limits (N).
+    G : ndarray (k, m)
+        Motor torque per tension (N m / N).
+    torque_limit : ndarray (k,)
+        Motor torque limits (N m).
 
     Returns
     -------

@@ -110,6 +110,15 @@ TENSION_LIMIT_STATUSES = frozenset(
 def labels(code) -> np.ndarray:
     """Labels of an array of codes, same shape (str).
 
+    Parameters
+    ----------
+    code : array_like of int, any shape
+        :class:`Status` codes.
+
+    Returns
+    -------
+    ndarray of str, the same shape
+
     Raises
     ------
     InputError
@@ -123,7 +132,17 @@ def labels(code) -> np.ndarray:
 
 
 def codes(label) -> np.ndarray:
-    """Codes (int8) of an array of labels, same shape."""
+    """Codes (int8) of an array of labels, same shape.
+
+    Parameters
+    ----------
+    label : array_like of str, any shape
+        Status labels (``ok``, ``unreachable``, ...).
+
+    Returns
+    -------
+    ndarray of int8, the same shape
+    """
     a = np.asarray(label)
     out = np.empty(a.shape, dtype=np.int8)
     flat = out.reshape(-1)

@@ -146,12 +146,34 @@ CLOSURE_TOLERANCE = 1e-9
 
 
 def length_floor(coordinate_scale) -> np.ndarray:
-    """Length (m) below which a branch is degenerate, given ``|p| + max(|a|, |b|)`` (m)."""
+    """Length (m) below which a branch is degenerate, given ``|p| + max(|a|, |b|)`` (m).
+
+    Parameters
+    ----------
+    coordinate_scale : array_like, shape (...)
+        ``|p| + max(|a|, |b|)`` of the poses (m).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        m.
+    """
     return np.maximum(MIN_LENGTH, LENGTH_RTOL * np.asarray(coordinate_scale, dtype=float))
 
 
 def bound_tolerance(*limits) -> float:
-    """Tolerance (N or N m) of the bound tests for a robot with these limits (any shapes)."""
+    """Tolerance (N or N m) of the bound tests for a robot with these limits (any shapes).
+
+    Parameters
+    ----------
+    *limits : array_like, any shape
+        Tension limits (N) or torque limits (N m); infinite ones are left out.
+
+    Returns
+    -------
+    float
+        N or N m.
+    """
     big = 0.0
     for a in limits:
         a = np.abs(np.asarray(a, dtype=float))
@@ -162,7 +184,18 @@ def bound_tolerance(*limits) -> float:
 
 
 def reachability_tolerance(lengths) -> np.ndarray:
-    """Largest drum slip (m) that counts as reachable, given the paid-out lengths (..., m)."""
+    """Largest drum slip (m) that counts as reachable, given the paid-out lengths (..., m).
+
+    Parameters
+    ----------
+    lengths : array_like, shape (..., m)
+        Paid-out cable lengths (m).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        m.
+    """
     a = np.abs(np.asarray(lengths, dtype=float))
     big = a.max(axis=-1) if a.ndim else a
     with np.errstate(invalid="ignore"):

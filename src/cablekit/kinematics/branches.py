@@ -33,9 +33,18 @@ def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.n
     Parameters
     ----------
     robot : Robot
+        A planar robot accepts only turns about its plane's normal.
     rotation : array_like, shape (..., 3, 3), optional
+        Platform orientation (rotation matrices), checked for shape and finiteness.
     rpy : array_like, shape (..., 3), optional
         Roll, pitch, yaw (rad); exclusive with ``rotation``.
+    batch_shape : tuple of int
+        Not read: the rotation keeps the batch shape of ``rotation`` or ``rpy``.
+
+    Returns
+    -------
+    ndarray, shape (..., 3, 3), or None
+        None for no rotation given, or for a single zero ``rpy`` (the identity).
     """
     if rotation is not None and rpy is not None:
         raise InputError("give either rotation or rpy, not both")
@@ -66,6 +75,18 @@ def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.n
 def check_position(robot: Robot, position) -> np.ndarray:
     """``position`` as a float array (..., 3), checked: finite, and 0 along the normal of a
     planar robot's plane (z = 0 in the x-y plane).
+
+    Parameters
+    ----------
+    robot : Robot
+        Its plane, for a planar robot.
+    position : array_like, shape (..., 3)
+        P in F0 (m).
+
+    Returns
+    -------
+    ndarray, shape (..., 3)
+        The positions as floats (m).
 
     Raises
     ------
@@ -214,6 +235,18 @@ def paid_out_lengths(robot: Robot, lengths, alpha=0.0) -> np.ndarray:
 def drum_angles_from_paid_out(robot: Robot, paid_out) -> np.ndarray:
     """Drum angles theta = (rho - rho_home) / r_w, in drum order, shape (..., d) (rad).
 
+    Parameters
+    ----------
+    robot : Robot
+        With a drum radius.
+    paid_out : array_like, shape (..., m)
+        Paid-out cable lengths rho_i in branch order (m).
+
+    Returns
+    -------
+    ndarray, shape (..., d)
+        rad, from the home pose, positive paying out.
+
     Raises
     ------
     InputError
@@ -229,6 +262,18 @@ def drum_angles_from_paid_out(robot: Robot, paid_out) -> np.ndarray:
 def paid_out_from_drum_angles(robot: Robot, drum_angles) -> np.ndarray:
     """Paid-out lengths (branch order) from drum angles (drum order), shape (..., m) (m).
 
+    Parameters
+    ----------
+    robot : Robot
+        With a drum radius.
+    drum_angles : array_like, shape (..., d)
+        Drum angles theta in drum order (rad), from the home pose, positive paying out.
+
+    Returns
+    -------
+    ndarray, shape (..., m)
+        Paid-out cable lengths rho_i (m).
+
     Raises
     ------
     InputError
@@ -241,6 +286,18 @@ def paid_out_from_drum_angles(robot: Robot, drum_angles) -> np.ndarray:
 
 def paid_out_from_motor_angles(robot: Robot, motor_angles) -> np.ndarray:
     """Paid-out lengths (branch order) from motor angles, shape (..., m) (m).
+
+    Parameters
+    ----------
+    robot : Robot
+        With a drum radius.
+    motor_angles : array_like, shape (..., k)
+        Motor angles (rad) from the home pose.
+
+    Returns
+    -------
+    ndarray, shape (..., m)
+        Paid-out cable lengths rho_i (m).
 
     Raises
     ------

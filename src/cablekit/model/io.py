@@ -56,7 +56,18 @@ def builtin_names() -> list[str]:
 
 
 def builtin_text(name: str) -> str:
-    """The robot file of a built-in robot, as text."""
+    """The robot file of a built-in robot, as text.
+
+    Parameters
+    ----------
+    name : str
+        A built-in robot's name (:func:`builtin_names`).
+
+    Returns
+    -------
+    str
+        The YAML text.
+    """
     if name not in builtin_names():
         raise RobotDefinitionError(
             f"unknown built-in robot {name!r}; built-in robots are {builtin_names()}"
@@ -196,7 +207,19 @@ def _kind_of(data) -> str:
 
 
 def parse_spec(data, source: str | None = None) -> RobotSpec:
-    """Validate a mapping (parsed YAML/JSON) into a :class:`RobotSpec`."""
+    """Validate a mapping (parsed YAML/JSON) into a :class:`RobotSpec`.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed robot file.
+    source : str, optional
+        Where it came from (a path or ``builtin:NAME``), named in errors.
+
+    Returns
+    -------
+    RobotSpec
+    """
     if not isinstance(data, dict):
         raise RobotDefinitionError(
             "expected a mapping of robot fields (name, platform, home, cables, ...) at the "
@@ -227,6 +250,11 @@ def load_spec(path_or_name) -> tuple[RobotSpec, str]:
     The file is read with the safe loader of :mod:`cablekit.inputs` (regular files only,
     at most :data:`~cablekit.inputs.DOCUMENT_MAX_BYTES`, no YAML tags, bounded aliases and
     nesting, integers within the float range).
+
+    Parameters
+    ----------
+    path_or_name : str or path-like
+        A robot file (YAML or JSON), or the name of a built-in robot.
 
     Returns
     -------
@@ -297,7 +325,17 @@ def load_robot(path_or_name) -> Robot:
 
 
 def spec_to_yaml(spec: RobotSpec) -> str:
-    """A robot file (YAML) for a spec; loading it gives the same robot."""
+    """A robot file (YAML) for a spec; loading it gives the same robot.
+
+    Parameters
+    ----------
+    spec : RobotSpec
+        A validated robot description.
+
+    Returns
+    -------
+    str
+    """
     data = spec.model_dump(mode="json", exclude_defaults=True)
     # The dumper quotes every string the loader would read as something else (1e5, 0x10).
     return dump_yaml(data, sort_keys=False, default_flow_style=None, width=100)

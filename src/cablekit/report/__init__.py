@@ -116,7 +116,19 @@ def load_schema() -> dict:
 
 
 def results_document(results: list[StageResult], meta: dict) -> dict:
-    """The ``results.json`` content (JSON types only)."""
+    """The ``results.json`` content (JSON types only).
+
+    Parameters
+    ----------
+    results : list of StageResult
+        The stages' results, in order.
+    meta : dict
+        The run's metadata (version, robot, times ...), at the top of the document.
+
+    Returns
+    -------
+    dict
+    """
     stages = {}
     for r in results:
         stages[r.name] = {

@@ -37,7 +37,24 @@ def new_figure(
 
 
 def save_figure(fig, out_dir: Path, name: str, *, dpi: int = 110) -> str:
-    """Save ``fig`` as ``out_dir/figures/name`` (PNG) atomically; return the relative path."""
+    """Save ``fig`` as ``out_dir/figures/name`` (PNG) atomically; return the relative path.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    out_dir : Path
+        The report's folder.
+    name : str
+        The file name (PNG) under ``figures/``.
+    dpi : int
+        Resolution (dots per inch).
+
+    Returns
+    -------
+    str
+        ``figures/name``, relative to ``out_dir``.
+    """
     rel = Path("figures") / name
     with atomic_path(Path(out_dir) / rel, suffix=".png") as tmp:
         fig.savefig(tmp, format="png", dpi=dpi)

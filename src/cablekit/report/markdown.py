@@ -21,6 +21,16 @@ def slugify(text: str) -> str:
 
     >>> slugify("Errata of the paper (what we use instead)")
     'errata-of-the-paper-what-we-use-instead'
+
+    Parameters
+    ----------
+    text : str
+        A heading.
+
+    Returns
+    -------
+    str
+        ``section`` when nothing is left.
     """
     s = unicodedata.normalize("NFKD", text).encode("ascii", "ignore").decode("ascii")
     s = re.sub(r"[^\w\s-]", "", s.lower())

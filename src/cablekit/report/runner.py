@@ -113,7 +113,17 @@ class Stage:
 def run_stages(
     stages: list[Stage], context: Context, *, progress: bool | None = None
 ) -> list[StageResult]:
-    """Run every stage; return their results in order (failures included)."""
+    """Run every stage; return their results in order (failures included).
+
+    Parameters
+    ----------
+    stages : list of Stage
+        The stages, in order.
+    context : Context
+        What they share: the output folder, the mode and earlier stages' results.
+    progress : bool, optional
+        Show a progress bar (default: when the output is a terminal).
+    """
     results = []
     bar = ProgressBar(
         "reproduce", len(stages), unit="stages", enabled=progress, transient=False, elapsed=True

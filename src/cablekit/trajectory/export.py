@@ -137,7 +137,17 @@ _PREFIX_UNITS = (
 
 
 def column_units(names) -> dict[str, str]:
-    """The unit of each export column name."""
+    """The unit of each export column name.
+
+    Parameters
+    ----------
+    names : iterable of str
+        Export column names (:func:`profile_columns`).
+
+    Returns
+    -------
+    dict of str -> str
+    """
     out = {}
     for n in names:
         if n in _UNITS:
@@ -154,6 +164,13 @@ def column_units(names) -> dict[str, str]:
 
 def profile_columns(profile, *, rates: bool = False) -> dict[str, np.ndarray]:
     """The export table of a :class:`~cablekit.trajectory.JointSpaceProfile`.
+
+    Parameters
+    ----------
+    profile : JointSpaceProfile
+        A profile of a robot with a drum radius.
+    rates : bool
+        Add the cable and motor rates and accelerations (module docstring).
 
     Returns
     -------
@@ -246,6 +263,15 @@ def matlab_name(name: str) -> str:
     start with a letter gets ``c_`` in front. A longer result keeps its first 24 characters
     and ends with ``_`` and 6 hexadecimal digits of a hash of the whole name, so it stays
     the same from run to run and differs between names that share their first characters.
+
+    Parameters
+    ----------
+    name : str
+        A column name.
+
+    Returns
+    -------
+    str
     """
     import unicodedata
 
@@ -273,6 +299,16 @@ def matlab_fields(names) -> dict[str, str]:
     deterministically: a name that is valid as it is keeps its field, then the first in
     order; each later one gets the hash ending of :func:`matlab_name` (salted again until
     it is free).
+
+    Parameters
+    ----------
+    names : iterable of str
+        Column names.
+
+    Returns
+    -------
+    dict of str -> str
+        The field of each name, in the order of ``names``.
     """
     names = list(names)
     fields: dict[str, str] = {}
@@ -321,6 +357,24 @@ def write_mat(
 
     The field names come from :func:`matlab_fields`; the cell ``columns`` gives, row by row,
     each column's name and its field (``{name, field}``, n x 2).
+
+    Parameters
+    ----------
+    path : path-like
+        The output ``.mat`` file.
+    cols : dict of str -> array_like, shape (T,)
+        The columns (:func:`profile_columns`), in order.
+    robot : str
+        The robot's name.
+    rate_hz : float, optional
+        The sample rate (Hz), NaN in the file when not given.
+    force : bool
+        Replace an existing trajectory MAT file.
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     from scipy.io import savemat
 
@@ -346,7 +400,26 @@ def write_mat(
 def write_json(
     path, cols: dict, *, robot: str = "", summary: dict | None = None, force: bool = False
 ) -> Path:
-    """Write columns, units and an optional summary as JSON, atomically."""
+    """Write columns, units and an optional summary as JSON, atomically.
+
+    Parameters
+    ----------
+    path : path-like
+        The output file.
+    cols : dict of str -> array_like, shape (T,)
+        The columns (:func:`profile_columns`), in order.
+    robot : str
+        The robot's name.
+    summary : dict, optional
+        Added as ``summary``.
+    force : bool
+        Replace an existing trajectory JSON file.
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     data = {}
     for c, v in cols.items():
         v = np.asarray(v, dtype=float)

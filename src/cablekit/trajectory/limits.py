@@ -115,7 +115,23 @@ def violations_above(quantity, names, t, values, limit, *, absolute: bool = Fals
 
 
 def violations_below(quantity, names, t, values, limit) -> list[dict]:
-    """Records where ``values`` (T, c) fall below ``limit`` (c,)."""
+    """Records where ``values`` (T, c) fall below ``limit`` (c,).
+
+    Parameters
+    ----------
+    quantity : str
+    names : sequence of str, length c
+    t : ndarray (T,)
+        Sample times (s).
+    values : ndarray (T, c)
+    limit : ndarray (c,)
+        -inf means no limit.
+
+    Returns
+    -------
+    list of dict
+        Violation records (module docstring), one per column that breaks its limit.
+    """
     values = np.asarray(values, dtype=float)
     limit = np.broadcast_to(np.asarray(limit, dtype=float), values.shape[-1:])
     if values.size == 0 or float(values.min()) >= float(limit.max()) - LIMIT_TOLERANCE:
@@ -127,7 +143,28 @@ def violations_below(quantity, names, t, values, limit) -> list[dict]:
 
 
 def flag(quantity, name, t, mask, values=None, limit=float("nan")) -> list[dict]:
-    """One record for a boolean condition ``mask`` (T,), or none."""
+    """One record for a boolean condition ``mask`` (T,), or none.
+
+    Parameters
+    ----------
+    quantity : str
+        What is flagged (:data:`QUANTITIES`).
+    name : str
+        The branch, drum, motor or axis concerned ('' for a whole-pose condition).
+    t : ndarray (T,)
+        Sample times (s).
+    mask : array_like of bool, shape (T,)
+        Where the condition holds.
+    values : array_like, shape (T,), optional
+        The value reported at the first sample flagged (NaN without).
+    limit : float
+        The limit reported (NaN without).
+
+    Returns
+    -------
+    list of dict
+        One violation record, or none when ``mask`` is all false.
+    """
     mask = np.asarray(mask, dtype=bool)
     if not mask.any():
         return []

@@ -151,6 +151,14 @@ class Reconstruction(Result):
 def read_motor_log(path, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
     """Read a motor-angle log (CSV).
 
+    Parameters
+    ----------
+    path : path-like
+        A CSV file with a ``t`` column (s, increasing) and, per motor ``n``, its angle (rad)
+        in the column ``motor_<n>`` or ``<n>``.
+    robot : Robot
+        Its motor names, for the columns.
+
     Returns
     -------
     t : ndarray (T,)

@@ -138,6 +138,8 @@ def waypoints_from_table(
         For error messages.
     first_line : int, optional
         File line of the first waypoint (errors then cite lines, else waypoint indices).
+    name : str
+        The trajectory's name.
     robot, euler, degrees
         As :func:`load_waypoints`.
     """

@@ -39,7 +39,17 @@ __all__ = [
 
 
 def scene_html(scene: Scene) -> str:
-    """One self-contained HTML page of the scene (see :mod:`cablekit.viewer.render`)."""
+    """One self-contained HTML page of the scene (see :mod:`cablekit.viewer.render`).
+
+    Parameters
+    ----------
+    scene : Scene
+        What to draw (:func:`build_scene`).
+
+    Returns
+    -------
+    str
+    """
 
     return _html(scene)
 
@@ -49,6 +59,19 @@ def write_html(scene: Scene, path, *, force: bool = False):
 
     ``force`` replaces a view written earlier by cablekit; anything else at ``path`` is
     refused (see :func:`cablekit.fileio.check_output`).
+
+    Parameters
+    ----------
+    scene : Scene
+        What to draw (:func:`build_scene`).
+    path : path-like
+        The HTML file.
+    force : bool
+        Replace a view written earlier by cablekit.
+
+    Returns
+    -------
+    Path
     """
 
     return _write(scene, path, force=force)

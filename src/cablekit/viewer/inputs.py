@@ -37,6 +37,13 @@ def read_trajectory(path, robot=None) -> dict:
     time series ``cablekit simulate`` writes have both). Other columns are ignored, so the
     tables ``cablekit trajectory`` writes can be read as they are.
 
+    Parameters
+    ----------
+    path : path-like
+        A CSV table (columns above).
+    robot : Robot, optional
+        Its cable names, for the ``tension_<cable>`` columns; without it tensions are not read.
+
     Returns
     -------
     dict with ``t`` (T,), ``position`` (T, 3), ``alpha`` (T,), ``notes`` (list of str:
@@ -95,7 +102,19 @@ WORKSPACE_SUFFIXES = (".nc", ".zarr", ".npz")
 
 
 def read_workspace(path):
-    """Read a saved workspace (see :func:`_read_workspace`); errors start with --workspace."""
+    """Read a saved workspace (see :func:`_read_workspace`); errors start with --workspace.
+
+    Parameters
+    ----------
+    path : path-like
+        A NetCDF file (``*.nc``), a Zarr store (``*.zarr``) or a NumPy ``.npz``, as
+        :func:`_read_workspace` reads them.
+
+    Returns
+    -------
+    WorkspaceResult or dict
+        Either is accepted by :func:`cablekit.viewer.workspace_samples`.
+    """
     try:
         return _read_workspace(path)
     except InputFileError as exc:

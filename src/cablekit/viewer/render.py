@@ -64,7 +64,17 @@ NOTES_ID = "cablekit-notes"
 
 
 def legend_name(node: Node) -> str:
-    """The legend text of a node, for people (``exit points``, not ``exit_points``)."""
+    """The legend text of a node, for people (``exit points``, not ``exit_points``).
+
+    Parameters
+    ----------
+    node : Node
+        A node of a scene.
+
+    Returns
+    -------
+    str
+    """
     return LEGEND_NAMES.get(node.name, node.name.replace("_", " "))
 
 
@@ -167,7 +177,17 @@ def _frame_title(scene: Scene, k: int) -> str:
 
 
 def scene_figure(scene: Scene):
-    """The plotly Figure of a scene (frames, play/pause and slider when animated)."""
+    """The plotly Figure of a scene (frames, play/pause and slider when animated).
+
+    Parameters
+    ----------
+    scene : Scene
+        What to draw (:func:`cablekit.viewer.build_scene`).
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+    """
     go = require("plotly.graph_objects", feature="the 3-D viewer", extra="viewer")
     traces = [_trace(go, n, 0, full=True) for n in scene.nodes]
     b = scene.bounds
@@ -289,7 +309,18 @@ def scene_figure(scene: Scene):
 
 
 def scene_html(scene: Scene) -> str:
-    """The scene as one self-contained HTML page (plotly.js embedded)."""
+    """The scene as one self-contained HTML page (plotly.js embedded).
+
+    Parameters
+    ----------
+    scene : Scene
+        What to draw (:func:`cablekit.viewer.build_scene`).
+
+    Returns
+    -------
+    str
+        The HTML page, with plotly.js and the scene's notes.
+    """
     pio = require("plotly.io", feature="the 3-D viewer", extra="viewer")
     fig = scene_figure(scene)
     body = pio.to_html(

@@ -214,10 +214,15 @@ def evaluate_workspace(
         A set of orientations: a position is inside when it is inside for all of them.
     rpy : array_like, shape (3,) or (r, 3), optional
         The same, as roll-pitch-yaw angles (rad).
-    condition, model, characteristic_length, margins, condition_number : optional
+    condition, model, margins, condition_number : optional
+        The fields of :class:`WorkspaceOptions`.
+    characteristic_length : float, optional
+        L (m) of the capacity margin's metric (:class:`WorkspaceOptions`).
+    check_interference, exclude_interference, lock_rank : bool, optional
         The fields of :class:`WorkspaceOptions` (``check_interference`` is its
-        ``interference``; ``exclude_interference``, ``lock_rank``, ``cable_model`` and
-        ``sag_solve`` likewise). ``cable_model`` defaults to the robot's
+        ``interference``).
+    cable_model, sag_solve : str, optional
+        The fields of :class:`WorkspaceOptions`. ``cable_model`` defaults to the robot's
         (``statics.cable_model``); with ``catenary`` the positions are tested with sagging
         cables (:mod:`cablekit.workspace.sag`, ``sag_solve`` ``approximate`` or
         ``exact``), chunk by chunk like the straight test, and the result holds the
@@ -393,6 +398,30 @@ def compute_workspace(
     arrays or None, ``executor`` an :class:`InProcess` or :class:`DaskExecutor` (default in
     this process), ``store`` a :class:`ZarrStore` or None, ``request`` how the grid was
     asked for (for the budget's message).
+
+    Parameters
+    ----------
+    robot : Robot
+    grid : Grid
+        The grid of positions (:func:`cablekit.workspace.grid.make_grid`).
+    wrenches : WrenchSet, optional
+        The added wrenches (:func:`evaluate_workspace`).
+    options : WorkspaceOptions, optional
+        The condition and what is computed (:func:`evaluate_workspace`).
+    rotations : list of ndarray, shape (3, 3), optional
+        A set of orientations: a position is inside when it is inside for all of them.
+    executor : InProcess or DaskExecutor, optional
+        Where the chunks run (default in this process).
+    store : ZarrStore, optional
+        Write a Zarr store chunk by chunk.
+    progress : bool, callable or None
+        As :func:`evaluate_workspace`.
+    keep : bool
+        Keep the per-point fields in memory (:func:`evaluate_workspace`).
+    budget : Budget, optional
+        Limits of the work (:func:`evaluate_workspace`).
+    request : str, optional
+        How the grid was asked for, in the budget's message.
     """
     wrenches = WrenchSet() if wrenches is None else wrenches
     options = WorkspaceOptions() if options is None else options

@@ -242,7 +242,20 @@ def job_fields(
 
 
 def evaluate_job(job: ChunkJob, positions) -> dict:
-    """Evaluate a :class:`ChunkJob` at positions (N, 3): reason (N,) int8 and the fields."""
+    """Evaluate a :class:`ChunkJob` at positions (N, 3): reason (N,) int8 and the fields.
+
+    Parameters
+    ----------
+    job : ChunkJob
+        The problems, the sag test and the fields to compute.
+    positions : array_like, shape (N, 3)
+        Positions P (m).
+
+    Returns
+    -------
+    dict of str -> ndarray, shape (N,)
+        ``reason`` and the job's fields.
+    """
     res = None
     if job.sag is not None:
         res = evaluate_sag_job(job.sag, positions)
@@ -336,7 +349,18 @@ def _tcp_address(scheduler: str) -> str:
 
 @contextlib.contextmanager
 def open_client(scheduler: str | None):
-    """A Dask client for a scheduler string (None: no client, in-process)."""
+    """A Dask client for a scheduler string (None: no client, in-process).
+
+    Parameters
+    ----------
+    scheduler : str or None
+        ``'local:N'`` (a local cluster of N processes) or ``'tcp://HOST:PORT'``.
+
+    Returns
+    -------
+    context manager
+        Yields the ``dask.distributed.Client``, or None; closes what it opened.
+    """
     kind, arg = _parse_scheduler(scheduler)
     if kind is None:
         yield None

@@ -165,6 +165,15 @@ def boundary_mesh(result: WorkspaceResult, *, field: str = "margin", level: floa
     The field is padded with an outside value so that the surface is closed at the grid's
     faces; non-finite values (singular poses) count as outside.
 
+    Parameters
+    ----------
+    result : WorkspaceResult
+        A workspace on a grid.
+    field : str
+        The margin field; the mask when the result does not hold it.
+    level : float
+        The iso-value (0: the boundary of the positive margin).
+
     Returns
     -------
     vertices : ndarray (V, 3) (m)

@@ -96,7 +96,19 @@ class DaskExecutor:
 
 
 def executor_for(scheduler: str | None = None, client=None):
-    """The executor of the ``scheduler`` / ``client`` flags (None, ``local``: in process)."""
+    """The executor of the ``scheduler`` / ``client`` flags (None, ``local``: in process).
+
+    Parameters
+    ----------
+    scheduler : str, optional
+        ``'local:N'`` or ``'tcp://HOST:PORT'``; None or ``local``: in this process.
+    client : dask.distributed.Client, optional
+        An existing client (not with ``scheduler``).
+
+    Returns
+    -------
+    InProcess or DaskExecutor
+    """
     if client is not None and scheduler is not None:
         raise InputError("give scheduler or client, not both")
     if client is not None:
@@ -143,6 +155,16 @@ def progress_factory(progress):
     ``True``, ``False`` or None (on a terminal only) give a :class:`ProgressBar` of grid
     points; a callable is used as the factory itself (it gets the number of points to do and
     returns a context manager with ``advance(n)``).
+
+    Parameters
+    ----------
+    progress : bool, callable or None
+        As above.
+
+    Returns
+    -------
+    callable
+        ``total -> progress bar``.
     """
     if progress is None or isinstance(progress, bool):
         return lambda total: ProgressBar("workspace", total, unit="points", enabled=progress)

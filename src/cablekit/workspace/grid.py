@@ -359,6 +359,8 @@ def grid_shape(
         One step for every axis, or one per axis (m). Not with ``points``.
     points : sequence of 3 int, optional
         Points per axis, end points included (``numpy.linspace``).
+    names : tuple of str
+        The names of ``bounds`` and ``step`` in messages.
 
     Returns
     -------

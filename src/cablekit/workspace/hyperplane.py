@@ -63,6 +63,8 @@ def facets(W, lo, hi, *, tol: float = RANK_TOLERANCE):
     ----------
     W : array_like, shape (n, m)
     lo, hi : array_like, shape (m,)
+    tol : float
+        Relative rank tolerance of the column subsets (:data:`RANK_TOLERANCE`).
 
     Returns
     -------
@@ -170,6 +172,10 @@ def vertex_margins(W, lo, hi, required, *, moment_rows, length: float = 1.0):
     W : array_like, shape (N, n, n)
     lo, hi : array_like, shape (n,)
     required : array_like, shape (K, n)
+    moment_rows : array_like of bool, shape (n,)
+        Which rows of W are moments, as :func:`hyperplane_margins`.
+    length : float
+        Characteristic length L (m).
 
     Returns
     -------
@@ -209,6 +215,23 @@ def lp_feasible(W, lo, hi, required, *, torque_matrix=None, torque_limit=None) -
 
     Every required wrench must be reachable: ``W tau = w^(k)``, ``lo <= tau <= hi`` (and
     ``|G tau| <= torque_limit`` when given), each tested with ``scipy.optimize.linprog``.
+
+    Parameters
+    ----------
+    W : array_like, shape (n, m)
+        Wrench matrix of the pose.
+    lo, hi : array_like, shape (m,)
+        Tension limits (N).
+    required : array_like, shape (K, n)
+        The wrenches that must be reachable (N, N m).
+    torque_matrix : array_like, shape (k, m), optional
+        Motor torque per tension (N m / N).
+    torque_limit : array_like, shape (k,), optional
+        Motor torque limits (N m), inf for none.
+
+    Returns
+    -------
+    bool
     """
     from scipy.optimize import linprog
 

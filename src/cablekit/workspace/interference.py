@@ -155,6 +155,18 @@ def segment_distance(p0, p1, q0, q1) -> np.ndarray:
 
     The closest-point method of Ericson (Real-Time Collision Detection, 2005, sec. 5.1.9),
     with the parallel and point-segment cases handled.
+
+    Parameters
+    ----------
+    p0, p1 : array_like, shape (..., 3)
+        Ends of the first segments (m).
+    q0, q1 : array_like, shape (..., 3)
+        Ends of the second segments (m).
+
+    Returns
+    -------
+    ndarray, shape (...)
+        m.
     """
     p0, p1, q0, q1 = (np.asarray(a, dtype=float) for a in (p0, p1, q0, q1))
     d1 = p1 - p0
@@ -212,6 +224,8 @@ def interference(robot: Robot, positions, rotation=None, *, chunk: int = 65536):
     positions : array_like, shape (N, 3) (m)
     rotation : array_like, shape (3, 3), optional
         Fixed platform orientation (default I).
+    chunk : int
+        Positions per block (memory).
 
     Returns
     -------

@@ -30,6 +30,12 @@ def condition_numbers(problem: WorkspaceProblem, positions, *, chunk: int = 6553
     ----------
     problem : WorkspaceProblem
     positions : array_like, shape (N, 3) (m)
+    chunk : int
+        Positions per block (memory).
+
+    Returns
+    -------
+    ndarray, shape (N,)
     """
     P = np.asarray(positions, dtype=float)
     out = np.empty(len(P))
@@ -110,7 +116,20 @@ def orientation_lock_rank(robot: Robot, positions, *, tol: float = LOCK_TOLERANC
 
 
 def bounding_box(mask, x, y, z) -> np.ndarray | None:
-    """[min, max] of the grid coordinates of True points per axis, shape (3, 2), or None."""
+    """[min, max] of the grid coordinates of True points per axis, shape (3, 2), or None.
+
+    Parameters
+    ----------
+    mask : ndarray of bool, shape (nx, ny, nz)
+        The points inside.
+    x, y, z : ndarray, shape (nx,), (ny,), (nz,)
+        The grid's axes (m).
+
+    Returns
+    -------
+    ndarray, shape (3, 2), or None
+        m; None when no point is inside.
+    """
     if not mask.any():
         return None
     out = []

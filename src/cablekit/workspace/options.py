@@ -28,7 +28,18 @@ SAG_SOLVES = ("approximate", "exact")
 
 def default_gamma(robot) -> tuple[float, float]:
     """The pulley moment interval used when none is given: :data:`PAPER_GAMMA` for a robot
-    with a cable loop, ``(0, 0)`` without one (N m)."""
+    with a cable loop, ``(0, 0)`` without one (N m).
+
+    Parameters
+    ----------
+    robot : Robot
+        With or without a cable loop.
+
+    Returns
+    -------
+    tuple of float
+        ``(gamma_min, gamma_max)`` (N m).
+    """
     return PAPER_GAMMA if robot.has_loop else (0.0, 0.0)
 
 

@@ -84,7 +84,18 @@ def cables_phrase(result) -> str:
 
 
 def field_dtype(name: str):
-    """NumPy dtype of an optional per-point field."""
+    """NumPy dtype of an optional per-point field.
+
+    Parameters
+    ----------
+    name : str
+        A field name (:data:`OPTIONAL_FIELDS`).
+
+    Returns
+    -------
+    numpy dtype
+        uint64 for the bit masks, int8 for the lock rank, float32 otherwise.
+    """
     if name in BIT_FIELDS:
         return np.uint64
     if name in INT_FIELDS:

@@ -46,12 +46,38 @@ __all__ = [
 
 
 def partial_path(path) -> Path:
+    """Where a store is written until it is complete (``NAME.partial`` beside it).
+
+    Parameters
+    ----------
+    path : path-like
+        The store's path.
+
+    Returns
+    -------
+    Path
+    """
     path = Path(path)
     return path.with_name(path.name + ".partial")
 
 
 def fingerprint(problem, grid: Grid, meta: dict) -> str:
-    """A hash of everything that determines a store's content."""
+    """A hash of everything that determines a store's content.
+
+    Parameters
+    ----------
+    problem : WorkspaceProblem
+        The compiled condition (its arrays, condition and length).
+    grid : Grid
+        The grid (bounds, step, chunks).
+    meta : dict
+        The settings stored with the result.
+
+    Returns
+    -------
+    str
+        32 hexadecimal digits.
+    """
     h = hashlib.sha256()
     for name in (
         "exit_points",
@@ -262,6 +288,15 @@ def foreign_entries(store: Path) -> list[str]:
 
     A Zarr v3 group holds its ``zarr.json`` and one folder per array, each with its own
     ``zarr.json``; anything else was put there by someone else.
+
+    Parameters
+    ----------
+    store : Path
+        A Zarr store (folder).
+
+    Returns
+    -------
+    list of str
     """
     out = []
     for e in os.scandir(store):
@@ -274,7 +309,15 @@ def foreign_entries(store: Path) -> list[str]:
 
 
 def check_replaceable(path: Path, label: str = "store") -> None:
-    """Refuse to replace a store that holds files Zarr did not write (they would be lost)."""
+    """Refuse to replace a store that holds files Zarr did not write (they would be lost).
+
+    Parameters
+    ----------
+    path : Path
+        An existing store (a folder) or anything else (not checked).
+    label : str
+        The argument's name in the error.
+    """
     if os.path.isdir(path) and not os.path.islink(path):
         extra = foreign_entries(path)
         if extra:
@@ -311,6 +354,20 @@ def save_result(result: WorkspaceResult, path, *, force: bool = False) -> Path:
 
     An existing store or NetCDF file is replaced only with ``force``, and only when cablekit
     wrote it (see :func:`cablekit.fileio.check_output`).
+
+    Parameters
+    ----------
+    result : WorkspaceResult
+        The result to write.
+    path : path-like
+        ``*.zarr`` (a folder) or ``*.nc``.
+    force : bool
+        Replace a store or NetCDF file written earlier by cablekit.
+
+    Returns
+    -------
+    Path
+        ``path``.
     """
     path = Path(path)
     if path.suffix == ".nc":
@@ -346,7 +403,17 @@ def save_result(result: WorkspaceResult, path, *, force: bool = False) -> Path:
 
 
 def load_result(path) -> WorkspaceResult:
-    """Read a workspace store (``*.zarr``) or NetCDF file written by cablekit."""
+    """Read a workspace store (``*.zarr``) or NetCDF file written by cablekit.
+
+    Parameters
+    ----------
+    path : path-like
+        A ``*.zarr`` store or ``*.nc`` file.
+
+    Returns
+    -------
+    WorkspaceResult
+    """
     xr = require("xarray", feature="WorkspaceResult.load", extra="store")
     path = Path(path)
     if not path.exists():
