@@ -350,6 +350,16 @@ def radius_for_reachability(robot: Robot) -> np.ndarray:
     the same unknown radius r, and the reachability residual ``r (theta - T L theta)`` with
     ``theta = delta_rho / r`` is ``delta_rho - T L delta_rho`` whatever r is: computed with
     r = 1, it is exact. The angles computed with it are not returned.
+
+    Parameters
+    ----------
+    robot : Robot
+        With or without a drum radius.
+
+    Returns
+    -------
+    ndarray, shape (d,)
+        m.
     """
     return robot.drum_radius if robot.has_drum_radius else np.ones(robot.n_drums)
 

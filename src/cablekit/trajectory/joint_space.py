@@ -85,7 +85,17 @@ BACKENDS = ("numba", "numpy")
 
 def profile_bytes(robot: Robot) -> int:
     """Memory of one sample of a :class:`JointSpaceProfile` (the sample, the branch, drum
-    and motor profiles, tensions, torques, the external wrench; bytes)."""
+    and motor profiles, tensions, torques, the external wrench; bytes).
+
+    Parameters
+    ----------
+    robot : Robot
+        Its numbers of cables and motors and its motion.
+
+    Returns
+    -------
+    int
+    """
     m, k, n = robot.n_cables, robot.n_motors, 6
     # A rotating platform: the rotation and its rates, and the (T, m, 3) anchor motions.
     rotating = 15 + 9 * m if robot.motion in ("spatial", "planar") else 0

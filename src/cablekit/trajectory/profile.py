@@ -255,6 +255,16 @@ def check_limits(profile: JointSpaceProfile) -> list[dict]:
     ``robot.frame_bounds``), degenerate branches, cable speeds, the
     transmission's reachability, motor speeds and, with tensions, equilibrium, tension
     bounds and motor torques.
+
+    Parameters
+    ----------
+    profile : JointSpaceProfile
+        The profile to check (its robot gives the limits).
+
+    Returns
+    -------
+    list of dict
+        Violation records (:mod:`.limits`), by first time, quantity and name.
     """
     r = profile.robot
     t = profile.sample.t

@@ -142,6 +142,15 @@ def pointer_length(robot: Robot) -> float:
 
     The real pulley (r_p = 4 cm on the CDSMG) is hard to see in a 4 m frame, so the pointer is
     drawn at 40 % of the platform's smaller half-width when that is longer than r_p.
+
+    Parameters
+    ----------
+    robot : Robot
+        Its pulley radius and platform box.
+
+    Returns
+    -------
+    float
     """
     half = 0.5 * float(np.min(robot.box_size[:2])) if np.all(robot.box_size[:2] > 0) else 0.0
     return max(robot.pulley_radius, 0.4 * half)
