@@ -8,6 +8,8 @@ objects with a status.
 
 from __future__ import annotations
 
+import importlib
+
 
 class CablekitError(Exception):
     """Base class of every error raised by cablekit."""
@@ -107,8 +109,6 @@ class MissingExtraError(CablekitError, ImportError):
 
 def require(module: str, *, feature: str, extra: str):
     """Import an optional module or raise :class:`MissingExtraError` naming the extra."""
-    import importlib
-
     try:
         return importlib.import_module(module)
     except ImportError as exc:  # pragma: no cover - exercised only without the extra

@@ -82,6 +82,7 @@ def solve_distribution(W, w, lo, hi, method, G, tlim, *, compiled: bool):
         return tau, code
     if compiled:
         # The kernels test each pose for non-finite numbers and singularity themselves.
+        # Imported here: Numba's import is paid by the first compiled call.
         from .kernels.batch import SOLVE, solve_batch
         from .kernels.solve import METHODS
 

@@ -6,6 +6,8 @@ radians, batch axes first: rotations ``(..., 3, 3)``, angle triples ``(..., 3)``
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 from .errors import InputError, ShapeError
@@ -341,8 +343,6 @@ def euler_from_rotation(R, sequence: str = "xyz") -> np.ndarray:
     -------
     ndarray, shape (..., 3)
     """
-    import warnings
-
     from scipy.spatial.transform import Rotation
 
     sequence = check_euler_sequence(sequence, "sequence")

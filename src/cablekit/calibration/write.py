@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 
 from ..design.optimize import _base_yaml
@@ -201,8 +204,6 @@ def write_report(result: CalibrationResult, folder, *, tilt: dict | None = None)
     -------
     list of pathlib.Path
     """
-    from pathlib import Path
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     out = [result.save(folder) / "result.json"]
@@ -239,8 +240,6 @@ def write_report(result: CalibrationResult, folder, *, tilt: dict | None = None)
             hint = f" ({u['hint']})" if u.get("hint") else ""
             lines.append(f"- singular value {u['singular_value']:.2g}: {combo}{hint}")
     if tilt is not None:
-        import json
-
         lines += [
             "",
             "| tilt error vs the IMU (deg) | nominal | calibrated |",

@@ -7,6 +7,8 @@ modules do not. Settings per mode are in :data:`SETTINGS`.
 
 from __future__ import annotations
 
+from dataclasses import asdict
+
 import numpy as np
 
 from ..model.io import load_robot
@@ -389,8 +391,6 @@ def _profile_figure(ctx, prof, name) -> str:
 
 # ---------------------------------------------------------------------------- tilt
 def run_tilt(ctx: Context) -> StageOutput:
-    from dataclasses import asdict
-
     traj = reference_trajectory()
     dur = ctx.settings["simulation_duration_s"]  # None: the whole trajectory
     rate = ctx.settings["simulation_output_rate_hz"]

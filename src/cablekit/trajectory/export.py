@@ -65,9 +65,11 @@ allows (an existing table is replaced only with ``force``, when cablekit wrote i
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import re
+import unicodedata
 from pathlib import Path
 
 import numpy as np
@@ -273,8 +275,6 @@ def matlab_name(name: str) -> str:
     -------
     str
     """
-    import unicodedata
-
     ascii_ = unicodedata.normalize("NFKD", name.replace("'", "p"))
     ascii_ = "".join(ch for ch in ascii_ if not unicodedata.combining(ch))
     out = re.sub(r"[^0-9A-Za-z_]", "_", ascii_)
@@ -286,8 +286,6 @@ def matlab_name(name: str) -> str:
 
 
 def _digest(name: str, salt: int = 0) -> str:
-    import hashlib
-
     return hashlib.sha256(f"{salt}:{name}".encode()).hexdigest()[:6]
 
 

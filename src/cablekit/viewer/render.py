@@ -7,6 +7,7 @@ one trace whose coordinates (and colour values) the frames replace.
 
 from __future__ import annotations
 
+from html import escape
 from pathlib import Path
 
 import numpy as np
@@ -340,8 +341,6 @@ def scene_html(scene: Scene) -> str:
         "<head>", f'<head>\n    <meta name="generator" content="cablekit {__version__}" />', 1
     )
     if scene.notes:
-        from html import escape
-
         notes = "; ".join(escape(n) for n in scene.notes)
         body = body.replace(
             "<body>",

@@ -16,6 +16,7 @@ from __future__ import annotations
 import contextlib
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
+from urllib.parse import urlsplit
 
 import numpy as np
 
@@ -329,8 +330,6 @@ def _parse_scheduler(scheduler: str | None):
 
 def _tcp_address(scheduler: str) -> str:
     """``tcp://HOST:PORT`` checked before Dask sees it (Dask's own errors are tracebacks)."""
-    from urllib.parse import urlsplit
-
     expected = (
         f"{label('scheduler')}: expected 'tcp://HOST:PORT' (a port from 1 to 65535), "
         f"got {scheduler!r}"
