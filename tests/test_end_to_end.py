@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy import sparse
 from scipy.optimize import linprog
 
 import cablekit as ck
@@ -120,21 +121,24 @@ def _assert_least_norm(W, w, tau, lo, hi, tol=1e-7):
 
 def _lp_margin(W, wrenches, lo, hi):
     """The largest t such that every wrench of ``wrenches`` is balanced by tensions in
-    [lo + t, hi - t] (each wrench by its own tensions): one LP per wrench, the smallest t."""
-    n = W.shape[1]
-    worst = np.inf
-    for w in wrenches:
-        # variables (tau, t): maximise t; W tau = -w; tau - t >= lo; tau + t <= hi.
-        c = np.zeros(n + 1)
-        c[-1] = -1.0
-        A_ub = np.vstack(
-            [np.hstack([-np.eye(n), np.ones((n, 1))]), np.hstack([np.eye(n), np.ones((n, 1))])]
-        )
-        b_ub = np.concatenate([-lo, hi])
-        A_eq = np.hstack([W, np.zeros((W.shape[0], 1))])
-        res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=-w, bounds=[(None, None)] * (n + 1))
-        worst = min(worst, -res.fun if res.status == 0 else -np.inf)
-    return worst
+    [lo + t, hi - t] (each wrench by its own tensions), -inf where there is none.
+
+    One LP over a copy of the tensions per wrench and the common t: maximise t subject to
+    W tau_k = -w_k and lo + t <= tau_k <= hi - t for every k. The t that wrench k admits
+    alone form a half-line (-inf, t_k] (a smaller t only widens the box), so the optimum is
+    the smallest t_k, the margin of the wrench LPs one by one."""
+    r, n = W.shape
+    k = len(wrenches)
+    c = np.zeros(k * n + 1)
+    c[-1] = -1.0  # variables (tau_1, ..., tau_k, t): maximise t
+    eye, ones = sparse.identity(k * n, format="csr"), sparse.csr_matrix(np.ones((k * n, 1)))
+    A_ub = sparse.vstack([sparse.hstack([-eye, ones]), sparse.hstack([eye, ones])], format="csr")
+    b_ub = np.concatenate([np.tile(-lo, k), np.tile(hi, k)])
+    A_eq = sparse.hstack([sparse.block_diag([W] * k), sparse.csr_matrix((k * r, 1))], format="csr")
+    b_eq = -np.concatenate(wrenches)
+    free = [(None, None)] * (k * n + 1)
+    res = linprog(c, A_ub=A_ub, b_ub=b_ub, A_eq=A_eq, b_eq=b_eq, bounds=free)
+    return -res.fun if res.status == 0 else -np.inf
 
 
 @pytest.fixture(params=sorted(CASES), ids=str)
@@ -171,6 +175,44 @@ def test_statics_is_the_least_norm_solution(case):
     w = _gravity_wrench(robot, R)[list(robot.wrench_rows())]
     lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
     _assert_least_norm(W, w, np.asarray(res.tensions), lo, hi)
+
+
+def test_the_joint_lp_is_the_smallest_of_the_lps_one_wrench_at_a_time(case):
+    """The reference margin of the workspace test, one LP for all wrenches, against one LP per
+    wrench (the smallest t), at points inside and outside."""
+    name, robot, c = case
+    rows = list(robot.wrench_rows())
+    lo, hi = robot.tension_limits[:, 0], robot.tension_limits[:, 1]
+    b = np.reshape(c["bounds"], (3, 2))
+    rng = np.random.default_rng(7)
+    R = np.eye(3)
+    signs = set()
+    for p in rng.uniform(b[:, 0], b[:, 1], size=(6, 3)):
+        W = _wrench_matrix(robot, p, R)
+        wg = _gravity_wrench(robot, R)[rows]
+        size = np.abs(wg).max()  # the weight (N)
+        wrenches = [wg + s * size * rng.uniform(-1, 1, len(rows)) for s in (0, 0.1, 0.3, 10)]
+        one_by_one = []
+        for w in wrenches:
+            # variables (tau, t): maximise t; W tau = -w; tau - t >= lo; tau + t <= hi.
+            n = W.shape[1]
+            cost = np.zeros(n + 1)
+            cost[-1] = -1.0
+            A_ub = np.block([[-np.eye(n), np.ones((n, 1))], [np.eye(n), np.ones((n, 1))]])
+            A_eq = np.hstack([W, np.zeros((W.shape[0], 1))])
+            res = linprog(
+                cost, A_ub, np.concatenate([-lo, hi]), A_eq, -w, bounds=[(None, None)] * (n + 1)
+            )
+            one_by_one.append(-res.fun if res.status == 0 else -np.inf)
+        for k in (2, 4):  # the weight and a small wrench; then a large one as well
+            want = min(one_by_one[:k])
+            got = _lp_margin(W, wrenches[:k], lo, hi)
+            signs.add(np.sign(want))
+            if np.isinf(want):
+                assert got == want
+            else:
+                assert abs(got - want) <= 1e-9 * max(1.0, abs(want)), (p, got, want)
+    assert {-1, 1} <= signs  # inside and outside (or out of reach) among them
 
 
 @pytest.mark.slow
