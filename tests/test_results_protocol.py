@@ -419,14 +419,12 @@ UNDOCUMENTED = frozenset(
         "cablekit.simulation.dynamics.cable_state",
         "cablekit.simulation.dynamics.energy",
         "cablekit.simulation.dynamics.pose_from_state",
-        "cablekit.simulation.dynamics.quaternion_from_rotation",
         "cablekit.simulation.dynamics.rhs",
         "cablekit.simulation.dynamics.state_from_pose",
         "cablekit.simulation.equilibrium.equilibrium_from_motor_angles",
         "cablekit.simulation.equilibrium.potential_energy",
         "cablekit.simulation.errors_model.distribution",
         "cablekit.simulation.simulator.default_step",
-        "cablekit.simulation.simulator.merge_options",
         "cablekit.simulation.stiffness.mass_matrix",
         "cablekit.workspace.kernels.complements",
         "cablekit.simulation.simulator.run_simulation",
@@ -493,6 +491,13 @@ def test_public_function_rejects_unknown_keywords(name):
 def test_the_top_level_api_is_fully_documented():
     top = {f"{getattr(ck, n).__module__}.{getattr(ck, n).__qualname__}" for n in ck.__all__}
     assert not sorted(top & UNDOCUMENTED)
+
+
+def test_the_exception_lists_name_public_functions():
+    # A renamed or removed function would otherwise stay listed, and its successor would
+    # escape the checks unseen.
+    stale = sorted((UNDOCUMENTED | set(KWARGS_ALLOWED)) - set(FUNCTIONS))
+    assert not stale, f"listed but not a public function: {stale}"
 
 
 def test_the_walk_found_the_api():

@@ -27,7 +27,7 @@ __all__ = [
 ]
 
 
-def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.ndarray | None:
+def pose_rotation(robot: Robot, rotation=None, rpy=None) -> np.ndarray | None:
     """The platform rotation for a pose, or None for the identity (fast path).
 
     Parameters
@@ -38,13 +38,12 @@ def pose_rotation(robot: Robot, rotation=None, rpy=None, batch_shape=()) -> np.n
         Platform orientation (rotation matrices), checked for shape and finiteness.
     rpy : array_like, shape (..., 3), optional
         Roll, pitch, yaw (rad); exclusive with ``rotation``.
-    batch_shape : tuple of int
-        Not read: the rotation keeps the batch shape of ``rotation`` or ``rpy``.
 
     Returns
     -------
     ndarray, shape (..., 3, 3), or None
-        None for no rotation given, or for a single zero ``rpy`` (the identity).
+        The batch shape of ``rotation`` or ``rpy``. None for no rotation given, or for a
+        single zero ``rpy`` (the identity).
     """
     if rotation is not None and rpy is not None:
         raise InputError("give either rotation or rpy, not both")
