@@ -300,15 +300,17 @@ def test_straight_spring_recovered_as_the_cables_lose_their_weight(ipanema):
 
 
 def test_compiled_run_matches_scipy_reference(ipanema):
-    # The compiled RK4 against SciPy's DOP853 on the NumPy right-hand side, undamped (with
-    # damping both engines, straight or catenary, differ by O(h) from the drum rate's jump
-    # at the start, 1e-7 m here: the drive holds still before t0).
-    r = ipanema.replace(damping=np.zeros(8))
-    num = simulate(r, _move(), cable_model="catenary", duration=0.01, dt=5e-4)
-    ref = simulate(r, _move(), cable_model="catenary", duration=0.01, engine="scipy", rtol=1e-8)
+    # The compiled RK4 against SciPy's DOP853 on the NumPy right-hand side, damped (the
+    # drive's rate at t0 is its first sample's, tests/test_simulation_drive.py: held at 0
+    # there, the two differed by O(h), 1e-7 m); the damping (200 N s over 2.5 m) turns the
+    # engines' 1e-6 m/s apart into 1e-4 N.
+    num = simulate(ipanema, _move(), cable_model="catenary", duration=0.01, dt=5e-4)
+    ref = simulate(
+        ipanema, _move(), cable_model="catenary", duration=0.01, engine="scipy", rtol=1e-8
+    )
     assert num.status == ref.status == "ok"
     assert np.abs(num.position - ref.position).max() < 1e-9
-    assert np.abs(num.tensions - ref.tensions).max() < 1e-4
+    assert np.abs(num.tensions - ref.tensions).max() < 1e-3
 
 
 def test_hanging_platform_sits_lower_on_sagging_cables(ipanema):

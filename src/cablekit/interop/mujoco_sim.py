@@ -385,11 +385,11 @@ class _CableLaw:
         dr = self.drive
         n = dr.rho.shape[0]
         x = (t - dr.t0) / dr.dt
-        if x <= 0 or n == 1:
-            return dr.rho[0], np.zeros(self.nt) if x <= 0 else dr.rho_rate[0]
-        if x >= n - 1:
+        if x < 0 or n == 1:
+            return dr.rho[0], np.zeros(self.nt)
+        if x > n - 1:
             return dr.rho[-1], np.zeros(self.nt)
-        k = int(x)
+        k = min(int(x), n - 2)
         u = x - k
         h = dr.dt
         p0, p1 = dr.rho[k], dr.rho[k + 1]

@@ -402,7 +402,10 @@ class Drive:
 
     Between samples the lengths follow a cubic Hermite interpolant of ``rho`` and
     ``rho_rate`` (C1, exact for cubics), so the damping sees a continuous cable speed.
-    Outside ``[t0, t0 + (T - 1) dt]`` the drums hold their end values.
+    Outside ``[t0, t0 + (T - 1) dt]`` the drums hold their end values (rate 0); at the first
+    and the last sample the rate is the sample's (a pre-tensioned drive's first rate is not
+    0: holding it at 0 there would make the first step's damping wrong by an error
+    proportional to the step).
 
     Attributes
     ----------
@@ -451,7 +454,7 @@ class Drive:
             shape = t.shape + self.rho.shape[1:]
             return np.broadcast_to(self.rho[0], shape).copy(), np.zeros(shape)
         x = (t - self.t0) / self.dt
-        before, after = x <= 0, x >= n - 1
+        before, after = x < 0, x > n - 1  # the samples themselves: their rates
         k = np.clip(np.floor(x).astype(int), 0, n - 2)
         u = np.clip(x - k, 0.0, 1.0)[..., None]
         h = self.dt

@@ -53,12 +53,14 @@ def _drive_at(t, t0, dts, rho_s, rate_s, rho, rate):
             rate[i] = 0.0
         return
     x = (t - t0) / dts
-    if x <= 0.0:
+    # Held before the first sample and after the last, but at the samples themselves the
+    # interpolant (their rates): a pre-tensioned drive's first rate is not 0.
+    if x < 0.0:
         for i in range(m):
             rho[i] = rho_s[0, i]
             rate[i] = 0.0
         return
-    if x >= n - 1:
+    if x > n - 1:
         for i in range(m):
             rho[i] = rho_s[n - 1, i]
             rate[i] = 0.0
