@@ -32,7 +32,15 @@ from ..kernels.catenary_pulley import MAX_TANGENT_ITERATIONS, TANGENT_TOLERANCE
 from ..kernels.geometry import length_floor
 from ..kernels.routing import pulley_branch
 from ..kernels.status import Status
-from .kernels import SPEED_LIMIT, STRAIN_LIMIT, _drive_at, _rotation
+from .kernels import (
+    SPEED_LIMIT,
+    STRAIN_LIMIT,
+    _drive_at,
+    _unit_quaternion_matrix,
+    platform_rates,
+    rk4_advance,
+    rk4_stage,
+)
 
 __all__ = ["rhs_catenary", "integrate_catenary"]
 
@@ -202,12 +210,16 @@ def rhs_catenary(y, rho, rate, p, cat, warm, dy, tau, strain, slack, fail):
     radius = cat[3]
     extent = cat[7]
     m = a.shape[0]
-    R = np.empty((3, 3))
-    _rotation(y[3:7], R)
+    nq = math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
+    qw = y[3] / nq
+    qx = y[4] / nq
+    qy = y[5] / nq
+    qz = y[6] / nq
+    R00, R01, R02, R10, R11, R12, R20, R21, R22 = _unit_quaternion_matrix(qw, qx, qy, qz)
     wb0, wb1, wb2 = y[10], y[11], y[12]
-    ww0 = R[0, 0] * wb0 + R[0, 1] * wb1 + R[0, 2] * wb2
-    ww1 = R[1, 0] * wb0 + R[1, 1] * wb1 + R[1, 2] * wb2
-    ww2 = R[2, 0] * wb0 + R[2, 1] * wb1 + R[2, 2] * wb2
+    ww0 = R00 * wb0 + R01 * wb1 + R02 * wb2
+    ww1 = R10 * wb0 + R11 * wb1 + R12 * wb2
+    ww2 = R20 * wb0 + R21 * wb1 + R22 * wb2
     fx = mass * g[0]
     fy = mass * g[1]
     fz = mass * g[2]
@@ -218,9 +230,9 @@ def rhs_catenary(y, rho, rate, p, cat, warm, dy, tau, strain, slack, fail):
     taut = 0
     fail[0] = 0.0
     for i in range(m):
-        r0 = R[0, 0] * b[i, 0] + R[0, 1] * b[i, 1] + R[0, 2] * b[i, 2]
-        r1 = R[1, 0] * b[i, 0] + R[1, 1] * b[i, 1] + R[1, 2] * b[i, 2]
-        r2 = R[2, 0] * b[i, 0] + R[2, 1] * b[i, 1] + R[2, 2] * b[i, 2]
+        r0 = R00 * b[i, 0] + R01 * b[i, 1] + R02 * b[i, 2]
+        r1 = R10 * b[i, 0] + R11 * b[i, 1] + R12 * b[i, 2]
+        r2 = R20 * b[i, 0] + R21 * b[i, 1] + R22 * b[i, 2]
         L = rho[i] - e[i] * y[13]
         Ldot = rate[i] - e[i] * y[14]
         wi = w[i]
@@ -308,51 +320,11 @@ def rhs_catenary(y, rho, rate, p, cat, warm, dy, tau, strain, slack, fail):
         my += r2 * f0 - r0 * f2
         mz += r0 * f1 - r1 * f0
         qa += e[i] * (mu - (T - TB))
-    h = 0.0
-    if has_pulley:
-        qa += gamma - friction * y[14]
-        if env:
-            mx += gamma * (R[0, 0] * n[0] + R[0, 1] * n[1] + R[0, 2] * n[2])
-            my += gamma * (R[1, 0] * n[0] + R[1, 1] * n[1] + R[1, 2] * n[2])
-            mz += gamma * (R[2, 0] * n[0] + R[2, 1] * n[1] + R[2, 2] * n[2])
-        h = ip * (wb0 * n[0] + wb1 * n[1] + wb2 * n[2] + y[14])
-    else:
-        qa = 0.0
-    mb0 = R[0, 0] * mx + R[1, 0] * my + R[2, 0] * mz
-    mb1 = R[0, 1] * mx + R[1, 1] * my + R[2, 1] * mz
-    mb2 = R[0, 2] * mx + R[1, 2] * my + R[2, 2] * mz
-    H0 = inertia[0, 0] * wb0 + inertia[0, 1] * wb1 + inertia[0, 2] * wb2 + h * n[0]
-    H1 = inertia[1, 0] * wb0 + inertia[1, 1] * wb1 + inertia[1, 2] * wb2 + h * n[1]
-    H2 = inertia[2, 0] * wb0 + inertia[2, 1] * wb1 + inertia[2, 2] * wb2 + h * n[2]
-    c0 = mb0 - qa * n[0] - (wb1 * H2 - wb2 * H1)
-    c1 = mb1 - qa * n[1] - (wb2 * H0 - wb0 * H2)
-    c2 = mb2 - qa * n[2] - (wb0 * H1 - wb1 * H0)
-    a0 = inertia_inv[0, 0] * c0 + inertia_inv[0, 1] * c1 + inertia_inv[0, 2] * c2
-    a1 = inertia_inv[1, 0] * c0 + inertia_inv[1, 1] * c1 + inertia_inv[1, 2] * c2
-    a2 = inertia_inv[2, 0] * c0 + inertia_inv[2, 1] * c1 + inertia_inv[2, 2] * c2
-    nq = math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
-    qw = y[3] / nq
-    qx = y[4] / nq
-    qy = y[5] / nq
-    qz = y[6] / nq
-    dy[0] = y[7]
-    dy[1] = y[8]
-    dy[2] = y[9]
-    dy[3] = 0.5 * (-qx * wb0 - qy * wb1 - qz * wb2)
-    dy[4] = 0.5 * (qw * wb0 + qy * wb2 - qz * wb1)
-    dy[5] = 0.5 * (qw * wb1 + qz * wb0 - qx * wb2)
-    dy[6] = 0.5 * (qw * wb2 + qx * wb1 - qy * wb0)
-    dy[7] = fx / mass
-    dy[8] = fy / mass
-    dy[9] = fz / mass
-    dy[10] = a0
-    dy[11] = a1
-    dy[12] = a2
-    dy[13] = y[14]
-    if has_pulley:
-        dy[14] = qa / ip - (a0 * n[0] + a1 * n[1] + a2 * n[2])
-    else:
-        dy[14] = 0.0
+    platform_rates(
+        y, (qw, qx, qy, qz), (R00, R01, R02, R10, R11, R12, R20, R21, R22), (fx, fy, fz),
+        (mx, my, mz), qa, mass, inertia, inertia_inv, ip, friction, n, has_pulley, gamma, env,
+        dy,
+    )  # fmt: skip
     return taut
 
 
@@ -361,107 +333,83 @@ def _integrate(
     y0, t0, h, n_steps, record_every, t_drive, dt_drive, rho_s, rate_s, p, cat, warm,
     free_fall_limit, out_t, out_y, out_tau, out_slack, slack_events, fail,
 ):  # fmt: skip
+    # The steps of cablekit.simulation.kernels.integrate_kernel (rk4_stage, rk4_advance: one
+    # call site of the right-hand side in one flat loop over the evaluations), a failed
+    # catenary solve stopping the run after the stage where it failed.
     m = rho_s.shape[1]
-    y = y0.copy()
-    k1 = np.empty(15)
-    k2 = np.empty(15)
-    k3 = np.empty(15)
-    k4 = np.empty(15)
+    y = np.empty(15)
+    for j in range(15):
+        y[j] = y0[j]
+    k = np.empty((4, 15))
     tmp = np.empty(15)
     tau = np.empty(m)
     strain = np.empty(m)
-    slack = np.zeros(m, dtype=np.bool_)
+    slack = np.empty(m, dtype=np.bool_)  # written by every evaluation
     rho = np.empty(m)
     rate = np.empty(m)
-    was_slack = np.zeros(m, dtype=np.bool_)
-    _drive_at(t0, t_drive, dt_drive, rho_s, rate_s, rho, rate)
-    rhs_catenary(y, rho, rate, p, cat, warm, k1, tau, strain, slack, fail)
-    for i in range(m):
-        was_slack[i] = slack[i]
-    out_t[0] = t0
-    for j in range(15):
-        out_y[0, j] = y[j]
-    for i in range(m):
-        out_tau[0, i] = tau[i]
-        out_slack[0, i] = slack[i]
-    rec = 1
+    was_slack = np.empty(m, dtype=np.bool_)  # set from the first evaluation
+    rec = 0
     status = OK
-    if fail[0] != 0.0:
-        status = int(fail[0])
     fall = 0.0
     fall_run = 0.0
     step = 0
     t = t0
-    while step < n_steps and status == OK:
-        for j in range(15):
-            tmp[j] = y[j] + 0.5 * h * k1[j]
-        _drive_at(t + 0.5 * h, t_drive, dt_drive, rho_s, rate_s, rho, rate)
-        rhs_catenary(tmp, rho, rate, p, cat, warm, k2, tau, strain, slack, fail)
-        if fail[0] != 0.0:
+    s = 0
+    while True:
+        dt = rk4_stage(s, h, y, k, tmp)
+        if s == 1 or s == 3 or (s == 0 and step == 0):
+            _drive_at(t + dt, t_drive, dt_drive, rho_s, rate_s, rho, rate)
+        taut = rhs_catenary(tmp, rho, rate, p, cat, warm, k[s], tau, strain, slack, fail)
+        if s > 0 and fail[0] != 0.0:
             status = int(fail[0])
             break
-        for j in range(15):
-            tmp[j] = y[j] + 0.5 * h * k2[j]
-        rhs_catenary(tmp, rho, rate, p, cat, warm, k3, tau, strain, slack, fail)
-        if fail[0] != 0.0:
-            status = int(fail[0])
-            break
-        for j in range(15):
-            tmp[j] = y[j] + h * k3[j]
-        _drive_at(t + h, t_drive, dt_drive, rho_s, rate_s, rho, rate)
-        rhs_catenary(tmp, rho, rate, p, cat, warm, k4, tau, strain, slack, fail)
-        if fail[0] != 0.0:
-            status = int(fail[0])
-            break
-        for j in range(15):
-            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if s == 0:
+            if fail[0] != 0.0:
+                status = int(fail[0])
+            if step == 0:
+                for i in range(m):
+                    was_slack[i] = slack[i]
+            else:
+                speed = math.sqrt(y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
+                spin = 0.1 * math.sqrt(y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
+                if speed > SPEED_LIMIT or spin > SPEED_LIMIT or 0.04 * abs(y[14]) > SPEED_LIMIT:
+                    status = ENERGY
+                over = False
+                for i in range(m):
+                    if strain[i] > STRAIN_LIMIT:
+                        over = True
+                    if slack[i] and not was_slack[i]:
+                        slack_events[i] += 1
+                    was_slack[i] = slack[i]
+                if over:
+                    status = ENERGY
+                if taut == 0:
+                    fall += h
+                    fall_run += h
+                    if fall_run > free_fall_limit and status == OK:
+                        status = FREE_FALL
+                else:
+                    fall_run = 0.0
+            if step == 0 or step % record_every == 0 or status != OK:
+                if rec < out_t.shape[0]:
+                    out_t[rec] = t
+                    for j in range(15):
+                        out_y[rec, j] = y[j]
+                    for i in range(m):
+                        out_tau[rec, i] = tau[i]
+                        out_slack[rec, i] = slack[i]
+                    rec += 1
+            if status != OK or step >= n_steps:
+                break
+        if s < 3:
+            s += 1
+            continue
+        s = 0
+        status = rk4_advance(y, k, h)
         step += 1
         t = t0 + step * h
-        nq = math.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
-        finite = True
-        for j in range(15):
-            if not np.isfinite(y[j]):
-                finite = False
-        if not finite:
-            status = NON_FINITE
+        if status != OK:
             break
-        if abs(nq - 1.0) > 1e-6:
-            status = CONSTRAINT_DRIFT
-            break
-        for j in range(4):
-            y[3 + j] /= nq
-        taut = rhs_catenary(y, rho, rate, p, cat, warm, k1, tau, strain, slack, fail)
-        if fail[0] != 0.0:
-            status = int(fail[0])
-        speed = math.sqrt(y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
-        spin = 0.1 * math.sqrt(y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
-        if speed > SPEED_LIMIT or spin > SPEED_LIMIT or 0.04 * abs(y[14]) > SPEED_LIMIT:
-            status = ENERGY
-        over = False
-        for i in range(m):
-            if strain[i] > STRAIN_LIMIT:
-                over = True
-            if slack[i] and not was_slack[i]:
-                slack_events[i] += 1
-            was_slack[i] = slack[i]
-        if over:
-            status = ENERGY
-        if taut == 0:
-            fall += h
-            fall_run += h
-            if fall_run > free_fall_limit and status == OK:
-                status = FREE_FALL
-        else:
-            fall_run = 0.0
-        if step % record_every == 0 or status != OK:
-            if rec < out_t.shape[0]:
-                out_t[rec] = t
-                for j in range(15):
-                    out_y[rec, j] = y[j]
-                for i in range(m):
-                    out_tau[rec, i] = tau[i]
-                    out_slack[rec, i] = slack[i]
-                rec += 1
     return status, rec, step, fall
 
 

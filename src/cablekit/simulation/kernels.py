@@ -29,7 +29,15 @@ from ..kernels.geometry import length_floor
 from ..kernels.routing import pulley_branch
 from ..kernels.status import Status
 
-__all__ = ["rhs_kernel", "integrate_kernel", "SPEED_LIMIT", "STRAIN_LIMIT"]
+__all__ = [
+    "rhs_kernel",
+    "integrate_kernel",
+    "platform_rates",
+    "rk4_stage",
+    "rk4_advance",
+    "SPEED_LIMIT",
+    "STRAIN_LIMIT",
+]
 
 OK = int(Status.OK)
 NON_FINITE = int(Status.NON_FINITE)
@@ -44,7 +52,7 @@ STRAIN_LIMIT = 0.05
 at about 2-3 %."""
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _drive_at(t, t0, dts, rho_s, rate_s, rho, rate):
     n, m = rho_s.shape
     if n == 1:
@@ -107,18 +115,6 @@ def _unit_quaternion_matrix(w, x, y, z):
 
 
 @njit(cache=True)
-def _rotation(q, R):
-    """R (3, 3) of the quaternion q (4,) (w, x, y, z), normalised first."""
-    nq = np.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    r00, r01, r02, r10, r11, r12, r20, r21, r22 = _unit_quaternion_matrix(
-        q[0] / nq, q[1] / nq, q[2] / nq, q[3] / nq
-    )
-    R[0, 0], R[0, 1], R[0, 2] = r00, r01, r02
-    R[1, 0], R[1, 1], R[1, 2] = r10, r11, r12
-    R[2, 0], R[2, 1], R[2, 2] = r20, r21, r22
-
-
-@njit(cache=True)
 def rhs_kernel(
     y,
     rho,
@@ -155,7 +151,6 @@ def rhs_kernel(
     px, py, pz = y[0], y[1], y[2]
     vx, vy, vz = y[7], y[8], y[9]
     alpha, alpha_rate = y[13], y[14]
-    n0, n1, n2 = n[0], n[1], n[2]
     nq = np.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
     qw = y[3] / nq
     qx = y[4] / nq
@@ -222,6 +217,50 @@ def rhs_kernel(
         my += r2 * f0 - r0 * f2
         mz += r0 * f1 - r1 * f0
         qa -= e[i] * (t + tr)
+    platform_rates(
+        y, (qw, qx, qy, qz), (R00, R01, R02, R10, R11, R12, R20, R21, R22), (fx, fy, fz),
+        (mx, my, mz), qa, mass, inertia, inertia_inv, ip, friction, n, has_pulley, gamma, env,
+        dy,
+    )  # fmt: skip
+    return taut
+
+
+@njit(cache=True, inline="always")
+def platform_rates(
+    y, q, R, force, moment, qa, mass, inertia, inertia_inv, ip, friction, n, has_pulley, gamma,
+    env, dy,
+):  # fmt: skip
+    """The rigid platform's and the pulley loop's rates: writes ``dy`` (15,).
+
+    The part of the right-hand side that every cable model shares (straight,
+    :func:`rhs_kernel`; catenary, :func:`cablekit.simulation.catenary_kernels.rhs_catenary`).
+    Inlined into each (as the RK4 helpers and the drive): compiled as functions of their
+    own they cost a straight run's first compile 0.3 to 0.4 s of CPU more (their wrappers
+    and modules), inlined nothing measurable; the right-hand side itself inlined into the
+    integrator would cost 1.2 s more (the compile grows faster than the function). Measured
+    on a 2-core AMD EPYC at load 9, each variant compiled 3 or 4 times in fresh processes.
+
+    Parameters
+    ----------
+    y : (15,) state.
+    q : tuple of 4 floats
+        The normalised quaternion (w, x, y, z).
+    R : tuple of 9 floats
+        Its rotation matrix, row by row.
+    force, moment : tuples of 3 floats
+        The total force (N) and moment about P (N m) in the world frame, gravity and cables.
+    qa : float
+        The generalised force on the pulley angle from the cables (N m per rad).
+    mass, inertia, inertia_inv, ip, friction, n, has_pulley, gamma, env
+        As :meth:`cablekit.simulation.dynamics.DynamicsModel.kernel_arrays`.
+    """
+    qw, qx, qy, qz = q
+    R00, R01, R02, R10, R11, R12, R20, R21, R22 = R
+    fx, fy, fz = force
+    mx, my, mz = moment
+    wb0, wb1, wb2 = y[10], y[11], y[12]
+    alpha_rate = y[14]
+    n0, n1, n2 = n[0], n[1], n[2]
     h = 0.0
     if has_pulley:
         qa += gamma - friction * alpha_rate
@@ -245,9 +284,9 @@ def rhs_kernel(
     a0 = inertia_inv[0, 0] * c0 + inertia_inv[0, 1] * c1 + inertia_inv[0, 2] * c2
     a1 = inertia_inv[1, 0] * c0 + inertia_inv[1, 1] * c1 + inertia_inv[1, 2] * c2
     a2 = inertia_inv[2, 0] * c0 + inertia_inv[2, 1] * c1 + inertia_inv[2, 2] * c2
-    dy[0] = vx
-    dy[1] = vy
-    dy[2] = vz
+    dy[0] = y[7]
+    dy[1] = y[8]
+    dy[2] = y[9]
     dy[3] = 0.5 * (-qx * wb0 - qy * wb1 - qz * wb2)
     dy[4] = 0.5 * (qw * wb0 + qy * wb2 - qz * wb1)
     dy[5] = 0.5 * (qw * wb1 + qz * wb0 - qx * wb2)
@@ -263,7 +302,34 @@ def rhs_kernel(
         dy[14] = qa / ip - (a0 * n0 + a1 * n1 + a2 * n2)
     else:
         dy[14] = 0.0
-    return taut
+
+
+@njit(cache=True, inline="always")
+def rk4_stage(s, h, y, k, tmp):
+    """The state of RK4 stage ``s`` (0 to 3) into ``tmp`` (15,): ``y``, then ``y + c h
+    k[s - 1]`` with ``c`` = 1/2, 1/2, 1. Returns the stage's time offset ``c h`` (s)."""
+    c = 0.0 if s == 0 else (0.5 if s < 3 else 1.0)
+    for j in range(15):
+        tmp[j] = y[j] if s == 0 else y[j] + c * h * k[s - 1, j]
+    return c * h
+
+
+@njit(cache=True, inline="always")
+def rk4_advance(y, k, h):
+    """One RK4 step from the stages' rates ``k`` (4, 15): ``y`` advanced in place, its
+    quaternion renormalised. Returns ``OK``, ``NON_FINITE`` or ``CONSTRAINT_DRIFT`` (the
+    quaternion's norm off by more than 1e-6: ``y`` then not renormalised)."""
+    for j in range(15):
+        y[j] += h / 6.0 * (k[0, j] + 2.0 * k[1, j] + 2.0 * k[2, j] + k[3, j])
+    nq = np.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
+    for j in range(15):
+        if not abs(y[j]) < np.inf:
+            return NON_FINITE
+    if abs(nq - 1.0) > 1e-6:
+        return CONSTRAINT_DRIFT
+    for j in range(4):
+        y[3 + j] /= nq
+    return OK
 
 
 @njit(cache=True, inline="always")
@@ -329,58 +395,30 @@ def integrate_kernel(
     y = np.empty(15)
     for j in range(15):
         y[j] = y0[j]
-    k1 = np.empty(15)
-    k2 = np.empty(15)
-    k3 = np.empty(15)
-    k4 = np.empty(15)
+    k = np.empty((4, 15))
     tmp = np.empty(15)
     tau = np.empty(m)
     strain = np.empty(m)
     rho = np.empty(m)
     rate = np.empty(m)
     was_slack = np.empty(m, dtype=np.bool_)  # set from the first tensions below
-    _drive_at(t0, t_drive, dt_drive, rho_s, rate_s, rho, rate)
-    rhs_kernel(
-        y,
-        rho,
-        rate,
-        a,
-        b,
-        ea,
-        cd,
-        e,
-        mass,
-        inertia,
-        inertia_inv,
-        ip,
-        friction,
-        n,
-        has_pulley,
-        g,
-        gamma,
-        env,
-        pulleys,
-        k1,
-        tau,
-        strain,
-    )
-    for i in range(m):
-        was_slack[i] = tau[i] <= 0.0
-    out_t[0] = t0
-    _record(out_y, out_tau, 0, y, tau)
-    rec = 1
+    rec = 0
     status = OK
     fall = 0.0
     fall_run = 0.0
     step = 0
     t = t0
-    # k1 always holds the right-hand side at (t, y): computed before the loop, then at the
-    # end of every step (where it also gives the tensions and strains checked and recorded).
-    while step < n_steps:
-        for j in range(15):
-            tmp[j] = y[j] + 0.5 * h * k1[j]
-        _drive_at(t + 0.5 * h, t_drive, dt_drive, rho_s, rate_s, rho, rate)
-        rhs_kernel(
+    # One step is four evaluations of the right-hand side, at one call site in one flat loop
+    # over the evaluations (a call site or an unrolled loop is compiled code of its own):
+    # stage 0 at (t, y) is also the check of the state that the last step reached (its
+    # tensions and strains, recorded), then t + h / 2 twice and t + h. The drive is read at
+    # t0, t + h / 2 and t + h; stage 0 of the next step reuses the last.
+    s = 0
+    while True:
+        dt = rk4_stage(s, h, y, k, tmp)
+        if s == 1 or s == 3 or (s == 0 and step == 0):
+            _drive_at(t + dt, t_drive, dt_drive, rho_s, rate_s, rho, rate)
+        taut = rhs_kernel(
             tmp,
             rho,
             rate,
@@ -400,133 +438,54 @@ def integrate_kernel(
             gamma,
             env,
             pulleys,
-            k2,
+            k[s],
             tau,
             strain,
         )
-        for j in range(15):
-            tmp[j] = y[j] + 0.5 * h * k2[j]
-        rhs_kernel(
-            tmp,
-            rho,
-            rate,
-            a,
-            b,
-            ea,
-            cd,
-            e,
-            mass,
-            inertia,
-            inertia_inv,
-            ip,
-            friction,
-            n,
-            has_pulley,
-            g,
-            gamma,
-            env,
-            pulleys,
-            k3,
-            tau,
-            strain,
-        )
-        for j in range(15):
-            tmp[j] = y[j] + h * k3[j]
-        _drive_at(t + h, t_drive, dt_drive, rho_s, rate_s, rho, rate)
-        rhs_kernel(
-            tmp,
-            rho,
-            rate,
-            a,
-            b,
-            ea,
-            cd,
-            e,
-            mass,
-            inertia,
-            inertia_inv,
-            ip,
-            friction,
-            n,
-            has_pulley,
-            g,
-            gamma,
-            env,
-            pulleys,
-            k4,
-            tau,
-            strain,
-        )
-        for j in range(15):
-            y[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j])
+        if s == 0:
+            if step == 0:
+                for i in range(m):
+                    was_slack[i] = tau[i] <= 0.0
+                out_t[0] = t0
+                _record(out_y, out_tau, 0, y, tau)
+                rec = 1
+            else:
+                speed = np.sqrt(y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
+                spin = 0.1 * np.sqrt(y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
+                over = speed > SPEED_LIMIT or spin > SPEED_LIMIT or 0.04 * abs(y[14]) > SPEED_LIMIT
+                if not over:
+                    for i in range(m):
+                        if strain[i] > STRAIN_LIMIT:
+                            over = True
+                        sl = tau[i] <= 0.0
+                        if sl and not was_slack[i]:
+                            slack_events[i] += 1
+                        was_slack[i] = sl
+                if over:
+                    status = ENERGY
+                elif taut == 0:
+                    fall += h
+                    fall_run += h
+                    if fall_run > free_fall_limit:
+                        status = FREE_FALL
+                else:
+                    fall_run = 0.0
+                if status == ENERGY:
+                    break  # not recorded
+                if step % record_every == 0 or status != OK:
+                    if rec < out_t.shape[0]:
+                        out_t[rec] = t
+                        _record(out_y, out_tau, rec, y, tau)
+                        rec += 1
+            if status != OK or step >= n_steps:
+                break
+        if s < 3:
+            s += 1
+            continue
+        s = 0
+        status = rk4_advance(y, k, h)
         step += 1
         t = t0 + step * h
-        nq = np.sqrt(y[3] * y[3] + y[4] * y[4] + y[5] * y[5] + y[6] * y[6])
-        finite = True
-        for j in range(15):
-            if not abs(y[j]) < np.inf:
-                finite = False
-        if not finite:
-            status = NON_FINITE
-            break
-        if abs(nq - 1.0) > 1e-6:
-            status = CONSTRAINT_DRIFT
-            break
-        for j in range(4):
-            y[3 + j] /= nq
-        # tensions and strains at the new state
-        taut = rhs_kernel(
-            y,
-            rho,
-            rate,
-            a,
-            b,
-            ea,
-            cd,
-            e,
-            mass,
-            inertia,
-            inertia_inv,
-            ip,
-            friction,
-            n,
-            has_pulley,
-            g,
-            gamma,
-            env,
-            pulleys,
-            k1,
-            tau,
-            strain,
-        )
-        speed = np.sqrt(y[7] * y[7] + y[8] * y[8] + y[9] * y[9])
-        spin = 0.1 * np.sqrt(y[10] * y[10] + y[11] * y[11] + y[12] * y[12])
-        if speed > SPEED_LIMIT or spin > SPEED_LIMIT or 0.04 * abs(y[14]) > SPEED_LIMIT:
-            status = ENERGY
-            break
-        over = False
-        for i in range(m):
-            if strain[i] > STRAIN_LIMIT:
-                over = True
-            sl = tau[i] <= 0.0
-            if sl and not was_slack[i]:
-                slack_events[i] += 1
-            was_slack[i] = sl
-        if over:
-            status = ENERGY
-            break
-        if taut == 0:
-            fall += h
-            fall_run += h
-            if fall_run > free_fall_limit:
-                status = FREE_FALL
-        else:
-            fall_run = 0.0
-        if step % record_every == 0 or status != OK:
-            if rec < out_t.shape[0]:
-                out_t[rec] = t
-                _record(out_y, out_tau, rec, y, tau)
-                rec += 1
         if status != OK:
             break
     return status, rec, step, fall
