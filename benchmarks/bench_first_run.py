@@ -35,6 +35,13 @@ HERE = Path(__file__).resolve().parents[1]
 
 COMMANDS = {
     "workspace": ["workspace", "cdsmg-b", "--quiet", "--json"],
+    # Catenary cables (the robot file's statics.cable_model): the QP and LP batch solvers.
+    "workspace-catenary": [
+        "workspace",
+        str(HERE / "examples" / "robots" / "ipanema-8-pulleys.yaml"),
+        "--quiet",
+        "--json",
+    ],
     "trajectory": ["trajectory", "cdsmg-b", "--reference", "--json"],
     "simulate": ["simulate", "cdsmg-b", "--reference", "--duration", "2", "--json"],
     "reproduce --quick": ["reproduce", "--quick", "--no-progress", "--out", "{tmp}/rep"],

@@ -9,12 +9,22 @@ calls its method's per-pose function of :mod:`cablekit.kernels.solve` and
 square robot needs), and the kernels are sequential (``nogil``): :func:`run_threads`
 spreads blocks of poses over threads, which compiles much faster than ``parallel=True``.
 
+Numba links the code of every compiled function a kernel calls into the kernel's own module
+and optimises and compiles it again there, so each compiled layer between a kernel and the
+QP or the simplex costs their compile time once more: the per-method functions of
+:mod:`~cablekit.kernels.solve` (and :func:`~cablekit.kernels.qp.min_norm_tensions`) are
+inlined into these kernels, while the solvers themselves (``gi_solve``, ``lp_tensions``, the
+simplex) stay compiled functions of their own, each compiled once (inlining them costs more:
+one large function compiles in more than the sum of its parts). The LP kernel is compiled
+for the distribution it solves (``kind`` a literal), so the code of the other two is not.
+
 Per pose, ``pre[s]`` is the verdict of the geometry (:data:`SOLVE`: go on;
 ``Status.SINGULAR``: a degenerate branch; ``Status.NON_FINITE``: an overflowed length). The
 QP's active set is carried from one pose to the next within each run of ``chunk`` poses
 (counted from the first pose of the batch) and reset at its start. The tension limits are
 shared by every pose (m,) or given per pose (N, m) (the catenary statics, whose limits move
-with each cable's weight): :func:`limits_of` picks the row when the kernel is typed.
+with each cable's weight); the kernels take them as rows (1, m) or (N, m), one compiled
+specialisation for both.
 """
 
 from __future__ import annotations
@@ -23,8 +33,7 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit
-from numba.extending import overload
+from numba import literally, njit
 
 from .solve import (
     CLOSED_FORM,
@@ -48,19 +57,10 @@ SOLVE = -1
 """``pre`` value of a pose whose tensions are to be solved."""
 
 
-def limits_of(a, s):
-    """The tension limits of pose ``s``: ``a`` itself (m,) when every pose shares them, its
-    row ``a[s]`` when they are given per pose (N, m)."""
-    return a if a.ndim == 1 else a[s]
-
-
-@overload(limits_of, inline="always")
-def _limits_of(a, s):
-    # Decided when the kernel is typed: shared limits compile to the plain array (the code
-    # of a kernel with (m,) limits is unchanged), per-pose limits to a row view.
-    if a.ndim == 1:
-        return lambda a, s: a
-    return lambda a, s: a[s]
+@njit(cache=True, inline="always")
+def _row(a, s):
+    """Row ``s`` of per-pose limits (N, m), or the one row (1, m) that every pose shares."""
+    return a[s] if a.shape[0] > 1 else a[0]
 
 
 @njit(cache=True, inline="always")
@@ -78,8 +78,8 @@ def _exact_batch(
     N, n, m = W.shape
     for s in range(N):
         st = pre[s]
-        lo_s = limits_of(lo, s)
-        hi_s = limits_of(hi, s)
+        lo_s = _row(lo, s)
+        hi_s = _row(hi, s)
         if st == SOLVE:
             st = solve_exact(W[s], w[s], lo_s, hi_s, tau[s], work, iwork)
         _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
@@ -92,8 +92,8 @@ def _closed_form_batch(
     N, n, m = W.shape
     for s in range(N):
         st = pre[s]
-        lo_s = limits_of(lo, s)
-        hi_s = limits_of(hi, s)
+        lo_s = _row(lo, s)
+        hi_s = _row(hi, s)
         if st == SOLVE:
             st = solve_closed_form(W[s], w[s], lo_s, hi_s, tau[s], work, iwork)
         _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
@@ -108,8 +108,8 @@ def _qp_batch(
         if s % chunk == 0:
             reset_state(iwork, n, m)
         st = pre[s]
-        lo_s = limits_of(lo, s)
-        hi_s = limits_of(hi, s)
+        lo_s = _row(lo, s)
+        hi_s = _row(hi, s)
         if st == SOLVE:
             st = solve_qp(W[s], w[s], lo_s, hi_s, tau[s], work, iwork)
         _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
@@ -119,11 +119,14 @@ def _qp_batch(
 def _lp_batch(
     kind, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque, work, iwork
 ):
+    # One compiled kernel per distribution, with only its own code: the LP's branches on
+    # the kind are pruned when it is a literal.
+    literally(kind)
     N, n, m = W.shape
     for s in range(N):
         st = pre[s]
-        lo_s = limits_of(lo, s)
-        hi_s = limits_of(hi, s)
+        lo_s = _row(lo, s)
+        hi_s = _row(hi, s)
         if st == SOLVE:
             st = solve_lp(kind, W[s], w[s], lo_s, hi_s, tau[s], work, iwork)
         _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
@@ -148,8 +151,8 @@ def solve_batch(method, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual
     pre : ndarray (N,) int8
         :data:`SOLVE` or the geometry's status (module docstring).
     lo, hi : ndarray (m,) or (N, m)
-        Tension limits (N): shared by every pose, or per pose (a second compiled version
-        of the method's kernel, typed for rows of limits).
+        Tension limits (N): shared by every pose, or per pose (the same compiled kernel:
+        shared limits are passed as one row).
     G : ndarray (k, m)
         Motor torque per tension (N m / N).
     tlim : ndarray (k,)
@@ -169,6 +172,7 @@ def solve_batch(method, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual
     # strided column of its tension limits): one compiled specialisation, shared by the
     # statics, trajectory and simulation paths.
     W, w, lo, hi, G, tlim = (_writable(a) for a in (W, w, lo, hi, G, tlim))
+    lo, hi = (a.reshape(1, m) if a.ndim == 1 else a for a in (lo, hi))
     pre = _writable(pre, np.int8)
     # Buffers sized here (plain Python: the size functions are not compiled for it).
     work = np.empty(work_size(n, m))

@@ -94,7 +94,7 @@ def _iterate(T, dr, lb, ub, xb, basis, state, nr, nt, max_iter, tol_x):
         sigma = 1.0 if state[enter] < 0 else -1.0
         # Ratio test (bounded variables): the entering variable's own range, then the rows.
         theta = ub[enter] - lb[enter]
-        leave = -1
+        leave = np.int64(-1)  # not a literal: one compiled _pivot
         piv = 0.0
         for i in range(nr):
             a = sigma * T[i, enter]
@@ -568,11 +568,13 @@ def lp_tensions(kind, W, w, lo, hi, tau, work):
             act2[i] = 0
             lo2[i] = lo[i]
             hi2[i] = hi[i]
+        # No inequality rows: a (0, m) view, C-contiguous like the tie-break's C2 (one
+        # compiled gi_solve for both calls).
         sq = gi_solve(
             W,
             w,
             -1.0,
-            C2[:0, :m],
+            c2[:0].reshape((0, m)),
             c2[:0],
             lo,
             hi,

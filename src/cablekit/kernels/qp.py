@@ -120,7 +120,11 @@ def qp_work(nv, ne, ni):
     )
 
 
-@njit(cache=True, inline="always")
+# The helpers of gi_solve are compiled functions of their own, called, not inlined by Numba
+# (inline="always" at their 2 to 5 call sites each doubled gi_solve's compile time; see
+# benchmarks/profile_compile.py). Integers passed to them must not be literals (a literal 0
+# or -1 compiles a second signature): gi_solve starts its counters as np.int64.
+@njit(cache=True)
 def _normal(p, nv, ne, r, Q, Cz, rho, d):
     """d = the unit z-space normal of constraint p: lower bound p < nv, upper bound
     nv <= p < 2 nv, inequality row p - 2 nv."""
@@ -140,7 +144,7 @@ def _normal(p, nv, ne, r, Q, Cz, rho, d):
             d[j] = Cz[k, j] * f
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _jtn(J, r, g, d):
     """d = J^T g (J: r x r)."""
     for j in range(r):
@@ -152,7 +156,7 @@ def _jtn(J, r, g, d):
                 d[j] += J[i, j] * a
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _rhs(p, nv, xls, lo, hi, rho, gz):
     """b_p of the unit z-space constraint n_p^T z >= b_p."""
     if p < nv:
@@ -164,7 +168,7 @@ def _rhs(p, nv, xls, lo, hi, rho, gz):
     return gz[k] / rho[nv + k]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _violation(p, nv, x, lo, hi, Cn, cn):
     """The slack of constraint p at x, in the units of x (negative: violated)."""
     if p < nv:
@@ -179,7 +183,7 @@ def _violation(p, nv, x, lo, hi, Cn, cn):
     return acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _add(J, R, d, r, q):
     """Append a normal with d = J^T n to the factors: rotate d[q:] into d[q] (Givens on the
     columns of J), then R[:q+1, q] = d[:q+1]."""
@@ -202,7 +206,7 @@ def _add(J, R, d, r, q):
         R[i, q] = d[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _drop(J, R, r, q, k, act, u):
     """Remove the active constraint at position k (of q): shift R's columns, restore the
     triangle with Givens rotations on its rows (and the matching columns of J)."""
@@ -233,7 +237,7 @@ def _drop(J, R, r, q, k, act, u):
             J[i, j + 1] = c * t2 - s * t1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _resolve(J, R, r, q, act, nv, ne, Q, xls, lo, hi, rho, gz, x, u, y, dz):
     """The minimum of 1/2|z|^2 on the active manifold and its multipliers, from the factors
     (y = R^-T b_A, z = J_1 y, u = R^-1 y: N_A = J_1 R, z = N_A u), and x = xls + N z."""
@@ -259,20 +263,31 @@ def _resolve(J, R, r, q, act, nv, ne, Q, xls, lo, hi, rho, gz, x, u, y, dz):
         u[j] = acc / R[j, j]
 
 
-@njit(cache=True, inline="always")
-def _set_state(p, nv, state, cact, value):
-    if p < nv:
-        state[p] = -1 if value else 0
-    elif p < 2 * nv:
-        state[p - nv] = 1 if value else 0
-    else:
-        cact[p - 2 * nv] = 1 if value else 0
-
-
-# Not inlined, unlike the other helpers: it runs once, on the way out of a failed solve, from
-# six places, and six inlined copies cost compile time (bench_qp.py --src).
 @njit(cache=True)
-def _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active, status):
+def _activate(p, nv, state, cact):
+    """Mark constraint p active (a bound's state -1 lower, +1 upper; an inequality row 1)."""
+    if p < nv:
+        state[p] = -1
+    elif p < 2 * nv:
+        state[p - nv] = 1
+    else:
+        cact[p - 2 * nv] = 1
+
+
+@njit(cache=True)
+def _release(p, nv, state, cact):
+    """Mark constraint p inactive."""
+    if p < nv:
+        state[p] = 0
+    elif p < 2 * nv:
+        state[p - nv] = 0
+    else:
+        cact[p - 2 * nv] = 0
+
+
+@njit(cache=True)
+def _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active):
+    """The way out of a failed solve: x = xls, zero multipliers, no active bound."""
     for i in range(nv):
         x[i] = xls[i]
         mu[i] = 0.0
@@ -281,7 +296,6 @@ def _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active, status):
         lam[a] = 0.0
     for k in range(ni):
         lam_c[k] = 0.0
-    return status
 
 
 @njit(cache=True)
@@ -343,7 +357,8 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
         lam_c[k] = 0.0
         cact[k] = 0
     if r < 0:
-        return _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active, QP_SINGULAR)
+        _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active)
+        return QP_SINGULAR
     # Unit rows: RANK_TOL and DEP_TOL are then scale-free, and right-hand sides and slacks
     # keep the units of x, as does the violation tolerance FEAS_TOL * scale.
     scale = 0.0
@@ -354,7 +369,8 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
         s = np.sqrt(s)
         nrm[a] = s
         if not s > 0.0:
-            return _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active, QP_SINGULAR)
+            _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active)
+            return QP_SINGULAR
         for i in range(nv):
             QA[i, a] = E[a, i] / s
         en[a] = esign * e[a] / s
@@ -387,7 +403,8 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
             s += QA[i, k] * QA[i, k]
         nk = np.sqrt(s)
         if not nk > RANK_TOL:
-            return _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active, QP_SINGULAR)
+            _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active)
+            return QP_SINGULAR
         alpha = -nk if QA[k, k] >= 0.0 else nk
         v0 = QA[k, k] - alpha
         beta = 2.0 / (s - QA[k, k] * QA[k, k] + v0 * v0)
@@ -463,13 +480,14 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
             if acc > tol:
                 bad = True
     if bad:
-        return _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active, QP_INFEASIBLE)
+        _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active)
+        return QP_INFEASIBLE
     for i in range(nv):
         x[i] = xls[i]
     for i in range(r):
         for j in range(r):
             J[i, j] = 1.0 if i == j else 0.0
-    q = 0
+    q = np.int64(0)  # not a literal (the helpers' comment)
     # -- 3. warm start: add the given bounds, then drop those with negative multipliers
     # (the dual method starts from any active set whose multipliers are non-negative).
     added = False
@@ -492,13 +510,13 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
             continue  # dependent on the bounds already added
         _add(J, R, d, r, q)
         act[q] = p
-        _set_state(p, nv, state, cact, True)
+        _activate(p, nv, state, cact)
         q += 1
         added = True
     if added:
         _resolve(J, R, r, q, act, nv, ne, Q, xls, lo, hi, rho, gz, x, u, y, dz)
         while True:
-            kmin = -1
+            kmin = np.int64(-1)
             umin = 0.0
             for j in range(q):
                 if u[j] < umin:
@@ -506,7 +524,7 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
                     kmin = j
             if kmin < 0:
                 break
-            _set_state(act[kmin], nv, state, cact, False)
+            _release(act[kmin], nv, state, cact)
             _drop(J, R, r, q, kmin, act, u)
             q -= 1
             _resolve(J, R, r, q, act, nv, ne, Q, xls, lo, hi, rho, gz, x, u, y, dz)
@@ -514,7 +532,7 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
     max_iter = 10 * (nv + ni) + 100
     it = 0
     while True:
-        p = -1
+        p = np.int64(-1)
         smin = -tol
         for k in range(ni):
             if cact[k] == 0:
@@ -545,7 +563,8 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
         while True:
             it += 1
             if it > max_iter:
-                return _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active, QP_MAX_ITER)
+                _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active)
+                return QP_MAX_ITER
             _jtn(J, r, dx, d)
             zz = 0.0
             for j in range(q, r):
@@ -557,7 +576,7 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
                 rr[j] = acc / R[j, j]
             # Partial step: the first multiplier to reach zero.
             t1 = np.inf
-            kdrop = -1
+            kdrop = np.int64(-1)
             for j in range(q):
                 if rr[j] > 0.0:
                     ratio = u[j] / rr[j]
@@ -571,12 +590,13 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
             if t1 == np.inf and t2 == np.inf:
                 # n_p depends on the active normals and no active constraint can be
                 # released: no point satisfies them all (Goldfarb & Idnani, step 2(a)).
-                return _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active, QP_INFEASIBLE)
+                _fail(x, xls, nv, lam, ne, lam_c, ni, mu, active)
+                return QP_INFEASIBLE
             if t2 == np.inf:
                 for j in range(q):
                     u[j] -= t1 * rr[j]
                 up += t1
-                _set_state(act[kdrop], nv, state, cact, False)
+                _release(act[kdrop], nv, state, cact)
                 _drop(J, R, r, q, kdrop, act, u)
                 q -= 1
                 continue
@@ -599,10 +619,10 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
                 _add(J, R, d, r, q)
                 act[q] = p
                 u[q] = up
-                _set_state(p, nv, state, cact, True)
+                _activate(p, nv, state, cact)
                 q += 1
                 break
-            _set_state(act[kdrop], nv, state, cact, False)
+            _release(act[kdrop], nv, state, cact)
             _drop(J, R, r, q, kdrop, act, u)
             q -= 1
     # -- 5. the point and multipliers of the final active set, from its factors
@@ -645,7 +665,7 @@ def gi_solve(E, e, esign, C, c, lo, hi, warm, x, lam, lam_c, mu, active, work):
     return QP_OK
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def min_norm_tensions(W, w, lo, hi, warm, tau, lam, mu, active, work):
     """Minimum-norm tensions within bounds at one pose.
 

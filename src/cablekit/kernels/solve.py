@@ -283,7 +283,7 @@ def _epilogue(tau, st):
     return st
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def solve_exact(W, w, lo, hi, tau, work, iwork):
     """:func:`solve_one` with method ``EXACT`` (square W)."""
     n, m = W.shape
@@ -309,7 +309,7 @@ def solve_exact(W, w, lo, hi, tau, work, iwork):
     return _epilogue(tau, st)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def solve_closed_form(W, w, lo, hi, tau, work, iwork):
     """:func:`solve_one` with method ``CLOSED_FORM``."""
     n, m = W.shape
@@ -331,7 +331,7 @@ def solve_closed_form(W, w, lo, hi, tau, work, iwork):
     return _epilogue(tau, st)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def solve_qp(W, w, lo, hi, tau, work, iwork):
     """:func:`solve_one` with method ``QP`` (warm-started from the state in ``iwork``)."""
     n, m = W.shape
@@ -343,7 +343,8 @@ def solve_qp(W, w, lo, hi, tau, work, iwork):
     o = _head(n, m)
     lam = work[o : o + n]
     mu = work[o + n : o + n + m]
-    qw = qp_carve(work[o + n + m :], iwork[ns:], m, n, 0)
+    # No inequality rows (np.int64: the LP's carve passes an int64, one compiled qp_carve).
+    qw = qp_carve(work[o + n + m :], iwork[ns:], m, n, np.int64(0))
     warm = state[0:m]
     if state[m] != 1:
         for i in range(m):
@@ -353,7 +354,7 @@ def solve_qp(W, w, lo, hi, tau, work, iwork):
     return _epilogue(tau, _status(code))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def solve_lp(kind, W, w, lo, hi, tau, work, iwork):
     """:func:`solve_one` with an LP distribution (``kind`` = method - ``MIN_1_NORM``)."""
     n, m = W.shape
