@@ -114,7 +114,8 @@ assert res.feasible.all()
 # The batch kernels are what Python calls (a kernel loaded from Numba's cache registers its
 # signature there, not on the solves it inlines, so those are not counted).
 print(len(batch._exact_batch.signatures), len(batch._qp_batch.signatures),
-      len(batch._lp_batch.signatures), len(batch._closed_form_batch.signatures),
+      sum(len(k.signatures) for k in batch._LP_BATCH.values()),
+      len(batch._closed_form_batch.signatures),
       len(solve.solve_one.signatures))
 """
 
@@ -125,6 +126,35 @@ def test_a_square_robot_compiles_the_exact_solve_only():
         [sys.executable, "-c", ONLY_EXACT], env=env, capture_output=True, text=True, check=True
     )
     assert out.stdout.split() == ["1", "0", "0", "0", "0"]
+
+
+LIMITS = """
+import numpy as np
+from cablekit.kernels import batch
+from cablekit.kernels.solve import METHODS
+rng = np.random.default_rng(5)
+N, n, m = 40, 3, 5
+W, w = rng.normal(size=(N, n, m)), 0.1 * rng.normal(size=(N, n))
+lo, hi = np.full(m, 0.5), np.full(m, 20.0)
+for method in ("qp", "max-margin"):
+    for lims in ((lo, hi), (np.tile(lo, (N, 1)), np.tile(hi, (N, 1)) + rng.uniform(0, 1, (N, m)))):
+        out = (np.zeros((N, m)), np.zeros(N, np.int8), np.zeros(N), np.zeros(N), np.zeros((N, 0)))
+        batch.solve_batch(METHODS[method], W, w, np.full(N, batch.SOLVE, np.int8), *lims,
+                          np.zeros((0, m)), np.zeros(0), 64, *out)
+lp = [batch._LP_BATCH[METHODS[k]] for k in ("min-1-norm", "min-inf-norm", "max-margin")]
+print(len(batch._qp_batch.signatures), *(len(k.signatures) for k in lp))
+"""
+
+
+def test_shared_and_per_pose_limits_share_one_compiled_kernel():
+    # The catenary statics and workspace pass limits per pose, the straight ones shared
+    # limits: one specialisation of each method's kernel for both, and only the LP
+    # distribution used is compiled.
+    env = dict(os.environ, PYTHONPATH=str(Path(ck.__file__).resolve().parents[1]))
+    out = subprocess.run(
+        [sys.executable, "-c", LIMITS], env=env, capture_output=True, text=True, check=True
+    )
+    assert out.stdout.split() == ["1", "0", "0", "1"]
 
 
 SHARED = """

@@ -16,7 +16,7 @@ QP or the simplex costs their compile time once more: the per-method functions o
 inlined into these kernels, while the solvers themselves (``gi_solve``, ``lp_tensions``, the
 simplex) stay compiled functions of their own, each compiled once (inlining them costs more:
 one large function compiles in more than the sum of its parts). The LP kernel is compiled
-for the distribution it solves (``kind`` a literal), so the code of the other two is not.
+for each distribution (``kind`` a constant), so that it holds the code of that one only.
 
 Per pose, ``pre[s]`` is the verdict of the geometry (:data:`SOLVE`: go on;
 ``Status.SINGULAR``: a degenerate branch; ``Status.NON_FINITE``: an overflowed length). The
@@ -33,13 +33,14 @@ import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import literally, njit
+from numba import njit
 
 from .solve import (
     CLOSED_FORM,
     EXACT,
     MAX_MARGIN,
     MIN_1_NORM,
+    MIN_INF_NORM,
     QP,
     finish_pose,
     iwork_size,
@@ -115,14 +116,11 @@ def _qp_batch(
         _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
 
 
-@njit(cache=True, nogil=True)
-def _lp_batch(
-    kind, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque, work, iwork
-):
-    # One compiled kernel per distribution, with only its own code: the LP's branches on
-    # the kind are pruned when it is a literal.
-    literally(kind)
-    N, n, m = W.shape
+@njit(cache=True, inline="always")
+def _lp_rows(kind, W, w, pre, lo, hi, G, tlim, tau, status, residual, margin, torque, work, iwork):
+    """The poses of an LP kernel; ``kind`` a constant of its caller, so that the LP is
+    compiled with only that distribution's branches."""
+    N = W.shape[0]
     for s in range(N):
         st = pre[s]
         lo_s = _row(lo, s)
@@ -130,6 +128,36 @@ def _lp_batch(
         if st == SOLVE:
             st = solve_lp(kind, W[s], w[s], lo_s, hi_s, tau[s], work, iwork)
         _store(W[s], w[s], tau[s], lo_s, hi_s, G, tlim, st, torque[s], status, residual, margin, s)
+
+
+@njit(cache=True, nogil=True)
+def _min_1_norm_batch(
+    W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque, work, iwork
+):
+    _lp_rows(0, W, w, pre, lo, hi, G, tlim, tau, status, residual, margin, torque, work, iwork)
+
+
+@njit(cache=True, nogil=True)
+def _min_inf_norm_batch(
+    W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque, work, iwork
+):
+    _lp_rows(1, W, w, pre, lo, hi, G, tlim, tau, status, residual, margin, torque, work, iwork)
+
+
+@njit(cache=True, nogil=True)
+def _max_margin_batch(
+    W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual, margin, torque, work, iwork
+):
+    _lp_rows(2, W, w, pre, lo, hi, G, tlim, tau, status, residual, margin, torque, work, iwork)
+
+
+_LP_BATCH = {
+    MIN_1_NORM: _min_1_norm_batch,
+    MIN_INF_NORM: _min_inf_norm_batch,
+    MAX_MARGIN: _max_margin_batch,
+}
+"""The LP kernel of each distribution (the ``kind`` of :mod:`cablekit.kernels.lp`:
+method - ``MIN_1_NORM``)."""
 
 
 def _writable(a, dtype=np.float64) -> np.ndarray:
@@ -184,8 +212,8 @@ def solve_batch(method, W, w, pre, lo, hi, G, tlim, chunk, tau, status, residual
         _closed_form_batch(*args)
     elif method == QP:
         _qp_batch(*args)
-    elif MIN_1_NORM <= method <= MAX_MARGIN:
-        _lp_batch(method - MIN_1_NORM, *args)
+    elif method in _LP_BATCH:
+        _LP_BATCH[method](*args)
     else:
         raise ValueError(f"solve_batch: unknown method code {method}")
 
