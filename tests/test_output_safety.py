@@ -212,6 +212,7 @@ def _reproduce(path, force=False):
 @pytest.fixture(scope="module")
 def objects(cdsmg_b):
     """Small results of the expensive kinds, made once for the module."""
+    from cablekit.kinematics import inverse_kinematics
     from cablekit.trajectory import joint_space_profile, reference_trajectory
     from cablekit.viewer.scene import build_scene
     from cablekit.workspace import evaluate_workspace
@@ -221,11 +222,13 @@ def objects(cdsmg_b):
         "profile": joint_space_profile(cdsmg_b, reference_trajectory(), rate=1.0),
         "scene": build_scene(cdsmg_b),
         "robot": cdsmg_b,
+        "ik": inverse_kinematics(cdsmg_b, np.array([0.0, 0.0, 1.0])),
     }
 
 
 def _writers(objects) -> dict:
     """name -> (extension, kind, write(path, force))."""
+    from cablekit.calibration import write_report
     from cablekit.design.report import design_report
     from cablekit.trajectory.export import write_csv, write_json, write_mat
     from cablekit.trajectory.plot import plot_profile
@@ -252,6 +255,14 @@ def _writers(objects) -> dict:
         "simulation": ("", "simulation", lambda p, f: _fake_simulation().save(p, force=f)),
         "tilt-experiment": ("", "tilt-experiment", tilt_write),
         "reproduction": ("", "reproduction", _reproduce),
+        # The default save of a result: result.json in a result folder.
+        "result-save": ("", "result", lambda p, f: objects["ik"].save(p, force=f)),
+        # Refused before the result is read (any object stands in for the fit).
+        "calibration-report": (
+            "",
+            "calibration-report",
+            lambda p, f: write_report(objects["ik"], p, force=f),
+        ),
         # Refused before anything is read or computed (no study, no evaluation needed).
         "design-report": (
             "",
@@ -279,8 +290,9 @@ OWN_WRITERS = (
     "simulation",
     "tilt-experiment",
     "reproduction",
+    "result-save",
 )
-WRITERS = OWN_WRITERS + ("design-report", "workspace-figures")
+WRITERS = OWN_WRITERS + ("design-report", "workspace-figures", "calibration-report")
 
 
 @pytest.mark.parametrize("case", CASES)

@@ -11,6 +11,7 @@ from __future__ import annotations
 import copy
 import functools
 import json
+import math
 import re
 import tempfile
 import time
@@ -200,6 +201,31 @@ def test_the_largest_robot_allowed_runs_ik_and_statics(tmp_path):
     robot = ck.load_robot(write(tmp_path, many_cables(MAX_CABLES)))
     assert robot.n_cables == MAX_CABLES
     assert_flagged(robot)
+
+
+def test_the_largest_robot_allowed_has_its_workspace_refused_before_the_work(tmp_path, capsys):
+    # 64 branches against 6 wrench components are C(64, 5) = 7.6e6 column subsets of W, a
+    # facet test each at every point (about a day for a small grid): refused at once, by
+    # the library and the CLI, before the subsets (5 GB) are made.
+    from cablekit.errors import BudgetError
+    from cablekit.workspace import evaluate_points, evaluate_workspace
+    from cablekit.workspace.conditions import MAX_COLUMN_SUBSETS
+
+    p = write(tmp_path, many_cables(MAX_CABLES))
+    robot = ck.load_robot(p)
+    n = len(robot.wrench_rows(None))
+    assert math.comb(MAX_CABLES, n - 1) > MAX_COLUMN_SUBSETS
+    t0 = time.perf_counter()
+    for run in (
+        lambda: evaluate_workspace(robot, points=(2, 2, 2), progress=False),
+        lambda: evaluate_points(robot, [robot.home_position]),
+    ):
+        with pytest.raises(BudgetError, match=r"64 cable branches against 6 wrench components"):
+            run()
+    assert main(["workspace", str(p), "--points", "2", "2", "2", "--quiet"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "7.6e6 column subsets" in err[0], err
+    assert time.perf_counter() - t0 < 10
 
 
 def test_a_file_of_many_problems_lists_fifty(tmp_path):

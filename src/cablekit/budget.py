@@ -44,7 +44,9 @@ __all__ = [
     "ENV_ITEMS",
     "ENV_MEMORY",
     "argument_names",
+    "WORKER_BYTES",
     "check",
+    "check_workers",
     "format_bytes",
     "format_count",
     "label",
@@ -61,6 +63,10 @@ ENV_ITEMS = "CABLEKIT_MAX_ITEMS"
 
 DEFAULT_MEMORY_FRACTION = 0.5
 """Default memory limit as a fraction of the machine's physical memory."""
+
+WORKER_BYTES = 256 * 2**20
+"""Memory counted per worker process (each imports NumPy, Numba and cablekit): a request for
+more processes than the memory budget holds is refused before any is started."""
 
 DEFAULT_MAX_ITEMS = 10**10
 """Default largest count of one call: 1e10 (hours of work even for a compiled kernel)."""
@@ -400,3 +406,35 @@ def check(
             f"{given} gives {amount}; the limit is {format_count(items)} {what} ({items_source})"
         )
     return int(count)
+
+
+def check_workers(n: int, name: str, *, shown=None, budget: Budget | None = None) -> int:
+    """Refuse more worker processes than the budget's memory holds (:data:`WORKER_BYTES`
+    each); return ``n``.
+
+    Parameters
+    ----------
+    n : int
+        Worker processes asked for (already checked to be an integer >= 1).
+    name : str
+        The argument they come from (``workers``, ``scheduler``), as the Python API names it.
+    shown : object, optional
+        The argument's value as given (``'local:64'``), for the message; default ``n``.
+    budget : Budget, optional
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    BudgetError
+        Naming the argument, the number and the memory they need.
+    """
+    return check(
+        n,
+        what="worker processes",
+        given=f"{label(name)} {n if shown is None else shown}",
+        bytes_each=WORKER_BYTES,
+        budget=budget,
+    )

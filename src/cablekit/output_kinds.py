@@ -181,6 +181,7 @@ KINDS: dict[str, OutputKind] = {
         OutputKind("figures", "a figure folder", True),
         OutputKind("design-report", "a design report folder", True),
         OutputKind("calibration-report", "a calibration report folder", True),
+        OutputKind("result", "a result folder", True),
         OutputKind("design-study", "a design-study folder", True, _design_study, resumable=True),
         OutputKind(
             "workspace-store", "a workspace store (Zarr)", True, _zarr_store, resumable=True

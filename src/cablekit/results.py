@@ -34,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import require
-from .fileio import atomic_write, to_jsonable
+from .fileio import atomic_write, output_folder, to_jsonable
 from .kernels.status import labels as status_labels
 
 __all__ = ["Result", "readonly", "status_labels", "new_axes"]
@@ -123,18 +123,29 @@ class Result:
         """Draw the result; return the Axes (one panel) or the Figure (several)."""
         raise NotImplementedError
 
-    def save(self, path) -> Path:
+    def save(self, path, *, force: bool = False) -> Path:
         """Write ``result.json`` (:meth:`to_dict`) into the folder ``path``; return it.
+
+        The folder is a result folder (output kind ``result``, with a manifest): a new path
+        or an empty folder is written, a result folder written earlier is replaced only with
+        ``force``, and anything else (a file, a folder of someone else's, a FIFO, a dangling
+        link) is refused (:func:`cablekit.fileio.check_output`).
 
         Parameters
         ----------
         path : path-like
             A folder, created if needed.
+        force : bool
+            Replace a result folder written earlier.
+
+        Returns
+        -------
+        pathlib.Path
+            ``path``.
         """
-        folder = Path(path)
-        folder.mkdir(parents=True, exist_ok=True)
-        atomic_write(folder / "result.json", self.to_json() + "\n")
-        return folder
+        with output_folder(path, "result", force=force, label="path"):
+            atomic_write(Path(path) / "result.json", self.to_json() + "\n")
+        return Path(path)
 
     def to_json(self, *, indent: int | None = 2) -> str:
         """:meth:`to_dict` as JSON text (strict: no NaN or Infinity tokens).

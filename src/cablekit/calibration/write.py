@@ -9,7 +9,7 @@ import numpy as np
 
 from ..design.optimize import _base_yaml
 from ..errors import CablekitError
-from ..fileio import atomic_path, atomic_write, to_jsonable
+from ..fileio import atomic_path, atomic_write, output_folder, to_jsonable
 from ..interop.files import robot_yaml, write_robot_file
 from ..model.compile import parallelogram_residual
 from ..model.io import parse_spec, spec_to_yaml, yaml_load
@@ -187,10 +187,16 @@ def write_calibrated_robot(
     return write_robot_file(spec, path, origin=origin or f"calibrated {spec.name}", force=force)
 
 
-def write_report(result: CalibrationResult, folder, *, tilt: dict | None = None) -> list:
-    """Write a calibration report into ``folder`` (inside an output folder being written):
-    ``result.json`` (every number), ``parameters.csv`` (estimate and sigma per free
-    parameter), ``report.md`` (tables) and ``residuals.png`` (with matplotlib).
+def write_report(
+    result: CalibrationResult, folder, *, tilt: dict | None = None, force: bool = False
+) -> list:
+    """Write a calibration report folder: ``result.json`` (every number), ``parameters.csv``
+    (estimate and sigma per free parameter), ``report.md`` (tables) and ``residuals.png``
+    (with matplotlib).
+
+    The folder is an output folder of kind ``calibration-report``
+    (:func:`cablekit.fileio.output_folder`): a new path or an empty folder, or a report
+    written earlier with ``force``; anything else is refused and left as it is.
 
     Parameters
     ----------
@@ -199,13 +205,18 @@ def write_report(result: CalibrationResult, folder, *, tilt: dict | None = None)
     tilt : dict, optional
         :func:`cablekit.calibration.tilt.tilt_prediction`, for a table of the tilt
         predicted before and after (also written to ``tilt.json``).
+    force : bool
+        Replace a calibration report written earlier.
 
     Returns
     -------
     list of pathlib.Path
     """
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
+    with output_folder(folder, "calibration-report", force=force, label="folder"):
+        return _write_report(result, Path(folder), tilt)
+
+
+def _write_report(result: CalibrationResult, folder: Path, tilt: dict | None) -> list:
     out = [result.save(folder) / "result.json"]
     rows = ["name,estimate,sigma"] + [
         f"{r['name']},{r['estimate']!r},{r['sigma']!r}" for r in result.table()

@@ -45,6 +45,7 @@ CLI_NAMES = {
     "n_samples": "--samples",
     "trials": "--trials",
     "scheduler": "--scheduler",
+    "workers": "--workers",
     "task_step": "--task-step",
     "task_box": "--task-box",
     "gamma": "--gamma",

@@ -389,6 +389,7 @@ def optimize_design(
     )
     if not isinstance(workers, int | np.integer) or isinstance(workers, bool) or workers < 1:
         raise InputError(f"workers: expected an integer >= 1, got {workers!r}")
+    _budget.check_workers(int(workers), "workers", budget=budget)
     # Worker w seeds its sampler with seed + 7919 w; NumPy takes seeds in [0, 2**32).
     top = 2**32 - 1 - 7919 * (int(workers) - 1)
     if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or not 0 <= seed <= top:

@@ -428,7 +428,7 @@ def compute_workspace(
     executor = InProcess() if executor is None else executor
     bar_for = progress_factory(progress)
     o = options
-    job = chunk_job(robot, wrenches, o, rotations)
+    job = chunk_job(robot, wrenches, o, rotations, budget)
     if o.lock_rank and not robot.parallelograms:
         raise InputError(f"lock_rank: {robot.name} declares no parallelograms")
     points = grid.size

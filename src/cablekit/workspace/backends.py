@@ -20,7 +20,7 @@ from urllib.parse import urlsplit
 
 import numpy as np
 
-from ..budget import label
+from ..budget import check_workers, label
 from ..errors import InputError, ShapeError, require
 from ..kernels.batch import run_threads
 from ..kernels.reference import coordinate_extent
@@ -320,6 +320,8 @@ def _parse_scheduler(scheduler: str | None):
                 f"{label('scheduler')}: expected 'local:N' with N >= 1 worker processes, "
                 f"got {scheduler!r}"
             )
+        # Each process takes memory: 'local:99999999999' is refused, not started.
+        check_workers(n, "scheduler", shown=scheduler)
         return "local", n
     if scheduler.startswith("tcp://"):
         return "tcp", _tcp_address(scheduler)

@@ -21,21 +21,25 @@ W does not depend on the pulley angle, so every condition is a set of positions.
 from __future__ import annotations
 
 import itertools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from .. import budget as _budget
 from ..budget import label
-from ..errors import InputError, ShapeError
+from ..errors import BudgetError, InputError, ShapeError
 from ..kernels import reference as core
 from ..kernels.reference import coordinate_extent
 from ..kernels.tolerances import CLOSURE_TOLERANCE
 from ..model.robot import Robot
+from ..model.spec import MAX_MAGNITUDE
 from ..statics import external_wrench
 from ..transmission import refuse_motor_limits, torque_matrix
 from .options import default_gamma
 
 __all__ = [
+    "MAX_COLUMN_SUBSETS",
     "CONDITIONS",
     "CLOSURE_TOLERANCE",
     "WorkspaceProblem",
@@ -45,6 +49,13 @@ __all__ = [
 ]
 
 CONDITIONS = ("feasible", "static", "closure")
+
+MAX_COLUMN_SUBSETS = 1_000_000
+"""The most column subsets of W (C(m, n - 1) for m cable branches and n wrench components)
+that the hyperplane-shifting test enumerates at each point. Each subset is a facet test at
+every point, so past it one point takes seconds and a grid days; such a robot is refused
+before anything is made (40 branches against 6 components give 6.6e5 subsets, 64 give
+7.6e6)."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -135,6 +146,17 @@ def _interval(value, name: str) -> np.ndarray:
     return a
 
 
+def _refuse_huge(a: np.ndarray, name: str) -> None:
+    # A wrench of 1e308 N overflows the zonotope's widths (inf - inf): bounded as the robot
+    # file bounds its numbers.
+    big = np.abs(a).max(initial=0.0)
+    if big > MAX_MAGNITUDE:
+        raise InputError(
+            f"{label(name)}: expected wrenches of at most {MAX_MAGNITUDE:g} (N, N m) in "
+            f"magnitude, got {big:g}"
+        )
+
+
 def _wrench_vertices(wrench_box, wrench_vertices) -> np.ndarray:
     """Vertices (K, 6) of the added wrench set [f; m] (F0; N, N m)."""
     if wrench_box is not None and wrench_vertices is not None:
@@ -150,6 +172,7 @@ def _wrench_vertices(wrench_box, wrench_vertices) -> np.ndarray:
             )
         if not np.all(np.isfinite(v)):
             raise InputError("wrench_vertices: expected finite numbers, got NaN or inf")
+        _refuse_huge(v, "wrench_vertices")
         return v
     if wrench_box is None:
         return np.zeros((1, 6))
@@ -161,6 +184,7 @@ def _wrench_vertices(wrench_box, wrench_vertices) -> np.ndarray:
         )
     if not np.all(np.isfinite(b)):
         raise InputError("wrench_box: expected finite numbers, got NaN or inf")
+    _refuse_huge(b, "wrench_box")
     if np.any(b[0] > b[1]):
         raise InputError(f"wrench_box: expected lower <= upper, got {b.tolist()}")
     wide = np.flatnonzero(b[1] > b[0])
@@ -242,6 +266,7 @@ def build_problem(
     characteristic_length: float = 1.0,
     torque_limits: bool = True,
     gravity: bool = True,
+    budget: _budget.Budget | None = None,
 ) -> WorkspaceProblem:
     """The arrays of one workspace condition.
 
@@ -270,10 +295,18 @@ def build_problem(
     gravity : bool
         Include the platform's weight (``feasible``; ``static`` is the weight itself and
         ``closure`` has none).
+    budget : Budget, optional
+        Limits of the work (:mod:`cablekit.budget`): the column subsets of W, C(m, n - 1)
+        of them, and the memory they take are refused before they are made.
 
     Returns
     -------
     WorkspaceProblem
+
+    Raises
+    ------
+    BudgetError
+        Too many column subsets (many cables against many wrench components).
     """
     if condition not in CONDITIONS:
         raise InputError(f"condition: expected one of {list(CONDITIONS)}, got {condition!r}")
@@ -361,6 +394,27 @@ def build_problem(
         raise InputError(
             f"{robot.name}: {m} cables cannot balance {n} wrench components "
             f"(model {model or robot.static_model!r}): the robot is under-constrained"
+        )
+    if n < m:
+        # C(m, n - 1) subsets, each with its indices, its complement's and a mask of m while
+        # they are made: 64 cables against 7 components are 75 million (about 48 GB), so
+        # they are counted and refused before itertools makes them. Each is a facet test at
+        # every point: past MAX_COLUMN_SUBSETS one point takes seconds, a grid hours.
+        subsets = math.comb(m, n - 1)
+        if subsets > MAX_COLUMN_SUBSETS:
+            raise BudgetError(
+                f"{robot.name}: {m} cable branches against {n} wrench components give "
+                f"{_budget.format_count(subsets)} column subsets of the wrench matrix, each a "
+                f"facet test at every point; the wrench-feasibility test takes at most "
+                f"{_budget.format_count(MAX_COLUMN_SUBSETS)} (seconds per point): use fewer "
+                "cables or a model with fewer components"
+            )
+        _budget.check(
+            subsets,
+            what="column subsets of the wrench matrix",
+            given=f"{robot.name}'s {m} cable branches against {n} wrench components",
+            bytes_each=9.0 * m + 8.0 * n + 64.0,
+            budget=budget,
         )
     combos = (
         np.zeros((0, max(n - 1, 0)), dtype=np.int64)

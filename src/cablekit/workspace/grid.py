@@ -32,7 +32,7 @@ from functools import cached_property
 import numpy as np
 
 from .. import budget as _budget
-from ..errors import InputError
+from ..errors import BudgetError, InputError
 from ..model.spec import MAX_MAGNITUDE
 
 __all__ = [
@@ -314,6 +314,10 @@ def _points(points, b: np.ndarray, name: str = "points") -> tuple[int, int, int]
     label = _budget.label(name)
     try:
         seq = np.ravel(np.asarray(points, dtype=float))
+    except OverflowError:
+        # An integer beyond the float range (--points 1000...0 2 2): a count the budget
+        # refuses as one that overflows.
+        raise BudgetError(f"{label}: gives more points than can be counted (overflow)") from None
     except (TypeError, ValueError):
         raise InputError(f"{label}: expected 3 whole numbers (nx ny nz), got {points!r}") from None
     if seq.size != 3:

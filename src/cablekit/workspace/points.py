@@ -274,7 +274,13 @@ class PointsResult(Result):
         return ax
 
 
-def chunk_job(robot: Robot, wrenches: WrenchSet, options: WorkspaceOptions, rotations=None):
+def chunk_job(
+    robot: Robot,
+    wrenches: WrenchSet,
+    options: WorkspaceOptions,
+    rotations=None,
+    budget: _budget.Budget | None = None,
+):
     """The evaluation of a set of positions: one problem per orientation and the options.
 
     Parameters
@@ -285,6 +291,8 @@ def chunk_job(robot: Robot, wrenches: WrenchSet, options: WorkspaceOptions, rota
     rotations : list of array_like, each shape (3, 3), optional
         Fixed platform orientations (a position is inside when inside for all); ``None``:
         the robot's home orientation.
+    budget : Budget, optional
+        Limits of the work (:func:`~cablekit.workspace.conditions.build_problem`).
 
     Returns
     -------
@@ -307,6 +315,7 @@ def chunk_job(robot: Robot, wrenches: WrenchSet, options: WorkspaceOptions, rota
             model=o.model,
             rotation=R,
             characteristic_length=o.characteristic_length,
+            budget=budget,
             **wrenches.problem_keywords(),
         )
         for R in (rotations or [None])
@@ -385,7 +394,7 @@ def evaluate_points(
     if o.lock_rank and not robot.parallelograms:
         raise InputError(f"lock_rank: {robot.name} declares no parallelograms")
     Rs = None if rotations is None else list(np.asarray(rotations, dtype=float))
-    job = chunk_job(robot, wrenches, o, Rs)
+    job = chunk_job(robot, wrenches, o, Rs, budget)
     _budget.check(
         len(P),
         what="points",

@@ -1,0 +1,90 @@
+"""Arguments past what a machine can do are refused at once, in one line, before any work:
+an integer count beyond the float range, a worker count beyond the memory, a wrench beyond
+the robot file's bounds (it would overflow the wrench set), a result folder that is not
+cablekit's."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+
+from cablekit.budget import WORKER_BYTES
+from cablekit.cli import main
+from cablekit.errors import BudgetError, InputError
+
+
+def _one_error_line(capsys, argv, *words):
+    t0 = time.perf_counter()
+    assert main(argv) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: "), err
+    for w in words:
+        assert w in err[0], err
+    assert "Warning" not in err[0]
+    assert time.perf_counter() - t0 < 30
+    return err[0]
+
+
+def test_points_beyond_the_float_range(capsys):
+    huge = "1" + "0" * 400
+    _one_error_line(
+        capsys, ["workspace", "cdsmg-b", "--points", huge, "2", "2"], "--points", "overflow"
+    )
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [
+        ["workspace", "cdsmg-b", "-q", "--step", "0.5", "--scheduler", "local:99999999999"],
+        [
+            "design",
+            "optimize",
+            "cdsmg-b",
+            "--out",
+            "{tmp}/study",
+            "--trials",
+            "1",
+            "--workers",
+            "100000",
+        ],
+    ],  # fmt: skip
+    ids=["scheduler", "design-workers"],
+)
+def test_worker_processes_beyond_the_memory(capsys, tmp_path, argv):
+    argv = [a.replace("{tmp}", str(tmp_path)) for a in argv]
+    _one_error_line(capsys, argv, "worker processes", "limit")
+    assert not (tmp_path / "study").exists()
+
+
+def test_monte_carlo_workers_beyond_the_memory(monkeypatch):
+    import cablekit as ck
+    from cablekit.simulation import DEFAULT_ERRORS, monte_carlo
+    from cablekit.trajectory import reference_trajectory
+
+    robot = ck.load_robot("cdsmg-b")
+    # Three samples, three workers of WORKER_BYTES each, against a memory limit for two.
+    monkeypatch.setenv("CABLEKIT_MEMORY_LIMIT", str(int(2.5 * WORKER_BYTES)))
+    with pytest.raises(BudgetError, match="workers 3 gives 3 worker processes"):
+        monte_carlo(
+            robot, reference_trajectory(segment_duration=0.2), DEFAULT_ERRORS, 3,
+            workers=3, duration=0.2,
+        )  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    "box", [["1e308", "0", "0", "0", "0", "0"], ["0", "0", "0", "0", "0", "2e12"]]
+)
+def test_wrench_box_beyond_the_bounds(capsys, box):
+    _one_error_line(
+        capsys, ["workspace", "cdsmg-b", "-q", "--step", "0.5", "--wrench-box", *box],
+        "--wrench-box", "at most 1e+12",
+    )  # fmt: skip
+
+
+def test_wrench_vertices_beyond_the_bounds():
+    import cablekit as ck
+    from cablekit.workspace.conditions import build_problem
+
+    with pytest.raises(InputError, match="wrench_vertices: expected wrenches of at most"):
+        build_problem(ck.load_robot("cdsmg-b"), wrench_vertices=[[1e300, 0, 0, 0, 0, 0]])
