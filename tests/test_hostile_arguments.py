@@ -88,3 +88,23 @@ def test_wrench_vertices_beyond_the_bounds():
 
     with pytest.raises(InputError, match="wrench_vertices: expected wrenches of at most"):
         build_problem(ck.load_robot("cdsmg-b"), wrench_vertices=[[1e300, 0, 0, 0, 0, 0]])
+
+
+@pytest.mark.parametrize(
+    ("option", "values"),
+    [
+        ("--quaternion", ["1e308", "0", "0", "0"]),
+        ("--rotation", ["1e308", "0", "0", "0", "1", "0", "0", "0", "1"]),
+        ("--rotation", ["1e308", "1e308", "0", "0", "1", "0", "0", "0", "1"]),
+    ],
+)
+def test_orientations_that_overflow_are_refused_without_a_warning(capsys, option, values):
+    import warnings
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        line = _one_error_line(
+            capsys, ["ik", "cdsmg-c", "--position", "0", "0", "1", option, *values], option
+        )
+    assert "inf" in line
+    assert [str(w.message) for w in caught] == []

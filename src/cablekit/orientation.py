@@ -258,7 +258,9 @@ def quaternion_rotations(q, name: str) -> np.ndarray:
     q = np.asarray(q, dtype=float)
     if not np.all(np.isfinite(q)):
         raise InputError(f"{name}: expected finite numbers")
-    norm = np.linalg.norm(q, axis=-1)
+    with np.errstate(over="ignore"):
+        # A component of 1e308 squares to inf: the norm is inf, refused below, no warning.
+        norm = np.linalg.norm(q, axis=-1)
     bad = np.abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE
     if np.any(bad):
         raise InputError(

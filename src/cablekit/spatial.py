@@ -490,8 +490,11 @@ def check_rotation(R, name: str = "rotation") -> np.ndarray:
     R = require_finite(np.asarray(R, dtype=float), name)
     if R.shape[-2:] != (3, 3):
         raise ShapeError(f"{name}: expected shape (..., 3, 3), got {R.shape}")
-    err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
-    det = np.linalg.det(R)
+    with np.errstate(over="ignore", invalid="ignore"):
+        # Entries of 1e308 overflow R^T R: the error is inf (or NaN), refused below.
+        err = np.abs(np.swapaxes(R, -1, -2) @ R - np.eye(3)).max(axis=(-2, -1))
+        err = np.where(np.isnan(err), np.inf, err)
+        det = np.linalg.det(R)
     bad = (err > ROTATION_TOLERANCE) | (det <= 0)
     if np.any(bad):
         k = tuple(int(i) for i in np.argwhere(np.atleast_1d(bad))[0]) if R.ndim > 2 else ()
