@@ -9,9 +9,8 @@ import time
 
 import pytest
 
-from cablekit.budget import WORKER_BYTES
 from cablekit.cli import main
-from cablekit.errors import BudgetError, InputError
+from cablekit.errors import InputError
 
 
 def _one_error_line(capsys, argv, *words):
@@ -57,19 +56,41 @@ def test_worker_processes_beyond_the_memory(capsys, tmp_path, argv):
     assert not (tmp_path / "study").exists()
 
 
-def test_monte_carlo_workers_beyond_the_memory(monkeypatch):
-    import cablekit as ck
-    from cablekit.simulation import DEFAULT_ERRORS, monte_carlo
-    from cablekit.trajectory import reference_trajectory
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["--samples", "200", "--workers", "100000"], ["--workers 200", "worker processes"]),
+        (["--samples", "2", "--seed", "-1"], ["--seed", ">= 0"]),
+    ],
+)
+def test_monte_carlo_arguments_refused_before_sampling(capsys, extra, words):
+    argv = ["simulate", "cdsmg-b", "--reference", "--errors", "1", *extra]
+    _one_error_line(capsys, argv, *words)
 
-    robot = ck.load_robot("cdsmg-b")
-    # Three samples, three workers of WORKER_BYTES each, against a memory limit for two.
-    monkeypatch.setenv("CABLEKIT_MEMORY_LIMIT", str(int(2.5 * WORKER_BYTES)))
-    with pytest.raises(BudgetError, match="workers 3 gives 3 worker processes"):
-        monte_carlo(
-            robot, reference_trajectory(segment_duration=0.2), DEFAULT_ERRORS, 3,
-            workers=3, duration=0.2,
-        )  # fmt: skip
+
+@pytest.mark.parametrize(
+    ("extra", "words"),
+    [
+        (["--step", "1e-6"], ["--step 1e-06", "candidate points", "limit"]),
+        (["--step", "1e-320"], ["--step", "smallest normal"]),
+        (["--segment-time", "1e308"], ["--segment-time", "at most"]),
+    ],
+)
+def test_calibration_plan_arguments_refused_before_the_grid(capsys, tmp_path, extra, words):
+    out = tmp_path / "plan.csv"
+    argv = ["calibrate", "plan", "cdsmg-b", "--poses", "4", "--out", str(out), *extra]
+    _one_error_line(capsys, argv, *words)
+    assert not out.exists()
+
+
+def test_calibration_prior_beyond_the_bounds(capsys, tmp_path):
+    log = tmp_path / "log.csv"
+    log.write_text(
+        "t,motor_A,motor_B,motor_C,motor_D,x,y,z\n"
+        + "".join(f"{0.1 * i},0,0,0,0,0,0,1\n" for i in range(20))
+    )
+    argv = ["calibrate", "cdsmg-b", str(log), "--out", str(tmp_path / "cal.yaml")]
+    _one_error_line(capsys, [*argv, "--prior", "exit[0].x=1e308"], "priors", "1e+12")
 
 
 @pytest.mark.parametrize(

@@ -37,6 +37,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..model.robot import Robot
+from ..model.spec import MAX_MAGNITUDE, MIN_POSITIVE
 from ..results import Result, jsonable, new_axes
 from .elastic import build_elastic_model
 from .logs import RobotLog
@@ -292,6 +293,12 @@ def identify(
         s = float(s)
         if not (np.isfinite(s) and s > 0):
             raise InputError(f"priors[{pat!r}]: expected a positive standard deviation, got {s!r}")
+        if not MIN_POSITIVE <= s <= MAX_MAGNITUDE:
+            # The prior scales its parameter's column: 1e308 overflows the solver's products.
+            raise InputError(
+                f"priors[{pat!r}]: expected a standard deviation from {MIN_POSITIVE:g} to "
+                f"{MAX_MAGNITUDE:g} (m, rad), got {s:g}"
+            )
         prior[select(robot, [pat], what="priors")] = s
     has_prior = np.isfinite(prior) & free
     scale = np.where(has_prior, prior, scale)

@@ -23,10 +23,12 @@ trajectory is what ``cablekit calibrate plan`` writes.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import budget as _budget
 from ..errors import InputError
 from ..kinematics import inverse_kinematics
 from ..model.robot import Robot
@@ -110,10 +112,24 @@ class CalibrationPlan(Result):
         return ax
 
 
+MAX_SEGMENT_TIME = 1e6
+"""The longest rest-to-rest segment of a plan (s): about 12 days, past any calibration run;
+the times of longer ones lose the resolution of the trajectory's samples."""
+
+
 def _candidates(robot: Robot, step: float) -> np.ndarray:
     b = robot.workspace_bounds if robot.workspace_bounds is not None else robot.frame_bounds
     if b is None:
         raise InputError(f"{robot.name}: no workspace or frame bounds for the candidate grid")
+    # The candidate grid is counted before its axes are made (--step 1e-6 is 1e19 points).
+    count = math.prod(max(1.0, (float(hi) - float(lo)) / step + 1.0) for lo, hi in np.asarray(b))
+    _budget.check(
+        count,
+        what="candidate points",
+        given=_budget.given(step=step),
+        bytes_each=3 * 8 * 4.0,
+        budget=None,
+    )
     axes = [np.arange(lo + step / 2, hi, step) for lo, hi in np.asarray(b)]
     if robot.is_planar:
         axes[robot.plane_normal] = np.zeros(1)
@@ -204,12 +220,16 @@ def plan_poses(
     n = int(n)
     if n < 1:
         raise InputError(f"--poses: expected a positive number of poses, got {n}")
-    if not (np.isfinite(step) and step > 0):
-        raise InputError(f"step: expected a positive grid step (m), got {step!r}")
+    step = _budget.positive(step, "step", "m", what="a positive grid step")
     if channels not in CHANNELS:
         raise InputError(f"channels: expected position+imu or imu, got {channels!r}")
-    if not (np.isfinite(segment_time) and segment_time > 0):
-        raise InputError(f"segment_time: expected a positive duration (s), got {segment_time!r}")
+    segment_time = _budget.positive(segment_time, "segment_time", "s", what="a positive duration")
+    if segment_time > MAX_SEGMENT_TIME:
+        raise InputError(
+            f"{_budget.label('segment_time')}: expected at most {MAX_SEGMENT_TIME:g} s per "
+            f"segment, got "
+            f"{segment_time:g}"
+        )
     P = _candidates(robot, float(step))
     if not (np.isfinite(margin) and margin >= 0):
         raise InputError(f"margin: expected a non-negative tension (N), got {margin!r}")

@@ -46,6 +46,7 @@ CLI_NAMES = {
     "trials": "--trials",
     "scheduler": "--scheduler",
     "workers": "--workers",
+    "segment_time": "--segment-time",
     "task_step": "--task-step",
     "task_box": "--task-box",
     "gamma": "--gamma",

@@ -199,6 +199,14 @@ def register(app: typer.Typer) -> None:
                 raise InputError(f"{flag}: expected a positive {what}, got {value}")
         if workers is not None and workers < 1:
             raise InputError(f"--workers: expected at least 1 process, got {workers}")
+        if workers is not None and samples is not None:
+            # Each process takes memory: --workers 100000 is refused, not started.
+            from ..budget import check_workers
+
+            check_workers(min(workers, max(samples, 1)), "workers")
+        if not 0 <= seed < 2**128:
+            # NumPy's SeedSequence takes non-negative integers only.
+            raise InputError(f"--seed: expected an integer >= 0, got {seed}")
         if samples is not None and not errors:
             raise InputError(
                 "--samples needs --errors SIGMA_MM > 0 (without errors every "

@@ -338,12 +338,11 @@ def monte_carlo(
         isinstance(workers, bool) or not isinstance(workers, (int, np.integer)) or workers < 1
     ):
         raise InputError(f"workers: expected an integer >= 1 or None, got {workers!r}")
-    workers = (os.cpu_count() or 1) if workers is None else int(workers)
-    workers = max(1, min(workers, n))
-    _budget.check_workers(workers, "workers", budget=opts.budget)
     root = np.random.SeedSequence(seed)
     children = root.spawn(n)
     samples = [errors.sample(nominal, np.random.default_rng(c)) for c in children]
+    workers = (os.cpu_count() or 1) if workers is None else int(workers)
+    workers = max(1, min(workers, n))
     jobs = [(nominal, trajectory, s, opts) for s in samples]
     start = time.perf_counter()
     if workers == 1:
