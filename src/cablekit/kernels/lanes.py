@@ -121,14 +121,14 @@ def build_wt(P, i0, N, A, B, E, rows, extent, U, F, M, J, flag, colmax, pw):
                 J[4, b] = my
                 J[5, b] = mz
                 J[6, b] = e
-                pw[4, b] = max(pw[4, b], 1.0 if deg else 0.0)
-                pw[5, b] = max(pw[5, b], 0.0 if ln < np.inf else 1.0)
+                pw[4, b] = np.fmax(pw[4, b], 1.0 if deg else 0.0)
+                pw[5, b] = np.fmax(pw[5, b], 0.0 if ln < np.inf else 1.0)
         if want_colmax:
             for b in range(LANES):
                 ux, uy, uz, mx, my, mz = J[0, b], J[1, b], J[2, b], J[3, b], J[4, b], J[5, b]
                 cn = w0 * ux * ux + w1 * uy * uy + w2 * uz * uz
                 cn += w3 * mx * mx + w4 * my * my + w5 * mz * mz + ee
-                pw[6, b] = max(pw[6, b], cn)
+                pw[6, b] = np.fmax(pw[6, b], cn)
         for r in range(n):
             rr = rows[r]
             for b in range(LANES):
@@ -207,7 +207,7 @@ def r_inverse(M, rdiag, n, Rinv, dinv, flag, acc, nr, ni):
                 acc[b] += abs(M[i, j, b])
         for b in range(LANES):
             # max that propagates NaN (a NaN norm must end up singular, not be dropped)
-            nr[b] = nr[b] if acc[b] <= nr[b] else acc[b]
+            nr[b] = np.maximum(nr[b], acc[b])
     for j in range(n):
         for i in range(j - 1, -1, -1):
             for b in range(LANES):
@@ -224,7 +224,7 @@ def r_inverse(M, rdiag, n, Rinv, dinv, flag, acc, nr, ni):
             for b in range(LANES):
                 acc[b] += abs(Rinv[i, j, b])
         for b in range(LANES):
-            ni[b] = ni[b] if acc[b] <= ni[b] else acc[b]
+            ni[b] = np.maximum(ni[b], acc[b])
     for b in range(LANES):
         c = nr[b] * ni[b]
         if flag[b] == LANE_OK:

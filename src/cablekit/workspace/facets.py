@@ -569,8 +569,8 @@ def _facets(
                     for b in range(LANES):
                         tmp[b] += c[i, b] * v
                 for b in range(LANES):
-                    hp[b] = max(hp[b], tmp[b])
-                    hm[b] = max(hm[b], -tmp[b])
+                    hp[b] = np.fmax(hp[b], tmp[b])
+                    hm[b] = np.fmax(hm[b], -tmp[b])
         for b in range(LANES):
             nf[b] = 0.0
             nm[b] = 0.0
@@ -593,7 +593,7 @@ def _facets(
             fin[b] += (sv if live else 0.0) * 0.0
             tot = np.sqrt(nf[b] + nm[b])
             t = ratio(sv, asum[b], tot * colmax[b])
-            tm[b] = min(tm[b], t if live else np.inf)
+            tm[b] = np.fmin(tm[b], t if live else np.inf)
         if want_margins:
             for b in range(LANES):
                 live = pn[b] > FACET_RANK_RTOL * FACET_RANK_RTOL
@@ -602,9 +602,9 @@ def _facets(
                 a = sv / np.sqrt(nf[b] + L * L * nm[b])
                 f = ratio(sv, np.sqrt(nf[b]), tot)
                 q = ratio(sv, np.sqrt(nm[b]), tot)
-                ms[b] = min(ms[b], a if live else np.inf)
-                mf[b] = min(mf[b], f if live else np.inf)
-                mm[b] = min(mm[b], q if live else np.inf)
+                ms[b] = np.fmin(ms[b], a if live else np.inf)
+                mf[b] = np.fmin(mf[b], f if live else np.inf)
+                mm[b] = np.fmin(mm[b], q if live else np.inf)
         else:
             # Mask only: once every lane has a violated facet, a certificate, or is
             # singular or non-finite, the block's verdicts are known.
@@ -662,6 +662,8 @@ def _certificate(WT, tau0, lo, hi, req, is_box, bc, br, Wp, z, cert, tc, sp):
     proves the set feasible. ``z`` (n, lane), ``tc``, ``sp`` (lane) are scratch."""
     m, n = WT.shape[0], WT.shape[1]
     nv = 1 if is_box else req.shape[0]
+    for b in range(LANES):
+        cert[b] = np.inf
     for kv in range(nv):
         # z = w - W tau0 (w: the box's centre, or vertex kv)
         for i in range(n):
@@ -686,5 +688,4 @@ def _certificate(WT, tau0, lo, hi, req, is_box, bc, br, Wp, z, cert, tc, sp):
                     tc[b] += w * z[i, b]
                     sp[b] += abs(w) * ri
             for b in range(LANES):
-                v = min(tc[b] - sp[b] - lj, hj - tc[b] - sp[b])
-                cert[b] = v if kv == 0 and j == 0 else min(cert[b], v)
+                cert[b] = np.fmin(cert[b], min(tc[b] - sp[b] - lj, hj - tc[b] - sp[b]))

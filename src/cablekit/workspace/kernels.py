@@ -211,7 +211,7 @@ def square_kernel(
                 for b in range(LANES):
                     xv = x[j, b]
                     fin[b] += xv * 0.0
-                    smin[j, b] = min(smin[j, b], min(xv - lj, hj - xv))
+                    smin[j, b] = np.fmin(smin[j, b], min(xv - lj, hj - xv))
             if limited:
                 for q in range(km):
                     lim = tlim[q] + ttol
@@ -222,12 +222,12 @@ def square_kernel(
                         for b in range(LANES):
                             tmp[b] += gq * x[j, b]
                     for b in range(LANES):
-                        torque_bad[b] = max(torque_bad[b], abs(tmp[b]) - lim)
+                        torque_bad[b] = np.fmax(torque_bad[b], abs(tmp[b]) - lim)
         for b in range(LANES):
             tm[b] = half
         for j in range(n):
             for b in range(LANES):
-                tm[b] = min(tm[b], smin[j, b])
+                tm[b] = np.fmin(tm[b], smin[j, b])
         if want_margins:
             for b in range(LANES):
                 ms[b] = np.inf
@@ -248,9 +248,9 @@ def square_kernel(
                 for b in range(LANES):
                     sj = smin[j, b]
                     tot = np.sqrt(nf[b] + nm[b])
-                    ms[b] = min(ms[b], sj / np.sqrt(nf[b] + L * L * nm[b]))
-                    mf[b] = min(mf[b], ratio(sj, np.sqrt(nf[b]), tot))
-                    mm[b] = min(mm[b], ratio(sj, np.sqrt(nm[b]), tot))
+                    ms[b] = np.fmin(ms[b], sj / np.sqrt(nf[b] + L * L * nm[b]))
+                    mf[b] = np.fmin(mf[b], ratio(sj, np.sqrt(nf[b]), tot))
+                    mm[b] = np.fmin(mm[b], ratio(sj, np.sqrt(nm[b]), tot))
         for b in range(min(LANES, N - i0)):
             i = i0 + b
             if flag[b] == LANE_NON_FINITE:
