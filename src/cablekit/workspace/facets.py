@@ -52,6 +52,10 @@ SINGULAR = int(Status.SINGULAR)
 TENSION = int(Status.TENSION_LIMITS)
 NON_FINITE = int(Status.NON_FINITE)
 
+CERT_SHIFT = 0.01
+"""Fraction of its width by which a component of the shifted certificate
+(:func:`_shift_certificate`) is fixed inside its bounds."""
+
 CERT_RTOL = 1e-6
 """Least margin (relative to the largest tension bound, at least 1 N) of the least-norm
 certificate of feasibility in the mask-only hyperplane kernel: a pose is certified inside
@@ -247,6 +251,8 @@ def hyperplane_kernel(
             _write(sel, cnt, flag, lv, half, btol, cert_tol, want_margins, out_reason, out_margins)
         return
     # Pass 1: the certificate for every pose; the poses it leaves open are gathered.
+    cv = np.empty((4, m, LANES))
+    cg = np.empty((n, n, LANES))
     pend = np.empty(N, dtype=np.int64)
     npend = 0
     cert = lv[17]
@@ -279,6 +285,9 @@ def hyperplane_kernel(
             lv,
         )
         _certificate(WT, tau0, lo, hi, req, is_box, bc, br, Wp, z, cert, lv[18], lv[19])
+        _shift_certificate(
+            WT, tau0, lo, hi, req, is_box, bc, br, Wp, flag, cert, cert_tol, cv, cg, z, lv[18:21]
+        )
         for b in range(cnt):
             i = i0 + b
             if flag[b] != LANE_OK:
@@ -689,3 +698,151 @@ def _certificate(WT, tau0, lo, hi, req, is_box, bc, br, Wp, z, cert, tc, sp):
                     sp[b] += abs(w) * ri
             for b in range(LANES):
                 cert[b] = np.fmin(cert[b], min(tc[b] - sp[b] - lj, hj - tc[b] - sp[b]))
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _shift_certificate(WT, tau0, lo, hi, req, is_box, bc, br, Wp, flag, cert, cert_tol, V, G, y, S):
+    """The certificate of :func:`_certificate` with its null-space part moved into the
+    tension box, for the lanes where the least-norm one failed (``cert`` below
+    ``cert_tol``; the others keep their value).
+
+    The tensions ``tau(w) = W^+ w + v`` balance every wrench w for any ``v`` with
+    ``W v = 0``; they stay within the bounds over the wrench set when
+    ``lo_j - min_w (W^+ w)_j <= v_j <= hi_j - max_w (W^+ w)_j``. The least-norm certificate
+    takes ``v = (I - W^+ W) tau0``. Here, as in the improved closed form of the tension
+    distribution, the components of v outside these bounds (shrunk by :data:`CERT_SHIFT`
+    of their width) are fixed there and the free ones restore ``W v = 0`` by least squares
+    (``v_F -= W_F^T (W_F W_F^T)^-1 W v``, a Cholesky factorisation of the n x n Gram
+    matrix), until no component moves (at most m - n rounds). A last projection
+    ``v -= W^+ W v`` makes ``W v = 0`` to round-off, and the certificate is the smallest
+    distance of v to its bounds (NaN, never certified, where the Gram matrix was
+    singular). ``V`` (4, m, lane), ``G`` (n, n, lane), ``y`` (n, lane) and ``S``
+    (3, lane) are scratch."""
+    m, n = WT.shape[0], WT.shape[1]
+    need, tc, sp = S[0], S[1], S[2]
+    go = False
+    for b in range(LANES):
+        ok = flag[b] == LANE_OK and not cert[b] >= cert_tol
+        need[b] = 1.0 if ok else 0.0
+        go = go or ok
+    if not go:
+        return
+    lo_v, hi_v, v, free = V[0], V[1], V[2], V[3]
+    # The bounds of v: the range of W^+ w over the wrench set (the box by centre and
+    # radius, or the vertices).
+    nv = 1 if is_box else req.shape[0]
+    for j in range(m):
+        for b in range(LANES):
+            lo_v[j, b] = np.inf
+            hi_v[j, b] = -np.inf
+        for kv in range(nv):
+            for b in range(LANES):
+                tc[b] = 0.0
+                sp[b] = 0.0
+            for i in range(n):
+                wi = bc[i] if is_box else req[kv, i]
+                ri = br[i] if is_box else 0.0
+                for b in range(LANES):
+                    w = Wp[j, i, b]
+                    tc[b] += w * wi
+                    sp[b] += abs(w) * ri
+            for b in range(LANES):
+                lo_v[j, b] = np.fmin(lo_v[j, b], tc[b] - sp[b])
+                hi_v[j, b] = np.fmax(hi_v[j, b], tc[b] + sp[b])
+        for b in range(LANES):
+            lo_v[j, b] = lo[j] - lo_v[j, b]
+            hi_v[j, b] = hi[j] - hi_v[j, b]
+    # v = tau0 - W^+ (W tau0)
+    for j in range(m):
+        for b in range(LANES):
+            free[j, b] = tau0[j]
+    _null_part_of(WT, Wp, free, v, y)
+    for j in range(m):
+        for b in range(LANES):
+            free[j, b] = 1.0
+    for _ in range(m - n):
+        moved = False
+        for j in range(m):
+            for b in range(LANES):
+                d = CERT_SHIFT * (hi_v[j, b] - lo_v[j, b])
+                a = lo_v[j, b] + d
+                c = hi_v[j, b] - d
+                vj = v[j, b]
+                out = free[j, b] != 0.0 and (vj < a or vj > c)
+                v[j, b] = min(max(vj, a), c) if out else vj
+                free[j, b] = 0.0 if out else free[j, b]
+                moved = moved or (out and need[b] != 0.0)
+        if not moved:
+            break
+        # y = W v; G = W_F W_F^T (lower triangle), factored G = L L^T in place.
+        for i in range(n):
+            for b in range(LANES):
+                y[i, b] = 0.0
+            for j in range(m):
+                for b in range(LANES):
+                    y[i, b] += WT[j, i, b] * v[j, b]
+            for k in range(i + 1):
+                for b in range(LANES):
+                    G[i, k, b] = 0.0
+                for j in range(m):
+                    for b in range(LANES):
+                        G[i, k, b] += free[j, b] * WT[j, i, b] * WT[j, k, b]
+        for k in range(n):
+            for b in range(LANES):
+                G[k, k, b] = np.sqrt(G[k, k, b])
+            for i in range(k + 1, n):
+                for b in range(LANES):
+                    G[i, k, b] /= G[k, k, b]
+            for q in range(k + 1, n):
+                for i in range(q, n):
+                    for b in range(LANES):
+                        G[i, q, b] -= G[i, k, b] * G[q, k, b]
+        # y <- G^-1 y (forward, then backward substitution)
+        for i in range(n):
+            for k in range(i):
+                for b in range(LANES):
+                    y[i, b] -= G[i, k, b] * y[k, b]
+            for b in range(LANES):
+                y[i, b] /= G[i, i, b]
+        for i in range(n - 1, -1, -1):
+            for k in range(i + 1, n):
+                for b in range(LANES):
+                    y[i, b] -= G[k, i, b] * y[k, b]
+            for b in range(LANES):
+                y[i, b] /= G[i, i, b]
+        for j in range(m):
+            for i in range(n):
+                for b in range(LANES):
+                    v[j, b] -= free[j, b] * WT[j, i, b] * y[i, b]
+    # The last projection onto the null space, then the distance to the bounds (NaN
+    # propagates: np.minimum).
+    for j in range(m):
+        for b in range(LANES):
+            free[j, b] = v[j, b]
+    _null_part_of(WT, Wp, free, v, y)
+    for b in range(LANES):
+        tc[b] = np.inf
+    for j in range(m):
+        for b in range(LANES):
+            tc[b] = np.minimum(tc[b], np.minimum(v[j, b] - lo_v[j, b], hi_v[j, b] - v[j, b]))
+    for b in range(LANES):
+        cert[b] = tc[b] if need[b] != 0.0 else cert[b]
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _null_part_of(WT, Wp, t, v, y):
+    """``v = t - W^+ (W t)`` (m, lane): the part of t (m, lane) in the null space of W;
+    ``y`` (n, lane) is scratch."""
+    m, n = WT.shape[0], WT.shape[1]
+    for i in range(n):
+        for b in range(LANES):
+            y[i, b] = 0.0
+        for j in range(m):
+            for b in range(LANES):
+                y[i, b] += WT[j, i, b] * t[j, b]
+    for j in range(m):
+        for b in range(LANES):
+            v[j, b] = t[j, b]
+        for i in range(n):
+            for b in range(LANES):
+                v[j, b] -= Wp[j, i, b] * y[i, b]
