@@ -30,7 +30,7 @@ from numba import njit
 
 from ..kernels.lanes import (
     FASTMATH,
-    LANE_NON_FINITE,
+    LANE_OK,
     LANE_SINGULAR,
     LANES,
     PW_ROWS,
@@ -115,7 +115,8 @@ def square_kernel(
     (:func:`cablekit.kernels.lanes.build_wt`).
 
     Writes out_reason (N,) int8 and out_margins (N, 4) float64 (margin, force, moment,
-    tension); with ``want_margins`` False only the tension margin (column 3) is written.
+    tension; -inf where the pose is singular or not finite); with ``want_margins`` False
+    only the tension margin (column 3) is written.
     """
     N = P.shape[0]
     n = rows.shape[0]
@@ -170,9 +171,11 @@ def square_kernel(
         for b in range(LANES):
             torque_bad[b] = -np.inf
             fin[b] = 0.0
-        for r in range(n):
-            for b in range(LANES):
-                smin[r, b] = np.inf
+            tm[b] = half
+        if want_margins:
+            for r in range(n):
+                for b in range(LANES):
+                    smin[r, b] = np.inf
         if want_margins:
             # W^-1 = Q R^-T: column c is Q times row c of R^-1.
             for c in range(n):
@@ -208,10 +211,17 @@ def square_kernel(
             for j in range(n):
                 lj = lo[j]
                 hj = hi[j]
-                for b in range(LANES):
-                    xv = x[j, b]
-                    fin[b] += xv * 0.0
-                    smin[j, b] = np.fmin(smin[j, b], min(xv - lj, hj - xv))
+                if want_margins:
+                    # each facet's own margin (its row of W^-1 gives its norms)
+                    for b in range(LANES):
+                        xv = x[j, b]
+                        fin[b] += xv * 0.0
+                        smin[j, b] = np.fmin(smin[j, b], min(xv - lj, hj - xv))
+                else:
+                    for b in range(LANES):
+                        xv = x[j, b]
+                        fin[b] += xv * 0.0
+                        tm[b] = np.fmin(tm[b], min(xv - lj, hj - xv))
             if limited:
                 for q in range(km):
                     lim = tlim[q] + ttol
@@ -223,12 +233,10 @@ def square_kernel(
                             tmp[b] += gq * x[j, b]
                     for b in range(LANES):
                         torque_bad[b] = np.fmax(torque_bad[b], abs(tmp[b]) - lim)
-        for b in range(LANES):
-            tm[b] = half
-        for j in range(n):
-            for b in range(LANES):
-                tm[b] = np.fmin(tm[b], smin[j, b])
         if want_margins:
+            for j in range(n):
+                for b in range(LANES):
+                    tm[b] = np.fmin(tm[b], smin[j, b])
             for b in range(LANES):
                 ms[b] = np.inf
                 mf[b] = np.inf
@@ -251,28 +259,19 @@ def square_kernel(
                     ms[b] = np.fmin(ms[b], sj / np.sqrt(nf[b] + L * L * nm[b]))
                     mf[b] = np.fmin(mf[b], ratio(sj, np.sqrt(nf[b]), tot))
                     mm[b] = np.fmin(mm[b], ratio(sj, np.sqrt(nm[b]), tot))
+        # Verdicts by selects (no branches, so that the loop is vectorised): a flagged or
+        # non-finite lane is out with margins -inf, else the tension and torque tests.
         for b in range(min(LANES, N - i0)):
             i = i0 + b
-            if flag[b] == LANE_NON_FINITE:
-                st = NON_FINITE
-            elif flag[b] == LANE_SINGULAR:
-                st = SINGULAR
-            elif fin[b] != 0.0:
-                st = NON_FINITE
-            else:
-                st = OK
-            if st != OK:
-                out_reason[i] = st
-                for q in range(4):
-                    out_margins[i, q] = -np.inf
-                continue
-            if tm[b] < -btol:
-                st = TENSION
-            elif torque_bad[b] > 0.0:
-                st = TORQUE
+            fl = flag[b]
+            bad = fl != LANE_OK or fin[b] != 0.0
+            st = SINGULAR if fl == LANE_SINGULAR else NON_FINITE
+            st = (
+                st if bad else (TENSION if tm[b] < -btol else TORQUE if torque_bad[b] > 0.0 else OK)
+            )
             out_reason[i] = st
-            out_margins[i, 3] = tm[b]
+            out_margins[i, 3] = -np.inf if bad else tm[b]
             if want_margins:
-                out_margins[i, 0] = ms[b]
-                out_margins[i, 1] = mf[b]
-                out_margins[i, 2] = mm[b]
+                out_margins[i, 0] = -np.inf if bad else ms[b]
+                out_margins[i, 1] = -np.inf if bad else mf[b]
+                out_margins[i, 2] = -np.inf if bad else mm[b]
