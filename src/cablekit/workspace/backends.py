@@ -60,9 +60,9 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
     margins : bool
         Compute the capacity margins. The tension margin is always given; with False, where
         the verdict was settled early it is a bound with the verdict's sign: a lower bound
-        inside (a redundant robot's pose proved inside by the least-norm certificate of
-        :mod:`cablekit.workspace.kernels`), an upper bound outside (the first facet every
-        pose of a block violates).
+        inside (a redundant robot's pose proved inside by a certificate of
+        :mod:`cablekit.workspace.certificate`), an upper bound outside (the first facet
+        every pose of a block violates).
 
     Returns
     -------

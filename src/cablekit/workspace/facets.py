@@ -12,15 +12,13 @@ QR of ``W_S``. ``|p_T|`` (the product of the singular values of ``N_T``) below
 :data:`~cablekit.kernels.tolerances.FACET_RANK_RTOL` means ``rank W_S < n - 1``: the subset
 spans no facet and is skipped.
 
-Mask only (``want_margins`` False), the kernel first tries a certificate that costs about
-one facet: the least-norm tensions ``tau(w) = tau0 + W^+ (w - W tau0)`` about the centre
-``tau0`` of the tension box balance every wrench w of the set (``W W^+ = I``), and they are
-linear in w, so over a box of wrenches (centre c, radius d) they span
-``tau(c) +- |W^+| d``. Where these stay within the tension bounds by at least
-:data:`CERT_RTOL` times the largest bound, the pose is inside, with that distance as a lower
-bound of its tension margin. The poses the certificate leaves open (outside, or inside by
-less) are gathered into lane blocks of their own for the facets, which stop at the first
-facet that every pose of a block violates.
+Mask only (``want_margins`` False), the kernel first tries the certificates of
+:mod:`cablekit.workspace.certificate`, which cost a few facets: tensions linear in the
+wrench that stay within the bounds over the whole wrench set prove the pose inside, with
+their distance to the bounds as a lower bound of its tension margin. Every pose gets the
+least-norm one; the poses it leaves open are gathered into lane blocks of their own for the
+shifted one, and those still open (outside, or inside by too little) into blocks for the
+facets, which stop at the first facet that every pose of a block violates.
 """
 
 from __future__ import annotations
@@ -44,6 +42,7 @@ from ..kernels.lanes import (
 from ..kernels.solve import bound_tol
 from ..kernels.status import Status
 from ..kernels.tolerances import FACET_RANK_RTOL
+from .certificate import CERT_RTOL, certificate, shift_certificate
 
 __all__ = ["CERT_RTOL", "hyperplane_kernel"]
 
@@ -51,16 +50,6 @@ OK = int(Status.OK)
 SINGULAR = int(Status.SINGULAR)
 TENSION = int(Status.TENSION_LIMITS)
 NON_FINITE = int(Status.NON_FINITE)
-
-CERT_SHIFT = 0.01
-"""Fraction of its width by which a component of the shifted certificate
-(:func:`_shift_certificate`) is fixed inside its bounds."""
-
-CERT_RTOL = 1e-6
-"""Least margin (relative to the largest tension bound, at least 1 N) of the least-norm
-certificate of feasibility in the mask-only hyperplane kernel: a pose is certified inside
-when the certificate's tensions keep this far from their bounds, so that round-off in it
-or in the facets cannot flip the verdict."""
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -135,11 +124,11 @@ def hyperplane_kernel(
     ``combos`` (C, n - 1) are the column subsets S, ``comps`` (C, m - n + 1) their
     complements T (:func:`cablekit.workspace.kernels.complements`). With ``want_margins``
     False only the tension margin (column 3 of out_margins) is written, and the kernel
-    stops at the first certificate of the verdict (module docstring): a pose inside by the
-    least-norm certificate gets the certificate's tension margin (a lower bound of its
-    margin, at least :data:`CERT_RTOL` times the largest bound); the other poses are
-    gathered into blocks of their own, and a block stops at the first facet that every pose
-    of it violates (the margin of a pose outside is then that facet's: negative, not
+    stops at the first certificate of the verdict (module docstring): a pose proved inside
+    by a certificate gets the certificate's tension margin (a lower bound of its margin, at
+    least :data:`CERT_RTOL` times the largest bound); the other poses are gathered into
+    blocks of their own, and a block stops at the first facet that every pose of it
+    violates (the margin of a pose outside is then that facet's: negative, not
     necessarily the smallest). Motor-torque limits are not applied here (the caller checks
     those poses by LP). ``U``, ``F`` as in :func:`cablekit.workspace.kernels.square_kernel`.
     """
@@ -284,10 +273,7 @@ def hyperplane_kernel(
             colmax,
             lv,
         )
-        _certificate(WT, tau0, lo, hi, req, is_box, bc, br, Wp, z, cert, lv[18], lv[19])
-        _shift_certificate(
-            WT, tau0, lo, hi, req, is_box, bc, br, Wp, flag, cert, cert_tol, cv, cg, z, lv[18:21]
-        )
+        certificate(WT, tau0, lo, hi, req, is_box, bc, br, Wp, z, cert, lv[18], lv[19])
         for b in range(cnt):
             i = i0 + b
             if flag[b] != LANE_OK:
@@ -300,77 +286,91 @@ def hyperplane_kernel(
             else:
                 pend[npend] = i
                 npend += 1
-    # Pass 2: the facets of the open poses, in blocks of their own.
     routed = U is not None
     Pb = np.empty((LANES, 3))
     Ub = np.empty((LANES, m, 3) if routed else (0, m, 3))
     Fb = np.empty(LANES if routed else 0, dtype=np.int8)
+    # Pass 2: the shifted certificate of the open poses, in blocks of their own; the poses
+    # it leaves open are gathered again (in place: never ahead of the block being read).
+    nopen = 0
     for s0 in range(0, npend, LANES):
         cnt = min(LANES, npend - s0)
+        _prepare_gathered(
+            P,
+            U,
+            F,
+            pend,
+            s0,
+            cnt,
+            sel,
+            Pb,
+            Ub,
+            Fb,
+            A,
+            B,
+            E,
+            rows,
+            extent,
+            WT,
+            M,
+            J,
+            pw,
+            rdiag,
+            beta,
+            dinv,
+            Rinv,
+            Q1,
+            Wp,
+            flag,
+            colmax,
+            lv,
+        )
+        for b in range(LANES):
+            cert[b] = -np.inf
+        shift_certificate(
+            WT, tau0, lo, hi, req, is_box, bc, br, Wp, flag, cert, cert_tol, cv, cg, z, lv[18:21]
+        )
         for b in range(cnt):
-            i = pend[s0 + b]
-            sel[b] = i
-            Pb[b, 0] = P[i, 0]
-            Pb[b, 1] = P[i, 1]
-            Pb[b, 2] = P[i, 2]
-        if routed:
-            for b in range(cnt):
-                i = sel[b]
-                Fb[b] = F[i]
-                for j in range(m):
-                    for q in range(3):
-                        Ub[b, j, q] = U[i, j, q]
-            _prepare(
-                Pb,
-                0,
-                cnt,
-                A,
-                B,
-                E,
-                rows,
-                extent,
-                Ub,
-                Fb,
-                WT,
-                M,
-                J,
-                pw,
-                rdiag,
-                beta,
-                dinv,
-                Rinv,
-                Q1,
-                Wp,
-                flag,
-                colmax,
-                lv,
-            )
-        else:
-            _prepare(
-                Pb,
-                0,
-                cnt,
-                A,
-                B,
-                E,
-                rows,
-                extent,
-                U,
-                F,
-                WT,
-                M,
-                J,
-                pw,
-                rdiag,
-                beta,
-                dinv,
-                Rinv,
-                Q1,
-                Wp,
-                flag,
-                colmax,
-                lv,
-            )
+            i = sel[b]
+            if flag[b] == LANE_OK and cert[b] >= cert_tol:
+                out_reason[i] = OK
+                out_margins[i, 3] = cert[b]
+            else:
+                pend[nopen] = i
+                nopen += 1
+    # Pass 3: the facets of the poses still open, in blocks of their own.
+    for s0 in range(0, nopen, LANES):
+        cnt = min(LANES, nopen - s0)
+        _prepare_gathered(
+            P,
+            U,
+            F,
+            pend,
+            s0,
+            cnt,
+            sel,
+            Pb,
+            Ub,
+            Fb,
+            A,
+            B,
+            E,
+            rows,
+            extent,
+            WT,
+            M,
+            J,
+            pw,
+            rdiag,
+            beta,
+            dinv,
+            Rinv,
+            Q1,
+            Wp,
+            flag,
+            colmax,
+            lv,
+        )
         for b in range(LANES):
             cert[b] = -np.inf
         _facets(
@@ -402,6 +402,106 @@ def hyperplane_kernel(
             lv,
         )
         _write(sel, cnt, flag, lv, half, btol, cert_tol, want_margins, out_reason, out_margins)
+
+
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
+def _prepare_gathered(
+    P,
+    U,
+    F,
+    pend,
+    s0,
+    cnt,
+    sel,
+    Pb,
+    Ub,
+    Fb,
+    A,
+    B,
+    E,
+    rows,
+    extent,
+    WT,
+    M,
+    J,
+    pw,
+    rdiag,
+    beta,
+    dinv,
+    Rinv,
+    Q1,
+    Wp,
+    flag,
+    colmax,
+    lv,
+):
+    """:func:`_prepare` for the poses ``pend[s0:s0 + cnt]`` (into ``sel``), gathered into
+    ``Pb`` (and ``Ub``, ``Fb`` over exit pulleys)."""
+    m = A.shape[0]
+    for b in range(cnt):
+        i = pend[s0 + b]
+        sel[b] = i
+        Pb[b, 0] = P[i, 0]
+        Pb[b, 1] = P[i, 1]
+        Pb[b, 2] = P[i, 2]
+    if U is not None:
+        for b in range(cnt):
+            i = sel[b]
+            Fb[b] = F[i]
+            for j in range(m):
+                for q in range(3):
+                    Ub[b, j, q] = U[i, j, q]
+        _prepare(
+            Pb,
+            0,
+            cnt,
+            A,
+            B,
+            E,
+            rows,
+            extent,
+            Ub,
+            Fb,
+            WT,
+            M,
+            J,
+            pw,
+            rdiag,
+            beta,
+            dinv,
+            Rinv,
+            Q1,
+            Wp,
+            flag,
+            colmax,
+            lv,
+        )
+    else:
+        _prepare(
+            Pb,
+            0,
+            cnt,
+            A,
+            B,
+            E,
+            rows,
+            extent,
+            U,
+            F,
+            WT,
+            M,
+            J,
+            pw,
+            rdiag,
+            beta,
+            dinv,
+            Rinv,
+            Q1,
+            Wp,
+            flag,
+            colmax,
+            lv,
+        )
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
@@ -660,189 +760,3 @@ def _write(sel, cnt, flag, lv, half, btol, cert_tol, want_margins, out_reason, o
             out_margins[i, 0] = ms[b]
             out_margins[i, 1] = mf[b]
             out_margins[i, 2] = mm[b]
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _certificate(WT, tau0, lo, hi, req, is_box, bc, br, Wp, z, cert, tc, sp):
-    """The least-norm certificate of the wrench set (module docstring) into ``cert``
-    (LANES,), from the pseudo-inverse ``Wp`` of :func:`_prepare`: ``min_j`` of the
-    distances of the tensions ``tau(w) = tau0 + W^+ (w - W tau0)`` to their bounds over the
-    wrench set (over its vertices, or over the box by centre and radius); ``cert >= 0``
-    proves the set feasible. ``z`` (n, lane), ``tc``, ``sp`` (lane) are scratch."""
-    m, n = WT.shape[0], WT.shape[1]
-    nv = 1 if is_box else req.shape[0]
-    for b in range(LANES):
-        cert[b] = np.inf
-    for kv in range(nv):
-        # z = w - W tau0 (w: the box's centre, or vertex kv)
-        for i in range(n):
-            wi = bc[i] if is_box else req[kv, i]
-            for b in range(LANES):
-                z[i, b] = wi
-            for j in range(m):
-                t0 = tau0[j]
-                for b in range(LANES):
-                    z[i, b] -= WT[j, i, b] * t0
-        for j in range(m):
-            lj = lo[j]
-            hj = hi[j]
-            t0 = tau0[j]
-            for b in range(LANES):
-                tc[b] = t0
-                sp[b] = 0.0
-            for i in range(n):
-                ri = br[i] if is_box else 0.0
-                for b in range(LANES):
-                    w = Wp[j, i, b]
-                    tc[b] += w * z[i, b]
-                    sp[b] += abs(w) * ri
-            for b in range(LANES):
-                cert[b] = np.fmin(cert[b], min(tc[b] - sp[b] - lj, hj - tc[b] - sp[b]))
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _shift_certificate(WT, tau0, lo, hi, req, is_box, bc, br, Wp, flag, cert, cert_tol, V, G, y, S):
-    """The certificate of :func:`_certificate` with its null-space part moved into the
-    tension box, for the lanes where the least-norm one failed (``cert`` below
-    ``cert_tol``; the others keep their value).
-
-    The tensions ``tau(w) = W^+ w + v`` balance every wrench w for any ``v`` with
-    ``W v = 0``; they stay within the bounds over the wrench set when
-    ``lo_j - min_w (W^+ w)_j <= v_j <= hi_j - max_w (W^+ w)_j``. The least-norm certificate
-    takes ``v = (I - W^+ W) tau0``. Here, as in the improved closed form of the tension
-    distribution, the components of v outside these bounds (shrunk by :data:`CERT_SHIFT`
-    of their width) are fixed there and the free ones restore ``W v = 0`` by least squares
-    (``v_F -= W_F^T (W_F W_F^T)^-1 W v``, a Cholesky factorisation of the n x n Gram
-    matrix), until no component moves (at most m - n rounds). A last projection
-    ``v -= W^+ W v`` makes ``W v = 0`` to round-off, and the certificate is the smallest
-    distance of v to its bounds (NaN, never certified, where the Gram matrix was
-    singular). ``V`` (4, m, lane), ``G`` (n, n, lane), ``y`` (n, lane) and ``S``
-    (3, lane) are scratch."""
-    m, n = WT.shape[0], WT.shape[1]
-    need, tc, sp = S[0], S[1], S[2]
-    go = False
-    for b in range(LANES):
-        ok = flag[b] == LANE_OK and not cert[b] >= cert_tol
-        need[b] = 1.0 if ok else 0.0
-        go = go or ok
-    if not go:
-        return
-    lo_v, hi_v, v, free = V[0], V[1], V[2], V[3]
-    # The bounds of v: the range of W^+ w over the wrench set (the box by centre and
-    # radius, or the vertices).
-    nv = 1 if is_box else req.shape[0]
-    for j in range(m):
-        for b in range(LANES):
-            lo_v[j, b] = np.inf
-            hi_v[j, b] = -np.inf
-        for kv in range(nv):
-            for b in range(LANES):
-                tc[b] = 0.0
-                sp[b] = 0.0
-            for i in range(n):
-                wi = bc[i] if is_box else req[kv, i]
-                ri = br[i] if is_box else 0.0
-                for b in range(LANES):
-                    w = Wp[j, i, b]
-                    tc[b] += w * wi
-                    sp[b] += abs(w) * ri
-            for b in range(LANES):
-                lo_v[j, b] = np.fmin(lo_v[j, b], tc[b] - sp[b])
-                hi_v[j, b] = np.fmax(hi_v[j, b], tc[b] + sp[b])
-        for b in range(LANES):
-            lo_v[j, b] = lo[j] - lo_v[j, b]
-            hi_v[j, b] = hi[j] - hi_v[j, b]
-    # v = tau0 - W^+ (W tau0)
-    for j in range(m):
-        for b in range(LANES):
-            free[j, b] = tau0[j]
-    _null_part_of(WT, Wp, free, v, y)
-    for j in range(m):
-        for b in range(LANES):
-            free[j, b] = 1.0
-    for _ in range(m - n):
-        moved = False
-        for j in range(m):
-            for b in range(LANES):
-                d = CERT_SHIFT * (hi_v[j, b] - lo_v[j, b])
-                a = lo_v[j, b] + d
-                c = hi_v[j, b] - d
-                vj = v[j, b]
-                out = free[j, b] != 0.0 and (vj < a or vj > c)
-                v[j, b] = min(max(vj, a), c) if out else vj
-                free[j, b] = 0.0 if out else free[j, b]
-                moved = moved or (out and need[b] != 0.0)
-        if not moved:
-            break
-        # y = W v; G = W_F W_F^T (lower triangle), factored G = L L^T in place.
-        for i in range(n):
-            for b in range(LANES):
-                y[i, b] = 0.0
-            for j in range(m):
-                for b in range(LANES):
-                    y[i, b] += WT[j, i, b] * v[j, b]
-            for k in range(i + 1):
-                for b in range(LANES):
-                    G[i, k, b] = 0.0
-                for j in range(m):
-                    for b in range(LANES):
-                        G[i, k, b] += free[j, b] * WT[j, i, b] * WT[j, k, b]
-        for k in range(n):
-            for b in range(LANES):
-                G[k, k, b] = np.sqrt(G[k, k, b])
-            for i in range(k + 1, n):
-                for b in range(LANES):
-                    G[i, k, b] /= G[k, k, b]
-            for q in range(k + 1, n):
-                for i in range(q, n):
-                    for b in range(LANES):
-                        G[i, q, b] -= G[i, k, b] * G[q, k, b]
-        # y <- G^-1 y (forward, then backward substitution)
-        for i in range(n):
-            for k in range(i):
-                for b in range(LANES):
-                    y[i, b] -= G[i, k, b] * y[k, b]
-            for b in range(LANES):
-                y[i, b] /= G[i, i, b]
-        for i in range(n - 1, -1, -1):
-            for k in range(i + 1, n):
-                for b in range(LANES):
-                    y[i, b] -= G[k, i, b] * y[k, b]
-            for b in range(LANES):
-                y[i, b] /= G[i, i, b]
-        for j in range(m):
-            for i in range(n):
-                for b in range(LANES):
-                    v[j, b] -= free[j, b] * WT[j, i, b] * y[i, b]
-    # The last projection onto the null space, then the distance to the bounds (NaN
-    # propagates: np.minimum).
-    for j in range(m):
-        for b in range(LANES):
-            free[j, b] = v[j, b]
-    _null_part_of(WT, Wp, free, v, y)
-    for b in range(LANES):
-        tc[b] = np.inf
-    for j in range(m):
-        for b in range(LANES):
-            tc[b] = np.minimum(tc[b], np.minimum(v[j, b] - lo_v[j, b], hi_v[j, b] - v[j, b]))
-    for b in range(LANES):
-        cert[b] = tc[b] if need[b] != 0.0 else cert[b]
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def _null_part_of(WT, Wp, t, v, y):
-    """``v = t - W^+ (W t)`` (m, lane): the part of t (m, lane) in the null space of W;
-    ``y`` (n, lane) is scratch."""
-    m, n = WT.shape[0], WT.shape[1]
-    for i in range(n):
-        for b in range(LANES):
-            y[i, b] = 0.0
-        for j in range(m):
-            for b in range(LANES):
-                y[i, b] += WT[j, i, b] * t[j, b]
-    for j in range(m):
-        for b in range(LANES):
-            v[j, b] = t[j, b]
-        for i in range(n):
-            for b in range(LANES):
-                v[j, b] -= Wp[j, i, b] * y[i, b]
