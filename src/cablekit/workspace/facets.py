@@ -17,8 +17,9 @@ Mask only (``want_margins`` False), the kernel first tries the certificates of
 wrench that stay within the bounds over the whole wrench set prove the pose inside, with
 their distance to the bounds as a lower bound of its tension margin. Every pose gets the
 least-norm one; the poses it leaves open are gathered into lane blocks of their own for the
-shifted one, and those still open (outside, or inside by too little) into blocks for the
-facets, which stop at the first facet that every pose of a block violates.
+shifted one (where the facets are many), and those still open (outside, or inside by too
+little) into blocks for the facets, which stop at the first facet that every pose of a
+block violates.
 """
 
 from __future__ import annotations
@@ -147,6 +148,11 @@ def hyperplane_kernel(
     # model: 10 for 5 cables) the poses it leaves open cost more than it saves
     # (bench_margins.py).
     certify = not want_margins and half < np.inf and comps.shape[0] >= 4 * m
+    # The shifted certificate costs about as much as a few dozen facets, also for the poses
+    # outside that it cannot prove: it pays with 16 m facets or more (spatial-16: 4,368
+    # for 16 cables); on spatial-8 (56 for 8) it cost more on a grid 60 % outside than it
+    # saved (bench_margins.py).
+    shift = certify and comps.shape[0] >= 16 * m
     cert_tol = CERT_RTOL * big
     tau0 = np.empty(m)
     for j in range(m):
@@ -292,8 +298,8 @@ def hyperplane_kernel(
     Fb = np.empty(LANES if routed else 0, dtype=np.int8)
     # Pass 2: the shifted certificate of the open poses, in blocks of their own; the poses
     # it leaves open are gathered again (in place: never ahead of the block being read).
-    nopen = 0
-    for s0 in range(0, npend, LANES):
+    nopen = 0 if shift else npend
+    for s0 in range(0, npend if shift else 0, LANES):
         cnt = min(LANES, npend - s0)
         _prepare_gathered(
             P,
