@@ -13,13 +13,9 @@ pose with 16 or 32 lanes on the benchmark machine, although their blocks fit in 
 How the loops are written was checked by timing variants in one process and reading the
 machine code of the compiled kernels under ``perf``: a reduction over rows runs with the row
 loop outside the lane loop (a lane loop around a row loop is not vectorised: the column
-norms of :func:`build_wt`, written that way, took half of its time). A running minimum or
-maximum over rows is written ``a[b] = np.fmin(a[b], v)`` (``np.fmax``; ``np.maximum`` where
-NaN must propagate), not ``min(a[b], v)``: LLVM turns the select of the stored value into a
-masked store (``vmaskmovpd``), four times slower per element on the benchmark machine (AMD
-EPYC, Zen 3) than the compare and blend of ``np.fmin``, which gives the same value (the
-accumulator is never NaN). Where several vectors take the same reflectors,
-:func:`apply_q2` reads each once for two of them.
+norms of :func:`build_wt`, written that way, took half of its time). The scaling of the
+off-diagonal entries of R^-1 in :func:`r_inverse` is still compiled to scalar code (LLVM's
+cost model declines to vectorise it), as are the per-pose verdict loops of the kernels.
 """
 
 from __future__ import annotations
@@ -38,7 +34,6 @@ __all__ = [
     "householder",
     "r_inverse",
     "apply_q",
-    "apply_q2",
     "ratio",
 ]
 
@@ -257,34 +252,6 @@ def apply_q(M, beta, nc, x, tmp):
         for r in range(k + 1, nr):
             for b in range(LANES):
                 x[r, b] -= tmp[b] * M[r, k, b]
-
-
-@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
-def apply_q2(M, beta, nc, x, y, tmp, tmq):
-    """:func:`apply_q` on two vectors at once (``x <- Q x``, ``y <- Q y``): each reflector is
-    read once for both, with the same operations on each as :func:`apply_q`."""
-    nr = M.shape[0]
-    for k in range(nc - 1, -1, -1):
-        for b in range(LANES):
-            tmp[b] = 0.0
-            tmq[b] = 0.0
-        for r in range(k, nr):
-            for b in range(LANES):
-                v = M[r, k, b]
-                tmp[b] += v * x[r, b]
-                tmq[b] += v * y[r, b]
-        for b in range(LANES):
-            f = tmp[b] * beta[k, b]
-            g = tmq[b] * beta[k, b]
-            tmp[b] = f
-            tmq[b] = g
-            x[k, b] -= f * M[k, k, b]
-            y[k, b] -= g * M[k, k, b]
-        for r in range(k + 1, nr):
-            for b in range(LANES):
-                v = M[r, k, b]
-                x[r, b] -= tmp[b] * v
-                y[r, b] -= tmq[b] * v
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")

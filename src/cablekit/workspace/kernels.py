@@ -35,7 +35,6 @@ from ..kernels.lanes import (
     LANES,
     PW_ROWS,
     apply_q,
-    apply_q2,
     build_wt,
     householder,
     r_inverse,
@@ -142,7 +141,7 @@ def square_kernel(
     beta = np.empty((n, LANES))
     dinv = np.empty((n, LANES))
     Rinv = np.empty((n, n, LANES))
-    X2 = np.empty((2, n, LANES))  # the tensions of two wrench vertices
+    x = np.empty((n, LANES))
     Xt = np.empty((n if want_margins else 0, n, LANES))  # W^-1 by columns: Xt[c] = W^-1 e_c
     smin = np.empty((n, LANES))
     flag = np.empty(LANES, dtype=np.int8)
@@ -189,62 +188,51 @@ def square_kernel(
                         for b in range(LANES):
                             xc[r, b] = 0.0
                 apply_q(M, beta, n, xc, tmp)
-        # Two wrench vertices at a time: their tensions share each pass over Q.
-        for k0 in range(0, K, 2):
-            nk = min(2, K - k0)
-            for t in range(nk):
-                k = k0 + t
-                x = X2[t]
-                if want_margins:
-                    for j in range(n):
-                        for b in range(LANES):
-                            x[j, b] = 0.0
-                        for c in range(n):
-                            v = req[k, c]
-                            xc = Xt[c]
-                            for b in range(LANES):
-                                x[j, b] += xc[j, b] * v
-                else:
-                    # tau = Q (R^-T w): forward part with the explicit R^-1.
-                    for i in range(n):
-                        for b in range(LANES):
-                            x[i, b] = 0.0
-                        for c in range(i + 1):
-                            v = req[k, c]
-                            for b in range(LANES):
-                                x[i, b] += Rinv[c, i, b] * v
-            if not want_margins:
-                if nk == 2:
-                    apply_q2(M, beta, n, X2[0], X2[1], tmp, acc)
-                else:
-                    apply_q(M, beta, n, X2[0], tmp)
-            for t in range(nk):
-                x = X2[t]
+        for k in range(K):
+            if want_margins:
                 for j in range(n):
-                    lj = lo[j]
-                    hj = hi[j]
-                    if want_margins:
-                        # each facet's own margin (its row of W^-1 gives its norms)
+                    for b in range(LANES):
+                        x[j, b] = 0.0
+                    for c in range(n):
+                        v = req[k, c]
+                        xc = Xt[c]
                         for b in range(LANES):
-                            xv = x[j, b]
-                            fin[b] += xv * 0.0
-                            smin[j, b] = np.fmin(smin[j, b], min(xv - lj, hj - xv))
-                    else:
+                            x[j, b] += xc[j, b] * v
+            else:
+                # tau = Q (R^-T w): forward part with the explicit R^-1.
+                for i in range(n):
+                    for b in range(LANES):
+                        x[i, b] = 0.0
+                    for c in range(i + 1):
+                        v = req[k, c]
                         for b in range(LANES):
-                            xv = x[j, b]
-                            fin[b] += xv * 0.0
-                            tm[b] = np.fmin(tm[b], min(xv - lj, hj - xv))
-                if limited:
-                    for q in range(km):
-                        lim = tlim[q] + ttol
+                            x[i, b] += Rinv[c, i, b] * v
+                apply_q(M, beta, n, x, tmp)
+            for j in range(n):
+                lj = lo[j]
+                hj = hi[j]
+                if want_margins:
+                    # each facet's own margin (its row of W^-1 gives its norms)
+                    for b in range(LANES):
+                        xv = x[j, b]
+                        fin[b] += xv * 0.0
+                        smin[j, b] = np.fmin(smin[j, b], min(xv - lj, hj - xv))
+                else:
+                    for b in range(LANES):
+                        xv = x[j, b]
+                        fin[b] += xv * 0.0
+                        tm[b] = np.fmin(tm[b], min(xv - lj, hj - xv))
+            if limited:
+                for q in range(km):
+                    lim = tlim[q] + ttol
+                    for b in range(LANES):
+                        tmp[b] = 0.0
+                    for j in range(n):
+                        gq = G[q, j]
                         for b in range(LANES):
-                            tmp[b] = 0.0
-                        for j in range(n):
-                            gq = G[q, j]
-                            for b in range(LANES):
-                                tmp[b] += gq * x[j, b]
-                        for b in range(LANES):
-                            torque_bad[b] = np.fmax(torque_bad[b], abs(tmp[b]) - lim)
+                            tmp[b] += gq * x[j, b]
+                    for b in range(LANES):
+                        torque_bad[b] = np.fmax(torque_bad[b], abs(tmp[b]) - lim)
         if want_margins:
             for j in range(n):
                 for b in range(LANES):
