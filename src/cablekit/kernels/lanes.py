@@ -13,9 +13,14 @@ pose with 16 or 32 lanes on the benchmark machine, although their blocks fit in 
 How the loops are written was checked by timing variants in one process and reading the
 machine code of the compiled kernels under ``perf``: a reduction over rows runs with the row
 loop outside the lane loop (a lane loop around a row loop is not vectorised: the column
-norms of :func:`build_wt`, written that way, took half of its time). The scaling of the
-off-diagonal entries of R^-1 in :func:`r_inverse` is still compiled to scalar code (LLVM's
-cost model declines to vectorise it), as are the per-pose verdict loops of the kernels.
+norms of :func:`build_wt`, written that way, took half of its time). A running minimum or
+maximum over rows is written ``a[b] = np.fmin(a[b], v)`` (``np.fmax``; ``np.maximum`` where
+NaN must propagate), not ``min(a[b], v)``: LLVM turns the select of the stored value into a
+masked store (``vmaskmovpd``), four times slower per element on the benchmark machine (AMD
+EPYC, Zen 3) than the compare and blend of ``np.fmin``, which gives the same value (the
+accumulator is never NaN). Reading each reflector once for two wrench vertices
+(``apply_q`` on two vectors at once) ran 4 % faster on cdsmg-b but compiled 1.6 s longer
+(``bench_first_run.py``), and was left out.
 """
 
 from __future__ import annotations
