@@ -11,6 +11,12 @@ later run costs.
     python benchmarks/bench_first_run.py                 # this source tree
     python benchmarks/bench_first_run.py --src OLD/src   # and another tree, same run
     python benchmarks/bench_first_run.py --only trajectory --only simulate --together --steady 3
+    python benchmarks/bench_first_run.py --only trajectory --only simulate --kernels
+
+``--kernels`` (instead of the first runs' table) runs the commands one after another on one
+empty cache under a listener of Numba's ``numba:compile`` events and lists the kernels each
+compiles, with the CPU time of each compilation less that of the kernels it compiled inside
+it (a kernel's own share).
 
 Prints a table with the machine, its load before and after, and the Numba version. The
 machine is often shared: compare trees only within one run of this script. Beside the wall
@@ -22,6 +28,7 @@ run takes on an idle one.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import resource
@@ -52,6 +59,60 @@ STEADY = {
     "simulate, 70 s": ["simulate", "cdsmg-b", "--reference", "--json"],
 }
 """Commands at their documented sizes for ``--steady``."""
+
+
+_PROFILE = """
+import json, os, sys, time
+from numba.core import event
+stack, own = [], {}
+class Listener(event.Listener):
+    def on_start(self, ev):
+        stack.append([time.process_time(), 0.0])
+    def on_end(self, ev):
+        t0, inner = stack.pop()
+        dt = time.process_time() - t0
+        if stack:
+            stack[-1][1] += dt
+        f = ev.data["dispatcher"].py_func
+        name = f.__module__ + "." + f.__qualname__
+        own[name] = own.get(name, 0.0) + dt - inner
+event.register("numba:compile", Listener())
+from cablekit.cli import run
+sys.argv = ["cablekit", *sys.argv[1:]]
+try:
+    run()
+except SystemExit:
+    pass
+with open(os.environ["BENCH_KERNELS_OUT"], "w") as fh:
+    json.dump(own, fh)
+"""
+"""A command run with each kernel's own compile CPU time written to $BENCH_KERNELS_OUT."""
+
+
+def kernels(src: Path, names, top: int = 8) -> list[tuple]:
+    """Rows (command, kernel, own compile CPU s) of the commands one after another on one
+    empty cache, the ``top`` largest per command."""
+    rows = []
+    with tempfile.TemporaryDirectory() as d:
+        d = Path(d)
+        cache = d / "numba-cache"
+        cache.mkdir()
+        for i, name in enumerate(names):
+            out = d / f"k{i}.json"
+            env = dict(
+                os.environ, NUMBA_CACHE_DIR=str(cache), PYTHONPATH=str(src),
+                BENCH_KERNELS_OUT=str(out),
+            )  # fmt: skip
+            args = [a.replace("{tmp}", str(d / f"o{i}")) for a in COMMANDS[name]]
+            subprocess.run(
+                [sys.executable, "-c", _PROFILE, *args], env=env,
+                stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False,
+            )  # fmt: skip
+            own = json.loads(out.read_text()) if out.exists() else {}
+            rows.append((name, "(all)", sum(own.values())))
+            for k, v in sorted(own.items(), key=lambda kv: -kv[1])[:top]:
+                rows.append((name, k, v))
+    return rows
 
 
 def _machine() -> str:
@@ -130,24 +191,7 @@ def _sum(pairs):
     return sum(p[0] for p in pairs), sum(p[1] for p in pairs)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--src", action="append", type=Path, default=[], help="Another src/ tree.")
-    ap.add_argument("--only", action="append", choices=sorted(COMMANDS), help="Some commands.")
-    ap.add_argument("--together", action="store_true", help="Also all on one empty cache.")
-    ap.add_argument("--steady", type=int, default=0, metavar="N", help="Cached runs, best of N.")
-    opts = ap.parse_args()
-    names = opts.only or list(COMMANDS)
-    trees = [HERE / "src", *opts.src]
-    import numba
-
-    load0 = os.getloadavg()
-    results = {str(t): measure(t, names, opts.together) for t in trees}
-    steadies = {str(t): steady(t, opts.steady) for t in trees} if opts.steady > 0 else {}
-    load1 = os.getloadavg()
-    print(f"machine: {_machine()}; Python {platform.python_version()}, Numba {numba.__version__}")
-    print(f"load average (1, 5, 15 min): before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
-          f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")  # fmt: skip
+def _first_table(results) -> None:
     print()
     head = "| tree | command | first run (s) | cached (s) | compile (s) | CPU: first, cached, compile (s) |"  # noqa: E501
     print(head)
@@ -159,6 +203,30 @@ def main() -> None:
                 f"| {fc:.1f}, {wc:.1f}, {fc - wc:.1f} |"
             )
 
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--src", action="append", type=Path, default=[], help="Another src/ tree.")
+    ap.add_argument("--only", action="append", choices=sorted(COMMANDS), help="Some commands.")
+    ap.add_argument("--together", action="store_true", help="Also all on one empty cache.")
+    ap.add_argument("--steady", type=int, default=0, metavar="N", help="Cached runs, best of N.")
+    ap.add_argument("--kernels", action="store_true", help="Each kernel's own compile time.")
+    opts = ap.parse_args()
+    names = opts.only or list(COMMANDS)
+    trees = [HERE / "src", *opts.src]
+    import numba
+
+    load0 = os.getloadavg()
+    first = not opts.kernels  # --kernels: its table instead of the first runs'
+    results = {str(t): measure(t, names, opts.together) for t in trees} if first else {}
+    steadies = {str(t): steady(t, opts.steady) for t in trees} if opts.steady > 0 else {}
+    per_kernel = {str(t): kernels(t, names) for t in trees} if opts.kernels else {}
+    load1 = os.getloadavg()
+    print(f"machine: {_machine()}; Python {platform.python_version()}, Numba {numba.__version__}")
+    print(f"load average (1, 5, 15 min): before {load0[0]:.2f} {load0[1]:.2f} {load0[2]:.2f}, "
+          f"after {load1[0]:.2f} {load1[1]:.2f} {load1[2]:.2f}")  # fmt: skip
+    if results:
+        _first_table(results)
     if steadies:
         print()
         print(f"| tree | command, filled cache (best of {opts.steady}) | wall (s) | CPU (s) |")
@@ -166,6 +234,14 @@ def main() -> None:
         for tree, rows in steadies.items():
             for name, (w, c) in rows:
                 print(f"| {tree} | `{name}` | {w:.2f} | {c:.2f} |")
+
+    if per_kernel:
+        print()
+        print("| tree | command (one after another, one cache) | kernel | own compile CPU (s) |")
+        print("|---|---|---|---|")
+        for tree, rows in per_kernel.items():
+            for name, kernel, c in rows:
+                print(f"| {tree} | `{name}` | `{kernel}` | {c:.2f} |")
 
 
 if __name__ == "__main__":
