@@ -27,6 +27,7 @@ from ..kernels.reference import coordinate_extent
 from ..kernels.routing import routed_units
 from ..kernels.status import Status
 from ..kernels.tolerances import CLOSURE_TOLERANCE
+from ..processes import main_not_reimported
 from .conditions import WorkspaceProblem, reference_wrench_matrix
 from .grid import Grid
 from .hyperplane import lp_feasible
@@ -368,13 +369,15 @@ def open_client(scheduler: str | None):
         return
     dd = require("dask.distributed", feature="--scheduler", extra="distributed")
     if kind == "local":
-        cluster = dd.LocalCluster(
-            n_workers=arg,
-            threads_per_worker=1,
-            processes=True,
-            dashboard_address=None,
-            silence_logs=40,
-        )
+        # A plain script without a main guard is not run again in each worker process.
+        with main_not_reimported():
+            cluster = dd.LocalCluster(
+                n_workers=arg,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=40,
+            )
         try:
             with dd.Client(cluster) as client:
                 yield client
