@@ -254,3 +254,24 @@ def test_cli_positions_refuse_grid_options(capsys, tmp_path):
     f.write_text("x,y,z\n0,0,1.4\n")
     code, _, err = _run(capsys, "workspace", "cdsmg-b", "--positions", f, "--step", 0.2)
     assert code == 1 and "--positions: evaluates a list of points; --step apply" in err
+
+
+@pytest.mark.parametrize("robot", ["cdsmg-a", "cdsmg-b"])
+def test_read_only_positions_use_the_compiled_kernel_already_there(robot):
+    # A frozen result's positions are read-only: Numba would type them apart and compile
+    # the whole kernel again. The same verdicts, and no new specialisation.
+    from cablekit import load_robot
+    from cablekit.workspace import kernels
+
+    def compiled():
+        return len(kernels.square_kernel.signatures) + len(kernels.hyperplane_kernel.signatures)
+
+    r = load_robot(robot)
+    P = np.array([[0.0, 0.0, 1.0], [0.1, -0.1, 1.2], [5.0, 5.0, 5.0]])
+    writable = evaluate_points(r, P)
+    before = compiled()
+    frozen = P.copy()
+    frozen.flags.writeable = False
+    read_only = evaluate_points(r, frozen)
+    assert compiled() == before
+    np.testing.assert_array_equal(read_only.reason, writable.reason)

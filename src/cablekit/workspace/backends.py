@@ -79,6 +79,10 @@ def evaluate_positions(problem: WorkspaceProblem, positions, *, margins: bool = 
         ``positions`` not of shape (N, 3), or not finite.
     """
     P = np.ascontiguousarray(positions, dtype=float)
+    if not P.flags.writeable:
+        # Numba types a read-only array apart: a frozen result's positions would compile
+        # the whole kernel a second time (seconds), where the copy costs 24 bytes a pose.
+        P = P.copy()
     if P.ndim != 2 or P.shape[1] != 3:
         raise ShapeError(f"positions: expected shape (N, 3) (m), got {P.shape}")
     # A finite sum has finite terms (inf - inf and NaN give NaN): one pass in most cases.
